@@ -1,0 +1,42 @@
+# Set-up, demo and tests on a fresh Debian machine: `make demo`, `make test`.
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+GL_PACKAGES := libegl1 libgl1-mesa-dri libosmesa6
+DEMO_OUT ?= demo
+
+.PHONY: setup system-deps demo test bench clean
+
+# System GL libraries for MuJoCo's off-screen rendering: installed when missing and we are root.
+system-deps:
+	@missing=$$(for p in $(GL_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
+	if [ -z "$$missing" ]; then exit 0; fi; \
+	if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	  echo "installing $$missing"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $$missing; \
+	else \
+	  echo "note: missing GL packages: $$missing (run as root, or: sudo apt-get install $$missing)"; \
+	fi
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+
+$(VENV)/.installed: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[test]'
+	touch $@
+
+setup: system-deps $(VENV)/.installed
+
+demo: setup
+	$(BIN)/tello-mj gen-scene --seed 0 --out $(DEMO_OUT)/scene
+	@echo "demo: pictures in $(DEMO_OUT)/scene (top.png: map, view.png: drone camera)"
+
+test: setup
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q
+
+bench: setup
+	LP_NUM_THREADS=1 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_foundation.py
+
+clean:
+	rm -rf $(VENV) $(DEMO_OUT) .pytest_cache
