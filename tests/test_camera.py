@@ -1,0 +1,100 @@
+"""Camera presets and off-screen rendering. No skips: CI has EGL, and a missing GL must fail."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from conftest import make_scene
+from tello_mj import camera, scene
+from tello_mj.config import CameraConfig, RoomConfig
+from tello_mj.drone import Drone
+
+DARK = 40  # grey level below which only the marker's black rings fall in an obstacle-free room
+SEEN = 30  # dark pixels that make the marker visible (it covers ~20 x 12 px from 1.4 m away)
+
+
+def _hover(platform_xy, offset, fly_cm=0):
+  """An empty room, the drone taken off at `offset` from the platform, facing +x, then `fly_cm` on."""
+  px, py = platform_xy
+  _, model, data = make_scene(start=(px + offset[0], py + offset[1], 0.0), platform=(px, py, 0.0))
+  drone = Drone(model, data)
+  assert drone.takeoff()
+  if fly_cm:
+    assert drone.forward(fly_cm)
+  return model, data, drone
+
+
+def _dark_pixels(preset, model, data):
+  with camera.Camera(model, CameraConfig(preset=preset)) as cam:
+    image = cam.render(data)
+  assert image.shape == (120, 160) and image.dtype == np.uint8
+  return int((image < DARK).sum())
+
+
+def test_vfov_from_dfov():
+  assert camera.vfov_from_dfov(82.6) == pytest.approx(55.59, abs=0.01)
+  assert camera.vfov_from_dfov(150.0) == pytest.approx(131.87, abs=0.01)
+  assert camera.PRESETS["fisheye"][0].vfov_deg == pytest.approx(131.87, abs=0.01)
+  assert [v.tilt_deg for v in camera.PRESETS["half"]] == [90.0, 10.0]
+
+
+def test_platform_seen_by_fisheye_from_one_metre_ahead():
+  # The drone hovers 1 m above the floor, 1 m before the platform centre, facing it (+x).
+  model, data, drone = _hover((2.2, 1.65), (-1.0, 0.0))
+  assert math.isclose(drone.position[2] - scene.TELLO_HALF[2], 1.0)
+  assert _dark_pixels("fisheye", model, data) > SEEN
+  # Facing away, the fisheye does not see it either: the pixels come from the marker.
+  drone.cw(180)
+  assert _dark_pixels("fisheye", model, data) == 0
+
+
+def test_platform_not_seen_by_front_camera_from_directly_above():
+  model, data, drone = _hover((1.65, 1.65), (-0.5, 0.0), fly_cm=50)
+  np.testing.assert_allclose(drone.position[:2], [1.65, 1.65])
+  assert _dark_pixels("front", model, data) == 0
+  assert _dark_pixels("bottom", model, data) > 1000  # ...while it fills a tenth of the bottom view
+
+
+def test_half_preset_stacks_bottom_over_front():
+  model, data, _ = _hover((1.65, 1.65), (-0.5, 0.0), fly_cm=50)
+  with camera.Camera(model, CameraConfig(preset="half")) as cam:
+    half = cam.render(data).astype(float)
+  with camera.Camera(model, CameraConfig(preset="bottom")) as cam:
+    bottom = cam.render(data).astype(float)
+  with camera.Camera(model, CameraConfig(preset="front")) as cam:
+    front = cam.render(data).astype(float)
+  # Each band is the central half of the full view: compare with those rows.
+  assert np.abs(half[:60] - bottom[30:90]).mean() < 3.0
+  assert np.abs(half[60:] - front[30:90]).mean() < 3.0
+  assert np.abs(half[:60] - half[60:]).mean() > 10.0
+
+
+def test_same_scene_same_pixels_other_scene_other_pixels():
+  def view(seed):
+    params = scene.sample_scene(RoomConfig(), np.random.default_rng(seed))
+    model = scene.build_spec(params).compile()
+    data = mujoco.MjData(model)
+    Drone(model, data).takeoff()
+    with camera.Camera(model) as cam:
+      return cam.render(data)
+  a, b, c = view(3), view(3), view(4)
+  np.testing.assert_array_equal(a, b)
+  assert np.abs(a.astype(int) - c).mean() > 5
+  assert 30 < a.mean() < 230 and a.std() > 10  # a real picture, not a blank frame
+
+
+def test_other_sizes_and_clear_errors(empty_room):
+  _, model, data = empty_room
+  with camera.Camera(model, CameraConfig(width=320, height=240)) as cam:
+    assert cam.render(data).shape == (240, 320)
+    assert cam.render_rgb(data).shape == (240, 320, 3)
+  with pytest.raises(camera.RenderError, match="offwidth"):
+    camera.Camera(model, CameraConfig(width=1280, height=960))
+  with pytest.raises(ValueError, match="unknown camera preset 'wide'"):
+    camera.Camera(model, CameraConfig(preset="wide"))
+  cam = camera.Camera(model)
+  cam.close()
+  with pytest.raises(camera.RenderError, match="after close"):
+    cam.render(data)
