@@ -107,9 +107,9 @@ class Camera:
     try:
       self._gl = mujoco.GLContext(w, h)
       self._gl.make_current()
+      self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
     except Exception as e:  # The GL backends raise many types; all mean the same to a user.
       raise RenderError(f"{GL_HELP} ({type(e).__name__}: {e})") from e
-    self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
     mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
     self._scene = mujoco.MjvScene(model, maxgeom=model.ngeom + 16)
     self._option = mujoco.MjvOption()

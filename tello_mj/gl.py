@@ -7,7 +7,9 @@ import sys
 BACKENDS = ("egl", "osmesa")
 GL_HELP = ("no OpenGL backend works for MuJoCo off-screen rendering; install EGL or OSMesa, "
            "e.g. 'apt-get install libegl1 libgl1-mesa-dri libosmesa6'")
-_PROBE = "import mujoco; c = mujoco.GLContext(8, 8); c.make_current(); c.free()"
+# A context alone is not proof (GLFW "makes" one without a display): also make MuJoCo's own.
+_PROBE = ("import mujoco; c = mujoco.GLContext(8, 8); c.make_current(); "
+          "r = mujoco.MjrContext(mujoco.MjModel.from_xml_string('<mujoco/>'), 100); r.free(); c.free()")
 
 
 class GLUnavailable(RuntimeError):
