@@ -36,7 +36,7 @@ test: setup
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q
 
 bench: setup
-	LP_NUM_THREADS=1 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_foundation.py
+	LP_NUM_THREADS=1 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_foundation.py --repeats 3
 
 clean:
 	rm -rf $(VENV) $(DEMO_OUT) .pytest_cache

@@ -35,12 +35,14 @@ def _flying_drone(seed: int = 0):
   return model, data, drone
 
 
-def render_fps(preset: str, frames: int, start_at: float | None = None) -> float | tuple:
+def render_fps(preset: str, frames: int, start_at: float | None = None, core: int | None = None):
   """Frames/s of grey 160x120 renders while the drone turns 10 deg between frames.
 
   With `start_at` (a time.time()), waits until then and returns the loop's (start, end) instead,
-  so that concurrent processes can be timed over their common interval.
+  so that concurrent processes can be timed over their common interval. `core` pins the process.
   """
+  if core is not None:
+    os.sched_setaffinity(0, {core % os.cpu_count()})
   model, data, drone = _flying_drone()
   with camera.Camera(model, CameraConfig(preset=preset)) as cam:
     for _ in range(20):
@@ -55,12 +57,18 @@ def render_fps(preset: str, frames: int, start_at: float | None = None) -> float
   return (start, end) if start_at is not None else frames / (end - start)
 
 
-def two_process_fps(preset: str, frames: int) -> float:
-  """Frames/s of two processes rendering at once, over the span from first start to last end."""
+def process_fps(preset: str, frames: int, processes: int, pin: bool = True) -> float:
+  """Frames/s of `processes` fresh processes rendering at once, from first start to last end.
+
+  Process k is pinned to core k: unpinned, a single llvmpipe process with LP_NUM_THREADS=1 was
+  measured here at ~690 frames/s against ~1,000 pinned (it migrates between the two cores).
+  """
   ctx = mp.get_context("spawn")
-  with ctx.Pool(2) as pool:
-    spans = pool.starmap(render_fps, [(preset, frames, time.time() + 5.0)] * 2, chunksize=1)
-  return 2 * frames / (max(e for _, e in spans) - min(s for s, _ in spans))
+  start_at = time.time() + 5.0
+  with ctx.Pool(processes) as pool:
+    spans = pool.starmap(render_fps, [(preset, frames, start_at, k if pin else None)
+                                      for k in range(processes)], chunksize=1)
+  return processes * frames / (max(e for _, e in spans) - min(s for s, _ in spans))
 
 
 def checks_per_s(check, n: int) -> float:
@@ -90,9 +98,10 @@ def main():
   median = lambda f: statistics.median(f() for _ in range(args.repeats))
   rows = []
   for preset in camera.PRESETS:
-    one = median(lambda: render_fps(preset, args.frames))
-    two = median(lambda: two_process_fps(preset, args.frames))
-    rows.append(f"| {preset} | {one:,.0f} | {two:,.0f} |")
+    free = median(lambda: process_fps(preset, args.frames, 1, pin=False))
+    one = median(lambda: process_fps(preset, args.frames, 1))
+    two = median(lambda: process_fps(preset, args.frames, 2))
+    rows.append(f"| {preset} | {free:,.0f} | {one:,.0f} | {two:,.0f} |")
     print(rows[-1], flush=True)
   model, data, drone = _flying_drone()
   n = 50_000
@@ -110,8 +119,8 @@ def main():
       "",
       "Grey 160x120 frames of a 10-obstacle room while the drone turns 10 deg between frames:",
       "",
-      "| preset | frames/s, 1 process | frames/s, 2 processes together |",
-      "|---|---|---|",
+      "| preset | 1 process, unpinned | 1 process, pinned | 2 processes pinned, together |",
+      "|---|---|---|---|",
       *rows,
       "",
       "Path checks (random moves of ~0.5 m in the same room):",

@@ -127,6 +127,7 @@ class Camera:
     if self._gl is None:
       raise RenderError("render called after close")
     self._gl.make_current()
+    mujoco.mj_camlight(self._model, data)  # lights follow their bodies; kinematics may not have run it
     body_rot = data.xmat[self._body_id].reshape(3, 3)
     body_pos = data.xpos[self._body_id]
     try:

@@ -28,6 +28,13 @@ def _non_negative_int(text: str) -> int:
   return value
 
 
+def _positive_int(text: str) -> int:
+  value = _non_negative_int(text)
+  if value == 0:
+    raise argparse.ArgumentTypeError("must be >= 1, got 0")
+  return value
+
+
 def _writable_dir(path: pathlib.Path) -> pathlib.Path:
   try:
     path.mkdir(parents=True, exist_ok=True)
@@ -52,6 +59,19 @@ def _parser() -> argparse.ArgumentParser:
                    help="camera preset for view.png (default: fisheye)")
   gen.add_argument("--out", type=pathlib.Path, required=True, help="output directory")
   gen.set_defaults(run=_gen_scene)
+
+  col = commands.add_parser("collect", help="collect a labelled dataset (HDF5)",
+                            description="Flies random scenes along their optimal paths and writes "
+                            "images, sensors, previous commands and labels. Rerun the same command "
+                            "to resume an interrupted collection.")
+  col.add_argument("--samples", type=_positive_int, required=True, help="samples to collect")
+  col.add_argument("--out", type=pathlib.Path, required=True, help="output .h5 file")
+  col.add_argument("--method", choices=("sophisticated", "naive"), default="sophisticated",
+                   help="sophisticated: whole optimal flights (default); naive: random poses")
+  col.add_argument("--camera", choices=PRESET_NAMES, default="fisheye", help="camera preset")
+  col.add_argument("--workers", type=_positive_int, default=1, help="processes (default 1)")
+  col.add_argument("--seed", type=_non_negative_int, default=0, help="collection seed (default 0)")
+  col.set_defaults(run=_collect)
   return parser
 
 
@@ -66,6 +86,39 @@ def _gen_scene(args: argparse.Namespace) -> None:
   files = preview.write_scene(args.seed, args.obstacles, args.camera, out, room)
   for name in files:
     print(out / name)
+
+
+def _collect(args: argparse.Namespace) -> None:
+  from tello_mj import dataset
+  _writable_dir(args.out.parent if str(args.out.parent) else pathlib.Path("."))
+  if args.out.exists():
+    dataset.inspect(args.out)  # a bad file: one line, exit 2, untouched
+  gl.choose_backend()
+  import cv2
+  import numpy as np
+  from tello_mj import collect, plots, progress
+  from tello_mj.config import CameraConfig
+  from tello_mj.drone import ACTIONS
+  config = collect.CollectConfig(samples=args.samples, method=args.method, seed=args.seed,
+                                 camera=CameraConfig(preset=args.camera))
+  start = dataset.inspect(args.out)["n_samples"] if args.out.exists() else 0
+  if start:
+    print(f"resuming {args.out} at {start:,} samples", file=sys.stderr)
+  bar = progress.Progress(args.samples, "collect", start=start)
+  summary = collect.run(config, args.out, workers=args.workers,
+                        progress=lambda n, f: bar.update(n, f"flights {f:,}"))
+  bar.close()
+  seconds = bar.seconds
+  with dataset.Dataset(args.out) as data:
+    counts = np.bincount(data.labels(), minlength=len(ACTIONS))
+  png = args.out.with_suffix(".labels.png")
+  cv2.imwrite(str(png), plots.bar_chart(counts, ACTIONS, f"labels of {args.out.name}"))
+  rate = (summary["samples"] - start) / max(seconds, 1e-9)
+  print(f"collected {summary['samples']:,} samples in {summary['flights']:,} flights to {args.out}; "
+        f"{seconds:.1f} s ({rate:,.0f} samples/s this run)")
+  shares = ", ".join(f"{a} {c:,} ({100 * c / max(counts.sum(), 1):.1f}%)" for a, c in zip(ACTIONS, counts))
+  print(f"labels: {shares}")
+  print(f"label histogram: {png}")
 
 
 def main(argv: list[str] | None = None) -> int:

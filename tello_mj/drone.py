@@ -64,6 +64,13 @@ class Drone:
     self.n_commands = 0
     self.takeoff_position = self.position.copy()
 
+  def hover_at(self, position, yaw: float) -> None:
+    """Places the drone flying at `position` as if it had just taken off from the surface below."""
+    self._set_pose(np.asarray(position, float), yaw)
+    drop = self.free_distance(np.array([0.0, 0.0, -1.0]))
+    self.takeoff_position = self.position - [0.0, 0.0, max(0.0, drop - CLEARANCE_TOL)]
+    self.flying, self.crashed, self.n_commands = True, False, 1
+
   @property
   def position(self) -> np.ndarray:
     """(3,) collision-box centre in the world (m)."""
@@ -115,10 +122,13 @@ class Drone:
     c, s = math.cos(yaw), math.sin(yaw)
     wx, wy = c * lx - s * ly, s * lx + c * ly
     norm = math.sqrt(wx * wx + wy * wy + lz * lz)
-    direction = self._direction
-    direction[0], direction[1], direction[2] = wx / norm, wy / norm, lz / norm
-    dist = mujoco.mj_ray(self.model, self.data, position, direction, CLEARANCE_GROUPS, 1, -1,
-                         self._geomid)
+    return self.ray(position, (wx / norm, wy / norm, lz / norm))
+
+  def ray(self, position, direction) -> float:
+    """Distance (m) from `position` along the unit world `direction` to the grown room; inf if none."""
+    d = self._direction
+    d[0], d[1], d[2] = direction
+    dist = mujoco.mj_ray(self.model, self.data, position, d, CLEARANCE_GROUPS, 1, -1, self._geomid)
     return math.inf if dist < 0 else dist
 
   def path_clear(self, local_move: np.ndarray, position=None, yaw=None) -> bool:

@@ -68,3 +68,12 @@ def face_grid(half: np.ndarray, axis: int, sign: float, n: int) -> np.ndarray:
   points[:, others[0]] = uu.ravel()
   points[:, others[1]] = vv.ravel()
   return points
+
+
+def point_rect_distance(point: tuple[float, float], center: tuple[float, float],
+                        half: tuple[float, float], yaw: float) -> float:
+  """Distance (m) from a 2-D point to a rotated rectangle (0 inside)."""
+  dx, dy = point[0] - center[0], point[1] - center[1]
+  c, s = np.cos(yaw), np.sin(yaw)
+  lx, ly = abs(c * dx + s * dy) - half[0], abs(-s * dx + c * dy) - half[1]
+  return float(np.hypot(max(lx, 0.0), max(ly, 0.0)))

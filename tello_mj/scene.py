@@ -162,49 +162,116 @@ def _add_textures(spec: mujoco.MjSpec) -> None:
   spec.assets = {MARKER_PNG.name: MARKER_PNG.read_bytes()}
 
 
-def _room_boxes(room: RoomConfig) -> dict:
-  """Floor, ceiling and walls: name -> (centre, quat, half-extents, look), all in metres."""
+@dataclasses.dataclass(frozen=True)
+class Geom:
+  """One world geom: name, MuJoCo type, centre (m), quaternion, size (m), look (material or rgba)."""
+
+  name: str
+  type: int
+  pos: tuple
+  quat: tuple
+  size: tuple
+  material: str = ""
+  rgba: tuple = (0.5, 0.5, 0.5, 1.0)
+  group: int = 0
+
+
+def _room_boxes(room: RoomConfig) -> list[tuple]:
+  """Floor, ceiling and walls: (name, centre, yaw, half-extents, material), all in metres."""
   sx, sy, sz = room.size
   t = WALL_THICKNESS
-  flat = [1.0, 0.0, 0.0, 0.0]
-  return {
-      "floor": ([sx / 2, sy / 2, -t / 2], flat, [sx / 2 + t, sy / 2 + t, t / 2], dict(material="floor")),
-      "ceiling": ([sx / 2, sy / 2, sz + t / 2], flat, [sx / 2 + t, sy / 2 + t, t / 2],
-                  dict(material="ceiling")),
-      "wall_n": ([sx / 2, sy + t / 2, sz / 2], flat, [sx / 2 + t, t / 2, sz / 2], dict(material="wall")),
-      "wall_s": ([sx / 2, -t / 2, sz / 2], flat, [sx / 2 + t, t / 2, sz / 2], dict(material="wall")),
-      "wall_e": ([sx + t / 2, sy / 2, sz / 2], flat, [t / 2, sy / 2, sz / 2], dict(material="wall")),
-      "wall_w": ([-t / 2, sy / 2, sz / 2], flat, [t / 2, sy / 2, sz / 2], dict(material="wall")),
-  }
+  return [
+      ("floor", (sx / 2, sy / 2, -t / 2), 0.0, (sx / 2 + t, sy / 2 + t, t / 2), "floor"),
+      ("ceiling", (sx / 2, sy / 2, sz + t / 2), 0.0, (sx / 2 + t, sy / 2 + t, t / 2), "ceiling"),
+      ("wall_n", (sx / 2, sy + t / 2, sz / 2), 0.0, (sx / 2 + t, t / 2, sz / 2), "wall"),
+      ("wall_s", (sx / 2, -t / 2, sz / 2), 0.0, (sx / 2 + t, t / 2, sz / 2), "wall"),
+      ("wall_e", (sx + t / 2, sy / 2, sz / 2), 0.0, (t / 2, sy / 2, sz / 2), "wall"),
+      ("wall_w", (-t / 2, sy / 2, sz / 2), 0.0, (t / 2, sy / 2, sz / 2), "wall"),
+  ]
 
 
-def _add_clearance(spec: mujoco.MjSpec, name: str, pos, quat, half, radius: float,
-                   height: float) -> None:
-  """Adds a box grown by a vertical cylinder (radius, half-height): two boxes and four posts.
+def _grown(name: str, pos, yaw: float, half, radius: float, height: float) -> list[Geom]:
+  """A box grown by a vertical cylinder (radius, half-height): two boxes and four posts.
 
   A ray from the drone's centre hits this shape exactly when the cylinder around the drone's
   collision box, swept along the ray, would touch the original box (a Minkowski sum).
   """
   hx, hy, hz = half
   top = hz + height - CLEARANCE_TOL
-  common = dict(group=CLEARANCE_GROUP, contype=0, conaffinity=0, rgba=[1, 0, 0, 0.2])
-  rot = geometry.yaw_matrix(geometry.quat_yaw(quat))
-  box, cyl = mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_CYLINDER
-  spec.worldbody.add_geom(name=f"{name}_grow_x", type=box, pos=pos, quat=quat,
-                          size=[hx + radius, hy, top], **common)
-  spec.worldbody.add_geom(name=f"{name}_grow_y", type=box, pos=pos, quat=quat,
-                          size=[hx, hy + radius, top], **common)
+  quat = tuple(geometry.yaw_quat(yaw))
+  rot = geometry.yaw_matrix(yaw)
+  box, cyl = int(mujoco.mjtGeom.mjGEOM_BOX), int(mujoco.mjtGeom.mjGEOM_CYLINDER)
+  look = dict(rgba=(1.0, 0.0, 0.0, 0.2), group=CLEARANCE_GROUP)
+  geoms = [Geom(f"{name}_grow_x", box, tuple(pos), quat, (hx + radius, hy, top), **look),
+           Geom(f"{name}_grow_y", box, tuple(pos), quat, (hx, hy + radius, top), **look)]
   for k, (sx, sy) in enumerate([(1, 1), (-1, 1), (-1, -1), (1, -1)]):
     corner = np.asarray(pos) + rot @ np.array([sx * hx, sy * hy, 0.0])
-    spec.worldbody.add_geom(name=f"{name}_grow_c{k}", type=cyl, pos=corner, size=[radius, top, 0],
-                            **common)
+    geoms.append(Geom(f"{name}_grow_c{k}", cyl, tuple(corner), (1.0, 0.0, 0.0, 0.0),
+                      (radius, top, 0.0), **look))
+  return geoms
 
 
-def build_spec(params: SceneParams) -> mujoco.MjSpec:
+PARKED = Obstacle(x=1.0, y=1.0, yaw=0.0, size=(0.01, 0.01, 0.01), grey=0.0)  # an unused slot
+PARK_DEPTH = -1.0  # parked obstacles sit this far below the floor, out of every ray and view (m)
+
+
+def scene_geoms(params: SceneParams, slots: int | None = None) -> list[Geom]:
+  """Every world geom of the scene, with each box's grown twin (group CLEARANCE_GROUP) after it.
+
+  With `slots`, obstacles 0..slots-1 all exist and the unused ones are parked below the floor, so
+  that one compiled model can serve every scene (see `Stage`).
+  """
+  room = params.room
+  radius, height = float(np.hypot(*TELLO_HALF[:2])), TELLO_HALF[2]
+  box = int(mujoco.mjtGeom.mjGEOM_BOX)
+  half = room.platform_size / 2
+  p = params.platform
+  boxes = [*_room_boxes(room),
+           ("platform", (p.x, p.y, room.platform_thickness / 2), p.yaw,
+            (half, half, room.platform_thickness / 2), "marker")]
+  slots = len(params.obstacles) if slots is None else slots
+  if slots < len(params.obstacles):
+    raise ValueError(f"{len(params.obstacles)} obstacles do not fit {slots} slots")
+  geoms = []
+  for name, pos, yaw, size, material in boxes:
+    geoms.append(Geom(name, box, pos, tuple(geometry.yaw_quat(yaw)), size, material=material))
+    geoms += _grown(name, pos, yaw, size, radius, height)
+  for k in range(slots):
+    o = params.obstacles[k] if k < len(params.obstacles) else PARKED
+    z = o.size[2] / 2 if k < len(params.obstacles) else PARK_DEPTH
+    size = tuple(s / 2 for s in o.size)
+    geoms.append(Geom(f"obstacle_{k}", box, (o.x, o.y, z), tuple(geometry.yaw_quat(o.yaw)), size,
+                      rgba=(o.grey, o.grey, o.grey, 1.0)))
+    geoms += _grown(f"obstacle_{k}", (o.x, o.y, z), o.yaw, size, radius, height)
+  return geoms
+
+
+def is_free(params: SceneParams, position) -> bool:
+  """True when the drone's bounding cylinder at `position` (m) touches no wall and no obstacle."""
+  x, y, z = position
+  radius, height = float(np.hypot(*TELLO_HALF[:2])), TELLO_HALF[2]
+  sx, sy, sz = params.room.size
+  if not (radius < x < sx - radius and radius < y < sy - radius and height < z < sz - height):
+    return False
+  if z - height < params.room.platform_thickness:
+    return False
+  for o in params.obstacles:
+    if z - height < o.size[2] and geometry.point_rect_distance(
+        (x, y), (o.x, o.y), (o.size[0] / 2, o.size[1] / 2), o.yaw) < radius:
+      return False
+  return True
+
+
+def start_position(params: SceneParams) -> np.ndarray:
+  """(3,) collision-box centre of the drone landed at its start (m)."""
+  return np.array([params.start.x, params.start.y, TELLO_HALF[2]])
+
+
+def build_spec(params: SceneParams, slots: int | None = None) -> mujoco.MjSpec:
   """Builds the MuJoCo scene (room, platform, obstacles, the Tello at its start pose).
 
   Every box of the room also gets a grown twin in geom group CLEARANCE_GROUP (invisible, no
-  contacts) for the drone's ray-cast path checks; see `_add_clearance`.
+  contacts) for the drone's ray-cast path checks; see `_grown`. `slots`: see `scene_geoms`.
   """
   room = params.room
   # The scene grows around the drone model, so its classes and materials come along unprefixed.
@@ -216,25 +283,16 @@ def build_spec(params: SceneParams) -> mujoco.MjSpec:
   spec.visual.headlight.ambient = [0.5, 0.5, 0.5]
   spec.visual.headlight.diffuse = [0.3, 0.3, 0.3]
   _add_textures(spec)
-  boxes = _room_boxes(room)
-  p = params.platform
-  half = room.platform_size / 2
-  boxes["platform"] = ([p.x, p.y, room.platform_thickness / 2], geometry.yaw_quat(p.yaw),
-                       [half, half, room.platform_thickness / 2], dict(material="marker"))
-  for k, o in enumerate(params.obstacles):
-    boxes[f"obstacle_{k}"] = ([o.x, o.y, o.size[2] / 2], geometry.yaw_quat(o.yaw),
-                              [s / 2 for s in o.size], dict(rgba=[o.grey, o.grey, o.grey, 1]))
-  tello_half = spec.geom("tello_box").size
-  radius, height = float(np.hypot(tello_half[0], tello_half[1])), float(tello_half[2])
-  for name, (pos, quat, size, look) in boxes.items():
-    spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, pos=pos, quat=quat,
-                            size=size, **look)
-    _add_clearance(spec, name, pos, quat, size, radius, height)
+  for g in scene_geoms(params, slots):
+    look = dict(material=g.material) if g.material else dict(rgba=list(g.rgba))
+    extra = dict(group=g.group, contype=0, conaffinity=0) if g.group == CLEARANCE_GROUP else {}
+    spec.worldbody.add_geom(name=g.name, type=mujoco.mjtGeom(g.type), pos=list(g.pos),
+                            quat=list(g.quat), size=list(g.size), **look, **extra)
   spec.worldbody.add_light(name="top", pos=[room.size[0] / 2, room.size[1] / 2, room.size[2] - 0.05],
                            dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
                            castshadow=False, diffuse=[0.5, 0.5, 0.5])
   body = spec.body("tello")
-  body.pos = [params.start.x, params.start.y, tello_half[2]]
+  body.pos = list(start_position(params))
   body.quat = geometry.yaw_quat(params.start.yaw)
   return spec
 

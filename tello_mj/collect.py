@@ -1,0 +1,249 @@
+"""Dataset collection: flights through random scenes labelled by the optimal-path search.
+
+*sophisticated* (thesis Algorithm 2): a random scene with the drone landed at its start, the
+optimal path, then for each command of it a sample (what the drone sees and senses) labelled with
+that command, which is then flown, until the drone has landed on the platform.
+*naive* (thesis Algorithm 1): a random flying pose in a random scene, one sample labelled with the
+first command of the optimal path from there.
+
+Flight i draws its scene from `np.random.default_rng([seed, i])`, so flights do not depend on how
+many worker processes share them; scenes without a path are redrawn from the same stream.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+
+from tello_mj import scene
+from tello_mj.camera import Camera
+from tello_mj.config import CameraConfig, DroneConfig, RoomConfig
+from tello_mj.drone import Drone
+from tello_mj.labeller import fast_bfs
+from tello_mj.stage import Stage
+
+METHODS = ("sophisticated", "naive")
+
+
+@dataclasses.dataclass(frozen=True)
+class CollectConfig:
+  """Everything that determines a dataset (stored in its attrs)."""
+
+  samples: int
+  method: str = "sophisticated"
+  seed: int = 0
+  camera: CameraConfig = CameraConfig()
+  room: RoomConfig = RoomConfig()
+  drone: DroneConfig = DroneConfig()
+  max_redraws: int = 1000  # scenes drawn per flight before giving up
+
+  def __post_init__(self):
+    if self.samples <= 0:
+      raise ValueError(f"samples must be positive, got {self.samples}")
+    if self.method not in METHODS:
+      raise ValueError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
+    if self.seed < 0:
+      raise ValueError(f"seed must be >= 0, got {self.seed}")
+
+  def to_dict(self) -> dict:
+    return dataclasses.asdict(self)
+
+
+@dataclasses.dataclass
+class Flight:
+  """One flight's samples and its row of the flights table."""
+
+  record: dict
+  images: np.ndarray  # (n, H, W) uint8
+  sensors: np.ndarray  # (n, 3) float32
+  prev_commands: np.ndarray  # (n, 2) int8
+  labels: np.ndarray  # (n,) int8
+
+  def __len__(self) -> int:
+    return len(self.labels)
+
+  def head(self, n: int) -> "Flight":
+    return Flight({**self.record}, self.images[:n], self.sensors[:n], self.prev_commands[:n],
+                  self.labels[:n])
+
+
+class Collector:
+  """Makes flights by index; owns a Stage (one model for all scenes) and its camera."""
+
+  def __init__(self, config: CollectConfig):
+    self.config = config
+    self.stage = Stage(config.room)
+    self.drone = Drone(self.stage.model, self.stage.data, config.drone)
+    self.camera = Camera(self.stage.model, config.camera)
+
+  def close(self) -> None:
+    self.camera.close()
+
+  def __enter__(self) -> "Collector":
+    return self
+
+  def __exit__(self, *exc) -> None:
+    self.close()
+
+  def _record(self, index: int, redraws: int, params: scene.SceneParams, path: list) -> dict:
+    p, d = params.platform, self.drone.position
+    return {"index": index, "seed": self.config.seed, "redraws": redraws,
+            "n_obstacles": len(params.obstacles), "obstacle_volume": params.total_obstacle_volume,
+            "start_distance": math.hypot(d[0] - p.x, d[1] - p.y), "bfs_length": len(path)}
+
+  def flight(self, index: int) -> Flight:
+    rng = np.random.default_rng([self.config.seed, index])
+    for redraws in range(self.config.max_redraws):
+      params = scene.sample_scene(self.config.room, rng)
+      self.stage.load(params)
+      if self.config.method == "naive":
+        self._place_flying(params, rng)
+      else:
+        self.drone.reset(scene.start_position(params), params.start.yaw)
+      path, _ = fast_bfs(self.drone, params)
+      if path:
+        break
+    else:
+      raise RuntimeError(f"no scene with a path in {self.config.max_redraws} draws for flight {index}")
+    record = self._record(index, redraws, params, path)
+    if self.config.method == "naive":
+      path = path[:1]
+    return self._fly(record, path)
+
+  def _fly(self, record: dict, path: list) -> Flight:
+    """Records a sample before each command of `path`, then flies the command."""
+    n = len(path)
+    h, w = self.config.camera.height, self.config.camera.width
+    images = np.empty((n, h, w), np.uint8)
+    sensors = np.empty((n, 3), np.float32)
+    prev = np.full((n, 2), -1, np.int8)
+    last = (-1, -1) if self.drone.n_commands == 0 else (0, -1)  # naive poses count a takeoff
+    for i, action in enumerate(path):
+      images[i] = self.camera.render(self.drone.data)
+      sensors[i] = self.drone.sensors()
+      prev[i] = last
+      last = (action, last[0])
+      if i + 1 < n and not self.drone.execute(action):
+        # A ray that grazes an obstacle can differ between the planner's exact headings and the
+        # flown ones; the samples so far stay, correctly labelled, and the flight ends here.
+        n = i + 1
+        break
+    return Flight(record, images[:n], sensors[:n], prev[:n], np.asarray(path[:n], np.int8))
+
+  def _place_flying(self, params: scene.SceneParams, rng: np.random.Generator) -> None:
+    """A uniformly random collision-free flying pose; the takeoff point is the surface below."""
+    room = params.room
+    for _ in range(room.max_tries):
+      x, y = rng.uniform(0.1, room.size[0] - 0.1), rng.uniform(0.1, room.size[1] - 0.1)
+      z = rng.uniform(scene.TELLO_HALF[2] + 0.05, room.size[2] - 0.1)
+      yaw = float(rng.uniform(0, 2 * np.pi))
+      if scene.is_free(params, (x, y, z)):
+        break
+    else:
+      raise RuntimeError("could not place the drone in free space")
+    self.drone.hover_at((x, y, z), yaw)
+
+
+# ----------------------------------------------------------------------------------------------
+# Running a collection: worker processes, an ordered merge, and a durable file.
+
+
+def _first_index(start: int, worker: int, workers: int) -> int:
+  """The first flight index >= start that belongs to `worker` (flight i goes to i % workers)."""
+  return start + (worker - start) % workers
+
+
+def _worker(config: CollectConfig, worker: int, workers: int, start: int, queue, parent: int) -> None:
+  import os
+  import queue as queue_lib
+  import traceback
+  try:
+    with Collector(config) as collector:
+      index = _first_index(start, worker, workers)
+      while True:
+        item = (index, collector.flight(index))
+        while True:  # wait for room in the queue, but not past the parent's death
+          try:
+            queue.put(item, timeout=1.0)
+            break
+          except queue_lib.Full:
+            if os.getppid() != parent:
+              return
+        index += workers
+  except Exception:  # reported to the parent, which raises it
+    queue.put((-1, traceback.format_exc()))
+
+
+def _flights_in_order(config: CollectConfig, start: int, workers: int):
+  """Yields flights start, start+1, ... made by `workers` processes (in this one when 1)."""
+  if workers == 1:
+    with Collector(config) as collector:
+      index = start
+      while True:
+        yield collector.flight(index)
+        index += 1
+  import multiprocessing as mp
+  import os
+  import queue as queue_lib
+  ctx = mp.get_context("spawn")
+  queues = [ctx.Queue(maxsize=2) for _ in range(workers)]
+  procs = [ctx.Process(target=_worker, args=(config, w, workers, start, queues[w], os.getpid()),
+                       daemon=True) for w in range(workers)]
+  for p in procs:
+    p.start()
+  try:
+    index = start
+    while True:
+      w = index % workers
+      while True:
+        try:
+          got, flight = queues[w].get(timeout=1.0)
+          break
+        except queue_lib.Empty:
+          if not procs[w].is_alive():
+            raise RuntimeError(f"collection worker {w} died (exit code {procs[w].exitcode})")
+      if got == -1:
+        raise RuntimeError(f"collection worker {w} failed:\n{flight}")
+      assert got == index, (got, index)
+      yield flight
+      index += 1
+  finally:
+    for p in procs:
+      p.terminate()
+    for p in procs:
+      p.join()
+
+
+def run(config: CollectConfig, path, workers: int = 1, progress=None) -> dict:
+  """Collects `config.samples` samples into `path`, resuming a partly written file.
+
+  Args:
+    config: what to collect.
+    path: the .h5 file; an existing one must come from the same config.
+    workers: processes that make flights (the file is the same for any count).
+    progress: called as progress(n_samples, n_flights) after each flight written.
+  Returns:
+    {"samples", "flights", "resumed_from"} of the finished file.
+  """
+  from tello_mj.dataset import DatasetWriter
+  if workers < 1:
+    raise ValueError(f"workers must be >= 1, got {workers}")
+  shape = (config.camera.height, config.camera.width)
+  with DatasetWriter(path, config.to_dict(), shape) as writer:
+    resumed_from = writer.n_samples
+    if writer.n_samples < config.samples:
+      flights = _flights_in_order(config, writer.n_flights, workers)
+      try:
+        for flight in flights:
+          remaining = config.samples - writer.n_samples
+          if len(flight) > remaining:
+            flight = flight.head(remaining)
+          writer.append_flight(flight.record, flight.images, flight.sensors, flight.prev_commands,
+                               flight.labels)
+          if progress is not None:
+            progress(writer.n_samples, writer.n_flights)
+          if writer.n_samples >= config.samples:
+            break
+      finally:
+        flights.close()
+    return {"samples": writer.n_samples, "flights": writer.n_flights, "resumed_from": resumed_from}
