@@ -102,7 +102,9 @@ def _collect(args: argparse.Namespace) -> None:
   config = collect.CollectConfig(samples=args.samples, method=args.method, seed=args.seed,
                                  camera=CameraConfig(preset=args.camera))
   start = dataset.inspect(args.out)["n_samples"] if args.out.exists() else 0
-  if start:
+  if start >= args.samples:
+    print(f"{args.out} already holds {start:,} samples", file=sys.stderr)
+  elif start:
     print(f"resuming {args.out} at {start:,} samples", file=sys.stderr)
   bar = progress.Progress(args.samples, "collect", start=start)
   summary = collect.run(config, args.out, workers=args.workers,

@@ -51,7 +51,7 @@ def _open(path: pathlib.Path, mode: str) -> h5py.File:
 def _check(f: h5py.File, path) -> None:
   version = f.attrs.get("schema_version")
   if version != SCHEMA_VERSION:
-    raise DatasetError(f"{path} has schema version {version!r}; this tello-mj reads version "
+    raise DatasetError(f"{path} has schema version {version}; this tello-mj reads version "
                        f"{SCHEMA_VERSION}: collect it again with this version")
   missing = [k for k in (*_columns(1, 1), "flights") if k not in f]
   if missing or "n_samples" not in f.attrs:
@@ -95,7 +95,8 @@ class DatasetWriter:
         self._file[name].resize(self.n_samples, axis=0)
       self._file["flights"].resize(self.n_flights, axis=0)
     else:
-      self._file = h5py.File(self.path, "w", libver="latest")
+      # The default (earliest) format: no file-consistency flag that a killed writer leaves set.
+      self._file = h5py.File(self.path, "w")
       for name, (shape, dtype) in _columns(*image_shape).items():
         self._file.create_dataset(name, shape=(0, *shape), maxshape=(None, *shape), dtype=dtype,
                                   chunks=(CHUNK, *shape), compression=compression, shuffle=False)

@@ -1,0 +1,117 @@
+"""Collection: label shares like the thesis, determinism across workers, durability under SIGKILL."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import h5py
+import numpy as np
+import pytest
+
+from tello_mj import cli, collect, dataset
+from tello_mj.config import RoomConfig
+
+
+def _shares(labels):
+  return np.bincount(labels, minlength=5) / len(labels)
+
+
+def test_sophisticated_label_shares_in_empty_rooms_match_the_thesis(tmp_path):
+  config = collect.CollectConfig(samples=2000, room=RoomConfig(max_obstacles=0))
+  collect.run(config, tmp_path / "d.h5")
+  with dataset.Dataset(tmp_path / "d.h5") as data:
+    takeoff, land, forward, cw, ccw = _shares(data.labels())
+    assert data.n_samples == 2000
+    flights = data.flights
+  assert abs(takeoff - 0.05) < 0.10 and abs(land - 0.05) < 0.10
+  assert abs(forward - 0.40) < 0.10 and abs(cw + ccw - 0.50) < 0.10
+  # One takeoff and one land per whole flight; every flight's length is its optimal path's.
+  assert (flights["n_samples"][:-1] == flights["bfs_length"][:-1]).all()
+  assert takeoff * 2000 == pytest.approx(len(flights), abs=1)
+
+
+def test_naive_samples_are_dominated_by_rotations(tmp_path):
+  collect.run(collect.CollectConfig(samples=80, method="naive"), tmp_path / "n.h5")
+  with dataset.Dataset(tmp_path / "n.h5") as data:
+    shares = _shares(data.labels())
+    assert len(data.flights) == 80 and (data.flights["n_samples"] == 1).all()
+  assert shares[3] + shares[4] > 0.5 and shares[3] + shares[4] > 2 * shares[2]
+  assert shares[0] == 0  # naive poses are in the air
+
+
+def _columns(path):
+  with h5py.File(path, "r") as f:
+    return {k: f[k][:] for k in ("images", "sensors", "prev_commands", "labels", "flight", "flights")}
+
+
+def test_same_seed_same_bytes_and_worker_count_does_not_matter(tmp_path):
+  config = collect.CollectConfig(samples=300, seed=5)
+  for name, workers in (("a", 2), ("b", 2), ("c", 1)):
+    collect.run(config, tmp_path / f"{name}.h5", workers=workers)
+  a, b, c = (_columns(tmp_path / f"{n}.h5") for n in "abc")
+  assert a["images"].tobytes() == b["images"].tobytes()
+  for key in a:
+    np.testing.assert_array_equal(a[key], c[key], err_msg=key)
+  other = tmp_path / "d.h5"
+  collect.run(collect.CollectConfig(samples=300, seed=6), other, workers=2)
+  assert not np.array_equal(_columns(other)["flights"]["obstacle_volume"], a["flights"]["obstacle_volume"])
+
+
+def _collect_cmd(path, samples=1500):
+  return [sys.executable, "-m", "tello_mj.cli", "collect", "--samples", str(samples), "--out",
+          str(path), "--workers", "2", "--seed", "3"]
+
+
+def test_sigkill_leaves_whole_flights_and_the_same_command_resumes(tmp_path):
+  path = tmp_path / "k.h5"
+  proc = subprocess.Popen(_collect_cmd(path), stderr=subprocess.PIPE, text=True)
+  line = proc.stderr.readline()  # the first progress line: about 10% written
+  assert "collect" in line, line
+  time.sleep(0.3)
+  os.kill(proc.pid, signal.SIGKILL)
+  proc.wait()
+  with dataset.Dataset(path) as data:
+    flights, n = data.flights, data.n_samples
+    assert 0 < n < 1500
+    assert (flights["index"] == np.arange(len(flights))).all()
+    assert (flights["n_samples"] == flights["bfs_length"]).all()  # whole flights only
+    assert flights["n_samples"].sum() == n
+  done = subprocess.run(_collect_cmd(path), capture_output=True, text=True, timeout=600)
+  assert done.returncode == 0, done.stderr
+  assert "resuming" in done.stderr
+  fresh = tmp_path / "fresh.h5"
+  collect.run(collect.CollectConfig(samples=1500, seed=3), fresh, workers=2)
+  resumed, uninterrupted = _columns(path), _columns(fresh)
+  assert len(resumed["labels"]) == 1500
+  for key in resumed:
+    np.testing.assert_array_equal(resumed[key], uninterrupted[key], err_msg=key)
+
+
+@pytest.mark.parametrize("damage", ["version", "truncate"])
+def test_bad_files_give_one_line_and_stay_untouched(tmp_path, capsys, damage):
+  path = tmp_path / "x.h5"
+  collect.run(collect.CollectConfig(samples=60), path)
+  if damage == "version":
+    with h5py.File(path, "r+") as f:
+      f.attrs["schema_version"] = 99
+  else:
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+  before = path.read_bytes()
+  assert cli.main(["collect", "--samples", "60", "--out", str(path)]) == 2
+  err = capsys.readouterr().err
+  assert err.count("\n") == 1
+  assert ("schema version 99" in err) if damage == "version" else ("truncated" in err)
+  assert path.read_bytes() == before
+
+
+def test_collect_cli_prints_the_histogram_and_saves_it(tmp_path, capsys):
+  path = tmp_path / "c.h5"
+  assert cli.main(["collect", "--samples", "120", "--out", str(path), "--camera", "half"]) == 0
+  out = capsys.readouterr().out
+  assert "collected 120 samples" in out and "forward" in out
+  assert (tmp_path / "c.labels.png").stat().st_size > 1000
+  assert dataset.inspect(path)["config"]["camera"]["preset"] == "half"
+  assert cli.main(["collect", "--samples", "120", "--out", str(path), "--seed", "4"]) == 2
+  assert "other settings" in capsys.readouterr().err

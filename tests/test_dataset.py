@@ -1,0 +1,56 @@
+"""The HDF5 reader: splits by flight, streaming batches, shuffling with an injected rng."""
+
+import numpy as np
+import pytest
+
+from tello_mj import dataset
+
+
+def _fake(path, n_flights=40, seed=0):
+  rng = np.random.default_rng(seed)
+  with dataset.DatasetWriter(path, {"fake": True}, (4, 5)) as w:
+    for i in range(n_flights):
+      n = int(rng.integers(5, 30))
+      w.append_flight({"index": i, "bfs_length": n}, np.full((n, 4, 5), i % 256, np.uint8),
+                      np.zeros((n, 3), np.float32), np.full((n, 2), -1, np.int8),
+                      rng.integers(0, 5, n).astype(np.int8))
+  return path
+
+
+def test_splits_are_by_flight_disjoint_and_70_15_15(tmp_path):
+  with dataset.Dataset(_fake(tmp_path / "f.h5")) as data:
+    parts = {s: data.split_flights(s) for s in dataset.SPLITS}
+    assert [len(parts[s]) for s in ("train", "val", "test")] == [28, 6, 6]
+    assert sorted(np.concatenate(list(parts.values())).tolist()) == list(range(40))
+    seen = {}
+    for s in dataset.SPLITS:
+      for batch in data.batches(s, 7):
+        for f in np.unique(batch["flight"]):
+          assert seen.setdefault(int(f), s) == s  # a flight never straddles splits
+      assert sum(data.flights[parts[s]]["n_samples"]) == len(data.split_indices(s))
+  with dataset.Dataset(tmp_path / "f.h5") as again:
+    assert np.array_equal(again.split_flights("val"), parts["val"])  # deterministic
+
+
+def test_batches_stream_every_sample_once_and_shuffle_by_rng(tmp_path):
+  with dataset.Dataset(_fake(tmp_path / "f.h5")) as data:
+    want = data.split_indices("train")
+    plain = list(data.batches("train", 16, block=50))
+    assert all(len(b["labels"]) == 16 for b in plain[:-1]) and 0 < len(plain[-1]["labels"]) <= 16
+    labels = np.concatenate([b["labels"] for b in plain])
+    np.testing.assert_array_equal(labels, data.labels()[want])
+    shuffled = [np.concatenate([b["flight"] for b in data.batches("train", 16, np.random.default_rng(s), 50)])
+                for s in (1, 1, 2)]
+    np.testing.assert_array_equal(shuffled[0], shuffled[1])
+    assert not np.array_equal(shuffled[0], shuffled[2])
+    assert sorted(shuffled[0].tolist()) == sorted(np.concatenate([b["flight"] for b in plain]).tolist())
+    # Images match their flight through the shuffle.
+    for b in data.batches("val", 8, np.random.default_rng(3), 20):
+      np.testing.assert_array_equal(b["images"][:, 0, 0], b["flight"] % 256)
+    with pytest.raises(ValueError, match="batch_size"):
+      next(data.batches("train", 0))
+
+
+def test_missing_file_is_a_dataset_error(tmp_path):
+  with pytest.raises(dataset.DatasetError, match="no such dataset"):
+    dataset.Dataset(tmp_path / "none.h5")

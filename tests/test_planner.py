@@ -1,0 +1,84 @@
+"""Optimal paths: hand-built scenes with known answers, and the fast labeller against the reference."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from conftest import make_scene
+from tello_mj import labeller, planner, scene
+from tello_mj.config import RoomConfig
+from tello_mj.drone import Drone
+from tello_mj.stage import Stage
+
+T, L, F, CW, CCW = range(5)
+WALL = 2.0  # m: taller than anything the drone can climb over from 1 m up
+
+
+def _plan(obstacles=(), start=(1.0, 1.65, 0.0), platform=(2.0, 1.65, 0.0)):
+  params, model, data = make_scene(obstacles, start=start, platform=platform)
+  drone = Drone(model, data)
+  ref, ref_nodes = planner.reference_bfs(drone, params)
+  fast, fast_nodes = labeller.fast_bfs(drone, params)
+  assert (ref, ref_nodes) == (fast, fast_nodes)
+  return ref
+
+
+def test_platform_straight_ahead_one_metre():
+  assert _plan() == [T, F, F, F, F, F, L]
+
+
+def test_platform_behind_turns_then_flies():
+  path = _plan(start=(2.0, 1.65, 0.0), platform=(1.0, 1.65, 0.0))
+  assert path[0] == T and path[-1] == L and path.count(F) == 5
+  assert path.count(CW) + path.count(CCW) == 18  # 180 degrees in 10 degree turns
+
+
+def test_a_wall_forces_a_longer_detour():
+  wall = [(1.5, 1.65, 0.0, (0.1, 1.6, WALL))]
+  path = _plan(wall)
+  assert path is not None and len(path) > 7 and path[-1] == L
+
+
+def test_a_boxed_in_drone_has_no_path():
+  box = [(1.0, 1.25, 0.0, (1.0, 0.1, WALL)), (1.0, 2.05, 0.0, (1.0, 0.1, WALL)),
+         (0.55, 1.65, 0.0, (0.1, 0.9, WALL)), (1.45, 1.65, 0.0, (0.1, 0.9, WALL))]
+  assert _plan(box) is None
+
+
+def _random_state(stage: Stage, drone: Drone, rng) -> None:
+  """Half the time the landed start, else a random free flying pose."""
+  params = stage.params
+  if rng.random() < 0.5:
+    drone.reset(scene.start_position(params), params.start.yaw)
+    return
+  while True:
+    x, y = rng.uniform(0.1, 3.2, 2)
+    position = (x, y, rng.uniform(0.1, 2.4))
+    if scene.is_free(params, position):
+      drone.hover_at(position, rng.uniform(0, 2 * math.pi))
+      return
+
+
+def test_fast_equals_reference_and_its_paths_land_on_the_platform():
+  stage = Stage()
+  drone = Drone(stage.model, stage.data)
+  rng = np.random.default_rng(2024)
+  solved = 0
+  for case in range(200):
+    params = scene.sample_scene(RoomConfig(), rng)
+    stage.load(params)
+    _random_state(stage, drone, rng)
+    ref, ref_nodes = planner.reference_bfs(drone, params)
+    fast, fast_nodes = labeller.fast_bfs(drone, params)
+    assert fast == ref and fast_nodes == ref_nodes, case
+    if fast is None:
+      continue
+    solved += 1
+    for action in fast:  # fly it with the real drone from the same pose
+      assert drone.execute(action), (case, action)
+    p = params.platform
+    assert not drone.flying and math.hypot(drone.position[0] - p.x, drone.position[1] - p.y) < 0.10
+    assert drone.position[2] == pytest.approx(params.room.platform_thickness + scene.TELLO_HALF[2])
+  assert solved > 150
