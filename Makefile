@@ -30,13 +30,16 @@ setup: system-deps $(VENV)/.installed
 
 demo: setup
 	$(BIN)/tello-mj gen-scene --seed 0 --out $(DEMO_OUT)/scene
-	@echo "demo: pictures in $(DEMO_OUT)/scene (top.png: map, view.png: drone camera)"
+	$(BIN)/tello-mj collect --samples 2000 --workers 2 --out $(DEMO_OUT)/data.h5
+	@echo "demo: scene pictures in $(DEMO_OUT)/scene (top.png: map, view.png: drone camera);"
+	@echo "      dataset $(DEMO_OUT)/data.h5 and its label histogram $(DEMO_OUT)/data.labels.png"
 
 test: setup
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q
 
 bench: setup
-	LP_NUM_THREADS=1 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_foundation.py --repeats 3
+	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_foundation.py --repeats 3
+	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_collect.py
 
 clean:
 	rm -rf $(VENV) $(DEMO_OUT) .pytest_cache

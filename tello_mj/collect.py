@@ -10,8 +10,10 @@ Flight i draws its scene from `np.random.default_rng([seed, i])`, so flights do 
 many worker processes share them; scenes without a path are redrawn from the same stream.
 """
 
+import collections
 import dataclasses
 import math
+import time
 
 import numpy as np
 
@@ -58,13 +60,14 @@ class Flight:
   sensors: np.ndarray  # (n, 3) float32
   prev_commands: np.ndarray  # (n, 2) int8
   labels: np.ndarray  # (n,) int8
+  seconds: dict = dataclasses.field(default_factory=dict)  # time per stage spent making it
 
   def __len__(self) -> int:
     return len(self.labels)
 
   def head(self, n: int) -> "Flight":
     return Flight({**self.record}, self.images[:n], self.sensors[:n], self.prev_commands[:n],
-                  self.labels[:n])
+                  self.labels[:n], self.seconds)
 
 
 class Collector:
@@ -93,14 +96,19 @@ class Collector:
 
   def flight(self, index: int) -> Flight:
     rng = np.random.default_rng([self.config.seed, index])
+    seconds = collections.Counter()
     for redraws in range(self.config.max_redraws):
+      t0 = time.perf_counter()
       params = scene.sample_scene(self.config.room, rng)
       self.stage.load(params)
       if self.config.method == "naive":
         self._place_flying(params, rng)
       else:
         self.drone.reset(scene.start_position(params), params.start.yaw)
+      t1 = time.perf_counter()
       path, _ = fast_bfs(self.drone, params)
+      seconds["scene"] += t1 - t0
+      seconds["plan"] += time.perf_counter() - t1
       if path:
         break
     else:
@@ -108,9 +116,11 @@ class Collector:
     record = self._record(index, redraws, params, path)
     if self.config.method == "naive":
       path = path[:1]
-    return self._fly(record, path)
+    flight = self._fly(record, path, seconds)
+    flight.seconds = dict(seconds)
+    return flight
 
-  def _fly(self, record: dict, path: list) -> Flight:
+  def _fly(self, record: dict, path: list, seconds: collections.Counter) -> Flight:
     """Records a sample before each command of `path`, then flies the command."""
     n = len(path)
     h, w = self.config.camera.height, self.config.camera.width
@@ -119,7 +129,10 @@ class Collector:
     prev = np.full((n, 2), -1, np.int8)
     last = (-1, -1) if self.drone.n_commands == 0 else (0, -1)  # naive poses count a takeoff
     for i, action in enumerate(path):
+      t0 = time.perf_counter()
       images[i] = self.camera.render(self.drone.data)
+      t1 = time.perf_counter()
+      seconds["render"] += t1 - t0
       sensors[i] = self.drone.sensors()
       prev[i] = last
       last = (action, last[0])
@@ -128,6 +141,7 @@ class Collector:
         # flown ones; the samples so far stay, correctly labelled, and the flight ends here.
         n = i + 1
         break
+      seconds["fly"] += time.perf_counter() - t1
     return Flight(record, images[:n], sensors[:n], prev[:n], np.asarray(path[:n], np.int8))
 
   def _place_flying(self, params: scene.SceneParams, rng: np.random.Generator) -> None:
@@ -158,6 +172,8 @@ def _worker(config: CollectConfig, worker: int, workers: int, start: int, queue,
   import queue as queue_lib
   import traceback
   try:
+    if hasattr(os, "sched_setaffinity"):  # one core each: llvmpipe loses ~30% migrating (bench/)
+      os.sched_setaffinity(0, {worker % os.cpu_count()})
     with Collector(config) as collector:
       index = _first_index(start, worker, workers)
       while True:
@@ -167,8 +183,9 @@ def _worker(config: CollectConfig, worker: int, workers: int, start: int, queue,
             queue.put(item, timeout=1.0)
             break
           except queue_lib.Full:
-            if os.getppid() != parent:
-              return
+            if os.getppid() != parent:  # orphaned (the collector was killed): leave at once,
+              queue.cancel_join_thread()  # without waiting to flush items nobody will read
+              os._exit(0)
         index += workers
   except Exception:  # reported to the parent, which raises it
     queue.put((-1, traceback.format_exc()))
@@ -223,7 +240,8 @@ def run(config: CollectConfig, path, workers: int = 1, progress=None) -> dict:
     workers: processes that make flights (the file is the same for any count).
     progress: called as progress(n_samples, n_flights) after each flight written.
   Returns:
-    {"samples", "flights", "resumed_from"} of the finished file.
+    {"samples", "flights", "resumed_from", "seconds": time per stage summed over the flights
+    written in this run ("scene", "plan", "render", "fly" in the workers, "write" here)}.
   """
   from tello_mj.dataset import DatasetWriter
   if workers < 1:
@@ -231,6 +249,7 @@ def run(config: CollectConfig, path, workers: int = 1, progress=None) -> dict:
   shape = (config.camera.height, config.camera.width)
   with DatasetWriter(path, config.to_dict(), shape) as writer:
     resumed_from = writer.n_samples
+    seconds = collections.Counter()
     if writer.n_samples < config.samples:
       flights = _flights_in_order(config, writer.n_flights, workers)
       try:
@@ -238,12 +257,16 @@ def run(config: CollectConfig, path, workers: int = 1, progress=None) -> dict:
           remaining = config.samples - writer.n_samples
           if len(flight) > remaining:
             flight = flight.head(remaining)
+          t0 = time.perf_counter()
           writer.append_flight(flight.record, flight.images, flight.sensors, flight.prev_commands,
                                flight.labels)
+          seconds["write"] += time.perf_counter() - t0
+          seconds.update(flight.seconds)
           if progress is not None:
             progress(writer.n_samples, writer.n_flights)
           if writer.n_samples >= config.samples:
             break
       finally:
         flights.close()
-    return {"samples": writer.n_samples, "flights": writer.n_flights, "resumed_from": resumed_from}
+    return {"samples": writer.n_samples, "flights": writer.n_flights, "resumed_from": resumed_from,
+            "seconds": dict(seconds)}

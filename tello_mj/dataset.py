@@ -24,7 +24,7 @@ FLIGHT_FIELDS = [("index", "<i8"), ("seed", "<i8"), ("redraws", "<i4"), ("n_obst
                  ("obstacle_volume", "<f4"), ("start_distance", "<f4"), ("bfs_length", "<i2"),
                  ("first_sample", "<i8"), ("n_samples", "<i4")]
 FLIGHT_DTYPE = np.dtype(FLIGHT_FIELDS)
-CHUNK = 64  # samples per chunk
+TABLE_CHUNK = 1024  # rows per chunk of the small uncompressed columns
 SPLITS = {"train": 0.70, "val": 0.15, "test": 0.15}
 SPLIT_SEED = 20200901  # fixed: the same file always splits the same way
 
@@ -95,11 +95,17 @@ class DatasetWriter:
         self._file[name].resize(self.n_samples, axis=0)
       self._file["flights"].resize(self.n_flights, axis=0)
     else:
-      # The default (earliest) format: no file-consistency flag that a killed writer leaves set.
-      self._file = h5py.File(self.path, "w")
+      # Crash safety (a writer killed mid-flight must leave the last committed state readable):
+      # - the default (earliest) format, so no file-consistency flag stays set after a kill;
+      # - no reuse of freed file space, so data and metadata the last flush points to survive;
+      # - one compressed chunk per image, so a committed chunk is never rewritten; the small columns
+      #   are uncompressed, so their shared chunks are updated in place.
+      self._file = h5py.File(self.path, "w", fs_strategy="none")
       for name, (shape, dtype) in _columns(*image_shape).items():
+        image = name == "images"
         self._file.create_dataset(name, shape=(0, *shape), maxshape=(None, *shape), dtype=dtype,
-                                  chunks=(CHUNK, *shape), compression=compression, shuffle=False)
+                                  chunks=(1 if image else TABLE_CHUNK, *shape),
+                                  compression=compression if image else None)
       self._file.create_dataset("flights", shape=(0,), maxshape=(None,), dtype=FLIGHT_DTYPE,
                                 chunks=(256,))
       self._file.attrs["schema_version"] = SCHEMA_VERSION

@@ -32,6 +32,9 @@ def choose_backend() -> str:
   already imported (a library user, the tests) the variable can no longer change and is returned.
   Raises GLUnavailable naming the Debian packages to install.
   """
+  # Mesa's llvmpipe: rasterize in the rendering thread. Its helper threads only add migrations on
+  # a busy 2-core machine (measured in bench/: ~690 frames/s with one helper, ~950 with none).
+  os.environ.setdefault("LP_NUM_THREADS", "0")
   if "mujoco" in sys.modules:
     return os.environ.get("MUJOCO_GL", "")
   requested = os.environ.get("MUJOCO_GL", "").strip().lower()

@@ -2,8 +2,8 @@
 
 Same lattice, same keys, same first-come deduplication in the same FIFO order and the same ray
 casts, so it returns exactly the reference's path and node count. It is faster because keys, moves
-and deduplication are numpy array operations over a whole level and rays are cast only for moves
-into unvisited keys.
+and deduplication are numpy array operations over a whole level, and a move's ray is cast only when
+the move would otherwise win an unvisited key (a blocked winner hands its key to the next in line).
 """
 
 import math
@@ -42,97 +42,122 @@ class _Rays:
 
 def fast_bfs(drone: Drone, params: SceneParams, max_nodes: int = 1_000_000):
   """Same contract and same answer as `planner.reference_bfs`: (path or None, nodes expanded)."""
-  problem = planner.make_problem(drone, params)
-  room = params.room.size
-  shape = (int(room[0] / CELL) + 2, int(room[1] / CELL) + 2, int(room[2] / CELL) + 2, 36, 2)
-  visited = np.zeros(int(np.prod(shape)), bool)
-  heads = np.array(problem.headings)
-  heads3 = np.c_[heads, np.zeros(36)]
-  gx, gy = problem.goal
-  rays = _Rays(drone)
+  return _Search(drone, params).run(max_nodes)
 
-  def keys(p, k, f):
+
+class _Search:
+  """State of one level-synchronous search; see the module docstring."""
+
+  def __init__(self, drone: Drone, params: SceneParams):
+    self.problem = problem = planner.make_problem(drone, params)
+    room = params.room.size
+    self.shape = (int(room[0] / CELL) + 2, int(room[1] / CELL) + 2, int(room[2] / CELL) + 2, 36, 2)
+    self.visited = np.zeros(int(np.prod(self.shape)), bool)
+    self.heads = np.array(problem.headings)
+    self.heads3 = np.c_[self.heads, np.zeros(36)]
+    self.rays = _Rays(drone)
+    # A pose and the rotations made from it share one position, so they share its downward ray:
+    # `pid` names positions, `drops` caches their ray (nan until cast).
+    self.drops = np.full(1024, np.nan)
+    self.n_pids = 1
+
+  def keys(self, p: np.ndarray, k: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Flat visited index of poses: cells of p (n, 3), heading key of k, flying flag f."""
+    s = self.shape
     cells = np.floor(p / CELL).astype(np.int64)
-    yk = (problem.key_offset + k) % 36
-    return (((cells[:, 0] * shape[1] + cells[:, 1]) * shape[2] + cells[:, 2]) * 36 + yk) * 2 + f
+    yk = (self.problem.key_offset + k) % 36
+    return (((cells[:, 0] * s[1] + cells[:, 1]) * s[2] + cells[:, 2]) * 36 + yk) * 2 + f
 
-  pos = np.array([problem.start])
-  k = np.zeros(1, np.int64)
-  fly = np.array([problem.start_flying])
-  # A pose and the rotations made from it share one position, so they share its downward ray:
-  # `pid` names positions, `drops` caches their ray (nan until cast).
-  pid = np.zeros(1, np.int64)
-  drops = np.full(1024, np.nan)
-  n_pids = 1
-  visited[keys(pos, k, fly.astype(np.int64))] = True
-  levels = []  # per depth: (parent index in the previous level, action)
-  expanded = 0
-  while len(pos) and expanded < max_nodes:
+  def run(self, max_nodes: int):
+    problem = self.problem
+    gx, gy = problem.goal
+    pos = np.array([problem.start])
+    k = np.zeros(1, np.int64)
+    fly = np.array([problem.start_flying])
+    pid = np.zeros(1, np.int64)
+    self.visited[self.keys(pos, k, fly.astype(np.int64))] = True
+    levels = []  # per depth: (parent index in the previous level, action)
+    expanded = 0
+    while len(pos) and expanded < max_nodes:
+      near = np.flatnonzero(fly & ((pos[:, 0] - gx) ** 2 + (pos[:, 1] - gy) ** 2 < GOAL_RADIUS**2))
+      if len(near):  # the first such node in FIFO order lands on the platform next
+        return _backtrack(levels, int(near[0])) + [LAND], expanded + int(near[0]) + 1
+      expanded += len(pos)
+      parent, action, cand = self._level(pos, k, fly, pid)
+      levels.append((parent, action))
+      pos, k, fly = cand[0][parent, action], cand[1][parent, action], cand[2][parent, action] == 1
+      pid = self._new_pids(pid[parent], action)
+    return None, expanded
+
+  def _level(self, pos, k, fly, pid):
+    """The next level: (parent, action) of each new pose in FIFO order, and all candidates."""
     n = len(pos)
-    near = fly & ((pos[:, 0] - gx) ** 2 + (pos[:, 1] - gy) ** 2 < GOAL_RADIUS**2)
-    if near.any():  # the first such node in FIFO order lands on the platform next
-      return _backtrack(levels, int(np.flatnonzero(near)[0])) + [LAND], expanded + int(np.flatnonzero(near)[0]) + 1
-    expanded += n
-    cand_pos = np.repeat(pos[:, None, :], N_ACTIONS, axis=1)  # (n, 5, 3)
-    cand_k = np.repeat(k[:, None], N_ACTIONS, axis=1)
-    cand_k[:, CW] = (k - 1) % 36
-    cand_k[:, CCW] = (k + 1) % 36
-    cand_fly = np.ones((n, N_ACTIONS), np.int64)
-    cand_fly[:, LAND] = 0
-    cand_pos[:, TAKEOFF, 2] += problem.takeoff_height
-    cand_pos[:, FORWARD, :2] += STEP * heads[k]
+    c_pos = np.repeat(pos[:, None, :], N_ACTIONS, axis=1)  # (n, 5, 3)
+    c_k = np.repeat(k[:, None], N_ACTIONS, axis=1)
+    c_k[:, CW], c_k[:, CCW] = (k - 1) % 36, (k + 1) % 36
+    c_fly = np.ones((n, N_ACTIONS), np.int64)
+    c_fly[:, LAND] = 0
+    c_pos[:, TAKEOFF, 2] += self.problem.takeoff_height
+    c_pos[:, FORWARD, :2] += STEP * self.heads[k]
+    flying = np.flatnonzero(fly)
+    c_pos[flying, LAND, 2] -= np.maximum(0.0, self._drops(pos, pid, flying) - CLEARANCE_TOL)
     exists = np.zeros((n, N_ACTIONS), bool)
     exists[:, TAKEOFF] = ~fly
     exists[:, LAND:] = fly[:, None]
-    # Keys of every move that needs no ray to place; drop those already visited before casting.
-    cand_keys = np.full((n, N_ACTIONS), -1, np.int64)
-    placed = exists.copy()
-    placed[:, LAND] = False
-    cand_keys[placed] = keys(cand_pos[placed], cand_k[placed], cand_fly[placed])
-    fresh = placed & ~visited[np.maximum(cand_keys, 0)]
-    # Rays: up for fresh takeoffs, down for every landing (needed to place it), along the heading
-    # for fresh forwards.
-    up_nodes = np.flatnonzero(fresh[:, TAKEOFF])
-    flying_nodes = np.flatnonzero(fly)
-    unknown = np.isnan(drops[pid[flying_nodes]])
-    _, first_of_pid = np.unique(pid[flying_nodes[unknown]], return_index=True)
-    down_nodes = flying_nodes[unknown][first_of_pid]
-    fwd_nodes = np.flatnonzero(fresh[:, FORWARD])
-    nodes = np.concatenate([up_nodes, down_nodes, fwd_nodes])
-    kinds = np.concatenate([np.full(len(up_nodes), TAKEOFF), np.full(len(down_nodes), LAND),
-                            np.full(len(fwd_nodes), FORWARD)])
-    directions = np.zeros((len(nodes), 3))
-    directions[kinds == TAKEOFF, 2] = 1.0
-    directions[kinds == LAND, 2] = -1.0
-    directions[kinds == FORWARD] = heads3[k[nodes[kinds == FORWARD]]]
-    dist = rays.cast(pos[nodes], directions)
-    up = nodes[kinds == TAKEOFF]
-    fresh[up[dist[kinds == TAKEOFF] <= problem.takeoff_height], TAKEOFF] = False
-    fwd = nodes[kinds == FORWARD]
-    fresh[fwd[dist[kinds == FORWARD] <= STEP], FORWARD] = False
-    drops[pid[nodes[kinds == LAND]]] = dist[kinds == LAND]
-    down = flying_nodes
-    cand_pos[down, LAND, 2] -= np.maximum(0.0, drops[pid[down]] - CLEARANCE_TOL)
-    cand_keys[down, LAND] = keys(cand_pos[down, LAND], cand_k[down, LAND], cand_fly[down, LAND])
-    fresh[down, LAND] = ~visited[cand_keys[down, LAND]]
-    # First come, first served, in FIFO order (node-major, action-minor).
-    flat = np.flatnonzero(fresh.reshape(-1))
-    _, first = np.unique(cand_keys.reshape(-1)[flat], return_index=True)
-    chosen = flat[np.sort(first)]
-    parent, action = chosen // N_ACTIONS, chosen % N_ACTIONS
-    visited[cand_keys.reshape(-1)[chosen]] = True
-    levels.append((parent, action))
-    pos = cand_pos[parent, action]
-    k = cand_k[parent, action]
-    fly = cand_fly[parent, action].astype(bool)
-    turned = (action == CW) | (action == CCW)
-    pid = pid[parent]
-    n_new = int((~turned).sum())
-    pid[~turned] = np.arange(n_pids, n_pids + n_new)
-    n_pids += n_new
-    if n_pids > len(drops):
-      drops = np.r_[drops, np.full(max(n_pids, len(drops)), np.nan)]
-  return None, expanded
+    flat = np.flatnonzero(exists.reshape(-1))
+    keys = self.keys(c_pos.reshape(-1, 3)[flat], c_k.reshape(-1)[flat], c_fly.reshape(-1)[flat])
+    fresh = ~self.visited[keys]
+    flat, keys = flat[fresh], keys[fresh]
+    chosen = self._first_valid(flat, keys, pos, k)
+    self.visited[keys[chosen]] = True
+    winners = flat[chosen]
+    return winners // N_ACTIONS, winners % N_ACTIONS, (c_pos, c_k, c_fly)
+
+  def _drops(self, pos, pid, nodes) -> np.ndarray:
+    """Downward free distance below each of `nodes`, one ray per new position."""
+    unknown = nodes[np.isnan(self.drops[pid[nodes]])]
+    _, first = np.unique(pid[unknown], return_index=True)
+    cast = unknown[first]
+    down = np.zeros((len(cast), 3))
+    down[:, 2] = -1.0
+    self.drops[pid[cast]] = self.rays.cast(pos[cast], down)
+    return self.drops[pid[nodes]]
+
+  def _first_valid(self, flat, keys, pos, k) -> np.ndarray:
+    """Indices into flat/keys of the FIFO-first valid candidate of each key.
+
+    Turns and landings are always valid; takeoffs and forwards need a ray, which is cast only for
+    the candidate that would win its key, round after round while winners turn out blocked.
+    """
+    action = flat % N_ACTIONS
+    node = flat // N_ACTIONS
+    known = (action != TAKEOFF) & (action != FORWARD)
+    valid = known.copy()
+    by_key = np.lexsort((flat, keys))  # key groups, FIFO order inside each
+    while True:
+      alive = by_key[known[by_key] <= valid[by_key]]  # drop the ones known to be blocked
+      _, first = np.unique(keys[alive], return_index=True)
+      winners = alive[first]
+      ask = winners[~known[winners]]
+      if not len(ask):
+        return np.sort(winners)
+      up = action[ask] == TAKEOFF
+      directions = self.heads3[k[node[ask]]]
+      directions[up] = (0.0, 0.0, 1.0)
+      dist = self.rays.cast(pos[node[ask]], directions)
+      known[ask] = True
+      valid[ask] = np.where(up, dist > self.problem.takeoff_height, dist > STEP)
+
+  def _new_pids(self, pid: np.ndarray, action: np.ndarray) -> np.ndarray:
+    """Turns keep their parent's position id; every other move makes a new position."""
+    moved = (action != CW) & (action != CCW)
+    n_new = int(moved.sum())
+    pid = pid.copy()
+    pid[moved] = np.arange(self.n_pids, self.n_pids + n_new)
+    self.n_pids += n_new
+    if self.n_pids > len(self.drops):
+      self.drops = np.r_[self.drops, np.full(len(self.drops) + self.n_pids, np.nan)]
+    return pid
 
 
 def _backtrack(levels: list, index: int) -> list[int]:

@@ -1,0 +1,160 @@
+"""Collection benchmarks: labeller speed against the reference BFS, end-to-end samples/s for 1 and
+2 workers with the time per stage, and peak memory for growing sample counts.
+
+Run with `make bench`. Writes its section into docs/benchmarks.md between `collect` markers.
+"""
+
+import argparse
+import datetime
+import os
+import pathlib
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("LP_NUM_THREADS", "0")
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+from tello_mj import collect, labeller, planner, scene  # noqa: E402
+from tello_mj.config import RoomConfig  # noqa: E402
+from tello_mj.drone import Drone  # noqa: E402
+from tello_mj.stage import Stage  # noqa: E402
+
+DOCS = pathlib.Path(__file__).resolve().parent.parent / "docs" / "benchmarks.md"
+BEGIN, END = "<!-- collect:begin -->", "<!-- collect:end -->"
+
+
+def labeller_rows(n_scenes: int) -> list[str]:
+  stage = Stage()
+  drone = Drone(stage.model, stage.data)
+  fast_ms, ref_ms, ratios, nodes, unsolved = [], [], [], [], []
+  for i in range(n_scenes):
+    params = scene.sample_scene(RoomConfig(), np.random.default_rng([7, i]))
+    stage.load(params)
+    drone.reset(scene.start_position(params), params.start.yaw)
+    t0 = time.perf_counter()
+    fast, n_fast = labeller.fast_bfs(drone, params)
+    t1 = time.perf_counter()
+    ref, n_ref = planner.reference_bfs(drone, params)
+    t2 = time.perf_counter()
+    assert (fast, n_fast) == (ref, n_ref), i
+    if fast is None:
+      unsolved.append((1e3 * (t1 - t0), 1e3 * (t2 - t1), n_ref))
+      continue
+    fast_ms.append(1e3 * (t1 - t0))
+    ref_ms.append(1e3 * (t2 - t1))
+    ratios.append((t2 - t1) / (t1 - t0))
+    nodes.append(n_ref)
+  q = lambda v, p: float(np.percentile(v, p))
+  rows = [
+      f"Optimal path from the landed start of {n_scenes} random scenes (0-10 obstacles, scene "
+      f"`default_rng([7, i])`); {len(fast_ms)} solvable. Both searches return the same path and node "
+      "count in every scene (asserted).",
+      "",
+      "| search | median ms | p90 ms | max ms | median nodes expanded |",
+      "|---|---|---|---|---|",
+      f"| `labeller.fast_bfs` | {q(fast_ms, 50):.1f} | {q(fast_ms, 90):.1f} | {max(fast_ms):.1f} | {q(nodes, 50):,.0f} |",
+      f"| `planner.reference_bfs` | {q(ref_ms, 50):.1f} | {q(ref_ms, 90):.1f} | {max(ref_ms):.1f} | {q(nodes, 50):,.0f} |",
+      "",
+      f"Speed-up, median of per-scene ratios: {statistics.median(ratios):.1f}x. ",
+  ]
+  if unsolved:
+    worst = max(unsolved)
+    rows[-1] += (f"{len(unsolved)} scenes have no path; proving it took at most {worst[0]:.0f} ms fast, "
+                 f"{max(u[1] for u in unsolved):.0f} ms reference (up to {max(u[2] for u in unsolved):,} nodes).")
+  return rows
+
+
+def collection_rate(samples: int, workers: int, repeats: int) -> tuple[float, dict]:
+  rates, stages = [], {}
+  for r in range(repeats):
+    with tempfile.TemporaryDirectory() as tmp:
+      t0 = time.perf_counter()
+      summary = collect.run(collect.CollectConfig(samples=samples, seed=r), pathlib.Path(tmp) / "d.h5",
+                            workers=workers)
+      rates.append(samples / (time.perf_counter() - t0))
+      if r == 0:
+        stages = summary["seconds"]
+  return statistics.median(rates), stages
+
+
+def _tree_rss_kb(pid: int) -> int:
+  """Resident memory of a process and its descendants (kB), from /proc."""
+  total, todo = 0, [pid]
+  while todo:
+    p = todo.pop()
+    try:
+      status = pathlib.Path(f"/proc/{p}/status").read_text()
+      total += int(next(line.split()[1] for line in status.splitlines() if line.startswith("VmRSS")))
+      for task in pathlib.Path(f"/proc/{p}/task").iterdir():
+        todo += [int(c) for c in (task / "children").read_text().split()]
+    except (OSError, StopIteration):
+      pass
+  return total
+
+
+def peak_rss_mb(samples: int) -> float:
+  with tempfile.TemporaryDirectory() as tmp:
+    cmd = [sys.executable, "-m", "tello_mj.cli", "collect", "--samples", str(samples), "--workers", "2",
+           "--out", str(pathlib.Path(tmp) / "d.h5")]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    peak = 0
+    while proc.poll() is None:
+      peak = max(peak, _tree_rss_kb(proc.pid))
+      time.sleep(0.2)
+    if proc.returncode:
+      raise RuntimeError(f"collect failed: {proc.returncode}")
+  return peak / 1024
+
+
+def main():
+  parser = argparse.ArgumentParser(description=__doc__)
+  parser.add_argument("--scenes", type=int, default=1000)
+  parser.add_argument("--samples", type=int, default=10_000)
+  parser.add_argument("--repeats", type=int, default=3)
+  parser.add_argument("--memory", type=int, nargs="*", default=[10_000, 100_000])
+  parser.add_argument("--no-write", action="store_true")
+  args = parser.parse_args()
+  lines = [BEGIN, "## Collection: labeller, throughput, memory", "",
+           f"{datetime.date.today()}, `make bench` (`bench/bench_collect.py --scenes {args.scenes} "
+           f"--samples {args.samples} --repeats {args.repeats}`), {platform.machine()}, "
+           f"{os.cpu_count()} cores, MuJoCo {mujoco.__version__}, MUJOCO_GL={os.environ['MUJOCO_GL']}, "
+           f"LP_NUM_THREADS={os.environ['LP_NUM_THREADS']}.", ""]
+  lines += ["### Labeller", "", *labeller_rows(args.scenes), ""]
+  print("\n".join(lines), flush=True)
+  rows = []
+  for workers in (1, 2):
+    rate, stages = collection_rate(args.samples, workers, args.repeats)
+    total = sum(stages.values())
+    share = ", ".join(f"{k} {100 * v / total:.0f}%" for k, v in sorted(stages.items(), key=lambda kv: -kv[1]))
+    hours = 1e6 / rate / 3600
+    rows.append(f"| {workers} | {rate:,.0f} | {hours * 60:,.0f} min | {share} |")
+    print(rows[-1], flush=True)
+  lines += ["### End-to-end collection (sophisticated, fisheye 160x120, lzf)", "",
+            f"`collect.run` of {args.samples:,} samples into a new file, median of {args.repeats} runs; "
+            "the stage shares are of the time spent making and writing flights (first run; with 2 "
+            "workers they add the two workers' time).", "",
+            "| workers | samples/s | projected 1M samples | time per stage |", "|---|---|---|---|", *rows, ""]
+  mem = [f"| {n:,} | {peak_rss_mb(n):,.0f} MB |" for n in args.memory]
+  lines += ["### Memory", "", "Peak resident memory of `tello-mj collect --workers 2` and its workers "
+            "(sum over the process tree, sampled every 0.2 s):", "", "| samples | peak RSS |", "|---|---|",
+            *mem, END]
+  section = "\n".join(lines)
+  print("\n".join(lines[-6:]))
+  if not args.no_write:
+    text = DOCS.read_text() if DOCS.exists() else "# Benchmarks\n\n"
+    if BEGIN in text:
+      text = text[:text.index(BEGIN)] + section + text[text.index(END) + len(END):]
+    else:
+      text = text.rstrip() + "\n\n" + section + "\n"
+    DOCS.write_text(text)
+
+
+if __name__ == "__main__":
+  main()
