@@ -31,8 +31,10 @@ setup: system-deps $(VENV)/.installed
 demo: setup
 	$(BIN)/tello-mj gen-scene --seed 0 --out $(DEMO_OUT)/scene
 	$(BIN)/tello-mj collect --samples 2000 --workers 2 --out $(DEMO_OUT)/data.h5
+	$(BIN)/tello-mj train --data $(DEMO_OUT)/data.h5 --out $(DEMO_OUT)/run --epochs 3
 	@echo "demo: scene pictures in $(DEMO_OUT)/scene (top.png: map, view.png: drone camera);"
-	@echo "      dataset $(DEMO_OUT)/data.h5 and its label histogram $(DEMO_OUT)/data.labels.png"
+	@echo "      dataset $(DEMO_OUT)/data.h5 and its label histogram $(DEMO_OUT)/data.labels.png;"
+	@echo "      a 3-epoch model in $(DEMO_OUT)/run (metrics.json, confusion.png, history.json)"
 
 test: setup
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q
@@ -40,6 +42,7 @@ test: setup
 bench: setup
 	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_foundation.py --repeats 3
 	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_collect.py
+	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_train.py
 
 clean:
 	rm -rf $(VENV) $(DEMO_OUT) .pytest_cache

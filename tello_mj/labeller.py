@@ -17,6 +17,7 @@ from tello_mj.planner import CCW, CELL, CW, FORWARD, GOAL_RADIUS, LAND, STEP, TA
 from tello_mj.scene import CLEARANCE_TOL, SceneParams
 
 N_ACTIONS = 5
+SMALL_LEVEL = 32  # levels with fewer poses are expanded node by node (measured faster)
 
 
 class _Rays:
@@ -32,10 +33,8 @@ class _Rays:
 
   def cast(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
     """(n,) distances (inf for no hit) of rays from origins[i] (n, 3) along directions[i] (n, 3)."""
-    out = np.empty(len(directions))
     ray, m, d, groups, gid = mujoco.mj_ray, self.model, self.data, CLEARANCE_GROUPS, self._gid
-    for i, (origin, direction) in enumerate(zip(origins, directions)):
-      out[i] = ray(m, d, origin, direction, groups, 1, -1, gid)
+    out = np.array([ray(m, d, o, v, groups, 1, -1, gid) for o, v in zip(origins, directions)])
     out[out < 0] = np.inf
     return out
 
@@ -83,14 +82,68 @@ class _Search:
       if len(near):  # the first such node in FIFO order lands on the platform next
         return _backtrack(levels, int(near[0])) + [LAND], expanded + int(near[0]) + 1
       expanded += len(pos)
-      parent, action, cand = self._level(pos, k, fly, pid)
+      level = self._level_small if len(pos) < SMALL_LEVEL else self._level
+      parent, action, pos, k, fly = level(pos, k, fly, pid)
       levels.append((parent, action))
-      pos, k, fly = cand[0][parent, action], cand[1][parent, action], cand[2][parent, action] == 1
       pid = self._new_pids(pid[parent], action)
     return None, expanded
 
+  def _level_small(self, pos, k, fly, pid):
+    """`_level` node by node, in the reference's order: cheaper than array operations for a few
+    nodes (a search's first levels). The same floating-point operations, keys and rays."""
+    p, s, visited = self.problem, self.shape, self.visited
+    off, h = p.key_offset, p.takeoff_height
+    ray, m, d, groups, gid = mujoco.mj_ray, self.rays.model, self.rays.data, CLEARANCE_GROUPS, self.rays._gid
+    up, down = np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, -1.0])
+
+    def key(x, y, z, kk, f):
+      cell = (math.floor(x / CELL) * s[1] + math.floor(y / CELL)) * s[2] + math.floor(z / CELL)
+      return (cell * 36 + (off + kk) % 36) * 2 + f
+
+    out = []  # (parent, action, x, y, z, k, flying)
+    for i in range(len(pos)):
+      x, y, z = pos[i].tolist()
+      ki = int(k[i])
+      if not fly[i]:
+        nk = key(x, y, z + h, ki, 1)
+        if not visited[nk]:
+          dist = ray(m, d, pos[i], up, groups, 1, -1, gid)
+          if dist < 0 or dist > h:
+            visited[nk] = True
+            out.append((i, TAKEOFF, x, y, z + h, ki, True))
+        continue
+      drop = self.drops[pid[i]]
+      if math.isnan(drop):
+        drop = ray(m, d, pos[i], down, groups, 1, -1, gid)
+        drop = math.inf if drop < 0 else drop
+        self.drops[pid[i]] = drop
+      zl = z - max(0.0, drop - CLEARANCE_TOL)
+      nk = key(x, y, zl, ki, 0)
+      if not visited[nk]:
+        visited[nk] = True
+        out.append((i, LAND, x, y, zl, ki, False))
+      c, sn = p.headings[ki]
+      fx, fy = x + STEP * c, y + STEP * sn
+      nk = key(fx, fy, z, ki, 1)
+      if not visited[nk]:
+        dist = ray(m, d, pos[i], self.heads3[ki], groups, 1, -1, gid)
+        if dist < 0 or dist > STEP:
+          visited[nk] = True
+          out.append((i, FORWARD, fx, fy, z, ki, True))
+      for action, kk in ((CW, (ki - 1) % 36), (CCW, (ki + 1) % 36)):
+        nk = key(x, y, z, kk, 1)
+        if not visited[nk]:
+          visited[nk] = True
+          out.append((i, action, x, y, z, kk, True))
+    if not out:
+      empty = np.zeros(0, np.int64)
+      return empty, empty, np.zeros((0, 3)), empty, np.zeros(0, bool)
+    cols = list(zip(*out))
+    return (np.array(cols[0], np.int64), np.array(cols[1], np.int64), np.array(cols[2:5]).T.copy(),
+            np.array(cols[5], np.int64), np.array(cols[6], bool))
+
   def _level(self, pos, k, fly, pid):
-    """The next level: (parent, action) of each new pose in FIFO order, and all candidates."""
+    """The next level in FIFO order: (parent, action, position, heading, flying) of each new pose."""
     n = len(pos)
     c_pos = np.repeat(pos[:, None, :], N_ACTIONS, axis=1)  # (n, 5, 3)
     c_k = np.repeat(k[:, None], N_ACTIONS, axis=1)
@@ -111,7 +164,8 @@ class _Search:
     chosen = self._first_valid(flat, keys, pos, k)
     self.visited[keys[chosen]] = True
     winners = flat[chosen]
-    return winners // N_ACTIONS, winners % N_ACTIONS, (c_pos, c_k, c_fly)
+    parent, action = winners // N_ACTIONS, winners % N_ACTIONS
+    return parent, action, c_pos[parent, action], c_k[parent, action], c_fly[parent, action] == 1
 
   def _drops(self, pos, pid, nodes) -> np.ndarray:
     """Downward free distance below each of `nodes`, one ray per new position."""
@@ -133,10 +187,14 @@ class _Search:
     node = flat // N_ACTIONS
     known = (action != TAKEOFF) & (action != FORWARD)
     valid = known.copy()
-    by_key = np.lexsort((flat, keys))  # key groups, FIFO order inside each
+    by_key = np.argsort(keys, kind="stable")  # key groups, FIFO order inside each (flat ascends)
+    sorted_keys = keys[by_key]
     while True:
-      alive = by_key[known[by_key] <= valid[by_key]]  # drop the ones known to be blocked
-      _, first = np.unique(keys[alive], return_index=True)
+      keep = known[by_key] <= valid[by_key]  # drop the ones known to be blocked
+      alive, alive_keys = by_key[keep], sorted_keys[keep]
+      first = np.empty(len(alive), bool)
+      first[:1] = True
+      np.not_equal(alive_keys[1:], alive_keys[:-1], out=first[1:])
       winners = alive[first]
       ask = winners[~known[winners]]
       if not len(ask):

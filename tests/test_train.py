@@ -1,0 +1,224 @@
+"""train_jax: the thesis CNN, Adam, the weighted loss, metrics, training runs and the policy."""
+
+import json
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from tello_mj import cli, dataset
+from train_jax import adam, checkpoint, metrics, model, train
+from train_jax.policy import Policy
+
+
+def test_parameter_count_and_output_shape():
+  params = model.init(jax.random.PRNGKey(0))
+  assert model.count_params(params) == 34_061
+  logits = model.apply(params, jnp.zeros((4, 120, 160)), jnp.zeros((4, 3)), -jnp.ones((4, 2), jnp.int32))
+  assert logits.shape == (4, 5)
+  probs = jax.nn.softmax(logits)
+  np.testing.assert_allclose(probs.sum(axis=1), 1.0, rtol=1e-6)
+  assert all(float(jnp.abs(b).max()) == 0 for _, b in params["conv"] + params["dense"])
+
+
+def test_other_image_sizes_change_the_count():
+  arch = model.Architecture(height=210, width=280)
+  h, w, c = arch.feature_shape()
+  params = model.init(jax.random.PRNGKey(0), arch)
+  dense_in = h * w * c + 3 + 10
+  assert model.count_params(params) == 17_032 + dense_in * 32 + 32 + 1_056 + 165
+  assert model.apply(params, jnp.zeros((2, 210, 280)), jnp.zeros((2, 3)), jnp.zeros((2, 2), jnp.int32)).shape == (2, 5)
+  with pytest.raises(ValueError, match="too small"):
+    model.Architecture(height=30, width=40).feature_shape()
+
+
+def test_glorot_limits():
+  params = model.init(jax.random.PRNGKey(1))
+  w = params["conv"][3][0]  # 7x7x8x32
+  limit = np.sqrt(6 / (49 * 8 + 49 * 32))
+  assert float(jnp.abs(w).max()) <= limit and float(jnp.abs(w).max()) > 0.95 * limit
+
+
+def _numpy_adam(params, grads_seq, lr=1e-3, b1=0.9, b2=0.999, eps=1e-7):
+  m = {k: np.zeros_like(v) for k, v in params.items()}
+  v = {k: np.zeros_like(x) for k, x in params.items()}
+  p = {k: x.copy() for k, x in params.items()}
+  for t, g in enumerate(grads_seq, start=1):
+    for k in p:
+      m[k] = b1 * m[k] + (1 - b1) * g[k]
+      v[k] = b2 * v[k] + (1 - b2) * g[k] ** 2
+      p[k] = p[k] - lr * (m[k] / (1 - b1**t)) / (np.sqrt(v[k] / (1 - b2**t)) + eps)
+  return p
+
+
+def test_adam_matches_numpy_over_20_steps():
+  rng = np.random.default_rng(0)
+  params = {"a": rng.normal(size=(3, 4)).astype(np.float32), "b": rng.normal(size=5).astype(np.float32)}
+  grads = [{k: rng.normal(size=v.shape).astype(np.float32) for k, v in params.items()} for _ in range(20)]
+  state = adam.init(jax.tree_util.tree_map(jnp.asarray, params))
+  for g in grads:
+    state = adam.update(jax.tree_util.tree_map(jnp.asarray, g), state)
+  want = _numpy_adam({k: v.astype(np.float64) for k, v in params.items()},
+                     [{k: v.astype(np.float64) for k, v in g.items()} for g in grads])
+  for k in params:
+    np.testing.assert_allclose(np.asarray(state.params[k]), want[k], atol=1e-6)
+
+
+@pytest.mark.parametrize("jit", [False, True])
+def test_adam_minimises_a_quadratic(jit):
+  target = {"x": jnp.array([1.0, -2.0]), "nested": {"y": jnp.array(3.0)}}
+  loss = lambda p: jnp.sum((p["x"] - target["x"]) ** 2) + (p["nested"]["y"] - target["nested"]["y"]) ** 2
+  step = lambda s: adam.update(jax.grad(loss)(s.params), s, lr=0.05)
+  step = jax.jit(step) if jit else step
+  state = adam.init({"x": jnp.zeros(2), "nested": {"y": jnp.array(0.0)}})
+  for _ in range(600):
+    state = step(state)
+  assert float(loss(state.params)) < 1e-4
+
+
+def test_adam_refuses_a_mismatched_gradient_tree():
+  state = adam.init({"a": jnp.zeros(2)})
+  with pytest.raises(TypeError, match="tree"):
+    adam.update({"b": jnp.zeros(2)}, state)
+
+
+def _batch(labels):
+  n = len(labels)
+  return {"images": jnp.zeros((n, 120, 160)), "sensors": jnp.zeros((n, 3)),
+          "prev_commands": -jnp.ones((n, 2), jnp.int32), "labels": jnp.asarray(labels, jnp.int32),
+          "mask": jnp.ones(n)}
+
+
+def test_class_weights_and_l2():
+  params = model.init(jax.random.PRNGKey(0))
+  weights = jnp.asarray(train.TrainConfig().class_weights)
+  # Zero logits: every sample has the same cross-entropy, log(5); only the weight differs.
+  zero = jax.tree_util.tree_map(jnp.zeros_like, params)
+  takeoff = train.loss_fn(zero, _batch([0]), weights, 0.0)
+  forward = train.loss_fn(zero, _batch([2]), weights, 0.0)
+  assert float(forward) == pytest.approx(np.log(5), rel=1e-6)
+  assert float(takeoff) == pytest.approx(8 * float(forward), rel=1e-6)
+  with_l2 = train.loss_fn(params, _batch([2]), weights, 0.005)
+  without = train.loss_fn(params, _batch([2]), weights, 0.0)
+  kernels = sum(float(jnp.sum(w * w)) for w, _ in params["conv"] + params["dense"])
+  assert float(with_l2 - without) == pytest.approx(0.005 * kernels, rel=1e-5)
+
+
+def test_metrics_on_a_hand_computed_example():
+  labels = np.array([0, 0, 1, 2, 2, 2, 3, 4])
+  preds = np.array([0, 1, 1, 2, 2, 3, 3, 3])
+  matrix = metrics.confusion(labels, preds)
+  assert matrix.tolist() == [[1, 1, 0, 0, 0], [0, 1, 0, 0, 0], [0, 0, 2, 1, 0], [0, 0, 0, 1, 0],
+                             [0, 0, 0, 1, 0]]
+  s = metrics.summary(matrix)
+  assert s["accuracy"] == pytest.approx(5 / 8)
+  # per class F1: takeoff 2/3 (p 1, r 1/2), land 2/3 (p 1/2, r 1), forward 4/5, cw 2/5 (p 1/3, r 1), ccw 0
+  assert s["per_class"]["cw"]["precision"] == pytest.approx(1 / 3)
+  assert s["macro_f1"] == pytest.approx((2 / 3 + 2 / 3 + 4 / 5 + 2 / 4 + 0) / 5)
+  image = metrics.confusion_image(matrix)
+  assert image.ndim == 3 and image.std() > 10
+
+
+def _fake_data(path, n_flights=30, size=(120, 160), seed=0):
+  """A learnable dataset: the label is written into the image as a bright square's position."""
+  rng = np.random.default_rng(seed)
+  with dataset.DatasetWriter(path, {"fake": True, "camera": {"preset": "fisheye"}}, size) as w:
+    for i in range(n_flights):
+      n = 12
+      labels = rng.integers(0, 5, n).astype(np.int8)
+      images = np.zeros((n, *size), np.uint8)
+      for j, label in enumerate(labels):
+        images[j, 20:50, 10 + 28 * label:38 + 28 * label] = 255
+      w.append_flight({"index": i, "bfs_length": n}, images, rng.random((n, 3)).astype(np.float32),
+                      np.full((n, 2), -1, np.int8), labels)
+  return path
+
+
+def test_overfits_256_fixed_samples():
+  rng = np.random.default_rng(0)
+  labels = rng.integers(0, 5, 256)
+  images = np.zeros((256, 120, 160), np.uint8)
+  for j, label in enumerate(labels):
+    images[j, 20:50, 10 + 28 * label:38 + 28 * label] = 255
+  rows = {"images": images, "sensors": np.zeros((256, 3), np.float32),
+          "prev_commands": np.full((256, 2), -1), "labels": labels}
+  state = adam.init(model.init(jax.random.PRNGKey(0)))
+  weights = jnp.asarray(train.TrainConfig().class_weights)
+  batch = train.pad_batch(rows, 256)
+  first = float(train.loss_fn(state.params, batch, weights, 0.0))
+  for _ in range(150):
+    state, _ = train.train_step(state, train.pad_batch(rows, 256), weights, 0.0, 3e-3, False)
+  assert float(train.loss_fn(state.params, batch, weights, 0.0)) < 0.1 * first
+
+
+def test_same_seed_same_weights_and_resume_equals_uninterrupted(tmp_path):
+  data = _fake_data(tmp_path / "d.h5")
+  config = train.TrainConfig(epochs=1, seed=3)
+  train.fit(config, data, tmp_path / "a")
+  train.fit(config, data, tmp_path / "b")
+  a, _ = checkpoint.load_model(tmp_path / "a")
+  b, _ = checkpoint.load_model(tmp_path / "b")
+  for x, y in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b)):
+    np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+  two = train.TrainConfig(epochs=2, seed=3, patience=5)
+  train.fit(two, data, tmp_path / "straight")
+  train.fit(train.TrainConfig(epochs=1, seed=3, patience=5), data, tmp_path / "resumed")
+  train.fit(two, data, tmp_path / "resumed", resume=True)
+  s, _ = checkpoint.load_model(tmp_path / "straight")
+  r, card = checkpoint.load_model(tmp_path / "resumed")
+  for x, y in zip(jax.tree_util.tree_leaves(s), jax.tree_util.tree_leaves(r)):
+    np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+  history = json.loads((tmp_path / "resumed" / "history.json").read_text())
+  assert [h["epoch"] for h in history] == [1, 2] and card["epochs"] == 2
+  straight = json.loads((tmp_path / "straight" / "history.json").read_text())
+  assert [h["val_macro_f1"] for h in history] == [h["val_macro_f1"] for h in straight]
+
+
+def test_train_cli_and_policy(tmp_path, capsys):
+  data = _fake_data(tmp_path / "d.h5", n_flights=40)
+  out = tmp_path / "run"
+  assert cli.main(["train", "--data", str(data), "--out", str(out), "--epochs", "3"]) == 0
+  printed = capsys.readouterr().out
+  assert "test: accuracy" in printed and "macro-F1" in printed
+  for name in ("model.npz", "model.json", "metrics.json", "confusion.png", "history.json"):
+    assert (out / name).stat().st_size > 0
+  with np.load(out / "model.npz") as f:
+    assert sum(f[k].size for k in f.files) == 34_061
+  card = json.loads((out / "model.json").read_text())
+  assert card["camera"]["preset"] == "fisheye" and card["parameters"] == 34_061
+  policy = Policy(out, camera="fisheye")
+  with dataset.Dataset(data) as d:
+    rows = d.read(d.split_indices("test")[:64])
+  batch = policy.batch(rows["images"], rows["sensors"], rows["prev_commands"])
+  assert batch.shape == (64,) and set(batch.tolist()) <= set(range(5))
+  assert policy(rows["images"][0], rows["sensors"][0], rows["prev_commands"][0]) == batch[0]
+  assert (batch == rows["labels"]).mean() > 0.5  # it learned the squares
+  with pytest.raises(checkpoint.CheckpointError, match="front"):
+    Policy(out, camera="front")
+
+
+@pytest.mark.parametrize("problem", ["missing", "corrupt", "empty_split", "batch0"])
+def test_train_errors_are_one_line(tmp_path, capsys, problem):
+  data = tmp_path / "d.h5"
+  args = ["train", "--data", str(data), "--out", str(tmp_path / "run")]
+  if problem == "corrupt":
+    data.write_bytes(b"not hdf5")
+  elif problem == "empty_split":
+    _fake_data(data, n_flights=2)
+  elif problem == "batch0":
+    _fake_data(data)
+    args += ["--batch", "0"]
+  assert cli.main(args) == 2
+  err = capsys.readouterr().err
+  assert err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_policy_refuses_a_missing_or_foreign_model(tmp_path):
+  with pytest.raises(checkpoint.CheckpointError, match="no trained model"):
+    Policy(tmp_path)
+  params = model.init(jax.random.PRNGKey(0))
+  checkpoint.save_model(tmp_path, params, {"architecture": {**model.Architecture().to_dict(),
+                                                            "filters": [4, 4, 4, 4]}})
+  with pytest.raises(checkpoint.CheckpointError, match="architecture"):
+    Policy(tmp_path)

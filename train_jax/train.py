@@ -1,0 +1,205 @@
+"""Training: class-weighted cross-entropy + L2, a jitted Adam step, early stopping on validation
+macro-F1, a resumable checkpoint after every epoch, and the final model with its metrics."""
+
+import dataclasses
+import functools
+import hashlib
+import json
+import os
+import pathlib
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from tello_mj.dataset import Dataset, DatasetError
+from train_jax import adam, metrics, model
+
+CHECKPOINT_VERSION = 1
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+  epochs: int = 100
+  batch: int = 32
+  patience: int = 10  # epochs without a better validation macro-F1 before stopping
+  seed: int = 0
+  lr: float = 1e-3
+  class_weights: tuple = (8.0, 8.0, 1.0, 1.6, 1.6)  # takeoff, land, forward, cw, ccw
+  l2: float = 0.005
+  cache_bytes: int = 4 << 30  # a training split at most this big is held in memory
+  bf16: bool = False
+
+  def __post_init__(self):
+    for name in ("epochs", "batch", "patience"):
+      if getattr(self, name) <= 0:
+        raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+
+
+def loss_fn(params, batch: dict, weights: jax.Array, l2: float, dtype=jnp.float32) -> jax.Array:
+  """Mean over the batch's real rows of class-weighted cross-entropy, plus l2 * sum of squared
+  kernels (biases excluded). `batch["mask"]` marks real rows (padding rows weigh 0)."""
+  logits = model.apply(params, batch["images"], batch["sensors"], batch["prev_commands"], dtype)
+  ce = -jnp.take_along_axis(jax.nn.log_softmax(logits), batch["labels"][:, None], axis=1)[:, 0]
+  w = weights[batch["labels"]] * batch["mask"]
+  data = jnp.sum(w * ce) / jnp.maximum(jnp.sum(batch["mask"]), 1.0)
+  kernels = [w for w, _ in params["conv"]] + [w for w, _ in params["dense"]]
+  return data + l2 * sum(jnp.sum(k * k) for k in kernels)
+
+
+@functools.partial(jax.jit, static_argnames=("l2", "lr", "bf16"))
+def train_step(state: adam.AdamState, batch: dict, weights, l2: float, lr: float, bf16: bool):
+  dtype = jnp.bfloat16 if bf16 else jnp.float32
+  loss, grads = jax.value_and_grad(loss_fn)(state.params, batch, weights, l2, dtype)
+  return adam.update(grads, state, lr=lr), loss
+
+
+@functools.partial(jax.jit, static_argnames=("bf16",))
+def predict(params, images, sensors, prev_commands, bf16: bool = False):
+  dtype = jnp.bfloat16 if bf16 else jnp.float32
+  return jnp.argmax(model.apply(params, images, sensors, prev_commands, dtype), axis=1)
+
+
+def pad_batch(rows: dict, size: int) -> dict:
+  """Pads a batch to `size` rows (zeros) and adds a float mask of the real rows."""
+  n = len(rows["labels"])
+  out = {k: np.concatenate([v, np.zeros((size - n, *v.shape[1:]), v.dtype)]) if n < size else v
+         for k, v in rows.items()}
+  out["mask"] = (np.arange(size) < n).astype(np.float32)
+  out["labels"] = out["labels"].astype(np.int32)
+  out["prev_commands"] = out["prev_commands"].astype(np.int32)
+  return out
+
+
+class Batches:
+  """Training batches per epoch: from memory when the split fits `cache_bytes`, else streamed.
+
+  Epoch e is shuffled by `default_rng([seed, e])`, so a resumed run sees the same batches.
+  """
+
+  def __init__(self, data: Dataset, split: str, batch: int, seed: int, cache_bytes: int):
+    self.data, self.split, self.batch, self.seed = data, split, batch, seed
+    self.indices = data.split_indices(split)
+    if not len(self.indices):
+      raise DatasetError(f"the {split} split of {data.path} is empty; collect more flights")
+    row_bytes = int(np.prod(data.image_shape)) + 3 * 4 + 2 + 1
+    self.cached = data.read(self.indices) if len(self.indices) * row_bytes <= cache_bytes else None
+
+  def __len__(self) -> int:
+    return len(self.indices)
+
+  def epoch(self, e: int):
+    rng = np.random.default_rng([self.seed, e])
+    if self.cached is None:
+      yield from self.data.batches(self.split, self.batch, rng)
+      return
+    order = rng.permutation(len(self.indices))
+    for i in range(0, len(order), self.batch):
+      take = order[i:i + self.batch]
+      yield {k: v[take] for k, v in self.cached.items()}
+
+
+def evaluate(params, data: Dataset, split: str, bf16: bool = False, batch: int = 256) -> dict:
+  """Metrics (metrics.summary) of the model on a split, streamed in file order."""
+  labels, predictions = [], []
+  for rows in data.batches(split, batch):
+    padded = pad_batch(rows, batch)
+    p = predict(params, padded["images"], padded["sensors"], padded["prev_commands"], bf16)
+    predictions.append(np.asarray(p)[: len(rows["labels"])])
+    labels.append(rows["labels"].astype(np.int64))
+  if not labels:
+    raise DatasetError(f"the {split} split of {data.path} is empty; collect more flights")
+  return metrics.summary(metrics.confusion(np.concatenate(labels), np.concatenate(predictions)))
+
+
+def dataset_hash(data: Dataset) -> str:
+  """sha256 of what identifies a dataset's content: its config, sample count and flights table."""
+  h = hashlib.sha256(json.dumps(data.config, sort_keys=True).encode())
+  h.update(str(data.n_samples).encode())
+  h.update(np.ascontiguousarray(data.flights).tobytes())
+  return h.hexdigest()
+
+
+def _run_identity(config: TrainConfig, data: Dataset, arch: model.Architecture) -> dict:
+  """What a resumed run must share with the interrupted one (all but the epoch budget)."""
+  settings = {k: v for k, v in dataclasses.asdict(config).items() if k not in ("epochs", "cache_bytes")}
+  return {"settings": settings, "dataset": dataset_hash(data), "architecture": arch.to_dict()}
+
+
+def _resume_arrays(state: adam.AdamState, best) -> dict:
+  from train_jax.checkpoint import flatten
+  return {**flatten(state.params, "p_"), **flatten(state.m, "m_"), **flatten(state.v, "v_"),
+          **flatten(best, "best_")}
+
+
+def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None) -> dict:
+  """Trains on `data_path`, writing runs files into `out`; returns the final metrics.
+
+  Files: checkpoint.npz (every epoch; `resume=True` continues from it), history.json, and at the end
+  model.npz + model.json (the best epoch by validation macro-F1), metrics.json, confusion.png.
+  """
+  import cv2
+  from tello_mj.progress import Progress
+  from train_jax import checkpoint as ckpt
+  out = pathlib.Path(out)
+  out.mkdir(parents=True, exist_ok=True)
+  with Dataset(data_path) as data:
+    arch = model.Architecture(height=data.image_shape[0], width=data.image_shape[1])
+    train = Batches(data, "train", config.batch, config.seed, config.cache_bytes)
+    for split in ("val", "test"):
+      if not len(data.split_indices(split)):
+        raise DatasetError(f"the {split} split of {data_path} is empty; collect more flights")
+    identity = _run_identity(config, data, arch)
+    weights = jnp.asarray(config.class_weights, jnp.float32)
+    if resume:
+      arrays, meta = ckpt.load_resume(out / "checkpoint.npz")
+      if meta["identity"] != identity:
+        raise ckpt.CheckpointError(f"{out}/checkpoint.npz comes from other settings or data; "
+                                   "resume with the same options, or start a new --out")
+      state = adam.AdamState(ckpt.unflatten(arrays, "p_"), ckpt.unflatten(arrays, "m_"),
+                             ckpt.unflatten(arrays, "v_"), jnp.asarray(meta["step"], jnp.int32))
+      best, history = ckpt.unflatten(arrays, "best_"), meta["history"]
+      best_f1, bad = meta["best_f1"], meta["bad_epochs"]
+    else:
+      state = adam.init(model.init(jax.random.PRNGKey(config.seed), arch))
+      best, history, best_f1, bad = state.params, [], -1.0, 0
+    for epoch in range(len(history), config.epochs):
+      if bad >= config.patience:
+        break
+      t0 = time.perf_counter()
+      bar = Progress(len(train), f"epoch {epoch + 1}/{config.epochs}", stream=stream)
+      seen, losses = 0, []
+      for step, rows in enumerate(train.epoch(epoch)):
+        state, loss = train_step(state, pad_batch(rows, config.batch), weights, config.l2,
+                                 config.lr, config.bf16)
+        seen += len(rows["labels"])
+        losses.append(loss)
+        if step % 50 == 0 or seen == len(train):
+          bar.update(seen, f"loss {float(loss):.4f}")
+      bar.close()
+      seconds = time.perf_counter() - t0
+      val = evaluate(state.params, data, "val", config.bf16)
+      if val["macro_f1"] > best_f1:
+        best, best_f1, bad = state.params, val["macro_f1"], 0
+      else:
+        bad += 1
+      history.append({"epoch": epoch + 1, "loss": float(np.mean(np.asarray(jnp.stack(losses)))),
+                      "val_accuracy": val["accuracy"], "val_macro_f1": val["macro_f1"],
+                      "seconds": seconds, "samples_per_s": seen / seconds})
+      ckpt.save_resume(out / "checkpoint.npz", _resume_arrays(state, best),
+                       {"identity": identity, "step": int(state.step), "history": history,
+                        "best_f1": best_f1, "bad_epochs": bad})
+      (out / "history.json").write_text(json.dumps(history, indent=2) + "\n")
+    test = evaluate(best, data, "test", config.bf16)
+    card = {"architecture": arch.to_dict(), "input": {"height": arch.height, "width": arch.width},
+            "camera": data.config.get("camera", {}), "dataset": {"path": str(data_path),
+            "hash": identity["dataset"], "samples": data.n_samples, "flights": len(data.flights)},
+            "train": identity["settings"], "epochs": len(history), "best_val_macro_f1": best_f1,
+            "test": {k: test[k] for k in ("accuracy", "macro_f1")}, "parameters": model.count_params(best)}
+    ckpt.save_model(out, best, card)
+    (out / "metrics.json").write_text(json.dumps({"split": "test", **test}, indent=2) + "\n")
+    cv2.imwrite(str(out / "confusion.png"), metrics.confusion_image(
+        np.array(test["confusion"]), f"test: accuracy {100 * test['accuracy']:.1f}%, "
+        f"macro-F1 {100 * test['macro_f1']:.1f}%"))
+  return {"test": test, "best_val_macro_f1": best_f1, "epochs": len(history), "history": history}
