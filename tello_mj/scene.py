@@ -190,7 +190,8 @@ def _room_boxes(room: RoomConfig) -> list[tuple]:
   ]
 
 
-def _grown(name: str, pos, yaw: float, half, radius: float, height: float) -> list[Geom]:
+def _grown(name: str, pos, yaw: float, half, radius: float, height: float,
+           alpha: float = 0.2) -> list[Geom]:
   """A box grown by a vertical cylinder (radius, half-height): two boxes and four posts.
 
   A ray from the drone's centre hits this shape exactly when the cylinder around the drone's
@@ -201,7 +202,7 @@ def _grown(name: str, pos, yaw: float, half, radius: float, height: float) -> li
   quat = tuple(geometry.yaw_quat(yaw))
   rot = geometry.yaw_matrix(yaw)
   box, cyl = int(mujoco.mjtGeom.mjGEOM_BOX), int(mujoco.mjtGeom.mjGEOM_CYLINDER)
-  look = dict(rgba=(1.0, 0.0, 0.0, 0.2), group=CLEARANCE_GROUP)
+  look = dict(rgba=(1.0, 0.0, 0.0, alpha), group=CLEARANCE_GROUP)
   geoms = [Geom(f"{name}_grow_x", box, tuple(pos), quat, (hx + radius, hy, top), **look),
            Geom(f"{name}_grow_y", box, tuple(pos), quat, (hx, hy + radius, top), **look)]
   for k, (sx, sy) in enumerate([(1, 1), (-1, 1), (-1, -1), (1, -1)]):
@@ -235,14 +236,21 @@ def scene_geoms(params: SceneParams, slots: int | None = None) -> list[Geom]:
   geoms = []
   for name, pos, yaw, size, material in boxes:
     geoms.append(Geom(name, box, pos, tuple(geometry.yaw_quat(yaw)), size, material=material))
-    geoms += _grown(name, pos, yaw, size, radius, height)
+    if name == "platform":
+      geoms += _grown(name, pos, yaw, size, radius, height)
+    else:  # floor, walls, ceiling: seen only from inside, where a uniformly grown box is exact
+      geoms.append(Geom(f"{name}_grow", box, pos, (1.0, 0.0, 0.0, 0.0),
+                        (size[0] + radius, size[1] + radius, size[2] + height - CLEARANCE_TOL),
+                        rgba=(1.0, 0.0, 0.0, 0.2), group=CLEARANCE_GROUP))
   for k in range(slots):
-    o = params.obstacles[k] if k < len(params.obstacles) else PARKED
-    z = o.size[2] / 2 if k < len(params.obstacles) else PARK_DEPTH
+    used = k < len(params.obstacles)
+    o = params.obstacles[k] if used else PARKED
+    z = o.size[2] / 2 if used else PARK_DEPTH
     size = tuple(s / 2 for s in o.size)
+    # Parked slots are also fully transparent: ray casts and rendering skip such geoms early.
     geoms.append(Geom(f"obstacle_{k}", box, (o.x, o.y, z), tuple(geometry.yaw_quat(o.yaw)), size,
-                      rgba=(o.grey, o.grey, o.grey, 1.0)))
-    geoms += _grown(f"obstacle_{k}", (o.x, o.y, z), o.yaw, size, radius, height)
+                      rgba=(o.grey, o.grey, o.grey, 1.0 if used else 0.0)))
+    geoms += _grown(f"obstacle_{k}", (o.x, o.y, z), o.yaw, size, radius, height, 0.2 if used else 0.0)
   return geoms
 
 

@@ -129,7 +129,7 @@ def _fake_data(path, n_flights=30, size=(120, 160), seed=0):
       labels = rng.integers(0, 5, n).astype(np.int8)
       images = np.zeros((n, *size), np.uint8)
       for j, label in enumerate(labels):
-        images[j, 20:50, 10 + 28 * label:38 + 28 * label] = 255
+        images[j, 20:50, 10 + 28 * int(label):38 + 28 * int(label)] = 255
       w.append_flight({"index": i, "bfs_length": n}, images, rng.random((n, 3)).astype(np.float32),
                       np.full((n, 2), -1, np.int8), labels)
   return path
@@ -140,16 +140,22 @@ def test_overfits_256_fixed_samples():
   labels = rng.integers(0, 5, 256)
   images = np.zeros((256, 120, 160), np.uint8)
   for j, label in enumerate(labels):
-    images[j, 20:50, 10 + 28 * label:38 + 28 * label] = 255
+    images[j, 20:50, 10 + 28 * int(label):38 + 28 * int(label)] = 255
   rows = {"images": images, "sensors": np.zeros((256, 3), np.float32),
           "prev_commands": np.full((256, 2), -1), "labels": labels}
   state = adam.init(model.init(jax.random.PRNGKey(0)))
   weights = jnp.asarray(train.TrainConfig().class_weights)
-  batch = train.pad_batch(rows, 256)
-  first = float(train.loss_fn(state.params, batch, weights, 0.0))
-  for _ in range(150):
-    state, _ = train.train_step(state, train.pad_batch(rows, 256), weights, 0.0, 3e-3, False)
-  assert float(train.loss_fn(state.params, batch, weights, 0.0)) < 0.1 * first
+  everything = train.pad_batch(rows, 256)
+  first = float(train.loss_fn(state.params, everything, weights, 0.0))
+  batches = [train.pad_batch({k: v[i:i + 32] for k, v in rows.items()}, 32) for i in range(0, 256, 32)]
+  losses = []
+  for epoch in range(40):  # the budget: 320 steps of 32
+    for batch in batches:
+      state, _ = train.train_step(state, batch, weights, 0.0, 3e-3, False)
+    losses.append(float(train.loss_fn(state.params, everything, weights, 0.0)))
+    if losses[-1] < 0.1 * first:
+      break
+  assert losses[-1] < 0.1 * first, (first, losses)
 
 
 def test_same_seed_same_weights_and_resume_equals_uninterrupted(tmp_path):

@@ -72,11 +72,13 @@ def count_params(params) -> int:
 def _max_pool(x: jax.Array) -> jax.Array:
   """2x2 max-pool, stride 2, dropping an odd last row/column (as Keras "valid" pooling).
 
-  A reshape and a max: measured faster on the CPU than lax.reduce_window.
+  The maximum of four strided slices: measured fastest for a whole training step on this CPU
+  (~290 samples/s against ~250 for a reshape and a max, ~190 for lax.reduce_window).
   """
-  b, h, w, c = x.shape
+  _, h, w, _ = x.shape
   x = x[:, : h // 2 * 2, : w // 2 * 2]
-  return x.reshape(b, h // 2, 2, w // 2, 2, c).max(axis=(2, 4))
+  return jnp.maximum(jnp.maximum(x[:, 0::2, 0::2], x[:, 1::2, 0::2]),
+                     jnp.maximum(x[:, 0::2, 1::2], x[:, 1::2, 1::2]))
 
 
 def one_hot_prev(prev_commands: jax.Array) -> jax.Array:

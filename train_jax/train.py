@@ -124,7 +124,8 @@ def dataset_hash(data: Dataset) -> str:
 def _run_identity(config: TrainConfig, data: Dataset, arch: model.Architecture) -> dict:
   """What a resumed run must share with the interrupted one (all but the epoch budget)."""
   settings = {k: v for k, v in dataclasses.asdict(config).items() if k not in ("epochs", "cache_bytes")}
-  return {"settings": settings, "dataset": dataset_hash(data), "architecture": arch.to_dict()}
+  identity = {"settings": settings, "dataset": dataset_hash(data), "architecture": arch.to_dict()}
+  return json.loads(json.dumps(identity))  # as the checkpoint stores it (lists, not tuples)
 
 
 def _resume_arrays(state: adam.AdamState, best) -> dict:
