@@ -19,6 +19,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")
 
 import mujoco  # noqa: E402
+import report  # noqa: E402
 import numpy as np  # noqa: E402
 
 from tello_mj import collect, labeller, planner, scene  # noqa: E402
@@ -26,8 +27,7 @@ from tello_mj.config import RoomConfig  # noqa: E402
 from tello_mj.drone import Drone  # noqa: E402
 from tello_mj.stage import Stage  # noqa: E402
 
-DOCS = pathlib.Path(__file__).resolve().parent.parent / "docs" / "benchmarks.md"
-BEGIN, END = "<!-- collect:begin -->", "<!-- collect:end -->"
+BEGIN, END = report.markers("collect")
 
 
 def labeller_rows(n_scenes: int) -> list[str]:
@@ -50,7 +50,7 @@ def labeller_rows(n_scenes: int) -> list[str]:
     params = scene.sample_scene(RoomConfig(), np.random.default_rng([7, i]))
     stage.load(params)
     drone.reset(scene.start_position(params), params.start.yaw)
-    (fast, n_fast), t_fast = best_of(labeller.fast_bfs, 3)
+    (fast, n_fast), t_fast = best_of(labeller.fast_bfs, 5)
     (ref, n_ref), t_ref = best_of(planner.reference_bfs, 2)
     assert (fast, n_fast) == (ref, n_ref), i
     if fast is None:
@@ -64,7 +64,7 @@ def labeller_rows(n_scenes: int) -> list[str]:
   rows = [
       f"Optimal path from the landed start of {n_scenes} random scenes (0-10 obstacles, scene "
       f"`default_rng([7, i])`); {len(fast_ms)} solvable. Both searches return the same path and node "
-      "count in every scene (asserted). Per scene the best of 3 runs (fast) and of 2 (reference).",
+      "count in every scene (asserted). Per scene the best of 5 runs (fast) and of 2 (reference).",
       "",
       "| search | median ms | p90 ms | max ms | median nodes expanded |",
       "|---|---|---|---|---|",
@@ -157,12 +157,7 @@ def main():
   section = "\n".join(lines)
   print("\n".join(lines[-6:]))
   if not args.no_write:
-    text = DOCS.read_text() if DOCS.exists() else "# Benchmarks\n\n"
-    if BEGIN in text:
-      text = text[:text.index(BEGIN)] + section + text[text.index(END) + len(END):]
-    else:
-      text = text.rstrip() + "\n\n" + section + "\n"
-    DOCS.write_text(text)
+    report.write_section("collect", section)
 
 
 if __name__ == "__main__":

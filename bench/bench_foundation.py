@@ -8,7 +8,6 @@ import argparse
 import datetime
 import multiprocessing as mp
 import os
-import pathlib
 import platform
 import statistics
 import time
@@ -16,14 +15,14 @@ import time
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco  # noqa: E402
+import report  # noqa: E402
 import numpy as np  # noqa: E402
 
 from tello_mj import camera, scene  # noqa: E402
 from tello_mj.config import CameraConfig, RoomConfig  # noqa: E402
 from tello_mj.drone import Drone  # noqa: E402
 
-DOCS = pathlib.Path(__file__).resolve().parent.parent / "docs" / "benchmarks.md"
-BEGIN, END = "<!-- foundation:begin -->", "<!-- foundation:end -->"
+BEGIN, END = report.markers("foundation")
 
 
 def _flying_drone(seed: int = 0):
@@ -137,12 +136,7 @@ def main():
   section = "\n".join(lines)
   print(section)
   if not args.no_write:
-    text = DOCS.read_text() if DOCS.exists() else "# Benchmarks\n\n"
-    if BEGIN in text:
-      text = text[:text.index(BEGIN)] + section + text[text.index(END) + len(END):]
-    else:
-      text = text.rstrip() + "\n\n" + section + "\n"
-    DOCS.write_text(text)
+    report.write_section("foundation", section)
 
 
 if __name__ == "__main__":

@@ -16,6 +16,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")
 
 import jax  # noqa: E402
+import report  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -23,8 +24,7 @@ from tello_mj import collect  # noqa: E402
 from tello_mj.dataset import Dataset  # noqa: E402
 from train_jax import adam, model, train  # noqa: E402
 
-DOCS = pathlib.Path(__file__).resolve().parent.parent / "docs" / "benchmarks.md"
-BEGIN, END = "<!-- train:begin -->", "<!-- train:end -->"
+BEGIN, END = report.markers("train")
 
 
 def _random_batch(rng, n):
@@ -114,12 +114,7 @@ def main():
   section = "\n".join(lines)
   print(section)
   if not args.no_write:
-    text = DOCS.read_text() if DOCS.exists() else "# Benchmarks\n\n"
-    if BEGIN in text:
-      text = text[:text.index(BEGIN)] + section + text[text.index(END) + len(END):]
-    else:
-      text = text.rstrip() + "\n\n" + section + "\n"
-    DOCS.write_text(text)
+    report.write_section("train", section)
 
 
 if __name__ == "__main__":

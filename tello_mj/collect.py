@@ -13,7 +13,11 @@ many worker processes share them; scenes without a path are redrawn from the sam
 import collections
 import dataclasses
 import math
+import multiprocessing as mp
+import os
+import queue as queue_lib
 import time
+import traceback
 
 import numpy as np
 
@@ -168,11 +172,8 @@ def _first_index(start: int, worker: int, workers: int) -> int:
 
 
 def _worker(config: CollectConfig, worker: int, workers: int, start: int, queue, parent: int) -> None:
-  import os
-  import queue as queue_lib
-  import traceback
   try:
-    if hasattr(os, "sched_setaffinity"):  # one core each: llvmpipe loses ~30% migrating (bench/)
+    if hasattr(os, "sched_setaffinity"):  # one core each (docs/decisions.md: llvmpipe migrations)
       os.sched_setaffinity(0, {worker % os.cpu_count()})
     with Collector(config) as collector:
       index = _first_index(start, worker, workers)
@@ -199,9 +200,6 @@ def _flights_in_order(config: CollectConfig, start: int, workers: int):
       while True:
         yield collector.flight(index)
         index += 1
-  import multiprocessing as mp
-  import os
-  import queue as queue_lib
   ctx = mp.get_context("spawn")
   queues = [ctx.Queue(maxsize=2) for _ in range(workers)]
   procs = [ctx.Process(target=_worker, args=(config, w, workers, start, queues[w], os.getpid()),

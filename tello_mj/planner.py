@@ -13,7 +13,6 @@ import collections
 import dataclasses
 import math
 
-import numpy as np
 
 from tello_mj.drone import ACTIONS, Drone
 from tello_mj.scene import CLEARANCE_TOL, SceneParams
