@@ -228,3 +228,20 @@ def test_policy_refuses_a_missing_or_foreign_model(tmp_path):
                                                             "filters": [4, 4, 4, 4]}})
   with pytest.raises(checkpoint.CheckpointError, match="architecture"):
     Policy(tmp_path)
+
+
+def test_bf16_compute_stays_close_to_float32():
+  params = model.init(jax.random.PRNGKey(2))
+  rng = np.random.default_rng(2)
+  images = jnp.asarray(rng.integers(0, 256, (4, 120, 160), dtype=np.uint8))
+  sensors, prev = jnp.asarray(rng.random((4, 3), dtype=np.float32)), jnp.zeros((4, 2), jnp.int32)
+  full = model.apply(params, images, sensors, prev)
+  half = model.apply(params, images, sensors, prev, jnp.bfloat16)
+  assert half.dtype == jnp.float32
+  np.testing.assert_allclose(np.asarray(half), np.asarray(full), atol=0.1 * float(jnp.abs(full).max()) + 1e-3)
+  state = adam.init(params)
+  rows = {"images": np.asarray(images), "sensors": np.asarray(sensors), "prev_commands": np.zeros((4, 2)),
+          "labels": np.array([0, 1, 2, 3])}
+  new, loss = train.train_step(state, train.pad_batch(rows, 4), jnp.ones(5), 0.005, 1e-3, True)
+  assert np.isfinite(float(loss)) and int(new.step) == 1
+  assert new.params["dense"][0][0].dtype == jnp.float32  # parameters stay float32
