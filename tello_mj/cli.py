@@ -108,8 +108,8 @@ def _gen_scene(args: argparse.Namespace) -> None:
 def _collect(args: argparse.Namespace) -> None:
   from tello_mj import dataset
   _writable_dir(args.out.parent if str(args.out.parent) else pathlib.Path("."))
-  if args.out.exists():
-    dataset.inspect(args.out)  # a bad file: one line, exit 2, untouched
+  # A bad existing file: one line, exit 2, untouched (inspect only reads).
+  start = dataset.inspect(args.out)["n_samples"] if args.out.exists() else 0
   gl.choose_backend()
   import cv2
   import numpy as np
@@ -118,7 +118,6 @@ def _collect(args: argparse.Namespace) -> None:
   from tello_mj.drone import ACTIONS
   config = collect.CollectConfig(samples=args.samples, method=args.method, seed=args.seed,
                                  camera=CameraConfig(preset=args.camera))
-  start = dataset.inspect(args.out)["n_samples"] if args.out.exists() else 0
   if start >= args.samples:
     print(f"{args.out} already holds {start:,} samples", file=sys.stderr)
   elif start:
