@@ -13,7 +13,7 @@ import numpy as np
 
 from tello_mj import geometry
 from tello_mj.config import DroneConfig
-from tello_mj.scene import CLEARANCE_GROUP, CLEARANCE_TOL
+from tello_mj.scene import CLEARANCE_GROUP, landing_drop
 from tello_mj.profile import trapezoid_profile
 
 ACTIONS = ("takeoff", "land", "forward", "cw", "ccw")  # the learning action set, in this order
@@ -68,7 +68,7 @@ class Drone:
     """Places the drone flying at `position` as if it had just taken off from the surface below."""
     self._set_pose(np.asarray(position, float), yaw)
     drop = self.free_distance(np.array([0.0, 0.0, -1.0]))
-    self.takeoff_position = self.position - [0.0, 0.0, max(0.0, drop - CLEARANCE_TOL)]
+    self.takeoff_position = self.position - [0.0, 0.0, landing_drop(drop)]
     self.flying, self.crashed, self.n_commands = True, False, 1
 
   @property
@@ -223,8 +223,7 @@ class Drone:
     drop = self.free_distance(np.array([0.0, 0.0, -1.0]))
     if not math.isfinite(drop):
       raise RuntimeError("no surface below the drone: the scene has no floor")
-    # The grown room stops CLEARANCE_TOL short of the surface: rest on the surface itself.
-    self._glide(np.array([0.0, 0.0, -1.0]), max(0.0, drop - CLEARANCE_TOL))
+    self._glide(np.array([0.0, 0.0, -1.0]), float(landing_drop(drop)))
     self.flying = False
     return True
 

@@ -14,7 +14,7 @@ import numpy as np
 from tello_mj import planner
 from tello_mj.drone import CLEARANCE_GROUPS, Drone
 from tello_mj.planner import CCW, CELL, CW, FORWARD, GOAL_RADIUS, LAND, STEP, TAKEOFF
-from tello_mj.scene import CLEARANCE_TOL, SceneParams
+from tello_mj.scene import SceneParams, landing_drop
 
 N_ACTIONS = 5
 SMALL_LEVEL = 32  # levels with fewer poses are expanded node by node (measured faster)
@@ -54,6 +54,7 @@ class _Search:
     self.visited = np.zeros(int(np.prod(self.shape)), bool)
     self.heads = np.array(problem.headings)
     self.heads3 = np.c_[self.heads, np.zeros(36)]
+    self.drone = drone
     self.rays = _Rays(drone)
     # A pose and the rotations made from it share one position, so they share its downward ray:
     # `pid` names positions, `drops` caches their ray (nan until cast).
@@ -91,10 +92,8 @@ class _Search:
   def _level_small(self, pos, k, fly, pid):
     """`_level` node by node, in the reference's order: cheaper than array operations for a few
     nodes (a search's first levels). The same floating-point operations, keys and rays."""
-    p, s, visited = self.problem, self.shape, self.visited
+    p, s, visited, ray = self.problem, self.shape, self.visited, self.drone.ray
     off, h = p.key_offset, p.takeoff_height
-    ray, m, d, groups, gid = mujoco.mj_ray, self.rays.model, self.rays.data, CLEARANCE_GROUPS, self.rays._gid
-    up, down = np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, -1.0])
 
     def key(x, y, z, kk, f):
       cell = (math.floor(x / CELL) * s[1] + math.floor(y / CELL)) * s[2] + math.floor(z / CELL)
@@ -107,17 +106,14 @@ class _Search:
       if not fly[i]:
         nk = key(x, y, z + h, ki, 1)
         if not visited[nk]:
-          dist = ray(m, d, pos[i], up, groups, 1, -1, gid)
-          if dist < 0 or dist > h:
+          if ray(pos[i], planner.UP) > h:
             visited[nk] = True
             out.append((i, TAKEOFF, x, y, z + h, ki, True))
         continue
       drop = self.drops[pid[i]]
       if math.isnan(drop):
-        drop = ray(m, d, pos[i], down, groups, 1, -1, gid)
-        drop = math.inf if drop < 0 else drop
-        self.drops[pid[i]] = drop
-      zl = z - max(0.0, drop - CLEARANCE_TOL)
+        drop = self.drops[pid[i]] = ray(pos[i], planner.DOWN)
+      zl = z - float(landing_drop(drop))
       nk = key(x, y, zl, ki, 0)
       if not visited[nk]:
         visited[nk] = True
@@ -126,8 +122,7 @@ class _Search:
       fx, fy = x + STEP * c, y + STEP * sn
       nk = key(fx, fy, z, ki, 1)
       if not visited[nk]:
-        dist = ray(m, d, pos[i], self.heads3[ki], groups, 1, -1, gid)
-        if dist < 0 or dist > STEP:
+        if ray(pos[i], p.headings[ki] + (0.0,)) > STEP:
           visited[nk] = True
           out.append((i, FORWARD, fx, fy, z, ki, True))
       for action, kk in ((CW, (ki - 1) % 36), (CCW, (ki + 1) % 36)):
@@ -153,7 +148,7 @@ class _Search:
     c_pos[:, TAKEOFF, 2] += self.problem.takeoff_height
     c_pos[:, FORWARD, :2] += STEP * self.heads[k]
     flying = np.flatnonzero(fly)
-    c_pos[flying, LAND, 2] -= np.maximum(0.0, self._drops(pos, pid, flying) - CLEARANCE_TOL)
+    c_pos[flying, LAND, 2] -= landing_drop(self._drops(pos, pid, flying))
     exists = np.zeros((n, N_ACTIONS), bool)
     exists[:, TAKEOFF] = ~fly
     exists[:, LAND:] = fly[:, None]

@@ -15,7 +15,7 @@ import math
 
 
 from tello_mj.drone import ACTIONS, Drone
-from tello_mj.scene import CLEARANCE_TOL, SceneParams
+from tello_mj.scene import SceneParams, landing_drop
 
 TAKEOFF, LAND, FORWARD, CW, CCW = range(5)
 STEP = 0.20  # forward (m)
@@ -71,7 +71,7 @@ def successors(pose: tuple, drone: Drone, problem: Problem):
       yield TAKEOFF, (x, y, z + problem.takeoff_height, k, True)
     return
   drop = drone.ray(position, DOWN)
-  yield LAND, (x, y, z - max(0.0, drop - CLEARANCE_TOL), k, False)
+  yield LAND, (x, y, z - float(landing_drop(drop)), k, False)
   c, s = problem.headings[k]
   if drone.ray(position, (c, s, 0.0)) > STEP:
     yield FORWARD, (x + STEP * c, y + STEP * s, z, k, True)

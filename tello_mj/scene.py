@@ -23,6 +23,16 @@ TELLO_HALF = (0.049, 0.04625, 0.0205)  # collision box half-extents of mjcf/tell
 WALL_THICKNESS = 0.05  # (m)
 CLEARANCE_GROUP = 5  # geom group of the grown room that path checks cast rays against
 CLEARANCE_TOL = 1e-4  # the grown room stops this short of the drone resting on a surface (m)
+DRONE_RADIUS = float(np.hypot(*TELLO_HALF[:2]))  # vertical cylinder holding the box at any yaw (m)
+DRONE_HALF_HEIGHT = TELLO_HALF[2]  # (m)
+
+
+def landing_drop(ray_distance):
+  """How far the drone descends to rest on the surface a downward ray (m) hit.
+
+  The grown room stops CLEARANCE_TOL short of the real surface; numpy arrays work as well.
+  """
+  return np.maximum(0.0, ray_distance - CLEARANCE_TOL)
 
 
 class SceneFileError(ValueError):
@@ -223,7 +233,7 @@ def scene_geoms(params: SceneParams, slots: int | None = None) -> list[Geom]:
   that one compiled model can serve every scene (see `Stage`).
   """
   room = params.room
-  radius, height = float(np.hypot(*TELLO_HALF[:2])), TELLO_HALF[2]
+  radius, height = DRONE_RADIUS, DRONE_HALF_HEIGHT
   box = int(mujoco.mjtGeom.mjGEOM_BOX)
   half = room.platform_size / 2
   p = params.platform
@@ -257,7 +267,7 @@ def scene_geoms(params: SceneParams, slots: int | None = None) -> list[Geom]:
 def is_free(params: SceneParams, position) -> bool:
   """True when the drone's bounding cylinder at `position` (m) touches no wall and no obstacle."""
   x, y, z = position
-  radius, height = float(np.hypot(*TELLO_HALF[:2])), TELLO_HALF[2]
+  radius, height = DRONE_RADIUS, DRONE_HALF_HEIGHT
   sx, sy, sz = params.room.size
   if not (radius < x < sx - radius and radius < y < sy - radius and height < z < sz - height):
     return False
