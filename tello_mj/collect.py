@@ -12,16 +12,13 @@ many worker processes share them; scenes without a path are redrawn from the sam
 
 import collections
 import dataclasses
+import functools
 import math
-import multiprocessing as mp
-import os
-import queue as queue_lib
 import time
-import traceback
 
 import numpy as np
 
-from tello_mj import scene
+from tello_mj import parallel, scene
 from tello_mj.camera import Camera
 from tello_mj.config import CameraConfig, DroneConfig, RoomConfig
 from tello_mj.drone import Drone
@@ -91,6 +88,9 @@ class Collector:
 
   def __exit__(self, *exc) -> None:
     self.close()
+
+  def __call__(self, index: int) -> "Flight":
+    return self.flight(index)
 
   def _record(self, index: int, redraws: int, params: scene.SceneParams, path: list) -> dict:
     p, d = params.platform, self.drone.position
@@ -166,67 +166,10 @@ class Collector:
 # Running a collection: worker processes, an ordered merge, and a durable file.
 
 
-def _first_index(start: int, worker: int, workers: int) -> int:
-  """The first flight index >= start that belongs to `worker` (flight i goes to i % workers)."""
-  return start + (worker - start) % workers
-
-
-def _worker(config: CollectConfig, worker: int, workers: int, start: int, queue, parent: int) -> None:
-  try:
-    if hasattr(os, "sched_setaffinity"):  # one core each (docs/decisions.md: llvmpipe migrations)
-      os.sched_setaffinity(0, {worker % os.cpu_count()})
-    with Collector(config) as collector:
-      index = _first_index(start, worker, workers)
-      while True:
-        item = (index, collector.flight(index))
-        while True:  # wait for room in the queue, but not past the parent's death
-          try:
-            queue.put(item, timeout=1.0)
-            break
-          except queue_lib.Full:
-            if os.getppid() != parent:  # orphaned (the collector was killed): leave at once,
-              queue.cancel_join_thread()  # without waiting to flush items nobody will read
-              os._exit(0)
-        index += workers
-  except Exception:  # reported to the parent, which raises it
-    queue.put((-1, traceback.format_exc()))
-
-
 def _flights_in_order(config: CollectConfig, start: int, workers: int):
   """Yields flights start, start+1, ... made by `workers` processes (in this one when 1)."""
-  if workers == 1:
-    with Collector(config) as collector:
-      index = start
-      while True:
-        yield collector.flight(index)
-        index += 1
-  ctx = mp.get_context("spawn")
-  queues = [ctx.Queue(maxsize=2) for _ in range(workers)]
-  procs = [ctx.Process(target=_worker, args=(config, w, workers, start, queues[w], os.getpid()),
-                       daemon=True) for w in range(workers)]
-  for p in procs:
-    p.start()
-  try:
-    index = start
-    while True:
-      w = index % workers
-      while True:
-        try:
-          got, flight = queues[w].get(timeout=1.0)
-          break
-        except queue_lib.Empty:
-          if not procs[w].is_alive():
-            raise RuntimeError(f"collection worker {w} died (exit code {procs[w].exitcode})")
-      if got == -1:
-        raise RuntimeError(f"collection worker {w} failed:\n{flight}")
-      assert got == index, (got, index)
-      yield flight
-      index += 1
-  finally:
-    for p in procs:
-      p.terminate()
-    for p in procs:
-      p.join()
+  return parallel.ordered(functools.partial(Collector, config), start, workers=workers,
+                          name="collection worker")
 
 
 def run(config: CollectConfig, path, workers: int = 1, progress=None) -> dict:

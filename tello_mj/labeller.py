@@ -14,7 +14,7 @@ import numpy as np
 from tello_mj import planner
 from tello_mj.drone import CLEARANCE_GROUPS, Drone
 from tello_mj.planner import CCW, CELL, CW, FORWARD, GOAL_RADIUS, LAND, STEP, TAKEOFF
-from tello_mj.scene import SceneParams, landing_drop
+from tello_mj.scene import SceneParams
 
 N_ACTIONS = 5
 SMALL_LEVEL = 32  # levels with fewer poses are expanded node by node (measured faster)
@@ -56,10 +56,6 @@ class _Search:
     self.heads3 = np.c_[self.heads, np.zeros(36)]
     self.drone = drone
     self.rays = _Rays(drone)
-    # A pose and the rotations made from it share one position, so they share its downward ray:
-    # `pid` names positions, `drops` caches their ray (nan until cast).
-    self.drops = np.full(1024, np.nan)
-    self.n_pids = 1
 
   def keys(self, p: np.ndarray, k: np.ndarray, f: np.ndarray) -> np.ndarray:
     """Flat visited index of poses: cells of p (n, 3), heading key of k, flying flag f."""
@@ -74,7 +70,6 @@ class _Search:
     pos = np.array([problem.start])
     k = np.zeros(1, np.int64)
     fly = np.array([problem.start_flying])
-    pid = np.zeros(1, np.int64)
     self.visited[self.keys(pos, k, fly.astype(np.int64))] = True
     levels = []  # per depth: (parent index in the previous level, action)
     expanded = 0
@@ -84,12 +79,11 @@ class _Search:
         return _backtrack(levels, int(near[0])) + [LAND], expanded + int(near[0]) + 1
       expanded += len(pos)
       level = self._level_small if len(pos) < SMALL_LEVEL else self._level
-      parent, action, pos, k, fly = level(pos, k, fly, pid)
+      parent, action, pos, k, fly = level(pos, k, fly)
       levels.append((parent, action))
-      pid = self._new_pids(pid[parent], action)
     return None, expanded
 
-  def _level_small(self, pos, k, fly, pid):
+  def _level_small(self, pos, k, fly):
     """`_level` node by node, in the reference's order: cheaper than array operations for a few
     nodes (a search's first levels). The same floating-point operations, keys and rays."""
     p, s, visited, ray = self.problem, self.shape, self.visited, self.drone.ray
@@ -110,14 +104,6 @@ class _Search:
             visited[nk] = True
             out.append((i, TAKEOFF, x, y, z + h, ki, True))
         continue
-      drop = self.drops[pid[i]]
-      if math.isnan(drop):
-        drop = self.drops[pid[i]] = ray(pos[i], planner.DOWN)
-      zl = z - float(landing_drop(drop))
-      nk = key(x, y, zl, ki, 0)
-      if not visited[nk]:
-        visited[nk] = True
-        out.append((i, LAND, x, y, zl, ki, False))
       c, sn = p.headings[ki]
       fx, fy = x + STEP * c, y + STEP * sn
       nk = key(fx, fy, z, ki, 1)
@@ -137,21 +123,18 @@ class _Search:
     return (np.array(cols[0], np.int64), np.array(cols[1], np.int64), np.array(cols[2:5]).T.copy(),
             np.array(cols[5], np.int64), np.array(cols[6], bool))
 
-  def _level(self, pos, k, fly, pid):
+  def _level(self, pos, k, fly):
     """The next level in FIFO order: (parent, action, position, heading, flying) of each new pose."""
     n = len(pos)
     c_pos = np.repeat(pos[:, None, :], N_ACTIONS, axis=1)  # (n, 5, 3)
     c_k = np.repeat(k[:, None], N_ACTIONS, axis=1)
     c_k[:, CW], c_k[:, CCW] = (k - 1) % 36, (k + 1) % 36
     c_fly = np.ones((n, N_ACTIONS), np.int64)
-    c_fly[:, LAND] = 0
     c_pos[:, TAKEOFF, 2] += self.problem.takeoff_height
     c_pos[:, FORWARD, :2] += STEP * self.heads[k]
-    flying = np.flatnonzero(fly)
-    c_pos[flying, LAND, 2] -= landing_drop(self._drops(pos, pid, flying))
     exists = np.zeros((n, N_ACTIONS), bool)
     exists[:, TAKEOFF] = ~fly
-    exists[:, LAND:] = fly[:, None]
+    exists[:, FORWARD:] = fly[:, None]  # landings end the search (planner.py): goal or dead end
     flat = np.flatnonzero(exists.reshape(-1))
     keys = self.keys(c_pos.reshape(-1, 3)[flat], c_k.reshape(-1)[flat], c_fly.reshape(-1)[flat])
     fresh = ~self.visited[keys]
@@ -162,20 +145,10 @@ class _Search:
     parent, action = winners // N_ACTIONS, winners % N_ACTIONS
     return parent, action, c_pos[parent, action], c_k[parent, action], c_fly[parent, action] == 1
 
-  def _drops(self, pos, pid, nodes) -> np.ndarray:
-    """Downward free distance below each of `nodes`, one ray per new position."""
-    unknown = nodes[np.isnan(self.drops[pid[nodes]])]
-    _, first = np.unique(pid[unknown], return_index=True)
-    cast = unknown[first]
-    down = np.zeros((len(cast), 3))
-    down[:, 2] = -1.0
-    self.drops[pid[cast]] = self.rays.cast(pos[cast], down)
-    return self.drops[pid[nodes]]
-
   def _first_valid(self, flat, keys, pos, k) -> np.ndarray:
     """Indices into flat/keys of the FIFO-first valid candidate of each key.
 
-    Turns and landings are always valid; takeoffs and forwards need a ray, which is cast only for
+    Turns are always valid; takeoffs and forwards need a ray, which is cast only for
     the candidate that would win its key, round after round while winners turn out blocked.
     """
     action = flat % N_ACTIONS
@@ -200,17 +173,6 @@ class _Search:
       dist = self.rays.cast(pos[node[ask]], directions)
       known[ask] = True
       valid[ask] = np.where(up, dist > self.problem.takeoff_height, dist > STEP)
-
-  def _new_pids(self, pid: np.ndarray, action: np.ndarray) -> np.ndarray:
-    """Turns keep their parent's position id; every other move makes a new position."""
-    moved = (action != CW) & (action != CCW)
-    n_new = int(moved.sum())
-    pid = pid.copy()
-    pid[moved] = np.arange(self.n_pids, self.n_pids + n_new)
-    self.n_pids += n_new
-    if self.n_pids > len(self.drops):
-      self.drops = np.r_[self.drops, np.full(len(self.drops) + self.n_pids, np.nan)]
-    return pid
 
 
 def _backtrack(levels: list, index: int) -> list[int]:

@@ -6,7 +6,9 @@ the reference and the fast search below compute bit-identical positions. Poses a
 (cube of the position with edge 20/sqrt(2) cm, heading rounded to 10 deg, flying flag); the first pose
 to reach a key wins. A successor exists only for a command the SDK allows whose path is clear, by
 the same `Drone.free_distance` ray casts that flight uses. The goal is reached by a `land` that ends
-within 0.10 m (horizontally) of the platform centre.
+within 0.10 m (horizontally) of the platform centre. Any other landing ends the flight outside the
+platform (as a test flight does), so the search never continues from a landed pose: a path may not
+land on an obstacle to take off again higher up (docs/decisions.md).
 """
 
 import collections
@@ -93,8 +95,10 @@ def reference_bfs(drone: Drone, params: SceneParams, max_nodes: int = 1_000_000)
     pose, path = queue.popleft()
     expanded += 1
     for action, nxt in successors(pose, drone, problem):
-      if action == LAND and is_goal(nxt[0], nxt[1], problem):
-        return list(path) + [LAND], expanded
+      if action == LAND:  # a landing ends the flight: it is the goal or a dead end
+        if is_goal(nxt[0], nxt[1], problem):
+          return list(path) + [LAND], expanded
+        continue
       key = pose_key(*nxt, problem)
       if key not in visited:
         visited.add(key)

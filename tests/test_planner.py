@@ -46,6 +46,16 @@ def test_a_boxed_in_drone_has_no_path():
   assert _plan(box) is None
 
 
+def test_a_landing_ends_the_flight_so_no_path_hops_over_a_wall_from_a_table():
+  # A 1.3 m wall across the room is too tall to cross from 1 m up; taking off again from the top of
+  # a 0.75 m table would clear it, but a landing outside the platform ends a flight.
+  wall = (1.6, 1.65, 0.0, (0.1, 3.3, 1.3))
+  table = (1.1, 1.65, 0.0, (0.6, 0.6, 0.75))
+  assert _plan([wall, table], start=(0.5, 1.65, 0.0), platform=(2.5, 1.65, 0.0)) is None
+  lower = (1.6, 1.65, 0.0, (0.1, 3.3, 0.8))  # a wall the drone can fly over: a path again
+  assert _plan([lower, table], start=(0.5, 1.65, 0.0), platform=(2.5, 1.65, 0.0)) is not None
+
+
 def _random_state(stage: Stage, drone: Drone, rng) -> None:
   """Half the time the landed start, else a random free flying pose."""
   params = stage.params
@@ -75,6 +85,7 @@ def test_fast_equals_reference_and_its_paths_land_on_the_platform():
     if fast is None:
       continue
     solved += 1
+    assert fast.count(L) == 1 and fast[-1] == L and T not in fast[1:], case
     for action in fast:  # fly it with the real drone from the same pose
       assert drone.execute(action), (case, action)
     p = params.platform
