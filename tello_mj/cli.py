@@ -7,6 +7,8 @@ import sys
 from tello_mj import gl
 
 PRESET_NAMES = ("front", "bottom", "diagonal", "half", "fisheye")  # camera.PRESETS, without MuJoCo
+SHIPPED_MODEL = pathlib.Path(__file__).parent / "models" / "tello-fisheye"
+POLICIES = ("model", "oracle", "random")
 
 
 class CliError(Exception):
@@ -89,6 +91,36 @@ def _parser() -> argparse.ArgumentParser:
   tr.add_argument("--cache-gb", type=float, default=4.0,
                   help="hold the training split in memory when it fits (default 4 GB)")
   tr.set_defaults(run=_train)
+
+  def policy_options(p):
+    p.add_argument("--model", type=pathlib.Path, default=SHIPPED_MODEL,
+                   help="trained run directory (default: the shipped tello-fisheye model)")
+    p.add_argument("--policy", choices=POLICIES, default="model",
+                   help="model (default), oracle (the optimal-path search) or random")
+    p.add_argument("--camera", choices=PRESET_NAMES, default=None,
+                   help="camera preset (default: the model's; fisheye for oracle/random)")
+    p.add_argument("--seed", type=_non_negative_int, default=0, help="test-scene seed (default 0)")
+
+  ev = commands.add_parser("eval", help="closed-loop test flights and a report with pictures",
+                           description="Flies --flights test flights (flight k in scene k of --seed) "
+                           "and writes report.json, report.md, flights.csv, flights.json and PNGs.")
+  ev.add_argument("--flights", type=_positive_int, default=1000, help="test flights (default 1000)")
+  policy_options(ev)
+  ev.add_argument("--workers", type=_positive_int, default=1, help="processes (default 1)")
+  ev.add_argument("--out", type=pathlib.Path, default=pathlib.Path("reports/eval"),
+                  help="report directory (default reports/eval)")
+  ev.set_defaults(run=_eval)
+
+  fl = commands.add_parser("fly", help="one test flight as a video (velocity implementation)",
+                           description="Flies test flight --flight of --seed as `eval` would, with "
+                           "the velocity implementation, and writes an mp4 of the drone camera "
+                           "beside a top-down map, plus the command log (.log).")
+  policy_options(fl)
+  fl.add_argument("--flight", type=_non_negative_int, default=0,
+                  help="which test flight of --seed (default 0)")
+  fl.add_argument("--fps", type=_positive_int, default=30, help="video frames per second (default 30)")
+  fl.add_argument("--out", type=pathlib.Path, default=pathlib.Path("flight.mp4"), help="video (.mp4)")
+  fl.set_defaults(run=_fly)
   return parser
 
 
@@ -160,6 +192,78 @@ def _train(args: argparse.Namespace) -> None:
     print(f"  {name:8s} precision {100 * row['precision']:5.1f}%  recall {100 * row['recall']:5.1f}%"
           f"  F1 {100 * row['f1']:5.1f}%  ({row['support']:,} samples)")
   print(f"model: {args.out / 'model.npz'} (+ model.json, metrics.json, confusion.png, history.json)")
+
+
+def _policy(args: argparse.Namespace):
+  """(picklable policy factory, camera preset, description), checked here before any flight."""
+  import functools
+  from tello_mj import evaluate
+  if args.policy == "oracle":
+    return evaluate.OraclePolicy, args.camera or "fisheye", "oracle"
+  if args.policy == "random":
+    return functools.partial(evaluate.RandomPolicy, args.seed), args.camera or "fisheye", "random"
+  from train_jax import checkpoint
+  if not (args.model / "model.json").exists():
+    hint = (" (the shipped model is missing: reinstall tello-mj, or pass --model runs/NAME)"
+            if args.model == SHIPPED_MODEL else "")
+    raise CliError(f"--model {args.model}: no model.json there{hint}")
+  try:
+    policy = evaluate.ModelPolicy(args.model, camera=args.camera)
+  except (checkpoint.CheckpointError, OSError, KeyError) as e:
+    raise CliError(f"--model {args.model}: {e}") from None
+  camera = policy.policy.card.get("camera", {}).get("preset", "fisheye")
+  return functools.partial(evaluate.ModelPolicy, args.model, camera), camera, str(args.model)
+
+
+def _eval(args: argparse.Namespace) -> None:
+  import json
+  out = _writable_dir(args.out)
+  gl.choose_backend()  # before anything imports MuJoCo
+  make_policy, camera, name = _policy(args)
+  from tello_mj import evaluate, progress, report
+  from tello_mj.config import CameraConfig
+  config = evaluate.EvalConfig(flights=args.flights, seed=args.seed, camera=CameraConfig(preset=camera))
+  bar = progress.Progress(args.flights, "eval", unit="flights")
+
+  def show(records):
+    n = len(records)
+    share = {o: sum(r["outcome"] == o for r in records) / n for o in evaluate.OUTCOMES}
+    bar.update(n, f"landed on platform {100 * share['landed_on_platform']:.1f}%  crashed "
+               f"{100 * share['crashed']:.1f}%")
+
+  records = evaluate.run(config, make_policy, workers=args.workers, progress=show)
+  bar.close()
+  seconds = {k: sum(r["seconds"][k] for r in records) for k in records[0]["seconds"]}
+  timing = {"wall_s": bar.seconds, "workers": args.workers, "stage_s": seconds}
+  (out / "timing.json").write_text(json.dumps(timing, indent=2) + "\n")
+  meta = {"policy": name, "seed": args.seed, "camera": camera, "config": config.to_dict()}
+  rep = report.write(records, meta, out, config.room)
+  print(f"{args.flights:,} flights in {bar.seconds:.1f} s ({args.workers} worker"
+        f"{'s' if args.workers > 1 else ''}); policy {name}, seed {args.seed}")
+  for o in evaluate.OUTCOMES:
+    print(f"  {o.replace('_', ' '):20s} {rep['counts'][o]:6,}  {100 * rep['outcomes'][o]:5.1f}%")
+  total = sum(seconds.values()) or 1.0
+  print("time per stage (summed over workers): " +
+        ", ".join(f"{k} {v:.1f} s ({100 * v / total:.0f}%)" for k, v in seconds.items()))
+  print(f"report: {out / 'report.md'} (+ report.json, flights.csv, flights.json, *.png)")
+
+
+def _fly(args: argparse.Namespace) -> None:
+  if args.out.suffix.lower() != ".mp4":
+    raise CliError(f"--out {args.out}: the video must be an .mp4 file")
+  _writable_dir(args.out.parent if str(args.out.parent) else pathlib.Path("."))
+  gl.choose_backend()
+  make_policy, camera, name = _policy(args)
+  from tello_mj import evaluate, fly
+  from tello_mj.config import CameraConfig
+  config = evaluate.EvalConfig(flights=args.flight + 1, seed=args.seed, camera=CameraConfig(preset=camera))
+  record = fly.fly_video(config, make_policy, args.flight, args.out, fps=args.fps)
+  log = args.out.with_suffix(".log")
+  log.write_text("\n".join(record["log"]) + f"\noutcome: {record['outcome']}\n")
+  print("\n".join(record["log"]))
+  print(f"{record['outcome'].replace('_', ' ')} after {record['flight_length']} commands "
+        f"(optimal {record['bfs_length']}), end {record['end_distance']:.2f} m from the platform centre")
+  print(f"video: {args.out} ({record['frames']} frames at {args.fps} fps); log: {log}")
 
 
 def main(argv: list[str] | None = None) -> int:

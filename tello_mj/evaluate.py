@@ -168,13 +168,16 @@ class Evaluator:
   def __call__(self, index: int) -> dict:
     return self.flight(index)
 
-  def flight(self, index: int, on_command=None) -> dict:
+  def flight(self, index: int, on_start=None, on_command=None) -> dict:
     """Flies test flight `index`; returns its record (see the module docstring).
 
+    on_start: called as on_start(drone, params) once the scene is loaded.
     on_command: called as on_command(step, action, accepted, drone) after each command.
     """
     t0 = time.perf_counter()
     params, path, redraws = draw_scene(self.config, index, self.drone, self.stage)
+    if on_start is not None:
+      on_start(self.drone, params)
     seconds = {"scene": time.perf_counter() - t0, "render": 0.0, "policy": 0.0, "fly": 0.0}
     drone, p = self.drone, params.platform
     start = drone.position.copy()
