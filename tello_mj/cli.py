@@ -195,13 +195,15 @@ def _train(args: argparse.Namespace) -> None:
 
 
 def _policy(args: argparse.Namespace):
-  """(picklable policy factory, camera preset, description), checked here before any flight."""
+  """(picklable policy factory, CameraConfig, description), checked here before any flight."""
   import functools
   from tello_mj import evaluate
+  from tello_mj.config import CameraConfig
   if args.policy == "oracle":
-    return evaluate.OraclePolicy, args.camera or "fisheye", "oracle"
+    return evaluate.OraclePolicy, CameraConfig(preset=args.camera or "fisheye"), "oracle"
   if args.policy == "random":
-    return functools.partial(evaluate.RandomPolicy, args.seed), args.camera or "fisheye", "random"
+    return (functools.partial(evaluate.RandomPolicy, args.seed),
+            CameraConfig(preset=args.camera or "fisheye"), "random")
   from train_jax import checkpoint
   if not (args.model / "model.json").exists():
     hint = (" (the shipped model is missing: reinstall tello-mj, or pass --model runs/NAME)"
@@ -209,10 +211,15 @@ def _policy(args: argparse.Namespace):
     raise CliError(f"--model {args.model}: no model.json there{hint}")
   try:
     policy = evaluate.ModelPolicy(args.model, camera=args.camera)
-  except (checkpoint.CheckpointError, OSError, KeyError) as e:
-    raise CliError(f"--model {args.model}: {e}") from None
-  camera = policy.policy.card.get("camera", {}).get("preset", "fisheye")
-  return functools.partial(evaluate.ModelPolicy, args.model, camera), camera, str(args.model)
+  except checkpoint.CheckpointError as e:  # its message names the directory
+    raise CliError(str(e)) from None
+  except (OSError, KeyError, TypeError, ValueError) as e:
+    raise CliError(f"--model {args.model}: not a usable model ({e})") from None
+  preset = policy.policy.card.get("camera", {}).get("preset", "fisheye")
+  height, width = policy.policy.image_shape  # render what the model was trained on
+  camera = CameraConfig(preset=preset, width=width, height=height)
+  name = "shipped tello-fisheye" if args.model == SHIPPED_MODEL else str(args.model)
+  return functools.partial(evaluate.ModelPolicy, args.model, preset), camera, name
 
 
 def _eval(args: argparse.Namespace) -> None:
@@ -221,8 +228,7 @@ def _eval(args: argparse.Namespace) -> None:
   gl.choose_backend()  # before anything imports MuJoCo
   make_policy, camera, name = _policy(args)
   from tello_mj import evaluate, progress, report
-  from tello_mj.config import CameraConfig
-  config = evaluate.EvalConfig(flights=args.flights, seed=args.seed, camera=CameraConfig(preset=camera))
+  config = evaluate.EvalConfig(flights=args.flights, seed=args.seed, camera=camera)
   bar = progress.Progress(args.flights, "eval", unit="flights")
 
   def show(records):
@@ -236,7 +242,7 @@ def _eval(args: argparse.Namespace) -> None:
   seconds = {k: sum(r["seconds"][k] for r in records) for k in records[0]["seconds"]}
   timing = {"wall_s": bar.seconds, "workers": args.workers, "stage_s": seconds}
   (out / "timing.json").write_text(json.dumps(timing, indent=2) + "\n")
-  meta = {"policy": name, "seed": args.seed, "camera": camera, "config": config.to_dict()}
+  meta = {"policy": name, "seed": args.seed, "camera": camera.preset, "config": config.to_dict()}
   rep = report.write(records, meta, out, config.room)
   print(f"{args.flights:,} flights in {bar.seconds:.1f} s ({args.workers} worker"
         f"{'s' if args.workers > 1 else ''}); policy {name}, seed {args.seed}")
@@ -255,8 +261,7 @@ def _fly(args: argparse.Namespace) -> None:
   gl.choose_backend()
   make_policy, camera, name = _policy(args)
   from tello_mj import evaluate, fly
-  from tello_mj.config import CameraConfig
-  config = evaluate.EvalConfig(flights=args.flight + 1, seed=args.seed, camera=CameraConfig(preset=camera))
+  config = evaluate.EvalConfig(flights=args.flight + 1, seed=args.seed, camera=camera)
   record = fly.fly_video(config, make_policy, args.flight, args.out, fps=args.fps)
   log = args.out.with_suffix(".log")
   log.write_text("\n".join(record["log"]) + f"\noutcome: {record['outcome']}\n")
