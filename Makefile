@@ -32,9 +32,13 @@ demo: setup
 	$(BIN)/tello-mj gen-scene --seed 0 --out $(DEMO_OUT)/scene
 	$(BIN)/tello-mj collect --samples 2000 --workers 2 --out $(DEMO_OUT)/data.h5
 	$(BIN)/tello-mj train --data $(DEMO_OUT)/data.h5 --out $(DEMO_OUT)/run --epochs 3
+	$(BIN)/tello-mj eval --flights 50 --workers 2 --out $(DEMO_OUT)/eval
+	$(BIN)/tello-mj fly --flight 0 --out $(DEMO_OUT)/flight.mp4 > /dev/null
 	@echo "demo: scene pictures in $(DEMO_OUT)/scene (top.png: map, view.png: drone camera);"
 	@echo "      dataset $(DEMO_OUT)/data.h5 and its label histogram $(DEMO_OUT)/data.labels.png;"
-	@echo "      a 3-epoch model in $(DEMO_OUT)/run (metrics.json, confusion.png, history.json)"
+	@echo "      a 3-epoch model in $(DEMO_OUT)/run (metrics.json, confusion.png, history.json);"
+	@echo "      50 test flights of the shipped model: $(DEMO_OUT)/eval/report.md (+ PNGs);"
+	@echo "      one of them as a video: $(DEMO_OUT)/flight.mp4 (command log $(DEMO_OUT)/flight.log)"
 
 test: setup
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q
@@ -43,6 +47,7 @@ bench: setup
 	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_foundation.py --repeats 3
 	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_collect.py
 	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_train.py
+	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_eval.py
 
 clean:
 	rm -rf $(VENV) $(DEMO_OUT) .pytest_cache

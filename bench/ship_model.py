@@ -1,0 +1,116 @@
+"""Copies a trained run into tello_mj/models/NAME/ with a model card built from its files.
+
+    python bench/ship_model.py --run runs/ship/model --eval reports/shipped --name tello-fisheye \
+        --how "tello-mj collect ... && tello-mj train ..."
+
+The card (README.md) quotes model.json, metrics.json, history.json and the evaluation's
+report.json / timing.json; nothing in it is typed by hand.
+"""
+
+import argparse
+import json
+import pathlib
+import shutil
+
+import report
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+
+
+def main() -> None:
+  parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+  parser.add_argument("--run", type=pathlib.Path, required=True)
+  parser.add_argument("--eval", type=pathlib.Path, required=True, help="an `eval` output directory")
+  parser.add_argument("--name", default="tello-fisheye")
+  parser.add_argument("--how", required=True, help="the commands that made the run")
+  args = parser.parse_args()
+  card = json.loads((args.run / "model.json").read_text())
+  test = json.loads((args.run / "metrics.json").read_text())
+  history = json.loads((args.run / "history.json").read_text())
+  rep = json.loads((args.eval / "report.json").read_text())
+  timing = json.loads((args.eval / "timing.json").read_text())
+  out = ROOT / "tello_mj" / "models" / args.name
+  out.mkdir(parents=True, exist_ok=True)
+  for name in ("model.npz", "model.json", "metrics.json", "history.json"):
+    shutil.copy(args.run / name, out / name)
+  best = max(history, key=lambda h: h["val_macro_f1"])
+  ds, tr = card["dataset"], card["train"]
+  lines = [
+      f"# Model card: {args.name}", "",
+      "The thesis network (34,061 parameters) trained by `tello-mj train` on a dataset collected by "
+      "`tello-mj collect`. `tello-mj eval` and `tello-mj fly` fly it when no `--model` is given.", "",
+      "## How it was made", "", "```", args.how, "```", "",
+      f"- Dataset: {ds['samples']:,} samples in {ds['flights']:,} flights, camera "
+      f"`{card['camera'].get('preset')}` {card['input']['width']}x{card['input']['height']}, dataset "
+      f"hash `{ds['hash'][:16]}`.",
+      f"- Training: seed {tr['seed']}, batch {tr['batch']}, lr {tr['lr']}, class weights "
+      f"{tr['class_weights']}, L2 {tr['l2']}, patience {tr['patience']}; {card['epochs']} epochs run, "
+      f"best validation macro-F1 {100 * card['best_val_macro_f1']:.2f}% at epoch {best['epoch']}; "
+      f"{sum(h['seconds'] for h in history) / 60:.0f} minutes of training on a 2-core CPU.", "",
+      "## Test split", "",
+      f"Accuracy {100 * test['accuracy']:.2f}%, macro-F1 {100 * test['macro_f1']:.2f}% "
+      "(thesis: macro-F1 93.60% with 100k samples).", "",
+      "| command | precision | recall | F1 | samples |", "|---|---:|---:|---:|---:|"]
+  for name, row in test["per_class"].items():
+    lines.append(f"| {name} | {100 * row['precision']:.1f}% | {100 * row['recall']:.1f}% | "
+                 f"{100 * row['f1']:.1f}% | {row['support']:,} |")
+  o = rep["outcomes"]
+  lines += ["", f"## Closed loop: `tello-mj eval --flights {rep['flights']} --seed {rep['seed']}`", "",
+            "| landed on platform | crashed | landed outside | did not land |", "|---:|---:|---:|---:|",
+            f"| {100 * o['landed_on_platform']:.1f}% | {100 * o['crashed']:.1f}% | "
+            f"{100 * o['landed_outside']:.1f}% | {100 * o['did_not_land']:.1f}% |", "",
+            f"Thesis with 100k samples: 85.2% landed, 14.1% crashed. Rooms without obstacles: "
+            f"{_share(rep['by_obstacles'][0])}. Successful flights within 20% of the optimal length: "
+            f"{100 * rep['within_20_percent_of_bfs']:.1f}%. The evaluation took {timing['wall_s']:.0f} s "
+            f"with {timing['workers']} workers.", ""]
+  (out / "README.md").write_text("\n".join(lines))
+  print(f"shipped {args.run} to {out}")
+  report.write_section("shipped", _results_section(args, card, test, rep), report.RESULTS)
+
+
+def _results_section(args, card, test, rep) -> str:
+  """docs/results.md: the shipped model beside the thesis."""
+  begin, end = report.markers("shipped")
+  o, ds = rep["outcomes"], card["dataset"]
+  lines = [begin, f"## The shipped model ({args.name}) beside the thesis", "",
+           "| | thesis, 100k samples | thesis, 1M samples | tello-mj, "
+           f"{ds['samples'] // 1000}k samples |", "|---|---:|---:|---:|",
+           f"| test macro-F1 | 93.60% | - | {100 * test['macro_f1']:.2f}% |",
+           f"| landed on platform | 85.2% | 87.8% | {100 * o['landed_on_platform']:.1f}% |",
+           f"| crashed | 14.1% | 1.6% | {100 * o['crashed']:.1f}% |",
+           f"| landed outside | - | - | {100 * o['landed_outside']:.1f}% |",
+           f"| did not land | - | - | {100 * o['did_not_land']:.1f}% |",
+           f"| landed, rooms without obstacles | 100% | 100% | {_share(rep['by_obstacles'][0])} |", "",
+           f"{rep['flights']:,} test flights, seed {rep['seed']} (`tello-mj eval --flights {rep['flights']} "
+           f"--seed {rep['seed']} --workers 2`). Success by obstacle count:", "",
+           "| obstacles | " + " | ".join(str(g["obstacles"]) for g in rep["by_obstacles"]) + " |",
+           "|---|" + "---:|" * len(rep["by_obstacles"]),
+           "| flights | " + " | ".join(str(g["flights"]) for g in rep["by_obstacles"]) + " |",
+           "| landed on platform | " + " | ".join(
+               "-" if g["landed_on_platform"] is None else f"{100 * g['landed_on_platform']:.0f}%"
+               for g in rep["by_obstacles"]) + " |", "",
+           "OLS of landed on platform (0/1):", "", "| term | coef | std err | t | p |",
+           "|---|---:|---:|---:|---:|"]
+  for name, row in rep["ols"].items():
+    lines.append(f"| {name} | {row['coef']:.4f} | {_num(row['std_err'], '.4f')} | {_num(row['t'], '.2f')} "
+                 f"| {_num(row['p'], '.3g')} |")
+  lines += ["", f"Successful flights within 20% of the optimal (BFS) length: "
+            f"{100 * rep['within_20_percent_of_bfs']:.1f}% (thesis: 71%).", "",
+            "Reproduce:", "", "```", args.how,
+            f"tello-mj eval --model runs/ship/model --flights {rep['flights']} --seed {rep['seed']} "
+            "--workers 2 --out reports/shipped", "```", end]
+  return "\n".join(lines)
+
+
+def _num(value, spec: str) -> str:
+  return "-" if value is None else format(value, spec)
+
+
+def _share(group: dict) -> str:
+  if not group["flights"]:
+    return "no such flights"
+  return f"{100 * group['landed_on_platform']:.1f}% landed of {group['flights']}"
+
+
+if __name__ == "__main__":
+  main()
