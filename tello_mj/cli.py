@@ -121,7 +121,33 @@ def _parser() -> argparse.ArgumentParser:
   fl.add_argument("--fps", type=_positive_int, default=30, help="video frames per second (default 30)")
   fl.add_argument("--out", type=pathlib.Path, default=pathlib.Path("flight.mp4"), help="video (.mp4)")
   fl.set_defaults(run=_fly)
+
+  sv = commands.add_parser("serve", help="the simulator behind the Tello SDK's UDP protocol",
+                           description="Answers Tello SDK 2.0 commands on UDP, sends state packets "
+                           "at 10 Hz to the client's port 8890 and, after streamon, MJPEG video to "
+                           "its port 11111. DJITelloPy on the same host: see docs/djitellopy.md.")
+  sv.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
+  sv.add_argument("--port", type=_port, default=8889,
+                  help="command port (default 8889; use e.g. 9889 for a client on the same host)")
+  sv.add_argument("--scene", default="0", help="scene seed (as gen-scene --seed) or a gen-scene "
+                  "directory (default 0)")
+  sv.add_argument("--velocity", action="store_true",
+                  help="velocity implementation: moves take real time and reply ok when done")
+  sv.add_argument("--camera", choices=PRESET_NAMES, default="front",
+                  help="camera preset (default front, the real Tello's)")
+  sv.add_argument("--record", type=pathlib.Path, default=None, help="mp4 of what the camera saw")
+  sv.add_argument("--state-port", type=_port, default=8890, help="client port for state (8890)")
+  sv.add_argument("--video-port", type=_port, default=11111, help="client port for video (11111)")
+  sv.add_argument("--verbose", action="store_true", help="print every command and reply")
+  sv.set_defaults(run=_serve)
   return parser
+
+
+def _port(text: str) -> int:
+  value = _non_negative_int(text)
+  if not 1 <= value <= 65535:
+    raise argparse.ArgumentTypeError(f"must be a port in 1..65535, got {value}")
+  return value
 
 
 def _gen_scene(args: argparse.Namespace) -> None:
@@ -269,6 +295,33 @@ def _fly(args: argparse.Namespace) -> None:
   print(f"{record['outcome'].replace('_', ' ')} after {record['flight_length']} commands "
         f"(optimal {record['bfs_length']}), end {record['end_distance']:.2f} m from the platform centre")
   print(f"video: {args.out} ({record['frames']} frames at {args.fps} fps); log: {log}")
+
+
+def _serve(args: argparse.Namespace) -> None:
+  import threading
+  if args.record is not None:
+    if args.record.suffix.lower() != ".mp4":
+      raise CliError(f"--record {args.record}: the video must be an .mp4 file")
+    _writable_dir(args.record.parent if str(args.record.parent) else pathlib.Path("."))
+  gl.choose_backend()
+  from tello_mj import server
+  session, camera, described = server.make_session(args.scene, args.velocity, args.camera)
+  config = server.ServerConfig(host=args.host, port=args.port, state_port=args.state_port,
+                               video_port=args.video_port, record=args.record, verbose=args.verbose)
+  stop = threading.Event()
+  with camera, server.Server(session, config, camera) as srv:
+    host, port = srv.address
+    print(f"simulated Tello on udp {host}:{port} ({described}, "
+          f"{'velocity' if args.velocity else 'simple'} implementation, camera {args.camera}); "
+          f"state to the client's port {args.state_port}, video to {args.video_port}; Ctrl-C stops",
+          flush=True)
+    if host not in ("127.0.0.1", "localhost"):
+      print(f"note: bound to {host}, not loopback: other machines can fly this drone", flush=True)
+    try:
+      srv.serve(stop)
+    except KeyboardInterrupt:
+      pass
+  print(f"stopped after {srv.datagrams:,} datagrams and {srv.state_packets:,} state packets")
 
 
 def main(argv: list[str] | None = None) -> int:

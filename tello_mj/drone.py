@@ -24,6 +24,8 @@ MOVES = {  # SDK move name -> unit vector in the drone frame (x forward, y left,
 }
 MOVE_RANGE_CM = (20, 500)
 TURN_RANGE_DEG = (1, 360)
+GO_RANGE_CM = (-500, 500)
+SPEED_RANGE_CM_S = (10, 100)
 WORLD_GROUPS = np.array([1, 1, 0, 0, 0, 0], np.uint8)  # the visible room; the drone is in 2 and 3
 CLEARANCE_GROUPS = np.eye(6, dtype=np.uint8)[CLEARANCE_GROUP]  # the grown room (scene.py)
 
@@ -63,6 +65,7 @@ class Drone:
     self.crashed = False
     self.n_commands = 0
     self.takeoff_position = self.position.copy()
+    self.speed = self.config.max_speed  # m/s of moves in velocity mode (the SDK's `speed x`)
 
   def hover_at(self, position, yaw: float) -> None:
     """Places the drone flying at `position` as if it had just taken off from the surface below."""
@@ -188,7 +191,7 @@ class Drone:
     start, yaw = self.position.copy(), self.yaw
     direction = geometry.yaw_matrix(yaw) @ local_direction
     if self.config.mode == "velocity":
-      for s in trapezoid_profile(distance, self.config.max_speed, self.config.max_accel,
+      for s in trapezoid_profile(distance, min(self.speed, self.config.max_speed), self.config.max_accel,
                                  self.model.opt.timestep):
         self._step_pose(start + s * direction, yaw)
     self._set_pose(start + distance * direction, yaw)
@@ -268,6 +271,50 @@ class Drone:
     self._require("ccw", flying=True)
     self.n_commands += 1
     self._rotate(math.radians(deg))
+    return True
+
+  def go(self, x: int, y: int, z: int, speed: int) -> bool:
+    """Flies to (x, y, z) cm in the drone frame (x forward, y left, z up) at `speed` cm/s (SDK `go`)."""
+    x, y, z = (self._check_int("go", v, GO_RANGE_CM, "cm") for v in (x, y, z))
+    speed = self._check_int("go", speed, SPEED_RANGE_CM_S, "cm/s")
+    if max(abs(x), abs(y), abs(z)) < MOVE_RANGE_CM[0]:
+      raise CommandError(f"go: at least one of x, y, z must be {MOVE_RANGE_CM[0]} cm or more in size")
+    self._require("go", flying=True)
+    self.n_commands += 1
+    kept, self.speed = self.speed, speed / 100
+    try:
+      return self._translate(np.array([x, y, z], float) / 100)
+    finally:
+      self.speed = kept
+
+  def set_speed(self, cm_s: int) -> None:
+    """The SDK's `speed x`: speed of later moves in velocity mode (10..100 cm/s)."""
+    self.speed = self._check_int("speed", cm_s, SPEED_RANGE_CM_S, "cm/s") / 100
+
+  def fall(self) -> None:
+    """Motors off: the drone drops onto the surface below it (after a crash, or an `emergency`)."""
+    drop = self.free_distance(np.array([0.0, 0.0, -1.0]))
+    if math.isfinite(drop):
+      self._set_pose(self.position - [0.0, 0.0, float(landing_drop(drop))], self.yaw)
+    self.flying = False
+
+  def rc_step(self, velocity, yaw_rate: float, dt: float) -> bool:
+    """`dt` seconds of stick control: drone-frame `velocity` (m/s, x forward, y left, z up) and
+    `yaw_rate` (rad/s, counter-clockwise). Not a counted command. False when it crashed."""
+    if not self.flying:
+      return not self.crashed
+    if yaw_rate:
+      self._set_pose(self.position.copy(), self.yaw + yaw_rate * dt)
+    move = np.asarray(velocity, float) * dt
+    if not move.any():
+      return True
+    length = float(np.linalg.norm(move))
+    free = self.free_distance(move)
+    start, direction = self.position.copy(), geometry.yaw_matrix(self.yaw) @ (move / length)
+    self._set_pose(start + min(length, free) * direction, self.yaw)
+    if free <= length:
+      self.crashed, self.flying = True, False
+      return False
     return True
 
   def execute(self, action: int) -> bool:

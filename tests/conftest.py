@@ -29,3 +29,20 @@ def empty_room():
 @pytest.fixture
 def rng():
   return np.random.default_rng(1234)
+
+
+_sendto = __import__("socket").socket.sendto
+
+
+def _loopback_only(sock, data, *args):
+  """Every datagram a test sends goes to 127.0.0.0/8: never to a real drone or another machine."""
+  address = args[-1]
+  if isinstance(address, tuple) and not str(address[0]).startswith("127."):
+    raise AssertionError(f"a test tried to send to {address}; tests use loopback only")
+  return _sendto(sock, data, *args)
+
+
+@pytest.fixture(autouse=True)
+def loopback_only(monkeypatch):
+  import socket
+  monkeypatch.setattr(socket.socket, "sendto", _loopback_only)
