@@ -120,6 +120,17 @@ def _parser() -> argparse.ArgumentParser:
                   help="which test flight of --seed (default 0)")
   fl.add_argument("--fps", type=_positive_int, default=30, help="video frames per second (default 30)")
   fl.add_argument("--out", type=pathlib.Path, default=pathlib.Path("flight.mp4"), help="video (.mp4)")
+  real = fl.add_argument_group("a real Tello (docs/real-tello.md: read the safety notes first)")
+  real.add_argument("--real", action="store_true",
+                    help="fly a real Tello (or `tello-mj serve`) over the SDK instead of the simulator")
+  real.add_argument("--tello-ip", default=None, help="drone address (default with --real: 192.168.10.1)")
+  real.add_argument("--tello-port", type=_port, default=8889, help="drone command port (default 8889)")
+  real.add_argument("--video-port", type=_port, default=11111, help="local video port (default 11111)")
+  real.add_argument("--max-commands", type=_positive_int, default=100, help="command limit (default 100)")
+  real.add_argument("--battery-floor", type=_non_negative_int, default=20,
+                    help="no takeoff below, land at this battery %% (default 20)")
+  real.add_argument("--allow-camera-mismatch", action="store_true",
+                    help="fly a model trained on another camera than the Tello's (front)")
   fl.set_defaults(run=_fly)
 
   sv = commands.add_parser("serve", help="the simulator behind the Tello SDK's UDP protocol",
@@ -281,6 +292,10 @@ def _eval(args: argparse.Namespace) -> None:
 
 
 def _fly(args: argparse.Namespace) -> None:
+  if args.real:
+    return _fly_real(args)
+  if args.tello_ip is not None:
+    raise CliError("--tello-ip needs --real (without it, fly flies the simulator)")
   if args.out.suffix.lower() != ".mp4":
     raise CliError(f"--out {args.out}: the video must be an .mp4 file")
   _writable_dir(args.out.parent if str(args.out.parent) else pathlib.Path("."))
@@ -297,7 +312,40 @@ def _fly(args: argparse.Namespace) -> None:
   print(f"video: {args.out} ({record['frames']} frames at {args.fps} fps); log: {log}")
 
 
+def _fly_real(args: argparse.Namespace) -> None:
+  from tello_mj import client, realfly
+  if args.policy != "model":
+    raise CliError("--real flies trained models only (--policy model)")
+  if not (args.model / "model.json").exists():
+    raise CliError(f"--model {args.model}: no model.json there")
+  from train_jax import checkpoint
+  from train_jax.policy import Policy
+  try:
+    policy = Policy(args.model)
+  except checkpoint.CheckpointError as e:
+    raise CliError(str(e)) from None
+  preset = policy.card.get("camera", {}).get("preset")
+  if preset != "front" and not args.allow_camera_mismatch:
+    raise CliError(f"--model {args.model} was trained on the {preset!r} camera; a real Tello has the "
+                   "'front' one (82.6 deg). Train on --camera front, or pass --allow-camera-mismatch")
+  ip = args.tello_ip or client.REAL_TELLO_IP
+  config = realfly.RealFlightConfig(address=(ip, args.tello_port), video_port=args.video_port,
+                                    max_commands=args.max_commands, battery_floor=args.battery_floor)
+  print(f"flying {args.model} on the Tello at {ip}:{args.tello_port}", flush=True)
+  kill = realfly.KillSwitch(config.address, log=lambda line: print(line, flush=True))
+  try:
+    result = realfly.fly(policy, policy.image_shape, config, kill,
+                         log=lambda line: print(line, flush=True))
+  finally:
+    kill.close()
+  print(f"done: {result['commands']} commands, {'landed' if result['landed'] else 'NOT landed'} "
+        f"({result['reason']})", flush=True)
+  if result["reason"].startswith("an error"):
+    raise CliError(result["reason"])
+
+
 def _serve(args: argparse.Namespace) -> None:
+  import signal
   import threading
   if args.record is not None:
     if args.record.suffix.lower() != ".mp4":
@@ -309,6 +357,7 @@ def _serve(args: argparse.Namespace) -> None:
   config = server.ServerConfig(host=args.host, port=args.port, state_port=args.state_port,
                                video_port=args.video_port, record=args.record, verbose=args.verbose)
   stop = threading.Event()
+  signal.signal(signal.SIGTERM, lambda *_: stop.set())  # a clean stop: the --record video is closed
   with camera, server.Server(session, config, camera) as srv:
     host, port = srv.address
     print(f"simulated Tello on udp {host}:{port} ({described}, "

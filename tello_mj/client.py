@@ -4,6 +4,7 @@ The real Tello listens on 192.168.10.1:8889; `tello-mj serve` on 127.0.0.1 and a
 here has a default address: callers pass one, and only `fly --real` passes the real drone's.
 """
 
+import os
 import socket
 import threading
 import time
@@ -13,6 +14,9 @@ import numpy as np
 
 REAL_TELLO_IP = "192.168.10.1"
 REAL_TELLO_PORT = 8889
+# FFmpeg's default probing buffers ~5 s of a live stream before the first frame; these keep the
+# first frame under a second and every frame current (override with the same variable).
+CAPTURE_OPTIONS = "probesize;65536|analyzeduration;500000|fflags;nobuffer"
 
 
 def use_simulator(tello, host: str = "127.0.0.1", port: int = 9889):
@@ -88,20 +92,18 @@ class VideoReader:
   """The drone's video (H.264 from a real Tello, MJPEG from `tello-mj serve`) read by OpenCV's FFmpeg
   capture in a background thread; `latest()` gives the newest frame. A context manager."""
 
-  def __init__(self, port: int = 11111, open_timeout: float = 15.0):
-    self.url = f"udp://@0.0.0.0:{port}"
+  def __init__(self, port: int = 11111, bind: str = "0.0.0.0"):
+    os.environ.setdefault("OPENCV_FFMPEG_CAPTURE_OPTIONS", CAPTURE_OPTIONS)
+    self.url = f"udp://@{bind}:{port}"
     self.frame, self.count = None, 0
     self._stop = threading.Event()
-    self._opened = threading.Event()
     self._error = None
     self._cond = threading.Condition()
     self._thread = threading.Thread(target=self._run, daemon=True)
     self._thread.start()
-    self.open_timeout = open_timeout
 
   def _run(self) -> None:
     capture = cv2.VideoCapture(self.url, cv2.CAP_FFMPEG)
-    self._opened.set()
     if not capture.isOpened():
       self._error = f"cannot open the video stream {self.url}"
       return

@@ -210,3 +210,75 @@ def test_the_command_port_clash_is_explained():
       server.Server(_session(), server.ServerConfig(port=9890))
   finally:
     blocker.close()
+
+
+def _takeoff_then_turn_model(directory, preset="front"):
+  """A hand-set network: takeoff while the command count is 0, then cw forever."""
+  import jax
+  from train_jax import checkpoint, model
+  arch = model.Architecture()
+  params = jax.tree_util.tree_map(np.zeros_like, model.init(jax.random.PRNGKey(0), arch))
+  (w1, b1), (w2, b2), (w3, b3) = [(np.array(w), np.array(b)) for w, b in params["dense"]]
+  w1[480 + 2, 0] = 1.0  # unit 0 = relu(commands since takeoff)
+  w2[0, 0] = 1.0
+  w3[0, 0] = -10.0  # takeoff logit 1 - 10 * commands
+  b3[0], b3[3] = 1.0, 0.5  # cw logit 0.5: below takeoff at 0 commands, above the rest
+  params["dense"] = [(w1, b1), (w2, b2), (w3, b3)]
+  directory.mkdir()
+  checkpoint.save_model(directory, params, {"architecture": arch.to_dict(), "camera": {"preset": preset}})
+  return directory
+
+
+def test_fly_real_against_serve_lands_on_the_kill_switch(tmp_path):
+  import subprocess
+  import sys
+  from tello_mj.camera import Camera
+  from tello_mj.config import CameraConfig
+  tiny = _takeoff_then_turn_model(tmp_path / "tiny")
+  session = _session()
+  drone = session.drone
+  stop, up = threading.Event(), threading.Event()
+
+  def serve():  # GL contexts belong to the thread that made them: the camera is made here
+    with Camera(drone.model, CameraConfig(preset="front", width=320, height=240)) as camera, \
+         server.Server(session, server.ServerConfig(port=9889, video_port=11119), camera=camera,
+                       log=lambda line: None) as srv:
+      up.set()
+      srv.serve(stop)
+
+  thread = threading.Thread(target=serve, daemon=True)
+  thread.start()
+  assert up.wait(30)
+  try:
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "tello_mj.cli", "fly", "--real", "--tello-ip", "127.0.0.1",
+         "--tello-port", "9889", "--video-port", "11119", "--model", str(tiny)],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines = []
+    for line in proc.stdout:
+      lines.append(line.rstrip())
+      if line.strip().startswith("3 cw"):
+        proc.stdin.write("\n")  # the kill switch
+        proc.stdin.flush()
+        break
+    rest, _ = proc.communicate(timeout=60)
+    lines += rest.splitlines()
+  finally:
+    stop.set()
+    thread.join(timeout=5)
+  assert proc.returncode == 0, "\n".join(lines)
+  commands = [line.split()[1] for line in lines if re.match(r"\s*\d+ \w+ +-> ", line)]
+  assert commands[:3] == ["takeoff", "cw", "cw"] and len(commands) <= 4  # at most one more in flight
+  assert any("landing (the kill switch): land -> ok" in line for line in lines), lines
+  assert not drone.flying and not drone.crashed
+  assert drone.position[2] == pytest.approx(scene.TELLO_HALF[2])  # back on the floor
+  assert math.degrees(drone.yaw) == pytest.approx(-10 * (len(commands) - 1))
+
+
+def test_fly_real_refuses_a_fisheye_model(tmp_path, capsys):
+  from tello_mj import cli
+  fisheye = _takeoff_then_turn_model(tmp_path / "fish", preset="fisheye")
+  assert cli.main(["fly", "--real", "--tello-ip", "127.0.0.1", "--model", str(fisheye)]) == 2
+  err = capsys.readouterr().err
+  assert "--allow-camera-mismatch" in err and len(err.strip().splitlines()) == 1
+  assert cli.main(["fly", "--tello-ip", "127.0.0.1", "--model", str(fisheye)]) == 2  # needs --real
