@@ -282,3 +282,36 @@ def test_fly_real_refuses_a_fisheye_model(tmp_path, capsys):
   err = capsys.readouterr().err
   assert "--allow-camera-mismatch" in err and len(err.strip().splitlines()) == 1
   assert cli.main(["fly", "--tello-ip", "127.0.0.1", "--model", str(fisheye)]) == 2  # needs --real
+
+
+def test_serve_cli_records_what_the_camera_saw_and_stops_cleanly(tmp_path):
+  import signal
+  import subprocess
+  import sys
+  import cv2
+  video = tmp_path / "seen.mp4"
+  proc = subprocess.Popen([sys.executable, "-m", "tello_mj.cli", "serve", "--port", "9891", "--scene", "3",
+                           "--record", str(video)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                          text=True)
+  try:
+    assert "simulated Tello on udp 127.0.0.1:9891 (scene seed 3" in proc.stdout.readline()
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.settimeout(10)
+    for command in (b"command", b"takeoff", b"cw 90", b"height?"):
+      sock.sendto(command, ("127.0.0.1", 9891))
+      assert sock.recv(1024) == (b"100" if command == b"height?" else b"ok")
+    time.sleep(1.0)
+    sock.close()
+  finally:
+    proc.send_signal(signal.SIGTERM)
+    out, _ = proc.communicate(timeout=30)
+  assert proc.returncode == 0, out
+  assert "stopped after 4 datagrams" in out
+  capture = cv2.VideoCapture(str(video))
+  frames = []
+  while True:
+    ok, frame = capture.read()
+    if not ok:
+      break
+    frames.append(frame.mean())
+  assert len(frames) >= 10 and frames[0] != frames[-1]  # 15 frames/s, and the view turned
