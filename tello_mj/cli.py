@@ -73,6 +73,8 @@ def _parser() -> argparse.ArgumentParser:
   col.add_argument("--camera", choices=PRESET_NAMES, default="fisheye", help="camera preset")
   col.add_argument("--workers", type=_positive_int, default=1, help="processes (default 1)")
   col.add_argument("--seed", type=_non_negative_int, default=0, help="collection seed (default 0)")
+  col.add_argument("--single-labels", action="store_true",
+                   help="skip the optimal sets (every optimal first command; ~3x slower to collect)")
   col.set_defaults(run=_collect)
 
   tr = commands.add_parser("train", help="train the thesis CNN on a dataset (pure JAX)",
@@ -88,6 +90,9 @@ def _parser() -> argparse.ArgumentParser:
   tr.add_argument("--seed", type=_non_negative_int, default=0, help="initialisation and shuffling seed")
   tr.add_argument("--resume", action="store_true", help="continue from --out/checkpoint.npz")
   tr.add_argument("--bf16", action="store_true", help="compute in bfloat16 (for accelerators)")
+  tr.add_argument("--target", choices=("label", "set"), default="label",
+                  help="label: the search's command (default); set: any command of the optimal set "
+                  "(the best epoch is then the one with the best validation set accuracy)")
   tr.add_argument("--cache-gb", type=float, default=4.0,
                   help="hold the training split in memory when it fits (default 4 GB)")
   tr.set_defaults(run=_train)
@@ -186,7 +191,8 @@ def _collect(args: argparse.Namespace) -> None:
   from tello_mj.config import CameraConfig
   from tello_mj.drone import ACTIONS
   config = collect.CollectConfig(samples=args.samples, method=args.method, seed=args.seed,
-                                 camera=CameraConfig(preset=args.camera))
+                                 camera=CameraConfig(preset=args.camera),
+                                 optimal_sets=not args.single_labels)
   if start >= args.samples:
     print(f"{args.out} already holds {start:,} samples", file=sys.stderr)
   elif start:
@@ -216,15 +222,18 @@ def _train(args: argparse.Namespace) -> None:
   _writable_dir(args.out)
   from train_jax import checkpoint, train
   config = train.TrainConfig(epochs=args.epochs, batch=args.batch, patience=args.patience,
-                             seed=args.seed, bf16=args.bf16, cache_bytes=int(args.cache_gb * 2**30))
+                             seed=args.seed, bf16=args.bf16, cache_bytes=int(args.cache_gb * 2**30),
+                             target=args.target)
   try:
     result = train.fit(config, args.data, args.out, resume=args.resume)
   except checkpoint.CheckpointError as e:
     raise CliError(str(e)) from None
   test = result["test"]
-  print(f"trained {result['epochs']} epochs; best validation macro-F1 "
-        f"{100 * result['best_val_macro_f1']:.2f}%")
-  print(f"test: accuracy {100 * test['accuracy']:.2f}%, macro-F1 {100 * test['macro_f1']:.2f}%")
+  score = train.SELECT_BY[args.target]
+  print(f"trained {result['epochs']} epochs; best validation {score.replace('_', ' ')} "
+        f"{100 * result['best_val_' + score]:.2f}%")
+  print(f"test: accuracy {100 * test['accuracy']:.2f}%, macro-F1 {100 * test['macro_f1']:.2f}%, "
+        f"set accuracy {100 * test['set_accuracy']:.2f}% (prediction among the optimal commands)")
   for name, row in test["per_class"].items():
     print(f"  {name:8s} precision {100 * row['precision']:5.1f}%  recall {100 * row['recall']:5.1f}%"
           f"  F1 {100 * row['f1']:5.1f}%  ({row['support']:,} samples)")

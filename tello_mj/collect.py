@@ -22,7 +22,8 @@ from tello_mj import parallel, scene
 from tello_mj.camera import Camera
 from tello_mj.config import CameraConfig, DroneConfig, RoomConfig
 from tello_mj.drone import Drone
-from tello_mj.labeller import fast_bfs
+from tello_mj.dataset import single_label_mask
+from tello_mj.labeller import fast_bfs, optimal_set
 from tello_mj.stage import Stage
 
 METHODS = ("sophisticated", "naive")
@@ -39,6 +40,7 @@ class CollectConfig:
   room: RoomConfig = RoomConfig()
   drone: DroneConfig = DroneConfig()
   max_redraws: int = 1000  # scenes drawn per flight before giving up
+  optimal_sets: bool = True  # label every optimal first command too (dataset `optimal` masks)
 
   def __post_init__(self):
     if self.samples <= 0:
@@ -61,6 +63,7 @@ class Flight:
   sensors: np.ndarray  # (n, 3) float32
   prev_commands: np.ndarray  # (n, 2) int8
   labels: np.ndarray  # (n,) int8
+  optimal: np.ndarray | None = None  # (n,) uint8 masks of all optimal commands
   seconds: dict = dataclasses.field(default_factory=dict)  # time per stage spent making it
 
   def __len__(self) -> int:
@@ -68,7 +71,7 @@ class Flight:
 
   def head(self, n: int) -> "Flight":
     return Flight({**self.record}, self.images[:n], self.sensors[:n], self.prev_commands[:n],
-                  self.labels[:n], self.seconds)
+                  self.labels[:n], None if self.optimal is None else self.optimal[:n], self.seconds)
 
 
 class Collector:
@@ -118,25 +121,27 @@ class Collector:
     else:
       raise RuntimeError(f"no scene with a path in {self.config.max_redraws} draws for flight {index}")
     record = self._record(index, redraws, params, path)
-    if self.config.method == "naive":
-      path = path[:1]
-    flight = self._fly(record, path, seconds)
+    flight = self._fly(record, params, path, seconds, 1 if self.config.method == "naive" else len(path))
     flight.seconds = dict(seconds)
     return flight
 
-  def _fly(self, record: dict, path: list, seconds: collections.Counter) -> Flight:
-    """Records a sample before each command of `path`, then flies the command."""
-    n = len(path)
+  def _fly(self, record: dict, params, path: list, seconds: collections.Counter, n: int) -> Flight:
+    """Records a sample before each of the first `n` commands of `path`, then flies the command."""
     h, w = self.config.camera.height, self.config.camera.width
     images = np.empty((n, h, w), np.uint8)
     sensors = np.empty((n, 3), np.float32)
     prev = np.full((n, 2), -1, np.int8)
+    optimal = single_label_mask(path[:n])
     last = (-1, -1) if self.drone.n_commands == 0 else (0, -1)  # naive poses count a takeoff
-    for i, action in enumerate(path):
+    for i, action in enumerate(path[:n]):
       t0 = time.perf_counter()
       images[i] = self.camera.render(self.drone.data)
       t1 = time.perf_counter()
       seconds["render"] += t1 - t0
+      if self.config.optimal_sets:
+        optimal[i] = optimal_set(self.drone, params, path[i:])
+        seconds["plan"] += time.perf_counter() - t1
+        t1 = time.perf_counter()
       sensors[i] = self.drone.sensors()
       prev[i] = last
       last = (action, last[0])
@@ -146,7 +151,7 @@ class Collector:
         n = i + 1
         break
       seconds["fly"] += time.perf_counter() - t1
-    return Flight(record, images[:n], sensors[:n], prev[:n], np.asarray(path[:n], np.int8))
+    return Flight(record, images[:n], sensors[:n], prev[:n], np.asarray(path[:n], np.int8), optimal[:n])
 
   def _place_flying(self, params: scene.SceneParams, rng: np.random.Generator) -> None:
     """A uniformly random collision-free flying pose; the takeoff point is the surface below."""
@@ -200,7 +205,7 @@ def run(config: CollectConfig, path, workers: int = 1, progress=None) -> dict:
             flight = flight.head(remaining)
           t0 = time.perf_counter()
           writer.append_flight(flight.record, flight.images, flight.sensors, flight.prev_commands,
-                               flight.labels)
+                               flight.labels, flight.optimal)
           seconds["write"] += time.perf_counter() - t0
           seconds.update(flight.seconds)
           if progress is not None:

@@ -1,16 +1,18 @@
 """The HDF5 dataset: schema, a durable flight-at-a-time writer, and a streaming reader.
 
-Layout (schema version 1):
+Layout (schema version 2):
   images         (N, H, W) uint8   grey camera frames, chunked and compressed
   sensors        (N, 3)    float32 height (m), distance from takeoff (m), commands since takeoff
   prev_commands  (N, 2)    int8    the two previous commands, most recent first; -1 = none
   labels         (N,)      int8    the optimal next command (0 takeoff .. 4 ccw)
+  optimal        (N,)      uint8   every command that starts an optimal path, bit a for command a
   flight         (N,)      int32   index of the flight the sample belongs to
   flights        (F,)      compound: FLIGHT_FIELDS, one row per flight
   attrs: schema_version, config (JSON of everything that made the file), n_samples, n_flights
 
 `n_samples`/`n_flights` are written after a flight's rows and flushed with them: a reader trusts
 them, not the dataset lengths, so a writer killed mid-flight leaves whole flights only.
+Version 1 files (no `optimal`) are still read, with the mask of the single label.
 """
 
 import json
@@ -19,7 +21,8 @@ import pathlib
 import h5py
 import numpy as np
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+READABLE_VERSIONS = (1, 2)
 FLIGHT_FIELDS = [("index", "<i8"), ("seed", "<i8"), ("redraws", "<i4"), ("n_obstacles", "<i2"),
                  ("obstacle_volume", "<f4"), ("start_distance", "<f4"), ("bfs_length", "<i2"),
                  ("first_sample", "<i8"), ("n_samples", "<i4")]
@@ -33,9 +36,17 @@ class DatasetError(ValueError):
   """A dataset file that cannot be used: missing, truncated, another schema or other settings."""
 
 
-def _columns(height: int, width: int) -> dict:
-  return {"images": ((height, width), np.uint8), "sensors": ((3,), np.float32),
-          "prev_commands": ((2,), np.int8), "labels": ((), np.int8), "flight": ((), np.int32)}
+def _columns(height: int, width: int, version: int = SCHEMA_VERSION) -> dict:
+  columns = {"images": ((height, width), np.uint8), "sensors": ((3,), np.float32),
+             "prev_commands": ((2,), np.int8), "labels": ((), np.int8), "flight": ((), np.int32)}
+  if version >= 2:
+    columns["optimal"] = ((), np.uint8)
+  return columns
+
+
+def single_label_mask(labels) -> np.ndarray:
+  """The optimal-set mask holding just each sample's label."""
+  return np.left_shift(1, np.asarray(labels, np.int64)).astype(np.uint8)
 
 
 def _open(path: pathlib.Path, mode: str) -> h5py.File:
@@ -50,14 +61,15 @@ def _open(path: pathlib.Path, mode: str) -> h5py.File:
 
 def _check(f: h5py.File, path) -> None:
   version = f.attrs.get("schema_version")
-  if version != SCHEMA_VERSION:
-    raise DatasetError(f"{path} has schema version {version}; this tello-mj reads version "
-                       f"{SCHEMA_VERSION}: collect it again with this version")
-  missing = [k for k in (*_columns(1, 1), "flights") if k not in f]
+  if version not in READABLE_VERSIONS:
+    raise DatasetError(f"{path} has schema version {version}; this tello-mj reads versions "
+                       f"{', '.join(map(str, READABLE_VERSIONS))}: collect it again with this version")
+  columns = _columns(1, 1, int(version))
+  missing = [k for k in (*columns, "flights") if k not in f]
   if missing or "n_samples" not in f.attrs:
     raise DatasetError(f"{path} lacks {', '.join(missing) or 'n_samples'}; collect it again")
   n = int(f.attrs["n_samples"])
-  if any(f[k].shape[0] < n for k in _columns(1, 1)) or f["flights"].shape[0] < f.attrs["n_flights"]:
+  if any(f[k].shape[0] < n for k in columns) or f["flights"].shape[0] < f.attrs["n_flights"]:
     raise DatasetError(f"{path} is truncated (fewer rows than its n_samples); collect it again")
 
 
@@ -66,7 +78,8 @@ def inspect(path: pathlib.Path) -> dict:
   with _open(path, "r") as f:
     _check(f, path)
     return {"config": json.loads(f.attrs["config"]), "n_samples": int(f.attrs["n_samples"]),
-            "n_flights": int(f.attrs["n_flights"]), "image_shape": f["images"].shape[1:]}
+            "n_flights": int(f.attrs["n_flights"]), "image_shape": f["images"].shape[1:],
+            "schema_version": int(f.attrs["schema_version"])}
 
 
 class DatasetWriter:
@@ -89,6 +102,10 @@ class DatasetWriter:
       if json.dumps(found["config"], sort_keys=True) != text:
         raise DatasetError(f"{self.path} was collected with other settings; use another --out, "
                            "or the same options to resume it")
+      if found["schema_version"] != SCHEMA_VERSION:
+        raise DatasetError(f"{self.path} has schema version {found['schema_version']}; this tello-mj "
+                           f"writes version {SCHEMA_VERSION} and reads the old file as it is: "
+                           "collect more into a new --out")
       self._file = _open(self.path, "r+")
       self.n_samples, self.n_flights = found["n_samples"], found["n_flights"]
       for name in _columns(1, 1):
@@ -118,12 +135,15 @@ class DatasetWriter:
     self._file.attrs["n_flights"] = self.n_flights
     self._file.flush()
 
-  def append_flight(self, record: dict, images, sensors, prev_commands, labels) -> None:
-    """Writes one flight (its rows and its table entry) and flushes."""
+  def append_flight(self, record: dict, images, sensors, prev_commands, labels, optimal=None) -> None:
+    """Writes one flight (its rows and its table entry) and flushes. `optimal` (5-bit masks)
+    defaults to each label alone."""
     n = len(labels)
     start = self.n_samples
+    if optimal is None:
+      optimal = single_label_mask(labels)
     columns = {"images": images, "sensors": sensors, "prev_commands": prev_commands,
-               "labels": labels, "flight": np.full(n, record["index"], np.int32)}
+               "labels": labels, "optimal": optimal, "flight": np.full(n, record["index"], np.int32)}
     for name, values in columns.items():
       ds = self._file[name]
       ds.resize(start + n, axis=0)
@@ -167,6 +187,7 @@ class Dataset:
       self._file.close()
       raise
     self.n_samples = int(self._file.attrs["n_samples"])
+    self.schema_version = int(self._file.attrs["schema_version"])
     self.config = json.loads(self._file.attrs["config"])
     self.flights = self._file["flights"][: int(self._file.attrs["n_flights"])]
     self.image_shape = tuple(self._file["images"].shape[1:])
@@ -198,7 +219,10 @@ class Dataset:
     """Rows at ascending `indices`, read as one contiguous slice: {column: array}."""
     lo, hi = int(indices[0]), int(indices[-1]) + 1
     local = indices - lo
-    return {name: self._file[name][lo:hi][local] for name in _columns(1, 1)}
+    rows = {name: self._file[name][lo:hi][local] for name in _columns(1, 1, self.schema_version)}
+    if "optimal" not in rows:  # version 1
+      rows["optimal"] = single_label_mask(rows["labels"])
+    return rows
 
   def batches(self, split: str, batch_size: int, rng: np.random.Generator | None = None,
               block: int = 2048):

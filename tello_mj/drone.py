@@ -74,6 +74,10 @@ class Drone:
     self.takeoff_position = self.position - [0.0, 0.0, landing_drop(drop)]
     self.flying, self.crashed, self.n_commands = True, False, 1
 
+  def teleport(self, position, yaw: float) -> None:
+    """Moves the drone to a pose without a command (planners probe poses); flags stay as they are."""
+    self._set_pose(np.asarray(position, float), yaw)
+
   @property
   def position(self) -> np.ndarray:
     """(3,) collision-box centre in the world (m)."""

@@ -39,9 +39,50 @@ class _Rays:
     return out
 
 
-def fast_bfs(drone: Drone, params: SceneParams, max_nodes: int = 1_000_000):
-  """Same contract and same answer as `planner.reference_bfs`: (path or None, nodes expanded)."""
-  return _Search(drone, params).run(max_nodes)
+def fast_bfs(drone: Drone, params: SceneParams, max_nodes: int = 1_000_000, max_length: int | None = None):
+  """Same contract and same answer as `planner.reference_bfs`: (path or None, nodes expanded).
+
+  max_length: give up (None) on paths longer than this many commands.
+  """
+  return _Search(drone, params).run(max_nodes, max_length)
+
+
+def optimal_set(drone: Drone, params: SceneParams, path: list[int] | None = None) -> int:
+  """5-bit mask of the commands that start an optimal path from the drone's state (bit a = action a).
+
+  A command is optimal when it is allowed, its move is clear, and the shortest path from where it
+  leads is one command shorter than the shortest path from here; ties are common (cw or ccw when
+  the platform is behind, turn-then-forward or forward-then-turn). `path`, the optimal path from
+  here when already known, saves a search. 0 when the platform cannot be reached.
+  """
+  if path is None:
+    path, _ = fast_bfs(drone, params)
+  if not path:
+    return 0
+  if len(path) == 1:
+    return 1 << LAND  # a landing ends the flight: it is optimal only on the platform
+  if not drone.flying:
+    return 1 << TAKEOFF  # the only command a landed drone has
+  mask = 1 << path[0]
+  saved = (drone.position.copy(), drone.yaw)
+  try:
+    for action in (FORWARD, CW, CCW):
+      if action == path[0]:
+        continue
+      if action == FORWARD:
+        if not drone.path_clear((STEP, 0.0, 0.0)):
+          continue
+        c, s = math.cos(saved[1]), math.sin(saved[1])
+        drone.teleport(saved[0] + STEP * np.array([c, s, 0.0]), saved[1])
+      else:
+        drone.teleport(saved[0].copy(), saved[1] + (planner.TURN if action == CCW else -planner.TURN))
+      rest, _ = fast_bfs(drone, params, max_length=len(path) - 1)
+      if rest is not None and len(rest) <= len(path) - 1:  # (a suffix of a BFS path can be beaten)
+        mask |= 1 << action
+      drone.teleport(saved[0].copy(), saved[1])
+  finally:
+    drone.teleport(saved[0].copy(), saved[1])
+  return mask
 
 
 class _Search:
@@ -64,7 +105,7 @@ class _Search:
     yk = (self.problem.key_offset + k) % 36
     return (((cells[:, 0] * s[1] + cells[:, 1]) * s[2] + cells[:, 2]) * 36 + yk) * 2 + f
 
-  def run(self, max_nodes: int):
+  def run(self, max_nodes: int, max_length: int | None = None):
     problem = self.problem
     gx, gy = problem.goal
     pos = np.array([problem.start])
@@ -74,6 +115,8 @@ class _Search:
     levels = []  # per depth: (parent index in the previous level, action)
     expanded = 0
     while len(pos) and expanded < max_nodes:
+      if max_length is not None and len(levels) + 1 > max_length:
+        break  # any path from here on has more than max_length commands
       near = np.flatnonzero(fly & ((pos[:, 0] - gx) ** 2 + (pos[:, 1] - gy) ** 2 < GOAL_RADIUS**2))
       if len(near):  # the first such node in FIFO order lands on the platform next
         return _backtrack(levels, int(near[0])) + [LAND], expanded + int(near[0]) + 1

@@ -115,3 +115,20 @@ def test_collect_cli_prints_the_histogram_and_saves_it(tmp_path, capsys):
   assert dataset.inspect(path)["config"]["camera"]["preset"] == "half"
   assert cli.main(["collect", "--samples", "120", "--out", str(path), "--seed", "4"]) == 2
   assert "other settings" in capsys.readouterr().err
+
+
+def test_collected_optimal_sets_hold_the_label_and_its_ties(tmp_path):
+  config = collect.CollectConfig(samples=400, seed=5)
+  collect.run(config, tmp_path / "d.h5")
+  with dataset.Dataset(tmp_path / "d.h5") as data:
+    rows = data.read(np.arange(data.n_samples))
+  labels, masks = rows["labels"].astype(int), rows["optimal"].astype(int)
+  assert np.all((masks >> labels) & 1)  # the search's own command is always optimal
+  sizes = np.array([bin(m).count("1") for m in masks])
+  assert 0.1 < np.mean(sizes > 1) < 0.6 and sizes.max() <= 3  # ties are common, never 4+
+  assert np.all(masks[labels == 0] == 1) and np.all(masks[labels == 1] == 2)  # takeoff, land alone
+  single = collect.CollectConfig(samples=100, seed=5, optimal_sets=False)
+  collect.run(single, tmp_path / "s.h5")
+  with dataset.Dataset(tmp_path / "s.h5") as data:
+    rows = data.read(np.arange(data.n_samples))
+  np.testing.assert_array_equal(rows["optimal"], 1 << rows["labels"].astype(int))

@@ -54,3 +54,26 @@ def test_batches_stream_every_sample_once_and_shuffle_by_rng(tmp_path):
 def test_missing_file_is_a_dataset_error(tmp_path):
   with pytest.raises(dataset.DatasetError, match="no such dataset"):
     dataset.Dataset(tmp_path / "none.h5")
+
+
+def test_optimal_masks_default_to_the_label_and_version_1_files_still_read(tmp_path):
+  import h5py
+  path = _fake(tmp_path / "f.h5")
+  with dataset.Dataset(path) as data:
+    assert data.schema_version == dataset.SCHEMA_VERSION == 2
+    rows = data.read(np.arange(data.n_samples))
+    np.testing.assert_array_equal(rows["optimal"], 1 << rows["labels"].astype(int))
+  # The same file as version 1 wrote it: no `optimal` column.
+  with h5py.File(path, "r+") as f:
+    del f["optimal"]
+    f.attrs["schema_version"] = 1
+  with dataset.Dataset(path) as old:
+    assert old.schema_version == 1
+    batch = next(old.batches("train", 8))
+    np.testing.assert_array_equal(batch["optimal"], 1 << batch["labels"].astype(int))
+  with pytest.raises(dataset.DatasetError, match="schema version 1.*new --out"):
+    dataset.DatasetWriter(path, {"fake": True}, (4, 5))
+  with h5py.File(path, "r+") as f:
+    f.attrs["schema_version"] = 7
+  with pytest.raises(dataset.DatasetError, match="schema version 7"):
+    dataset.Dataset(path)

@@ -56,6 +56,32 @@ def test_a_landing_ends_the_flight_so_no_path_hops_over_a_wall_from_a_table():
   assert _plan([lower, table], start=(0.5, 1.65, 0.0), platform=(2.5, 1.65, 0.0)) is not None
 
 
+def test_optimal_sets_on_hand_built_scenes():
+  def mask(start, platform, fly=True, hover=None):
+    params, model, data = make_scene(start=start, platform=platform)
+    drone = Drone(model, data)
+    drone.reset(scene.start_position(params), params.start.yaw)
+    if hover is not None:
+      drone.hover_at(hover, 0.0)
+    elif fly:
+      drone.takeoff()
+    bits = labeller.optimal_set(drone, params)
+    return {a for a in range(5) if bits >> a & 1}
+
+  assert mask((1.0, 1.65, 0.0), (2.0, 1.65, 0.0)) == {F}  # straight ahead
+  assert mask((2.0, 1.65, 0.0), (1.0, 1.65, 0.0)) == {CW, CCW}  # behind: either way round
+  assert mask((1.0, 1.65, 0.0), (2.0, 1.65, 0.0), fly=False) == {T}  # landed: take off
+  assert mask((1.0, 1.65, 0.0), (2.0, 1.65, 0.0), hover=(2.0, 1.65, 1.0)) == {L}  # above it: land
+  assert mask((1.0, 1.65, 0.0), (1.0, 2.65, 0.0)) == {CCW}  # to the left (+y): turn left
+  params, model, data = make_scene(start=(1.0, 1.65, 0.0), platform=(2.0, 1.65, 0.0))
+  drone = Drone(model, data)
+  drone.reset(scene.start_position(params), params.start.yaw)
+  drone.takeoff()
+  before = (drone.position.copy(), drone.yaw)
+  labeller.optimal_set(drone, params)
+  assert np.array_equal(drone.position, before[0]) and drone.yaw == before[1]  # probes leave no trace
+
+
 def _random_state(stage: Stage, drone: Drone, rng) -> None:
   """Half the time the landed start, else a random free flying pose."""
   params = stage.params

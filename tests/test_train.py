@@ -105,6 +105,22 @@ def test_class_weights_and_l2():
   assert float(with_l2 - without) == pytest.approx(0.005 * kernels, rel=1e-5)
 
 
+def test_set_loss_equals_the_label_loss_for_one_element_sets_and_weighs_the_whole_set():
+  params = model.init(jax.random.PRNGKey(1))
+  weights = jnp.asarray(train.TrainConfig().class_weights)
+  batch = _batch([0, 2, 3, 4, 1])
+  batch["optimal"] = 1 << batch["labels"]
+  single = train.loss_fn(params, batch, weights, 0.005)
+  as_set = train.loss_fn(params, batch, weights, 0.005, target="set")
+  assert float(as_set) == pytest.approx(float(single), rel=1e-6)
+  # A turn whose set is {cw, ccw}: -log(p_cw + p_ccw), weighted as the cw label.
+  zero = jax.tree_util.tree_map(jnp.zeros_like, params)
+  tie = {**_batch([3]), "optimal": jnp.asarray([(1 << 3) | (1 << 4)], jnp.int32)}
+  assert float(train.loss_fn(zero, tie, weights, 0.0, target="set")) == pytest.approx(
+      1.6 * -np.log(2 / 5), rel=1e-6)
+  assert metrics.set_accuracy(np.array([0b11000, 0b00100, 0b00001]), np.array([4, 3, 0])) == pytest.approx(2 / 3)
+
+
 def test_metrics_on_a_hand_computed_example():
   labels = np.array([0, 0, 1, 2, 2, 2, 3, 4])
   preds = np.array([0, 1, 1, 2, 2, 3, 3, 3])

@@ -13,6 +13,12 @@ def confusion(labels: np.ndarray, predictions: np.ndarray, n: int = N_ACTIONS) -
   return np.bincount(np.asarray(labels) * n + np.asarray(predictions), minlength=n * n).reshape(n, n)
 
 
+def set_accuracy(optimal: np.ndarray, predictions: np.ndarray) -> float:
+  """Share of predictions inside their sample's optimal set (5-bit masks)."""
+  optimal, predictions = np.asarray(optimal, np.int64), np.asarray(predictions, np.int64)
+  return float(np.mean((optimal >> predictions) & 1)) if len(optimal) else 0.0
+
+
 def summary(matrix: np.ndarray) -> dict:
   """Accuracy, macro-F1 and per-class precision/recall/F1/support from a confusion matrix.
 

@@ -29,28 +29,46 @@ class TrainConfig:
   l2: float = 0.005
   cache_bytes: int = 4 << 30  # a training split at most this big is held in memory
   bf16: bool = False
+  target: str = "label"  # "label": the search's command; "set": any command of its optimal set
 
   def __post_init__(self):
     for name in ("epochs", "batch", "patience"):
       if getattr(self, name) <= 0:
         raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+    if self.target not in TARGETS:
+      raise ValueError(f"target must be one of {', '.join(TARGETS)}, got {self.target!r}")
 
 
-def loss_fn(params, batch: dict, weights: jax.Array, l2: float, dtype=jnp.float32) -> jax.Array:
+TARGETS = ("label", "set")
+SELECT_BY = {"label": "macro_f1", "set": "set_accuracy"}  # validation score that picks the best epoch
+
+
+def loss_fn(params, batch: dict, weights: jax.Array, l2: float, dtype=jnp.float32,
+            target: str = "label") -> jax.Array:
   """Mean over the batch's real rows of class-weighted cross-entropy, plus l2 * sum of squared
-  kernels (biases excluded). `batch["mask"]` marks real rows (padding rows weigh 0)."""
+  kernels (biases excluded). `batch["mask"]` marks real rows (padding rows weigh 0).
+
+  target "set": the cross-entropy of the optimal set, -log(sum of the probabilities of every
+  optimal command, `batch["optimal"]` bits), still weighted by the single label's class.
+  """
   logits = model.apply(params, batch["images"], batch["sensors"], batch["prev_commands"], dtype)
-  ce = -jnp.take_along_axis(jax.nn.log_softmax(logits), batch["labels"][:, None], axis=1)[:, 0]
+  logp = jax.nn.log_softmax(logits.astype(jnp.float32))
+  if target == "set":
+    bits = (batch["optimal"][:, None] >> jnp.arange(model.N_ACTIONS)) & 1
+    ce = -jax.nn.logsumexp(jnp.where(bits == 1, logp, -jnp.inf), axis=1)
+  else:
+    ce = -jnp.take_along_axis(logp, batch["labels"][:, None], axis=1)[:, 0]
   w = weights[batch["labels"]] * batch["mask"]
   data = jnp.sum(w * ce) / jnp.maximum(jnp.sum(batch["mask"]), 1.0)
   kernels = [w for w, _ in params["conv"]] + [w for w, _ in params["dense"]]
   return data + l2 * sum(jnp.sum(k * k) for k in kernels)
 
 
-@functools.partial(jax.jit, static_argnames=("l2", "lr", "bf16"))
-def train_step(state: adam.AdamState, batch: dict, weights, l2: float, lr: float, bf16: bool):
+@functools.partial(jax.jit, static_argnames=("l2", "lr", "bf16", "target"))
+def train_step(state: adam.AdamState, batch: dict, weights, l2: float, lr: float, bf16: bool,
+               target: str = "label"):
   dtype = jnp.bfloat16 if bf16 else jnp.float32
-  loss, grads = jax.value_and_grad(loss_fn)(state.params, batch, weights, l2, dtype)
+  loss, grads = jax.value_and_grad(loss_fn)(state.params, batch, weights, l2, dtype, target)
   return adam.update(grads, state, lr=lr), loss
 
 
@@ -68,6 +86,10 @@ def pad_batch(rows: dict, size: int) -> dict:
   out["mask"] = (np.arange(size) < n).astype(np.float32)
   out["labels"] = out["labels"].astype(np.int32)
   out["prev_commands"] = out["prev_commands"].astype(np.int32)
+  if "optimal" in out:
+    out["optimal"] = out["optimal"].astype(np.int32)
+  else:
+    out["optimal"] = (1 << out["labels"]).astype(np.int32)
   return out
 
 
@@ -82,7 +104,7 @@ class Batches:
     self.indices = data.split_indices(split)
     if not len(self.indices):
       raise DatasetError(f"the {split} split of {data.path} is empty; collect more flights")
-    row_bytes = int(np.prod(data.image_shape)) + 3 * 4 + 2 + 1
+    row_bytes = int(np.prod(data.image_shape)) + 3 * 4 + 2 + 1 + 1
     self.cached = data.read(self.indices) if len(self.indices) * row_bytes <= cache_bytes else None
 
   def __len__(self) -> int:
@@ -100,16 +122,21 @@ class Batches:
 
 
 def evaluate(params, data: Dataset, split: str, bf16: bool = False, batch: int = 256) -> dict:
-  """Metrics (metrics.summary) of the model on a split, streamed in file order."""
-  labels, predictions = [], []
+  """Metrics (metrics.summary) of the model on a split, streamed in file order, plus
+  `set_accuracy`: the share of predictions inside the sample's optimal set."""
+  labels, predictions, optimal = [], [], []
   for rows in data.batches(split, batch):
     padded = pad_batch(rows, batch)
     p = predict(params, padded["images"], padded["sensors"], padded["prev_commands"], bf16)
     predictions.append(np.asarray(p)[: len(rows["labels"])])
     labels.append(rows["labels"].astype(np.int64))
+    optimal.append(rows["optimal"].astype(np.int64))
   if not labels:
     raise DatasetError(f"the {split} split of {data.path} is empty; collect more flights")
-  return metrics.summary(metrics.confusion(np.concatenate(labels), np.concatenate(predictions)))
+  predictions = np.concatenate(predictions)
+  out = metrics.summary(metrics.confusion(np.concatenate(labels), predictions))
+  out["set_accuracy"] = metrics.set_accuracy(np.concatenate(optimal), predictions)
+  return out
 
 
 def dataset_hash(data: Dataset) -> str:
@@ -123,6 +150,8 @@ def dataset_hash(data: Dataset) -> str:
 def _run_identity(config: TrainConfig, data: Dataset, arch: model.Architecture) -> dict:
   """What a resumed run must share with the interrupted one (all but the epoch budget)."""
   settings = {k: v for k, v in dataclasses.asdict(config).items() if k not in ("epochs", "cache_bytes")}
+  if settings["target"] == "label":  # as checkpoints written before `target` existed
+    del settings["target"]
   identity = {"settings": settings, "dataset": dataset_hash(data), "architecture": arch.to_dict()}
   return json.loads(json.dumps(identity))  # as the checkpoint stores it (lists, not tuples)
 
@@ -133,11 +162,12 @@ def _resume_arrays(state: adam.AdamState, best) -> dict:
           **flatten(best, "best_")}
 
 
-def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None) -> dict:
+def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, init=None) -> dict:
   """Trains on `data_path`, writing runs files into `out`; returns the final metrics.
 
   Files: checkpoint.npz (every epoch; `resume=True` continues from it), history.json, and at the end
-  model.npz + model.json (the best epoch by validation macro-F1), metrics.json, confusion.png.
+  model.npz + model.json (the best epoch by validation macro-F1, or set accuracy for target "set"),
+  metrics.json, confusion.png. `init`: parameters to start from (default: Glorot by the seed).
   """
   import cv2
   from tello_mj.progress import Progress
@@ -162,7 +192,7 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None) 
       best, history = ckpt.unflatten(arrays, "best_"), meta["history"]
       best_f1, bad = meta["best_f1"], meta["bad_epochs"]
     else:
-      state = adam.init(model.init(jax.random.PRNGKey(config.seed), arch))
+      state = adam.init(model.init(jax.random.PRNGKey(config.seed), arch) if init is None else init)
       best, history, best_f1, bad = state.params, [], -1.0, 0
     for epoch in range(len(history), config.epochs):
       if bad >= config.patience:
@@ -172,7 +202,7 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None) 
       seen, losses = 0, []
       for step, rows in enumerate(train.epoch(epoch)):
         state, loss = train_step(state, pad_batch(rows, config.batch), weights, config.l2,
-                                 config.lr, config.bf16)
+                                 config.lr, config.bf16, config.target)
         seen += len(rows["labels"])
         losses.append(loss)
         if step % 50 == 0 or seen == len(train):
@@ -180,12 +210,13 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None) 
       bar.close()
       seconds = time.perf_counter() - t0
       val = evaluate(state.params, data, "val", config.bf16)
-      if val["macro_f1"] > best_f1:
-        best, best_f1, bad = state.params, val["macro_f1"], 0
+      if val[SELECT_BY[config.target]] > best_f1:
+        best, best_f1, bad = state.params, val[SELECT_BY[config.target]], 0
       else:
         bad += 1
       history.append({"epoch": epoch + 1, "loss": float(np.mean(np.asarray(jnp.stack(losses)))),
                       "val_accuracy": val["accuracy"], "val_macro_f1": val["macro_f1"],
+                      "val_set_accuracy": val["set_accuracy"],
                       "seconds": seconds, "samples_per_s": seen / seconds})
       ckpt.save_resume(out / "checkpoint.npz", _resume_arrays(state, best),
                        {"identity": identity, "step": int(state.step), "history": history,
@@ -195,11 +226,14 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None) 
     card = {"architecture": arch.to_dict(), "input": {"height": arch.height, "width": arch.width},
             "camera": data.config.get("camera", {}), "dataset": {"path": str(data_path),
             "hash": identity["dataset"], "samples": data.n_samples, "flights": len(data.flights)},
-            "train": identity["settings"], "epochs": len(history), "best_val_macro_f1": best_f1,
-            "test": {k: test[k] for k in ("accuracy", "macro_f1")}, "parameters": model.count_params(best)}
+            "train": identity["settings"], "epochs": len(history),
+            "selected_by": f"val_{SELECT_BY[config.target]}", f"best_val_{SELECT_BY[config.target]}": best_f1,
+            "test": {k: test[k] for k in ("accuracy", "macro_f1", "set_accuracy")},
+            "parameters": model.count_params(best)}
     ckpt.save_model(out, best, card)
     (out / "metrics.json").write_text(json.dumps({"split": "test", **test}, indent=2) + "\n")
     cv2.imwrite(str(out / "confusion.png"), metrics.confusion_image(
         np.array(test["confusion"]), f"test: accuracy {100 * test['accuracy']:.1f}%, "
         f"macro-F1 {100 * test['macro_f1']:.1f}%"))
-  return {"test": test, "best_val_macro_f1": best_f1, "epochs": len(history), "history": history}
+  return {"test": test, f"best_val_{SELECT_BY[config.target]}": best_f1, "epochs": len(history),
+          "history": history}
