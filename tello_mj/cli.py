@@ -138,6 +138,25 @@ def _parser() -> argparse.ArgumentParser:
                     help="fly a model trained on another camera than the Tello's (front)")
   fl.set_defaults(run=_fly)
 
+  dg = commands.add_parser("dagger", help="DAgger: fly the model, label with the oracle, retrain",
+                           description="Round 0 collects oracle flights and trains; each later round "
+                           "flies the current model (the oracle acting with probability beta^round), "
+                           "labels every visited state with the oracle's optimal set, appends it and "
+                           "retrains from the last weights. Rerun the same command to resume.")
+  dg.add_argument("--rounds", type=_positive_int, required=True, help="rounds, round 0 included")
+  dg.add_argument("--samples-per-round", type=_positive_int, required=True, help="new samples a round")
+  dg.add_argument("--out", type=pathlib.Path, required=True, help="run directory, e.g. runs/NAME")
+  dg.add_argument("--seed", type=_non_negative_int, default=0, help="rooms and training seed")
+  dg.add_argument("--beta", type=float, default=0.5, help="oracle share base: beta^round (default 0.5)")
+  dg.add_argument("--target", choices=("label", "set"), default="set", help="training target (set)")
+  dg.add_argument("--epochs", type=_positive_int, default=10, help="epochs a round (default 10)")
+  dg.add_argument("--patience", type=_positive_int, default=10, help="early-stopping patience")
+  dg.add_argument("--eval-flights", type=_positive_int, default=200,
+                  help="test flights after each round (default 200, seed 0 as eval)")
+  dg.add_argument("--camera", choices=PRESET_NAMES, default="fisheye", help="camera preset")
+  dg.add_argument("--workers", type=_positive_int, default=1, help="processes (default 1)")
+  dg.set_defaults(run=_dagger)
+
   sv = commands.add_parser("serve", help="the simulator behind the Tello SDK's UDP protocol",
                            description="Answers Tello SDK 2.0 commands on UDP, sends state packets "
                            "at 10 Hz to the client's port 8890 and, after streamon, MJPEG video to "
@@ -319,6 +338,29 @@ def _fly(args: argparse.Namespace) -> None:
   print(f"{record['outcome'].replace('_', ' ')} after {record['flight_length']} commands "
         f"(optimal {record['bfs_length']}), end {record['end_distance']:.2f} m from the platform centre")
   print(f"video: {args.out} ({record['frames']} frames at {args.fps} fps); log: {log}")
+
+
+def _dagger(args: argparse.Namespace) -> None:
+  if not 0.0 <= args.beta <= 1.0:
+    raise CliError(f"--beta must be in [0, 1], got {args.beta}")
+  _writable_dir(args.out)
+  gl.choose_backend()
+  from tello_mj import dagger
+  from tello_mj.config import CameraConfig
+  from tello_mj.dataset import DatasetError
+  from train_jax.checkpoint import CheckpointError
+  config = dagger.DaggerConfig(rounds=args.rounds, samples_per_round=args.samples_per_round,
+                               seed=args.seed, beta=args.beta, target=args.target, epochs=args.epochs,
+                               patience=args.patience, eval_flights=args.eval_flights,
+                               camera=CameraConfig(preset=args.camera))
+  try:
+    state = dagger.run(config, args.out, workers=args.workers, log=lambda line: print(line, flush=True))
+  except (DatasetError, CheckpointError) as e:
+    raise CliError(str(e)) from None
+  last = state["rounds"][-1]
+  print(f"{len(state['rounds'])} rounds, {last['samples']:,} labelled samples; last round: landed "
+        f"{100 * last['outcomes']['landed_on_platform']:.1f}%, crashed {100 * last['outcomes']['crashed']:.1f}%")
+  print(f"curve: {args.out / 'dagger.json'}, {args.out / 'dagger.png'}; model: {args.out / ('round_' + str(last['round']))}")
 
 
 def _fly_real(args: argparse.Namespace) -> None:

@@ -159,6 +159,19 @@ class DatasetWriter:
     self.n_flights += 1
     self._commit()
 
+  def truncate(self, n_flights: int) -> None:
+    """Keeps the first `n_flights` flights and their samples (resuming a job at a boundary)."""
+    if not 0 <= n_flights <= self.n_flights:
+      raise ValueError(f"n_flights must be in 0..{self.n_flights}, got {n_flights}")
+    if n_flights == self.n_flights:
+      return
+    self.n_samples = int(self._file["flights"][n_flights]["first_sample"])
+    self.n_flights = n_flights
+    for name in _columns(1, 1):
+      self._file[name].resize(self.n_samples, axis=0)
+    self._file["flights"].resize(self.n_flights, axis=0)
+    self._commit()
+
   def close(self) -> None:
     if self._file is not None:
       self._file.close()

@@ -63,12 +63,13 @@ def _ticks(lo: float, hi: float) -> np.ndarray:
 
 
 def scatter(series, title: str, xlabel: str, ylabel: str, lines=(), width: int = 640,
-            height: int = 480) -> np.ndarray:
+            height: int = 480, connect: bool = False) -> np.ndarray:
   """(height, width, 3) BGR scatter plot starting at 0 on both axes.
 
   Args:
     series: (name, (n, 2) points, BGR colour) per group; the legend shows names with counts.
     lines: (slope, label) lines y = slope * x through the origin, drawn dashed.
+    connect: join each group's points in order (a line chart).
   """
   image = np.full((height, width, 3), 255, np.uint8)
   font = cv2.FONT_HERSHEY_SIMPLEX
@@ -103,6 +104,8 @@ def scatter(series, title: str, xlabel: str, ylabel: str, lines=(), width: int =
                (120, 120, 120), 1, cv2.LINE_AA)
     cv2.putText(image, label, (b[0] - 70, b[1] + 16), font, 0.4, (120, 120, 120), 1, cv2.LINE_AA)
   for (name, _, colour), pts in zip(series, points):
+    if connect and len(pts) > 1:
+      cv2.polylines(image, [np.array([px(x, y) for x, y in pts], np.int32)], False, colour, 2, cv2.LINE_AA)
     for x, y in pts:
       cv2.circle(image, px(x, y), 3, colour, -1, cv2.LINE_AA)
   x = left  # the legend, one row above the plot

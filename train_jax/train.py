@@ -86,10 +86,9 @@ def pad_batch(rows: dict, size: int) -> dict:
   out["mask"] = (np.arange(size) < n).astype(np.float32)
   out["labels"] = out["labels"].astype(np.int32)
   out["prev_commands"] = out["prev_commands"].astype(np.int32)
-  if "optimal" in out:
-    out["optimal"] = out["optimal"].astype(np.int32)
-  else:
-    out["optimal"] = (1 << out["labels"]).astype(np.int32)
+  single = (1 << out["labels"]).astype(np.int32)
+  optimal = out["optimal"].astype(np.int32) if "optimal" in out else single
+  out["optimal"] = np.where(optimal == 0, single, optimal)  # padding rows: a finite (unused) loss
   return out
 
 

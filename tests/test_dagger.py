@@ -1,0 +1,73 @@
+"""DAgger: off-path states labelled by the oracle, and a resume that changes nothing."""
+
+import json
+
+import numpy as np
+import pytest
+
+from tello_mj import cli, dagger, dataset
+from tello_mj.labeller import fast_bfs, optimal_set
+
+CONFIG = dagger.DaggerConfig(rounds=2, samples_per_round=120, epochs=1, eval_flights=3)
+
+
+@pytest.fixture(scope="module")
+def straight(tmp_path_factory):
+  out = tmp_path_factory.mktemp("straight")
+  return out, dagger.run(CONFIG, out, log=lambda line: None)
+
+
+def test_dagger_rounds_add_off_path_states_with_oracle_labels(straight):
+  out, state = straight
+  assert [r["samples"] for r in state["rounds"]] == [120, 240]
+  with dataset.Dataset(out / "data.h5") as data:
+    assert data.n_samples == 240
+    masks, labels = data.read(np.arange(240))["optimal"], data.labels()
+    assert np.all((masks.astype(int) >> labels.astype(int)) & 1)
+  with dagger.DaggerFlyer(CONFIG, 1, out / "round_0") as flyer:
+    off_path = 0
+    for k in range(4):
+      flight = flyer(k)
+      drone, params = flyer.drone, flyer.stage.params
+      # The oracle's own flight from the same start, pose by pose.
+      start = flight.poses[0]
+      drone.reset(start[:3], start[3])
+      oracle, _ = fast_bfs(drone, params)
+      on_path = [(*drone.position, drone.yaw)]
+      for action in oracle:
+        drone.execute(action)
+        on_path.append((*drone.position, drone.yaw))
+      on_path = np.array(on_path)
+      for pose, label, mask in zip(flight.poses, flight.labels, flight.optimal):
+        if np.min(np.abs(on_path - pose[:4]).max(axis=1)) > 1e-6:
+          off_path += 1
+        drone.teleport(pose[:3], pose[3])
+        drone.flying = bool(pose[4])
+        path, _ = fast_bfs(drone, params)
+        assert path[0] == label and optimal_set(drone, params, path) == mask
+  assert off_path > 0  # the model's own states, which behaviour cloning never sees
+
+
+def test_resume_after_a_kill_gives_the_same_dagger_json(straight, tmp_path):
+  out, state = straight
+  first = dagger.run(dagger.DaggerConfig(**{**CONFIG.__dict__, "rounds": 1}), tmp_path, log=lambda line: None)
+  assert first["rounds"] == state["rounds"][:1]
+  # A kill in the middle of round 1: some of its flights are in the file, no dagger.json entry.
+  with dataset.DatasetWriter(tmp_path / "data.h5", {"camera": dict(CONFIG.camera.__dict__),
+                                                    "dagger": CONFIG.identity()}, (120, 160)) as w:
+    w.append_flight({"index": 99}, np.zeros((7, 120, 160), np.uint8), np.zeros((7, 3), np.float32),
+                    np.full((7, 2), -1, np.int8), np.full(7, 2, np.int8))
+  resumed = dagger.run(CONFIG, tmp_path, log=lambda line: None)
+  assert (tmp_path / "dagger.json").read_text() == (out / "dagger.json").read_text()
+  assert resumed == json.loads((out / "dagger.json").read_text())
+  assert (tmp_path / "dagger.png").stat().st_size > 1000
+  with pytest.raises(ValueError, match="other settings"):
+    dagger.run(dagger.DaggerConfig(**{**CONFIG.__dict__, "beta": 0.9}), tmp_path, log=lambda line: None)
+
+
+def test_dagger_cli_errors(tmp_path, capsys):
+  assert cli.main(["dagger", "--rounds", "0", "--samples-per-round", "10", "--out", str(tmp_path)]) == 2
+  assert cli.main(["dagger", "--rounds", "1", "--samples-per-round", "10", "--beta", "2",
+                   "--out", str(tmp_path)]) == 2
+  err = capsys.readouterr().err.strip().splitlines()
+  assert len(err) == 2 and "--rounds" in err[0] and "--beta" in err[1]
