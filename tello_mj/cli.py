@@ -145,6 +145,8 @@ def _parser() -> argparse.ArgumentParser:
                            "retrains from the last weights. Rerun the same command to resume.")
   dg.add_argument("--rounds", type=_positive_int, required=True, help="rounds, round 0 included")
   dg.add_argument("--samples-per-round", type=_positive_int, required=True, help="new samples a round")
+  dg.add_argument("--first-round-samples", type=_positive_int, default=None,
+                  help="oracle samples of round 0 (default --samples-per-round)")
   dg.add_argument("--out", type=pathlib.Path, required=True, help="run directory, e.g. runs/NAME")
   dg.add_argument("--seed", type=_non_negative_int, default=0, help="rooms and training seed")
   dg.add_argument("--beta", type=float, default=0.5, help="oracle share base: beta^round (default 0.5)")
@@ -350,7 +352,7 @@ def _dagger(args: argparse.Namespace) -> None:
   from tello_mj.dataset import DatasetError
   from train_jax.checkpoint import CheckpointError
   config = dagger.DaggerConfig(rounds=args.rounds, samples_per_round=args.samples_per_round,
-                               seed=args.seed, beta=args.beta, target=args.target, epochs=args.epochs,
+                               first_round_samples=args.first_round_samples, seed=args.seed, beta=args.beta, target=args.target, epochs=args.epochs,
                                patience=args.patience, eval_flights=args.eval_flights,
                                camera=CameraConfig(preset=args.camera))
   try:

@@ -39,6 +39,7 @@ ROUND_STRIDE = 10_000_000  # flight index of round r, flight k: r * ROUND_STRIDE
 class DaggerConfig:
   rounds: int
   samples_per_round: int
+  first_round_samples: int | None = None  # round 0's oracle samples (default samples_per_round)
   seed: int = 0
   beta: float = 0.5  # the oracle acts with probability beta ** round
   target: str = "set"  # training target (train.TrainConfig.target)
@@ -57,6 +58,13 @@ class DaggerConfig:
         raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
     if not 0.0 <= self.beta <= 1.0:
       raise ValueError(f"beta must be in [0, 1], got {self.beta}")
+    if self.first_round_samples is not None and self.first_round_samples <= 0:
+      raise ValueError(f"first_round_samples must be positive, got {self.first_round_samples}")
+
+  def round_samples(self, round_index: int) -> int:
+    if round_index == 0 and self.first_round_samples is not None:
+      return self.first_round_samples
+    return self.samples_per_round
 
   def identity(self) -> dict:
     """What a resumed run must share with the stopped one: everything but the round budget."""
@@ -142,7 +150,7 @@ class DaggerFlyer:
 
 def _round_flights(config: DaggerConfig, round_index: int, out: pathlib.Path, workers: int):
   if round_index == 0:
-    collect_config = CollectConfig(samples=config.samples_per_round, seed=config.seed,
+    collect_config = CollectConfig(samples=config.round_samples(0), seed=config.seed,
                                    camera=config.camera, room=config.room, drone=config.drone)
     make = functools.partial(Collector, collect_config)
   else:
@@ -151,8 +159,8 @@ def _round_flights(config: DaggerConfig, round_index: int, out: pathlib.Path, wo
 
 
 def _write_round(config, round_index, out, writer, workers, progress) -> int:
-  """Appends the round's flights until it holds samples_per_round new samples; returns flights."""
-  target = writer.n_samples + config.samples_per_round
+  """Appends the round's flights until it holds its new samples; returns their flight count."""
+  target = writer.n_samples + config.round_samples(round_index)
   flights = _round_flights(config, round_index, out, workers)
   n = 0
   try:

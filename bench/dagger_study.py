@@ -1,0 +1,108 @@
+"""Behaviour cloning vs optimal-set labels vs DAgger at one total sample budget, on the same 1000
+default-seed test flights.
+
+    python bench/dagger_study.py --samples 25000 --rounds 4 --epochs 8 --workers 2
+
+- BC: `collect --samples N`, `train --target label`.
+- Set: the same file, `train --target set`.
+- DAgger: `dagger --rounds R`: round 0 collects N/2, each later round N/(2(R-1)), target set.
+Writes its section into docs/results.md between `dagger-<N>` markers; runs go to --out.
+"""
+
+import argparse
+import datetime
+import functools
+import json
+import os
+import pathlib
+import platform
+import time
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("LP_NUM_THREADS", "0")
+
+import report as docs  # noqa: E402
+
+from tello_mj import collect, dagger, evaluate, report  # noqa: E402
+from train_jax import train  # noqa: E402
+
+THESIS = {"100k": (85.2, 14.1), "500k": (92.9, 6.1), "1M": (87.8, 1.6)}
+
+
+def _eval(model_dir: pathlib.Path, flights: int, workers: int) -> dict:
+  config = evaluate.EvalConfig(flights=flights)
+  records = evaluate.run(config, functools.partial(evaluate.ModelPolicy, model_dir, "fisheye"), workers=workers)
+  return report.summarize(records, {})
+
+
+def main() -> None:
+  parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+  parser.add_argument("--samples", type=int, default=25_000)
+  parser.add_argument("--rounds", type=int, default=4)
+  parser.add_argument("--epochs", type=int, default=8)
+  parser.add_argument("--flights", type=int, default=1000)
+  parser.add_argument("--workers", type=int, default=2)
+  parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/dagger-study"))
+  args = parser.parse_args()
+  n, out = args.samples, args.out / f"{args.samples // 1000}k"
+  out.mkdir(parents=True, exist_ok=True)
+  rows, seconds = {}, {}
+  t0 = time.perf_counter()
+  data = out / "data.h5"
+  collect.run(collect.CollectConfig(samples=n), data, workers=args.workers)
+  for target in ("label", "set"):
+    t = time.perf_counter()
+    fit = train.fit(train.TrainConfig(epochs=args.epochs, patience=args.epochs, target=target), data,
+                    out / f"bc-{target}")
+    rows[target] = {"test": fit["test"], "eval": _eval(out / f"bc-{target}", args.flights, args.workers),
+                    "samples": n}
+    seconds[target] = time.perf_counter() - t + (t - t0 if target == "label" else 0)
+    print(target, json.dumps(rows[target]["eval"]["outcomes"]), flush=True)
+  t = time.perf_counter()
+  per_round = n // 2 // max(args.rounds - 1, 1)
+  # Round 0 gets half the budget: a first model good enough to visit useful states.
+  config = dagger.DaggerConfig(rounds=args.rounds, samples_per_round=per_round,
+                               first_round_samples=n - per_round * (args.rounds - 1),
+                               epochs=args.epochs, patience=args.epochs)
+  state = dagger.run(config, out / "dagger", workers=args.workers)
+  last = state["rounds"][-1]
+  rows["dagger"] = {"test": {"accuracy": last["test_accuracy"], "macro_f1": last["test_macro_f1"],
+                             "set_accuracy": last["test_set_accuracy"]},
+                    "eval": _eval(out / "dagger" / f"round_{last['round']}", args.flights, args.workers),
+                    "samples": last["samples"], "rounds": state["rounds"]}
+  seconds["dagger"] = time.perf_counter() - t
+  print("dagger", json.dumps(rows["dagger"]["eval"]["outcomes"]), flush=True)
+  (out / "study.json").write_text(json.dumps({"rows": rows, "seconds": seconds}, indent=2) + "\n")
+  _write(args, rows, seconds)
+
+
+def _write(args, rows, seconds) -> None:
+  names = {"label": "behaviour cloning (label)", "set": "optimal-set labels", "dagger":
+           f"DAgger ({args.rounds} rounds, set labels)"}
+  begin, end = docs.markers(f"dagger-{args.samples // 1000}k")
+  lines = [begin, f"## Behaviour cloning, optimal sets and DAgger at {args.samples:,} samples", "",
+           f"{datetime.date.today()}, `python bench/dagger_study.py --samples {args.samples} --rounds "
+           f"{args.rounds} --epochs {args.epochs} --workers {args.workers}` on {platform.machine()}, "
+           f"{os.cpu_count()} cores (CPU only). {args.epochs} epochs per training (the best epoch by "
+           f"validation macro-F1 for labels, set accuracy for sets); {args.flights} test flights, seed 0.", "",
+           "| method | labelled samples | landed on platform | crashed | landed outside | did not land | "
+           "test set accuracy | test macro-F1 | hours |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+  for key, row in rows.items():
+    o, t = row["eval"]["outcomes"], row["test"]
+    lines.append(f"| {names[key]} | {row['samples']:,} | {100 * o['landed_on_platform']:.1f}% | "
+                 f"{100 * o['crashed']:.1f}% | {100 * o['landed_outside']:.1f}% | {100 * o['did_not_land']:.1f}% | "
+                 f"{100 * t['set_accuracy']:.1f}% | {100 * t['macro_f1']:.1f}% | {seconds[key] / 3600:.2f} |")
+  for size, (landed, crashed) in THESIS.items():
+    lines.append(f"| thesis, behaviour cloning | {size} | {landed}% | {crashed}% | - | - | - | - | - |")
+  if "rounds" in rows["dagger"]:
+    lines += ["", "DAgger rounds (each on 200 test flights, seed 0):", "",
+              "| round | oracle share | samples | landed | crashed |", "|---:|---:|---:|---:|---:|"]
+    for r in rows["dagger"]["rounds"]:
+      lines.append(f"| {r['round']} | {r['beta']:.2f} | {r['samples']:,} | "
+                   f"{100 * r['outcomes']['landed_on_platform']:.1f}% | {100 * r['outcomes']['crashed']:.1f}% |")
+  lines.append(end)
+  docs.write_section(f"dagger-{args.samples // 1000}k", "\n".join(lines), docs.RESULTS)
+
+
+if __name__ == "__main__":
+  main()
