@@ -23,6 +23,7 @@ def main() -> None:
   parser.add_argument("--eval", type=pathlib.Path, required=True, help="an `eval` output directory")
   parser.add_argument("--name", default="tello-fisheye")
   parser.add_argument("--how", required=True, help="the commands that made the run")
+  parser.add_argument("--note", default="", help="a paragraph for the card (how it was stopped, ...)")
   args = parser.parse_args()
   card = json.loads((args.run / "model.json").read_text())
   test = json.loads((args.run / "metrics.json").read_text())
@@ -47,6 +48,7 @@ def main() -> None:
       f"{tr['class_weights']}, L2 {tr['l2']}, patience {tr['patience']}; {card['epochs']} epochs run, "
       f"best validation macro-F1 {100 * card['best_val_macro_f1']:.2f}% at epoch {best['epoch']}; "
       f"{sum(h['seconds'] for h in history) / 60:.0f} minutes of training on a 2-core CPU.", "",
+      *([args.note, ""] if args.note else []),
       "## Test split", "",
       f"Accuracy {100 * test['accuracy']:.2f}%, macro-F1 {100 * test['macro_f1']:.2f}% "
       "(thesis: macro-F1 93.60% with 100k samples).", "",

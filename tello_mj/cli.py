@@ -74,7 +74,8 @@ def _parser() -> argparse.ArgumentParser:
   col.add_argument("--workers", type=_positive_int, default=1, help="processes (default 1)")
   col.add_argument("--seed", type=_non_negative_int, default=0, help="collection seed (default 0)")
   col.add_argument("--single-labels", action="store_true",
-                   help="skip the optimal sets (every optimal first command; ~3x slower to collect)")
+                   help="store only the search's command, not the set of all optimal ones "
+                   "(collection ~3x faster)")
   col.set_defaults(run=_collect)
 
   tr = commands.add_parser("train", help="train the thesis CNN on a dataset (pure JAX)",
