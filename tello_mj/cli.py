@@ -252,7 +252,7 @@ def _train(args: argparse.Namespace) -> None:
     raise CliError(str(e)) from None
   test = result["test"]
   score = train.SELECT_BY[args.target]
-  print(f"trained {result['epochs']} epochs; best validation {score.replace('_', ' ')} "
+  print(f"trained {result['epochs']} epochs; best validation {score.replace('_', ' ').replace('macro f1', 'macro-F1')} "
         f"{100 * result['best_val_' + score]:.2f}%")
   print(f"test: accuracy {100 * test['accuracy']:.2f}%, macro-F1 {100 * test['macro_f1']:.2f}%, "
         f"set accuracy {100 * test['set_accuracy']:.2f}% (prediction among the optimal commands)")
