@@ -132,6 +132,8 @@ def _parser() -> argparse.ArgumentParser:
   real.add_argument("--tello-ip", default=None, help="drone address (default with --real: 192.168.10.1)")
   real.add_argument("--tello-port", type=_port, default=8889, help="drone command port (default 8889)")
   real.add_argument("--video-port", type=_port, default=11111, help="local video port (default 11111)")
+  real.add_argument("--local-port", type=_non_negative_int, default=0,
+                    help="local port for replies (default 0: any free one; 8889 as DJITelloPy uses)")
   real.add_argument("--max-commands", type=_positive_int, default=100, help="command limit (default 100)")
   real.add_argument("--battery-floor", type=_non_negative_int, default=20,
                     help="no takeoff below, land at this battery %% (default 20)")
@@ -384,7 +386,8 @@ def _fly_real(args: argparse.Namespace) -> None:
                    "'front' one (82.6 deg). Train on --camera front, or pass --allow-camera-mismatch")
   ip = args.tello_ip or client.REAL_TELLO_IP
   config = realfly.RealFlightConfig(address=(ip, args.tello_port), video_port=args.video_port,
-                                    max_commands=args.max_commands, battery_floor=args.battery_floor)
+                                    local_port=args.local_port, max_commands=args.max_commands,
+                                    battery_floor=args.battery_floor)
   print(f"flying {args.model} on the Tello at {ip}:{args.tello_port}", flush=True)
   kill = realfly.KillSwitch(config.address, log=lambda line: print(line, flush=True))
   try:

@@ -40,12 +40,13 @@ class TelloClient:
   Args:
     address: (ip, port) of the drone or of `tello-mj serve`.
     timeout: seconds to wait for a reply (the real drone can take several for a long move).
+    local_port: port to send from and hear replies on (0: any free one).
   """
 
-  def __init__(self, address: tuple[str, int], timeout: float = 10.0):
+  def __init__(self, address: tuple[str, int], timeout: float = 10.0, local_port: int = 0):
     self.address, self.timeout = address, timeout
     self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    self.sock.bind(("", 0))  # the drone answers to the sender's port
+    self.sock.bind(("", local_port))  # the drone answers to the sender's port (0: any free one)
     self.lock = threading.Lock()  # the kill switch may send from another thread
 
   def close(self) -> None:

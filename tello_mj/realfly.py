@@ -24,6 +24,7 @@ from tello_mj.drone import ACTION_ARGS, ACTIONS
 class RealFlightConfig:
   address: tuple[str, int]
   video_port: int = 11111
+  local_port: int = 0  # where replies arrive (0: any free port)
   max_commands: int = 100
   battery_floor: int = 20  # %: no takeoff below it, and a landing when it is reached
   reply_timeout: float = 10.0  # s without a reply -> land
@@ -99,7 +100,7 @@ def fly(policy, image_shape, config: RealFlightConfig, kill: KillSwitch, log=pri
   """
   flying, sent, reason = False, 0, "the command limit"
   bind = "127.0.0.1" if config.address[0].startswith("127.") else "0.0.0.0"
-  with TelloClient(config.address, timeout=config.reply_timeout) as drone, \
+  with TelloClient(config.address, timeout=config.reply_timeout, local_port=config.local_port) as drone, \
        VideoReader(config.video_port, bind=bind) as video:
     try:
       drone.command("command")
