@@ -197,6 +197,18 @@ def test_same_seed_same_weights_and_resume_equals_uninterrupted(tmp_path):
   assert [h["val_macro_f1"] for h in history] == [h["val_macro_f1"] for h in straight]
 
 
+def test_checkpoints_from_before_the_set_target_still_resume(tmp_path):
+  data = _fake_data(tmp_path / "d.h5")
+  with dataset.Dataset(data) as d:
+    arch = model.Architecture()
+    label = train._run_identity(train.TrainConfig(), d, arch)["settings"]
+    as_set = train._run_identity(train.TrainConfig(target="set"), d, arch)["settings"]
+  assert "target" not in label and as_set["target"] == "set"  # label runs: the old identity
+  train.fit(train.TrainConfig(epochs=1, target="set"), data, tmp_path / "s")
+  with pytest.raises(checkpoint.CheckpointError, match="other settings"):
+    train.fit(train.TrainConfig(epochs=2), data, tmp_path / "s", resume=True)
+
+
 def test_train_cli_and_policy(tmp_path, capsys):
   data = _fake_data(tmp_path / "d.h5", n_flights=40)
   out = tmp_path / "run"
