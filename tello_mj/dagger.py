@@ -245,4 +245,5 @@ def _plot(rounds: list[dict], path: pathlib.Path) -> None:
             ("crashed %", [(r["samples"], 100 * r["outcomes"]["crashed"]) for r in rounds],
              report.COLOURS["crashed"])]
   cv2.imwrite(str(path), plots.scatter(series, "DAgger: test flights by labelled samples",
-                                       "labelled samples", "% of test flights", connect=True))
+                                       "labelled samples", "% of test flights", connect=True,
+                                       y_max=100.0))

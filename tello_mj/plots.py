@@ -59,17 +59,19 @@ def _ticks(lo: float, hi: float) -> np.ndarray:
     if span / (m * step) <= 6:
       step *= m
       break
-  return np.arange(np.floor(lo / step) * step, hi + step / 2, step)
+  top = np.ceil(hi / step - 1e-9) * step  # the last tick is at or above hi
+  return np.arange(np.floor(lo / step) * step, top + step / 2, step)
 
 
 def scatter(series, title: str, xlabel: str, ylabel: str, lines=(), width: int = 640,
-            height: int = 480, connect: bool = False) -> np.ndarray:
+            height: int = 480, connect: bool = False, y_max: float | None = None) -> np.ndarray:
   """(height, width, 3) BGR scatter plot starting at 0 on both axes.
 
   Args:
     series: (name, (n, 2) points, BGR colour) per group; the legend shows names with counts.
     lines: (slope, label) lines y = slope * x through the origin, drawn dashed.
     connect: join each group's points in order (a line chart).
+    y_max: a fixed top of the y axis (e.g. 100 for percentages).
   """
   image = np.full((height, width, 3), 255, np.uint8)
   font = cv2.FONT_HERSHEY_SIMPLEX
@@ -79,6 +81,7 @@ def scatter(series, title: str, xlabel: str, ylabel: str, lines=(), width: int =
   every = np.concatenate(points) if points else np.zeros((0, 2))
   x_hi = float(every[:, 0].max()) if len(every) else 1.0
   y_hi = float(every[:, 1].max()) if len(every) else 1.0
+  y_hi = y_max if y_max is not None else y_hi
   xt, yt = _ticks(0.0, max(x_hi, 1e-6)), _ticks(0.0, max(y_hi, 1e-6))
   x_hi, y_hi = float(xt[-1]), float(yt[-1])
 
