@@ -220,3 +220,10 @@ def test_cli_eval_errors_are_one_line(tmp_path, capsys):
   assert "cannot write" in _error(capsys, ["eval", "--policy", "oracle", "--flights", "1",
                                            "--out", str(blocker / "sub")])
   assert ".mp4" in _error(capsys, ["fly", "--policy", "oracle", "--out", str(tmp_path / "f.avi")])
+
+
+def test_chart_axes_cover_their_data():
+  from tello_mj import plots
+  for hi in (0.7, 2.4, 51, 85, 99.9, 100, 23735):
+    ticks = plots._ticks(0.0, hi)
+    assert ticks[0] == 0 and ticks[-1] >= hi and len(ticks) <= 8, (hi, ticks)
