@@ -38,8 +38,8 @@ def main() -> None:
   ds, tr = card["dataset"], card["train"]
   lines = [
       f"# Model card: {args.name}", "",
-      "The thesis network (34,061 parameters) trained by `tello-mj train` on a dataset collected by "
-      "`tello-mj collect`. `tello-mj eval` and `tello-mj fly` fly it when no `--model` is given.", "",
+      "The thesis network (34,061 parameters), made by the commands below. `tello-mj eval` and "
+      "`tello-mj fly` fly it when no `--model` is given.", "",
       "## How it was made", "", "```", args.how, "```", "",
       f"- Dataset: {ds['samples']:,} samples in {ds['flights']:,} flights, camera "
       f"`{card['camera'].get('preset')}` {card['input']['width']}x{card['input']['height']}, dataset "
