@@ -99,8 +99,8 @@ def _results_section(args, card, test, rep) -> str:
   lines += ["", f"Successful flights within 20% of the optimal (BFS) length: "
             f"{100 * rep['within_20_percent_of_bfs']:.1f}% (thesis: 71%).", "",
             "Reproduce:", "", "```", args.how,
-            f"tello-mj eval --model runs/ship/model --flights {rep['flights']} --seed {rep['seed']} "
-            "--workers 2 --out reports/shipped", "```", end]
+            f"tello-mj eval --model {args.run} --flights {rep['flights']} --seed {rep['seed']} "
+            f"--workers 2 --out {args.eval}", "```", end]
   return "\n".join(lines)
 
 
