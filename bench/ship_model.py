@@ -34,7 +34,8 @@ def main() -> None:
   out.mkdir(parents=True, exist_ok=True)
   for name in ("model.npz", "model.json", "metrics.json", "history.json"):
     shutil.copy(args.run / name, out / name)
-  best = max(history, key=lambda h: h["val_macro_f1"])
+  score = card.get("selected_by", "val_macro_f1")  # cards before `target` chose by macro-F1
+  best = max(history, key=lambda h: h[score])
   ds, tr = card["dataset"], card["train"]
   lines = [
       f"# Model card: {args.name}", "",
@@ -46,11 +47,13 @@ def main() -> None:
       f"hash `{ds['hash'][:16]}`.",
       f"- Training: seed {tr['seed']}, batch {tr['batch']}, lr {tr['lr']}, class weights "
       f"{tr['class_weights']}, L2 {tr['l2']}, patience {tr['patience']}; {card['epochs']} epochs run, "
-      f"best validation macro-F1 {100 * card['best_val_macro_f1']:.2f}% at epoch {best['epoch']}; "
+      f"best {score.replace('val_', 'validation ').replace('_', ' ').replace('macro f1', 'macro-F1')} "
+      f"{100 * card['best_' + score]:.2f}% at epoch {best['epoch']} of the last training; "
       f"{sum(h['seconds'] for h in history) / 60:.0f} minutes of training on a 2-core CPU.", "",
       *([args.note, ""] if args.note else []),
       "## Test split", "",
-      f"Accuracy {100 * test['accuracy']:.2f}%, macro-F1 {100 * test['macro_f1']:.2f}% "
+      f"Accuracy {100 * test['accuracy']:.2f}%, macro-F1 {100 * test['macro_f1']:.2f}%, set accuracy "
+      f"{100 * test.get('set_accuracy', test['accuracy']):.2f}% "
       "(thesis: macro-F1 93.60% with 100k samples).", "",
       "| command | precision | recall | F1 | samples |", "|---|---:|---:|---:|---:|"]
   for name, row in test["per_class"].items():
