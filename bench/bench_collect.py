@@ -80,13 +80,13 @@ def labeller_rows(n_scenes: int) -> list[str]:
   return rows
 
 
-def collection_rate(samples: int, workers: int, repeats: int) -> tuple[float, dict]:
+def collection_rate(samples: int, workers: int, repeats: int, optimal_sets: bool) -> tuple[float, dict]:
   rates, stages = [], {}
   for r in range(repeats):
     with tempfile.TemporaryDirectory() as tmp:
       t0 = time.perf_counter()
-      summary = collect.run(collect.CollectConfig(samples=samples, seed=r), pathlib.Path(tmp) / "d.h5",
-                            workers=workers)
+      config = collect.CollectConfig(samples=samples, seed=r, optimal_sets=optimal_sets)
+      summary = collect.run(config, pathlib.Path(tmp) / "d.h5", workers=workers)
       rates.append(samples / (time.perf_counter() - t0))
       if r == 0:
         stages = summary["seconds"]
@@ -111,7 +111,7 @@ def _tree_rss_kb(pid: int) -> int:
 def peak_rss_mb(samples: int) -> float:
   with tempfile.TemporaryDirectory() as tmp:
     cmd = [sys.executable, "-m", "tello_mj.cli", "collect", "--samples", str(samples), "--workers", "2",
-           "--out", str(pathlib.Path(tmp) / "d.h5")]
+           "--single-labels", "--out", str(pathlib.Path(tmp) / "d.h5")]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     peak = 0
     while proc.poll() is None:
@@ -138,20 +138,24 @@ def main():
   lines += ["### Labeller", "", *labeller_rows(args.scenes), ""]
   print("\n".join(lines), flush=True)
   rows = []
-  for workers in (1, 2):
-    rate, stages = collection_rate(args.samples, workers, args.repeats)
-    total = sum(stages.values())
-    share = ", ".join(f"{k} {100 * v / total:.0f}%" for k, v in sorted(stages.items(), key=lambda kv: -kv[1]))
-    hours = 1e6 / rate / 3600
-    rows.append(f"| {workers} | {rate:,.0f} | {hours * 60:,.0f} min | {share} |")
-    print(rows[-1], flush=True)
+  for optimal_sets in (False, True):
+    for workers in (1, 2):
+      rate, stages = collection_rate(args.samples, workers, args.repeats, optimal_sets)
+      total = sum(stages.values())
+      share = ", ".join(f"{k} {100 * v / total:.0f}%" for k, v in sorted(stages.items(), key=lambda kv: -kv[1]))
+      hours = 1e6 / rate / 3600
+      labels = "optimal sets (default)" if optimal_sets else "single labels (`--single-labels`)"
+      rows.append(f"| {labels} | {workers} | {rate:,.0f} | {hours * 60:,.0f} min | {share} |")
+      print(rows[-1], flush=True)
   lines += ["### End-to-end collection (sophisticated, fisheye 160x120, lzf)", "",
             f"`collect.run` of {args.samples:,} samples into a new file, median of {args.repeats} runs; "
             "the stage shares are of the time spent making and writing flights (first run; with 2 "
-            "workers they add the two workers' time).", "",
-            "| workers | samples/s | projected 1M samples | time per stage |", "|---|---|---|---|", *rows, ""]
+            "workers they add the two workers' time). The optimal sets cost up to three more searches "
+            "a sample (the `plan` stage).", "",
+            "| labels | workers | samples/s | projected 1M samples | time per stage |",
+            "|---|---|---|---|---|", *rows, ""]
   mem = [f"| {n:,} | {peak_rss_mb(n):,.0f} MB |" for n in args.memory]
-  lines += ["### Memory", "", "Peak resident memory of `tello-mj collect --workers 2` and its workers "
+  lines += ["### Memory", "", "Peak resident memory of `tello-mj collect --workers 2 --single-labels` and its workers "
             "(sum over the process tree, sampled every 0.2 s):", "", "| samples | peak RSS |", "|---|---|",
             *mem, END]
   section = "\n".join(lines)
