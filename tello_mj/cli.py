@@ -358,10 +358,27 @@ def _dagger(args: argparse.Namespace) -> None:
                                first_round_samples=args.first_round_samples, seed=args.seed, beta=args.beta, target=args.target, epochs=args.epochs,
                                patience=args.patience, eval_flights=args.eval_flights,
                                camera=CameraConfig(preset=args.camera))
+  from tello_mj.progress import Progress
+  bars = {}
+
+  def show(round_index, n_samples):  # one bar per round while its flights are made
+    if round_index not in bars:
+      for bar in bars.values():
+        bar.close()
+      bars.clear()
+      total = sum(config.round_samples(i) for i in range(round_index + 1))
+      bars[round_index] = Progress(total, f"round {round_index} flights", start=n_samples)
+    else:
+      bars[round_index].update(n_samples)
+
   try:
-    state = dagger.run(config, args.out, workers=args.workers, log=lambda line: print(line, flush=True))
+    state = dagger.run(config, args.out, workers=args.workers, progress=show,
+                       log=lambda line: print(line, flush=True))
   except (DatasetError, CheckpointError) as e:
     raise CliError(str(e)) from None
+  finally:
+    for bar in bars.values():
+      bar.close()
   last = state["rounds"][-1]
   print(f"{len(state['rounds'])} rounds, {last['samples']:,} labelled samples; last round: landed "
         f"{100 * last['outcomes']['landed_on_platform']:.1f}%, crashed {100 * last['outcomes']['crashed']:.1f}%")

@@ -161,6 +161,8 @@ def _round_flights(config: DaggerConfig, round_index: int, out: pathlib.Path, wo
 def _write_round(config, round_index, out, writer, workers, progress) -> int:
   """Appends the round's flights until it holds its new samples; returns their flight count."""
   target = writer.n_samples + config.round_samples(round_index)
+  if progress is not None:
+    progress(round_index, writer.n_samples)  # the round starts
   flights = _round_flights(config, round_index, out, workers)
   n = 0
   try:
@@ -182,7 +184,10 @@ def _write_round(config, round_index, out, writer, workers, progress) -> int:
 
 
 def run(config: DaggerConfig, out, workers: int = 1, progress=None, log=print) -> dict:
-  """Runs (or resumes) the rounds; returns the dagger.json contents."""
+  """Runs (or resumes) the rounds; returns the dagger.json contents.
+
+  progress: called as progress(round, samples in the file) when a round starts and after each flight.
+  """
   from train_jax import checkpoint, train
   out = pathlib.Path(out)
   out.mkdir(parents=True, exist_ok=True)
