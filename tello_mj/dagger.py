@@ -22,7 +22,7 @@ import time
 
 import numpy as np
 
-from tello_mj import evaluate, parallel, report, scene
+from tello_mj import evaluate, parallel, report
 from tello_mj.camera import Camera
 from tello_mj.collect import Collector, CollectConfig, Flight
 from tello_mj.config import CameraConfig, DroneConfig, RoomConfig
@@ -99,15 +99,8 @@ class DaggerFlyer:
   def flight(self, k: int) -> Flight:
     c, drone = self.config, self.drone
     rng = np.random.default_rng([c.seed, self.round, k, DAGGER_STREAM])
-    for redraws in range(1000):
-      params = scene.sample_scene(c.room, rng)
-      self.stage.load(params)
-      drone.reset(scene.start_position(params), params.start.yaw)
-      path, _ = fast_bfs(drone, params)
-      if path:
-        break
-    else:
-      raise RuntimeError(f"no room with a path in 1000 draws for DAgger flight {k}")
+    params, path, redraws = evaluate.solvable_scene(rng, c.room, drone, self.stage, 1000,
+                                                    f"DAgger flight {k}")
     p = params.platform
     record = {"index": self.round * ROUND_STRIDE + k, "seed": c.seed, "redraws": redraws,
               "n_obstacles": len(params.obstacles), "obstacle_volume": params.total_obstacle_volume,

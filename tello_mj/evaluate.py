@@ -118,17 +118,24 @@ class ModelPolicy:
 # Flights.
 
 
-def draw_scene(config: EvalConfig, index: int, drone: Drone, stage: Stage):
-  """Loads test scene `index` into `stage`: (params, optimal path, redraws)."""
-  rng = np.random.default_rng([config.seed, index, EVAL_STREAM])
-  for redraws in range(config.max_redraws):
-    params = scene.sample_scene(config.room, rng)
+def solvable_scene(rng: np.random.Generator, room, drone: Drone, stage: Stage, max_redraws: int,
+                   what: str):
+  """Draws scenes from `rng` into `stage`, the drone landed at the start, until the search finds a
+  path: (params, optimal path, redraws). `what` names the flight in the error."""
+  for redraws in range(max_redraws):
+    params = scene.sample_scene(room, rng)
     stage.load(params)
     drone.reset(scene.start_position(params), params.start.yaw)
     path, _ = fast_bfs(drone, params)
     if path:
       return params, path, redraws
-  raise RuntimeError(f"no scene with a path in {config.max_redraws} draws for test flight {index}")
+  raise RuntimeError(f"no scene with a path in {max_redraws} draws for {what}")
+
+
+def draw_scene(config: EvalConfig, index: int, drone: Drone, stage: Stage):
+  """Loads test scene `index` into `stage`: (params, optimal path, redraws)."""
+  rng = np.random.default_rng([config.seed, index, EVAL_STREAM])
+  return solvable_scene(rng, config.room, drone, stage, config.max_redraws, f"test flight {index}")
 
 
 def outcome(drone: Drone, params: scene.SceneParams, radius: float) -> str:

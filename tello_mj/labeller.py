@@ -64,24 +64,22 @@ def optimal_set(drone: Drone, params: SceneParams, path: list[int] | None = None
   if not drone.flying:
     return 1 << TAKEOFF  # the only command a landed drone has
   mask = 1 << path[0]
-  saved = (drone.position.copy(), drone.yaw)
+  position, yaw = drone.position.copy(), drone.yaw
   try:
     for action in (FORWARD, CW, CCW):
       if action == path[0]:
         continue
       if action == FORWARD:
-        if not drone.path_clear((STEP, 0.0, 0.0)):
+        if not drone.path_clear((STEP, 0.0, 0.0), position, yaw):
           continue
-        c, s = math.cos(saved[1]), math.sin(saved[1])
-        drone.teleport(saved[0] + STEP * np.array([c, s, 0.0]), saved[1])
+        drone.teleport(position + STEP * np.array([math.cos(yaw), math.sin(yaw), 0.0]), yaw)
       else:
-        drone.teleport(saved[0].copy(), saved[1] + (planner.TURN if action == CCW else -planner.TURN))
+        drone.teleport(position, yaw + (planner.TURN if action == CCW else -planner.TURN))
       rest, _ = fast_bfs(drone, params, max_length=len(path) - 1)
       if rest is not None and len(rest) <= len(path) - 1:  # (a suffix of a BFS path can be beaten)
         mask |= 1 << action
-      drone.teleport(saved[0].copy(), saved[1])
   finally:
-    drone.teleport(saved[0].copy(), saved[1])
+    drone.teleport(position, yaw)
   return mask
 
 

@@ -12,7 +12,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from tello_mj.dataset import Dataset, DatasetError
+from tello_mj.dataset import Dataset, DatasetError, single_label_mask
 from train_jax import adam, metrics, model
 
 CHECKPOINT_VERSION = 1
@@ -86,7 +86,7 @@ def pad_batch(rows: dict, size: int) -> dict:
   out["mask"] = (np.arange(size) < n).astype(np.float32)
   out["labels"] = out["labels"].astype(np.int32)
   out["prev_commands"] = out["prev_commands"].astype(np.int32)
-  single = (1 << out["labels"]).astype(np.int32)
+  single = single_label_mask(out["labels"]).astype(np.int32)
   optimal = out["optimal"].astype(np.int32) if "optimal" in out else single
   out["optimal"] = np.where(optimal == 0, single, optimal)  # padding rows: a finite (unused) loss
   return out
@@ -189,10 +189,10 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
       state = adam.AdamState(ckpt.unflatten(arrays, "p_"), ckpt.unflatten(arrays, "m_"),
                              ckpt.unflatten(arrays, "v_"), jnp.asarray(meta["step"], jnp.int32))
       best, history = ckpt.unflatten(arrays, "best_"), meta["history"]
-      best_f1, bad = meta["best_f1"], meta["bad_epochs"]
+      best_score, bad = meta["best_f1"], meta["bad_epochs"]
     else:
       state = adam.init(model.init(jax.random.PRNGKey(config.seed), arch) if init is None else init)
-      best, history, best_f1, bad = state.params, [], -1.0, 0
+      best, history, best_score, bad = state.params, [], -1.0, 0
     for epoch in range(len(history), config.epochs):
       if bad >= config.patience:
         break
@@ -209,8 +209,8 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
       bar.close()
       seconds = time.perf_counter() - t0
       val = evaluate(state.params, data, "val", config.bf16)
-      if val[SELECT_BY[config.target]] > best_f1:
-        best, best_f1, bad = state.params, val[SELECT_BY[config.target]], 0
+      if val[SELECT_BY[config.target]] > best_score:
+        best, best_score, bad = state.params, val[SELECT_BY[config.target]], 0
       else:
         bad += 1
       history.append({"epoch": epoch + 1, "loss": float(np.mean(np.asarray(jnp.stack(losses)))),
@@ -219,14 +219,14 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
                       "seconds": seconds, "samples_per_s": seen / seconds})
       ckpt.save_resume(out / "checkpoint.npz", _resume_arrays(state, best),
                        {"identity": identity, "step": int(state.step), "history": history,
-                        "best_f1": best_f1, "bad_epochs": bad})
+                        "best_f1": best_score, "bad_epochs": bad})  # key kept: older checkpoints
       (out / "history.json").write_text(json.dumps(history, indent=2) + "\n")
     test = evaluate(best, data, "test", config.bf16)
     card = {"architecture": arch.to_dict(), "input": {"height": arch.height, "width": arch.width},
             "camera": data.config.get("camera", {}), "dataset": {"path": str(data_path),
             "hash": identity["dataset"], "samples": data.n_samples, "flights": len(data.flights)},
             "train": identity["settings"], "epochs": len(history),
-            "selected_by": f"val_{SELECT_BY[config.target]}", f"best_val_{SELECT_BY[config.target]}": best_f1,
+            "selected_by": f"val_{SELECT_BY[config.target]}", f"best_val_{SELECT_BY[config.target]}": best_score,
             "test": {k: test[k] for k in ("accuracy", "macro_f1", "set_accuracy")},
             "parameters": model.count_params(best)}
     ckpt.save_model(out, best, card)
@@ -234,5 +234,5 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
     cv2.imwrite(str(out / "confusion.png"), metrics.confusion_image(
         np.array(test["confusion"]), f"test: accuracy {100 * test['accuracy']:.1f}%, "
         f"macro-F1 {100 * test['macro_f1']:.1f}%"))
-  return {"test": test, f"best_val_{SELECT_BY[config.target]}": best_f1, "epochs": len(history),
+  return {"test": test, f"best_val_{SELECT_BY[config.target]}": best_score, "epochs": len(history),
           "history": history}
