@@ -6,6 +6,7 @@ Run with `make bench`. Writes its section into docs/benchmarks.md between `train
 
 import argparse
 import datetime
+import functools
 import os
 import pathlib
 import platform
@@ -34,22 +35,35 @@ def _random_batch(rng, n):
                           "labels": rng.integers(0, 5, n)}, n)
 
 
-def step_throughput(batch: int, steps: int, repeats: int) -> float:
+@jax.jit
+def _reference_step(state, batch, weights):
+  """train.train_step with the plain network (XLA convolutions, automatic differentiation)."""
+  loss, grads = jax.value_and_grad(functools.partial(train.loss_fn, forward=model.apply_reference))(
+      state.params, batch, weights, 0.005)
+  return adam.update(grads, state), loss
+
+
+def step_throughput(batch: int, steps: int, repeats: int) -> tuple[float, float]:
+  """Median samples/s of train.train_step and of the reference step, measured in turns."""
   rng = np.random.default_rng(0)
   batches = [_random_batch(rng, batch) for _ in range(8)]
-  state = adam.init(model.init(jax.random.PRNGKey(0)))
   weights = jnp.asarray(train.TrainConfig().class_weights)
-  for b in batches[:2]:
-    state, loss = train.train_step(state, b, weights, 0.005, 1e-3, False)
-  loss.block_until_ready()
-  rates = []
-  for _ in range(repeats):
-    t0 = time.perf_counter()
-    for i in range(steps):
-      state, loss = train.train_step(state, batches[i % 8], weights, 0.005, 1e-3, False)
+  steps_by_name = {"fast": lambda s, b: train.train_step(s, b, weights, 0.005, 1e-3, False),
+                   "reference": lambda s, b: _reference_step(s, b, weights)}
+  states = {name: adam.init(model.init(jax.random.PRNGKey(0))) for name in steps_by_name}
+  rates = {name: [] for name in steps_by_name}
+  for name, step in steps_by_name.items():
+    for b in batches[:2]:
+      states[name], loss = step(states[name], b)
     loss.block_until_ready()
-    rates.append(steps * batch / (time.perf_counter() - t0))
-  return statistics.median(rates)
+  for _ in range(repeats):
+    for name, step in steps_by_name.items():
+      t0 = time.perf_counter()
+      for i in range(steps):
+        states[name], loss = step(states[name], batches[i % 8])
+      loss.block_until_ready()
+      rates[name].append(steps * batch / (time.perf_counter() - t0))
+  return statistics.median(rates["fast"]), statistics.median(rates["reference"])
 
 
 def policy_latency(n: int, calls: int) -> float:
@@ -95,8 +109,8 @@ def main():
   parser.add_argument("--samples", type=int, default=100_000)
   parser.add_argument("--no-write", action="store_true")
   args = parser.parse_args()
-  rate = step_throughput(32, args.steps, args.repeats)
-  print(f"step: {rate:,.0f} samples/s", flush=True)
+  rate, reference = step_throughput(32, args.steps, args.repeats)
+  print(f"step: {rate:,.0f} samples/s (reference {reference:,.0f})", flush=True)
   one, many = policy_latency(1, 300), policy_latency(64, 100)
   print(f"policy: {one:.2f} ms for 1, {many:.2f} ms for 64", flush=True)
   loader, epoch, n = loader_and_epoch(args.data, args.samples)
@@ -106,6 +120,7 @@ def main():
            f"{os.cpu_count()} cores, JAX {jax.__version__} on {jax.devices()[0].platform}.", "",
            "| measure | value |", "|---|---|",
            f"| jitted train step, batch 32 (random data, median of {args.repeats} x {args.steps} steps) | {rate:,.0f} samples/s |",
+           f"| the same step with `model.apply_reference` (XLA convolutions, autodiff), in turns with it | {reference:,.0f} samples/s (the step above: {rate / reference:.2f}x) |",
            f"| policy, one command (jitted, warm, median of 300) | {one:.2f} ms |",
            f"| policy, 64 flights in one call (median of 100) | {many:.2f} ms ({many / one:.1f}x one call) |",
            f"| data loader alone, training split of a {args.samples:,}-sample file ({n:,} samples, in memory) | {loader:,.0f} samples/s |",

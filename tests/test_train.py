@@ -33,6 +33,39 @@ def test_other_image_sizes_change_the_count():
     model.Architecture(height=30, width=40).feature_shape()
 
 
+@pytest.mark.parametrize("batch", [32, 5])
+def test_fast_convolution_and_pooling_match_automatic_differentiation(batch):
+  key = jax.random.PRNGKey(3)
+  params = model.init(key)
+  params["conv"] = [(w, jax.random.normal(jax.random.fold_in(key, i), b.shape) * 0.1)
+                    for i, (w, b) in enumerate(params["conv"])]
+  rng = np.random.default_rng(0)
+  images = jnp.asarray(rng.random((batch, 120, 160), dtype=np.float32))  # continuous: no ties in a window
+  sensors = jnp.asarray(rng.random((batch, 3), dtype=np.float32))
+  prev = jnp.asarray(rng.integers(-1, 5, (batch, 2)))
+  np.testing.assert_allclose(model.apply(params, images, sensors, prev),
+                             model.apply_reference(params, images, sensors, prev), rtol=1e-4, atol=1e-5)
+  loss = lambda f: lambda p: jnp.sum(jnp.sin(f(p, images, sensors, prev)))  # noqa: E731
+  fast, ref = jax.grad(loss(model.apply))(params), jax.grad(loss(model.apply_reference))(params)
+  for a, b in zip(jax.tree_util.tree_leaves(fast), jax.tree_util.tree_leaves(ref)):
+    np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-5 * float(jnp.abs(b).max()))
+
+
+def test_max_pool_gradient_goes_to_the_first_maximum():
+  x = jnp.array([[1.0, 3.0, 3.0, 0.0, 9.0],
+                 [3.0, 2.0, 1.0, 1.0, 9.0],
+                 [5.0, 5.0, 0.0, 0.0, 9.0]]).reshape(1, 3, 5, 1)
+  y, pullback = jax.vjp(model.max_pool, x)
+  np.testing.assert_array_equal(y[0, :, :, 0], [[3.0, 3.0]])
+  (dx,) = pullback(jnp.array([[2.0, 7.0]]).reshape(1, 1, 2, 1))
+  np.testing.assert_array_equal(dx[0, :, :, 0], [[0, 2, 7, 0, 0],
+                                                 [0, 0, 0, 0, 0],
+                                                 [0, 0, 0, 0, 0]])
+  # four equal values: one of them takes the whole gradient
+  (dx,) = jax.vjp(model.max_pool, jnp.zeros((1, 2, 2, 1)))[1](jnp.ones((1, 1, 1, 1)))
+  np.testing.assert_array_equal(dx[0, :, :, 0], [[1, 0], [0, 0]])
+
+
 def test_glorot_limits():
   params = model.init(jax.random.PRNGKey(1))
   w = params["conv"][3][0]  # 7x7x8x32

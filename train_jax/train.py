@@ -44,14 +44,15 @@ SELECT_BY = {"label": "macro_f1", "set": "set_accuracy"}  # validation score tha
 
 
 def loss_fn(params, batch: dict, weights: jax.Array, l2: float, dtype=jnp.float32,
-            target: str = "label") -> jax.Array:
+            target: str = "label", forward=model.apply) -> jax.Array:
   """Mean over the batch's real rows of class-weighted cross-entropy, plus l2 * sum of squared
   kernels (biases excluded). `batch["mask"]` marks real rows (padding rows weigh 0).
 
   target "set": the cross-entropy of the optimal set, -log(sum of the probabilities of every
   optimal command, `batch["optimal"]` bits), still weighted by the single label's class.
+  `forward` is the network (model.apply_reference in the benchmark's baseline).
   """
-  logits = model.apply(params, batch["images"], batch["sensors"], batch["prev_commands"], dtype)
+  logits = forward(params, batch["images"], batch["sensors"], batch["prev_commands"], dtype)
   logp = jax.nn.log_softmax(logits.astype(jnp.float32))
   if target == "set":
     bits = (batch["optimal"][:, None] >> jnp.arange(model.N_ACTIONS)) & 1
