@@ -33,14 +33,19 @@ def test_other_image_sizes_change_the_count():
     model.Architecture(height=30, width=40).feature_shape()
 
 
-@pytest.mark.parametrize("batch", [32, 5])
-def test_fast_convolution_and_pooling_match_automatic_differentiation(batch):
+@pytest.mark.parametrize("batch, levels", [(32, None), (5, None), (8, 3)])
+def test_fast_convolution_and_pooling_match_automatic_differentiation(batch, levels):
+  """levels None: continuous images (no ties); 3: uint8 images of 3 grey levels, where most pooling
+  windows of the first layer hold equal maxima."""
   key = jax.random.PRNGKey(3)
   params = model.init(key)
   params["conv"] = [(w, jax.random.normal(jax.random.fold_in(key, i), b.shape) * 0.1)
                     for i, (w, b) in enumerate(params["conv"])]
   rng = np.random.default_rng(0)
-  images = jnp.asarray(rng.random((batch, 120, 160), dtype=np.float32))  # continuous: no ties in a window
+  if levels is None:
+    images = jnp.asarray(rng.random((batch, 120, 160), dtype=np.float32))
+  else:
+    images = jnp.asarray(rng.integers(0, levels, (batch, 120, 160), dtype=np.uint8) * 100)
   sensors = jnp.asarray(rng.random((batch, 3), dtype=np.float32))
   prev = jnp.asarray(rng.integers(-1, 5, (batch, 2)))
   np.testing.assert_allclose(model.apply(params, images, sensors, prev),

@@ -190,9 +190,9 @@ def _reference_pool(x: jax.Array) -> jax.Array:
 
 def apply_reference(params: dict, images: jax.Array, sensors: jax.Array, prev_commands: jax.Array,
                     dtype=jnp.float32) -> jax.Array:
-  """The same network with XLA's convolution and pooling and automatic differentiation throughout:
-  the plain formulation `apply` is tested and benchmarked against (same values; the gradients
-  differ only where a pooling window holds equal maxima)."""
+  """The same network with XLA's convolution, `reduce_window` pooling and automatic differentiation
+  throughout: the plain formulation `apply` is tested and benchmarked against. Values and gradients
+  agree to float rounding, ties included (`reduce_window`'s gradient also takes the first maximum)."""
   return _network(params, images, sensors, prev_commands, dtype, _xla_conv, _reference_pool)
 
 
