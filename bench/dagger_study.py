@@ -5,7 +5,9 @@ default-seed test flights.
 
 - BC: `collect --samples N`, `train --target label`.
 - Set: the same file, `train --target set`.
-- DAgger: `dagger --rounds R`: round 0 collects N/2, each later round N/(2(R-1)), target set.
+- DAgger: `dagger --rounds R`: round 0 collects N/2, each later round N/(2(R-1)), target set; or,
+  with --dagger-run, the last round of an existing `tello-mj dagger` run.
+--methods runs some of them; the rows of earlier runs of the study stay (out/N k/study.json).
 Writes its section into docs/results.md between `dagger-<N>` markers; runs go to --out.
 """
 
@@ -43,46 +45,75 @@ def main() -> None:
   parser.add_argument("--flights", type=int, default=1000)
   parser.add_argument("--workers", type=int, default=2)
   parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/dagger-study"))
+  parser.add_argument("--methods", default="label,set,dagger", help="comma-separated subset")
+  parser.add_argument("--dagger-run", type=pathlib.Path, default=None,
+                      help="take DAgger's row from this `tello-mj dagger` run instead of running one")
   args = parser.parse_args()
+  methods = args.methods.split(",")
+  if not set(methods) <= {"label", "set", "dagger"}:
+    parser.error(f"--methods {args.methods}: choose from label, set, dagger")
   n, out = args.samples, args.out / f"{args.samples // 1000}k"
   out.mkdir(parents=True, exist_ok=True)
-  rows, seconds = {}, {}
+  study = out / "study.json"
+  earlier = json.loads(study.read_text()) if study.exists() else {"rows": {}, "seconds": {}}
+  rows, seconds = earlier["rows"], earlier["seconds"]
   t0 = time.perf_counter()
   data = out / "data.h5"
-  collect.run(collect.CollectConfig(samples=n), data, workers=args.workers)
-  for target in ("label", "set"):
+  if {"label", "set"} & set(methods):
+    collect.run(collect.CollectConfig(samples=n), data, workers=args.workers)
+  for target in [m for m in ("label", "set") if m in methods]:
     t = time.perf_counter()
     fit = train.fit(train.TrainConfig(epochs=args.epochs, patience=args.epochs, target=target), data,
                     out / f"bc-{target}")
     rows[target] = {"test": fit["test"], "eval": _eval(out / f"bc-{target}", args.flights, args.workers),
-                    "samples": n}
+                    "samples": n, "command": command(args)}
     seconds[target] = time.perf_counter() - t + (t - t0 if target == "label" else 0)
     print(target, json.dumps(rows[target]["eval"]["outcomes"]), flush=True)
-  t = time.perf_counter()
-  per_round = n // 2 // max(args.rounds - 1, 1)
-  # Round 0 gets half the budget: a first model good enough to visit useful states.
-  config = dagger.DaggerConfig(rounds=args.rounds, samples_per_round=per_round,
-                               first_round_samples=n - per_round * (args.rounds - 1),
-                               epochs=args.epochs, patience=args.epochs)
-  state = dagger.run(config, out / "dagger", workers=args.workers)
-  last = state["rounds"][-1]
-  rows["dagger"] = {"test": {"accuracy": last["test_accuracy"], "macro_f1": last["test_macro_f1"],
-                             "set_accuracy": last["test_set_accuracy"]},
-                    "eval": _eval(out / "dagger" / f"round_{last['round']}", args.flights, args.workers),
-                    "samples": last["samples"], "rounds": state["rounds"]}
-  seconds["dagger"] = time.perf_counter() - t
-  print("dagger", json.dumps(rows["dagger"]["eval"]["outcomes"]), flush=True)
-  (out / "study.json").write_text(json.dumps({"rows": rows, "seconds": seconds}, indent=2) + "\n")
+  if "dagger" in methods:
+    t = time.perf_counter()
+    if args.dagger_run is None:
+      per_round = n // 2 // max(args.rounds - 1, 1)
+      # Round 0 gets half the budget: a first model good enough to visit useful states.
+      config = dagger.DaggerConfig(rounds=args.rounds, samples_per_round=per_round,
+                                   first_round_samples=n - per_round * (args.rounds - 1),
+                                   epochs=args.epochs, patience=args.epochs)
+      run_dir = out / "dagger"
+      state = dagger.run(config, run_dir, workers=args.workers)
+    else:
+      run_dir = args.dagger_run
+      state = json.loads((run_dir / "dagger.json").read_text())
+    last = state["rounds"][-1]
+    rows["dagger"] = {"test": {"accuracy": last["test_accuracy"], "macro_f1": last["test_macro_f1"],
+                               "set_accuracy": last["test_set_accuracy"]},
+                      "eval": _eval(run_dir / f"round_{last['round']}", args.flights, args.workers),
+                      "samples": last["samples"], "rounds": state["rounds"], "run": str(run_dir),
+                      "command": command(args)}
+    if args.dagger_run is None:
+      seconds["dagger"] = time.perf_counter() - t
+    else:  # the run's own time, from its timing file
+      timing = json.loads((run_dir / "dagger_timing.json").read_text())
+      seconds["dagger"] = sum(r["data_s"] + r["train_s"] + r["eval_s"] for r in timing)
+    print("dagger", json.dumps(rows["dagger"]["eval"]["outcomes"]), flush=True)
+  study.write_text(json.dumps({"rows": rows, "seconds": seconds}, indent=2) + "\n")
   _write(args, rows, seconds)
 
 
+def command(args) -> str:
+  """The study's command line as run (for the section's header)."""
+  options = "".join([f" --methods {args.methods}" if args.methods != "label,set,dagger" else "",
+                     f" --dagger-run {args.dagger_run}" if args.dagger_run else ""])
+  return (f"python bench/dagger_study.py --samples {args.samples} --rounds {args.rounds} --epochs "
+          f"{args.epochs} --workers {args.workers}{options}")
+
+
 def _write(args, rows, seconds) -> None:
+  rounds = len(rows["dagger"]["rounds"]) if "dagger" in rows else args.rounds
   names = {"label": "behaviour cloning (label)", "set": "optimal-set labels", "dagger":
-           f"DAgger ({args.rounds} rounds, set labels)"}
+           f"DAgger ({rounds} rounds, set labels)"}
   begin, end = docs.markers(f"dagger-{args.samples // 1000}k")
+  commands = sorted({row["command"] for row in rows.values() if "command" in row}) or [command(args)]
   lines = [begin, f"## Behaviour cloning, optimal sets and DAgger at {args.samples:,} samples", "",
-           f"{datetime.date.today()}, `python bench/dagger_study.py --samples {args.samples} --rounds "
-           f"{args.rounds} --epochs {args.epochs} --workers {args.workers}` on {platform.machine()}, "
+           f"{datetime.date.today()}, {', '.join(f'`{c}`' for c in commands)} on {platform.machine()}, "
            f"{os.cpu_count()} cores (CPU only). {args.epochs} epochs per training (the best epoch by "
            f"validation macro-F1 for labels, set accuracy for sets); {args.flights} test flights, seed 0.", "",
            "| method | labelled samples | landed on platform | crashed | landed outside | did not land | "
@@ -94,7 +125,7 @@ def _write(args, rows, seconds) -> None:
                  f"{100 * t['set_accuracy']:.1f}% | {100 * t['macro_f1']:.1f}% | {seconds[key] / 3600:.2f} |")
   for size, (landed, crashed) in THESIS.items():
     lines.append(f"| thesis, behaviour cloning | {size} | {landed}% | {crashed}% | - | - | - | - | - |")
-  if "rounds" in rows["dagger"]:
+  if "rounds" in rows.get("dagger", {}):
     lines += ["", "DAgger rounds (each on 200 test flights, seed 0):", "",
               "| round | oracle share | samples | landed | crashed |", "|---:|---:|---:|---:|---:|"]
     for r in rows["dagger"]["rounds"]:
