@@ -50,6 +50,20 @@ def failures(records: list[dict]) -> dict:
   }
 
 
+LENGTHS = ((0, 20), (21, 30), (31, 40), (41, 100))  # optimal (BFS) path length buckets, commands
+
+
+def by_length(records: list[dict]) -> list[dict]:
+  """Outcome shares by the optimal path length of the flight's room (long paths: detours)."""
+  rows = []
+  for lo, hi in LENGTHS:
+    group = [r for r in records if lo <= r["bfs_length"] <= hi]
+    share = {o: sum(r["outcome"] == o for r in group) / len(group) if group else None
+             for o in report.OUTCOMES}
+    rows.append({"lengths": (lo, hi), "flights": len(group), **share})
+  return rows
+
+
 def _pct(n: int, total: int) -> str:
   return f"{100 * n / total:.1f}%"
 
@@ -69,9 +83,9 @@ def main() -> None:
   records = evaluate.run(evaluate.EvalConfig(flights=args.flights),
                          functools.partial(evaluate.ModelPolicy, model_dir, camera), workers=args.workers)
   summary = report.summarize(records, {})
-  why = failures(records)
+  why, lengths = failures(records), by_length(records)
   (args.run / f"curve_round_{chosen['round']}.json").write_text(
-      json.dumps({"summary": summary, "failures": why}, indent=2) + "\n")
+      json.dumps({"summary": summary, "failures": why, "by_length": lengths}, indent=2) + "\n")
   cfg = state["config"]
   name = f"dagger-curve-{chosen['samples'] // 1000}k"
   begin, end = docs.markers(name)
@@ -104,6 +118,14 @@ def main() -> None:
                f"{_pct(why['did_not_land'] - why['spinning'], n)} | |")
   lines.append(f"| landed outside | {why['landed_outside']} | {_pct(why['landed_outside'], n)} | median "
                f"{why['outside_distance_median'] or 0:.2f} m from the platform's centre |")
+  lines += ["", "By the length of the room's optimal path (commands from the start):", "",
+            "| optimal path | flights | landed on platform | crashed | landed outside | did not land |",
+            "|---|---:|---:|---:|---:|---:|"]
+  for row in lengths:
+    lo, hi = row["lengths"]
+    cells = " | ".join("-" if row[o] is None else f"{100 * row[o]:.1f}%" for o in
+                       ("landed_on_platform", "crashed", "landed_outside", "did_not_land"))
+    lines.append(f"| {lo}-{hi} | {row['flights']} | {cells} |")
   lines.append(end)
   section = "\n".join(lines)
   print(section)
