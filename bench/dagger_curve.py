@@ -28,8 +28,8 @@ SPIN = 16  # a flight that ends with this many turns in a row is "turning in pla
 
 
 def failures(records: list[dict]) -> dict:
-  """Counts by outcome of what went wrong: the last command of crashes, the tail of flights that did
-  not land (the same turn SPIN times in a row or not), the distance of landings outside."""
+  """Counts by outcome of what went wrong: the rooms of crashes, the tail of flights that did not
+  land (the same turn SPIN times in a row or not), the distance of landings outside."""
   crashed = [r for r in records if r["outcome"] == "crashed"]
   stuck = [r for r in records if r["outcome"] == "did_not_land"]
   outside = [r for r in records if r["outcome"] == "landed_outside"]
@@ -38,7 +38,6 @@ def failures(records: list[dict]) -> dict:
               and r["actions"][-1] in turns]
   return {
       "crashed": len(crashed),
-      "crashed_on_forward": sum(r["actions"][-1] == ACTIONS.index("forward") for r in crashed),
       "crashed_obstacles_mean": statistics.fmean(r["n_obstacles"] for r in crashed) if crashed else None,
       "did_not_land": len(stuck),
       "spinning": len(spinning),
@@ -87,7 +86,7 @@ def main() -> None:
   (args.run / f"curve_round_{chosen['round']}.json").write_text(
       json.dumps({"summary": summary, "failures": why, "by_length": lengths}, indent=2) + "\n")
   cfg = state["config"]
-  name = f"dagger-curve-{chosen['samples'] // 1000}k"
+  name = f"dagger-curve-{round(chosen['samples'] / 1000)}k"
   begin, end = docs.markers(name)
   o, n, empty = summary["outcomes"], args.flights, summary["by_obstacles"][0]
   lines = [begin, f"## DAgger continued to {chosen['samples']:,} samples", "",
@@ -108,8 +107,8 @@ def main() -> None:
             f"obstacles {100 * empty['landed_on_platform']:.1f}% of {empty['flights']}.", "",
             "How its flights fail:", "",
             "| failure | flights | share of all | detail |", "|---|---:|---:|---|"]
-  lines.append(f"| crashed | {why['crashed']} | {_pct(why['crashed'], n)} | {why['crashed_on_forward']} on a "
-               f"`forward`; {why['crashed_obstacles_mean'] or 0:.1f} obstacles on average (all flights: "
+  lines.append(f"| crashed | {why['crashed']} | {_pct(why['crashed'], n)} | "
+               f"{why['crashed_obstacles_mean'] or 0:.1f} obstacles in the room on average (all flights: "
                f"{why['mean_obstacles']:.1f}) |")
   lines.append(f"| did not land, turning in place | {why['spinning']} | {_pct(why['spinning'], n)} | the "
                f"last {SPIN} commands the same turn; median {why['spinning_distance_median'] or 0:.2f} m "
