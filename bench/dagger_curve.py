@@ -89,11 +89,13 @@ def main() -> None:
   name = f"dagger-curve-{round(chosen['samples'] / 1000)}k"
   begin, end = docs.markers(name)
   o, n, empty = summary["outcomes"], args.flights, summary["by_obstacles"][0]
+  chosen_option = "" if args.round is None else f" --round {args.round}"
   lines = [begin, f"## DAgger continued to {chosen['samples']:,} samples", "",
            f"{datetime.date.today()}, `tello-mj dagger --rounds {len(rounds)} --first-round-samples "
            f"{cfg['first_round_samples']} --samples-per-round {cfg['samples_per_round']} --epochs "
            f"{cfg['epochs']} --patience {cfg['patience']} --workers 2 --out {args.run}`, then "
-           f"`python bench/dagger_curve.py --run {args.run} --flights {n}` on {platform.machine()}, "
+           f"`python bench/dagger_curve.py --run {args.run}{chosen_option} --flights {n}` on "
+           f"{platform.machine()}, "
            f"{os.cpu_count()} cores (CPU only).", "",
            "| round | oracle share | samples | landed (200 flights) | crashed (200) | test set accuracy | test macro-F1 |",
            "|---:|---:|---:|---:|---:|---:|---:|"]
