@@ -118,7 +118,8 @@ def _write(args, rows, seconds) -> None:
            f"validation macro-F1 for labels, set accuracy for sets); {args.flights} test flights, seed 0.", "",
            "| method | labelled samples | landed on platform | crashed | landed outside | did not land | "
            "test set accuracy | test macro-F1 | hours |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
-  for key, row in rows.items():
+  for key in [k for k in names if k in rows]:
+    row = rows[key]
     o, t = row["eval"]["outcomes"], row["test"]
     lines.append(f"| {names[key]} | {row['samples']:,} | {100 * o['landed_on_platform']:.1f}% | "
                  f"{100 * o['crashed']:.1f}% | {100 * o['landed_outside']:.1f}% | {100 * o['did_not_land']:.1f}% | "

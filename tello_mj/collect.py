@@ -19,12 +19,10 @@ import time
 import numpy as np
 
 from tello_mj import parallel, scene
-from tello_mj.camera import Camera
 from tello_mj.config import CameraConfig, DroneConfig, RoomConfig
-from tello_mj.drone import Drone
 from tello_mj.dataset import single_label_mask
 from tello_mj.labeller import fast_bfs, optimal_set
-from tello_mj.stage import Stage
+from tello_mj.rig import Rig
 
 METHODS = ("sophisticated", "naive")
 
@@ -74,23 +72,12 @@ class Flight:
                   self.labels[:n], None if self.optimal is None else self.optimal[:n], self.seconds)
 
 
-class Collector:
-  """Makes flights by index; owns a Stage (one model for all scenes) and its camera."""
+class Collector(Rig):
+  """Makes flights by index with one rig (stage, drone, camera)."""
 
   def __init__(self, config: CollectConfig):
+    super().__init__(config.room, config.drone, config.camera)
     self.config = config
-    self.stage = Stage(config.room)
-    self.drone = Drone(self.stage.model, self.stage.data, config.drone)
-    self.camera = Camera(self.stage.model, config.camera)
-
-  def close(self) -> None:
-    self.camera.close()
-
-  def __enter__(self) -> "Collector":
-    return self
-
-  def __exit__(self, *exc) -> None:
-    self.close()
 
   def __call__(self, index: int) -> "Flight":
     return self.flight(index)

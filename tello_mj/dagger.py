@@ -23,13 +23,12 @@ import time
 import numpy as np
 
 from tello_mj import evaluate, parallel, report
-from tello_mj.camera import Camera
 from tello_mj.collect import Collector, CollectConfig, Flight
 from tello_mj.config import CameraConfig, DroneConfig, RoomConfig
 from tello_mj.dataset import DatasetWriter
-from tello_mj.drone import ACTIONS, CommandError, Drone
+from tello_mj.drone import ACTIONS, CommandError
 from tello_mj.labeller import fast_bfs, optimal_set
-from tello_mj.stage import Stage
+from tello_mj.rig import Rig
 
 DAGGER_STREAM = 0xDA66  # fourth seed word of DAgger rooms (collection rooms have two, test rooms three)
 ROUND_STRIDE = 10_000_000  # flight index of round r, flight k: r * ROUND_STRIDE + k (int32 in the file)
@@ -71,27 +70,16 @@ class DaggerConfig:
     return {k: v for k, v in dataclasses.asdict(self).items() if k != "rounds"}
 
 
-class DaggerFlyer:
+class DaggerFlyer(Rig):
   """Makes round `r` flights by index: the model flies, the oracle sometimes acts, every visited
   state gets the oracle's label and optimal set. Flight k of round r draws its room from
   rng([seed, r, k, DAGGER_STREAM])."""
 
   def __init__(self, config: DaggerConfig, round_index: int, model_dir):
+    super().__init__(config.room, config.drone, config.camera)
     self.config, self.round = config, round_index
     self.beta = config.beta ** round_index
-    self.stage = Stage(config.room)
-    self.drone = Drone(self.stage.model, self.stage.data, config.drone)
-    self.camera = Camera(self.stage.model, config.camera)
     self.policy = evaluate.ModelPolicy(model_dir, camera=config.camera.preset)
-
-  def close(self) -> None:
-    self.camera.close()
-
-  def __enter__(self) -> "DaggerFlyer":
-    return self
-
-  def __exit__(self, *exc) -> None:
-    self.close()
 
   def __call__(self, k: int) -> Flight:
     return self.flight(k)

@@ -20,10 +20,10 @@ from typing import NamedTuple
 import numpy as np
 
 from tello_mj import parallel, scene
-from tello_mj.camera import Camera
 from tello_mj.config import CameraConfig, DroneConfig, RoomConfig
 from tello_mj.drone import ACTIONS, CommandError, Drone
 from tello_mj.labeller import fast_bfs
+from tello_mj.rig import Rig
 from tello_mj.stage import Stage
 
 EVAL_STREAM = 0x7E57  # third seed word of test scenes (collection scenes have two)
@@ -153,24 +153,14 @@ def _pose(drone: Drone) -> list:
   return [round(float(v), 4) for v in (*drone.position, drone.yaw)]
 
 
-class Evaluator:
-  """Flies test flights by index with one Stage, camera and policy (made by `make_policy`)."""
+class Evaluator(Rig):
+  """Flies test flights by index with one rig (stage, drone, camera) and a policy (made by
+  `make_policy`)."""
 
   def __init__(self, config: EvalConfig, make_policy, on_step=None):
+    super().__init__(config.room, config.drone, config.camera, on_step=on_step)
     self.config = config
-    self.stage = Stage(config.room)
-    self.drone = Drone(self.stage.model, self.stage.data, config.drone, on_step=on_step)
-    self.camera = Camera(self.stage.model, config.camera)
     self.policy = make_policy()
-
-  def close(self) -> None:
-    self.camera.close()
-
-  def __enter__(self) -> "Evaluator":
-    return self
-
-  def __exit__(self, *exc) -> None:
-    self.close()
 
   def __call__(self, index: int) -> dict:
     return self.flight(index)

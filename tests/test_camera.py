@@ -98,3 +98,17 @@ def test_other_sizes_and_clear_errors(empty_room):
   cam.close()
   with pytest.raises(camera.RenderError, match="after close"):
     cam.render(data)
+
+
+def test_rig_renders_its_stage_and_frees_the_camera_on_exit():
+  from tello_mj.config import DroneConfig
+  from tello_mj.rig import Rig
+  params = scene.sample_scene(RoomConfig(), np.random.default_rng(3))
+  with Rig(RoomConfig(), DroneConfig(), CameraConfig()) as rig:
+    rig.stage.load(params)
+    rig.drone.reset(scene.start_position(params), params.start.yaw)
+    assert rig.drone.takeoff()
+    image = rig.camera.render(rig.drone.data)
+    assert image.shape == (120, 160) and image.std() > 5  # a room, not a blank frame
+  with pytest.raises(camera.RenderError, match="after close"):
+    rig.camera.render(rig.drone.data)
