@@ -1,0 +1,86 @@
+"""A trained model flown by sampling its softmax instead of taking the most likely command.
+
+    python bench/sampling_study.py --model tello_mj/models/tello-fisheye --temperatures 0,0.15,0.25,0.5,1
+
+A memoryless network that turns in place to the command limit is stuck in a loop a deterministic
+policy cannot leave; sampling p_i ~ exp(logit_i / T) can. Temperature 0 is the usual argmax. Draws
+come from rng([seed, flight, step]), so the flights do not depend on the worker count. Writes a
+section `sampling` into docs/results.md.
+"""
+
+import argparse
+import datetime
+import functools
+import os
+import pathlib
+import platform
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("LP_NUM_THREADS", "0")
+
+import jax  # noqa: E402
+import numpy as np  # noqa: E402
+
+import report as docs  # noqa: E402
+
+from tello_mj import evaluate, report  # noqa: E402
+from train_jax import model  # noqa: E402
+from train_jax.policy import Policy  # noqa: E402
+
+
+@jax.jit
+def _logits(params, images, sensors, prev_commands):
+  return model.apply(params, images, sensors, prev_commands)
+
+
+class SampledPolicy:
+  """The model's command drawn from softmax(logits / temperature); argmax at temperature 0."""
+
+  def __init__(self, directory: pathlib.Path, temperature: float, seed: int = 0):
+    self.policy = Policy(directory, camera="fisheye")
+    self.temperature, self.seed = temperature, seed
+    self.name = f"{directory} at temperature {temperature}"
+
+  def __call__(self, obs: evaluate.Observation) -> int:
+    z = np.asarray(_logits(self.policy.params, np.asarray(obs.image)[None],
+                           np.asarray(obs.sensors, np.float32)[None],
+                           np.asarray(obs.prev_commands, np.int32)[None]))[0].astype(np.float64)
+    if self.temperature == 0:
+      return int(np.argmax(z))
+    p = np.exp((z - z.max()) / self.temperature)
+    rng = np.random.default_rng([self.seed, obs.flight, obs.step])
+    return int(rng.choice(len(p), p=p / p.sum()))
+
+
+def main() -> None:
+  parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+  parser.add_argument("--model", type=pathlib.Path, default=pathlib.Path("tello_mj/models/tello-fisheye"))
+  parser.add_argument("--temperatures", default="0,0.15,0.25,0.5,1")
+  parser.add_argument("--flights", type=int, default=1000)
+  parser.add_argument("--workers", type=int, default=2)
+  args = parser.parse_args()
+  temperatures = [float(t) for t in args.temperatures.split(",")]
+  if any(t < 0 for t in temperatures):
+    parser.error("temperatures must be >= 0")
+  rows = []
+  for t in temperatures:
+    records = evaluate.run(evaluate.EvalConfig(flights=args.flights),
+                           functools.partial(SampledPolicy, args.model, t), workers=args.workers)
+    rows.append((t, report.summarize(records, {})["outcomes"]))
+    print(t, rows[-1][1], flush=True)
+  begin, end = docs.markers("sampling")
+  lines = [begin, "## Sampling the policy instead of its most likely command", "",
+           f"{datetime.date.today()}, `python bench/sampling_study.py --model {args.model} --temperatures "
+           f"{args.temperatures} --flights {args.flights}` on {platform.machine()}, {os.cpu_count()} cores; "
+           f"{args.flights} test flights, seed 0.", "",
+           "| temperature | landed on platform | crashed | landed outside | did not land |",
+           "|---:|---:|---:|---:|---:|"]
+  for t, o in rows:
+    lines.append(f"| {t:g}{' (argmax)' if t == 0 else ''} | {100 * o['landed_on_platform']:.1f}% | "
+                 f"{100 * o['crashed']:.1f}% | {100 * o['landed_outside']:.1f}% | {100 * o['did_not_land']:.1f}% |")
+  lines.append(end)
+  docs.write_section("sampling", "\n".join(lines), docs.RESULTS)
+
+
+if __name__ == "__main__":
+  main()
