@@ -13,7 +13,6 @@ many worker processes share them; scenes without a path are redrawn from the sam
 import collections
 import dataclasses
 import functools
-import math
 import time
 
 import numpy as np
@@ -83,10 +82,8 @@ class Collector(Rig):
     return self.flight(index)
 
   def _record(self, index: int, redraws: int, params: scene.SceneParams, path: list) -> dict:
-    p, d = params.platform, self.drone.position
     return {"index": index, "seed": self.config.seed, "redraws": redraws,
-            "n_obstacles": len(params.obstacles), "obstacle_volume": params.total_obstacle_volume,
-            "start_distance": math.hypot(d[0] - p.x, d[1] - p.y), "bfs_length": len(path)}
+            **self.scene_columns(params, path)}
 
   def flight(self, index: int) -> Flight:
     rng = np.random.default_rng([self.config.seed, index])

@@ -15,7 +15,6 @@ again from the same seeds, so the result equals an uninterrupted run.
 import dataclasses
 import functools
 import json
-import math
 import pathlib
 import shutil
 import time
@@ -89,11 +88,8 @@ class DaggerFlyer(Rig):
     rng = np.random.default_rng([c.seed, self.round, k, DAGGER_STREAM])
     params, path, redraws = evaluate.solvable_scene(rng, c.room, drone, self.stage, 1000,
                                                     f"DAgger flight {k}")
-    p = params.platform
     record = {"index": self.round * ROUND_STRIDE + k, "seed": c.seed, "redraws": redraws,
-              "n_obstacles": len(params.obstacles), "obstacle_volume": params.total_obstacle_volume,
-              "start_distance": math.hypot(drone.position[0] - p.x, drone.position[1] - p.y),
-              "bfs_length": len(path)}
+              **self.scene_columns(params, path)}
     images, sensors, prevs, labels, masks, poses = [], [], [], [], [], []
     prev = np.array([-1, -1])
     for step in range(c.max_commands):

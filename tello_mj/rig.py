@@ -1,6 +1,8 @@
 """What every flight loop flies with: one Stage (a model for all scenes), the drone in it and its
 camera, released together. Collection, evaluation and DAgger build on it."""
 
+import math
+
 from tello_mj.camera import Camera
 from tello_mj.config import CameraConfig, DroneConfig, RoomConfig
 from tello_mj.drone import Drone
@@ -17,6 +19,12 @@ class Rig:
     self.stage = Stage(room)
     self.drone = Drone(self.stage.model, self.stage.data, drone, on_step=on_step)
     self.camera = Camera(self.stage.model, camera)
+
+  def scene_columns(self, params, path: list) -> dict:
+    """A flight table's columns for the room loaded now, the drone at its start."""
+    p, d = params.platform, self.drone.position
+    return {"n_obstacles": len(params.obstacles), "obstacle_volume": params.total_obstacle_volume,
+            "start_distance": math.hypot(d[0] - p.x, d[1] - p.y), "bfs_length": len(path)}
 
   def close(self) -> None:
     self.camera.close()
