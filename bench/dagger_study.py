@@ -96,6 +96,7 @@ def main() -> None:
     print("dagger", json.dumps(rows["dagger"]["eval"]["outcomes"]), flush=True)
   study.write_text(json.dumps({"rows": rows, "seconds": seconds}, indent=2) + "\n")
   _write(args, rows, seconds)
+  write_summary(args.out)
 
 
 def command(args) -> str:
@@ -134,6 +135,24 @@ def _write(args, rows, seconds) -> None:
                    f"{100 * r['outcomes']['landed_on_platform']:.1f}% | {100 * r['outcomes']['crashed']:.1f}% |")
   lines.append(end)
   docs.write_section(f"dagger-{args.samples // 1000}k", "\n".join(lines), docs.RESULTS)
+
+
+def write_summary(root: pathlib.Path) -> None:
+  """One table of every study under `root` (out/N k/study.json): landed / crashed by method and
+  sample count, beside the thesis. Section `dagger-summary` of docs/results.md."""
+  paths = sorted(root.glob("*k/study.json"), key=lambda p: int(p.parent.name[:-1]))
+  studies = [json.loads(p.read_text())["rows"] for p in paths]
+  begin, end = docs.markers("dagger-summary")
+  lines = [begin, "## Side by side: landed on platform / crashed, by labelled samples", "",
+           "From the sections below (each on the same 1,000 test flights, seed 0); `-`: not run.", "",
+           "| method | " + " | ".join(p.parent.name for p in paths) + " |", "|---|" + "---:|" * len(paths)]
+  for key, name in (("label", "behaviour cloning"), ("set", "optimal-set labels"), ("dagger", "DAgger")):
+    outcomes = [rows[key]["eval"]["outcomes"] if key in rows else None for rows in studies]
+    lines.append(f"| {name} | " + " | ".join(
+        f"{100 * o['landed_on_platform']:.1f}% / {100 * o['crashed']:.1f}%" if o else "-" for o in outcomes) + " |")
+  lines += ["", "The thesis, behaviour cloning: " + ", ".join(
+      f"{size} {landed}% / {crashed}%" for size, (landed, crashed) in THESIS.items()) + ".", end]
+  docs.write_section("dagger-summary", "\n".join(lines), docs.RESULTS)
 
 
 if __name__ == "__main__":
