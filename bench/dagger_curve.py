@@ -67,6 +67,14 @@ def _pct(n: int, total: int) -> str:
   return f"{100 * n / total:.1f}%"
 
 
+def _metres(value: float | None) -> str:
+  return "-" if value is None else f"{value:.2f} m"
+
+
+def _number(value: float | None) -> str:
+  return "-" if value is None else f"{value:.1f}"
+
+
 def main() -> None:
   parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   parser.add_argument("--run", type=pathlib.Path, required=True, help="a `tello-mj dagger` --out")
@@ -90,7 +98,7 @@ def main() -> None:
   begin, end = docs.markers(name)
   o, n, empty = summary["outcomes"], args.flights, summary["by_obstacles"][0]
   chosen_option = "" if args.round is None else f" --round {args.round}"
-  lines = [begin, f"## DAgger continued to {chosen['samples']:,} samples", "",
+  lines = [begin, f"## DAgger to {chosen['samples']:,} samples: its rounds and failures", "",
            f"{datetime.date.today()}, `tello-mj dagger --rounds {len(rounds)} --first-round-samples "
            f"{cfg['first_round_samples']} --samples-per-round {cfg['samples_per_round']} --epochs "
            f"{cfg['epochs']} --patience {cfg['patience']} --workers 2 --out {args.run}`, then "
@@ -110,15 +118,15 @@ def main() -> None:
             "How its flights fail:", "",
             "| failure | flights | share of all | detail |", "|---|---:|---:|---|"]
   lines.append(f"| crashed | {why['crashed']} | {_pct(why['crashed'], n)} | "
-               f"{why['crashed_obstacles_mean'] or 0:.1f} obstacles in the room on average (all flights: "
+               f"{_number(why['crashed_obstacles_mean'])} obstacles in the room on average (all flights: "
                f"{why['mean_obstacles']:.1f}) |")
   lines.append(f"| did not land, turning in place | {why['spinning']} | {_pct(why['spinning'], n)} | the "
-               f"last {SPIN} commands the same turn; median {why['spinning_distance_median'] or 0:.2f} m "
+               f"last {SPIN} commands the same turn; median {_metres(why['spinning_distance_median'])} "
                f"from the platform |")
   lines.append(f"| did not land, other | {why['did_not_land'] - why['spinning']} | "
                f"{_pct(why['did_not_land'] - why['spinning'], n)} | |")
   lines.append(f"| landed outside | {why['landed_outside']} | {_pct(why['landed_outside'], n)} | median "
-               f"{why['outside_distance_median'] or 0:.2f} m from the platform's centre |")
+               f"{_metres(why['outside_distance_median'])} from the platform's centre |")
   lines += ["", "By the length of the room's optimal path (commands from the start):", "",
             "| optimal path | flights | landed on platform | crashed | landed outside | did not land |",
             "|---|---:|---:|---:|---:|---:|"]
