@@ -21,17 +21,17 @@ import numpy as np
 import report as docs
 
 from tello_mj.dataset import Dataset
-from train_jax import adam, model, train
+from train_jax import adam, metrics, model, train
 
 
 def set_accuracy(params, rows: dict, batch: int = 256) -> float:
-  hits = 0
+  """metrics.set_accuracy of the model's predictions on in-memory `rows`."""
+  predictions = []
   for i in range(0, len(rows["labels"]), batch):
-    n = min(batch, len(rows["labels"]) - i)
     b = train.pad_batch({k: v[i:i + batch] for k, v in rows.items()}, batch)
-    p = np.asarray(train.predict(params, b["images"], b["sensors"], b["prev_commands"]))[:n]
-    hits += int(np.sum((rows["optimal"][i:i + n].astype(np.int64) >> p) & 1))
-  return hits / len(rows["labels"])
+    p = train.predict(params, b["images"], b["sensors"], b["prev_commands"])
+    predictions.append(np.asarray(p)[:min(batch, len(rows["labels"]) - i)])
+  return metrics.set_accuracy(rows["optimal"], np.concatenate(predictions))
 
 
 @jax.jit

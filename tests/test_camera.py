@@ -8,8 +8,9 @@ import pytest
 
 from conftest import make_scene
 from tello_mj import camera, scene
-from tello_mj.config import CameraConfig, RoomConfig
+from tello_mj.config import CameraConfig, DroneConfig, RoomConfig
 from tello_mj.drone import Drone
+from tello_mj.rig import Rig
 
 DARK = 40  # grey level below which only the marker's black rings fall in an obstacle-free room
 SEEN = 30  # dark pixels that make the marker visible (it covers ~20 x 12 px from 1.4 m away)
@@ -101,8 +102,6 @@ def test_other_sizes_and_clear_errors(empty_room):
 
 
 def test_rig_renders_its_stage_and_frees_the_camera_on_exit():
-  from tello_mj.config import DroneConfig
-  from tello_mj.rig import Rig
   params = scene.sample_scene(RoomConfig(), np.random.default_rng(3))
   with Rig(RoomConfig(), DroneConfig(), CameraConfig()) as rig:
     rig.stage.load(params)
