@@ -22,10 +22,14 @@ import mujoco  # noqa: E402
 import report  # noqa: E402
 import numpy as np  # noqa: E402
 
-from tello_mj import collect, labeller, planner, scene  # noqa: E402
-from tello_mj.config import RoomConfig  # noqa: E402
-from tello_mj.drone import Drone  # noqa: E402
-from tello_mj.stage import Stage  # noqa: E402
+from tello_mj.pipeline import collect  # noqa: E402
+
+from tello_mj.oracle import labeller, planner
+
+from tello_mj.sim import scene
+from tello_mj.sim.config import RoomConfig  # noqa: E402
+from tello_mj.sim.drone import Drone  # noqa: E402
+from tello_mj.sim.stage import Stage  # noqa: E402
 
 BEGIN, END = report.markers("collect")
 

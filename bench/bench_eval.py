@@ -18,7 +18,9 @@ os.environ.setdefault("LP_NUM_THREADS", "0")
 
 import report  # noqa: E402
 
-from tello_mj import cli, evaluate  # noqa: E402
+from tello_mj import cli  # noqa: E402
+
+from tello_mj.pipeline import evaluate
 
 BEGIN, END = report.markers("eval")
 

@@ -18,9 +18,9 @@ import mujoco  # noqa: E402
 import report  # noqa: E402
 import numpy as np  # noqa: E402
 
-from tello_mj import camera, scene  # noqa: E402
-from tello_mj.config import CameraConfig, RoomConfig  # noqa: E402
-from tello_mj.drone import Drone  # noqa: E402
+from tello_mj.sim import camera, scene  # noqa: E402
+from tello_mj.sim.config import CameraConfig, RoomConfig  # noqa: E402
+from tello_mj.sim.drone import Drone  # noqa: E402
 
 BEGIN, END = report.markers("foundation")
 

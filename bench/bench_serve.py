@@ -22,9 +22,11 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import report  # noqa: E402
 
-from tello_mj import scene, sdk, server  # noqa: E402
-from tello_mj.config import RoomConfig  # noqa: E402
-from tello_mj.drone import Drone  # noqa: E402
+from tello_mj.sim import scene  # noqa: E402
+
+from tello_mj.sdk import protocol, server
+from tello_mj.sim.config import RoomConfig  # noqa: E402
+from tello_mj.sim.drone import Drone  # noqa: E402
 
 BEGIN, END = report.markers("serve")
 PORT, STATE_PORT = 9889, 9890  # a state port of our own: nothing else on this host may hold it
@@ -35,7 +37,7 @@ def _server():
   model = scene.build_spec(params).compile()
   drone = Drone(model, mujoco.MjData(model))
   drone.reset(scene.start_position(params), params.start.yaw)
-  srv = server.Server(sdk.Session(drone), server.ServerConfig(port=PORT, state_port=STATE_PORT),
+  srv = server.Server(protocol.Session(drone), server.ServerConfig(port=PORT, state_port=STATE_PORT),
                       log=lambda line: None)
   stop = threading.Event()
   thread = threading.Thread(target=srv.serve, args=(stop,), daemon=True)

@@ -21,8 +21,8 @@ import report  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-from tello_mj import collect  # noqa: E402
-from tello_mj.dataset import Dataset  # noqa: E402
+from tello_mj.pipeline import collect  # noqa: E402
+from tello_mj.pipeline.dataset import Dataset  # noqa: E402
 from train_jax import adam, model, train  # noqa: E402
 
 BEGIN, END = report.markers("train")
@@ -68,16 +68,15 @@ def step_throughput(batch: int, steps: int, repeats: int) -> tuple[float, float]
 
 def policy_latency(n: int, calls: int) -> float:
   """Median ms of one jitted argmax call for n samples (warm)."""
-  from train_jax.policy import _act
   params = model.init(jax.random.PRNGKey(0))
   rng = np.random.default_rng(1)
   images = rng.integers(0, 256, (n, 120, 160), dtype=np.uint8)
   sensors, prev = np.zeros((n, 3), np.float32), np.full((n, 2), -1, np.int32)
-  np.asarray(_act(params, images, sensors, prev))
+  np.asarray(train.predict(params, images, sensors, prev))
   times = []
   for _ in range(calls):
     t0 = time.perf_counter()
-    np.asarray(_act(params, images, sensors, prev))
+    np.asarray(train.predict(params, images, sensors, prev))
     times.append(time.perf_counter() - t0)
   return 1e3 * statistics.median(times)
 

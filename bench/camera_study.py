@@ -23,8 +23,8 @@ os.environ.setdefault("LP_NUM_THREADS", "0")
 
 import report  # noqa: E402
 
-from tello_mj import collect  # noqa: E402
-from tello_mj.config import CameraConfig, RoomConfig  # noqa: E402
+from tello_mj.pipeline import collect  # noqa: E402
+from tello_mj.sim.config import CameraConfig, RoomConfig  # noqa: E402
 from train_jax import train  # noqa: E402
 
 BEGIN, END = report.markers("camera")

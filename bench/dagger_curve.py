@@ -21,8 +21,8 @@ os.environ.setdefault("LP_NUM_THREADS", "0")
 
 import report as docs  # noqa: E402
 
-from tello_mj import evaluate, report  # noqa: E402
-from tello_mj.drone import ACTIONS  # noqa: E402
+from tello_mj.pipeline import evaluate, report  # noqa: E402
+from tello_mj.sim.drone import ACTIONS  # noqa: E402
 
 SPIN = 16  # a flight that ends with this many turns in a row is "turning in place"
 

@@ -25,7 +25,7 @@ os.environ.setdefault("LP_NUM_THREADS", "0")
 
 import report as docs  # noqa: E402
 
-from tello_mj import collect, dagger, evaluate, report  # noqa: E402
+from tello_mj.pipeline import collect, dagger, evaluate, report  # noqa: E402
 from train_jax import train  # noqa: E402
 
 THESIS = {"100k": (85.2, 14.1), "500k": (92.9, 6.1), "1M": (87.8, 1.6)}

@@ -20,7 +20,7 @@ import numpy as np
 
 import report as docs
 
-from tello_mj.dataset import Dataset
+from tello_mj.pipeline.dataset import Dataset
 from train_jax import adam, metrics, model, train
 
 

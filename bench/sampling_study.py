@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 
 import report as docs  # noqa: E402
 
-from tello_mj import evaluate, report  # noqa: E402
+from tello_mj.pipeline import evaluate, report  # noqa: E402
 from train_jax import model  # noqa: E402
 from train_jax.policy import Policy  # noqa: E402
 

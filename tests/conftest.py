@@ -8,8 +8,8 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from tello_mj import scene  # noqa: E402
-from tello_mj.config import RoomConfig  # noqa: E402
+from tello_mj.sim import scene  # noqa: E402
+from tello_mj.sim.config import RoomConfig  # noqa: E402
 
 
 def make_scene(obstacles=(), start=(1.0, 1.65, 0.0), platform=(2.5, 1.65, 0.0)):

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from conftest import make_scene
-from tello_mj import camera, scene
-from tello_mj.config import CameraConfig, DroneConfig, RoomConfig
-from tello_mj.drone import Drone
-from tello_mj.rig import Rig
+from tello_mj.sim import camera, scene
+from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
+from tello_mj.sim.drone import Drone
+from tello_mj.sim.rig import Rig
 
 DARK = 40  # grey level below which only the marker's black rings fall in an obstacle-free room
 SEEN = 30  # dark pixels that make the marker visible (it covers ~20 x 12 px from 1.4 m away)

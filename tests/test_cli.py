@@ -10,7 +10,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from tello_mj import cli, scene
+from tello_mj import cli
+
+from tello_mj.sim import scene
 
 FILES = ("scene.xml", "scene.json", "top.png", "view.png")
 

@@ -10,8 +10,10 @@ import h5py
 import numpy as np
 import pytest
 
-from tello_mj import cli, collect, dataset
-from tello_mj.config import RoomConfig
+from tello_mj import cli
+
+from tello_mj.pipeline import collect, dataset
+from tello_mj.sim.config import RoomConfig
 
 
 def _shares(labels):

@@ -5,16 +5,20 @@ import json
 import numpy as np
 import pytest
 
-from tello_mj import cli, dagger, dataset
-from tello_mj.labeller import fast_bfs, optimal_set
+from tello_mj import cli
+from tello_mj.oracle.labeller import fast_bfs, optimal_set
+from tello_mj.pipeline import dagger, dataset
+from train_jax import train
+from train_jax.policy import ModelPolicy
 
+LEARNER = train.dagger_learner()
 CONFIG = dagger.DaggerConfig(rounds=2, samples_per_round=120, epochs=1, eval_flights=3)
 
 
 @pytest.fixture(scope="module")
 def straight(tmp_path_factory):
   out = tmp_path_factory.mktemp("straight")
-  return out, dagger.run(CONFIG, out, log=lambda line: None)
+  return out, dagger.run(CONFIG, out, LEARNER, log=lambda line: None)
 
 
 def test_dagger_rounds_add_off_path_states_with_oracle_labels(straight):
@@ -24,7 +28,7 @@ def test_dagger_rounds_add_off_path_states_with_oracle_labels(straight):
     assert data.n_samples == 240
     masks, labels = data.read(np.arange(240))["optimal"], data.labels()
     assert np.all((masks.astype(int) >> labels.astype(int)) & 1)
-  with dagger.DaggerFlyer(CONFIG, 1, out / "round_0") as flyer:
+  with dagger.DaggerFlyer(CONFIG, 1, ModelPolicy(out / "round_0")) as flyer:
     off_path = 0
     for k in range(4):
       flight = flyer(k)
@@ -50,19 +54,19 @@ def test_dagger_rounds_add_off_path_states_with_oracle_labels(straight):
 
 def test_resume_after_a_kill_gives_the_same_dagger_json(straight, tmp_path):
   out, state = straight
-  first = dagger.run(dagger.DaggerConfig(**{**CONFIG.__dict__, "rounds": 1}), tmp_path, log=lambda line: None)
+  first = dagger.run(dagger.DaggerConfig(**{**CONFIG.__dict__, "rounds": 1}), tmp_path, LEARNER, log=lambda line: None)
   assert first["rounds"] == state["rounds"][:1]
   # A kill in the middle of round 1: some of its flights are in the file, no dagger.json entry.
   with dataset.DatasetWriter(tmp_path / "data.h5", {"camera": dict(CONFIG.camera.__dict__),
                                                     "dagger": CONFIG.identity()}, (120, 160)) as w:
     w.append_flight({"index": 99}, np.zeros((7, 120, 160), np.uint8), np.zeros((7, 3), np.float32),
                     np.full((7, 2), -1, np.int8), np.full(7, 2, np.int8))
-  resumed = dagger.run(CONFIG, tmp_path, log=lambda line: None)
+  resumed = dagger.run(CONFIG, tmp_path, LEARNER, log=lambda line: None)
   assert (tmp_path / "dagger.json").read_text() == (out / "dagger.json").read_text()
   assert resumed == json.loads((out / "dagger.json").read_text())
   assert (tmp_path / "dagger.png").stat().st_size > 1000
   with pytest.raises(ValueError, match="other settings"):
-    dagger.run(dagger.DaggerConfig(**{**CONFIG.__dict__, "beta": 0.9}), tmp_path, log=lambda line: None)
+    dagger.run(dagger.DaggerConfig(**{**CONFIG.__dict__, "beta": 0.9}), tmp_path, LEARNER, log=lambda line: None)
 
 
 def test_dagger_cli_errors(tmp_path, capsys):

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from tello_mj import dataset
+from tello_mj.pipeline import dataset
 
 
 def _fake(path, n_flights=40, seed=0):

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from conftest import make_scene
-from tello_mj import scene
-from tello_mj.config import DroneConfig
-from tello_mj.drone import Drone, CommandError
+from tello_mj.sim import scene
+from tello_mj.sim.config import DroneConfig
+from tello_mj.sim.drone import Drone, CommandError
 
 HALF_Z = scene.TELLO_HALF[2]
 

@@ -10,9 +10,13 @@ import jax
 import numpy as np
 import pytest
 
-from tello_mj import cli, evaluate, fly, report, scene
-from tello_mj.config import RoomConfig
-from tello_mj.evaluate import EvalConfig, OraclePolicy, RandomPolicy
+from tello_mj import cli
+
+from tello_mj.pipeline import evaluate, video, report
+
+from tello_mj.sim import scene
+from tello_mj.sim.config import RoomConfig
+from tello_mj.pipeline.evaluate import EvalConfig, OraclePolicy, RandomPolicy
 from train_jax import checkpoint, model
 
 T, L, F, CW, CCW = range(5)
@@ -51,7 +55,7 @@ def _outcomes(records):
 
 @pytest.fixture(scope="module")
 def oracle_records():
-  return evaluate.run(EvalConfig(flights=30), OraclePolicy)
+  return evaluate.run(EvalConfig(flights=30), OraclePolicy())
 
 
 def test_the_oracle_lands_on_the_platform_in_every_solvable_scene(oracle_records):
@@ -63,14 +67,14 @@ def test_the_oracle_lands_on_the_platform_in_every_solvable_scene(oracle_records
 
 
 def test_a_random_policy_does_far_worse():
-  records = evaluate.run(EvalConfig(flights=30), RandomPolicy)
+  records = evaluate.run(EvalConfig(flights=30), RandomPolicy())
   assert _outcomes(records)["landed_on_platform"] <= 3
 
 
 def test_always_forward_crashes_and_only_turning_never_lands():
-  forward = evaluate.run(EvalConfig(flights=10), Forward)
+  forward = evaluate.run(EvalConfig(flights=10), Forward())
   assert _outcomes(forward) == {"crashed": 10}
-  spin = evaluate.run(EvalConfig(flights=5), Spin)
+  spin = evaluate.run(EvalConfig(flights=5), Spin())
   assert _outcomes(spin) == {"did_not_land": 5}
   assert all(r["flight_length"] == 100 for r in spin)
 
@@ -80,7 +84,7 @@ def test_a_refused_command_is_a_counted_no_op():
     def __call__(self, obs):
       return [F, T, T, L][min(obs.step, 3)]  # forward before takeoff, takeoff while flying
 
-  (r,) = evaluate.run(EvalConfig(flights=1), Eager)
+  (r,) = evaluate.run(EvalConfig(flights=1), Eager())
   assert r["refused"] == 2 and r["flight_length"] == 4 and r["outcome"] != "did_not_land"
   assert r["trajectory"][0] == r["trajectory"][1]  # the refused forward did not move the drone
   assert r["trajectory"][2][2] > r["trajectory"][1][2] + 0.9  # the takeoff did
@@ -102,8 +106,8 @@ def test_test_scenes_are_not_collection_scenes_and_reports_redraw_them(oracle_re
 
 def test_same_seed_same_report_for_one_and_two_workers(tmp_path):
   config = EvalConfig(flights=16, seed=3)
-  one = evaluate.run(config, ClumsyOracle, workers=1)
-  two = evaluate.run(config, ClumsyOracle, workers=2)
+  one = evaluate.run(config, ClumsyOracle(), workers=1)
+  two = evaluate.run(config, ClumsyOracle(), workers=2)
   report.write(one, {"policy": "clumsy"}, tmp_path / "one", config.room)
   report.write(two, {"policy": "clumsy"}, tmp_path / "two", config.room)
   for name in ("report.json", "flights.csv", "flights.json", "report.md"):
@@ -112,7 +116,7 @@ def test_same_seed_same_report_for_one_and_two_workers(tmp_path):
 
 
 def test_report_files_hold_the_flights(tmp_path, oracle_records):
-  records = oracle_records + evaluate.run(EvalConfig(flights=6), Forward)
+  records = oracle_records + evaluate.run(EvalConfig(flights=6), Forward())
   rep = report.write(records, {"policy": "mixed", "seed": 0}, tmp_path, RoomConfig())
   saved = json.loads((tmp_path / "report.json").read_text())
   assert saved == json.loads(json.dumps(rep))
@@ -157,14 +161,14 @@ def test_ols_recovers_known_coefficients():
 
 def test_fly_video_is_the_evaluated_flight_in_velocity_mode(tmp_path):
   config = EvalConfig(flights=1)
-  simple = evaluate.Evaluator(config, OraclePolicy).flight(0)
-  record = fly.fly_video(config, OraclePolicy, 0, tmp_path / "f.mp4", fps=10)
+  simple = evaluate.Evaluator(config, OraclePolicy()).flight(0)
+  record = video.fly_video(config, OraclePolicy(), 0, tmp_path / "f.mp4", fps=10)
   assert record["actions"] == simple["actions"] and record["outcome"] == "landed_on_platform"
   np.testing.assert_allclose(record["trajectory"], simple["trajectory"], atol=2e-4)
   assert len(record["log"]) == simple["flight_length"]
-  video = cv2.VideoCapture(str(tmp_path / "f.mp4"))
+  capture = cv2.VideoCapture(str(tmp_path / "f.mp4"))
   frames = 0
-  while video.read()[0]:
+  while capture.read()[0]:
     frames += 1
   assert frames == record["frames"] > 3 * simple["flight_length"]
 
@@ -223,7 +227,7 @@ def test_cli_eval_errors_are_one_line(tmp_path, capsys):
 
 
 def test_chart_axes_cover_their_data():
-  from tello_mj import plots
+  from tello_mj.pipeline import plots
   for hi in (0.7, 2.4, 51, 85, 99.9, 100, 23735):
     ticks = plots._ticks(0.0, hi)
     assert ticks[0] == 0 and ticks[-1] >= hi and len(ticks) <= 8, (hi, ticks)

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from tello_mj import geometry
-from tello_mj.profile import trapezoid_profile
+from tello_mj.sim import geometry
+from tello_mj.sim.profile import trapezoid_profile
 
 
 def test_polygons_overlap_separating_axis():

@@ -4,8 +4,8 @@ import cv2
 import mujoco
 import numpy as np
 
-from tello_mj import scene
-from tello_mj.marker import draw_marker
+from tello_mj.sim import scene
+from tello_mj.sim.marker import draw_marker
 
 
 def test_tello_dimensions_mass_and_groups():

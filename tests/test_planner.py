@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 
 from conftest import make_scene
-from tello_mj import labeller, planner, scene
-from tello_mj.config import RoomConfig
-from tello_mj.drone import Drone
-from tello_mj.stage import Stage
+from tello_mj.oracle import labeller, planner
+from tello_mj.sim import scene
+from tello_mj.sim.config import RoomConfig
+from tello_mj.sim.drone import Drone
+from tello_mj.sim.stage import Stage
 
 T, L, F, CW, CCW = range(5)
 WALL = 2.0  # m: taller than anything the drone can climb over from 1 m up

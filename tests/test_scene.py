@@ -7,8 +7,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from tello_mj import geometry, scene
-from tello_mj.config import RoomConfig
+from tello_mj.sim import geometry, scene
+from tello_mj.sim.config import RoomConfig
 
 
 def _sample(seed, n=None):

@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 
 from conftest import make_scene
-from tello_mj import scene, sdk, server
-from tello_mj.config import DroneConfig
-from tello_mj.drone import Drone
+from tello_mj.sim import scene
+from tello_mj.sdk import protocol, server
+from tello_mj.sim.config import DroneConfig
+from tello_mj.sim.drone import Drone
 
 STATE = re.compile(r"pitch:-?\d+;roll:-?\d+;yaw:-?\d+;vgx:-?\d+;vgy:-?\d+;vgz:-?\d+;templ:\d+;temph:\d+;"
                    r"tof:\d+;h:-?\d+;bat:\d+;baro:-?\d+\.\d\d;time:\d+;agx:-?\d+\.\d\d;agy:-?\d+\.\d\d;"
@@ -31,7 +32,7 @@ def _session(obstacles=(), mode="simple", clock=time.monotonic):
   params, model, data = make_scene(obstacles)  # start (1.0, 1.65) facing +x, 3.3 m room
   drone = Drone(model, data, DroneConfig(mode=mode))
   drone.reset(scene.start_position(params), params.start.yaw)
-  return sdk.Session(drone, clock=clock)
+  return protocol.Session(drone, clock=clock)
 
 
 def test_sdk_rules_ranges_and_replies():
@@ -91,10 +92,10 @@ def test_emergency_stops_the_motors_and_rc_flies_with_the_clock():
   assert s.handle("stop") == "ok" and not s.rc.any()
   assert s.handle("emergency") == "ok"
   assert not s.drone.flying and s.drone.position[2] < 0.1
-  clock.t += 100 * sdk.BATTERY_S_PER_PERCENT  # battery drains only while flying
+  clock.t += 100 * protocol.BATTERY_S_PER_PERCENT  # battery drains only while flying
   assert s.handle("battery?") == "100"
   s.handle("takeoff")
-  clock.t += 9 * sdk.BATTERY_S_PER_PERCENT
+  clock.t += 9 * protocol.BATTERY_S_PER_PERCENT
   assert s.handle("battery?") == "91"
 
 
@@ -114,7 +115,7 @@ def running():
 
 def test_djitellopy_flies_the_simulator(running):
   from djitellopy import Tello
-  from tello_mj.client import use_simulator
+  from tello_mj.sdk.client import use_simulator
   drone = running.session.drone
   start = drone.position.copy()
   tello = use_simulator(Tello("127.0.0.1"), port=9889)
@@ -232,8 +233,8 @@ def _takeoff_then_turn_model(directory, preset="front"):
 def test_fly_real_against_serve_lands_on_the_kill_switch(tmp_path):
   import subprocess
   import sys
-  from tello_mj.camera import Camera
-  from tello_mj.config import CameraConfig
+  from tello_mj.sim.camera import Camera
+  from tello_mj.sim.config import CameraConfig
   tiny = _takeoff_then_turn_model(tmp_path / "tiny")
   session = _session()
   drone = session.drone

@@ -7,7 +7,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from tello_mj import cli, dataset
+from tello_mj import cli
+
+from tello_mj.pipeline import dataset
 from train_jax import adam, checkpoint, metrics, model, train
 from train_jax.policy import Policy
 

@@ -3,9 +3,7 @@
 import cv2
 import numpy as np
 
-from train_jax.model import N_ACTIONS
-
-NAMES = ("takeoff", "land", "forward", "cw", "ccw")
+from tello_mj.actions import N_ACTIONS, NAMES
 
 
 def confusion(labels: np.ndarray, predictions: np.ndarray, n: int = N_ACTIONS) -> np.ndarray:

@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-N_ACTIONS = 5
+from tello_mj.actions import N_ACTIONS
 
 
 @dataclasses.dataclass(frozen=True)
@@ -165,7 +165,7 @@ _max_pool.defvjp(_max_pool_fwd, _max_pool_bwd)
 
 
 def one_hot_prev(prev_commands: jax.Array) -> jax.Array:
-  """(B, 2) int commands (-1 none) -> (B, 10) one-hot, zeros for none."""
+  """(B, 2) int commands (-1 none) -> (B, 10) one-hot, zeros for none (as tello_mj.actions.one_hot)."""
   return jax.nn.one_hot(prev_commands, N_ACTIONS).reshape(prev_commands.shape[0], -1)
 
 

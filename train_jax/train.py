@@ -12,11 +12,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from tello_mj.dataset import Dataset, DatasetError, single_label_mask
+from tello_mj.pipeline.dataset import Dataset, DatasetError, single_label_mask
 from train_jax import adam, metrics, model
-
-CHECKPOINT_VERSION = 1
-
 
 @dataclasses.dataclass(frozen=True)
 class TrainConfig:
@@ -170,7 +167,7 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
   metrics.json, confusion.png. `init`: parameters to start from (default: Glorot by the seed).
   """
   import cv2
-  from tello_mj.progress import Progress
+  from tello_mj.pipeline.progress import Progress
   from train_jax import checkpoint as ckpt
   out = pathlib.Path(out)
   out.mkdir(parents=True, exist_ok=True)
@@ -237,3 +234,20 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
         f"macro-F1 {100 * test['macro_f1']:.1f}%"))
   return {"test": test, f"best_val_{SELECT_BY[config.target]}": best_score, "epochs": len(history),
           "history": history}
+
+
+def fit_dagger_round(data_path, run_dir, previous_run, config) -> dict:
+  """A DAgger round's training (tello_mj.pipeline.dagger.Learner.fit): from the previous round's
+  weights when there is one, with the round's epochs, patience, seed and target."""
+  from train_jax import checkpoint
+  init = None if previous_run is None else checkpoint.load_model(previous_run)[0]
+  train_config = TrainConfig(epochs=config.epochs, patience=config.patience, seed=config.seed,
+                             target=config.target)
+  return fit(train_config, data_path, run_dir, init=init)
+
+
+def dagger_learner():
+  """train_jax as DAgger's learner: this training, and trained models as flight policies."""
+  from tello_mj.pipeline.dagger import Learner
+  from train_jax.policy import ModelPolicy
+  return Learner(fit=fit_dagger_round, load=ModelPolicy)

@@ -11,12 +11,12 @@ import math
 import mujoco
 import numpy as np
 
-from tello_mj import planner
-from tello_mj.drone import CLEARANCE_GROUPS, Drone
-from tello_mj.planner import CCW, CELL, CW, FORWARD, GOAL_RADIUS, LAND, STEP, TAKEOFF
-from tello_mj.scene import SceneParams
+from tello_mj.oracle import planner
+from tello_mj.sim.drone import CLEARANCE_GROUPS, Drone
+from tello_mj.actions import CCW, CW, FORWARD, LAND, N_ACTIONS, TAKEOFF
+from tello_mj.oracle.planner import CELL, GOAL_RADIUS, STEP
+from tello_mj.sim.scene import SceneParams
 
-N_ACTIONS = 5
 SMALL_LEVEL = 32  # levels with fewer poses are expanded node by node (measured faster)
 
 

@@ -12,8 +12,8 @@ import time
 
 import numpy as np
 
-from tello_mj import geometry
-from tello_mj.drone import MOVES, CommandError, Drone
+from tello_mj.sim import geometry
+from tello_mj.sim.drone import MOVES, CommandError, Drone
 
 SDK_VERSION = "20"
 SERIAL = "0TQZSIMULATED01"

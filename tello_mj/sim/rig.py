@@ -3,10 +3,10 @@ camera, released together. Collection, evaluation and DAgger build on it."""
 
 import math
 
-from tello_mj.camera import Camera
-from tello_mj.config import CameraConfig, DroneConfig, RoomConfig
-from tello_mj.drone import Drone
-from tello_mj.stage import Stage
+from tello_mj.sim.camera import Camera
+from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
+from tello_mj.sim.drone import Drone
+from tello_mj.sim.stage import Stage
 
 
 class Rig:

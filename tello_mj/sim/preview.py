@@ -6,10 +6,10 @@ import cv2
 import mujoco
 import numpy as np
 
-from tello_mj import scene, topdown
-from tello_mj.camera import Camera
-from tello_mj.config import CameraConfig, DroneConfig, RoomConfig
-from tello_mj.drone import Drone
+from tello_mj.sim import scene, topdown
+from tello_mj.sim.camera import Camera
+from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
+from tello_mj.sim.drone import Drone
 
 
 def takeoff_view(params: scene.SceneParams, preset: str) -> np.ndarray:

@@ -11,13 +11,12 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
-from tello_mj import geometry
-from tello_mj.config import DroneConfig
-from tello_mj.scene import CLEARANCE_GROUP, landing_drop
-from tello_mj.profile import trapezoid_profile
+from tello_mj import actions
+from tello_mj.sim import geometry
+from tello_mj.sim.config import DroneConfig
+from tello_mj.sim.scene import CLEARANCE_GROUP, landing_drop
+from tello_mj.sim.profile import trapezoid_profile
 
-ACTIONS = ("takeoff", "land", "forward", "cw", "ccw")  # the learning action set, in this order
-ACTION_ARGS = {"forward": 20, "cw": 10, "ccw": 10}  # cm or deg
 MOVES = {  # SDK move name -> unit vector in the drone frame (x forward, y left, z up)
     "forward": (1, 0, 0), "back": (-1, 0, 0), "left": (0, 1, 0),
     "right": (0, -1, 0), "up": (0, 0, 1), "down": (0, 0, -1),
@@ -322,8 +321,8 @@ class Drone:
     return True
 
   def execute(self, action: int) -> bool:
-    """Runs one command of the learning action set (see ACTIONS) with its fixed argument."""
-    name = ACTIONS[action]
-    if name in ACTION_ARGS:
-      return getattr(self, name)(ACTION_ARGS[name])
+    """Runs one command of the learning action set (tello_mj.actions) with its fixed argument."""
+    name = actions.NAMES[action]
+    if name in actions.ARGS:
+      return getattr(self, name)(actions.ARGS[name])
     return getattr(self, name)()

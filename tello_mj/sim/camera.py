@@ -12,8 +12,8 @@ import cv2
 import mujoco
 import numpy as np
 
-from tello_mj.config import CameraConfig
-from tello_mj.gl import GL_HELP
+from tello_mj.sim.config import CameraConfig
+from tello_mj.sim.gl import GL_HELP
 
 ASPECT_H_OVER_D = 0.6  # image height over image diagonal for 4:3
 

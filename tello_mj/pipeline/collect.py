@@ -6,8 +6,9 @@ that command, which is then flown, until the drone has landed on the platform.
 *naive* (thesis Algorithm 1): a random flying pose in a random scene, one sample labelled with the
 first command of the optimal path from there.
 
-Flight i draws its scene from `np.random.default_rng([seed, i])`, so flights do not depend on how
-many worker processes share them; scenes without a path are redrawn from the same stream.
+Flight i draws its scene from `flight.collection_rng(seed, i)`, so flights do not depend on how
+many worker processes share them; scenes without a path are redrawn from the same stream. A
+flight is one `flight.fly` of the oracle's path as a policy.
 """
 
 import collections
@@ -17,11 +18,12 @@ import time
 
 import numpy as np
 
-from tello_mj import parallel, scene
-from tello_mj.config import CameraConfig, DroneConfig, RoomConfig
-from tello_mj.dataset import single_label_mask
-from tello_mj.labeller import fast_bfs, optimal_set
-from tello_mj.rig import Rig
+from tello_mj.oracle.labeller import optimal_set
+from tello_mj.pipeline import flight, parallel
+from tello_mj.pipeline.dataset import single_label_mask
+from tello_mj.sim import scene
+from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
+from tello_mj.sim.rig import Rig
 
 METHODS = ("sophisticated", "naive")
 
@@ -62,13 +64,29 @@ class Flight:
   labels: np.ndarray  # (n,) int8
   optimal: np.ndarray | None = None  # (n,) uint8 masks of all optimal commands
   seconds: dict = dataclasses.field(default_factory=dict)  # time per stage spent making it
+  poses: np.ndarray | None = None  # (n, 5) x, y, z, yaw, flying of each sample (not stored)
 
   def __len__(self) -> int:
     return len(self.labels)
 
   def head(self, n: int) -> "Flight":
+    cut = lambda a: None if a is None else a[:n]  # noqa: E731
     return Flight({**self.record}, self.images[:n], self.sensors[:n], self.prev_commands[:n],
-                  self.labels[:n], None if self.optimal is None else self.optimal[:n], self.seconds)
+                  self.labels[:n], cut(self.optimal), self.seconds, cut(self.poses))
+
+
+class _OraclePath(flight.PathPolicy):
+  """The oracle's path as a policy that also labels every state with its optimal set."""
+
+  def __init__(self, path, optimal_sets: bool):
+    super().__init__(path)
+    self.optimal_sets = optimal_sets
+    self.masks = []
+
+  def __call__(self, obs: flight.Observation) -> int | None:
+    if self.optimal_sets and obs.step < len(self.path):
+      self.masks.append(optimal_set(obs.drone, obs.scene, self.path[obs.step:]))
+    return super().__call__(obs)
 
 
 class Collector(Rig):
@@ -81,61 +99,29 @@ class Collector(Rig):
   def __call__(self, index: int) -> "Flight":
     return self.flight(index)
 
-  def _record(self, index: int, redraws: int, params: scene.SceneParams, path: list) -> dict:
-    return {"index": index, "seed": self.config.seed, "redraws": redraws,
-            **self.scene_columns(params, path)}
-
   def flight(self, index: int) -> Flight:
-    rng = np.random.default_rng([self.config.seed, index])
-    seconds = collections.Counter()
-    for redraws in range(self.config.max_redraws):
-      t0 = time.perf_counter()
-      params = scene.sample_scene(self.config.room, rng)
-      self.stage.load(params)
-      if self.config.method == "naive":
-        self._place_flying(params, rng)
-      else:
-        self.drone.reset(scene.start_position(params), params.start.yaw)
-      t1 = time.perf_counter()
-      path, _ = fast_bfs(self.drone, params)
-      seconds["scene"] += t1 - t0
-      seconds["plan"] += time.perf_counter() - t1
-      if path:
-        break
-    else:
-      raise RuntimeError(f"no scene with a path in {self.config.max_redraws} draws for flight {index}")
-    record = self._record(index, redraws, params, path)
-    flight = self._fly(record, params, path, seconds, 1 if self.config.method == "naive" else len(path))
-    flight.seconds = dict(seconds)
-    return flight
-
-  def _fly(self, record: dict, params, path: list, seconds: collections.Counter, n: int) -> Flight:
-    """Records a sample before each of the first `n` commands of `path`, then flies the command."""
-    h, w = self.config.camera.height, self.config.camera.width
-    images = np.empty((n, h, w), np.uint8)
-    sensors = np.empty((n, 3), np.float32)
-    prev = np.full((n, 2), -1, np.int8)
-    optimal = single_label_mask(path[:n])
-    last = (-1, -1) if self.drone.n_commands == 0 else (0, -1)  # naive poses count a takeoff
-    for i, action in enumerate(path[:n]):
-      t0 = time.perf_counter()
-      images[i] = self.camera.render(self.drone.data)
-      t1 = time.perf_counter()
-      seconds["render"] += t1 - t0
-      if self.config.optimal_sets:
-        optimal[i] = optimal_set(self.drone, params, path[i:])
-        seconds["plan"] += time.perf_counter() - t1
-        t1 = time.perf_counter()
-      sensors[i] = self.drone.sensors()
-      prev[i] = last
-      last = (action, last[0])
-      if i + 1 < n and not self.drone.execute(action):
-        # A ray that grazes an obstacle can differ between the planner's exact headings and the
-        # flown ones; the samples so far stay, correctly labelled, and the flight ends here.
-        n = i + 1
-        break
-      seconds["fly"] += time.perf_counter() - t1
-    return Flight(record, images[:n], sensors[:n], prev[:n], np.asarray(path[:n], np.int8), optimal[:n])
+    """Flight `index`: a sample before each of the optimal path's commands (the first only, for
+    naive), the command then flown. A ray that grazes an obstacle can differ between the
+    planner's exact headings and the flown ones: a crash ends the flight after its sample."""
+    rng = flight.collection_rng(self.config.seed, index)
+    naive = self.config.method == "naive"
+    t0 = time.perf_counter()
+    params, path, redraws = flight.solvable_scene(
+        rng, self, f"flight {index}", self.config.max_redraws,
+        place=(lambda params: self._place_flying(params, rng)) if naive else None)
+    scene_s = time.perf_counter() - t0  # drawing rooms and searching their paths
+    record = {"index": index, "seed": self.config.seed, "redraws": redraws,
+              **self.scene_columns(params, path)}
+    n = 1 if naive else len(path)
+    policy = _OraclePath(path[:n], self.config.optimal_sets)
+    log = flight.fly(self, params, policy, n, flight=index)
+    n = len(log)
+    optimal = (np.array(policy.masks[:n], np.uint8) if self.config.optimal_sets
+               else single_label_mask(log.actions))
+    seconds = {"scene": scene_s, "plan": log.seconds["policy"],
+               "render": log.seconds["render"], "fly": log.seconds["fly"]}
+    return Flight(record, log.images, log.sensors, log.prev_commands, log.actions, optimal, seconds,
+                  log.poses[:n])
 
   def _place_flying(self, params: scene.SceneParams, rng: np.random.Generator) -> None:
     """A uniformly random collision-free flying pose; the takeoff point is the surface below."""
@@ -173,7 +159,7 @@ def run(config: CollectConfig, path, workers: int = 1, progress=None) -> dict:
     {"samples", "flights", "resumed_from", "seconds": time per stage summed over the flights
     written in this run ("scene", "plan", "render", "fly" in the workers, "write" here)}.
   """
-  from tello_mj.dataset import DatasetWriter
+  from tello_mj.pipeline.dataset import DatasetWriter
   if workers < 1:
     raise ValueError(f"workers must be >= 1, got {workers}")
   shape = (config.camera.height, config.camera.width)
@@ -183,15 +169,15 @@ def run(config: CollectConfig, path, workers: int = 1, progress=None) -> dict:
     if writer.n_samples < config.samples:
       flights = _flights_in_order(config, writer.n_flights, workers)
       try:
-        for flight in flights:
+        for made in flights:
           remaining = config.samples - writer.n_samples
-          if len(flight) > remaining:
-            flight = flight.head(remaining)
+          if len(made) > remaining:
+            made = made.head(remaining)
           t0 = time.perf_counter()
-          writer.append_flight(flight.record, flight.images, flight.sensors, flight.prev_commands,
-                               flight.labels, flight.optimal)
+          writer.append_flight(made.record, made.images, made.sensors, made.prev_commands,
+                               made.labels, made.optimal)
           seconds["write"] += time.perf_counter() - t0
-          seconds.update(flight.seconds)
+          seconds.update(made.seconds)
           if progress is not None:
             progress(writer.n_samples, writer.n_flights)
           if writer.n_samples >= config.samples:

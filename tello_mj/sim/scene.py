@@ -5,17 +5,26 @@ grey cuboid obstacles resting on the floor, and the drone landed at its start po
 """
 
 import dataclasses
+import importlib.resources
 import json
 import pathlib
 
 import mujoco
 import numpy as np
 
-from tello_mj import geometry
-from tello_mj.config import RoomConfig
+from tello_mj.sim import geometry
+from tello_mj.sim.config import RoomConfig
 
 SCENE_VERSION = 1
-MJCF_DIR = pathlib.Path(__file__).resolve().parent.parent / "mjcf"
+
+
+def _mjcf_dir() -> pathlib.Path:
+  """The MJCF assets: tello_mj/mjcf inside an installed wheel, the top-level mjcf/ of a checkout."""
+  installed = pathlib.Path(str(importlib.resources.files("tello_mj") / "mjcf"))
+  return installed if installed.is_dir() else pathlib.Path(__file__).resolve().parents[2] / "mjcf"
+
+
+MJCF_DIR = _mjcf_dir()
 TELLO_XML = MJCF_DIR / "tello" / "tello.xml"
 MARKER_PNG = MJCF_DIR / "platform" / "assets" / "marker.png"
 

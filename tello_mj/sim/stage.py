@@ -9,8 +9,8 @@ colours into that model. Tests hold a loaded Stage equal, array for array, to a 
 import mujoco
 import numpy as np
 
-from tello_mj import geometry, scene
-from tello_mj.config import RoomConfig
+from tello_mj.sim import geometry, scene
+from tello_mj.sim.config import RoomConfig
 
 
 def _bounds(types: np.ndarray, sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -16,8 +16,8 @@ import threading
 import cv2
 import numpy as np
 
-from tello_mj.client import TelloClient, TelloError, VideoReader
-from tello_mj.drone import ACTION_ARGS, ACTIONS
+from tello_mj.sdk.client import TelloClient, TelloError, VideoReader
+from tello_mj import actions
 
 
 @dataclasses.dataclass(frozen=True)
@@ -78,11 +78,6 @@ def preprocess(frame: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
   return cv2.resize(grey, (shape[1], shape[0]), interpolation=cv2.INTER_AREA)
 
 
-def _sdk_command(action: int) -> str:
-  name = ACTIONS[action]
-  return f"{name} {ACTION_ARGS[name]}" if name in ACTION_ARGS else name
-
-
 def _read_int(drone: TelloClient, query: str) -> int:
   reply = drone.send(query)
   try:
@@ -110,7 +105,7 @@ def fly(policy, image_shape, config: RealFlightConfig, kill: KillSwitch, log=pri
       drone.command("streamon")
       _, frame_id = video.wait(0, timeout=15.0)
       log(f"connected: battery {battery}%, video on; press Enter or Ctrl-C to land")
-      prev, n_commands, xy, heading = [-1, -1], 0, np.zeros(2), 0.0
+      prev, n_commands, xy, heading = actions.first_previous(0), 0, np.zeros(2), 0.0
       for step in range(config.max_commands):
         if kill.presses:
           reason = "the kill switch"
@@ -122,12 +117,12 @@ def fly(policy, image_shape, config: RealFlightConfig, kill: KillSwitch, log=pri
         if kill.presses:
           reason = "the kill switch"
           break
-        reply = drone.send(_sdk_command(action))
+        reply = drone.send(actions.sdk_command(action))
         sent += 1
-        log(f"{step + 1:3d} {ACTIONS[action]:8s} -> {reply}")
-        prev = [action, prev[0]]
+        log(f"{step + 1:3d} {actions.NAMES[action]:8s} -> {reply}")
+        prev = actions.push(prev, action)
         if reply.lower() == "ok":
-          name = ACTIONS[action]
+          name = actions.NAMES[action]
           n_commands = 1 if name == "takeoff" else n_commands + 1
           if name == "takeoff":
             flying, xy, heading = True, np.zeros(2), 0.0
@@ -136,9 +131,9 @@ def fly(policy, image_shape, config: RealFlightConfig, kill: KillSwitch, log=pri
             reason = "the policy landed"
             break
           elif name == "forward":
-            xy += 0.2 * np.array([math.cos(heading), math.sin(heading)])
+            xy += actions.FORWARD_M * np.array([math.cos(heading), math.sin(heading)])
           else:
-            heading += math.radians(10) * (1 if name == "ccw" else -1)
+            heading += actions.TURN_RAD * (1 if name == "ccw" else -1)
         if step % 10 == 9 and flying:
           battery = _read_int(drone, "battery?")
           if battery <= config.battery_floor:

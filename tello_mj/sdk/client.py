@@ -13,7 +13,6 @@ import cv2
 import numpy as np
 
 REAL_TELLO_IP = "192.168.10.1"
-REAL_TELLO_PORT = 8889
 # FFmpeg's default probing buffers ~5 s of a live stream before the first frame; these keep the
 # first frame under a second and every frame current (override with the same variable).
 CAPTURE_OPTIONS = "probesize;65536|analyzeduration;500000|fflags;nobuffer"

@@ -32,10 +32,10 @@ def make_session(scene_arg: str, velocity: bool = False, preset: str = "front", 
   """(Session, Camera, description) for `serve --scene SEED|DIR`; raises ValueError for a bad one."""
   import mujoco
   import numpy as np
-  from tello_mj import scene
-  from tello_mj.camera import Camera
-  from tello_mj.config import CameraConfig, DroneConfig, RoomConfig
-  from tello_mj.drone import Drone
+  from tello_mj.sim import scene
+  from tello_mj.sim.camera import Camera
+  from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
+  from tello_mj.sim.drone import Drone
   if scene_arg.isdigit():
     params = scene.sample_scene(RoomConfig(), np.random.default_rng(int(scene_arg)))
     described = f"scene seed {scene_arg}"

@@ -3,8 +3,8 @@
 import cv2
 import numpy as np
 
-from tello_mj import geometry
-from tello_mj.scene import TELLO_HALF, SceneParams
+from tello_mj.sim import geometry
+from tello_mj.sim.scene import TELLO_HALF, SceneParams
 
 BORDER = 12  # px around the room
 WALL = (60, 60, 60)

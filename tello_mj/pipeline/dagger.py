@@ -18,18 +18,17 @@ import json
 import pathlib
 import shutil
 import time
+from collections.abc import Callable
 
 import numpy as np
 
-from tello_mj import evaluate, parallel, report
-from tello_mj.collect import Collector, CollectConfig, Flight
-from tello_mj.config import CameraConfig, DroneConfig, RoomConfig
-from tello_mj.dataset import DatasetWriter
-from tello_mj.drone import ACTIONS, CommandError
-from tello_mj.labeller import fast_bfs, optimal_set
-from tello_mj.rig import Rig
+from tello_mj.oracle.labeller import fast_bfs, optimal_set
+from tello_mj.pipeline import evaluate, flight, parallel, report
+from tello_mj.pipeline.collect import Collector, CollectConfig, Flight
+from tello_mj.pipeline.dataset import DatasetWriter
+from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
+from tello_mj.sim.rig import Rig
 
-DAGGER_STREAM = 0xDA66  # fourth seed word of DAgger rooms (collection rooms have two, test rooms three)
 ROUND_STRIDE = 10_000_000  # flight index of round r, flight k: r * ROUND_STRIDE + k (int32 in the file)
 
 
@@ -69,87 +68,96 @@ class DaggerConfig:
     return {k: v for k, v in dataclasses.asdict(self).items() if k != "rounds"}
 
 
-class DaggerFlyer(Rig):
-  """Makes round `r` flights by index: the model flies, the oracle sometimes acts, every visited
-  state gets the oracle's label and optimal set. Flight k of round r draws its room from
-  rng([seed, r, k, DAGGER_STREAM])."""
+@dataclasses.dataclass(frozen=True)
+class Learner:
+  """How DAgger trains and loads its models; the command line passes train_jax's
+  (`train_jax.train.dagger_learner()`), so this package never imports a learning library.
 
-  def __init__(self, config: DaggerConfig, round_index: int, model_dir):
+  fit(data_path, run_dir, previous_run_dir or None, DaggerConfig) trains a round's model into
+  run_dir (from the previous round's weights) and returns {"epochs", "test": {"accuracy",
+  "macro_f1", "set_accuracy"}}; load(run_dir, camera_preset) returns it as a picklable policy.
+  """
+
+  fit: Callable
+  load: Callable
+
+
+class _DaggerPilot(flight.Policy):
+  """One DAgger flight's pilot: labels every state with the oracle's command and optimal set, then
+  lets the oracle act with probability `beta` (drawn from the flight's `rng`), the model otherwise.
+  It gives up (ends the flight) where the platform can no longer be reached."""
+
+  def __init__(self, model, beta: float, rng: np.random.Generator, start_path: list):
+    self.model, self.beta, self.rng, self.start_path = model, beta, rng, start_path
+    self.labels, self.masks = [], []
+
+  def reset(self) -> None:
+    self.labels, self.masks = [], []
+    if hasattr(self.model, "reset"):
+      self.model.reset()
+
+  def __call__(self, obs: flight.Observation) -> int | None:
+    path = self.start_path if obs.step == 0 else fast_bfs(obs.drone, obs.scene)[0]
+    if not path:  # the model flew somewhere the platform cannot be reached from
+      return None
+    self.labels.append(path[0])
+    self.masks.append(optimal_set(obs.drone, obs.scene, path))
+    if self.rng.random() < self.beta:
+      return path[0]
+    return int(self.model(obs))
+
+
+class DaggerFlyer(Rig):
+  """Makes round `r` flights by index: `policy` (the previous round's model) flies, the oracle
+  sometimes acts, every visited state gets the oracle's label and optimal set. Flight k of round r
+  draws its room from `flight.dagger_rng(seed, r, k)`."""
+
+  def __init__(self, config: DaggerConfig, round_index: int, policy):
     super().__init__(config.room, config.drone, config.camera)
     self.config, self.round = config, round_index
     self.beta = config.beta ** round_index
-    self.policy = evaluate.ModelPolicy(model_dir, camera=config.camera.preset)
+    self.policy = policy
 
   def __call__(self, k: int) -> Flight:
     return self.flight(k)
 
   def flight(self, k: int) -> Flight:
-    c, drone = self.config, self.drone
-    rng = np.random.default_rng([c.seed, self.round, k, DAGGER_STREAM])
-    params, path, redraws = evaluate.solvable_scene(rng, c.room, drone, self.stage, 1000,
-                                                    f"DAgger flight {k}")
+    c = self.config
+    rng = flight.dagger_rng(c.seed, self.round, k)
+    params, path, redraws = flight.solvable_scene(rng, self, f"DAgger flight {k}")
     record = {"index": self.round * ROUND_STRIDE + k, "seed": c.seed, "redraws": redraws,
               **self.scene_columns(params, path)}
-    images, sensors, prevs, labels, masks, poses = [], [], [], [], [], []
-    prev = np.array([-1, -1])
-    for step in range(c.max_commands):
-      if step:  # the start's path is known
-        path, _ = fast_bfs(drone, params)
-      if not path:  # the model flew somewhere the platform cannot be reached from
-        break
-      image = self.camera.render(drone.data)
-      images.append(image)
-      sensors.append(drone.sensors())
-      prevs.append(prev.copy())
-      labels.append(path[0])
-      masks.append(optimal_set(drone, params, path))
-      poses.append((*drone.position, drone.yaw, drone.flying))
-      if rng.random() < self.beta:
-        action = path[0]
-      else:
-        action = int(self.policy(evaluate.Observation(image, sensors[-1], prev.copy(), k, step, drone, params)))
-      try:
-        drone.execute(action)
-        accepted = True
-      except CommandError:
-        accepted = False
-      prev = np.array([action, prev[0]])
-      if drone.crashed or (accepted and ACTIONS[action] == "land"):
-        break
-    shape = (c.camera.height, c.camera.width)
-    flight = Flight(record, np.array(images, np.uint8).reshape(-1, *shape),
-                    np.array(sensors, np.float32).reshape(-1, 3),
-                    np.array(prevs, np.int8).reshape(-1, 2), np.array(labels, np.int8),
-                    np.array(masks, np.uint8))
-    flight.poses = np.array(poses, float).reshape(-1, 5)  # x, y, z, yaw, flying (not stored)
-    return flight
+    pilot = _DaggerPilot(self.policy, self.beta, rng, path)
+    log = flight.fly(self, params, pilot, c.max_commands, flight=k)
+    return Flight(record, log.images, log.sensors, log.prev_commands, np.array(pilot.labels, np.int8),
+                  np.array(pilot.masks, np.uint8), seconds=log.seconds, poses=log.poses[:len(log)])
 
 
-def _round_flights(config: DaggerConfig, round_index: int, out: pathlib.Path, workers: int):
+def _round_flights(config: DaggerConfig, round_index: int, policy, workers: int):
   if round_index == 0:
     collect_config = CollectConfig(samples=config.round_samples(0), seed=config.seed,
                                    camera=config.camera, room=config.room, drone=config.drone)
     make = functools.partial(Collector, collect_config)
   else:
-    make = functools.partial(DaggerFlyer, config, round_index, out / f"round_{round_index - 1}")
+    make = functools.partial(DaggerFlyer, config, round_index, policy)
   return parallel.ordered(make, 0, workers=workers, name="DAgger worker")
 
 
-def _write_round(config, round_index, out, writer, workers, progress) -> int:
+def _write_round(config, round_index, policy, writer, workers, progress) -> int:
   """Appends the round's flights until it holds its new samples; returns their flight count."""
   target = writer.n_samples + config.round_samples(round_index)
   if progress is not None:
     progress(round_index, writer.n_samples)  # the round starts
-  flights = _round_flights(config, round_index, out, workers)
+  flights = _round_flights(config, round_index, policy, workers)
   n = 0
   try:
-    for flight in flights:
-      if len(flight) == 0:
+    for made in flights:
+      if len(made) == 0:
         continue
-      if len(flight) > target - writer.n_samples:
-        flight = flight.head(target - writer.n_samples)
-      writer.append_flight(flight.record, flight.images, flight.sensors, flight.prev_commands,
-                           flight.labels, flight.optimal)
+      if len(made) > target - writer.n_samples:
+        made = made.head(target - writer.n_samples)
+      writer.append_flight(made.record, made.images, made.sensors, made.prev_commands,
+                           made.labels, made.optimal)
       n += 1
       if progress is not None:
         progress(round_index, writer.n_samples)
@@ -160,12 +168,12 @@ def _write_round(config, round_index, out, writer, workers, progress) -> int:
   return n
 
 
-def run(config: DaggerConfig, out, workers: int = 1, progress=None, log=print) -> dict:
+def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=None, log=print) -> dict:
   """Runs (or resumes) the rounds; returns the dagger.json contents.
 
+  learner: trains and loads the models (see Learner).
   progress: called as progress(round, samples in the file) when a round starts and after each flight.
   """
-  from train_jax import checkpoint, train
   out = pathlib.Path(out)
   out.mkdir(parents=True, exist_ok=True)
   state_path, timing_path = out / "dagger.json", out / "dagger_timing.json"
@@ -186,20 +194,18 @@ def run(config: DaggerConfig, out, workers: int = 1, progress=None, log=print) -
     t0 = time.perf_counter()
     run_dir = out / f"round_{r}"
     shutil.rmtree(run_dir, ignore_errors=True)  # an unfinished round starts over
+    previous = None if r == 0 else out / f"round_{r - 1}"
+    model = None if r == 0 else learner.load(previous, config.camera.preset)
     with DatasetWriter(out / "data.h5", file_config, shape) as writer:
-      new_flights = _write_round(config, r, out, writer, workers, progress)
+      new_flights = _write_round(config, r, model, writer, workers, progress)
       samples, flights = writer.n_samples, writer.n_flights
     t1 = time.perf_counter()
-    init = None if r == 0 else checkpoint.load_model(out / f"round_{r - 1}")[0]
-    train_config = train.TrainConfig(epochs=config.epochs, patience=config.patience, seed=config.seed,
-                                     target=config.target)
-    result = train.fit(train_config, out / "data.h5", run_dir, init=init)
+    result = learner.fit(out / "data.h5", run_dir, previous, config)
     t2 = time.perf_counter()
     eval_config = evaluate.EvalConfig(flights=config.eval_flights, seed=config.eval_seed,
                                       camera=config.camera, room=config.room, drone=config.drone,
                                       max_commands=config.max_commands)
-    records = evaluate.run(eval_config, functools.partial(evaluate.ModelPolicy, run_dir,
-                                                          config.camera.preset), workers=workers)
+    records = evaluate.run(eval_config, learner.load(run_dir, config.camera.preset), workers=workers)
     summary = report.summarize(records, {})
     t3 = time.perf_counter()
     test = result["test"]
@@ -221,7 +227,7 @@ def run(config: DaggerConfig, out, workers: int = 1, progress=None, log=print) -
 
 def _plot(rounds: list[dict], path: pathlib.Path) -> None:
   import cv2
-  from tello_mj import plots
+  from tello_mj.pipeline import plots
   series = [("landed on platform %", [(r["samples"], 100 * r["outcomes"]["landed_on_platform"]) for r in rounds],
              report.COLOURS["landed_on_platform"]),
             ("crashed %", [(r["samples"], 100 * r["outcomes"]["crashed"]) for r in rounds],

@@ -1,6 +1,6 @@
 """Evaluation reports: report.json, flights.csv / flights.json, PNG charts and report.md.
 
-Everything here is a pure function of the flight records (tello_mj.evaluate), so the same flights
+Everything here is a pure function of the flight records (tello_mj.pipeline.evaluate), so the same flights
 give byte-identical reports. Timings are kept out of report.json (they go to timing.json).
 """
 
@@ -12,8 +12,10 @@ import pathlib
 import cv2
 import numpy as np
 
-from tello_mj import plots, scene, topdown
-from tello_mj.evaluate import EVAL_STREAM, OUTCOMES
+from tello_mj.pipeline import plots
+
+from tello_mj.sim import scene, topdown
+from tello_mj.pipeline.flight import OUTCOMES, evaluation_rng
 
 COLOURS = {"landed_on_platform": (60, 160, 60), "crashed": (40, 40, 210),
            "landed_outside": (0, 150, 230), "did_not_land": (150, 150, 150)}  # BGR
@@ -75,15 +77,16 @@ def summarize(records: list[dict], meta: dict) -> dict:
   }
 
 
-def scene_of(record: dict, room) -> scene.SceneParams:
-  """The scene a record flew, redrawn from its seed words (no simulator needed)."""
-  rng = np.random.default_rng([record["seed"], record["flight"], EVAL_STREAM])
+def scene_of(record: dict, room, split: str = "test") -> scene.SceneParams:
+  """The scene a record of `split` flew, redrawn from its seed words (no simulator needed)."""
+  rng = evaluation_rng(record["seed"], record["flight"], split)
   for _ in range(record["redraws"] + 1):
     params = scene.sample_scene(room, rng)
   return params
 
 
-def trajectory_grid(records: list[dict], room, per_outcome: int = 4, columns: int = 4) -> np.ndarray:
+def trajectory_grid(records: list[dict], room, per_outcome: int = 4, columns: int = 4,
+                    split: str = "test") -> np.ndarray:
   """Top-down maps of up to `per_outcome` flights of each outcome (the first ones), in a grid."""
   chosen = []
   for o in OUTCOMES:
@@ -91,7 +94,7 @@ def trajectory_grid(records: list[dict], room, per_outcome: int = 4, columns: in
   chosen.sort(key=lambda r: r["flight"])
   tiles = []
   for r in chosen:
-    params = scene_of(r, room)
+    params = scene_of(r, room, split)
     path = np.array(r["trajectory"])
     tile = topdown.draw_map(params, pose=tuple(path[-1, [0, 1, 3]]), trajectory=path, scale=70)
     cv2.rectangle(tile, (0, 0), (tile.shape[1] - 1, tile.shape[0] - 1), COLOURS[r["outcome"]], 6)
@@ -108,7 +111,7 @@ def trajectory_grid(records: list[dict], room, per_outcome: int = 4, columns: in
   return grid
 
 
-def pictures(records: list[dict], report: dict, room) -> dict[str, np.ndarray]:
+def pictures(records: list[dict], report: dict, room, split: str = "test") -> dict[str, np.ndarray]:
   """The report's PNGs by file name."""
   counts = [report["counts"][o] for o in OUTCOMES]
   names = ["on platform", "crashed", "outside", "no landing"]
@@ -131,7 +134,7 @@ def pictures(records: list[dict], report: dict, room) -> dict[str, np.ndarray]:
       "lengths.png": plots.scatter(by_outcome(lambda r: r["bfs_length"], lambda r: r["flight_length"]),
                                    "flight length vs optimal (BFS) length", "BFS length (commands)",
                                    "flight length (commands)", lines=((1.0, "= BFS"), (EFFICIENT, "+20%"))),
-      "trajectories.png": trajectory_grid(records, room),
+      "trajectories.png": trajectory_grid(records, room, split=split),
   }
 
 
@@ -166,8 +169,9 @@ def markdown(report: dict) -> str:
   return "\n".join(lines)
 
 
-def write(records: list[dict], meta: dict, out, room) -> dict:
-  """Writes report.json, flights.csv, flights.json, the PNGs and report.md into `out`."""
+def write(records: list[dict], meta: dict, out, room, split: str = "test") -> dict:
+  """Writes report.json, flights.csv, flights.json, the PNGs and report.md into `out` for records of
+  the evaluation `split`."""
   out = pathlib.Path(out)
   out.mkdir(parents=True, exist_ok=True)
   report = summarize(records, meta)
@@ -178,7 +182,7 @@ def write(records: list[dict], meta: dict, out, room) -> dict:
     writer.writerows(records)
   flights = [{k: v for k, v in r.items() if k != "seconds"} for r in records]
   (out / "flights.json").write_text(json.dumps(flights) + "\n")
-  for name, image in pictures(records, report, room).items():
+  for name, image in pictures(records, report, room, split).items():
     if not cv2.imwrite(str(out / name), image):
       raise OSError(f"could not write {out / name}")
   (out / "report.md").write_text(markdown(report))

@@ -16,13 +16,13 @@ import dataclasses
 import math
 
 
-from tello_mj.drone import ACTIONS, Drone
-from tello_mj.scene import SceneParams, landing_drop
+from tello_mj.actions import CCW, CW, FORWARD, LAND, TAKEOFF
+from tello_mj.actions import FORWARD_M as STEP
+from tello_mj.actions import TURN_RAD as TURN
+from tello_mj.sim.drone import Drone
+from tello_mj.sim.scene import SceneParams, landing_drop
 
-TAKEOFF, LAND, FORWARD, CW, CCW = range(5)
-STEP = 0.20  # forward (m)
-TURN = math.radians(10)  # cw / ccw (rad)
-CELL = 0.20 / math.sqrt(2)  # visited-cube edge (m)
+CELL = STEP / math.sqrt(2)  # visited-cube edge (m)
 GOAL_RADIUS = 0.10  # landing within this of the platform centre ends the search (m)
 UP, DOWN = (0.0, 0.0, 1.0), (0.0, 0.0, -1.0)
 
@@ -105,6 +105,3 @@ def reference_bfs(drone: Drone, params: SceneParams, max_nodes: int = 1_000_000)
         queue.append((nxt, path + (action,)))
   return None, expanded
 
-
-def command_names(path: list[int]) -> list[str]:
-  return [ACTIONS[a] for a in path]

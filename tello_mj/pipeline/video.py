@@ -11,9 +11,9 @@ import pathlib
 import cv2
 import numpy as np
 
-from tello_mj import topdown
-from tello_mj.drone import ACTIONS
-from tello_mj.evaluate import EvalConfig, Evaluator
+from tello_mj.sim import topdown
+from tello_mj.actions import NAMES
+from tello_mj.pipeline.evaluate import EvalConfig, Evaluator
 
 HEIGHT = 420  # px of each half of the frame
 HOLD_S = 0.25  # still frames at the start, after each command's end, and at the end (s)
@@ -66,7 +66,7 @@ class _Recorder:
       self.writer.release()
 
 
-def fly_video(config: EvalConfig, make_policy, index: int, out, fps: float = 30.0) -> dict:
+def fly_video(config: EvalConfig, policy, index: int, out, fps: float = 30.0) -> dict:
   """Flies test flight `index` of `config` with the velocity implementation, writing `out` (mp4).
 
   Returns the flight's record (evaluate.Evaluator.flight) plus "log" (one line per command) and
@@ -81,13 +81,13 @@ def fly_video(config: EvalConfig, make_policy, index: int, out, fps: float = 30.
     status = "ok" if accepted else "refused"
     if drone.crashed:
       status = "crashed"
-    log.append(f"{step + 1:3d} {ACTIONS[action]:8s} {status:8s} x {drone.position[0]:.2f} "
+    log.append(f"{step + 1:3d} {NAMES[action]:8s} {status:8s} x {drone.position[0]:.2f} "
                f"y {drone.position[1]:.2f} z {drone.position[2]:.2f} m, yaw {np.degrees(drone.yaw):.0f} deg")
-    recorder.caption = f"{step + 1}: {ACTIONS[action]} {status}"
+    recorder.caption = f"{step + 1}: {NAMES[action]} {status}"
     recorder.frame(hold)
 
   try:
-    with Evaluator(config, make_policy, on_step=recorder.on_step) as evaluator:
+    with Evaluator(config, policy, on_step=recorder.on_step) as evaluator:
       recorder.evaluator = evaluator
       record = evaluator.flight(index, on_start=lambda drone, params: recorder.frame(hold),
                                 on_command=on_command)
