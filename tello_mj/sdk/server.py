@@ -18,7 +18,7 @@ import time
 
 import cv2
 
-from tello_mj.sdk import Session
+from tello_mj.sdk.protocol import Session
 
 VIDEO_SIZE = (320, 240)  # width, height of streamed and recorded frames
 STATE_HZ = 10.0
