@@ -1,0 +1,176 @@
+"""The one flight loop: outputs digested before it replaced four loops, stateful policies, and the
+rules that keep the packages layered."""
+
+import ast
+import hashlib
+import json
+import pathlib
+import pickle
+
+import h5py
+import numpy as np
+
+from tello_mj import actions
+from tello_mj.pipeline import collect, dagger, evaluate, flight
+from tello_mj.sim.rig import Rig
+from tello_mj.cli.common import SHIPPED_MODEL
+from train_jax.policy import ModelPolicy
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+
+# sha256 (first 16 hex digits) of outputs made by the four separate loops this module replaced:
+# a 300-sample collection (seed 3), 50 eval flights of the shipped model, 8 oracle and 8 random
+# flights, and 6 flights of DAgger round 1 flown by the shipped model.
+DIGESTS = {
+    "collect/images": "aea7df054c647428", "collect/sensors": "72e92e7cb9f47df5",
+    "collect/prev_commands": "5b60c7caf3999d1d", "collect/labels": "3e45bfaae7721cd4",
+    "collect/optimal": "329518adde8ce427", "collect/flight": "792ae078dd0afd8f",
+    "collect/flights": "40ae250d20153975",
+    "eval/model": "6165b9035b5af252", "eval/oracle": "97ca50e412b716f8", "eval/random": "7e67fa697b7e5970",
+    "dagger/images": "8f941fe6aa5eeb6b", "dagger/sensors": "cd7b75ce2d530acf",
+    "dagger/prev_commands": "5e3d104b21b5fa70", "dagger/labels": "74aa2c37949a9162",
+    "dagger/optimal": "a41a4a18aba73017", "dagger/records": "da7a2728bb3c513a",
+    "dagger/poses": "62981827a7e2514f",
+}
+
+
+def _digest(data: bytes) -> str:
+  return hashlib.sha256(data).hexdigest()[:16]
+
+
+def _records_digest(records) -> str:
+  return _digest(json.dumps([{k: v for k, v in r.items() if k != "seconds"} for r in records],
+                            sort_keys=True).encode())
+
+
+def test_outputs_are_byte_for_byte_those_of_the_loops_it_replaced(tmp_path):
+  got = {}
+  collect.run(collect.CollectConfig(samples=300, seed=3), tmp_path / "d.h5")
+  with h5py.File(tmp_path / "d.h5", "r") as f:
+    for key in ("images", "sensors", "prev_commands", "labels", "optimal", "flight", "flights"):
+      got[f"collect/{key}"] = _digest(f[key][:].tobytes())
+  model = ModelPolicy(SHIPPED_MODEL, "fisheye")
+  got["eval/model"] = _records_digest(evaluate.run(evaluate.EvalConfig(flights=50), model))
+  got["eval/oracle"] = _records_digest(evaluate.run(evaluate.EvalConfig(flights=8), flight.OraclePolicy()))
+  got["eval/random"] = _records_digest(evaluate.run(evaluate.EvalConfig(flights=8, seed=2),
+                                                    flight.RandomPolicy(2)))
+  with dagger.DaggerFlyer(dagger.DaggerConfig(rounds=2, samples_per_round=100), 1, model) as flyer:
+    made = [flyer(k) for k in range(6)]
+  for key in ("images", "sensors", "prev_commands", "labels", "optimal", "poses"):
+    got[f"dagger/{key}"] = _digest(np.concatenate([getattr(m, key) for m in made]).tobytes())
+  got["dagger/records"] = _digest(json.dumps([m.record for m in made], sort_keys=True, default=float).encode())
+  assert got == DIGESTS
+
+
+class Counter(flight.Policy):
+  """A stateful policy: takes off, turns `turns` times, lands; its count lives across calls."""
+
+  def __init__(self, turns: int):
+    self.turns, self.calls, self.resets = turns, 0, 0
+
+  def reset(self):
+    self.calls, self.resets = 0, self.resets + 1
+
+  def __call__(self, obs):
+    self.calls += 1
+    if self.calls == 1:
+      return actions.TAKEOFF
+    return actions.CW if self.calls <= 1 + self.turns else actions.LAND
+
+
+def test_a_stateful_policy_is_reset_at_every_flight_and_logged_step_by_step():
+  policy = Counter(turns=3)
+  with Rig(evaluate.RoomConfig(), evaluate.DroneConfig(), evaluate.CameraConfig()) as rig:
+    for index in range(2):
+      params, _, _ = flight.solvable_scene(flight.evaluation_rng(0, index), rig, "t")
+      log = flight.fly(rig, params, policy, max_commands=20, flight=index)
+      assert log.ended == "landed" and policy.resets == index + 1
+      assert log.actions.tolist() == [0, 3, 3, 3, 1] and log.accepted.all()
+      assert log.images.shape == (5, 120, 160) and log.images[1].std() > 5
+      assert log.prev_commands.tolist() == [[-1, -1], [0, -1], [3, 0], [3, 3], [3, 3]]
+      assert log.sensors[:, 2].tolist() == [0, 1, 2, 3, 4]  # commands since takeoff
+      yaws = log.poses[:, 3]
+      np.testing.assert_allclose(np.diff(np.unwrap(yaws[1:5])), -actions.TURN_RAD, atol=1e-9)
+      assert log.poses[0, 4] == 0 and log.poses[1, 4] == 1 and log.poses[-1, 4] == 0
+
+
+def test_a_policy_that_gives_up_ends_the_flight_and_the_limit_ends_it_too():
+  with Rig(evaluate.RoomConfig(), evaluate.DroneConfig(), evaluate.CameraConfig()) as rig:
+    params, path, _ = flight.solvable_scene(flight.evaluation_rng(0, 0), rig, "t")
+    log = flight.fly(rig, params, flight.PathPolicy(path[:3]), max_commands=10)
+    assert log.ended == "abandoned" and log.actions.tolist() == path[:3]
+    log = flight.fly(rig, params, flight.PathPolicy([actions.CW] * 9), max_commands=4,
+                     keep_images=False)
+    assert log.ended == "limit" and len(log) == 4 and log.images.shape == (0, 120, 160)
+
+
+def test_policies_pickle_with_their_weights_and_act_the_same():
+  model = ModelPolicy(SHIPPED_MODEL)
+  copy = pickle.loads(pickle.dumps(model))
+  rng = np.random.default_rng(0)
+  images = rng.integers(0, 256, (4, 120, 160), np.uint8)
+  sensors, prev = rng.uniform(0, 2, (4, 3)).astype(np.float32), rng.integers(-1, 5, (4, 2))
+  np.testing.assert_array_equal(model.model.logits(images, sensors, prev), copy.model.logits(images, sensors, prev))
+  assert copy.camera == model.camera and model.camera.preset == "fisheye"
+
+
+def test_the_validation_stream_draws_other_rooms_than_the_test_stream():
+  from tello_mj.sim import scene
+  room = evaluate.RoomConfig()
+  for k in range(5):
+    test = scene.sample_scene(room, flight.evaluation_rng(0, k, "test"))
+    validation = scene.sample_scene(room, flight.evaluation_rng(0, k, "validation"))
+    collected = scene.sample_scene(room, flight.collection_rng(0, k))
+    assert test != validation and validation != collected
+
+
+def test_one_hot_of_previous_commands_matches_the_network_input():
+  from train_jax import model
+  prev = np.array([[-1, -1], [0, -1], [4, 2], [3, 3]])
+  np.testing.assert_array_equal(actions.one_hot(prev), np.asarray(model.one_hot_prev(prev)))
+  assert actions.sdk_command(actions.FORWARD) == "forward 20" and actions.sdk_command(actions.CCW) == "ccw 10"
+  assert actions.sdk_command(actions.LAND) == "land"
+
+
+# ----------------------------------------------------------------------------------------------
+# Layering: read the sources, not the running modules.
+
+
+def _imports(path: pathlib.Path) -> set[str]:
+  names = set()
+  for node in ast.walk(ast.parse(path.read_text())):
+    if isinstance(node, ast.ImportFrom) and node.module:
+      names.add(node.module)
+    elif isinstance(node, ast.Import):
+      names.update(a.name for a in node.names)
+  return names
+
+
+GROUPS = ("actions", "sim", "oracle", "pipeline", "sdk", "cli")  # each may import only those before it
+
+
+def _group(module: str) -> str | None:
+  parts = module.split(".")
+  return parts[1] if parts[0] == "tello_mj" and len(parts) > 1 else None
+
+
+def test_tello_mj_imports_train_jax_only_in_its_command_line_and_groups_import_one_way():
+  for path in sorted((ROOT / "tello_mj").rglob("*.py")):
+    own = path.relative_to(ROOT / "tello_mj").parts
+    own_group = own[0].removesuffix(".py") if len(own) > 1 or own[0] == "actions.py" else None
+    for module in _imports(path):
+      if module.split(".")[0] == "train_jax":
+        assert own_group == "cli", f"{path.relative_to(ROOT)} imports {module}"
+      group = _group(module)
+      if own_group in GROUPS and group in GROUPS:
+        assert GROUPS.index(group) <= GROUPS.index(own_group), f"{path.relative_to(ROOT)} imports {module}"
+
+
+def test_no_module_is_over_400_lines_and_the_action_names_are_defined_once():
+  for path in list((ROOT / "tello_mj").rglob("*.py")) + list((ROOT / "train_jax").rglob("*.py")):
+    assert len(path.read_text().splitlines()) <= 400, path.relative_to(ROOT)
+  literal = ", ".join(f'"{name}"' for name in actions.NAMES)
+  sources = [p for folder in ("tello_mj", "train_jax", "bench", "studies", "tools")
+             for p in (ROOT / folder).rglob("*.py")]
+  holders = [p.relative_to(ROOT).as_posix() for p in sources if literal in p.read_text()]
+  assert holders == ["tello_mj/actions.py"]
