@@ -19,7 +19,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")
 
 import mujoco  # noqa: E402
-import report  # noqa: E402
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
+import docs  # noqa: E402
 import numpy as np  # noqa: E402
 
 from tello_mj.pipeline import collect  # noqa: E402
@@ -31,7 +32,7 @@ from tello_mj.sim.config import RoomConfig  # noqa: E402
 from tello_mj.sim.drone import Drone  # noqa: E402
 from tello_mj.sim.stage import Stage  # noqa: E402
 
-BEGIN, END = report.markers("collect")
+BEGIN, END = docs.markers("collect")
 
 
 def labeller_rows(n_scenes: int) -> list[str]:
@@ -165,7 +166,7 @@ def main():
   section = "\n".join(lines)
   print("\n".join(lines[-6:]))
   if not args.no_write:
-    report.write_section("collect", section)
+    docs.write_section("collect", section)
 
 
 if __name__ == "__main__":

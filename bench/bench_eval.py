@@ -7,8 +7,9 @@ Writes its section into docs/benchmarks.md between `eval` markers.
 
 import argparse
 import datetime
-import functools
 import os
+import pathlib
+import sys
 import platform
 import statistics
 import time
@@ -16,18 +17,20 @@ import time
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")
 
-import report  # noqa: E402
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
+import docs  # noqa: E402
 
-from tello_mj import cli  # noqa: E402
+from tello_mj.cli.common import SHIPPED_MODEL  # noqa: E402
 
-from tello_mj.pipeline import evaluate
+from tello_mj.pipeline import evaluate, flight  # noqa: E402
+from train_jax.policy import ModelPolicy  # noqa: E402
 
-BEGIN, END = report.markers("eval")
+BEGIN, END = docs.markers("eval")
 
 
-def timed(config, make_policy, workers):
+def timed(config, policy, workers):
   t0 = time.perf_counter()
-  records = evaluate.run(config, make_policy, workers=workers)
+  records = evaluate.run(config, policy, workers=workers)
   wall = time.perf_counter() - t0
   stages = {k: sum(r["seconds"][k] for r in records) for k in records[0]["seconds"]}
   frames = sum(r["flight_length"] for r in records)
@@ -42,8 +45,7 @@ def main() -> None:
   parser.add_argument("--repeats", type=int, default=3)
   args = parser.parse_args()
   config = evaluate.EvalConfig(flights=args.flights)
-  policies = {"shipped model": functools.partial(evaluate.ModelPolicy, cli.SHIPPED_MODEL, "fisheye"),
-              "oracle": evaluate.OraclePolicy}
+  policies = {"shipped model": ModelPolicy(SHIPPED_MODEL, "fisheye"), "oracle": flight.OraclePolicy()}
   rows = []
   for name, make in policies.items():
     runs = [timed(config, make, args.workers) for _ in range(args.repeats)]
@@ -65,7 +67,7 @@ def main() -> None:
     lines.append(f"| {name} | {args.flights:,} | {wall:.1f} s | {frames:,} | {share['scene']} | "
                  f"{share['render']} | {share['policy']} | {share['fly']} | {100 * landed:.1f}% |")
   lines.append(END)
-  report.write_section("eval", "\n".join(lines))
+  docs.write_section("eval", "\n".join(lines))
 
 
 if __name__ == "__main__":

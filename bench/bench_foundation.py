@@ -8,6 +8,8 @@ import argparse
 import datetime
 import multiprocessing as mp
 import os
+import pathlib
+import sys
 import platform
 import statistics
 import time
@@ -15,14 +17,15 @@ import time
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco  # noqa: E402
-import report  # noqa: E402
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
+import docs  # noqa: E402
 import numpy as np  # noqa: E402
 
 from tello_mj.sim import camera, scene  # noqa: E402
 from tello_mj.sim.config import CameraConfig, RoomConfig  # noqa: E402
 from tello_mj.sim.drone import Drone  # noqa: E402
 
-BEGIN, END = report.markers("foundation")
+BEGIN, END = docs.markers("foundation")
 
 
 def _flying_drone(seed: int = 0):
@@ -136,7 +139,7 @@ def main():
   section = "\n".join(lines)
   print(section)
   if not args.no_write:
-    report.write_section("foundation", section)
+    docs.write_section("foundation", section)
 
 
 if __name__ == "__main__":

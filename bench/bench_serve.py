@@ -9,6 +9,7 @@ Writes its section into docs/benchmarks.md between `serve` markers.
 import argparse
 import datetime
 import os
+import pathlib
 import platform
 import socket
 import statistics
@@ -20,7 +21,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
-import report  # noqa: E402
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
+import docs  # noqa: E402
 
 from tello_mj.sim import scene  # noqa: E402
 
@@ -28,7 +30,7 @@ from tello_mj.sdk import protocol, server
 from tello_mj.sim.config import RoomConfig  # noqa: E402
 from tello_mj.sim.drone import Drone  # noqa: E402
 
-BEGIN, END = report.markers("serve")
+BEGIN, END = docs.markers("serve")
 PORT, STATE_PORT = 9889, 9890  # a state port of our own: nothing else on this host may hold it
 
 
@@ -108,7 +110,7 @@ def main() -> None:
            f"| slowest of the {args.repeats} runs | {min(rates):,.0f} |",
            f"| state packets/s over {args.seconds:.0f} s (target 10 +- 1) | {hz:.2f} |",
            f"| largest gap between state packets | {gap:.0f} ms |", END]
-  report.write_section("serve", "\n".join(lines))
+  docs.write_section("serve", "\n".join(lines))
 
 
 if __name__ == "__main__":

@@ -9,6 +9,7 @@ import datetime
 import functools
 import os
 import pathlib
+import sys
 import platform
 import statistics
 import time
@@ -17,7 +18,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")
 
 import jax  # noqa: E402
-import report  # noqa: E402
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
+import docs  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -25,7 +27,7 @@ from tello_mj.pipeline import collect  # noqa: E402
 from tello_mj.pipeline.dataset import Dataset  # noqa: E402
 from train_jax import adam, model, train  # noqa: E402
 
-BEGIN, END = report.markers("train")
+BEGIN, END = docs.markers("train")
 
 
 def _random_batch(rng, n):
@@ -128,7 +130,7 @@ def main():
   section = "\n".join(lines)
   print(section)
   if not args.no_write:
-    report.write_section("train", section)
+    docs.write_section("train", section)
 
 
 if __name__ == "__main__":

@@ -159,6 +159,22 @@ def _resume_arrays(state: adam.AdamState, best) -> dict:
           **flatten(best, "best_")}
 
 
+def run_epoch(state: adam.AdamState, batches, weights, config: TrainConfig, on_step=None):
+  """One pass of `train_step` over `batches` (dicts of rows, padded here to config.batch).
+
+  on_step: called as on_step(step, state, loss, rows in the batch) after each step.
+  Returns (state, [loss of each step]).
+  """
+  losses = []
+  for step, rows in enumerate(batches):
+    state, loss = train_step(state, pad_batch(rows, config.batch), weights, config.l2, config.lr,
+                             config.bf16, config.target)
+    losses.append(loss)
+    if on_step is not None:
+      on_step(step, state, loss, len(rows["labels"]))
+  return state, losses
+
+
 def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, init=None) -> dict:
   """Trains on `data_path`, writing runs files into `out`; returns the final metrics.
 
@@ -196,14 +212,15 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
         break
       t0 = time.perf_counter()
       bar = Progress(len(train), f"epoch {epoch + 1}/{config.epochs}", stream=stream)
-      seen, losses = 0, []
-      for step, rows in enumerate(train.epoch(epoch)):
-        state, loss = train_step(state, pad_batch(rows, config.batch), weights, config.l2,
-                                 config.lr, config.bf16, config.target)
-        seen += len(rows["labels"])
-        losses.append(loss)
+      seen = 0
+
+      def show(step, state, loss, n_rows):
+        nonlocal seen
+        seen += n_rows
         if step % 50 == 0 or seen == len(train):
           bar.update(seen, f"loss {float(loss):.4f}")
+
+      state, losses = run_epoch(state, train.epoch(epoch), weights, config, on_step=show)
       bar.close()
       seconds = time.perf_counter() - t0
       val = evaluate(state.params, data, "val", config.bf16)

@@ -1,6 +1,6 @@
 """A trained model flown by sampling its softmax instead of taking the most likely command.
 
-    python bench/sampling_study.py --model tello_mj/models/tello-fisheye --temperatures 0,0.15,0.25,0.5,1
+    python studies/sampling_study.py --model tello_mj/models/tello-fisheye --temperatures 0,0.15,0.25,0.5,1
 
 A memoryless network that turns in place to the command limit is stuck in a loop a deterministic
 policy cannot leave; sampling p_i ~ exp(logit_i / T) can. Temperature 0 is the usual argmax. Draws
@@ -10,30 +10,24 @@ section `sampling` into docs/results.md.
 
 import argparse
 import datetime
-import functools
 import os
 import pathlib
+import sys
 import platform
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")
 
-import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
-import report as docs  # noqa: E402
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
+import docs  # noqa: E402
 
-from tello_mj.pipeline import evaluate, report  # noqa: E402
-from train_jax import model  # noqa: E402
+from tello_mj.pipeline import evaluate, flight, report  # noqa: E402
 from train_jax.policy import Policy  # noqa: E402
 
 
-@jax.jit
-def _logits(params, images, sensors, prev_commands):
-  return model.apply(params, images, sensors, prev_commands)
-
-
-class SampledPolicy:
+class SampledPolicy(flight.Policy):
   """The model's command drawn from softmax(logits / temperature); argmax at temperature 0."""
 
   def __init__(self, directory: pathlib.Path, temperature: float, seed: int = 0):
@@ -41,10 +35,9 @@ class SampledPolicy:
     self.temperature, self.seed = temperature, seed
     self.name = f"{directory} at temperature {temperature}"
 
-  def __call__(self, obs: evaluate.Observation) -> int:
-    z = np.asarray(_logits(self.policy.params, np.asarray(obs.image)[None],
-                           np.asarray(obs.sensors, np.float32)[None],
-                           np.asarray(obs.prev_commands, np.int32)[None]))[0].astype(np.float64)
+  def __call__(self, obs: flight.Observation) -> int:
+    z = self.policy.logits(np.asarray(obs.image)[None], np.asarray(obs.sensors)[None],
+                           np.asarray(obs.prev_commands)[None])[0].astype(np.float64)
     if self.temperature == 0:
       return int(np.argmax(z))
     p = np.exp((z - z.max()) / self.temperature)
@@ -65,12 +58,12 @@ def main() -> None:
   rows = []
   for t in temperatures:
     records = evaluate.run(evaluate.EvalConfig(flights=args.flights),
-                           functools.partial(SampledPolicy, args.model, t), workers=args.workers)
+                           SampledPolicy(args.model, t), workers=args.workers)
     rows.append((t, report.summarize(records, {})["outcomes"]))
     print(t, rows[-1][1], flush=True)
   begin, end = docs.markers("sampling")
   lines = [begin, "## Sampling the policy instead of its most likely command", "",
-           f"{datetime.date.today()}, `python bench/sampling_study.py --model {args.model} --temperatures "
+           f"{datetime.date.today()}, `python studies/sampling_study.py --model {args.model} --temperatures "
            f"{args.temperatures} --flights {args.flights}` on {platform.machine()}, {os.cpu_count()} cores; "
            f"{args.flights} test flights, seed 0.", "",
            "| temperature | landed on platform | crashed | landed outside | did not land |",

@@ -1,7 +1,7 @@
 """Behaviour cloning vs optimal-set labels vs DAgger at one total sample budget, on the same 1000
 default-seed test flights.
 
-    python bench/dagger_study.py --samples 25000 --rounds 4 --epochs 8 --workers 2
+    python studies/dagger_study.py --samples 25000 --rounds 4 --epochs 8 --workers 2
 
 - BC: `collect --samples N`, `train --target label`.
 - Set: the same file, `train --target set`.
@@ -13,27 +13,29 @@ Writes its section into docs/results.md between `dagger-<N>` markers; runs go to
 
 import argparse
 import datetime
-import functools
 import json
 import os
 import pathlib
+import sys
 import platform
 import time
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")
 
-import report as docs  # noqa: E402
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
+import docs  # noqa: E402
 
 from tello_mj.pipeline import collect, dagger, evaluate, report  # noqa: E402
 from train_jax import train  # noqa: E402
+from train_jax.policy import ModelPolicy  # noqa: E402
 
 THESIS = {"100k": (85.2, 14.1), "500k": (92.9, 6.1), "1M": (87.8, 1.6)}
 
 
 def _eval(model_dir: pathlib.Path, flights: int, workers: int) -> dict:
   config = evaluate.EvalConfig(flights=flights)
-  records = evaluate.run(config, functools.partial(evaluate.ModelPolicy, model_dir, "fisheye"), workers=workers)
+  records = evaluate.run(config, ModelPolicy(model_dir, "fisheye"), workers=workers)
   return report.summarize(records, {})
 
 
@@ -78,7 +80,7 @@ def main() -> None:
                                    first_round_samples=n - per_round * (args.rounds - 1),
                                    epochs=args.epochs, patience=args.epochs)
       run_dir = out / "dagger"
-      state = dagger.run(config, run_dir, workers=args.workers)
+      state = dagger.run(config, run_dir, train.dagger_learner(), workers=args.workers)
     else:
       run_dir = args.dagger_run
       state = json.loads((run_dir / "dagger.json").read_text())
@@ -103,7 +105,7 @@ def command(args) -> str:
   """The study's command line as run (for the section's header)."""
   options = "".join([f" --methods {args.methods}" if args.methods != "label,set,dagger" else "",
                      f" --dagger-run {args.dagger_run}" if args.dagger_run else ""])
-  return (f"python bench/dagger_study.py --samples {args.samples} --rounds {args.rounds} --epochs "
+  return (f"python studies/dagger_study.py --samples {args.samples} --rounds {args.rounds} --epochs "
           f"{args.epochs} --workers {args.workers}{options}")
 
 

@@ -1,6 +1,6 @@
 """Copies a trained run into tello_mj/models/NAME/ with a model card built from its files.
 
-    python bench/ship_model.py --run runs/ship/model --eval reports/shipped --name tello-fisheye \
+    python tools/ship_model.py --run runs/ship/model --eval reports/shipped --name tello-fisheye \
         --how "tello-mj collect ... && tello-mj train ..."
 
 The card (README.md) quotes model.json, metrics.json, history.json and the evaluation's
@@ -12,7 +12,7 @@ import json
 import pathlib
 import shutil
 
-import report
+import docs
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
@@ -70,12 +70,12 @@ def main() -> None:
             f"with {timing['workers']} workers.", ""]
   (out / "README.md").write_text("\n".join(lines))
   print(f"shipped {args.run} to {out}")
-  report.write_section("shipped", _results_section(args, card, test, rep), report.RESULTS)
+  docs.write_section("shipped", _results_section(args, card, test, rep), docs.RESULTS)
 
 
 def _results_section(args, card, test, rep) -> str:
   """docs/results.md: the shipped model beside the thesis."""
-  begin, end = report.markers("shipped")
+  begin, end = docs.markers("shipped")
   o, ds = rep["outcomes"], card["dataset"]
   lines = [begin, f"## The shipped model ({args.name}) beside the thesis", "",
            "| | thesis, 100k samples | thesis, 1M samples | tello-mj, "

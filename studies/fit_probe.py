@@ -1,6 +1,6 @@
 """Is the network short of capacity, held back by its L2 penalty, or noisy between epochs? A probe.
 
-    python bench/fit_probe.py --data runs/dagger-50k/data.h5 --samples 8000 --epochs 12 --l2 0.005,0
+    python studies/fit_probe.py --data runs/dagger-50k/data.h5 --samples 8000 --epochs 12 --l2 0.005,0
 
 Trains on the first --samples training samples (file order) once per L2 weight, target `set`, and
 after each epoch reports the set accuracy on those samples and on the first --val validation
@@ -12,13 +12,15 @@ import argparse
 import datetime
 import os
 import pathlib
+import sys
 import platform
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-import report as docs
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
+import docs
 
 from tello_mj.pipeline.dataset import Dataset
 from train_jax import adam, metrics, model, train
@@ -45,12 +47,16 @@ def probe(rows: dict, val: dict, l2: float, epochs: int, decay: float, seed: int
   state = adam.init(model.init(jax.random.PRNGKey(seed), model.Architecture()))
   ema, steps = jax.tree_util.tree_map(jnp.zeros_like, state.params), 0
   rng, n, out = np.random.default_rng(seed), len(rows["labels"]), []
+
+  def average(step, state, loss, n_rows):
+    nonlocal ema, steps
+    ema, steps = _ema_step(ema, state.params, decay), steps + 1
+
   for epoch in range(epochs):
     order = rng.permutation(n)
-    for i in range(0, n - config.batch + 1, config.batch):
-      batch = train.pad_batch({k: v[order[i:i + config.batch]] for k, v in rows.items()}, config.batch)
-      state, _ = train.train_step(state, batch, weights, l2, config.lr, False, "set")
-      ema, steps = _ema_step(ema, state.params, decay), steps + 1
+    batches = ({k: v[order[i:i + config.batch]] for k, v in rows.items()}
+               for i in range(0, n - config.batch + 1, config.batch))
+    state, _ = train.run_epoch(state, batches, weights, config, on_step=average)
     averaged = jax.tree_util.tree_map(lambda e: e / (1 - decay ** steps), ema)
     out.append({"epoch": epoch + 1, "train": set_accuracy(state.params, rows), "val": set_accuracy(state.params, val),
                 "ema_train": set_accuracy(averaged, rows), "ema_val": set_accuracy(averaged, val)})
@@ -73,7 +79,7 @@ def main() -> None:
   runs = {float(l2): probe(rows, val, float(l2), args.epochs, args.ema) for l2 in args.l2.split(",")}
   begin, end = docs.markers("fit-probe")
   lines = [begin, "## Training probe: capacity, L2 and weight averaging", "",
-           f"{datetime.date.today()}, `python bench/fit_probe.py --data {args.data} --samples {args.samples} "
+           f"{datetime.date.today()}, `python studies/fit_probe.py --data {args.data} --samples {args.samples} "
            f"--epochs {args.epochs} --l2 {args.l2}` on {platform.machine()}, {os.cpu_count()} cores. Set "
            f"accuracy on the {len(rows['labels']):,} training samples and the first {len(val['labels']):,} "
            f"validation samples in file order (in a DAgger file, round 0's oracle flights), for the weights and their "

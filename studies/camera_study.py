@@ -5,7 +5,7 @@ As in the thesis the rooms have no obstacles and every preset sees the same flig
 seed fixes the flights; the camera does not change them). Unlike the thesis the images are 160x120,
 and the network is the full one (with sensors and the previous commands), as used everywhere else.
 
-    python bench/camera_study.py --samples 10000 --epochs 10
+    python studies/camera_study.py --samples 10000 --epochs 10
 
 Writes its section into docs/results.md between `camera` markers; runs go to --out.
 """
@@ -15,19 +15,21 @@ import datetime
 import json
 import os
 import pathlib
+import sys
 import platform
 import time
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")
 
-import report  # noqa: E402
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
+import docs  # noqa: E402
 
 from tello_mj.pipeline import collect  # noqa: E402
 from tello_mj.sim.config import CameraConfig, RoomConfig  # noqa: E402
 from train_jax import train  # noqa: E402
 
-BEGIN, END = report.markers("camera")
+BEGIN, END = docs.markers("camera")
 PRESETS = ("front", "bottom", "diagonal", "half", "fisheye")
 THESIS = {"front": 67.6, "bottom": 60.5, "diagonal": 83.3, "half": 80.8, "fisheye": 87.9}
 
@@ -58,7 +60,7 @@ def main() -> None:
     print(preset, json.dumps(rows[preset]), flush=True)
   (args.out / "camera_study.json").write_text(json.dumps(rows, indent=2) + "\n")
   lines = [BEGIN, "## Camera study (small)", "",
-           f"{datetime.date.today()}, `python bench/camera_study.py --samples {args.samples} --epochs "
+           f"{datetime.date.today()}, `python studies/camera_study.py --samples {args.samples} --epochs "
            f"{args.epochs}` on {platform.machine()}, {os.cpu_count()} cores (CPU only). Each preset: "
            f"{args.samples:,} samples from the same flights (collection seed 0, rooms without obstacles), "
            f"70/15/15 split by flight, {args.epochs} epochs at batch 32; test-split numbers of the epoch "
@@ -71,7 +73,7 @@ def main() -> None:
                  f"{100 * r['macro_f1']:.1f}% | {100 * r['land_recall']:.1f}% | "
                  f"{100 * r['forward_recall']:.1f}% |")
   lines.append(END)
-  report.write_section("camera", "\n".join(lines), report.RESULTS)
+  docs.write_section("camera", "\n".join(lines), docs.RESULTS)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """A DAgger run's curve and how its last model fails, on the default-seed test flights.
 
-    python bench/dagger_curve.py --run runs/dagger-50k --flights 1000 --workers 2
+    python studies/dagger_curve.py --run runs/dagger-50k --flights 1000 --workers 2
 
 Reads the run's dagger.json (every round's 200-flight evaluation), flies the last round's model
 (or --round R) on --flights test flights, sorts its failures by what the flight did last, and writes
@@ -9,20 +9,22 @@ a section `dagger-curve-<samples>k` into docs/results.md. Nothing in the section
 
 import argparse
 import datetime
-import functools
 import json
 import os
 import pathlib
+import sys
 import platform
 import statistics
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")
 
-import report as docs  # noqa: E402
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
+import docs  # noqa: E402
 
 from tello_mj.pipeline import evaluate, report  # noqa: E402
-from tello_mj.sim.drone import ACTIONS  # noqa: E402
+from tello_mj import actions  # noqa: E402
+from train_jax.policy import ModelPolicy  # noqa: E402
 
 SPIN = 16  # a flight that ends with this many turns in a row is "turning in place"
 
@@ -33,7 +35,7 @@ def failures(records: list[dict]) -> dict:
   crashed = [r for r in records if r["outcome"] == "crashed"]
   stuck = [r for r in records if r["outcome"] == "did_not_land"]
   outside = [r for r in records if r["outcome"] == "landed_outside"]
-  turns = {ACTIONS.index("cw"), ACTIONS.index("ccw")}
+  turns = {actions.CW, actions.CCW}
   spinning = [r for r in stuck if len(r["actions"]) >= SPIN and len(set(r["actions"][-SPIN:])) == 1
               and r["actions"][-1] in turns]
   return {
@@ -88,7 +90,7 @@ def main() -> None:
   model_dir = args.run / f"round_{chosen['round']}"
   camera = state["config"]["camera"]["preset"]
   records = evaluate.run(evaluate.EvalConfig(flights=args.flights),
-                         functools.partial(evaluate.ModelPolicy, model_dir, camera), workers=args.workers)
+                         ModelPolicy(model_dir, camera), workers=args.workers)
   summary = report.summarize(records, {})
   why, lengths = failures(records), by_length(records)
   (args.run / f"curve_round_{chosen['round']}.json").write_text(
@@ -102,7 +104,7 @@ def main() -> None:
            f"{datetime.date.today()}, `tello-mj dagger --rounds {len(rounds)} --first-round-samples "
            f"{cfg['first_round_samples']} --samples-per-round {cfg['samples_per_round']} --epochs "
            f"{cfg['epochs']} --patience {cfg['patience']} --workers 2 --out {args.run}`, then "
-           f"`python bench/dagger_curve.py --run {args.run}{chosen_option} --flights {n}` on "
+           f"`python studies/dagger_curve.py --run {args.run}{chosen_option} --flights {n}` on "
            f"{platform.machine()}, "
            f"{os.cpu_count()} cores (CPU only).", "",
            "| round | oracle share | samples | landed (200 flights) | crashed (200) | test set accuracy | test macro-F1 |",
