@@ -57,7 +57,7 @@ def test_sdk_rules_ranges_and_replies():
   assert s.yaw_deg() == 90  # clockwise positive, as the Tello reports
   assert s.handle("height?") == "80" and s.handle("speed?") == "100"
   assert s.handle("speed 50") == "ok" and s.handle("speed?") == "50"
-  assert s.handle("tof?") == f"{10 * s.tof_cm()}mm" and 780 <= 10 * s.tof_cm() <= 800
+  assert s.handle("tof?") == "800mm"  # the underside 0.8 m above the floor, as a Tello reads it
   assert s.handle("sdk?") == "20" and s.handle("battery?") == "100"
   assert s.handle("rc 0 0 0 0") is None  # rc gets no reply, like the real drone
   assert s.handle("land") == "ok"
@@ -129,7 +129,7 @@ def test_djitellopy_flies_the_simulator(running):
   assert math.degrees(drone.yaw) == pytest.approx(-90.0)
   time.sleep(0.3)  # a state packet after the turn
   assert tello.get_height() == 100 and tello.get_yaw() == 90
-  assert tello.query_height() == 100 and tello.query_distance_tof() == pytest.approx(98.0)
+  assert tello.query_height() == 100 and tello.query_distance_tof() == pytest.approx(100.0)
   tello.land()
   np.testing.assert_allclose(drone.position, start + [0.5, 0, 0], atol=1e-9)
   time.sleep(0.3)

@@ -14,6 +14,7 @@ import numpy as np
 
 from tello_mj.sim import geometry
 from tello_mj.sim.drone import MOVES, CommandError, Drone
+from tello_mj.sim.scene import landing_drop
 
 SDK_VERSION = "20"
 SERIAL = "0TQZSIMULATED01"
@@ -212,9 +213,10 @@ class Session:
     return self.drone.get_height() if self.drone.flying else 0
 
   def tof_cm(self) -> int:
-    """`tof`: the downward range finder (cm) to the surface below the drone's centre; like the real
-    sensor it reads 10 cm when closer (or landed)."""
-    below = self.drone.ray(self.drone.position, (0.0, 0.0, -1.0)) - self.drone.half[2]
+    """`tof`: the downward range finder (cm) from the drone's underside to the surface below its
+    centre; like the real sensor it reads 10 cm when closer (or landed). The ray already ends
+    where the underside would touch (the grown room), so it is the landing drop itself."""
+    below = float(landing_drop(self.drone.ray(self.drone.position, (0.0, 0.0, -1.0))))
     return max(10, round(100 * below)) if math.isfinite(below) else 10
 
   def yaw_deg(self) -> int:
