@@ -66,8 +66,9 @@ def main() -> None:
             f"{100 * o['landed_outside']:.1f}% | {100 * o['did_not_land']:.1f}% |", "",
             f"Thesis with 100k samples: 85.2% landed, 14.1% crashed. Rooms without obstacles: "
             f"{_share(rep['by_obstacles'][0])}. Successful flights within 20% of the optimal length: "
-            f"{100 * rep['within_20_percent_of_bfs']:.1f}%. The evaluation took {timing['wall_s']:.0f} s "
-            f"with {timing['workers']} workers.", ""]
+            f"{100 * rep['within_20_percent_of_bfs']:.1f}%. That evaluation took {timing['wall_s']:.0f} s "
+            f"with {timing['workers']} workers (wall time of that run; docs/benchmarks.md times an idle "
+            "machine).", ""]
   (out / "README.md").write_text("\n".join(lines))
   print(f"shipped {args.run} to {out}")
   docs.write_section("shipped", _results_section(args, card, test, rep), docs.RESULTS)
