@@ -1,0 +1,61 @@
+"""`tello-mj collect`: collect a labelled dataset."""
+
+import argparse
+import pathlib
+import sys
+
+from tello_mj.cli.common import (PRESET_NAMES, non_negative_int, parent_dir, positive_int, writable_dir)
+from tello_mj.sim import gl
+
+
+def add(commands) -> None:
+  col = commands.add_parser("collect", help="collect a labelled dataset (HDF5)",
+                            description="Flies random scenes along their optimal paths and writes "
+                            "images, sensors, previous commands and labels. Rerun the same command "
+                            "to resume an interrupted collection.")
+  col.add_argument("--samples", type=positive_int, required=True, help="samples to collect")
+  col.add_argument("--out", type=pathlib.Path, required=True, help="output .h5 file")
+  col.add_argument("--method", choices=("sophisticated", "naive"), default="sophisticated",
+                   help="sophisticated: whole optimal flights (default); naive: random poses")
+  col.add_argument("--camera", choices=PRESET_NAMES, default="fisheye", help="camera preset")
+  col.add_argument("--workers", type=positive_int, default=1, help="processes (default 1)")
+  col.add_argument("--seed", type=non_negative_int, default=0, help="collection seed (default 0)")
+  col.add_argument("--single-labels", action="store_true",
+                   help="store only the search's command, not the set of all optimal ones "
+                   "(collection ~3x faster)")
+  col.set_defaults(run=_collect)
+
+
+def _collect(args: argparse.Namespace) -> None:
+  from tello_mj.pipeline import dataset
+  writable_dir(parent_dir(args.out))
+  # A bad existing file: one line, exit 2, untouched (inspect only reads).
+  start = dataset.inspect(args.out)["n_samples"] if args.out.exists() else 0
+  gl.choose_backend()
+  import cv2
+  import numpy as np
+  from tello_mj.pipeline import collect, plots, progress
+  from tello_mj.sim.config import CameraConfig
+  from tello_mj.actions import NAMES
+  config = collect.CollectConfig(samples=args.samples, method=args.method, seed=args.seed,
+                                 camera=CameraConfig(preset=args.camera),
+                                 optimal_sets=not args.single_labels)
+  if start >= args.samples:
+    print(f"{args.out} already holds {start:,} samples", file=sys.stderr)
+  elif start:
+    print(f"resuming {args.out} at {start:,} samples", file=sys.stderr)
+  bar = progress.Progress(args.samples, "collect", start=start)
+  summary = collect.run(config, args.out, workers=args.workers,
+                        progress=lambda n, f: bar.update(n, f"flights {f:,}"))
+  bar.close()
+  seconds = bar.seconds
+  with dataset.Dataset(args.out) as data:
+    counts = np.bincount(data.labels(), minlength=len(NAMES))
+  png = args.out.with_suffix(".labels.png")
+  cv2.imwrite(str(png), plots.bar_chart(counts, NAMES, f"labels of {args.out.name}"))
+  rate = (summary["samples"] - start) / max(seconds, 1e-9)
+  print(f"collected {summary['samples']:,} samples in {summary['flights']:,} flights to {args.out}; "
+        f"{seconds:.1f} s ({rate:,.0f} samples/s this run)")
+  shares = ", ".join(f"{a} {c:,} ({100 * c / max(counts.sum(), 1):.1f}%)" for a, c in zip(NAMES, counts))
+  print(f"labels: {shares}")
+  print(f"label histogram: {png}")

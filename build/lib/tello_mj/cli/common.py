@@ -1,0 +1,92 @@
+"""What every subcommand shares: one-line errors, argument types, output checks, policy loading."""
+
+import argparse
+import pathlib
+
+PRESET_NAMES = ("front", "bottom", "diagonal", "half", "fisheye")  # camera.PRESETS, without MuJoCo
+SHIPPED_MODEL = pathlib.Path(__file__).resolve().parent.parent / "models" / "tello-fisheye"
+POLICIES = ("model", "oracle", "random")
+
+
+class CliError(Exception):
+  """A problem the user can fix; printed as one line."""
+
+
+class Parser(argparse.ArgumentParser):
+  def error(self, message: str):  # one line, not usage + message
+    raise CliError(f"{self.prog}: {message}")
+
+
+def non_negative_int(text: str) -> int:
+  try:
+    value = int(text)
+  except ValueError:
+    raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+  if value < 0:
+    raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+  return value
+
+
+def positive_int(text: str) -> int:
+  value = non_negative_int(text)
+  if value == 0:
+    raise argparse.ArgumentTypeError("must be >= 1, got 0")
+  return value
+
+
+def port(text: str) -> int:
+  value = non_negative_int(text)
+  if not 1 <= value <= 65535:
+    raise argparse.ArgumentTypeError(f"must be a port in 1..65535, got {value}")
+  return value
+
+
+def writable_dir(path: pathlib.Path) -> pathlib.Path:
+  try:
+    path.mkdir(parents=True, exist_ok=True)
+    probe = path / ".write-test"
+    probe.write_bytes(b"")
+    probe.unlink()
+  except OSError as e:
+    raise CliError(f"cannot write to --out {path}: {e.strerror or e}") from None
+  return path
+
+
+def parent_dir(path: pathlib.Path) -> pathlib.Path:
+  """The directory a file argument will be written in ('.' for a bare name)."""
+  return path.parent if str(path.parent) else pathlib.Path(".")
+
+
+def policy_options(p: argparse.ArgumentParser) -> None:
+  p.add_argument("--model", type=pathlib.Path, default=SHIPPED_MODEL,
+                 help="trained run directory (default: the shipped tello-fisheye model)")
+  p.add_argument("--policy", choices=POLICIES, default="model",
+                 help="model (default), oracle (the optimal-path search) or random")
+  p.add_argument("--camera", choices=PRESET_NAMES, default=None,
+                 help="camera preset (default: the model's; fisheye for oracle/random)")
+  p.add_argument("--seed", type=non_negative_int, default=0, help="test-scene seed (default 0)")
+
+
+def load_policy(args: argparse.Namespace):
+  """(picklable policy, CameraConfig, description), checked here before any flight. A model is
+  read once; worker processes get copies with its weights."""
+  from tello_mj.pipeline import flight
+  from tello_mj.sim.config import CameraConfig
+  if args.policy == "oracle":
+    return flight.OraclePolicy(), CameraConfig(preset=args.camera or "fisheye"), "oracle"
+  if args.policy == "random":
+    return flight.RandomPolicy(args.seed), CameraConfig(preset=args.camera or "fisheye"), "random"
+  from train_jax import checkpoint
+  from train_jax.policy import ModelPolicy
+  if not (args.model / "model.json").exists():
+    hint = (" (the shipped model is missing: reinstall tello-mj, or pass --model runs/NAME)"
+            if args.model == SHIPPED_MODEL else "")
+    raise CliError(f"--model {args.model}: no model.json there{hint}")
+  try:
+    policy = ModelPolicy(args.model, camera=args.camera)
+  except checkpoint.CheckpointError as e:  # its message names the directory
+    raise CliError(str(e)) from None
+  except (OSError, KeyError, TypeError, ValueError) as e:
+    raise CliError(f"--model {args.model}: not a usable model ({e})") from None
+  name = "shipped tello-fisheye" if args.model == SHIPPED_MODEL else str(args.model)
+  return policy, policy.camera, name  # render what the model was trained on

@@ -1,0 +1,71 @@
+"""`tello-mj dagger`: dAgger rounds."""
+
+import argparse
+import pathlib
+
+from tello_mj.cli.common import (PRESET_NAMES, CliError, non_negative_int, positive_int, writable_dir)
+from tello_mj.sim import gl
+
+
+def add(commands) -> None:
+  dg = commands.add_parser("dagger", help="DAgger: fly the model, label with the oracle, retrain",
+                           description="Round 0 collects oracle flights and trains; each later round "
+                           "flies the current model (the oracle acting with probability beta^round), "
+                           "labels every visited state with the oracle's optimal set, appends it and "
+                           "retrains from the last weights. Rerun the same command to resume.")
+  dg.add_argument("--rounds", type=positive_int, required=True, help="rounds, round 0 included")
+  dg.add_argument("--samples-per-round", type=positive_int, required=True, help="new samples a round")
+  dg.add_argument("--first-round-samples", type=positive_int, default=None,
+                  help="oracle samples of round 0 (default --samples-per-round)")
+  dg.add_argument("--out", type=pathlib.Path, required=True, help="run directory, e.g. runs/NAME")
+  dg.add_argument("--seed", type=non_negative_int, default=0, help="rooms and training seed")
+  dg.add_argument("--beta", type=float, default=0.5, help="oracle share base: beta^round (default 0.5)")
+  dg.add_argument("--target", choices=("label", "set"), default="set", help="training target (set)")
+  dg.add_argument("--epochs", type=positive_int, default=10, help="epochs a round (default 10)")
+  dg.add_argument("--patience", type=positive_int, default=10, help="early-stopping patience")
+  dg.add_argument("--eval-flights", type=positive_int, default=200,
+                  help="test flights after each round (default 200, seed 0 as eval)")
+  dg.add_argument("--camera", choices=PRESET_NAMES, default="fisheye", help="camera preset")
+  dg.add_argument("--workers", type=positive_int, default=1, help="processes (default 1)")
+  dg.set_defaults(run=_dagger)
+
+
+def _dagger(args: argparse.Namespace) -> None:
+  if not 0.0 <= args.beta <= 1.0:
+    raise CliError(f"--beta must be in [0, 1], got {args.beta}")
+  writable_dir(args.out)
+  gl.choose_backend()
+  from tello_mj.pipeline import dagger
+  from tello_mj.sim.config import CameraConfig
+  from tello_mj.pipeline.dataset import DatasetError
+  from train_jax import train
+  from train_jax.checkpoint import CheckpointError
+  config = dagger.DaggerConfig(rounds=args.rounds, samples_per_round=args.samples_per_round,
+                               first_round_samples=args.first_round_samples, seed=args.seed, beta=args.beta, target=args.target, epochs=args.epochs,
+                               patience=args.patience, eval_flights=args.eval_flights,
+                               camera=CameraConfig(preset=args.camera))
+  from tello_mj.pipeline.progress import Progress
+  bars = {}
+
+  def show(round_index, n_samples):  # one bar per round while its flights are made
+    if round_index not in bars:
+      for bar in bars.values():
+        bar.close()
+      bars.clear()
+      total = sum(config.round_samples(i) for i in range(round_index + 1))
+      bars[round_index] = Progress(total, f"round {round_index} flights", start=n_samples)
+    else:
+      bars[round_index].update(n_samples)
+
+  try:
+    state = dagger.run(config, args.out, train.dagger_learner(), workers=args.workers, progress=show,
+                       log=lambda line: print(line, flush=True))
+  except (DatasetError, CheckpointError) as e:
+    raise CliError(str(e)) from None
+  finally:
+    for bar in bars.values():
+      bar.close()
+  last = state["rounds"][-1]
+  print(f"{len(state['rounds'])} rounds, {last['samples']:,} labelled samples; last round: landed "
+        f"{100 * last['outcomes']['landed_on_platform']:.1f}%, crashed {100 * last['outcomes']['crashed']:.1f}%")
+  print(f"curve: {args.out / 'dagger.json'}, {args.out / 'dagger.png'}; model: {args.out / ('round_' + str(last['round']))}")

@@ -1,0 +1,56 @@
+"""`tello-mj eval`: closed-loop evaluation flights and their report."""
+
+import argparse
+import pathlib
+
+from tello_mj.cli.common import load_policy
+from tello_mj.cli.common import (policy_options, positive_int, writable_dir)
+from tello_mj.sim import gl
+
+
+def add(commands) -> None:
+  ev = commands.add_parser("eval", help="closed-loop test flights and a report with pictures",
+                           description="Flies --flights test flights (flight k in scene k of --seed) "
+                           "and writes report.json, report.md, flights.csv, flights.json and PNGs.")
+  ev.add_argument("--flights", type=positive_int, default=1000, help="test flights (default 1000)")
+  policy_options(ev)
+  ev.add_argument("--split", choices=("test", "validation"), default="test",
+                  help="test rooms (default; the numbers to report) or validation rooms (to choose a "
+                  "model or a setting without looking at the test flights)")
+  ev.add_argument("--workers", type=positive_int, default=1, help="processes (default 1)")
+  ev.add_argument("--out", type=pathlib.Path, default=pathlib.Path("reports/eval"),
+                  help="report directory (default reports/eval)")
+  ev.set_defaults(run=_eval)
+
+
+def _eval(args: argparse.Namespace) -> None:
+  import json
+  out = writable_dir(args.out)
+  gl.choose_backend()  # before anything imports MuJoCo
+  policy, camera, name = load_policy(args)
+  from tello_mj.pipeline import evaluate, progress, report
+  config = evaluate.EvalConfig(flights=args.flights, seed=args.seed, camera=camera, split=args.split)
+  bar = progress.Progress(args.flights, "eval", unit="flights")
+
+  def show(records):
+    n = len(records)
+    share = {o: sum(r["outcome"] == o for r in records) / n for o in evaluate.OUTCOMES}
+    bar.update(n, f"landed on platform {100 * share['landed_on_platform']:.1f}%  crashed "
+               f"{100 * share['crashed']:.1f}%")
+
+  records = evaluate.run(config, policy, workers=args.workers, progress=show)
+  bar.close()
+  seconds = {k: sum(r["seconds"][k] for r in records) for k in records[0]["seconds"]}
+  timing = {"wall_s": bar.seconds, "workers": args.workers, "stage_s": seconds}
+  (out / "timing.json").write_text(json.dumps(timing, indent=2) + "\n")
+  meta = {"policy": name, "seed": args.seed, "camera": camera.preset, "config": config.to_dict()}
+  rep = report.write(records, meta, out, config.room, split=args.split)
+  split = "" if args.split == "test" else f" ({args.split} rooms)"
+  print(f"{args.flights:,} flights in {bar.seconds:.1f} s ({args.workers} worker"
+        f"{'s' if args.workers > 1 else ''}); policy {name}, seed {args.seed}{split}")
+  for o in evaluate.OUTCOMES:
+    print(f"  {o.replace('_', ' '):20s} {rep['counts'][o]:6,}  {100 * rep['outcomes'][o]:5.1f}%")
+  total = sum(seconds.values()) or 1.0
+  print("time per stage (summed over workers): " +
+        ", ".join(f"{k} {v:.1f} s ({100 * v / total:.0f}%)" for k, v in seconds.items()))
+  print(f"report: {out / 'report.md'} (+ report.json, flights.csv, flights.json, *.png)")

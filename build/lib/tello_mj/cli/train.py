@@ -1,0 +1,54 @@
+"""`tello-mj train`: train the thesis network on a dataset."""
+
+import argparse
+import pathlib
+
+from tello_mj.cli.common import (CliError, non_negative_int, positive_int, writable_dir)
+
+
+def add(commands) -> None:
+  tr = commands.add_parser("train", help="train the thesis CNN on a dataset (pure JAX)",
+                           description="Trains with class-weighted cross-entropy and Adam, keeps the "
+                           "epoch with the best validation macro-F1, and writes model.npz, "
+                           "model.json, metrics.json, confusion.png and history.json into --out.")
+  tr.add_argument("--data", type=pathlib.Path, required=True, help="dataset (.h5) from collect")
+  tr.add_argument("--out", type=pathlib.Path, required=True, help="run directory, e.g. runs/NAME")
+  tr.add_argument("--epochs", type=positive_int, default=100, help="epoch budget (default 100)")
+  tr.add_argument("--batch", type=positive_int, default=32, help="batch size (default 32)")
+  tr.add_argument("--patience", type=positive_int, default=10,
+                  help="epochs without a better validation macro-F1 before stopping (default 10)")
+  tr.add_argument("--seed", type=non_negative_int, default=0, help="initialisation and shuffling seed")
+  tr.add_argument("--resume", action="store_true", help="continue from --out/checkpoint.npz")
+  tr.add_argument("--bf16", action="store_true", help="compute in bfloat16 (for accelerators)")
+  tr.add_argument("--target", choices=("label", "set"), default="label",
+                  help="label: the search's command (default); set: any command of the optimal set "
+                  "(the best epoch is then the one with the best validation set accuracy)")
+  tr.add_argument("--cache-gb", type=float, default=4.0,
+                  help="hold the training split in memory when it fits (default 4 GB)")
+  tr.set_defaults(run=_train)
+
+
+def _train(args: argparse.Namespace) -> None:
+  from tello_mj.pipeline import dataset
+  if not args.data.exists():
+    raise CliError(f"--data {args.data}: no such file")
+  dataset.inspect(args.data)  # a bad file: one line, exit 2
+  writable_dir(args.out)
+  from train_jax import checkpoint, train
+  config = train.TrainConfig(epochs=args.epochs, batch=args.batch, patience=args.patience,
+                             seed=args.seed, bf16=args.bf16, cache_bytes=int(args.cache_gb * 2**30),
+                             target=args.target)
+  try:
+    result = train.fit(config, args.data, args.out, resume=args.resume)
+  except checkpoint.CheckpointError as e:
+    raise CliError(str(e)) from None
+  test = result["test"]
+  score = train.SELECT_BY[args.target]
+  print(f"trained {result['epochs']} epochs; best validation {score.replace('_', ' ').replace('macro f1', 'macro-F1')} "
+        f"{100 * result['best_val_' + score]:.2f}%")
+  print(f"test: accuracy {100 * test['accuracy']:.2f}%, macro-F1 {100 * test['macro_f1']:.2f}%, "
+        f"set accuracy {100 * test['set_accuracy']:.2f}% (prediction among the optimal commands)")
+  for name, row in test["per_class"].items():
+    print(f"  {name:8s} precision {100 * row['precision']:5.1f}%  recall {100 * row['recall']:5.1f}%"
+          f"  F1 {100 * row['f1']:5.1f}%  ({row['support']:,} samples)")
+  print(f"model: {args.out / 'model.npz'} (+ model.json, metrics.json, confusion.png, history.json)")

@@ -1,0 +1,237 @@
+"""DAgger with the optimal-path search as the expert: `tello-mj dagger`.
+
+Round 0 collects oracle flights (as `collect`) and trains. Each later round i flies the current
+model in fresh rooms, with the oracle acting instead at each command with probability
+beta_i = beta ** i, labels every visited state with the oracle's command and optimal set, appends
+the samples, and retrains from the previous round's weights. After every round the model flies the
+same test flights (closed-loop evaluation) and a line goes to dagger.json.
+
+Files in --out: data.h5 (every round's samples), round_K/ (that round's training run), dagger.json
+(config and one entry per finished round), dagger_timing.json, dagger.png. A run stopped at any
+point resumes at its last finished round: the unfinished round's samples are cut off and made
+again from the same seeds, so the result equals an uninterrupted run.
+"""
+
+import dataclasses
+import functools
+import json
+import pathlib
+import shutil
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from tello_mj.oracle.labeller import fast_bfs, optimal_set
+from tello_mj.pipeline import evaluate, flight, parallel, report
+from tello_mj.pipeline.collect import Collector, CollectConfig, Flight
+from tello_mj.pipeline.dataset import DatasetWriter
+from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
+from tello_mj.sim.rig import Rig
+
+ROUND_STRIDE = 10_000_000  # flight index of round r, flight k: r * ROUND_STRIDE + k (int32 in the file)
+
+
+@dataclasses.dataclass(frozen=True)
+class DaggerConfig:
+  rounds: int
+  samples_per_round: int
+  first_round_samples: int | None = None  # round 0's oracle samples (default samples_per_round)
+  seed: int = 0
+  beta: float = 0.5  # the oracle acts with probability beta ** round
+  target: str = "set"  # training target (train.TrainConfig.target)
+  epochs: int = 10  # per round (early stopping with `patience` inside it)
+  patience: int = 10
+  eval_flights: int = 200
+  eval_seed: int = 0
+  max_commands: int = 100
+  camera: CameraConfig = CameraConfig()
+  room: RoomConfig = RoomConfig()
+  drone: DroneConfig = DroneConfig()
+
+  def __post_init__(self):
+    for name in ("rounds", "samples_per_round", "epochs", "patience", "eval_flights", "max_commands"):
+      if getattr(self, name) <= 0:
+        raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+    if not 0.0 <= self.beta <= 1.0:
+      raise ValueError(f"beta must be in [0, 1], got {self.beta}")
+    if self.first_round_samples is not None and self.first_round_samples <= 0:
+      raise ValueError(f"first_round_samples must be positive, got {self.first_round_samples}")
+
+  def round_samples(self, round_index: int) -> int:
+    if round_index == 0 and self.first_round_samples is not None:
+      return self.first_round_samples
+    return self.samples_per_round
+
+  def identity(self) -> dict:
+    """What a resumed run must share with the stopped one: everything but the round budget."""
+    return {k: v for k, v in dataclasses.asdict(self).items() if k != "rounds"}
+
+
+@dataclasses.dataclass(frozen=True)
+class Learner:
+  """How DAgger trains and loads its models; the command line passes train_jax's
+  (`train_jax.train.dagger_learner()`), so this package never imports a learning library.
+
+  fit(data_path, run_dir, previous_run_dir or None, DaggerConfig) trains a round's model into
+  run_dir (from the previous round's weights) and returns {"epochs", "test": {"accuracy",
+  "macro_f1", "set_accuracy"}}; load(run_dir, camera_preset) returns it as a picklable policy.
+  """
+
+  fit: Callable
+  load: Callable
+
+
+class _DaggerPilot(flight.Policy):
+  """One DAgger flight's pilot: labels every state with the oracle's command and optimal set, then
+  lets the oracle act with probability `beta` (drawn from the flight's `rng`), the model otherwise.
+  It gives up (ends the flight) where the platform can no longer be reached."""
+
+  def __init__(self, model, beta: float, rng: np.random.Generator, start_path: list):
+    self.model, self.beta, self.rng, self.start_path = model, beta, rng, start_path
+    self.labels, self.masks = [], []
+
+  def reset(self) -> None:
+    self.labels, self.masks = [], []
+    if hasattr(self.model, "reset"):
+      self.model.reset()
+
+  def __call__(self, obs: flight.Observation) -> int | None:
+    path = self.start_path if obs.step == 0 else fast_bfs(obs.drone, obs.scene)[0]
+    if not path:  # the model flew somewhere the platform cannot be reached from
+      return None
+    self.labels.append(path[0])
+    self.masks.append(optimal_set(obs.drone, obs.scene, path))
+    if self.rng.random() < self.beta:
+      return path[0]
+    return int(self.model(obs))
+
+
+class DaggerFlyer(Rig):
+  """Makes round `r` flights by index: `policy` (the previous round's model) flies, the oracle
+  sometimes acts, every visited state gets the oracle's label and optimal set. Flight k of round r
+  draws its room from `flight.dagger_rng(seed, r, k)`."""
+
+  def __init__(self, config: DaggerConfig, round_index: int, policy):
+    super().__init__(config.room, config.drone, config.camera)
+    self.config, self.round = config, round_index
+    self.beta = config.beta ** round_index
+    self.policy = policy
+
+  def __call__(self, k: int) -> Flight:
+    return self.flight(k)
+
+  def flight(self, k: int) -> Flight:
+    c = self.config
+    rng = flight.dagger_rng(c.seed, self.round, k)
+    params, path, redraws = flight.solvable_scene(rng, self, f"DAgger flight {k}")
+    record = {"index": self.round * ROUND_STRIDE + k, "seed": c.seed, "redraws": redraws,
+              **self.scene_columns(params, path)}
+    pilot = _DaggerPilot(self.policy, self.beta, rng, path)
+    log = flight.fly(self, params, pilot, c.max_commands, flight=k)
+    return Flight(record, log.images, log.sensors, log.prev_commands, np.array(pilot.labels, np.int8),
+                  np.array(pilot.masks, np.uint8), seconds=log.seconds, poses=log.poses[:len(log)])
+
+
+def _round_flights(config: DaggerConfig, round_index: int, policy, workers: int):
+  if round_index == 0:
+    collect_config = CollectConfig(samples=config.round_samples(0), seed=config.seed,
+                                   camera=config.camera, room=config.room, drone=config.drone)
+    make = functools.partial(Collector, collect_config)
+  else:
+    make = functools.partial(DaggerFlyer, config, round_index, policy)
+  return parallel.ordered(make, 0, workers=workers, name="DAgger worker")
+
+
+def _write_round(config, round_index, policy, writer, workers, progress) -> int:
+  """Appends the round's flights until it holds its new samples; returns their flight count."""
+  target = writer.n_samples + config.round_samples(round_index)
+  if progress is not None:
+    progress(round_index, writer.n_samples)  # the round starts
+  flights = _round_flights(config, round_index, policy, workers)
+  n = 0
+  try:
+    for made in flights:
+      if len(made) == 0:
+        continue
+      if len(made) > target - writer.n_samples:
+        made = made.head(target - writer.n_samples)
+      writer.append_flight(made.record, made.images, made.sensors, made.prev_commands,
+                           made.labels, made.optimal)
+      n += 1
+      if progress is not None:
+        progress(round_index, writer.n_samples)
+      if writer.n_samples >= target:
+        break
+  finally:
+    flights.close()
+  return n
+
+
+def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=None, log=print) -> dict:
+  """Runs (or resumes) the rounds; returns the dagger.json contents.
+
+  learner: trains and loads the models (see Learner).
+  progress: called as progress(round, samples in the file) when a round starts and after each flight.
+  """
+  out = pathlib.Path(out)
+  out.mkdir(parents=True, exist_ok=True)
+  state_path, timing_path = out / "dagger.json", out / "dagger_timing.json"
+  state = {"config": config.identity(), "rounds": []}
+  timing = []
+  if state_path.exists():
+    state = json.loads(state_path.read_text())
+    if state["config"] != json.loads(json.dumps(config.identity())):
+      raise ValueError(f"{out} holds a DAgger run with other settings; use the same options "
+                       "(--rounds may grow), or another --out")
+    timing = json.loads(timing_path.read_text()) if timing_path.exists() else []
+  done = state["rounds"]
+  file_config = {"camera": dataclasses.asdict(config.camera), "dagger": config.identity()}
+  shape = (config.camera.height, config.camera.width)
+  with DatasetWriter(out / "data.h5", file_config, shape) as writer:
+    writer.truncate(done[-1]["flights"] if done else 0)  # cut an unfinished round's samples
+  for r in range(len(done), config.rounds):
+    t0 = time.perf_counter()
+    run_dir = out / f"round_{r}"
+    shutil.rmtree(run_dir, ignore_errors=True)  # an unfinished round starts over
+    previous = None if r == 0 else out / f"round_{r - 1}"
+    model = None if r == 0 else learner.load(previous, config.camera.preset)
+    with DatasetWriter(out / "data.h5", file_config, shape) as writer:
+      new_flights = _write_round(config, r, model, writer, workers, progress)
+      samples, flights = writer.n_samples, writer.n_flights
+    t1 = time.perf_counter()
+    result = learner.fit(out / "data.h5", run_dir, previous, config)
+    t2 = time.perf_counter()
+    eval_config = evaluate.EvalConfig(flights=config.eval_flights, seed=config.eval_seed,
+                                      camera=config.camera, room=config.room, drone=config.drone,
+                                      max_commands=config.max_commands)
+    records = evaluate.run(eval_config, learner.load(run_dir, config.camera.preset), workers=workers)
+    summary = report.summarize(records, {})
+    t3 = time.perf_counter()
+    test = result["test"]
+    done.append({"round": r, "beta": config.beta ** r if r else 1.0, "samples": samples,
+                 "flights": flights, "new_flights": new_flights, "epochs": result["epochs"],
+                 "test_accuracy": test["accuracy"], "test_macro_f1": test["macro_f1"],
+                 "test_set_accuracy": test["set_accuracy"], "outcomes": summary["outcomes"],
+                 "landed_no_obstacles": summary["by_obstacles"][0]["landed_on_platform"]})
+    timing.append({"round": r, "data_s": t1 - t0, "train_s": t2 - t1, "eval_s": t3 - t2})
+    state_path.write_text(json.dumps(state, indent=2) + "\n")
+    timing_path.write_text(json.dumps(timing, indent=2) + "\n")
+    _plot(done, out / "dagger.png")
+    o = summary["outcomes"]
+    log(f"round {r}: {samples:,} samples; landed {100 * o['landed_on_platform']:.1f}%, crashed "
+        f"{100 * o['crashed']:.1f}% of {config.eval_flights} test flights; set accuracy "
+        f"{100 * test['set_accuracy']:.1f}%")
+  return state
+
+
+def _plot(rounds: list[dict], path: pathlib.Path) -> None:
+  import cv2
+  from tello_mj.pipeline import plots
+  series = [("landed on platform %", [(r["samples"], 100 * r["outcomes"]["landed_on_platform"]) for r in rounds],
+             report.COLOURS["landed_on_platform"]),
+            ("crashed %", [(r["samples"], 100 * r["outcomes"]["crashed"]) for r in rounds],
+             report.COLOURS["crashed"])]
+  cv2.imwrite(str(path), plots.scatter(series, "DAgger: test flights by labelled samples",
+                                       "labelled samples", "% of test flights", connect=True,
+                                       y_max=100.0))

@@ -1,0 +1,115 @@
+"""Closed-loop test flights: a policy flies the drone from its landed start in random rooms.
+
+Flight k flies room k of the evaluation seed's test stream (`flight.evaluation_rng`), redrawn from
+the same stream until the optimal-path search finds a path; `split="validation"` flies the
+validation stream instead, for choosing a model without looking at the test flights. The same seed
+gives the same rooms to every policy, so policies compare flight by flight. A flight is one
+`flight.fly`: it ends when the drone has landed, crashed, or sent `max_commands` commands; a
+command the SDK refuses (forward before takeoff) is a no-op that still counts.
+"""
+
+import dataclasses
+import functools
+import math
+import time
+
+from tello_mj.pipeline import flight, parallel
+from tello_mj.pipeline.flight import OUTCOMES, OraclePolicy, RandomPolicy  # noqa: F401 (public here)
+from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
+from tello_mj.sim.rig import Rig
+
+
+@dataclasses.dataclass(frozen=True)
+class EvalConfig:
+  """Everything that determines an evaluation's flights (the policy aside)."""
+
+  flights: int
+  seed: int = 0
+  camera: CameraConfig = CameraConfig()
+  room: RoomConfig = RoomConfig()
+  drone: DroneConfig = DroneConfig()
+  max_commands: int = 100
+  platform_radius: float = 0.30  # landed within this horizontal distance (m) of the centre
+  max_redraws: int = flight.MAX_REDRAWS
+  split: str = "test"  # which room stream: "test" (reported) or "validation" (model choice)
+
+  def __post_init__(self):
+    if self.flights <= 0:
+      raise ValueError(f"flights must be positive, got {self.flights}")
+    if self.seed < 0:
+      raise ValueError(f"seed must be >= 0, got {self.seed}")
+    if self.max_commands <= 0:
+      raise ValueError(f"max_commands must be positive, got {self.max_commands}")
+    if self.split not in flight.ROOM_STREAMS:
+      raise ValueError(f"split must be one of {', '.join(flight.ROOM_STREAMS)}, got {self.split!r}")
+
+  def to_dict(self) -> dict:
+    return dataclasses.asdict(self)
+
+
+def _pose(pose) -> list:
+  return [round(float(v), 4) for v in pose[:4]]
+
+
+class Evaluator(Rig):
+  """Flies evaluation flights by index with one rig (stage, drone, camera) and a policy value."""
+
+  def __init__(self, config: EvalConfig, policy, on_step=None):
+    super().__init__(config.room, config.drone, config.camera, on_step=on_step)
+    self.config = config
+    self.policy = policy
+
+  def __call__(self, index: int) -> dict:
+    return self.flight(index)
+
+  def draw_scene(self, index: int):
+    """Loads evaluation room `index` into the rig, the drone landed at its start: (params,
+    optimal path, redraws)."""
+    rng = flight.evaluation_rng(self.config.seed, index, self.config.split)
+    return flight.solvable_scene(rng, self, f"{self.config.split} flight {index}", self.config.max_redraws)
+
+  def flight(self, index: int, on_start=None, on_command=None) -> dict:
+    """Flies evaluation flight `index`; returns its record.
+
+    on_start: called as on_start(drone, params) once the room is loaded.
+    on_command: called as on_command(step, action, accepted, drone) after each command.
+    """
+    t0 = time.perf_counter()
+    params, path, redraws = self.draw_scene(index)
+    if on_start is not None:
+      on_start(self.drone, params)
+    scene_s = time.perf_counter() - t0
+    start = self.drone.position.copy()
+    log = flight.fly(self, params, self.policy, self.config.max_commands, flight=index,
+                     observers=() if on_command is None else (on_command,), keep_images=False)
+    p, end = params.platform, self.drone.position
+    return {
+        "flight": index, "seed": self.config.seed, "redraws": redraws,
+        "n_obstacles": len(params.obstacles), "obstacle_volume": round(params.total_obstacle_volume, 6),
+        "start_distance": round(math.hypot(start[0] - p.x, start[1] - p.y), 4),
+        "end_distance": round(math.hypot(end[0] - p.x, end[1] - p.y), 4),
+        "flight_length": len(log), "bfs_length": len(path), "refused": int((~log.accepted).sum()),
+        "outcome": flight.outcome(self.drone, params, self.config.platform_radius),
+        "actions": [int(a) for a in log.actions], "trajectory": [_pose(q) for q in log.poses],
+        "seconds": {"scene": scene_s, **log.seconds},
+    }
+
+
+def run(config: EvalConfig, policy, workers: int = 1, progress=None) -> list[dict]:
+  """Flies flights 0..config.flights-1; records in flight order, the same for any `workers`.
+
+  Args:
+    policy: a picklable policy value (flight.Policy); each worker flies its own copy.
+    progress: called as progress(records so far) after each flight.
+  """
+  records = []
+  flights = parallel.ordered(functools.partial(Evaluator, config, policy), 0, config.flights,
+                             workers=min(workers, config.flights), name="evaluation worker")
+  try:
+    for record in flights:
+      records.append(record)
+      if progress is not None:
+        progress(records)
+  finally:
+    flights.close()
+  return records

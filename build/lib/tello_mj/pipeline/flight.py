@@ -1,0 +1,237 @@
+"""The one closed loop every flight runs, its policies, and the seed streams of the rooms.
+
+`fly` loops observe -> policy -> execute from the pose the rig's drone is in until the drone has
+landed, crashed, sent `max_commands` commands, or the policy gave up (returned None). Collection
+(the oracle's path as a policy), evaluation, DAgger and the video all fly through it.
+
+A *policy* is a picklable value with `reset()`, called at the start of every flight, and a call
+`policy(observation) -> action index` (or None to end the flight) for every command. It may keep
+state between the calls of one flight (a memory); `Policy` is a base with a no-op `reset`.
+
+Rooms come from seed streams that never overlap: collection flight i draws from `[seed, i]`, test
+flight k from `[seed, k, TEST_STREAM]`, validation flight k (for model choice) from
+`[seed, k, VALIDATION_STREAM]`, and DAgger round r, flight k from `[seed, r, k, DAGGER_STREAM]`.
+"""
+
+import dataclasses
+import math
+import time
+from typing import NamedTuple
+
+import numpy as np
+
+from tello_mj import actions
+from tello_mj.oracle.labeller import fast_bfs
+from tello_mj.sim import scene
+from tello_mj.sim.drone import CommandError, Drone
+from tello_mj.sim.rig import Rig
+
+TEST_STREAM = 0x7E57  # third seed word of test rooms (collection rooms have two)
+VALIDATION_STREAM = 0x7A11  # third seed word of validation rooms
+DAGGER_STREAM = 0xDA66  # fourth seed word of DAgger rooms
+ROOM_STREAMS = {"test": TEST_STREAM, "validation": VALIDATION_STREAM}  # evaluation splits
+MAX_REDRAWS = 1000  # rooms drawn for one flight before giving up
+OUTCOMES = ("landed_on_platform", "crashed", "landed_outside", "did_not_land")
+
+
+def collection_rng(seed: int, index: int) -> np.random.Generator:
+  return np.random.default_rng([seed, index])
+
+
+def evaluation_rng(seed: int, index: int, split: str = "test") -> np.random.Generator:
+  if split not in ROOM_STREAMS:
+    raise ValueError(f"split must be one of {', '.join(ROOM_STREAMS)}, got {split!r}")
+  return np.random.default_rng([seed, index, ROOM_STREAMS[split]])
+
+
+def dagger_rng(seed: int, round_index: int, index: int) -> np.random.Generator:
+  return np.random.default_rng([seed, round_index, index, DAGGER_STREAM])
+
+
+def solvable_scene(rng: np.random.Generator, rig: Rig, what: str, max_redraws: int = MAX_REDRAWS,
+                   place=None):
+  """Draws rooms from `rng` into the rig, the drone placed by `place(params)` (default: landed at
+  the start), until the optimal-path search finds a path: (params, optimal path, redraws). `what`
+  names the flight in the error."""
+  for redraws in range(max_redraws):
+    params = scene.sample_scene(rig.stage.room, rng)
+    rig.stage.load(params)
+    if place is None:
+      rig.drone.reset(scene.start_position(params), params.start.yaw)
+    else:
+      place(params)
+    path, _ = fast_bfs(rig.drone, params)
+    if path:
+      return params, path, redraws
+  raise RuntimeError(f"no scene with a path in {max_redraws} draws for {what}")
+
+
+def outcome(drone: Drone, params: scene.SceneParams, radius: float) -> str:
+  """A flight's outcome from the drone's final state."""
+  if drone.crashed:
+    return "crashed"
+  if drone.flying or drone.n_commands == 0:
+    return "did_not_land"
+  p = params.platform
+  near = math.hypot(drone.position[0] - p.x, drone.position[1] - p.y) <= radius
+  return "landed_on_platform" if near else "landed_outside"
+
+
+# ----------------------------------------------------------------------------------------------
+# Policies.
+
+
+class Observation(NamedTuple):
+  """What a policy gets before each command. Learned policies use the first three fields; the
+  oracle plans on the privileged `drone` and `scene`; `flight` and `step` seed random policies."""
+
+  image: np.ndarray  # (H, W) uint8 grey camera frame
+  sensors: np.ndarray  # (3,) float32: height, distance from takeoff, commands since takeoff
+  prev_commands: np.ndarray  # (2,) int: last command sent, the one before (-1: none)
+  flight: int
+  step: int
+  drone: Drone
+  scene: scene.SceneParams
+
+
+class Policy:
+  """Base of flight policies: `reset()` starts a flight (a no-op here), a call picks a command."""
+
+  name = "policy"
+
+  def reset(self) -> None:
+    pass
+
+  def __call__(self, obs: Observation) -> int | None:
+    raise NotImplementedError
+
+
+class OraclePolicy(Policy):
+  """The optimal-path search itself: plans at a flight's start, then follows the plan; it plans
+  again when the plan runs out or a step was not its own (a wrapper acted instead)."""
+
+  name = "oracle"
+
+  def __init__(self):
+    self._plan, self._expect = [], None
+
+  def reset(self) -> None:
+    self._plan, self._expect = [], None
+
+  def __call__(self, obs: Observation) -> int:
+    if self._expect != (obs.flight, obs.step) or not self._plan:  # (a wrapper may skip it)
+      path, _ = fast_bfs(obs.drone, obs.scene)
+      self._plan = list(path) if path else [actions.LAND]
+    self._expect = (obs.flight, obs.step + 1)
+    return self._plan.pop(0)
+
+
+class RandomPolicy(Policy):
+  """Uniform over the five commands, from rng([seed, flight, step]): a floor for comparisons."""
+
+  name = "random"
+
+  def __init__(self, seed: int = 0):
+    self.seed = seed
+
+  def __call__(self, obs: Observation) -> int:
+    return int(np.random.default_rng([self.seed, obs.flight, obs.step]).integers(actions.N_ACTIONS))
+
+
+class PathPolicy(Policy):
+  """Flies a given command list, one command a step (collection flies the oracle's path)."""
+
+  name = "path"
+
+  def __init__(self, path):
+    self.path = list(path)
+
+  def __call__(self, obs: Observation) -> int | None:
+    return self.path[obs.step] if obs.step < len(self.path) else None
+
+
+# ----------------------------------------------------------------------------------------------
+# The loop.
+
+
+@dataclasses.dataclass
+class FlightLog:
+  """What one flight saw and did; row i is the state before command i."""
+
+  images: np.ndarray  # (n, H, W) uint8 (empty when the images were not kept)
+  sensors: np.ndarray  # (n, 3) float32
+  prev_commands: np.ndarray  # (n, 2) int8
+  actions: np.ndarray  # (n,) int8
+  accepted: np.ndarray  # (n,) bool: False for a command the SDK refused (a no-op that counts)
+  poses: np.ndarray  # (n + 1, 5) x, y, z, yaw, flying before each command and after the last
+  ended: str  # "landed", "crashed", "limit" (max_commands sent) or "abandoned" (policy gave up)
+  seconds: dict  # time in "render", "policy" and "fly"
+
+  def __len__(self) -> int:
+    return len(self.actions)
+
+
+def _pose(drone: Drone) -> tuple:
+  return (*drone.position, drone.yaw, float(drone.flying))
+
+
+def fly(rig: Rig, params: scene.SceneParams, policy, max_commands: int, flight: int = 0,
+        observers=(), keep_images: bool = True) -> FlightLog:
+  """Flies the rig's drone in the loaded room `params` from where it is, with `policy`.
+
+  Args:
+    policy: see the module docstring; `reset()` is called first.
+    max_commands: the command limit.
+    flight: the flight's index, passed on in every Observation.
+    observers: each called as observer(step, action, accepted, drone) after every command.
+    keep_images: False leaves FlightLog.images empty (evaluation does not need them).
+  """
+  drone, camera = rig.drone, rig.camera
+  if hasattr(policy, "reset"):
+    policy.reset()
+  h, w = camera.config.height, camera.config.width
+  images, sensors, prevs, taken, accepted, poses = [], [], [], [], [], [_pose(drone)]
+  seconds = {"render": 0.0, "policy": 0.0, "fly": 0.0}
+  prev = actions.first_previous(drone.n_commands)
+  ended = "limit"
+  for step in range(max_commands):
+    t0 = time.perf_counter()
+    image = camera.render(drone.data)
+    state = drone.sensors()
+    t1 = time.perf_counter()
+    action = policy(Observation(image, state, np.array(prev), flight, step, drone, params))
+    t2 = time.perf_counter()
+    seconds["render"] += t1 - t0
+    seconds["policy"] += t2 - t1
+    if action is None:
+      ended = "abandoned"
+      break
+    action = int(action)
+    try:
+      drone.execute(action)
+      ok = True
+    except CommandError:
+      ok = False
+    seconds["fly"] += time.perf_counter() - t2
+    if keep_images:
+      images.append(image)
+    sensors.append(state)
+    prevs.append(prev)
+    taken.append(action)
+    accepted.append(ok)
+    poses.append(_pose(drone))
+    prev = actions.push(prev, action)
+    for observer in observers:
+      observer(step, action, ok, drone)
+    if drone.crashed:
+      ended = "crashed"
+      break
+    if ok and action == actions.LAND:
+      ended = "landed"
+      break
+  return FlightLog(images=np.array(images, np.uint8).reshape(-1, h, w) if keep_images
+                   else np.zeros((0, h, w), np.uint8),
+                   sensors=np.array(sensors, np.float32).reshape(-1, 3),
+                   prev_commands=np.array(prevs, np.int8).reshape(-1, actions.N_PREV),
+                   actions=np.array(taken, np.int8), accepted=np.array(accepted, bool),
+                   poses=np.array(poses, float).reshape(-1, 5), ended=ended, seconds=seconds)

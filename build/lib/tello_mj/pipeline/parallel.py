@@ -1,0 +1,90 @@
+"""Indexed jobs over worker processes, merged back in index order.
+
+Job i goes to worker i % W, so what each index produces never depends on the number of workers;
+the consumer receives results start, start + 1, ... exactly as one process would make them.
+Workers are spawned (not forked: MuJoCo's GL contexts and JAX do not survive a fork), pinned to
+one core each (docs/decisions.md), and leave on their own when the consumer dies.
+"""
+
+import multiprocessing as mp
+import os
+import queue as queue_lib
+import traceback
+from collections.abc import Callable, Iterator
+
+
+def _first_index(start: int, worker: int, workers: int) -> int:
+  """The first index >= start that belongs to `worker`."""
+  return start + (worker - start) % workers
+
+
+def _indices(start: int, stop: int | None, step: int = 1) -> Iterator[int]:
+  index = start
+  while stop is None or index < stop:
+    yield index
+    index += step
+
+
+def _worker(make: Callable, worker: int, workers: int, start: int, stop: int | None, queue,
+            parent: int) -> None:
+  try:
+    if hasattr(os, "sched_setaffinity"):  # one core each (docs/decisions.md: llvmpipe migrations)
+      os.sched_setaffinity(0, {worker % os.cpu_count()})
+    with make() as job:
+      for index in _indices(_first_index(start, worker, workers), stop, workers):
+        item = (index, job(index))
+        while True:  # wait for room in the queue, but not past the parent's death
+          try:
+            queue.put(item, timeout=1.0)
+            break
+          except queue_lib.Full:
+            if os.getppid() != parent:  # orphaned: leave at once, without waiting to flush
+              queue.cancel_join_thread()  # items nobody will read
+              os._exit(0)
+  except Exception:  # reported to the parent, which raises it
+    queue.put((-1, traceback.format_exc()))
+
+
+def ordered(make: Callable, start: int = 0, stop: int | None = None, workers: int = 1,
+            name: str = "worker") -> Iterator:
+  """Yields job(start), job(start + 1), ... up to `stop` (forever when None), in order.
+
+  Args:
+    make: a picklable callable returning a context manager whose `__enter__` gives `job`, a
+      callable index -> picklable result. Each worker makes its own.
+    workers: processes; 1 runs the jobs in this process.
+    name: what the jobs are, for error messages.
+  Close the generator (or leave a `for` loop) to stop the workers.
+  """
+  if workers < 1:
+    raise ValueError(f"workers must be >= 1, got {workers}")
+  if workers == 1:
+    with make() as job:
+      for index in _indices(start, stop):
+        yield job(index)
+    return
+  ctx = mp.get_context("spawn")
+  queues = [ctx.Queue(maxsize=2) for _ in range(workers)]
+  procs = [ctx.Process(target=_worker, args=(make, w, workers, start, stop, queues[w], os.getpid()),
+                       daemon=True) for w in range(workers)]
+  for p in procs:
+    p.start()
+  try:
+    for index in _indices(start, stop):
+      w = index % workers
+      while True:
+        try:
+          got, result = queues[w].get(timeout=1.0)
+          break
+        except queue_lib.Empty:
+          if not procs[w].is_alive():
+            raise RuntimeError(f"{name} {w} died (exit code {procs[w].exitcode})") from None
+      if got == -1:
+        raise RuntimeError(f"{name} {w} failed:\n{result}")
+      assert got == index, (got, index)
+      yield result
+  finally:
+    for p in procs:
+      p.terminate()
+    for p in procs:
+      p.join()

@@ -1,0 +1,48 @@
+"""A one-line progress bar for long jobs: count, rate, ETA. Redraws in place on a terminal and
+prints a line every 10% elsewhere (CI logs)."""
+
+import sys
+import time
+
+
+def _clock(seconds: float) -> str:
+  seconds = int(max(0, seconds))
+  h, rest = divmod(seconds, 3600)
+  return f"{h}:{rest // 60:02d}:{rest % 60:02d}" if h else f"{rest // 60}:{rest % 60:02d}"
+
+
+class Progress:
+  """Args: total work units, a label, the unit name; `start` units were done before this run."""
+
+  def __init__(self, total: int, label: str, unit: str = "samples", start: int = 0, stream=None):
+    self.total, self.label, self.unit, self.start = total, label, unit, start
+    self.stream = stream if stream is not None else sys.stderr
+    self.tty = getattr(self.stream, "isatty", lambda: False)()
+    self._t0 = time.monotonic()
+    self._last_draw = 0.0
+    self._next_tenth = 1
+
+  def update(self, done: int, extra: str = "") -> None:
+    now = time.monotonic()
+    rate = (done - self.start) / max(now - self._t0, 1e-9)
+    eta = (self.total - done) / rate if rate > 0 else float("inf")
+    line = (f"{self.label} {done:,}/{self.total:,} {self.unit}  {rate:,.0f}/s  "
+            f"ETA {_clock(eta) if eta != float('inf') else '?'}  {extra}").rstrip()
+    if self.tty:
+      if now - self._last_draw >= 0.25 or done >= self.total:
+        self.stream.write("\r" + line + "\033[K")
+        self.stream.flush()
+        self._last_draw = now
+    elif self.total and done * 10 >= self._next_tenth * self.total:
+      self._next_tenth = done * 10 // self.total + 1
+      self.stream.write(line + "\n")
+      self.stream.flush()
+
+  def close(self) -> None:
+    if self.tty:
+      self.stream.write("\n")
+      self.stream.flush()
+
+  @property
+  def seconds(self) -> float:
+    return time.monotonic() - self._t0

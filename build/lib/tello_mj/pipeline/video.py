@@ -1,0 +1,98 @@
+"""One test flight as a video: the drone camera beside a top-down map, in the velocity implementation.
+
+The flight is test flight `index` of `tello-mj eval --seed S` (same scene, same policy calls); in the
+velocity implementation each command follows its speed profile and ends at the same pose as the
+simple one, so the video shows the evaluator's flight, moving.
+"""
+
+import dataclasses
+import pathlib
+
+import cv2
+import numpy as np
+
+from tello_mj.sim import topdown
+from tello_mj.actions import NAMES
+from tello_mj.pipeline.evaluate import EvalConfig, Evaluator
+
+HEIGHT = 420  # px of each half of the frame
+HOLD_S = 0.25  # still frames at the start, after each command's end, and at the end (s)
+
+
+class _Recorder:
+  """Writes a frame every 1/fps s of simulated time; the evaluator calls it after each step."""
+
+  def __init__(self, path: pathlib.Path, fps: float):
+    self.path, self.fps = path, fps
+    self.writer = None
+    self.evaluator = None
+    self.next_t = 0.0
+    self.trail = []
+    self.caption = "landed"
+    self.frames = 0
+
+  def on_step(self, data) -> None:
+    if data.time + 1e-9 >= self.next_t:
+      self.next_t += 1.0 / self.fps
+      self.frame()
+
+  def frame(self, repeat: int = 1) -> None:
+    ev = self.evaluator
+    drone = ev.drone
+    self.trail.append(drone.position[:2].copy())
+    grey = ev.camera.render(drone.data)
+    view = cv2.resize(cv2.cvtColor(grey, cv2.COLOR_GRAY2BGR), (HEIGHT * grey.shape[1] // grey.shape[0], HEIGHT),
+                      interpolation=cv2.INTER_NEAREST)
+    top = topdown.draw_map(ev.stage.params, pose=(*drone.position[:2], drone.yaw),
+                           trajectory=np.array(self.trail), scale=(HEIGHT - 2 * topdown.BORDER) / ev.stage.params.room.size[1])
+    top = cv2.resize(top, (top.shape[1] * HEIGHT // top.shape[0], HEIGHT))
+    image = np.concatenate([view, top], axis=1)
+    height, distance, commands = drone.sensors()
+    for i, text in enumerate((self.caption, f"h {100 * height:.0f} cm  tof {100 * distance:.0f} cm  "
+                              f"commands {commands:.0f}")):
+      cv2.putText(image, text, (10, 28 + 24 * i), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 3, cv2.LINE_AA)
+      cv2.putText(image, text, (10, 28 + 24 * i), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (255, 255, 255), 1, cv2.LINE_AA)
+    if self.writer is None:
+      self.writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter_fourcc(*"mp4v"), self.fps,
+                                    (image.shape[1], image.shape[0]))
+      if not self.writer.isOpened():
+        raise OSError(f"OpenCV cannot write an mp4 video to {self.path}")
+    for _ in range(repeat):
+      self.writer.write(image)
+      self.frames += 1
+
+  def close(self) -> None:
+    if self.writer is not None:
+      self.writer.release()
+
+
+def fly_video(config: EvalConfig, policy, index: int, out, fps: float = 30.0) -> dict:
+  """Flies test flight `index` of `config` with the velocity implementation, writing `out` (mp4).
+
+  Returns the flight's record (evaluate.Evaluator.flight) plus "log" (one line per command) and
+  "frames" (video frames written).
+  """
+  config = dataclasses.replace(config, drone=dataclasses.replace(config.drone, mode="velocity"))
+  recorder = _Recorder(pathlib.Path(out), fps)
+  log = []
+  hold = max(1, round(HOLD_S * fps))
+
+  def on_command(step, action, accepted, drone):
+    status = "ok" if accepted else "refused"
+    if drone.crashed:
+      status = "crashed"
+    log.append(f"{step + 1:3d} {NAMES[action]:8s} {status:8s} x {drone.position[0]:.2f} "
+               f"y {drone.position[1]:.2f} z {drone.position[2]:.2f} m, yaw {np.degrees(drone.yaw):.0f} deg")
+    recorder.caption = f"{step + 1}: {NAMES[action]} {status}"
+    recorder.frame(hold)
+
+  try:
+    with Evaluator(config, policy, on_step=recorder.on_step) as evaluator:
+      recorder.evaluator = evaluator
+      record = evaluator.flight(index, on_start=lambda drone, params: recorder.frame(hold),
+                                on_command=on_command)
+      recorder.caption = f"{record['outcome'].replace('_', ' ')} after {record['flight_length']} commands"
+      recorder.frame(2 * hold)
+  finally:
+    recorder.close()
+  return {**record, "log": log, "frames": recorder.frames}

@@ -1,0 +1,141 @@
+"""Clients of the Tello SDK: a DJITelloPy helper, and the small client `fly --real` uses.
+
+The real Tello listens on 192.168.10.1:8889; `tello-mj serve` on 127.0.0.1 and any port. Nothing
+here has a default address: callers pass one, and only `fly --real` passes the real drone's.
+"""
+
+import os
+import socket
+import threading
+import time
+
+import cv2
+import numpy as np
+
+REAL_TELLO_IP = "192.168.10.1"
+# FFmpeg's default probing buffers ~5 s of a live stream before the first frame; these keep the
+# first frame under a second and every frame current (override with the same variable).
+CAPTURE_OPTIONS = "probesize;65536|analyzeduration;500000|fflags;nobuffer"
+
+
+def use_simulator(tello, host: str = "127.0.0.1", port: int = 9889):
+  """Points a DJITelloPy `Tello` at `tello-mj serve --port PORT` and returns it.
+
+  DJITelloPy binds port 8889 on this host for replies, so a server here listens elsewhere:
+
+      tello = use_simulator(Tello("127.0.0.1"))    # then tello.connect(), tello.takeoff(), ...
+  """
+  tello.address = (host, port)
+  return tello
+
+
+class TelloError(RuntimeError):
+  """The drone refused a command, or did not answer in time."""
+
+
+class TelloClient:
+  """Commands over UDP, one at a time, each waiting for its reply. A context manager.
+
+  Args:
+    address: (ip, port) of the drone or of `tello-mj serve`.
+    timeout: seconds to wait for a reply (the real drone can take several for a long move).
+    local_port: port to send from and hear replies on (0: any free one).
+  """
+
+  def __init__(self, address: tuple[str, int], timeout: float = 10.0, local_port: int = 0):
+    self.address, self.timeout = address, timeout
+    self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    self.sock.bind(("", local_port))  # the drone answers to the sender's port (0: any free one)
+    self.lock = threading.Lock()  # the kill switch may send from another thread
+
+  def close(self) -> None:
+    self.sock.close()
+
+  def __enter__(self) -> "TelloClient":
+    return self
+
+  def __exit__(self, *exc) -> None:
+    self.close()
+
+  def send(self, command: str, timeout: float | None = None) -> str:
+    """The reply to `command`; TelloError when none arrives within the timeout."""
+    with self.lock:
+      self._drain()
+      self.sock.sendto(command.encode("ascii"), self.address)
+      self.sock.settimeout(self.timeout if timeout is None else timeout)
+      try:
+        reply, _ = self.sock.recvfrom(1024)
+      except socket.timeout:
+        raise TelloError(f"no reply to {command!r} within {self.sock.gettimeout():.0f} s") from None
+    return reply.decode("ascii", "replace").strip()
+
+  def command(self, command: str, timeout: float | None = None) -> str:
+    """Sends a command that must answer `ok`; TelloError otherwise."""
+    reply = self.send(command, timeout)
+    if reply.lower() != "ok":
+      raise TelloError(f"{command!r} -> {reply!r}")
+    return reply
+
+  def _drain(self) -> None:
+    """Drops late replies to earlier commands, so each reply matches its command."""
+    self.sock.setblocking(False)
+    try:
+      while True:
+        self.sock.recvfrom(1024)
+    except (BlockingIOError, OSError):
+      pass
+    finally:
+      self.sock.setblocking(True)
+
+
+class VideoReader:
+  """The drone's video (H.264 from a real Tello, MJPEG from `tello-mj serve`) read by OpenCV's FFmpeg
+  capture in a background thread; `latest()` gives the newest frame. A context manager."""
+
+  def __init__(self, port: int = 11111, bind: str = "0.0.0.0"):
+    os.environ.setdefault("OPENCV_FFMPEG_CAPTURE_OPTIONS", CAPTURE_OPTIONS)
+    self.url = f"udp://@{bind}:{port}"
+    self.frame, self.count = None, 0
+    self._stop = threading.Event()
+    self._error = None
+    self._cond = threading.Condition()
+    self._thread = threading.Thread(target=self._run, daemon=True)
+    self._thread.start()
+
+  def _run(self) -> None:
+    capture = cv2.VideoCapture(self.url, cv2.CAP_FFMPEG)
+    if not capture.isOpened():
+      self._error = f"cannot open the video stream {self.url}"
+      return
+    try:
+      while not self._stop.is_set():
+        ok, frame = capture.read()
+        if not ok:
+          time.sleep(0.01)
+          continue
+        with self._cond:
+          self.frame, self.count = frame, self.count + 1
+          self._cond.notify_all()
+    finally:
+      capture.release()
+
+  def wait(self, after: int = 0, timeout: float = 5.0) -> tuple[np.ndarray, int]:
+    """(frame, count) of a frame newer than frame number `after`; TelloError after `timeout`."""
+    deadline = time.monotonic() + timeout
+    with self._cond:
+      while self.count <= after:
+        left = deadline - time.monotonic()
+        if left <= 0 or self._error:
+          raise TelloError(self._error or f"no video frame within {timeout:.0f} s")
+        self._cond.wait(left)
+      return self.frame, self.count
+
+  def close(self) -> None:
+    self._stop.set()
+    self._thread.join(timeout=5)
+
+  def __enter__(self) -> "VideoReader":
+    return self
+
+  def __exit__(self, *exc) -> None:
+    self.close()

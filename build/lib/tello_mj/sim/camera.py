@@ -1,0 +1,162 @@
+"""The drone camera: the thesis's five presets and an off-screen grey renderer.
+
+The scene holds one camera, `fpv`, at the front of the Tello. A preset sets its tilt and field of
+view at render time, so one scene serves every preset. The `half` preset stacks a bottom view (upper
+half of the image) over a front view (lower half), like a mirror in front of the lens.
+"""
+
+import dataclasses
+import math
+
+import cv2
+import mujoco
+import numpy as np
+
+from tello_mj.sim.config import CameraConfig
+from tello_mj.sim.gl import GL_HELP
+
+ASPECT_H_OVER_D = 0.6  # image height over image diagonal for 4:3
+
+
+class RenderError(RuntimeError):
+  """No OpenGL context could be made, or the requested image does not fit the framebuffer."""
+
+
+def vfov_from_dfov(dfov_deg: float, h_over_d: float = ASPECT_H_OVER_D) -> float:
+  """Vertical field of view (deg) from the diagonal one (deg): 2 atan((h/d) tan(DFOV/2))."""
+  return math.degrees(2 * math.atan(h_over_d * math.tan(math.radians(dfov_deg) / 2)))
+
+
+@dataclasses.dataclass(frozen=True)
+class View:
+  """One pinhole view: tilt below the horizon (deg) and diagonal field of view (deg)."""
+
+  tilt_deg: float
+  dfov_deg: float
+
+  @property
+  def vfov_deg(self) -> float:
+    return vfov_from_dfov(self.dfov_deg)
+
+
+FRONT = View(10.0, 82.6)
+BOTTOM = View(90.0, 82.6)
+
+# Each preset is a list of views stacked top to bottom, each filling an equal band of the image.
+PRESETS: dict[str, tuple[View, ...]] = {
+    "front": (FRONT,),
+    "bottom": (BOTTOM,),
+    "diagonal": (View(45.0, 82.6),),
+    "half": (BOTTOM, FRONT),
+    "fisheye": (View(10.0, 150.0),),
+}
+
+
+def check_preset(name: str) -> tuple[View, ...]:
+  if name not in PRESETS:
+    raise ValueError(f"unknown camera preset {name!r}; choose one of {', '.join(PRESETS)}")
+  return PRESETS[name]
+
+
+def tilt_matrix(tilt_deg: float) -> np.ndarray:
+  """(3, 3) camera frame in the drone frame: columns are the camera x, y, z axes.
+
+  MuJoCo cameras look along -z with +y up; the drone looks along +x with +z up. Tilting down by
+  `tilt_deg` turns the view direction towards -z.
+  """
+  t = math.radians(tilt_deg)
+  x = np.array([0.0, -1.0, 0.0])
+  y = np.array([math.sin(t), 0.0, math.cos(t)])
+  z = np.cross(x, y)
+  return np.stack([x, y, z], axis=1)
+
+
+def band_fovy(vfov_deg: float, bands: int) -> float:
+  """Vertical FOV (deg) of the central 1/bands of a view: keeps its horizontal FOV."""
+  return math.degrees(2 * math.atan(math.tan(math.radians(vfov_deg) / 2) / bands))
+
+
+class Camera:
+  """Off-screen renderer of the drone camera. Use as a context manager; it owns a GL context.
+
+  Args:
+    model: a scene model with a camera named `fpv`.
+    config: preset and output size.
+  """
+
+  def __init__(self, model: mujoco.MjModel, config: CameraConfig = CameraConfig()):
+    self.views = check_preset(config.preset)
+    self.config = config
+    w, h = config.width, config.height
+    if w <= 0 or h <= 0 or h % len(self.views):
+      raise ValueError(f"image size {w}x{h} must be positive and split into {len(self.views)} bands")
+    buf_w, buf_h = model.vis.global_.offwidth, model.vis.global_.offheight
+    if w > buf_w or h > buf_h:
+      raise RenderError(f"image {w}x{h} exceeds the off-screen framebuffer {buf_w}x{buf_h}; "
+                        f"set <visual><global offwidth='{w}' offheight='{h}'/></visual>")
+    self._model = model
+    # MuJoCo scales the clipping planes by the model extent.
+    model.vis.map.znear = config.near / model.stat.extent
+    model.vis.map.zfar = config.far / model.stat.extent
+    self._cam_id = model.camera("fpv").id
+    self._body_id = model.cam_bodyid[self._cam_id]
+    band_h = h // len(self.views)
+    self._bands = [(tilt_matrix(v.tilt_deg), band_fovy(v.vfov_deg, len(self.views)),
+                    mujoco.MjrRect(0, h - (k + 1) * band_h, w, band_h))
+                   for k, v in enumerate(self.views)]
+    try:
+      self._gl = mujoco.GLContext(w, h)
+      self._gl.make_current()
+      self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
+    except Exception as e:  # The GL backends raise many types; all mean the same to a user.
+      raise RenderError(f"{GL_HELP} ({type(e).__name__}: {e})") from e
+    mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
+    self._scene = mujoco.MjvScene(model, maxgeom=model.ngeom + 16)
+    self._option = mujoco.MjvOption()
+    self._option.geomgroup[:] = [1, 1, 0, 0, 0, 0]  # world only: not the drone's own geoms
+    self._camera = mujoco.MjvCamera()
+    self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+    self._camera.fixedcamid = self._cam_id
+    self._rect = mujoco.MjrRect(0, 0, w, h)
+    self._rgb = np.empty((h, w, 3), np.uint8)
+    self._cam_pos = model.cam_pos[self._cam_id].copy()
+    self._fovy = float(model.cam_fovy[self._cam_id])
+
+  def render_rgb(self, data: mujoco.MjData) -> np.ndarray:
+    """(H, W, 3) uint8 image of the drone camera; `data` needs current body poses (mj_kinematics)."""
+    if self._gl is None:
+      raise RenderError("render called after close")
+    self._gl.make_current()
+    mujoco.mj_camlight(self._model, data)  # lights follow their bodies; kinematics may not have run it
+    body_rot = data.xmat[self._body_id].reshape(3, 3)
+    body_pos = data.xpos[self._body_id]
+    try:
+      for local_rot, fovy, rect in self._bands:
+        # A fixed camera takes its pose from data and its fovy from the model: set both per band.
+        data.cam_xpos[self._cam_id] = body_pos + body_rot @ self._cam_pos
+        data.cam_xmat[self._cam_id] = (body_rot @ local_rot).ravel()
+        self._model.cam_fovy[self._cam_id] = fovy
+        mujoco.mjv_updateScene(self._model, data, self._option, None, self._camera,
+                               mujoco.mjtCatBit.mjCAT_ALL, self._scene)
+        mujoco.mjr_render(rect, self._scene, self._context)
+    finally:
+      self._model.cam_fovy[self._cam_id] = self._fovy
+    mujoco.mjr_readPixels(self._rgb, None, self._rect, self._context)
+    return self._rgb[::-1].copy()
+
+  def render(self, data: mujoco.MjData) -> np.ndarray:
+    """(H, W) uint8 grey image of the drone camera (the model divides by 255)."""
+    return cv2.cvtColor(self.render_rgb(data), cv2.COLOR_RGB2GRAY)
+
+  def close(self) -> None:
+    if self._gl is not None:
+      self._gl.make_current()
+      self._context.free()
+      self._gl.free()
+      self._gl = None
+
+  def __enter__(self) -> "Camera":
+    return self
+
+  def __exit__(self, *exc) -> None:
+    self.close()

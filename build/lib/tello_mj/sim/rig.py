@@ -1,0 +1,36 @@
+"""What every flight loop flies with: one Stage (a model for all scenes), the drone in it and its
+camera, released together. Collection, evaluation and DAgger build on it."""
+
+import math
+
+from tello_mj.sim.camera import Camera
+from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
+from tello_mj.sim.drone import Drone
+from tello_mj.sim.stage import Stage
+
+
+class Rig:
+  """A stage for `room`, a drone (`on_step`: its per-physics-step hook) and its camera.
+
+  A context manager: leaving it frees the camera's GL context.
+  """
+
+  def __init__(self, room: RoomConfig, drone: DroneConfig, camera: CameraConfig, on_step=None):
+    self.stage = Stage(room)
+    self.drone = Drone(self.stage.model, self.stage.data, drone, on_step=on_step)
+    self.camera = Camera(self.stage.model, camera)
+
+  def scene_columns(self, params, path: list) -> dict:
+    """A flight table's columns for the room loaded now, the drone at its start."""
+    p, d = params.platform, self.drone.position
+    return {"n_obstacles": len(params.obstacles), "obstacle_volume": params.total_obstacle_volume,
+            "start_distance": math.hypot(d[0] - p.x, d[1] - p.y), "bfs_length": len(path)}
+
+  def close(self) -> None:
+    self.camera.close()
+
+  def __enter__(self):
+    return self
+
+  def __exit__(self, *exc) -> None:
+    self.close()

@@ -1,0 +1,86 @@
+"""Files of a training run: model.npz + model.json (the trained model), checkpoint.npz (resume)."""
+
+import json
+import os
+import pathlib
+
+import jax.numpy as jnp
+import numpy as np
+
+MODEL_VERSION = 1
+RESUME_VERSION = 1
+
+
+class CheckpointError(ValueError):
+  """A model directory or checkpoint that cannot be used here (missing, other version or model)."""
+
+
+def flatten(params: dict, prefix: str = "") -> dict:
+  """{"conv0_w": ..., "conv0_b": ..., "dense2_b": ...} as numpy arrays."""
+  out = {}
+  for group in ("conv", "dense"):
+    for i, (w, b) in enumerate(params[group]):
+      out[f"{prefix}{group}{i}_w"], out[f"{prefix}{group}{i}_b"] = np.asarray(w), np.asarray(b)
+  return out
+
+
+def unflatten(arrays, prefix: str = "") -> dict:
+  params = {}
+  for group in ("conv", "dense"):
+    layers, i = [], 0
+    while f"{prefix}{group}{i}_w" in arrays:
+      layers.append((jnp.asarray(arrays[f"{prefix}{group}{i}_w"]), jnp.asarray(arrays[f"{prefix}{group}{i}_b"])))
+      i += 1
+    params[group] = layers
+  return params
+
+
+def _atomic_savez(path: pathlib.Path, arrays: dict) -> None:
+  tmp = path.with_name(path.name + ".tmp")
+  with open(tmp, "wb") as f:
+    np.savez(f, **arrays)
+  os.replace(tmp, path)
+
+
+def save_model(out: pathlib.Path, params: dict, card: dict) -> None:
+  _atomic_savez(out / "model.npz", flatten(params))
+  (out / "model.json").write_text(json.dumps({"version": MODEL_VERSION, **card}, indent=2) + "\n")
+
+
+def load_model(directory: pathlib.Path) -> tuple[dict, dict]:
+  """(params, card) of a trained model; CheckpointError when it is missing or of another version."""
+  directory = pathlib.Path(directory)
+  try:
+    card = json.loads((directory / "model.json").read_text())
+    with np.load(directory / "model.npz") as arrays:
+      params = unflatten(arrays)
+  except FileNotFoundError as e:
+    raise CheckpointError(f"{directory} holds no trained model ({pathlib.Path(e.filename).name} "
+                          "missing); train one with 'tello-mj train'") from None
+  except (ValueError, OSError, json.JSONDecodeError) as e:
+    raise CheckpointError(f"{directory}: model files are damaged ({e}); train again") from None
+  if card.get("version") != MODEL_VERSION:
+    raise CheckpointError(f"{directory}: model version {card.get('version')!r}, this tello-mj reads "
+                          f"version {MODEL_VERSION}; train it again")
+  return params, card
+
+
+def save_resume(path: pathlib.Path, arrays: dict, meta: dict) -> None:
+  """Writes the resume checkpoint atomically: a kill leaves the previous epoch's one intact."""
+  _atomic_savez(path, {**arrays, "meta": np.frombuffer(json.dumps(
+      {"version": RESUME_VERSION, **meta}).encode(), np.uint8)})
+
+
+def load_resume(path: pathlib.Path) -> tuple[dict, dict]:
+  try:
+    with np.load(path) as f:
+      arrays = {k: f[k] for k in f.files}
+  except FileNotFoundError:
+    raise CheckpointError(f"{path} does not exist: nothing to resume (drop --resume)") from None
+  except (ValueError, OSError) as e:
+    raise CheckpointError(f"{path} is damaged ({e}); start without --resume") from None
+  meta = json.loads(arrays.pop("meta").tobytes())
+  if meta.get("version") != RESUME_VERSION:
+    raise CheckpointError(f"{path}: checkpoint version {meta.get('version')!r} is not "
+                          f"{RESUME_VERSION}; start without --resume")
+  return arrays, meta

@@ -1,0 +1,91 @@
+"""A trained model as a policy: `Policy` maps (image, sensors, previous commands) to a command;
+`ModelPolicy` is the same model as a flight policy (tello_mj.pipeline.flight) for eval, fly, DAgger.
+Both pickle with their weights, so worker processes get the model without reading it again."""
+
+import json
+import pathlib
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from tello_mj.pipeline import flight
+from tello_mj.sim.config import CameraConfig
+from train_jax import checkpoint, model
+
+
+@jax.jit
+def _logits(params, images, sensors, prev_commands):
+  return model.apply(params, images, sensors, prev_commands)
+
+
+class Policy:
+  """Loads runs/NAME (model.npz + model.json). Calls are jitted; the first one compiles.
+
+  Args:
+    directory: the run directory.
+    camera: when given, the camera preset the caller renders with; a model trained on another one
+      is refused (its images would look different).
+  """
+
+  def __init__(self, directory: pathlib.Path, camera: str | None = None):
+    self.params, self.card = checkpoint.load_model(directory)
+    arch = self.card.get("architecture", {})
+    expected = model.Architecture(height=arch.get("height", 0), width=arch.get("width", 0))
+    if arch != json.loads(json.dumps(expected.to_dict())):  # as model.json stores it
+      raise checkpoint.CheckpointError(f"{directory}: architecture {arch} is not the thesis network "
+                                       "this tello-mj runs; train it again")
+    shapes = jax.tree_util.tree_map(lambda a: a.shape, self.params)
+    want = jax.tree_util.tree_map(lambda a: a.shape, model.init(jax.random.PRNGKey(0), expected))
+    if shapes != want:
+      raise checkpoint.CheckpointError(f"{directory}: model.npz does not match model.json's architecture")
+    trained_on = self.card.get("camera", {}).get("preset")
+    if camera is not None and trained_on != camera:
+      raise checkpoint.CheckpointError(f"{directory} was trained on the {trained_on!r} camera, not "
+                                       f"{camera!r}; use that camera or another model")
+    self.image_shape = (expected.height, expected.width)
+
+  def logits(self, images, sensors, prev_commands) -> np.ndarray:
+    """(B, 5) float32 logits for (B, H, W) uint8 images, (B, 3) sensors, (B, 2) previous commands."""
+    images = np.asarray(images)
+    if images.shape[1:] != self.image_shape:
+      raise ValueError(f"images must be {self.image_shape}, got {images.shape[1:]}")
+    return np.asarray(_logits(self.params, images, np.asarray(sensors, np.float32),
+                              np.asarray(prev_commands, np.int32)))
+
+  def batch(self, images, sensors, prev_commands) -> np.ndarray:
+    """(B,) int commands (the argmax of `logits`)."""
+    return np.argmax(self.logits(images, sensors, prev_commands), axis=1)
+
+  @property
+  def camera(self) -> CameraConfig:
+    """The camera the model was trained on, at the network's input size."""
+    preset = self.card.get("camera", {}).get("preset", "fisheye")
+    return CameraConfig(preset=preset, width=self.image_shape[1], height=self.image_shape[0])
+
+  def __getstate__(self) -> dict:
+    return {**self.__dict__, "params": jax.tree_util.tree_map(np.asarray, self.params)}
+
+  def __setstate__(self, state: dict) -> None:
+    self.__dict__.update(state)
+    self.params = jax.tree_util.tree_map(jnp.asarray, self.params)
+
+  def __call__(self, image, sensors, prev_commands) -> int:
+    return int(self.batch(np.asarray(image)[None], np.asarray(sensors)[None],
+                          np.asarray(prev_commands)[None])[0])
+
+
+class ModelPolicy(flight.Policy):
+  """A trained model (run directory) as a flight policy. The thesis network has no memory, so
+  `reset` has nothing to forget. Loaded once; copies for worker processes carry the weights."""
+
+  def __init__(self, directory, camera: str | None = None):
+    self.model = Policy(directory, camera=camera)
+    self.name = str(directory)
+
+  @property
+  def camera(self) -> CameraConfig:
+    return self.model.camera
+
+  def __call__(self, obs: flight.Observation) -> int:
+    return self.model(obs.image, obs.sensors, obs.prev_commands)

@@ -1,0 +1,270 @@
+"""Training: class-weighted cross-entropy + L2, a jitted Adam step, early stopping on validation
+macro-F1, a resumable checkpoint after every epoch, and the final model with its metrics."""
+
+import dataclasses
+import functools
+import hashlib
+import json
+import pathlib
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from tello_mj.pipeline.dataset import Dataset, DatasetError, single_label_mask
+from train_jax import adam, metrics, model
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+  epochs: int = 100
+  batch: int = 32
+  patience: int = 10  # epochs without a better validation macro-F1 before stopping
+  seed: int = 0
+  lr: float = 1e-3
+  class_weights: tuple = (8.0, 8.0, 1.0, 1.6, 1.6)  # takeoff, land, forward, cw, ccw
+  l2: float = 0.005
+  cache_bytes: int = 4 << 30  # a training split at most this big is held in memory
+  bf16: bool = False
+  target: str = "label"  # "label": the search's command; "set": any command of its optimal set
+
+  def __post_init__(self):
+    for name in ("epochs", "batch", "patience"):
+      if getattr(self, name) <= 0:
+        raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+    if self.target not in TARGETS:
+      raise ValueError(f"target must be one of {', '.join(TARGETS)}, got {self.target!r}")
+
+
+TARGETS = ("label", "set")
+SELECT_BY = {"label": "macro_f1", "set": "set_accuracy"}  # validation score that picks the best epoch
+
+
+def loss_fn(params, batch: dict, weights: jax.Array, l2: float, dtype=jnp.float32,
+            target: str = "label", forward=model.apply) -> jax.Array:
+  """Mean over the batch's real rows of class-weighted cross-entropy, plus l2 * sum of squared
+  kernels (biases excluded). `batch["mask"]` marks real rows (padding rows weigh 0).
+
+  target "set": the cross-entropy of the optimal set, -log(sum of the probabilities of every
+  optimal command, `batch["optimal"]` bits), still weighted by the single label's class.
+  `forward` is the network (model.apply_reference in the benchmark's baseline).
+  """
+  logits = forward(params, batch["images"], batch["sensors"], batch["prev_commands"], dtype)
+  logp = jax.nn.log_softmax(logits.astype(jnp.float32))
+  if target == "set":
+    bits = (batch["optimal"][:, None] >> jnp.arange(model.N_ACTIONS)) & 1
+    ce = -jax.nn.logsumexp(jnp.where(bits == 1, logp, -jnp.inf), axis=1)
+  else:
+    ce = -jnp.take_along_axis(logp, batch["labels"][:, None], axis=1)[:, 0]
+  w = weights[batch["labels"]] * batch["mask"]
+  data = jnp.sum(w * ce) / jnp.maximum(jnp.sum(batch["mask"]), 1.0)
+  kernels = [w for w, _ in params["conv"]] + [w for w, _ in params["dense"]]
+  return data + l2 * sum(jnp.sum(k * k) for k in kernels)
+
+
+@functools.partial(jax.jit, static_argnames=("l2", "lr", "bf16", "target"))
+def train_step(state: adam.AdamState, batch: dict, weights, l2: float, lr: float, bf16: bool,
+               target: str = "label"):
+  dtype = jnp.bfloat16 if bf16 else jnp.float32
+  loss, grads = jax.value_and_grad(loss_fn)(state.params, batch, weights, l2, dtype, target)
+  return adam.update(grads, state, lr=lr), loss
+
+
+@functools.partial(jax.jit, static_argnames=("bf16",))
+def predict(params, images, sensors, prev_commands, bf16: bool = False):
+  dtype = jnp.bfloat16 if bf16 else jnp.float32
+  return jnp.argmax(model.apply(params, images, sensors, prev_commands, dtype), axis=1)
+
+
+def pad_batch(rows: dict, size: int) -> dict:
+  """Pads a batch to `size` rows (zeros) and adds a float mask of the real rows."""
+  n = len(rows["labels"])
+  out = {k: np.concatenate([v, np.zeros((size - n, *v.shape[1:]), v.dtype)]) if n < size else v
+         for k, v in rows.items()}
+  out["mask"] = (np.arange(size) < n).astype(np.float32)
+  out["labels"] = out["labels"].astype(np.int32)
+  out["prev_commands"] = out["prev_commands"].astype(np.int32)
+  single = single_label_mask(out["labels"]).astype(np.int32)
+  optimal = out["optimal"].astype(np.int32) if "optimal" in out else single
+  out["optimal"] = np.where(optimal == 0, single, optimal)  # padding rows: a finite (unused) loss
+  return out
+
+
+class Batches:
+  """Training batches per epoch: from memory when the split fits `cache_bytes`, else streamed.
+
+  Epoch e is shuffled by `default_rng([seed, e])`, so a resumed run sees the same batches.
+  """
+
+  def __init__(self, data: Dataset, split: str, batch: int, seed: int, cache_bytes: int):
+    self.data, self.split, self.batch, self.seed = data, split, batch, seed
+    self.indices = data.split_indices(split)
+    if not len(self.indices):
+      raise DatasetError(f"the {split} split of {data.path} is empty; collect more flights")
+    row_bytes = int(np.prod(data.image_shape)) + 3 * 4 + 2 + 1 + 1
+    self.cached = data.read(self.indices) if len(self.indices) * row_bytes <= cache_bytes else None
+
+  def __len__(self) -> int:
+    return len(self.indices)
+
+  def epoch(self, e: int):
+    rng = np.random.default_rng([self.seed, e])
+    if self.cached is None:
+      yield from self.data.batches(self.split, self.batch, rng)
+      return
+    order = rng.permutation(len(self.indices))
+    for i in range(0, len(order), self.batch):
+      take = order[i:i + self.batch]
+      yield {k: v[take] for k, v in self.cached.items()}
+
+
+def evaluate(params, data: Dataset, split: str, bf16: bool = False, batch: int = 256) -> dict:
+  """Metrics (metrics.summary) of the model on a split, streamed in file order, plus
+  `set_accuracy`: the share of predictions inside the sample's optimal set."""
+  labels, predictions, optimal = [], [], []
+  for rows in data.batches(split, batch):
+    padded = pad_batch(rows, batch)
+    p = predict(params, padded["images"], padded["sensors"], padded["prev_commands"], bf16)
+    predictions.append(np.asarray(p)[: len(rows["labels"])])
+    labels.append(rows["labels"].astype(np.int64))
+    optimal.append(rows["optimal"].astype(np.int64))
+  if not labels:
+    raise DatasetError(f"the {split} split of {data.path} is empty; collect more flights")
+  predictions = np.concatenate(predictions)
+  out = metrics.summary(metrics.confusion(np.concatenate(labels), predictions))
+  out["set_accuracy"] = metrics.set_accuracy(np.concatenate(optimal), predictions)
+  return out
+
+
+def dataset_hash(data: Dataset) -> str:
+  """sha256 of what identifies a dataset's content: its config, sample count and flights table."""
+  h = hashlib.sha256(json.dumps(data.config, sort_keys=True).encode())
+  h.update(str(data.n_samples).encode())
+  h.update(np.ascontiguousarray(data.flights).tobytes())
+  return h.hexdigest()
+
+
+def _run_identity(config: TrainConfig, data: Dataset, arch: model.Architecture) -> dict:
+  """What a resumed run must share with the interrupted one (all but the epoch budget)."""
+  settings = {k: v for k, v in dataclasses.asdict(config).items() if k not in ("epochs", "cache_bytes")}
+  if settings["target"] == "label":  # as checkpoints written before `target` existed
+    del settings["target"]
+  identity = {"settings": settings, "dataset": dataset_hash(data), "architecture": arch.to_dict()}
+  return json.loads(json.dumps(identity))  # as the checkpoint stores it (lists, not tuples)
+
+
+def _resume_arrays(state: adam.AdamState, best) -> dict:
+  from train_jax.checkpoint import flatten
+  return {**flatten(state.params, "p_"), **flatten(state.m, "m_"), **flatten(state.v, "v_"),
+          **flatten(best, "best_")}
+
+
+def run_epoch(state: adam.AdamState, batches, weights, config: TrainConfig, on_step=None):
+  """One pass of `train_step` over `batches` (dicts of rows, padded here to config.batch).
+
+  on_step: called as on_step(step, state, loss, rows in the batch) after each step.
+  Returns (state, [loss of each step]).
+  """
+  losses = []
+  for step, rows in enumerate(batches):
+    state, loss = train_step(state, pad_batch(rows, config.batch), weights, config.l2, config.lr,
+                             config.bf16, config.target)
+    losses.append(loss)
+    if on_step is not None:
+      on_step(step, state, loss, len(rows["labels"]))
+  return state, losses
+
+
+def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, init=None) -> dict:
+  """Trains on `data_path`, writing runs files into `out`; returns the final metrics.
+
+  Files: checkpoint.npz (every epoch; `resume=True` continues from it), history.json, and at the end
+  model.npz + model.json (the best epoch by validation macro-F1, or set accuracy for target "set"),
+  metrics.json, confusion.png. `init`: parameters to start from (default: Glorot by the seed).
+  """
+  import cv2
+  from tello_mj.pipeline.progress import Progress
+  from train_jax import checkpoint as ckpt
+  out = pathlib.Path(out)
+  out.mkdir(parents=True, exist_ok=True)
+  with Dataset(data_path) as data:
+    arch = model.Architecture(height=data.image_shape[0], width=data.image_shape[1])
+    train = Batches(data, "train", config.batch, config.seed, config.cache_bytes)
+    for split in ("val", "test"):
+      if not len(data.split_indices(split)):
+        raise DatasetError(f"the {split} split of {data_path} is empty; collect more flights")
+    identity = _run_identity(config, data, arch)
+    weights = jnp.asarray(config.class_weights, jnp.float32)
+    if resume:
+      arrays, meta = ckpt.load_resume(out / "checkpoint.npz")
+      if meta["identity"] != identity:
+        raise ckpt.CheckpointError(f"{out}/checkpoint.npz comes from other settings or data; "
+                                   "resume with the same options, or start a new --out")
+      state = adam.AdamState(ckpt.unflatten(arrays, "p_"), ckpt.unflatten(arrays, "m_"),
+                             ckpt.unflatten(arrays, "v_"), jnp.asarray(meta["step"], jnp.int32))
+      best, history = ckpt.unflatten(arrays, "best_"), meta["history"]
+      best_score, bad = meta["best_f1"], meta["bad_epochs"]
+    else:
+      state = adam.init(model.init(jax.random.PRNGKey(config.seed), arch) if init is None else init)
+      best, history, best_score, bad = state.params, [], -1.0, 0
+    for epoch in range(len(history), config.epochs):
+      if bad >= config.patience:
+        break
+      t0 = time.perf_counter()
+      bar = Progress(len(train), f"epoch {epoch + 1}/{config.epochs}", stream=stream)
+      seen = 0
+
+      def show(step, state, loss, n_rows):
+        nonlocal seen
+        seen += n_rows
+        if step % 50 == 0 or seen == len(train):
+          bar.update(seen, f"loss {float(loss):.4f}")
+
+      state, losses = run_epoch(state, train.epoch(epoch), weights, config, on_step=show)
+      bar.close()
+      seconds = time.perf_counter() - t0
+      val = evaluate(state.params, data, "val", config.bf16)
+      if val[SELECT_BY[config.target]] > best_score:
+        best, best_score, bad = state.params, val[SELECT_BY[config.target]], 0
+      else:
+        bad += 1
+      history.append({"epoch": epoch + 1, "loss": float(np.mean(np.asarray(jnp.stack(losses)))),
+                      "val_accuracy": val["accuracy"], "val_macro_f1": val["macro_f1"],
+                      "val_set_accuracy": val["set_accuracy"],
+                      "seconds": seconds, "samples_per_s": seen / seconds})
+      ckpt.save_resume(out / "checkpoint.npz", _resume_arrays(state, best),
+                       {"identity": identity, "step": int(state.step), "history": history,
+                        "best_f1": best_score, "bad_epochs": bad})  # key kept: older checkpoints
+      (out / "history.json").write_text(json.dumps(history, indent=2) + "\n")
+    test = evaluate(best, data, "test", config.bf16)
+    card = {"architecture": arch.to_dict(), "input": {"height": arch.height, "width": arch.width},
+            "camera": data.config.get("camera", {}), "dataset": {"path": str(data_path),
+            "hash": identity["dataset"], "samples": data.n_samples, "flights": len(data.flights)},
+            "train": identity["settings"], "epochs": len(history),
+            "selected_by": f"val_{SELECT_BY[config.target]}", f"best_val_{SELECT_BY[config.target]}": best_score,
+            "test": {k: test[k] for k in ("accuracy", "macro_f1", "set_accuracy")},
+            "parameters": model.count_params(best)}
+    ckpt.save_model(out, best, card)
+    (out / "metrics.json").write_text(json.dumps({"split": "test", **test}, indent=2) + "\n")
+    cv2.imwrite(str(out / "confusion.png"), metrics.confusion_image(
+        np.array(test["confusion"]), f"test: accuracy {100 * test['accuracy']:.1f}%, "
+        f"macro-F1 {100 * test['macro_f1']:.1f}%"))
+  return {"test": test, f"best_val_{SELECT_BY[config.target]}": best_score, "epochs": len(history),
+          "history": history}
+
+
+def fit_dagger_round(data_path, run_dir, previous_run, config) -> dict:
+  """A DAgger round's training (tello_mj.pipeline.dagger.Learner.fit): from the previous round's
+  weights when there is one, with the round's epochs, patience, seed and target."""
+  from train_jax import checkpoint
+  init = None if previous_run is None else checkpoint.load_model(previous_run)[0]
+  train_config = TrainConfig(epochs=config.epochs, patience=config.patience, seed=config.seed,
+                             target=config.target)
+  return fit(train_config, data_path, run_dir, init=init)
+
+
+def dagger_learner():
+  """train_jax as DAgger's learner: this training, and trained models as flight policies."""
+  from tello_mj.pipeline.dagger import Learner
+  from train_jax.policy import ModelPolicy
+  return Learner(fit=fit_dagger_round, load=ModelPolicy)
