@@ -27,8 +27,9 @@ def test_sophisticated_label_shares_in_empty_rooms_match_the_thesis(tmp_path):
     takeoff, land, forward, cw, ccw = _shares(data.labels())
     assert data.n_samples == 2000
     flights = data.flights
-  assert abs(takeoff - 0.05) < 0.10 and abs(land - 0.05) < 0.10
-  assert abs(forward - 0.40) < 0.10 and abs(cw + ccw - 0.50) < 0.10
+  # The thesis's shares (5, 5, 40, 50% turns): one takeoff and one land in ~20 commands.
+  assert abs(takeoff - 0.05) < 0.015 and abs(land - 0.05) < 0.015
+  assert abs(forward - 0.40) < 0.05 and abs(cw + ccw - 0.50) < 0.05
   # One takeoff and one land per whole flight; every flight's length is its optimal path's.
   assert (flights["n_samples"][:-1] == flights["bfs_length"][:-1]).all()
   assert takeoff * 2000 == pytest.approx(len(flights), abs=1)

@@ -39,9 +39,25 @@ def test_every_visual_geom_fits_the_envelope():
   data = mujoco.MjData(model)
   mujoco.mj_kinematics(model, data)
   half = np.array(scene.TELLO_HALF)
+  box, cylinder, sphere = (int(mujoco.mjtGeom.mjGEOM_BOX), int(mujoco.mjtGeom.mjGEOM_CYLINDER),
+                           int(mujoco.mjtGeom.mjGEOM_SPHERE))
+  angles = np.linspace(0, 2 * np.pi, 720, endpoint=False)
+  ring = np.c_[np.cos(angles), np.sin(angles)]
   for g in np.flatnonzero(model.geom_group == 2):
-    # The geom's bounding sphere centre must lie inside the collision box.
-    assert (np.abs(data.geom_xpos[g]) <= half + 1e-9).all(), model.geom(g).name
+    # The geom's outline in its own frame (box corners; a cylinder's two rims; a sphere's three
+    # great circles), turned into the drone frame: the whole geom, not only its centre.
+    size, kind = model.geom_size[g], model.geom_type[g]
+    if kind == box:
+      local = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * size
+    elif kind == cylinder:
+      local = np.concatenate([np.c_[size[0] * ring, np.full(len(ring), z)] for z in (-size[1], size[1])])
+    elif kind == sphere:
+      local = size[0] * np.concatenate([np.c_[ring, np.zeros(len(ring))], np.c_[ring[:, :1], np.zeros(len(ring)), ring[:, 1:]],
+                                        np.c_[np.zeros(len(ring)), ring]])
+    else:
+      raise AssertionError(f"no outline for geom type {kind} ({model.geom(g).name})")
+    world = data.geom_xpos[g] + local @ data.geom_xmat[g].reshape(3, 3).T
+    assert (np.abs(world) <= half + 1e-6).all(), (model.geom(g).name, np.abs(world).max(axis=0))
 
 
 def test_marker_png_is_the_procedural_marker():

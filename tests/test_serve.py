@@ -282,7 +282,8 @@ def test_fly_real_refuses_a_fisheye_model(tmp_path, capsys):
   assert cli.main(["fly", "--real", "--tello-ip", "127.0.0.1", "--model", str(fisheye)]) == 2
   err = capsys.readouterr().err
   assert "--allow-camera-mismatch" in err and len(err.strip().splitlines()) == 1
-  assert cli.main(["fly", "--tello-ip", "127.0.0.1", "--model", str(fisheye)]) == 2  # needs --real
+  assert cli.main(["fly", "--tello-ip", "127.0.0.1", "--model", str(fisheye)]) == 2
+  assert "--tello-ip needs --real" in capsys.readouterr().err
 
 
 def test_serve_cli_records_what_the_camera_saw_and_stops_cleanly(tmp_path):

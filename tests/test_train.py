@@ -272,8 +272,9 @@ def test_train_cli_and_policy(tmp_path, capsys):
     Policy(out, camera="front")
 
 
-@pytest.mark.parametrize("problem", ["missing", "corrupt", "empty_split", "batch0"])
-def test_train_errors_are_one_line(tmp_path, capsys, problem):
+@pytest.mark.parametrize("problem, message", [("missing", "no such file"), ("corrupt", "not an HDF5"),
+                                              ("empty_split", "split"), ("batch0", "--batch")])
+def test_train_errors_are_one_line(tmp_path, capsys, problem, message):
   data = tmp_path / "d.h5"
   args = ["train", "--data", str(data), "--out", str(tmp_path / "run")]
   if problem == "corrupt":
@@ -285,7 +286,7 @@ def test_train_errors_are_one_line(tmp_path, capsys, problem):
     args += ["--batch", "0"]
   assert cli.main(args) == 2
   err = capsys.readouterr().err
-  assert err.count("\n") == 1 and "Traceback" not in err
+  assert err.count("\n") == 1 and "Traceback" not in err and message in err, err
 
 
 def test_policy_refuses_a_missing_or_foreign_model(tmp_path):

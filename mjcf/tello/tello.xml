@@ -43,13 +43,13 @@
         <body name="motor_fl" pos="0.0413 0 0">
           <geom name="motor_fl" class="visual" type="cylinder" size="0.006 0.007" material="dark"/>
           <body name="rotor_fl" pos="0 0 0.0085">
-            <geom name="rotor_fl" class="visual" type="cylinder" size="0.0185 0.0008" material="prop"/>
+            <geom name="rotor_fl" class="visual" type="cylinder" size="0.0184 0.0008" material="prop"/>
           </body>
         </body>
         <body name="motor_br" pos="-0.0413 0 0">
           <geom name="motor_br" class="visual" type="cylinder" size="0.006 0.007" material="dark"/>
           <body name="rotor_br" pos="0 0 0.0085">
-            <geom name="rotor_br" class="visual" type="cylinder" size="0.0185 0.0008" material="prop"/>
+            <geom name="rotor_br" class="visual" type="cylinder" size="0.0184 0.0008" material="prop"/>
           </body>
         </body>
       </body>
@@ -58,13 +58,13 @@
         <body name="motor_fr" pos="0.0413 0 0">
           <geom name="motor_fr" class="visual" type="cylinder" size="0.006 0.007" material="dark"/>
           <body name="rotor_fr" pos="0 0 0.0085">
-            <geom name="rotor_fr" class="visual" type="cylinder" size="0.0185 0.0008" material="prop"/>
+            <geom name="rotor_fr" class="visual" type="cylinder" size="0.0184 0.0008" material="prop"/>
           </body>
         </body>
         <body name="motor_bl" pos="-0.0413 0 0">
           <geom name="motor_bl" class="visual" type="cylinder" size="0.006 0.007" material="dark"/>
           <body name="rotor_bl" pos="0 0 0.0085">
-            <geom name="rotor_bl" class="visual" type="cylinder" size="0.0185 0.0008" material="prop"/>
+            <geom name="rotor_bl" class="visual" type="cylinder" size="0.0184 0.0008" material="prop"/>
           </body>
         </body>
       </body>
