@@ -19,13 +19,16 @@ from train_jax.policy import ModelPolicy
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 # sha256 (first 16 hex digits) of outputs made by the four separate loops this module replaced:
-# a 300-sample collection (seed 3), 50 eval flights of the shipped model, 8 oracle and 8 random
+# a 300-sample collection (seed 3), 50 naive samples (seed 2), 50 eval flights of the shipped model, 8 oracle and 8 random
 # flights, and 6 flights of DAgger round 1 flown by the shipped model.
 DIGESTS = {
     "collect/images": "aea7df054c647428", "collect/sensors": "72e92e7cb9f47df5",
     "collect/prev_commands": "5b60c7caf3999d1d", "collect/labels": "3e45bfaae7721cd4",
     "collect/optimal": "329518adde8ce427", "collect/flight": "792ae078dd0afd8f",
     "collect/flights": "40ae250d20153975",
+    "naive/images": "c003ba0cd683c519", "naive/sensors": "62ceda0b807b867b",
+    "naive/prev_commands": "4d5fd5b95e40a26c", "naive/labels": "6ee777a7dc03e4a2",
+    "naive/optimal": "3b3b8f33fa4053c4", "naive/flight": "f234d0f65ba480ab", "naive/flights": "de0a0ec3106b62f3",
     "eval/model": "6165b9035b5af252", "eval/oracle": "97ca50e412b716f8", "eval/random": "7e67fa697b7e5970",
     "dagger/images": "8f941fe6aa5eeb6b", "dagger/sensors": "cd7b75ce2d530acf",
     "dagger/prev_commands": "5e3d104b21b5fa70", "dagger/labels": "74aa2c37949a9162",
@@ -45,10 +48,12 @@ def _records_digest(records) -> str:
 
 def test_outputs_are_byte_for_byte_those_of_the_loops_it_replaced(tmp_path):
   got = {}
-  collect.run(collect.CollectConfig(samples=300, seed=3), tmp_path / "d.h5")
-  with h5py.File(tmp_path / "d.h5", "r") as f:
-    for key in ("images", "sensors", "prev_commands", "labels", "optimal", "flight", "flights"):
-      got[f"collect/{key}"] = _digest(f[key][:].tobytes())
+  for name, config in (("collect", collect.CollectConfig(samples=300, seed=3)),
+                       ("naive", collect.CollectConfig(samples=50, method="naive", seed=2))):
+    collect.run(config, tmp_path / f"{name}.h5")
+    with h5py.File(tmp_path / f"{name}.h5", "r") as f:
+      for key in ("images", "sensors", "prev_commands", "labels", "optimal", "flight", "flights"):
+        got[f"{name}/{key}"] = _digest(f[key][:].tobytes())
   model = ModelPolicy(SHIPPED_MODEL, "fisheye")
   got["eval/model"] = _records_digest(evaluate.run(evaluate.EvalConfig(flights=50), model))
   got["eval/oracle"] = _records_digest(evaluate.run(evaluate.EvalConfig(flights=8), flight.OraclePolicy()))

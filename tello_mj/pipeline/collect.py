@@ -113,7 +113,7 @@ class Collector(Rig):
     record = {"index": index, "seed": self.config.seed, "redraws": redraws,
               **self.scene_columns(params, path)}
     n = 1 if naive else len(path)
-    policy = _OraclePath(path[:n], self.config.optimal_sets)
+    policy = _OraclePath(path, self.config.optimal_sets)  # the whole path: sets look ahead on it
     log = flight.fly(self, params, policy, n, flight=index)
     n = len(log)
     optimal = (np.array(policy.masks[:n], np.uint8) if self.config.optimal_sets

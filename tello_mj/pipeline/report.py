@@ -140,7 +140,9 @@ def pictures(records: list[dict], report: dict, room, split: str = "test") -> di
 
 def markdown(report: dict) -> str:
   """report.md: the tables and the pictures."""
-  lines = [f"# Evaluation: {report.get('policy', 'policy')}, {report['flights']} flights, seed {report.get('seed')}",
+  split = report.get("config", {}).get("split", "test")
+  rooms = "" if split == "test" else f" ({split} rooms)"
+  lines = [f"# Evaluation: {report.get('policy', 'policy')}, {report['flights']} flights, seed {report.get('seed')}{rooms}",
            "", "| outcome | flights | share |", "|---|---:|---:|"]
   for o in OUTCOMES:
     lines.append(f"| {o.replace('_', ' ')} | {report['counts'][o]} | {100 * report['outcomes'][o]:.1f}% |")

@@ -1,0 +1,114 @@
+"""Command-line paths a user takes that other tests reach only through the Python API: the shipped
+model with no --model, train --resume and early stopping, a whole DAgger run, collect's options."""
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+
+from tello_mj import cli
+from tello_mj.cli.common import SHIPPED_MODEL
+from tello_mj.pipeline import dataset, evaluate
+from train_jax import checkpoint
+from train_jax.policy import ModelPolicy
+
+
+def test_default_eval_and_fly_use_the_shipped_model(tmp_path, capsys):
+  assert cli.main(["eval", "--flights", "5", "--out", str(tmp_path / "eval")]) == 0
+  assert "policy shipped tello-fisheye" in capsys.readouterr().out
+  saved = json.loads((tmp_path / "eval" / "flights.json").read_text())
+  expected = evaluate.run(evaluate.EvalConfig(flights=5), ModelPolicy(SHIPPED_MODEL, "fisheye"))
+  assert saved == [{k: v for k, v in r.items() if k != "seconds"} for r in expected]
+  assert json.loads((tmp_path / "eval" / "report.json").read_text())["policy"] == "shipped tello-fisheye"
+  assert cli.main(["fly", "--flight", "2", "--out", str(tmp_path / "f.mp4")]) == 0
+  log = (tmp_path / "f.log").read_text().splitlines()
+  assert log[-1] == f"outcome: {expected[2]['outcome']}" and len(log) == expected[2]["flight_length"] + 1
+  assert [line.split()[1] for line in log[:-1]] == [
+      ("takeoff", "land", "forward", "cw", "ccw")[a] for a in expected[2]["actions"]]
+
+
+def test_eval_on_validation_rooms_flies_other_rooms(tmp_path):
+  for split in ("test", "validation"):
+    assert cli.main(["eval", "--policy", "oracle", "--flights", "3", "--split", split,
+                     "--out", str(tmp_path / split)]) == 0
+  test, validation = (json.loads((tmp_path / s / "flights.json").read_text()) for s in ("test", "validation"))
+  assert [r["start_distance"] for r in test] != [r["start_distance"] for r in validation]
+  assert all(r["outcome"] == "landed_on_platform" for r in test + validation)
+  assert json.loads((tmp_path / "validation" / "report.json").read_text())["config"]["split"] == "validation"
+  assert "seed 0 (validation rooms)" in (tmp_path / "validation" / "report.md").read_text().splitlines()[0]
+
+
+def _noisy_data(path, seed=1):
+  """Labels unrelated to the images: validation scores wander, so the best epoch is not the last."""
+  rng = np.random.default_rng(seed)
+  with dataset.DatasetWriter(path, {"fake": True, "camera": {"preset": "fisheye"}}, (120, 160)) as w:
+    for i in range(30):
+      labels = rng.integers(0, 5, 12).astype(np.int8)
+      w.append_flight({"index": i, "bfs_length": 12}, rng.integers(0, 256, (12, 120, 160)).astype(np.uint8),
+                      rng.random((12, 3)).astype(np.float32), np.full((12, 2), -1, np.int8), labels)
+  return path
+
+
+def _weights(run):
+  params, card = checkpoint.load_model(run)
+  return checkpoint.flatten(params), card
+
+
+def test_train_keeps_the_best_epoch_stops_early_and_resumes(tmp_path, capsys):
+  data = _noisy_data(tmp_path / "d.h5")
+  train = ["train", "--data", str(data), "--seed", "0"]
+  assert cli.main([*train, "--epochs", "4", "--patience", "4", "--out", str(tmp_path / "four")]) == 0
+  history = json.loads((tmp_path / "four" / "history.json").read_text())
+  scores = [h["val_macro_f1"] for h in history]
+  best = int(np.argmax(scores))  # the first of equal maxima, as training keeps it
+  assert len(history) == 4 and best < 3  # the check means something only if the last is not the best
+  assert cli.main([*train, "--epochs", str(best + 1), "--patience", "4", "--out", str(tmp_path / "best")]) == 0
+  kept, card = _weights(tmp_path / "four")
+  at_best, _ = _weights(tmp_path / "best")
+  assert card["best_val_macro_f1"] == scores[best]
+  for name in kept:
+    np.testing.assert_array_equal(kept[name], at_best[name], err_msg=name)
+  # Patience 1: training stops after the first epoch that does not improve.
+  assert cli.main([*train, "--epochs", "4", "--patience", "1", "--out", str(tmp_path / "short")]) == 0
+  short = json.loads((tmp_path / "short" / "history.json").read_text())
+  first_worse = next(i for i in range(1, 4) if scores[i] <= max(scores[:i]))
+  assert len(short) == first_worse + 1
+  # An interrupted run (2 epochs), resumed to 4, ends where the uninterrupted one did.
+  assert cli.main([*train, "--epochs", "2", "--patience", "4", "--out", str(tmp_path / "resumed")]) == 0
+  capsys.readouterr()
+  assert cli.main([*train, "--epochs", "4", "--patience", "4", "--out", str(tmp_path / "resumed"),
+                   "--resume"]) == 0
+  assert "trained 4 epochs" in capsys.readouterr().out
+  resumed, _ = _weights(tmp_path / "resumed")
+  for name in kept:
+    np.testing.assert_array_equal(kept[name], resumed[name], err_msg=name)
+  assert json.loads((tmp_path / "resumed" / "history.json").read_text())[3]["val_macro_f1"] == scores[3]
+
+
+def test_dagger_cli_runs_two_rounds(tmp_path, capsys):
+  out = tmp_path / "dagger"
+  assert cli.main(["dagger", "--rounds", "2", "--samples-per-round", "120", "--epochs", "1",
+                   "--eval-flights", "2", "--out", str(out)]) == 0
+  printed = capsys.readouterr().out
+  assert "2 rounds, 240 labelled samples" in printed and "round 1:" in printed
+  state = json.loads((out / "dagger.json").read_text())
+  assert [r["samples"] for r in state["rounds"]] == [120, 240]
+  assert (out / "dagger.png").stat().st_size > 1000 and (out / "round_1" / "model.npz").exists()
+
+
+@pytest.mark.parametrize("options", [["--single-labels"], ["--method", "naive"]])
+def test_collect_cli_options(tmp_path, options):
+  path = tmp_path / "d.h5"
+  assert cli.main(["collect", "--samples", "60", "--out", str(path), *options]) == 0
+  with h5py.File(path, "r") as f:
+    labels, masks = f["labels"][:].astype(int), f["optimal"][:].astype(int)
+    lengths = f["flights"]["n_samples"]
+  assert len(labels) == 60
+  if options == ["--single-labels"]:
+    np.testing.assert_array_equal(masks, 1 << labels)  # only the search's own command
+    assert dataset.inspect(path)["config"]["optimal_sets"] is False
+  else:
+    assert (lengths == 1).all() and not (labels == 0).any()  # one flying pose per flight
+    assert dataset.inspect(path)["config"]["method"] == "naive"
+    assert np.all((masks >> labels) & 1)
