@@ -8,7 +8,9 @@ import pathlib
 import pickle
 
 import h5py
+import mujoco
 import numpy as np
+import pytest
 
 from tello_mj import actions
 from tello_mj.pipeline import collect, dagger, evaluate, flight
@@ -46,6 +48,12 @@ def _records_digest(records) -> str:
                             sort_keys=True).encode())
 
 
+# Pixels differ between MuJoCo releases (measured: 3.3.7 renders other bytes than 4.0.1, every other
+# digest equal), and so does whatever a model decides from them: those digests hold for this one.
+RENDERED_WITH = "4.0.1"
+FROM_PIXELS = {"collect/images", "naive/images", "eval/model"} | {k for k in DIGESTS if k.startswith("dagger/")}
+
+
 def test_outputs_are_byte_for_byte_those_of_the_loops_it_replaced(tmp_path):
   got = {}
   for name, config in (("collect", collect.CollectConfig(samples=300, seed=3)),
@@ -64,6 +72,10 @@ def test_outputs_are_byte_for_byte_those_of_the_loops_it_replaced(tmp_path):
   for key in ("images", "sensors", "prev_commands", "labels", "optimal", "poses"):
     got[f"dagger/{key}"] = _digest(np.concatenate([getattr(m, key) for m in made]).tobytes())
   got["dagger/records"] = _digest(json.dumps([m.record for m in made], sort_keys=True, default=float).encode())
+  assert {k: v for k, v in got.items() if k not in FROM_PIXELS} == {
+      k: v for k, v in DIGESTS.items() if k not in FROM_PIXELS}
+  if mujoco.__version__ != RENDERED_WITH:
+    pytest.skip(f"pixel digests were recorded with MuJoCo {RENDERED_WITH}, this is {mujoco.__version__}")
   assert got == DIGESTS
 
 
