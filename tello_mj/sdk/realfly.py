@@ -6,6 +6,7 @@ next command; a second press: `emergency`, motors off at once), a command limit,
 and a reply timeout that lands the drone.
 """
 
+import contextlib
 import dataclasses
 import math
 import signal
@@ -96,12 +97,15 @@ def fly(policy, image_shape, config: RealFlightConfig, kill: KillSwitch, log=pri
   flying, sent, reason = False, 0, "the command limit"
   bind = "127.0.0.1" if config.address[0].startswith("127.") else "0.0.0.0"
   with TelloClient(config.address, timeout=config.reply_timeout, local_port=config.local_port) as drone, \
-       VideoReader(config.video_port, bind=bind) as video:
+       contextlib.ExitStack() as stack:
     try:
       drone.command("command")
       battery = _read_int(drone, "battery?")
       if battery < config.battery_floor:
         raise TelloError(f"battery {battery}% is below the floor of {config.battery_floor}%; charge it")
+      # The video port is bound only for a flight that will happen: a reader waiting for a stream
+      # that never starts keeps FFmpeg's open (and the port) busy.
+      video = stack.enter_context(VideoReader(config.video_port, bind=bind))
       drone.command("streamon")
       _, frame_id = video.wait(0, timeout=15.0)
       log(f"connected: battery {battery}%, video on; press Enter or Ctrl-C to land")
