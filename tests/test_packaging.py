@@ -3,6 +3,7 @@
 import json
 import os
 import pathlib
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -11,8 +12,11 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 
 def test_a_wheel_installed_elsewhere_generates_a_scene_from_another_directory(tmp_path):
+  source = tmp_path / "source"  # a copy, so that the build leaves nothing in the checkout
+  shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(
+      ".git", ".venv", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache", "demo", "runs", "reports"))
   subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
-                  "-w", str(tmp_path / "wheel"), str(ROOT)], check=True, capture_output=True)
+                  "-w", str(tmp_path / "wheel"), str(source)], check=True, capture_output=True)
   (wheel,) = (tmp_path / "wheel").glob("tello_mj-*.whl")
   names = zipfile.ZipFile(wheel).namelist()
   for name in ("tello_mj/mjcf/tello/tello.xml", "tello_mj/mjcf/platform/assets/marker.png",
