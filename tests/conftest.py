@@ -1,6 +1,9 @@
 """Shared fixtures. MuJoCo reads MUJOCO_GL at import, so it is set here, before any test imports it."""
 
+import contextlib
 import os
+import socket
+import threading
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -46,3 +49,36 @@ def _loopback_only(sock, data, *args):
 def loopback_only(monkeypatch):
   import socket
   monkeypatch.setattr(socket.socket, "sendto", _loopback_only)
+
+
+def free_port() -> int:
+  with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+    s.bind(("127.0.0.1", 0))
+    return s.getsockname()[1]
+
+
+@contextlib.contextmanager
+def served(session, video_port):
+  """A Tello SDK session behind a UDP server (any free port; video to `video_port`) in a thread,
+  which owns the camera's GL context; yields the server's address."""
+  stop, up, box = threading.Event(), threading.Event(), {}
+
+  def serve():
+    from tello_mj.sdk import server
+    from tello_mj.sim.camera import Camera
+    from tello_mj.sim.config import CameraConfig
+    with Camera(session.drone.model, CameraConfig(preset="front", width=320, height=240)) as camera, \
+         server.Server(session, server.ServerConfig(port=0, video_port=video_port), camera=camera,
+                       log=lambda line: None) as srv:
+      box["address"] = srv.address
+      up.set()
+      srv.serve(stop)
+
+  thread = threading.Thread(target=serve, daemon=True)
+  thread.start()
+  assert up.wait(30)
+  try:
+    yield box["address"]
+  finally:
+    stop.set()
+    thread.join(timeout=5)

@@ -1,7 +1,6 @@
 """`fly --real`'s safety paths against a simulated Tello served in the test: the battery floor, the
 command limit, a reply that never comes, video that stops, and a second press of the kill switch."""
 
-import contextlib
 import select
 import socket
 import threading
@@ -9,12 +8,10 @@ import threading
 import numpy as np
 import pytest
 
-from conftest import make_scene
+from conftest import free_port, make_scene, served
 from tello_mj import actions
-from tello_mj.sdk import protocol, realfly, server
+from tello_mj.sdk import protocol, realfly
 from tello_mj.sim import scene
-from tello_mj.sim.camera import Camera
-from tello_mj.sim.config import CameraConfig
 from tello_mj.sim.drone import Drone
 
 
@@ -26,35 +23,6 @@ class Clock:
 
   def __call__(self):
     return self.t
-
-
-def _free_port() -> int:
-  with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-    s.bind(("127.0.0.1", 0))
-    return s.getsockname()[1]
-
-
-@contextlib.contextmanager
-def served(session, video_port):
-  """The session behind a UDP server in a thread (which owns the camera's GL context)."""
-  stop, up, box = threading.Event(), threading.Event(), {}
-
-  def serve():
-    with Camera(session.drone.model, CameraConfig(preset="front", width=320, height=240)) as camera, \
-         server.Server(session, server.ServerConfig(port=0, video_port=video_port), camera=camera,
-                       log=lambda line: None) as srv:
-      box["address"] = srv.address
-      up.set()
-      srv.serve(stop)
-
-  thread = threading.Thread(target=serve, daemon=True)
-  thread.start()
-  assert up.wait(30)
-  try:
-    yield box["address"]
-  finally:
-    stop.set()
-    thread.join(timeout=5)
 
 
 class Relay:
@@ -124,7 +92,7 @@ def _on_the_floor(drone):
 
 
 def test_no_takeoff_below_the_battery_floor():
-  port = _free_port()
+  port = free_port()
   session = _session(Clock())
   with served(session, port) as address:
     log = []
@@ -135,7 +103,7 @@ def test_no_takeoff_below_the_battery_floor():
 
 
 def test_reaching_the_battery_floor_lands():
-  clock, port = Clock(), _free_port()
+  clock, port = Clock(), free_port()
   session = _session(clock)
 
   def draining(image, sensors, prev):  # each command costs 18 motor seconds: 2% of battery
@@ -152,7 +120,7 @@ def test_reaching_the_battery_floor_lands():
 
 
 def test_the_command_limit_lands():
-  port = _free_port()
+  port = free_port()
   session = _session(Clock())
   with served(session, port) as address:
     log = []
@@ -164,7 +132,7 @@ def test_the_command_limit_lands():
 
 
 def test_a_lost_reply_lands_the_drone():
-  port = _free_port()
+  port = free_port()
   session = _session(Clock())
   with served(session, port) as address:
     relay = Relay(address, prefix="cw", drop=2)  # the second `cw 10` is never answered
@@ -180,7 +148,7 @@ def test_a_lost_reply_lands_the_drone():
 
 
 def test_video_that_stops_lands_the_drone():
-  port = _free_port()
+  port = free_port()
   session = _session(Clock())
   with served(session, port) as address:
     def policy(image, sensors, prev):
@@ -196,7 +164,7 @@ def test_video_that_stops_lands_the_drone():
 
 
 def test_a_second_press_of_the_kill_switch_sends_emergency():
-  port = _free_port()
+  port = free_port()
   session = _session(Clock())
   presses = []
   with served(session, port) as address:

@@ -9,7 +9,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import make_scene
+from conftest import free_port, make_scene, served
 from tello_mj.sim import scene
 from tello_mj.sdk import protocol, server
 from tello_mj.sim.config import DroneConfig
@@ -233,27 +233,14 @@ def _takeoff_then_turn_model(directory, preset="front"):
 def test_fly_real_against_serve_lands_on_the_kill_switch(tmp_path):
   import subprocess
   import sys
-  from tello_mj.sim.camera import Camera
-  from tello_mj.sim.config import CameraConfig
   tiny = _takeoff_then_turn_model(tmp_path / "tiny")
   session = _session()
   drone = session.drone
-  stop, up = threading.Event(), threading.Event()
-
-  def serve():  # GL contexts belong to the thread that made them: the camera is made here
-    with Camera(drone.model, CameraConfig(preset="front", width=320, height=240)) as camera, \
-         server.Server(session, server.ServerConfig(port=9889, video_port=11119), camera=camera,
-                       log=lambda line: None) as srv:
-      up.set()
-      srv.serve(stop)
-
-  thread = threading.Thread(target=serve, daemon=True)
-  thread.start()
-  assert up.wait(30)
-  try:
+  video_port = free_port()
+  with served(session, video_port) as (_, port):
     proc = subprocess.Popen(
         [sys.executable, "-m", "tello_mj.cli", "fly", "--real", "--tello-ip", "127.0.0.1",
-         "--tello-port", "9889", "--video-port", "11119", "--model", str(tiny)],
+         "--tello-port", str(port), "--video-port", str(video_port), "--model", str(tiny)],
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines = []
     for line in proc.stdout:
@@ -264,9 +251,6 @@ def test_fly_real_against_serve_lands_on_the_kill_switch(tmp_path):
         break
     rest, _ = proc.communicate(timeout=60)
     lines += rest.splitlines()
-  finally:
-    stop.set()
-    thread.join(timeout=5)
   assert proc.returncode == 0, "\n".join(lines)
   commands = [line.split()[1] for line in lines if re.match(r"\s*\d+ \w+ +-> ", line)]
   assert commands[:3] == ["takeoff", "cw", "cw"] and len(commands) <= 4  # at most one more in flight
