@@ -19,14 +19,13 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")
 
 import mujoco  # noqa: E402
+
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
-import docs  # noqa: E402
 import numpy as np  # noqa: E402
 
-from tello_mj.pipeline import collect  # noqa: E402
-
+import docs  # noqa: E402
 from tello_mj.oracle import labeller, planner
-
+from tello_mj.pipeline import collect  # noqa: E402
 from tello_mj.sim import scene
 from tello_mj.sim.config import RoomConfig  # noqa: E402
 from tello_mj.sim.drone import Drone  # noqa: E402

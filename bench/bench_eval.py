@@ -9,9 +9,9 @@ import argparse
 import datetime
 import os
 import pathlib
-import sys
 import platform
 import statistics
+import sys
 import time
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -19,9 +19,7 @@ os.environ.setdefault("LP_NUM_THREADS", "0")
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
 import docs  # noqa: E402
-
 from tello_mj.cli.common import SHIPPED_MODEL  # noqa: E402
-
 from tello_mj.pipeline import evaluate, flight  # noqa: E402
 from train_jax.policy import ModelPolicy  # noqa: E402
 

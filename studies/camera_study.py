@@ -15,8 +15,8 @@ import datetime
 import json
 import os
 import pathlib
-import sys
 import platform
+import sys
 import time
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -24,7 +24,6 @@ os.environ.setdefault("LP_NUM_THREADS", "0")
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
 import docs  # noqa: E402
-
 from tello_mj.pipeline import collect  # noqa: E402
 from tello_mj.sim.config import CameraConfig, RoomConfig  # noqa: E402
 from train_jax import train  # noqa: E402

@@ -12,18 +12,17 @@ import datetime
 import json
 import os
 import pathlib
-import sys
 import platform
 import statistics
+import sys
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
 import docs  # noqa: E402
-
-from tello_mj.pipeline import evaluate, report  # noqa: E402
 from tello_mj import actions  # noqa: E402
+from tello_mj.pipeline import evaluate, report  # noqa: E402
 from train_jax.policy import ModelPolicy  # noqa: E402
 
 SPIN = 16  # a flight that ends with this many turns in a row is "turning in place"

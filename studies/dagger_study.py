@@ -16,8 +16,8 @@ import datetime
 import json
 import os
 import pathlib
-import sys
 import platform
+import sys
 import time
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -25,7 +25,6 @@ os.environ.setdefault("LP_NUM_THREADS", "0")
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
 import docs  # noqa: E402
-
 from tello_mj.pipeline import collect, dagger, evaluate, report  # noqa: E402
 from train_jax import train  # noqa: E402
 from train_jax.policy import ModelPolicy  # noqa: E402

@@ -12,8 +12,8 @@ import argparse
 import datetime
 import os
 import pathlib
-import sys
 import platform
+import sys
 
 import jax
 import jax.numpy as jnp
@@ -21,7 +21,6 @@ import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
 import docs
-
 from tello_mj.pipeline.dataset import Dataset
 from train_jax import adam, metrics, model, train
 

@@ -12,8 +12,8 @@ import argparse
 import datetime
 import os
 import pathlib
-import sys
 import platform
+import sys
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")
@@ -22,7 +22,6 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
 import docs  # noqa: E402
-
 from tello_mj.pipeline import evaluate, flight, report  # noqa: E402
 from train_jax.policy import Policy  # noqa: E402
 

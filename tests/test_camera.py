@@ -5,8 +5,8 @@ import math
 import mujoco
 import numpy as np
 import pytest
-
 from conftest import make_scene
+
 from tello_mj.sim import camera, scene
 from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
 from tello_mj.sim.drone import Drone

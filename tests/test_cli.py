@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from tello_mj import cli
-
 from tello_mj.sim import scene
 
 FILES = ("scene.xml", "scene.json", "top.png", "view.png")

@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from tello_mj import cli
-
 from tello_mj.pipeline import collect, dataset
 from tello_mj.sim.config import RoomConfig
 

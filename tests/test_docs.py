@@ -6,8 +6,9 @@ import sys
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tools"))
 
-import docs  # noqa: E402
 import results_summary  # noqa: E402
+
+import docs  # noqa: E402
 
 
 def test_the_results_summary_is_generated_from_the_tables_below_it():

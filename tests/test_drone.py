@@ -5,11 +5,11 @@ import math
 import mujoco
 import numpy as np
 import pytest
-
 from conftest import make_scene
+
 from tello_mj.sim import scene
 from tello_mj.sim.config import DroneConfig
-from tello_mj.sim.drone import Drone, CommandError
+from tello_mj.sim.drone import CommandError, Drone
 
 HALF_Z = scene.TELLO_HALF[2]
 

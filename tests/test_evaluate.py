@@ -11,12 +11,10 @@ import numpy as np
 import pytest
 
 from tello_mj import cli
-
-from tello_mj.pipeline import evaluate, video, report
-
+from tello_mj.pipeline import evaluate, report, video
+from tello_mj.pipeline.evaluate import EvalConfig, OraclePolicy, RandomPolicy
 from tello_mj.sim import scene
 from tello_mj.sim.config import RoomConfig
-from tello_mj.pipeline.evaluate import EvalConfig, OraclePolicy, RandomPolicy
 from train_jax import checkpoint, model
 
 T, L, F, CW, CCW = range(5)

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from tello_mj import actions
+from tello_mj.cli.common import SHIPPED_MODEL
 from tello_mj.pipeline import collect, dagger, evaluate, flight
 from tello_mj.sim.rig import Rig
-from tello_mj.cli.common import SHIPPED_MODEL
 from train_jax.policy import ModelPolicy
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent

@@ -4,8 +4,8 @@ import math
 
 import numpy as np
 import pytest
-
 from conftest import make_scene
+
 from tello_mj.oracle import labeller, planner
 from tello_mj.sim import scene
 from tello_mj.sim.config import RoomConfig

@@ -7,8 +7,8 @@ import threading
 
 import numpy as np
 import pytest
-
 from conftest import free_port, make_scene, served
+
 from tello_mj import actions
 from tello_mj.sdk import protocol, realfly
 from tello_mj.sim import scene

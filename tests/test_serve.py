@@ -8,10 +8,10 @@ import time
 
 import numpy as np
 import pytest
-
 from conftest import free_port, make_scene, served
-from tello_mj.sim import scene
+
 from tello_mj.sdk import protocol, server
+from tello_mj.sim import scene
 from tello_mj.sim.config import DroneConfig
 from tello_mj.sim.drone import Drone
 
@@ -115,6 +115,7 @@ def running():
 
 def test_djitellopy_flies_the_simulator(running):
   from djitellopy import Tello
+
   from tello_mj.sdk.client import use_simulator
   drone = running.session.drone
   start = drone.position.copy()
@@ -216,6 +217,7 @@ def test_the_command_port_clash_is_explained():
 def _takeoff_then_turn_model(directory, preset="front"):
   """A hand-set network: takeoff while the command count is 0, then cw forever."""
   import jax
+
   from train_jax import checkpoint, model
   arch = model.Architecture()
   params = jax.tree_util.tree_map(np.zeros_like, model.init(jax.random.PRNGKey(0), arch))
@@ -274,6 +276,7 @@ def test_serve_cli_records_what_the_camera_saw_and_stops_cleanly(tmp_path):
   import signal
   import subprocess
   import sys
+
   import cv2
   video = tmp_path / "seen.mp4"
   proc = subprocess.Popen([sys.executable, "-m", "tello_mj.cli", "serve", "--port", "9891", "--scene", "3",

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from tello_mj import cli
-
 from tello_mj.pipeline import dataset
 from train_jax import adam, checkpoint, metrics, model, train
 from train_jax.policy import Policy

@@ -5,10 +5,9 @@
 
 import pathlib
 
+import cv2
 import mujoco
 import numpy as np
-
-import cv2
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SCENE = """<mujoco>

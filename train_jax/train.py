@@ -15,6 +15,7 @@ import numpy as np
 from tello_mj.pipeline.dataset import Dataset, DatasetError, single_label_mask
 from train_jax import adam, metrics, model
 
+
 @dataclasses.dataclass(frozen=True)
 class TrainConfig:
   epochs: int = 100
@@ -183,6 +184,7 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
   metrics.json, confusion.png. `init`: parameters to start from (default: Glorot by the seed).
   """
   import cv2
+
   from tello_mj.pipeline.progress import Progress
   from train_jax import checkpoint as ckpt
   out = pathlib.Path(out)

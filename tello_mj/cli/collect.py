@@ -4,7 +4,7 @@ import argparse
 import pathlib
 import sys
 
-from tello_mj.cli.common import (PRESET_NAMES, non_negative_int, parent_dir, positive_int, writable_dir)
+from tello_mj.cli.common import PRESET_NAMES, non_negative_int, parent_dir, positive_int, writable_dir
 from tello_mj.sim import gl
 
 
@@ -34,9 +34,10 @@ def _collect(args: argparse.Namespace) -> None:
   gl.choose_backend()
   import cv2
   import numpy as np
+
+  from tello_mj.actions import NAMES
   from tello_mj.pipeline import collect, plots, progress
   from tello_mj.sim.config import CameraConfig
-  from tello_mj.actions import NAMES
   config = collect.CollectConfig(samples=args.samples, method=args.method, seed=args.seed,
                                  camera=CameraConfig(preset=args.camera),
                                  optimal_sets=not args.single_labels)

@@ -3,7 +3,7 @@
 import argparse
 import pathlib
 
-from tello_mj.cli.common import (PRESET_NAMES, CliError, non_negative_int, positive_int, writable_dir)
+from tello_mj.cli.common import PRESET_NAMES, CliError, non_negative_int, positive_int, writable_dir
 from tello_mj.sim import gl
 
 
@@ -36,8 +36,8 @@ def _dagger(args: argparse.Namespace) -> None:
   writable_dir(args.out)
   gl.choose_backend()
   from tello_mj.pipeline import dagger
-  from tello_mj.sim.config import CameraConfig
   from tello_mj.pipeline.dataset import DatasetError
+  from tello_mj.sim.config import CameraConfig
   from train_jax import train
   from train_jax.checkpoint import CheckpointError
   config = dagger.DaggerConfig(rounds=args.rounds, samples_per_round=args.samples_per_round,

@@ -3,8 +3,7 @@
 import argparse
 import pathlib
 
-from tello_mj.cli.common import load_policy
-from tello_mj.cli.common import (policy_options, positive_int, writable_dir)
+from tello_mj.cli.common import load_policy, policy_options, positive_int, writable_dir
 from tello_mj.sim import gl
 
 

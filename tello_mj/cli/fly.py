@@ -3,9 +3,16 @@
 import argparse
 import pathlib
 
-from tello_mj.cli.common import load_policy
-from tello_mj.cli.common import (CliError, non_negative_int, parent_dir, policy_options, port,
-                                positive_int, writable_dir)
+from tello_mj.cli.common import (
+  CliError,
+  load_policy,
+  non_negative_int,
+  parent_dir,
+  policy_options,
+  port,
+  positive_int,
+  writable_dir,
+)
 from tello_mj.sim import gl
 
 

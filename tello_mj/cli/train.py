@@ -3,7 +3,7 @@
 import argparse
 import pathlib
 
-from tello_mj.cli.common import (CliError, non_negative_int, positive_int, writable_dir)
+from tello_mj.cli.common import CliError, non_negative_int, positive_int, writable_dir
 
 
 def add(commands) -> None:

@@ -11,10 +11,10 @@ import math
 import mujoco
 import numpy as np
 
-from tello_mj.oracle import planner
-from tello_mj.sim.drone import CLEARANCE_GROUPS, Drone
 from tello_mj.actions import CCW, CW, FORWARD, LAND, N_ACTIONS, TAKEOFF
+from tello_mj.oracle import planner
 from tello_mj.oracle.planner import CELL, GOAL_RADIUS, STEP
+from tello_mj.sim.drone import CLEARANCE_GROUPS, Drone
 from tello_mj.sim.scene import SceneParams
 
 SMALL_LEVEL = 32  # levels with fewer poses are expanded node by node (measured faster)

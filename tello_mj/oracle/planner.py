@@ -15,7 +15,6 @@ import collections
 import dataclasses
 import math
 
-
 from tello_mj.actions import CCW, CW, FORWARD, LAND, TAKEOFF
 from tello_mj.actions import FORWARD_M as STEP
 from tello_mj.actions import TURN_RAD as TURN

@@ -24,7 +24,7 @@ import numpy as np
 
 from tello_mj.oracle.labeller import fast_bfs, optimal_set
 from tello_mj.pipeline import evaluate, flight, parallel, report
-from tello_mj.pipeline.collect import Collector, CollectConfig, Flight
+from tello_mj.pipeline.collect import CollectConfig, Collector, Flight
 from tello_mj.pipeline.dataset import DatasetWriter
 from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
 from tello_mj.sim.rig import Rig
@@ -227,6 +227,7 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
 
 def _plot(rounds: list[dict], path: pathlib.Path) -> None:
   import cv2
+
   from tello_mj.pipeline import plots
   series = [("landed on platform %", [(r["samples"], 100 * r["outcomes"]["landed_on_platform"]) for r in rounds],
              report.COLOURS["landed_on_platform"]),

@@ -13,9 +13,8 @@ import cv2
 import numpy as np
 
 from tello_mj.pipeline import plots
-
-from tello_mj.sim import scene, topdown
 from tello_mj.pipeline.flight import OUTCOMES, evaluation_rng
+from tello_mj.sim import scene, topdown
 
 COLOURS = {"landed_on_platform": (60, 160, 60), "crashed": (40, 40, 210),
            "landed_outside": (0, 150, 230), "did_not_land": (150, 150, 150)}  # BGR

@@ -11,9 +11,9 @@ import pathlib
 import cv2
 import numpy as np
 
-from tello_mj.sim import topdown
 from tello_mj.actions import NAMES
 from tello_mj.pipeline.evaluate import EvalConfig, Evaluator
+from tello_mj.sim import topdown
 
 HEIGHT = 420  # px of each half of the frame
 HOLD_S = 0.25  # still frames at the start, after each command's end, and at the end (s)

@@ -17,8 +17,8 @@ import threading
 import cv2
 import numpy as np
 
-from tello_mj.sdk.client import TelloClient, TelloError, VideoReader
 from tello_mj import actions
+from tello_mj.sdk.client import TelloClient, TelloError, VideoReader
 
 
 @dataclasses.dataclass(frozen=True)

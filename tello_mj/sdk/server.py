@@ -32,6 +32,7 @@ def make_session(scene_arg: str, velocity: bool = False, preset: str = "front", 
   """(Session, Camera, description) for `serve --scene SEED|DIR`; raises ValueError for a bad one."""
   import mujoco
   import numpy as np
+
   from tello_mj.sim import scene
   from tello_mj.sim.camera import Camera
   from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig

@@ -14,8 +14,8 @@ import numpy as np
 from tello_mj import actions
 from tello_mj.sim import geometry
 from tello_mj.sim.config import DroneConfig
-from tello_mj.sim.scene import CLEARANCE_GROUP, landing_drop
 from tello_mj.sim.profile import trapezoid_profile
+from tello_mj.sim.scene import CLEARANCE_GROUP, landing_drop
 
 MOVES = {  # SDK move name -> unit vector in the drone frame (x forward, y left, z up)
     "forward": (1, 0, 0), "back": (-1, 0, 0), "left": (0, 1, 0),
