@@ -2,6 +2,7 @@
 model with no --model, train --resume and early stopping, a whole DAgger run, collect's options."""
 
 import json
+import re
 
 import h5py
 import numpy as np
@@ -112,3 +113,44 @@ def test_collect_cli_options(tmp_path, options):
     assert (lengths == 1).all() and not (labels == 0).any()  # one flying pose per flight
     assert dataset.inspect(path)["config"]["method"] == "naive"
     assert np.all((masks >> labels) & 1)
+
+
+def test_eval_scenes_flies_given_rooms_and_reports_the_unreachable_one(tmp_path, capsys):
+  from tello_mj.sim import scene
+  from tello_mj.sim.config import RoomConfig
+  room = RoomConfig()
+  ahead = scene.SceneParams(room=room, platform=scene.Pose2D(2.15, 1.65, 0.0),  # the fast search misses it
+                            start=scene.Pose2D(1.65, 1.65, 0.0), obstacles=())
+  walls = tuple(scene.Obstacle(x, y, 0.0, size, 0.4) for x, y, size in (
+      (1.65, 1.425, (0.5, 0.05, 2.4)), (1.65, 1.875, (0.5, 0.05, 2.4)),
+      (1.425, 1.65, (0.05, 0.5, 2.4)), (1.875, 1.65, (0.05, 0.5, 2.4))))
+  boxed = scene.SceneParams(room=room, platform=scene.Pose2D(0.5, 0.5, 0.0),
+                            start=scene.Pose2D(1.65, 1.65, 0.0), obstacles=walls)
+  scene.save_scene(ahead, tmp_path / "ahead.json")
+  scene.save_scene(boxed, tmp_path / "boxed.json")
+  assert cli.main(["gen-scene", "--seed", "5", "--out", str(tmp_path / "drawn")]) == 0
+  files = [str(tmp_path / "ahead.json"), str(tmp_path / "boxed.json"), str(tmp_path / "drawn")]
+  assert cli.main(["eval", "--policy", "oracle", "--scenes", *files, "--out", str(tmp_path / "r")]) == 0
+  assert re.search(r"unreachable +1 +33\.3%", capsys.readouterr().out)
+  flown = json.loads((tmp_path / "r" / "flights.json").read_text())
+  assert [r["outcome"] for r in flown] == ["landed_on_platform", "unreachable", "landed_on_platform"]
+  assert flown[0]["bfs_length"] == flown[0]["flight_length"] == 8  # the exact search's path
+  assert flown[1]["flight_length"] == 0 and flown[1]["bfs_length"] is None
+  assert flown[2]["scene_file"] == str(tmp_path / "drawn" / "scene.json")
+  saved = json.loads((tmp_path / "r" / "report.json").read_text())
+  assert saved["counts"]["unreachable"] == 1 and saved["redrawn_rooms"] == 0
+  assert "1 of the given rooms have no path" in (tmp_path / "r" / "report.md").read_text()
+  capsys.readouterr()
+  assert cli.main(["eval", "--policy", "oracle", "--scenes", str(tmp_path / "none.json")]) == 2
+  assert "no such scene file" in capsys.readouterr().err
+  assert cli.main(["eval", "--policy", "oracle", "--flights", "3", "--scenes", files[0]]) == 2
+  assert "not both" in capsys.readouterr().err
+
+
+def test_eval_reports_the_rooms_it_redrew(tmp_path):
+  assert cli.main(["eval", "--policy", "oracle", "--flights", "40", "--out", str(tmp_path)]) == 0
+  flown = json.loads((tmp_path / "flights.json").read_text())
+  saved = json.loads((tmp_path / "report.json").read_text())
+  assert saved["redrawn_rooms"] == sum(r["redraws"] for r in flown) > 0
+  assert f"{saved['redrawn_rooms']} random rooms without a path were drawn again" in (
+      tmp_path / "report.md").read_text()

@@ -39,4 +39,4 @@ def test_the_drone_example_crashes_where_its_comment_says(tmp_path):
 def test_the_policy_example_prints_its_outcomes(tmp_path):
   out = _run(_blocks()[1], tmp_path)
   assert out.strip() == str({"landed_on_platform": 0.0, "crashed": 0.0, "landed_outside": 0.0,
-                             "did_not_land": 1.0})
+                             "did_not_land": 1.0, "unreachable": 0.0})

@@ -3,15 +3,19 @@
 import argparse
 import pathlib
 
-from tello_mj.cli.common import load_policy, policy_options, positive_int, writable_dir
+from tello_mj.cli.common import CliError, load_policy, policy_options, positive_int, writable_dir
 from tello_mj.sim import gl
 
 
 def add(commands) -> None:
   ev = commands.add_parser("eval", help="closed-loop test flights and a report with pictures",
-                           description="Flies --flights test flights (flight k in scene k of --seed) "
-                           "and writes report.json, report.md, flights.csv, flights.json and PNGs.")
-  ev.add_argument("--flights", type=positive_int, default=1000, help="test flights (default 1000)")
+                           description="Flies --flights test flights (flight k in scene k of --seed), "
+                           "or one flight in each --scenes room, and writes report.json, report.md, "
+                           "flights.csv, flights.json and PNGs.")
+  ev.add_argument("--flights", type=positive_int, default=None, help="test flights (default 1000)")
+  ev.add_argument("--scenes", type=pathlib.Path, nargs="+", default=None, metavar="FILE",
+                  help="fly these rooms instead (scene.json files or gen-scene directories), one flight "
+                  "each; a room without a path to the platform is reported as unreachable"),
   policy_options(ev)
   ev.add_argument("--split", choices=("test", "validation"), default="test",
                   help="test rooms (default; the numbers to report) or validation rooms (to choose a "
@@ -22,14 +26,39 @@ def add(commands) -> None:
   ev.set_defaults(run=_eval)
 
 
+def _scenes(args: argparse.Namespace):
+  """(the --scenes files as strings, their common RoomConfig), or ((), None) without --scenes."""
+  if args.scenes is None:
+    return (), None
+  if args.flights is not None:
+    raise CliError("give --flights or --scenes, not both (--scenes flies each room once)")
+  from tello_mj.sim import scene
+  files, rooms = [], set()
+  for given in args.scenes:
+    path = given / "scene.json" if given.is_dir() else given
+    if not path.is_file():
+      raise CliError(f"--scenes {given}: no such scene file (a scene.json or a gen-scene directory)")
+    try:
+      rooms.add(scene.load_scene(path).room)
+    except (ValueError, KeyError, TypeError) as e:
+      raise CliError(f"--scenes {path}: not a usable scene file ({e})") from None
+    files.append(str(path))
+  if len(rooms) > 1:
+    raise CliError("--scenes: the rooms differ in size or settings; evaluate them in separate runs")
+  return tuple(files), rooms.pop()
+
+
 def _eval(args: argparse.Namespace) -> None:
   import json
   out = writable_dir(args.out)
   gl.choose_backend()  # before anything imports MuJoCo
+  scenes, room = _scenes(args)
   policy, camera, name = load_policy(args)
   from tello_mj.pipeline import evaluate, progress, report
-  config = evaluate.EvalConfig(flights=args.flights, seed=args.seed, camera=camera, split=args.split)
-  bar = progress.Progress(args.flights, "eval", unit="flights")
+  flights = len(scenes) if scenes else (args.flights or 1000)
+  config = evaluate.EvalConfig(flights=flights, seed=args.seed, camera=camera, split=args.split,
+                               scenes=scenes, **({"room": room} if room is not None else {}))
+  bar = progress.Progress(flights, "eval", unit="flights")
 
   def show(records):
     n = len(records)
@@ -45,7 +74,7 @@ def _eval(args: argparse.Namespace) -> None:
   meta = {"policy": name, "seed": args.seed, "camera": camera.preset, "config": config.to_dict()}
   rep = report.write(records, meta, out, config.room, split=args.split)
   split = "" if args.split == "test" else f" ({args.split} rooms)"
-  print(f"{args.flights:,} flights in {bar.seconds:.1f} s ({args.workers} worker"
+  print(f"{flights:,} flights in {bar.seconds:.1f} s ({args.workers} worker"
         f"{'s' if args.workers > 1 else ''}); policy {name}, seed {args.seed}{split}")
   for o in evaluate.OUTCOMES:
     print(f"  {o.replace('_', ' '):20s} {rep['counts'][o]:6,}  {100 * rep['outcomes'][o]:5.1f}%")

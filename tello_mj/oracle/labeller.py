@@ -99,7 +99,9 @@ class _Search:
   def keys(self, p: np.ndarray, k: np.ndarray, f: np.ndarray) -> np.ndarray:
     """Flat visited index of poses: cells of p (n, 3), heading key of k, flying flag f."""
     s = self.shape
-    cells = np.floor(p / CELL).astype(np.int64)
+    # Blocked forward candidates may lie outside the room: clipped, they can only share a key
+    # with poses at the wall, and they never win one (their ray fails).
+    cells = np.clip(np.floor(p / CELL).astype(np.int64), 0, np.array(s[:3]) - 1)
     yk = (self.problem.key_offset + k) % 36
     return (((cells[:, 0] * s[1] + cells[:, 1]) * s[2] + cells[:, 2]) * 36 + yk) * 2 + f
 
@@ -130,9 +132,9 @@ class _Search:
     p, s, visited, ray = self.problem, self.shape, self.visited, self.drone.ray
     off, h = p.key_offset, p.takeoff_height
 
-    def key(x, y, z, kk, f):
-      cell = (math.floor(x / CELL) * s[1] + math.floor(y / CELL)) * s[2] + math.floor(z / CELL)
-      return (cell * 36 + (off + kk) % 36) * 2 + f
+    def key(x, y, z, kk, f):  # clipped as in `keys`
+      cx, cy, cz = (min(max(math.floor(v / CELL), 0), n - 1) for v, n in ((x, s[0]), (y, s[1]), (z, s[2])))
+      return (((cx * s[1] + cy) * s[2] + cz) * 36 + (off + kk) % 36) * 2 + f
 
     out = []  # (parent, action, x, y, z, k, flying)
     for i in range(len(pos)):

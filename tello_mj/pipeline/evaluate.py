@@ -13,9 +13,12 @@ import functools
 import math
 import time
 
+from tello_mj.oracle.exact import exact_search
+from tello_mj.oracle.labeller import fast_bfs
 from tello_mj.pipeline import flight, parallel
 from tello_mj.pipeline.flight import OUTCOMES, OraclePolicy, RandomPolicy  # noqa: F401 (public here)
 from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
+from tello_mj.sim import scene
 from tello_mj.sim.rig import Rig
 
 
@@ -32,6 +35,7 @@ class EvalConfig:
   platform_radius: float = 0.30  # landed within this horizontal distance (m) of the centre
   max_redraws: int = flight.MAX_REDRAWS
   split: str = "test"  # which room stream: "test" (reported) or "validation" (model choice)
+  scenes: tuple = ()  # scene.json files to fly instead, one flight each (flights = their count)
 
   def __post_init__(self):
     if self.flights <= 0:
@@ -42,6 +46,8 @@ class EvalConfig:
       raise ValueError(f"max_commands must be positive, got {self.max_commands}")
     if self.split not in flight.ROOM_STREAMS:
       raise ValueError(f"split must be one of {', '.join(flight.ROOM_STREAMS)}, got {self.split!r}")
+    if self.scenes and self.flights != len(self.scenes):
+      raise ValueError(f"flights must be the number of scenes ({len(self.scenes)}), got {self.flights}")
 
   def to_dict(self) -> dict:
     return dataclasses.asdict(self)
@@ -64,7 +70,16 @@ class Evaluator(Rig):
 
   def draw_scene(self, index: int):
     """Loads evaluation room `index` into the rig, the drone landed at its start: (params,
-    optimal path, redraws)."""
+    optimal path, redraws). A room from `config.scenes` is never redrawn: where the fast search
+    finds no path the exact one decides, and the path is None when no path exists."""
+    if self.config.scenes:
+      params = scene.load_scene(self.config.scenes[index])
+      self.stage.load(params)
+      self.drone.reset(scene.start_position(params), params.start.yaw)
+      path, _ = fast_bfs(self.drone, params)
+      if not path:
+        path, _, _ = exact_search(self.drone, params, max_nodes=flight.EXACT_BUDGET)
+      return params, path, 0
     rng = flight.evaluation_rng(self.config.seed, index, self.config.split)
     return flight.solvable_scene(rng, self, f"{self.config.split} flight {index}", self.config.max_redraws)
 
@@ -80,19 +95,33 @@ class Evaluator(Rig):
       on_start(self.drone, params)
     scene_s = time.perf_counter() - t0
     start = self.drone.position.copy()
+    p = params.platform
+    if path is None:  # a given room the platform cannot be reached in: nothing to fly
+      return {**self._room_columns(index, redraws, params, start), "end_distance": None,
+              "flight_length": 0, "bfs_length": None, "refused": 0, "outcome": "unreachable",
+              "actions": [], "trajectory": [_pose((*start, self.drone.yaw))],
+              "seconds": {"scene": scene_s, "render": 0.0, "policy": 0.0, "fly": 0.0},
+              **self._scene_file(index)}
     log = flight.fly(self, params, self.policy, self.config.max_commands, flight=index,
                      observers=() if on_command is None else (on_command,), keep_images=False)
-    p, end = params.platform, self.drone.position
+    end = self.drone.position
     return {
-        "flight": index, "seed": self.config.seed, "redraws": redraws,
-        "n_obstacles": len(params.obstacles), "obstacle_volume": round(params.total_obstacle_volume, 6),
-        "start_distance": round(math.hypot(start[0] - p.x, start[1] - p.y), 4),
+        **self._room_columns(index, redraws, params, start),
         "end_distance": round(math.hypot(end[0] - p.x, end[1] - p.y), 4),
         "flight_length": len(log), "bfs_length": len(path), "refused": int((~log.accepted).sum()),
         "outcome": flight.outcome(self.drone, params, self.config.platform_radius),
         "actions": [int(a) for a in log.actions], "trajectory": [_pose(q) for q in log.poses],
-        "seconds": {"scene": scene_s, **log.seconds},
+        "seconds": {"scene": scene_s, **log.seconds}, **self._scene_file(index),
     }
+
+  def _room_columns(self, index: int, redraws: int, params, start) -> dict:
+    p = params.platform
+    return {"flight": index, "seed": self.config.seed, "redraws": redraws,
+            "n_obstacles": len(params.obstacles), "obstacle_volume": round(params.total_obstacle_volume, 6),
+            "start_distance": round(math.hypot(start[0] - p.x, start[1] - p.y), 4)}
+
+  def _scene_file(self, index: int) -> dict:
+    return {"scene_file": str(self.config.scenes[index])} if self.config.scenes else {}
 
 
 def run(config: EvalConfig, policy, workers: int = 1, progress=None) -> list[dict]:

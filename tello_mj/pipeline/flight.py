@@ -21,6 +21,7 @@ from typing import NamedTuple
 import numpy as np
 
 from tello_mj import actions
+from tello_mj.oracle.exact import exact_search
 from tello_mj.oracle.labeller import fast_bfs
 from tello_mj.sim import scene
 from tello_mj.sim.drone import CommandError, Drone
@@ -31,7 +32,8 @@ VALIDATION_STREAM = 0x7A11  # third seed word of validation rooms
 DAGGER_STREAM = 0xDA66  # fourth seed word of DAgger rooms
 ROOM_STREAMS = {"test": TEST_STREAM, "validation": VALIDATION_STREAM}  # evaluation splits
 MAX_REDRAWS = 1000  # rooms drawn for one flight before giving up
-OUTCOMES = ("landed_on_platform", "crashed", "landed_outside", "did_not_land")
+OUTCOMES = ("landed_on_platform", "crashed", "landed_outside", "did_not_land", "unreachable")
+EXACT_BUDGET = 500_000  # nodes of the exact search where the fast one finds no path
 
 
 def collection_rng(seed: int, index: int) -> np.random.Generator:
@@ -108,7 +110,8 @@ class Policy:
 
 class OraclePolicy(Policy):
   """The optimal-path search itself: plans at a flight's start, then follows the plan; it plans
-  again when the plan runs out or a step was not its own (a wrapper acted instead)."""
+  again when the plan runs out or a step was not its own (a wrapper acted instead). Where the fast
+  search finds no path, the exact one (oracle.exact) plans; with no path at all it lands."""
 
   name = "oracle"
 
@@ -121,6 +124,8 @@ class OraclePolicy(Policy):
   def __call__(self, obs: Observation) -> int:
     if self._expect != (obs.flight, obs.step) or not self._plan:  # (a wrapper may skip it)
       path, _ = fast_bfs(obs.drone, obs.scene)
+      if not path:
+        path, _, _ = exact_search(obs.drone, obs.scene, max_nodes=EXACT_BUDGET)
       self._plan = list(path) if path else [actions.LAND]
     self._expect = (obs.flight, obs.step + 1)
     return self._plan.pop(0)

@@ -17,7 +17,8 @@ from tello_mj.pipeline.flight import OUTCOMES, evaluation_rng
 from tello_mj.sim import scene, topdown
 
 COLOURS = {"landed_on_platform": (60, 160, 60), "crashed": (40, 40, 210),
-           "landed_outside": (0, 150, 230), "did_not_land": (150, 150, 150)}  # BGR
+           "landed_outside": (0, 150, 230), "did_not_land": (150, 150, 150),
+           "unreachable": (120, 60, 120)}  # BGR
 CSV_FIELDS = ("flight", "seed", "redraws", "n_obstacles", "obstacle_volume", "start_distance",
               "end_distance", "flight_length", "bfs_length", "refused", "outcome")
 OLS_TERMS = ("intercept", "n_obstacles", "obstacle_volume", "start_distance")
@@ -49,16 +50,21 @@ def ols(x: np.ndarray, y: np.ndarray, names) -> dict:
 
 
 def summarize(records: list[dict], meta: dict) -> dict:
-  """The report.json contents: `meta` (what was flown) plus outcome shares and the analyses."""
+  """The report.json contents: `meta` (what was flown) plus outcome shares and the analyses.
+
+  Outcome shares count every room; the analyses count the flown ones (not the unreachable rooms
+  of `eval --scenes`). `redrawn_rooms`: random rooms drawn again because the search found no path.
+  """
   n = len(records)
   counts = {o: sum(r["outcome"] == o for r in records) for o in OUTCOMES}
+  records = [r for r in records if r["outcome"] != "unreachable"]
   by_obstacles = []
   for count in range(11):
     group = [r for r in records if r["n_obstacles"] == count]
     landed = sum(r["outcome"] == "landed_on_platform" for r in group)
     by_obstacles.append({"obstacles": count, "flights": len(group),
                          "landed_on_platform": landed / len(group) if group else None})
-  x = np.array([[1.0, r["n_obstacles"], r["obstacle_volume"], r["start_distance"]] for r in records])
+  x = np.array([[1.0, r["n_obstacles"], r["obstacle_volume"], r["start_distance"]] for r in records]).reshape(-1, 4)
   y = np.array([r["outcome"] == "landed_on_platform" for r in records], float)
   good = [r for r in records if r["outcome"] == "landed_on_platform"]
   efficient = sum(r["flight_length"] <= EFFICIENT * r["bfs_length"] for r in good)
@@ -70,14 +76,17 @@ def summarize(records: list[dict], meta: dict) -> dict:
       "by_obstacles": by_obstacles,
       "ols": ols(x, y, OLS_TERMS),
       "within_20_percent_of_bfs": efficient / len(good) if good else None,
-      "mean_flight_length": float(np.mean([r["flight_length"] for r in records])),
-      "mean_bfs_length": float(np.mean([r["bfs_length"] for r in records])),
+      "mean_flight_length": float(np.mean([r["flight_length"] for r in records])) if records else None,
+      "mean_bfs_length": float(np.mean([r["bfs_length"] for r in records])) if records else None,
       "refused_commands": sum(r["refused"] for r in records),
+      "redrawn_rooms": sum(r["redraws"] for r in records),
   }
 
 
 def scene_of(record: dict, room, split: str = "test") -> scene.SceneParams:
-  """The scene a record of `split` flew, redrawn from its seed words (no simulator needed)."""
+  """The scene a record of `split` flew: its scene file, or redrawn from its seed words."""
+  if "scene_file" in record:
+    return scene.load_scene(record["scene_file"])
   rng = evaluation_rng(record["seed"], record["flight"], split)
   for _ in range(record["redraws"] + 1):
     params = scene.sample_scene(room, rng)
@@ -111,9 +120,11 @@ def trajectory_grid(records: list[dict], room, per_outcome: int = 4, columns: in
 
 
 def pictures(records: list[dict], report: dict, room, split: str = "test") -> dict[str, np.ndarray]:
-  """The report's PNGs by file name."""
-  counts = [report["counts"][o] for o in OUTCOMES]
-  names = ["on platform", "crashed", "outside", "no landing"]
+  """The report's PNGs by file name (unreachable rooms, not flown, only in the outcome bars)."""
+  shown = OUTCOMES if report["counts"]["unreachable"] else OUTCOMES[:-1]
+  counts = [report["counts"][o] for o in shown]
+  names = ["on platform", "crashed", "outside", "no landing", "unreachable"][:len(shown)]
+  records = [r for r in records if r["outcome"] != "unreachable"]
   groups = report["by_obstacles"]
   rate = plots.rate_chart([g["landed_on_platform"] for g in groups],
                           [f"{100 * g['landed_on_platform']:.0f}%/{g['flights']}" if g["flights"] else ""
@@ -122,10 +133,11 @@ def pictures(records: list[dict], report: dict, room, split: str = "test") -> di
 
   def by_outcome(fx, fy):
     return [(o.replace("_", " "), [(fx(r), fy(r)) for r in records if r["outcome"] == o], COLOURS[o])
-            for o in OUTCOMES]
+            for o in OUTCOMES[:-1]]
 
   return {
-      "outcomes.png": plots.bar_chart(counts, names, f"outcomes of {len(records)} flights"),
+      "outcomes.png": plots.bar_chart(counts, names, f"outcomes of {sum(counts)} rooms" if len(shown) > 4
+                                      else f"outcomes of {len(records)} flights"),
       "by_obstacles.png": rate,
       "distances.png": plots.scatter(by_outcome(lambda r: r["start_distance"], lambda r: r["end_distance"]),
                                      "distance to the platform centre", "start distance (m)",
@@ -146,10 +158,17 @@ def markdown(report: dict) -> str:
   for o in OUTCOMES:
     lines.append(f"| {o.replace('_', ' ')} | {report['counts'][o]} | {100 * report['outcomes'][o]:.1f}% |")
   within = report["within_20_percent_of_bfs"]
+
+  def fmt(v, spec):
+    return "-" if v is None else format(v, spec)
+
+  scenes = report.get("config", {}).get("scenes")
+  rooms = (f"{report['counts']['unreachable']} of the given rooms have no path to the platform (not flown)."
+           if scenes else f"{report.get('redrawn_rooms', 0)} random rooms without a path were drawn again.")
   lines += ["", f"Successful flights within 20% of the BFS length: "
             f"{'-' if within is None else f'{100 * within:.1f}%'}. Mean flight length "
-            f"{report['mean_flight_length']:.1f} commands (BFS {report['mean_bfs_length']:.1f}); "
-            f"{report['refused_commands']} commands refused by the SDK.", "",
+            f"{fmt(report['mean_flight_length'], '.1f')} commands (BFS {fmt(report['mean_bfs_length'], '.1f')}); "
+            f"{report['refused_commands']} commands refused by the SDK. {rooms}", "",
             "![outcomes](outcomes.png)", "", "## By obstacle count", "",
             "| obstacles | flights | landed on platform |", "|---:|---:|---:|"]
   for g in report["by_obstacles"]:
@@ -158,9 +177,6 @@ def markdown(report: dict) -> str:
   lines += ["", "![by obstacle count](by_obstacles.png)", "",
             "## OLS: landed on platform (0/1) on scene difficulty", "",
             "| term | coef | std err | t | p |", "|---|---:|---:|---:|---:|"]
-
-  def fmt(v, spec):
-    return "-" if v is None else format(v, spec)
 
   for name, row in report["ols"].items():
     lines.append(f"| {name} | {row['coef']:.4f} | {fmt(row['std_err'], '.4f')} | {fmt(row['t'], '.2f')} "
