@@ -36,6 +36,15 @@ class DatasetError(ValueError):
   """A dataset file that cannot be used: missing, truncated, another schema or other settings."""
 
 
+class DatasetWriteError(DatasetError):
+  """A flight could not be written (e.g. the disk is full); the file holds the flights before it."""
+
+
+def _no_space(error: BaseException) -> bool:
+  text = str(error)
+  return getattr(error, "errno", None) == 28 or "errno = 28" in text or "No space left" in text
+
+
 def _columns(height: int, width: int, version: int = SCHEMA_VERSION) -> dict:
   columns = {"images": ((height, width), np.uint8), "sensors": ((3,), np.float32),
              "prev_commands": ((2,), np.int8), "labels": ((), np.int8), "flight": ((), np.int32)}
@@ -49,9 +58,9 @@ def single_label_mask(labels) -> np.ndarray:
   return np.left_shift(1, np.asarray(labels, np.int64)).astype(np.uint8)
 
 
-def _open(path: pathlib.Path, mode: str) -> h5py.File:
+def _open(path: pathlib.Path, mode: str, **options) -> h5py.File:
   try:
-    return h5py.File(path, mode)
+    return h5py.File(path, mode, **options)
   except FileNotFoundError:
     raise DatasetError(f"{path}: no such dataset file") from None
   except OSError as e:
@@ -106,7 +115,7 @@ class DatasetWriter:
         raise DatasetError(f"{self.path} has schema version {found['schema_version']}; this tello-mj "
                            f"writes version {SCHEMA_VERSION} and reads the old file as it is: "
                            "collect more into a new --out")
-      self._file = _open(self.path, "r+")
+      self._file = _open(self.path, "r+", rdcc_nbytes=0)
       self.n_samples, self.n_flights = found["n_samples"], found["n_flights"]
       for name in _columns(1, 1):
         self._file[name].resize(self.n_samples, axis=0)
@@ -117,7 +126,9 @@ class DatasetWriter:
       # - no reuse of freed file space, so data and metadata the last flush points to survive;
       # - one compressed chunk per image, so a committed chunk is never rewritten; the small columns
       #   are uncompressed, so their shared chunks are updated in place.
-      self._file = h5py.File(self.path, "w", fs_strategy="none")
+      # - no chunk cache (rdcc_nbytes=0), so a chunk is written, and a full disk reported, by the
+      #   write that makes it, not later from a cache eviction where errors cannot be raised.
+      self._file = h5py.File(self.path, "w", fs_strategy="none", rdcc_nbytes=0)
       for name, (shape, dtype) in _columns(*image_shape).items():
         image = name == "images"
         self._file.create_dataset(name, shape=(0, *shape), maxshape=(None, *shape), dtype=dtype,
@@ -136,8 +147,35 @@ class DatasetWriter:
     self._file.flush()
 
   def append_flight(self, record: dict, images, sensors, prev_commands, labels, optimal=None) -> None:
-    """Writes one flight (its rows and its table entry) and flushes. `optimal` (5-bit masks)
-    defaults to each label alone."""
+    """Writes one flight (its rows and its table entry) and flushes; then commits the new sample
+    count and flushes again. `optimal` (5-bit masks) defaults to each label alone.
+
+    A write that fails (a full disk) raises DatasetWriteError and leaves the file at its last
+    committed flight: the count is committed only after the flight's data is on disk. The writer
+    is closed then; rerun to resume.
+    """
+    if self._file is None:
+      raise DatasetWriteError(f"{self.path}: the writer is closed after a failed write")
+    try:
+      self._write_flight(record, images, sensors, prev_commands, labels, optimal)
+    except (OSError, RuntimeError) as e:
+      self._abandon()
+      flights = f"flights 0..{self.n_flights - 1}" if self.n_flights else "no flights"
+      what = "no space left on device" if _no_space(e) else f"a write failed ({str(e).splitlines()[0]})"
+      raise DatasetWriteError(f"{what} while writing flight {self.n_flights} to {self.path}; the file "
+                              f"holds {flights} ({self.n_samples:,} samples); free space and rerun "
+                              "the same command to resume") from None
+
+  def _abandon(self) -> None:
+    """Closes the file after a failed write without writing anything more (errors are ignored:
+    what is on disk up to the last commit is what counts)."""
+    file, self._file = self._file, None
+    try:
+      file.close()
+    except Exception:  # noqa: BLE001 - the disk may still be full
+      pass
+
+  def _write_flight(self, record, images, sensors, prev_commands, labels, optimal) -> None:
     n = len(labels)
     start = self.n_samples
     if optimal is None:
@@ -155,9 +193,12 @@ class DatasetWriter:
     flights = self._file["flights"]
     flights.resize(self.n_flights + 1, axis=0)
     flights[self.n_flights] = row[0]
+    self._file.flush()  # the flight's data, before the count that makes it part of the file
+    self._file.attrs["n_samples"] = start + n
+    self._file.attrs["n_flights"] = self.n_flights + 1
+    self._file.flush()
     self.n_samples += n
     self.n_flights += 1
-    self._commit()
 
   def truncate(self, n_flights: int) -> None:
     """Keeps the first `n_flights` flights and their samples (resuming a job at a boundary)."""

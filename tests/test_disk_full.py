@@ -1,0 +1,123 @@
+"""A full disk loses nothing silently: the dataset keeps its last whole flight, the command says so
+in one line (exit 2), and the same command resumes, once there is space, to the uninterrupted file."""
+
+import os
+import shutil
+import subprocess
+import sys
+
+import h5py
+import numpy as np
+import pytest
+
+from tello_mj import cli
+from tello_mj.pipeline import collect, dataset
+
+COLUMNS = ("images", "sensors", "prev_commands", "labels", "optimal", "flight")
+
+
+def _assert_same_samples(path, reference):
+  with h5py.File(path, "r") as a, h5py.File(reference, "r") as b:
+    n = int(a.attrs["n_samples"])
+    assert n == int(b.attrs["n_samples"])
+    for key in COLUMNS:
+      np.testing.assert_array_equal(a[key][:n], b[key][:n], err_msg=key)
+    np.testing.assert_array_equal(a["flights"][: a.attrs["n_flights"]], b["flights"][: b.attrs["n_flights"]])
+
+
+def _assert_prefix(path, reference):
+  """`path` holds whole flights, each equal to the reference's."""
+  with h5py.File(path, "r") as a, h5py.File(reference, "r") as b:
+    n, flights = int(a.attrs["n_samples"]), int(a.attrs["n_flights"])
+    assert flights > 0 and n == int(a["flights"][flights - 1]["first_sample"] + a["flights"][flights - 1]["n_samples"])
+    for key in COLUMNS:
+      np.testing.assert_array_equal(a[key][:n], b[key][:n], err_msg=key)
+    return flights
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+  path = tmp_path_factory.mktemp("ref") / "ref.h5"
+  collect.run(collect.CollectConfig(samples=600, optimal_sets=False), path)
+  return path
+
+
+class _FailingWrites:
+  """Makes the `fail_at`-th write of image rows raise the error a full disk gives."""
+
+  def __init__(self, monkeypatch, fail_at: int):
+    self.calls, self.fail_at = 0, fail_at
+    original = h5py.Dataset.__setitem__
+
+    def setitem(ds, key, value):
+      if ds.name == "/images":
+        self.calls += 1
+        if self.calls == self.fail_at:
+          raise OSError(28, "Can't write data (file write failed: errno = 28, error message = "
+                            "'No space left on device')")
+      return original(ds, key, value)
+
+    monkeypatch.setattr(h5py.Dataset, "__setitem__", setitem)
+
+
+def test_an_injected_write_failure_keeps_whole_flights_and_resumes_to_the_same_file(
+    tmp_path, monkeypatch, capsys, uninterrupted):
+  path = tmp_path / "d.h5"
+  failing = _FailingWrites(monkeypatch, fail_at=12)
+  args = ["collect", "--samples", "600", "--single-labels", "--out", str(path)]
+  assert cli.main(args) == 2
+  err = [line for line in capsys.readouterr().err.splitlines() if not line.startswith("collect ")]
+  assert len(err) == 1 and failing.calls == 12  # the progress lines aside, one line
+  assert ("no space left on device while writing flight 11" in err[0]
+          and "the file holds flights 0..10" in err[0] and "rerun the same command to resume" in err[0]), err
+  assert _assert_prefix(path, uninterrupted) == 11
+  monkeypatch.undo()  # space again
+  assert cli.main(args) == 0
+  _assert_same_samples(path, uninterrupted)
+
+
+def test_a_writer_refuses_to_write_after_a_failed_write(tmp_path, monkeypatch):
+  _FailingWrites(monkeypatch, fail_at=2)
+  with dataset.DatasetWriter(tmp_path / "d.h5", {"x": 1}, (4, 4)) as writer:
+    rows = (np.zeros((3, 4, 4), np.uint8), np.zeros((3, 3), np.float32), np.zeros((3, 2), np.int8),
+            np.zeros(3, np.int8))
+    writer.append_flight({"index": 0}, *rows)
+    with pytest.raises(dataset.DatasetWriteError, match="holds flights 0..0 \\(3 samples\\)"):
+      writer.append_flight({"index": 1}, *rows)
+    with pytest.raises(dataset.DatasetWriteError, match="closed"):
+      writer.append_flight({"index": 2}, *rows)
+  assert dataset.inspect(tmp_path / "d.h5")["n_samples"] == 3
+
+
+def _mount_tmpfs(where, size: str) -> str | None:
+  """Mounts a small tmpfs at `where`; the reason when that cannot be done here."""
+  if os.geteuid() != 0 or shutil.which("mount") is None:
+    return "needs root and mount(8) to make a small filesystem"
+  where.mkdir()
+  result = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(where)],
+                          capture_output=True, text=True)
+  return None if result.returncode == 0 else f"cannot mount a tmpfs here ({result.stderr.strip()})"
+
+
+def test_a_real_full_filesystem(tmp_path, uninterrupted):
+  small = tmp_path / "small"
+  reason = _mount_tmpfs(small, "2m")
+  if reason:
+    pytest.skip(reason)
+  try:
+    args = [sys.executable, "-m", "tello_mj.cli", "collect", "--samples", "600", "--single-labels",
+            "--out", str(small / "d.h5")]
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    result = subprocess.run(args, capture_output=True, text=True, env=env, timeout=300)
+    assert result.returncode == 2, result.stderr[-2000:]  # not 139: no segfault
+    last = result.stderr.strip().splitlines()[-1]
+    assert "no space left on device while writing flight" in last and "Traceback" not in result.stderr
+    assert "Exception ignored" not in result.stderr
+    shutil.copy(small / "d.h5", tmp_path / "d.h5")
+  finally:
+    subprocess.run(["umount", str(small)], check=False)
+  flights = _assert_prefix(tmp_path / "d.h5", uninterrupted)
+  assert f"holds flights 0..{flights - 1}" in last
+  args[-1] = str(tmp_path / "d.h5")
+  assert subprocess.run(args, capture_output=True, env=env, timeout=300).returncode == 0
+  _assert_same_samples(tmp_path / "d.h5", uninterrupted)
