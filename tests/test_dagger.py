@@ -75,3 +75,19 @@ def test_dagger_cli_errors(tmp_path, capsys):
                    "--out", str(tmp_path)]) == 2
   err = capsys.readouterr().err.strip().splitlines()
   assert len(err) == 2 and "--rounds" in err[0] and "--beta" in err[1]
+
+
+def test_a_full_disk_in_a_round_stops_with_one_line_and_the_rerun_ends_as_uninterrupted(
+    straight, tmp_path, monkeypatch, capsys):
+  from test_disk_full import _FailingWrites
+  out, _ = straight
+  args = ["dagger", "--rounds", "2", "--samples-per-round", "120", "--epochs", "1", "--eval-flights", "3",
+          "--out", str(tmp_path)]
+  failing = _FailingWrites(monkeypatch, fail_at=9)  # round 0 writes ~6 flights: this is in round 1
+  assert cli.main(args) == 2
+  err = [line for line in capsys.readouterr().err.splitlines() if "error" in line]
+  assert len(err) == 1 and "no space left on device while writing flight" in err[0], err
+  assert failing.calls == 9 and len(json.loads((tmp_path / "dagger.json").read_text())["rounds"]) == 1
+  monkeypatch.undo()
+  assert cli.main(args) == 0
+  assert (tmp_path / "dagger.json").read_text() == (out / "dagger.json").read_text()

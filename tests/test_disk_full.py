@@ -121,3 +121,53 @@ def test_a_real_full_filesystem(tmp_path, uninterrupted):
   args[-1] = str(tmp_path / "d.h5")
   assert subprocess.run(args, capture_output=True, env=env, timeout=300).returncode == 0
   _assert_same_samples(tmp_path / "d.h5", uninterrupted)
+
+
+class _FullAt:
+  """Makes the `fail_at`-th whole-file write (tello_mj.pipeline.files) whose name ends with
+  `suffix` fail as a full disk does, half-way through the temporary file."""
+
+  def __init__(self, monkeypatch, suffix: str, fail_at: int = 1):
+    from tello_mj.pipeline import files
+    self.calls, self.fail_at = 0, fail_at
+    original = files.os.replace
+
+    def replace(src, dst):
+      if str(dst).endswith(suffix):
+        self.calls += 1
+        if self.calls == self.fail_at:
+          raise OSError(28, "No space left on device")
+      return original(src, dst)
+
+    monkeypatch.setattr(files.os, "replace", replace)
+
+
+def test_training_on_a_full_disk_keeps_the_last_checkpoint_and_resumes(tmp_path, monkeypatch, capsys):
+  from test_cli_flows import _noisy_data, _weights
+  data = _noisy_data(tmp_path / "d.h5")
+  base = ["train", "--data", str(data), "--seed", "0", "--epochs", "3", "--patience", "3"]
+  assert cli.main([*base, "--out", str(tmp_path / "whole")]) == 0
+  failing = _FullAt(monkeypatch, "checkpoint.npz", fail_at=2)
+  capsys.readouterr()
+  assert cli.main([*base, "--out", str(tmp_path / "cut")]) == 2
+  err = capsys.readouterr().err.strip().splitlines()[-1]
+  assert failing.calls == 2 and "no space left on device while writing" in err and "--resume" in err
+  assert not list((tmp_path / "cut").glob("*.tmp"))  # nothing half-written stays
+  from train_jax import checkpoint
+  _, meta = checkpoint.load_resume(tmp_path / "cut" / "checkpoint.npz")
+  assert len(meta["history"]) == 1  # epoch 1's checkpoint, intact
+  monkeypatch.undo()
+  assert cli.main([*base, "--out", str(tmp_path / "cut"), "--resume"]) == 0
+  whole, _ = _weights(tmp_path / "whole")
+  resumed, _ = _weights(tmp_path / "cut")
+  for name in whole:
+    np.testing.assert_array_equal(whole[name], resumed[name], err_msg=name)
+
+
+def test_an_eval_report_on_a_full_disk_is_one_line_and_leaves_no_half_file(tmp_path, monkeypatch, capsys):
+  _FullAt(monkeypatch, "flights.json")
+  out = tmp_path / "rep"
+  assert cli.main(["eval", "--policy", "oracle", "--flights", "2", "--out", str(out)]) == 2
+  err = capsys.readouterr().err.strip().splitlines()[-1]
+  assert err.startswith("tello-mj: error: no space left on device while writing") and "flights.json" in err
+  assert not (out / "flights.json").exists() and not list(out.glob("*.tmp"))

@@ -1,11 +1,12 @@
 """Files of a training run: model.npz + model.json (the trained model), checkpoint.npz (resume)."""
 
 import json
-import os
 import pathlib
 
 import jax.numpy as jnp
 import numpy as np
+
+from tello_mj.pipeline import files
 
 MODEL_VERSION = 1
 RESUME_VERSION = 1
@@ -35,16 +36,17 @@ def unflatten(arrays, prefix: str = "") -> dict:
   return params
 
 
-def _atomic_savez(path: pathlib.Path, arrays: dict) -> None:
-  tmp = path.with_name(path.name + ".tmp")
-  with open(tmp, "wb") as f:
-    np.savez(f, **arrays)
-  os.replace(tmp, path)
+RETRAIN = "free space and train again (or --resume from the last checkpoint)"
+RESUME = "the previous epoch's checkpoint is intact: free space and rerun with --resume"
+
+
+def _atomic_savez(path: pathlib.Path, arrays: dict, then: str) -> None:
+  files.atomic_write(path, lambda f: np.savez(f, **arrays), then)
 
 
 def save_model(out: pathlib.Path, params: dict, card: dict) -> None:
-  _atomic_savez(out / "model.npz", flatten(params))
-  (out / "model.json").write_text(json.dumps({"version": MODEL_VERSION, **card}, indent=2) + "\n")
+  _atomic_savez(out / "model.npz", flatten(params), RETRAIN)
+  files.write_json(out / "model.json", {"version": MODEL_VERSION, **card}, then=RETRAIN)
 
 
 def load_model(directory: pathlib.Path) -> tuple[dict, dict]:
@@ -68,7 +70,7 @@ def load_model(directory: pathlib.Path) -> tuple[dict, dict]:
 def save_resume(path: pathlib.Path, arrays: dict, meta: dict) -> None:
   """Writes the resume checkpoint atomically: a kill leaves the previous epoch's one intact."""
   _atomic_savez(path, {**arrays, "meta": np.frombuffer(json.dumps(
-      {"version": RESUME_VERSION, **meta}).encode(), np.uint8)})
+      {"version": RESUME_VERSION, **meta}).encode(), np.uint8)}, RESUME)
 
 
 def load_resume(path: pathlib.Path) -> tuple[dict, dict]:

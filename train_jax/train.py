@@ -12,6 +12,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from tello_mj.pipeline import files
 from tello_mj.pipeline.dataset import Dataset, DatasetError, single_label_mask
 from train_jax import adam, metrics, model
 
@@ -183,7 +184,6 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
   model.npz + model.json (the best epoch by validation macro-F1, or set accuracy for target "set"),
   metrics.json, confusion.png. `init`: parameters to start from (default: Glorot by the seed).
   """
-  import cv2
 
   from tello_mj.pipeline.progress import Progress
   from train_jax import checkpoint as ckpt
@@ -237,7 +237,7 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
       ckpt.save_resume(out / "checkpoint.npz", _resume_arrays(state, best),
                        {"identity": identity, "step": int(state.step), "history": history,
                         "best_f1": best_score, "bad_epochs": bad})  # key kept: older checkpoints
-      (out / "history.json").write_text(json.dumps(history, indent=2) + "\n")
+      files.write_json(out / "history.json", history, then=ckpt.RESUME)
     test = evaluate(best, data, "test", config.bf16)
     card = {"architecture": arch.to_dict(), "input": {"height": arch.height, "width": arch.width},
             "camera": data.config.get("camera", {}), "dataset": {"path": str(data_path),
@@ -247,8 +247,8 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
             "test": {k: test[k] for k in ("accuracy", "macro_f1", "set_accuracy")},
             "parameters": model.count_params(best)}
     ckpt.save_model(out, best, card)
-    (out / "metrics.json").write_text(json.dumps({"split": "test", **test}, indent=2) + "\n")
-    cv2.imwrite(str(out / "confusion.png"), metrics.confusion_image(
+    files.write_json(out / "metrics.json", {"split": "test", **test}, then=ckpt.RETRAIN)
+    files.write_png(out / "confusion.png", metrics.confusion_image(
         np.array(test["confusion"]), f"test: accuracy {100 * test['accuracy']:.1f}%, "
         f"macro-F1 {100 * test['macro_f1']:.1f}%"))
   return {"test": test, f"best_val_{SELECT_BY[config.target]}": best_score, "epochs": len(history),

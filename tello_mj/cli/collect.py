@@ -32,11 +32,10 @@ def _collect(args: argparse.Namespace) -> None:
   # A bad existing file: one line, exit 2, untouched (inspect only reads).
   start = dataset.inspect(args.out)["n_samples"] if args.out.exists() else 0
   gl.choose_backend()
-  import cv2
   import numpy as np
 
   from tello_mj.actions import NAMES
-  from tello_mj.pipeline import collect, plots, progress
+  from tello_mj.pipeline import collect, files, plots, progress
   from tello_mj.sim.config import CameraConfig
   config = collect.CollectConfig(samples=args.samples, method=args.method, seed=args.seed,
                                  camera=CameraConfig(preset=args.camera),
@@ -53,7 +52,7 @@ def _collect(args: argparse.Namespace) -> None:
   with dataset.Dataset(args.out) as data:
     counts = np.bincount(data.labels(), minlength=len(NAMES))
   png = args.out.with_suffix(".labels.png")
-  cv2.imwrite(str(png), plots.bar_chart(counts, NAMES, f"labels of {args.out.name}"))
+  files.write_png(png, plots.bar_chart(counts, NAMES, f"labels of {args.out.name}"))
   rate = (summary["samples"] - start) / max(seconds, 1e-9)
   print(f"collected {summary['samples']:,} samples in {summary['flights']:,} flights to {args.out}; "
         f"{seconds:.1f} s ({rate:,.0f} samples/s this run)")

@@ -49,12 +49,11 @@ def _scenes(args: argparse.Namespace):
 
 
 def _eval(args: argparse.Namespace) -> None:
-  import json
   out = writable_dir(args.out)
   gl.choose_backend()  # before anything imports MuJoCo
   scenes, room = _scenes(args)
   policy, camera, name = load_policy(args)
-  from tello_mj.pipeline import evaluate, progress, report
+  from tello_mj.pipeline import evaluate, files, progress, report
   flights = len(scenes) if scenes else (args.flights or 1000)
   config = evaluate.EvalConfig(flights=flights, seed=args.seed, camera=camera, split=args.split,
                                scenes=scenes, **({"room": room} if room is not None else {}))
@@ -70,7 +69,7 @@ def _eval(args: argparse.Namespace) -> None:
   bar.close()
   seconds = {k: sum(r["seconds"][k] for r in records) for k in records[0]["seconds"]}
   timing = {"wall_s": bar.seconds, "workers": args.workers, "stage_s": seconds}
-  (out / "timing.json").write_text(json.dumps(timing, indent=2) + "\n")
+  files.write_json(out / "timing.json", timing)
   meta = {"policy": name, "seed": args.seed, "camera": camera.preset, "config": config.to_dict()}
   rep = report.write(records, meta, out, config.room, split=args.split)
   split = "" if args.split == "test" else f" ({args.split} rooms)"

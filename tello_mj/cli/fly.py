@@ -52,11 +52,11 @@ def _fly(args: argparse.Namespace) -> None:
   writable_dir(parent_dir(args.out))
   gl.choose_backend()
   policy, camera, _ = load_policy(args)
-  from tello_mj.pipeline import evaluate, video
+  from tello_mj.pipeline import evaluate, files, video
   config = evaluate.EvalConfig(flights=args.flight + 1, seed=args.seed, camera=camera)
   record = video.fly_video(config, policy, args.flight, args.out, fps=args.fps)
   log = args.out.with_suffix(".log")
-  log.write_text("\n".join(record["log"]) + f"\noutcome: {record['outcome']}\n")
+  files.write_text(log, "\n".join(record["log"]) + f"\noutcome: {record['outcome']}\n")
   print("\n".join(record["log"]))
   print(f"{record['outcome'].replace('_', ' ')} after {record['flight_length']} commands "
         f"(optimal {record['bfs_length']}), end {record['end_distance']:.2f} m from the platform centre")

@@ -23,12 +23,13 @@ from collections.abc import Callable
 import numpy as np
 
 from tello_mj.oracle.labeller import fast_bfs, optimal_set
-from tello_mj.pipeline import evaluate, flight, parallel, report
+from tello_mj.pipeline import evaluate, files, flight, parallel, report
 from tello_mj.pipeline.collect import CollectConfig, Collector, Flight
 from tello_mj.pipeline.dataset import DatasetWriter
 from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
 from tello_mj.sim.rig import Rig
 
+RESUME = "free space and rerun the same command to resume at the last finished round"
 ROUND_STRIDE = 10_000_000  # flight index of round r, flight k: r * ROUND_STRIDE + k (int32 in the file)
 
 
@@ -215,8 +216,8 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
                  "test_set_accuracy": test["set_accuracy"], "outcomes": summary["outcomes"],
                  "landed_no_obstacles": summary["by_obstacles"][0]["landed_on_platform"]})
     timing.append({"round": r, "data_s": t1 - t0, "train_s": t2 - t1, "eval_s": t3 - t2})
-    state_path.write_text(json.dumps(state, indent=2) + "\n")
-    timing_path.write_text(json.dumps(timing, indent=2) + "\n")
+    files.write_json(state_path, state, then=RESUME)
+    files.write_json(timing_path, timing, then=RESUME)
     _plot(done, out / "dagger.png")
     o = summary["outcomes"]
     log(f"round {r}: {samples:,} samples; landed {100 * o['landed_on_platform']:.1f}%, crashed "
@@ -226,13 +227,12 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
 
 
 def _plot(rounds: list[dict], path: pathlib.Path) -> None:
-  import cv2
 
   from tello_mj.pipeline import plots
   series = [("landed on platform %", [(r["samples"], 100 * r["outcomes"]["landed_on_platform"]) for r in rounds],
              report.COLOURS["landed_on_platform"]),
             ("crashed %", [(r["samples"], 100 * r["outcomes"]["crashed"]) for r in rounds],
              report.COLOURS["crashed"])]
-  cv2.imwrite(str(path), plots.scatter(series, "DAgger: test flights by labelled samples",
+  files.write_png(path, plots.scatter(series, "DAgger: test flights by labelled samples",
                                        "labelled samples", "% of test flights", connect=True,
                                        y_max=100.0))

@@ -5,14 +5,14 @@ give byte-identical reports. Timings are kept out of report.json (they go to tim
 """
 
 import csv
-import json
+import io
 import math
 import pathlib
 
 import cv2
 import numpy as np
 
-from tello_mj.pipeline import plots
+from tello_mj.pipeline import files, plots
 from tello_mj.pipeline.flight import OUTCOMES, evaluation_rng
 from tello_mj.sim import scene, topdown
 
@@ -192,15 +192,15 @@ def write(records: list[dict], meta: dict, out, room, split: str = "test") -> di
   out = pathlib.Path(out)
   out.mkdir(parents=True, exist_ok=True)
   report = summarize(records, meta)
-  (out / "report.json").write_text(json.dumps(report, indent=2) + "\n")
-  with open(out / "flights.csv", "w", newline="") as f:
-    writer = csv.DictWriter(f, CSV_FIELDS, extrasaction="ignore")
-    writer.writeheader()
-    writer.writerows(records)
-  flights = [{k: v for k, v in r.items() if k != "seconds"} for r in records]
-  (out / "flights.json").write_text(json.dumps(flights) + "\n")
+  files.write_json(out / "report.json", report)
+  table = io.StringIO(newline="")
+  writer = csv.DictWriter(table, CSV_FIELDS, extrasaction="ignore")
+  writer.writeheader()
+  writer.writerows(records)
+  files.write_text(out / "flights.csv", table.getvalue())
+  files.write_json(out / "flights.json", [{k: v for k, v in r.items() if k != "seconds"} for r in records],
+                   indent=None)
   for name, image in pictures(records, report, room, split).items():
-    if not cv2.imwrite(str(out / name), image):
-      raise OSError(f"could not write {out / name}")
-  (out / "report.md").write_text(markdown(report))
+    files.write_png(out / name, image)
+  files.write_text(out / "report.md", markdown(report))
   return report

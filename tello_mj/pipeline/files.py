@@ -1,0 +1,47 @@
+"""Files written whole or not at all: each goes to `NAME.tmp` and replaces `NAME` only once it is
+complete, so a full disk or a kill leaves the previous version (or none), never half a file, and
+no `.tmp` stays behind after an error."""
+
+import json
+import os
+import pathlib
+from collections.abc import Callable
+
+import numpy as np
+
+
+def _reason(error: OSError) -> str:
+  return "no space left on device" if error.errno == 28 else (error.strerror or str(error))
+
+
+def atomic_write(path, write: Callable, then: str = "free space and rerun") -> None:
+  """Calls write(binary file) on a temporary file, then moves it over `path`.
+
+  An OSError becomes one whose message names the file and what to do (`then`); the temporary
+  file is removed.
+  """
+  path = pathlib.Path(path)
+  tmp = path.with_name(path.name + ".tmp")
+  try:
+    with open(tmp, "wb") as f:
+      write(f)
+    os.replace(tmp, path)
+  except OSError as e:
+    tmp.unlink(missing_ok=True)
+    raise OSError(f"{_reason(e)} while writing {path}; {then}") from None
+
+
+def write_text(path, text: str, then: str = "free space and rerun") -> None:
+  atomic_write(path, lambda f: f.write(text.encode()), then)
+
+
+def write_json(path, value, indent: int | None = 2, then: str = "free space and rerun") -> None:
+  write_text(path, json.dumps(value, indent=indent) + "\n", then)
+
+
+def write_png(path, image: np.ndarray, then: str = "free space and rerun") -> None:
+  import cv2
+  ok, data = cv2.imencode(".png", image)
+  if not ok:
+    raise OSError(f"OpenCV cannot encode {path} as PNG")
+  atomic_write(path, lambda f: f.write(data.tobytes()), then)
