@@ -1,6 +1,7 @@
 """Collection: label shares like the thesis, determinism across workers, durability under SIGKILL."""
 
 import os
+import pathlib
 import signal
 import subprocess
 import sys
@@ -54,11 +55,32 @@ def test_same_seed_same_bytes_and_worker_count_does_not_matter(tmp_path):
     collect.run(config, tmp_path / f"{name}.h5", workers=workers)
   a, b, c = (_columns(tmp_path / f"{n}.h5") for n in "abc")
   assert a["images"].tobytes() == b["images"].tobytes()
+
   for key in a:
     np.testing.assert_array_equal(a[key], c[key], err_msg=key)
   other = tmp_path / "d.h5"
   collect.run(collect.CollectConfig(samples=300, seed=6), other, workers=2)
   assert not np.array_equal(_columns(other)["flights"]["obstacle_volume"], a["flights"]["obstacle_volume"])
+
+
+def _children(pid: int) -> list[int]:
+  out = []
+  for stat in pathlib.Path("/proc").glob("[0-9]*/stat"):
+    try:
+      fields = stat.read_text().rsplit(")", 1)[1].split()
+    except OSError:
+      continue
+    if int(fields[1]) == pid:
+      out.append(int(stat.parent.name))
+  return out
+
+
+def _alive(pid: int) -> bool:
+  """Running (a zombie waiting for its reaper counts as gone)."""
+  try:
+    return pathlib.Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+  except OSError:
+    return False
 
 
 def _collect_cmd(path, samples=1500):
@@ -72,8 +94,14 @@ def test_sigkill_leaves_whole_flights_and_the_same_command_resumes(tmp_path):
   line = proc.stderr.readline()  # the first progress line: about 10% written
   assert "collect" in line, line
   time.sleep(0.3)
+  workers = _children(proc.pid)
+  assert len(workers) >= 2  # the two collection workers (and multiprocessing's helper)
   os.kill(proc.pid, signal.SIGKILL)
   proc.wait()
+  deadline = time.monotonic() + 1.0  # workers leave with their parent, not seconds later
+  while any(_alive(pid) for pid in workers) and time.monotonic() < deadline:
+    time.sleep(0.02)
+  assert not any(_alive(pid) for pid in workers)
   with dataset.Dataset(path) as data:
     flights, n = data.flights, data.n_samples
     assert 0 < n < 1500
@@ -134,3 +162,12 @@ def test_collected_optimal_sets_hold_the_label_and_its_ties(tmp_path):
   with dataset.Dataset(tmp_path / "s.h5") as data:
     rows = data.read(np.arange(data.n_samples))
   np.testing.assert_array_equal(rows["optimal"], 1 << rows["labels"].astype(int))
+
+
+def test_the_cli_writes_the_same_file_byte_for_byte_for_any_worker_count(tmp_path):
+  env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+  for workers in (1, 2):
+    subprocess.run([sys.executable, "-m", "tello_mj.cli", "collect", "--samples", "150", "--seed", "8",
+                    "--workers", str(workers), "--out", str(tmp_path / f"{workers}.h5")],
+                   check=True, capture_output=True, env=env, timeout=300)
+  assert (tmp_path / "1.h5").read_bytes() == (tmp_path / "2.h5").read_bytes()

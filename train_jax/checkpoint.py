@@ -2,6 +2,8 @@
 
 import json
 import pathlib
+import zipfile
+import zlib
 
 import jax.numpy as jnp
 import numpy as np
@@ -10,6 +12,14 @@ from tello_mj.pipeline import files
 
 MODEL_VERSION = 1
 RESUME_VERSION = 1
+
+
+# What a damaged .npz or .json raises: a truncated zip, a bad CRC, a missing member, bad JSON.
+DAMAGED = (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile, zlib.error, UnicodeDecodeError)
+
+
+def _first_line(error: BaseException) -> str:
+  return (str(error).splitlines() or [type(error).__name__])[0]
 
 
 class CheckpointError(ValueError):
@@ -59,8 +69,12 @@ def load_model(directory: pathlib.Path) -> tuple[dict, dict]:
   except FileNotFoundError as e:
     raise CheckpointError(f"{directory} holds no trained model ({pathlib.Path(e.filename).name} "
                           "missing); train one with 'tello-mj train'") from None
-  except (ValueError, OSError, json.JSONDecodeError) as e:
-    raise CheckpointError(f"{directory}: model files are damaged ({e}); train again") from None
+  except DAMAGED as e:
+    raise CheckpointError(f"{directory}: model files are damaged ({_first_line(e)}); train again") from None
+  if not isinstance(card, dict) or not isinstance(card.get("camera", {}), dict) or not isinstance(
+      card.get("architecture", {}), dict):
+    raise CheckpointError(f"{directory}/model.json is not a model card (an object with 'camera' and "
+                          "'architecture' objects); train again")
   if card.get("version") != MODEL_VERSION:
     raise CheckpointError(f"{directory}: model version {card.get('version')!r}, this tello-mj reads "
                           f"version {MODEL_VERSION}; train it again")
@@ -77,12 +91,13 @@ def load_resume(path: pathlib.Path) -> tuple[dict, dict]:
   try:
     with np.load(path) as f:
       arrays = {k: f[k] for k in f.files}
+    meta = json.loads(arrays.pop("meta").tobytes())
   except FileNotFoundError:
     raise CheckpointError(f"{path} does not exist: nothing to resume (drop --resume)") from None
-  except (ValueError, OSError) as e:
-    raise CheckpointError(f"{path} is damaged ({e}); start without --resume") from None
-  meta = json.loads(arrays.pop("meta").tobytes())
-  if meta.get("version") != RESUME_VERSION:
-    raise CheckpointError(f"{path}: checkpoint version {meta.get('version')!r} is not "
+  except DAMAGED as e:
+    raise CheckpointError(f"{path} is damaged ({_first_line(e)}); start without --resume") from None
+  if not isinstance(meta, dict) or meta.get("version") != RESUME_VERSION:
+    version = meta.get("version") if isinstance(meta, dict) else None
+    raise CheckpointError(f"{path}: checkpoint version {version!r} is not "
                           f"{RESUME_VERSION}; start without --resume")
   return arrays, meta

@@ -103,6 +103,9 @@ class Batches:
     self.indices = data.split_indices(split)
     if not len(self.indices):
       raise DatasetError(f"the {split} split of {data.path} is empty; collect more flights")
+    if batch > len(self.indices):  # every batch would be padded to it: the memory, for nothing
+      raise ValueError(f"batch {batch:,} is larger than the {split} split ({len(self.indices):,} "
+                       f"samples of {data.path}); use --batch {len(self.indices):,} or less")
     row_bytes = int(np.prod(data.image_shape)) + 3 * 4 + 2 + 1 + 1
     self.cached = data.read(self.indices) if len(self.indices) * row_bytes <= cache_bytes else None
 

@@ -4,7 +4,15 @@ import argparse
 import pathlib
 import sys
 
-from tello_mj.cli.common import PRESET_NAMES, non_negative_int, parent_dir, positive_int, writable_dir
+from tello_mj.cli.common import (
+  PRESET_NAMES,
+  CliError,
+  parent_dir,
+  samples,
+  seed,
+  workers,
+  writable_dir,
+)
 from tello_mj.sim import gl
 
 
@@ -13,13 +21,14 @@ def add(commands) -> None:
                             description="Flies random scenes along their optimal paths and writes "
                             "images, sensors, previous commands and labels. Rerun the same command "
                             "to resume an interrupted collection.")
-  col.add_argument("--samples", type=positive_int, required=True, help="samples to collect")
+  col.add_argument("--samples", type=samples, required=True,
+                   help="samples in the file: rerun with more to grow it (at most 100,000,000)")
   col.add_argument("--out", type=pathlib.Path, required=True, help="output .h5 file")
   col.add_argument("--method", choices=("sophisticated", "naive"), default="sophisticated",
                    help="sophisticated: whole optimal flights (default); naive: random poses")
   col.add_argument("--camera", choices=PRESET_NAMES, default="fisheye", help="camera preset")
-  col.add_argument("--workers", type=positive_int, default=1, help="processes (default 1)")
-  col.add_argument("--seed", type=non_negative_int, default=0, help="collection seed (default 0)")
+  col.add_argument("--workers", type=workers, default=1, help="processes, at most the cores (default 1)")
+  col.add_argument("--seed", type=seed, default=0, help="collection seed, 0..2**63-1 (default 0)")
   col.add_argument("--single-labels", action="store_true",
                    help="store only the search's command, not the set of all optimal ones "
                    "(collection ~3x faster)")
@@ -28,9 +37,12 @@ def add(commands) -> None:
 
 def _collect(args: argparse.Namespace) -> None:
   from tello_mj.pipeline import dataset
+  if args.out.is_dir():
+    raise CliError(f"--out {args.out} is a directory; give the dataset's file name, e.g. {args.out / 'data.h5'}")
   writable_dir(parent_dir(args.out))
   # A bad existing file: one line, exit 2, untouched (inspect only reads).
-  start = dataset.inspect(args.out)["n_samples"] if args.out.exists() else 0
+  found = dataset.inspect(args.out) if args.out.exists() else {"n_samples": 0, "config": {}}
+  start = found["n_samples"]
   gl.choose_backend()
   import numpy as np
 
@@ -42,6 +54,8 @@ def _collect(args: argparse.Namespace) -> None:
                                  optimal_sets=not args.single_labels)
   if start >= args.samples:
     print(f"{args.out} already holds {start:,} samples", file=sys.stderr)
+  elif start and found["config"].get("samples", 0) < args.samples:
+    print(f"growing {args.out} from {start:,} to {args.samples:,} samples", file=sys.stderr)
   elif start:
     print(f"resuming {args.out} at {start:,} samples", file=sys.stderr)
   bar = progress.Progress(args.samples, "collect", start=start)

@@ -1,11 +1,17 @@
 """What every subcommand shares: one-line errors, argument types, output checks, policy loading."""
 
 import argparse
+import math
+import os
 import pathlib
+import sys
 
 PRESET_NAMES = ("front", "bottom", "diagonal", "half", "fisheye")  # camera.PRESETS, without MuJoCo
 SHIPPED_MODEL = pathlib.Path(__file__).resolve().parent.parent / "models" / "tello-fisheye"
 POLICIES = ("model", "oracle", "random")
+MAX_SEED = 2**63 - 1  # every command: seeds are 0..2**63-1 (they are stored as int64)
+MAX_SAMPLES = 100_000_000  # ~800 GB of images: far past any study, short of a typo
+MAX_FPS = 240
 
 
 class CliError(Exception):
@@ -34,21 +40,54 @@ def positive_int(text: str) -> int:
   return value
 
 
-def port(text: str) -> int:
-  value = non_negative_int(text)
-  if not 1 <= value <= 65535:
-    raise argparse.ArgumentTypeError(f"must be a port in 1..65535, got {value}")
+def bounded_int(low: int, high: int):
+  """An argument type: an integer in low..high."""
+  def parse(text: str) -> int:
+    try:
+      value = int(text)
+    except ValueError:
+      raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if not low <= value <= high:
+      raise argparse.ArgumentTypeError(f"must be in {low:,}..{high:,}, got {value:,}")
+    return value
+  return parse
+
+
+seed = bounded_int(0, MAX_SEED)
+port = bounded_int(1, 65535)
+port_or_zero = bounded_int(0, 65535)
+samples = bounded_int(1, MAX_SAMPLES)
+
+
+def non_negative_float(text: str) -> float:
+  try:
+    value = float(text)
+  except ValueError:
+    raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+  if not math.isfinite(value) or value < 0:
+    raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
   return value
 
 
-def writable_dir(path: pathlib.Path) -> pathlib.Path:
+def workers(text: str) -> int:
+  """--workers: 1.. the machine's cores (more only share them: each worker holds a GL context,
+  and for a model its JAX runtime)."""
+  value = positive_int(text)
+  cores = os.cpu_count() or 1
+  if value > cores:
+    print(f"note: --workers {value} is more than the {cores} cores here; using {cores}",
+          file=sys.stderr, flush=True)
+  return min(value, cores)
+
+
+def writable_dir(path: pathlib.Path, option: str = "--out") -> pathlib.Path:
   try:
     path.mkdir(parents=True, exist_ok=True)
     probe = path / ".write-test"
     probe.write_bytes(b"")
     probe.unlink()
   except OSError as e:
-    raise CliError(f"cannot write to --out {path}: {e.strerror or e}") from None
+    raise CliError(f"cannot write to {option} {path}: {e.strerror or e}") from None
   return path
 
 
@@ -64,7 +103,7 @@ def policy_options(p: argparse.ArgumentParser) -> None:
                  help="model (default), oracle (the optimal-path search) or random")
   p.add_argument("--camera", choices=PRESET_NAMES, default=None,
                  help="camera preset (default: the model's; fisheye for oracle/random)")
-  p.add_argument("--seed", type=non_negative_int, default=0, help="test-scene seed (default 0)")
+  p.add_argument("--seed", type=seed, default=0, help="test-scene seed, 0..2**63-1 (default 0)")
 
 
 def load_policy(args: argparse.Namespace):

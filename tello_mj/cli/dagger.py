@@ -3,7 +3,15 @@
 import argparse
 import pathlib
 
-from tello_mj.cli.common import PRESET_NAMES, CliError, non_negative_int, positive_int, writable_dir
+from tello_mj.cli.common import (
+  PRESET_NAMES,
+  CliError,
+  positive_int,
+  samples,
+  seed,
+  workers,
+  writable_dir,
+)
 from tello_mj.sim import gl
 
 
@@ -14,11 +22,11 @@ def add(commands) -> None:
                            "labels every visited state with the oracle's optimal set, appends it and "
                            "retrains from the last weights. Rerun the same command to resume.")
   dg.add_argument("--rounds", type=positive_int, required=True, help="rounds, round 0 included")
-  dg.add_argument("--samples-per-round", type=positive_int, required=True, help="new samples a round")
+  dg.add_argument("--samples-per-round", type=samples, required=True, help="new samples a round")
   dg.add_argument("--first-round-samples", type=positive_int, default=None,
                   help="oracle samples of round 0 (default --samples-per-round)")
   dg.add_argument("--out", type=pathlib.Path, required=True, help="run directory, e.g. runs/NAME")
-  dg.add_argument("--seed", type=non_negative_int, default=0, help="rooms and training seed")
+  dg.add_argument("--seed", type=seed, default=0, help="rooms and training seed, 0..2**63-1")
   dg.add_argument("--beta", type=float, default=0.5, help="oracle share base: beta^round (default 0.5)")
   dg.add_argument("--target", choices=("label", "set"), default="set", help="training target (set)")
   dg.add_argument("--epochs", type=positive_int, default=10, help="epochs a round (default 10)")
@@ -26,7 +34,7 @@ def add(commands) -> None:
   dg.add_argument("--eval-flights", type=positive_int, default=200,
                   help="test flights after each round (default 200, seed 0 as eval)")
   dg.add_argument("--camera", choices=PRESET_NAMES, default="fisheye", help="camera preset")
-  dg.add_argument("--workers", type=positive_int, default=1, help="processes (default 1)")
+  dg.add_argument("--workers", type=workers, default=1, help="processes, at most the cores (default 1)")
   dg.set_defaults(run=_dagger)
 
 

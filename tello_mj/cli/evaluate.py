@@ -3,7 +3,14 @@
 import argparse
 import pathlib
 
-from tello_mj.cli.common import CliError, load_policy, policy_options, positive_int, writable_dir
+from tello_mj.cli.common import (
+  CliError,
+  load_policy,
+  policy_options,
+  positive_int,
+  workers,
+  writable_dir,
+)
 from tello_mj.sim import gl
 
 
@@ -20,7 +27,7 @@ def add(commands) -> None:
   ev.add_argument("--split", choices=("test", "validation"), default="test",
                   help="test rooms (default; the numbers to report) or validation rooms (to choose a "
                   "model or a setting without looking at the test flights)")
-  ev.add_argument("--workers", type=positive_int, default=1, help="processes (default 1)")
+  ev.add_argument("--workers", type=workers, default=1, help="processes, at most the cores (default 1)")
   ev.add_argument("--out", type=pathlib.Path, default=pathlib.Path("reports/eval"),
                   help="report directory (default reports/eval)")
   ev.set_defaults(run=_eval)

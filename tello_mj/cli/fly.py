@@ -2,14 +2,18 @@
 
 import argparse
 import pathlib
+import sys
 
 from tello_mj.cli.common import (
+  MAX_FPS,
   CliError,
+  bounded_int,
   load_policy,
   non_negative_int,
   parent_dir,
   policy_options,
   port,
+  port_or_zero,
   positive_int,
   writable_dir,
 )
@@ -24,7 +28,8 @@ def add(commands) -> None:
   policy_options(fl)
   fl.add_argument("--flight", type=non_negative_int, default=0,
                   help="which test flight of --seed (default 0)")
-  fl.add_argument("--fps", type=positive_int, default=30, help="video frames per second (default 30)")
+  fl.add_argument("--fps", type=bounded_int(1, MAX_FPS), default=30,
+                  help="video frames per second, 1..240 (default 30)")
   fl.add_argument("--out", type=pathlib.Path, default=pathlib.Path("flight.mp4"), help="video (.mp4)")
   real = fl.add_argument_group("a real Tello (docs/real-tello.md: read the safety notes first)")
   real.add_argument("--real", action="store_true",
@@ -32,7 +37,7 @@ def add(commands) -> None:
   real.add_argument("--tello-ip", default=None, help="drone address (default with --real: 192.168.10.1)")
   real.add_argument("--tello-port", type=port, default=8889, help="drone command port (default 8889)")
   real.add_argument("--video-port", type=port, default=11111, help="local video port (default 11111)")
-  real.add_argument("--local-port", type=non_negative_int, default=0,
+  real.add_argument("--local-port", type=port_or_zero, default=0,
                     help="local port for replies (default 0: any free one; 8889 as DJITelloPy uses)")
   real.add_argument("--max-commands", type=positive_int, default=100, help="command limit (default 100)")
   real.add_argument("--battery-floor", type=non_negative_int, default=20,
@@ -49,7 +54,11 @@ def _fly(args: argparse.Namespace) -> None:
     raise CliError("--tello-ip needs --real (without it, fly flies the simulator)")
   if args.out.suffix.lower() != ".mp4":
     raise CliError(f"--out {args.out}: the video must be an .mp4 file")
+  if args.out.is_dir():
+    raise CliError(f"--out {args.out} is a directory; give the video's file name, e.g. {args.out / 'flight.mp4'}")
   writable_dir(parent_dir(args.out))
+  if args.out.exists():
+    print(f"note: overwriting {args.out} (and {args.out.with_suffix('.log')})", file=sys.stderr, flush=True)
   gl.choose_backend()
   policy, camera, _ = load_policy(args)
   from tello_mj.pipeline import evaluate, files, video

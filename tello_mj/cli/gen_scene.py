@@ -3,14 +3,20 @@
 import argparse
 import pathlib
 
-from tello_mj.cli.common import PRESET_NAMES, CliError, non_negative_int, writable_dir
+from tello_mj.cli.common import (
+  PRESET_NAMES,
+  CliError,
+  non_negative_int,
+  seed,
+  writable_dir,
+)
 from tello_mj.sim import gl
 
 
 def add(commands) -> None:
   gen = commands.add_parser("gen-scene", help="generate a random room and its previews",
                             description="Writes scene.xml, scene.json, top.png and view.png.")
-  gen.add_argument("--seed", type=non_negative_int, required=True, help="scene seed (>= 0)")
+  gen.add_argument("--seed", type=seed, required=True, help="scene seed, 0..2**63-1")
   gen.add_argument("--obstacles", type=non_negative_int, default=None,
                    help="obstacle count 0..10 (default: random)")
   gen.add_argument("--camera", choices=PRESET_NAMES, default="fisheye",

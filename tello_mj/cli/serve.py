@@ -3,7 +3,13 @@
 import argparse
 import pathlib
 
-from tello_mj.cli.common import PRESET_NAMES, CliError, parent_dir, port, writable_dir
+from tello_mj.cli.common import (
+  PRESET_NAMES,
+  CliError,
+  parent_dir,
+  port,
+  writable_dir,
+)
 from tello_mj.sim import gl
 
 
@@ -34,7 +40,7 @@ def _serve(args: argparse.Namespace) -> None:
   if args.record is not None:
     if args.record.suffix.lower() != ".mp4":
       raise CliError(f"--record {args.record}: the video must be an .mp4 file")
-    writable_dir(parent_dir(args.record))
+    writable_dir(parent_dir(args.record), option="--record")
   gl.choose_backend()
   from tello_mj.sdk import server
   session, camera, described = server.make_session(args.scene, args.velocity, args.camera)

@@ -3,7 +3,13 @@
 import argparse
 import pathlib
 
-from tello_mj.cli.common import CliError, non_negative_int, positive_int, writable_dir
+from tello_mj.cli.common import (
+  CliError,
+  non_negative_float,
+  positive_int,
+  seed,
+  writable_dir,
+)
 
 
 def add(commands) -> None:
@@ -17,13 +23,13 @@ def add(commands) -> None:
   tr.add_argument("--batch", type=positive_int, default=32, help="batch size (default 32)")
   tr.add_argument("--patience", type=positive_int, default=10,
                   help="epochs without a better validation macro-F1 before stopping (default 10)")
-  tr.add_argument("--seed", type=non_negative_int, default=0, help="initialisation and shuffling seed")
+  tr.add_argument("--seed", type=seed, default=0, help="initialisation and shuffling seed, 0..2**63-1")
   tr.add_argument("--resume", action="store_true", help="continue from --out/checkpoint.npz")
   tr.add_argument("--bf16", action="store_true", help="compute in bfloat16 (for accelerators)")
   tr.add_argument("--target", choices=("label", "set"), default="label",
                   help="label: the search's command (default); set: any command of the optimal set "
                   "(the best epoch is then the one with the best validation set accuracy)")
-  tr.add_argument("--cache-gb", type=float, default=4.0,
+  tr.add_argument("--cache-gb", type=non_negative_float, default=4.0,
                   help="hold the training split in memory when it fits (default 4 GB)")
   tr.set_defaults(run=_train)
 
@@ -36,7 +42,7 @@ def _train(args: argparse.Namespace) -> None:
   writable_dir(args.out)
   from train_jax import checkpoint, train
   config = train.TrainConfig(epochs=args.epochs, batch=args.batch, patience=args.patience,
-                             seed=args.seed, bf16=args.bf16, cache_bytes=int(args.cache_gb * 2**30),
+                             seed=args.seed, bf16=args.bf16, cache_bytes=round(args.cache_gb * 2**30),
                              target=args.target)
   try:
     result = train.fit(config, args.data, args.out, resume=args.resume)

@@ -163,7 +163,11 @@ def run(config: CollectConfig, path, workers: int = 1, progress=None) -> dict:
   if workers < 1:
     raise ValueError(f"workers must be >= 1, got {workers}")
   shape = (config.camera.height, config.camera.width)
-  with DatasetWriter(path, config.to_dict(), shape) as writer:
+  with DatasetWriter(path, config.to_dict(), shape, target="samples") as writer:
+    if 0 < writer.n_samples < config.samples:
+      # The last flight may have been cut to an earlier, smaller --samples (or be the one a kill
+      # interrupted): it is made again, so a resumed or grown file equals one made in one go.
+      writer.truncate(writer.n_flights - 1)
     resumed_from = writer.n_samples
     seconds = collections.Counter()
     if writer.n_samples < config.samples:

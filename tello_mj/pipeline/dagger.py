@@ -181,11 +181,14 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
   state = {"config": config.identity(), "rounds": []}
   timing = []
   if state_path.exists():
-    state = json.loads(state_path.read_text())
+    state = _read_state(state_path)
     if state["config"] != json.loads(json.dumps(config.identity())):
       raise ValueError(f"{out} holds a DAgger run with other settings; use the same options "
                        "(--rounds may grow), or another --out")
-    timing = json.loads(timing_path.read_text()) if timing_path.exists() else []
+    try:
+      timing = json.loads(timing_path.read_text()) if timing_path.exists() else []
+    except (json.JSONDecodeError, UnicodeDecodeError):
+      timing = []  # timings only: a damaged file is started again
   done = state["rounds"]
   file_config = {"camera": dataclasses.asdict(config.camera), "dagger": config.identity()}
   shape = (config.camera.height, config.camera.width)
@@ -223,6 +226,19 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
     log(f"round {r}: {samples:,} samples; landed {100 * o['landed_on_platform']:.1f}%, crashed "
         f"{100 * o['crashed']:.1f}% of {config.eval_flights} test flights; set accuracy "
         f"{100 * test['set_accuracy']:.1f}%")
+  return state
+
+
+def _read_state(path: pathlib.Path) -> dict:
+  """dagger.json of a run to resume; ValueError naming the file when it is not one."""
+  try:
+    state = json.loads(path.read_text())
+  except (json.JSONDecodeError, UnicodeDecodeError) as e:
+    raise ValueError(f"{path} is not JSON ({e}); it is not a DAgger state file: use another --out") from None
+  if not (isinstance(state, dict) and isinstance(state.get("config"), dict)
+          and isinstance(state.get("rounds"), list)):
+    raise ValueError(f"{path} is not a DAgger state file (an object with 'config' and 'rounds'); "
+                     "use another --out")
   return state
 
 

@@ -77,16 +77,33 @@ def _check(f: h5py.File, path) -> None:
   missing = [k for k in (*columns, "flights") if k not in f]
   if missing or "n_samples" not in f.attrs:
     raise DatasetError(f"{path} lacks {', '.join(missing) or 'n_samples'}; collect it again")
+  names = f["flights"].dtype.names or ()
+  wrong = [k for k in (*columns, "flights") if not isinstance(f[k], h5py.Dataset)]
+  if wrong or any(name not in names for name in ("first_sample", "n_samples")):
+    raise DatasetError(f"{path} has no usable {', '.join(wrong) or 'flights table'} (another layout than "
+                       "tello-mj writes); collect it again")
   n = int(f.attrs["n_samples"])
   if any(f[k].shape[0] < n for k in columns) or f["flights"].shape[0] < f.attrs["n_flights"]:
     raise DatasetError(f"{path} is truncated (fewer rows than its n_samples); collect it again")
+  _config(f, path)
+
+
+def _config(f: h5py.File, path) -> dict:
+  """The file's config attribute, parsed; DatasetError naming the file when it is not a JSON object."""
+  try:
+    config = json.loads(f.attrs.get("config", ""))
+  except (json.JSONDecodeError, TypeError) as e:
+    raise DatasetError(f"{path}: its config attribute is not JSON ({e}); collect it again") from None
+  if not isinstance(config, dict):
+    raise DatasetError(f"{path}: its config attribute is not a JSON object; collect it again")
+  return config
 
 
 def inspect(path: pathlib.Path) -> dict:
   """Opens `path` read-only, checks it, returns its attrs as a dict (config parsed)."""
   with _open(path, "r") as f:
     _check(f, path)
-    return {"config": json.loads(f.attrs["config"]), "n_samples": int(f.attrs["n_samples"]),
+    return {"config": _config(f, path), "n_samples": int(f.attrs["n_samples"]),
             "n_flights": int(f.attrs["n_flights"]), "image_shape": f["images"].shape[1:],
             "schema_version": int(f.attrs["schema_version"])}
 
@@ -100,22 +117,30 @@ class DatasetWriter:
     config: JSON-able description of how the data was made, stored in attrs["config"].
     image_shape: (H, W).
     compression: an h5py filter name; "lzf" is fast, "gzip" smaller.
+    target: a config key that may differ from the file's (the sample budget): the file grows, and
+      a larger value replaces the stored one.
   """
 
   def __init__(self, path: pathlib.Path, config: dict, image_shape: tuple[int, int],
-               compression: str = "lzf"):
+               compression: str = "lzf", target: str | None = None):
     self.path = pathlib.Path(path)
     text = json.dumps(config, sort_keys=True)
     if self.path.exists():
       found = inspect(self.path)  # read-only first: a bad file is left untouched
-      if json.dumps(found["config"], sort_keys=True) != text:
+
+      def settings(c):
+        return json.dumps({k: v for k, v in c.items() if k != target}, sort_keys=True)
+
+      if settings(found["config"]) != settings(config):
         raise DatasetError(f"{self.path} was collected with other settings; use another --out, "
-                           "or the same options to resume it")
+                           "or the same options to resume or grow it")
       if found["schema_version"] != SCHEMA_VERSION:
         raise DatasetError(f"{self.path} has schema version {found['schema_version']}; this tello-mj "
                            f"writes version {SCHEMA_VERSION} and reads the old file as it is: "
                            "collect more into a new --out")
       self._file = _open(self.path, "r+", rdcc_nbytes=0)
+      if target is not None and config.get(target, 0) > found["config"].get(target, 0):
+        self._file.attrs["config"] = text  # grown: the larger budget is the file's now
       self.n_samples, self.n_flights = found["n_samples"], found["n_flights"]
       for name in _columns(1, 1):
         self._file[name].resize(self.n_samples, axis=0)
@@ -242,7 +267,7 @@ class Dataset:
       raise
     self.n_samples = int(self._file.attrs["n_samples"])
     self.schema_version = int(self._file.attrs["schema_version"])
-    self.config = json.loads(self._file.attrs["config"])
+    self.config = _config(self._file, self.path)
     self.flights = self._file["flights"][: int(self._file.attrs["n_flights"])]
     self.image_shape = tuple(self._file["images"].shape[1:])
 

@@ -6,11 +6,16 @@ Workers are spawned (not forked: MuJoCo's GL contexts and JAX do not survive a f
 one core each (docs/decisions.md), and leave on their own when the consumer dies.
 """
 
+import ctypes
 import multiprocessing as mp
 import os
 import queue as queue_lib
+import signal
+import sys
 import traceback
 from collections.abc import Callable, Iterator
+
+PR_SET_PDEATHSIG = 1  # prctl(2)
 
 
 def _first_index(start: int, worker: int, workers: int) -> int:
@@ -25,8 +30,21 @@ def _indices(start: int, stop: int | None, step: int = 1) -> Iterator[int]:
     index += step
 
 
+def _die_with(parent: int) -> None:
+  """Asks the kernel to kill this process the moment its parent dies (Linux), and leaves now if
+  the parent is already gone; elsewhere the queue loop below notices within a second."""
+  if sys.platform.startswith("linux"):
+    try:
+      ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    except (OSError, AttributeError):
+      pass
+  if os.getppid() != parent:
+    os._exit(0)
+
+
 def _worker(make: Callable, worker: int, workers: int, start: int, stop: int | None, queue,
             parent: int) -> None:
+  _die_with(parent)
   try:
     if hasattr(os, "sched_setaffinity"):  # one core each (docs/decisions.md: llvmpipe migrations)
       os.sched_setaffinity(0, {worker % os.cpu_count()})

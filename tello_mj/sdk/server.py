@@ -11,6 +11,7 @@ move runs in real time and keeps the state packets and video flowing from the st
 
 import dataclasses
 import pathlib
+import errno
 import select
 import socket
 import sys
@@ -81,6 +82,9 @@ class Server:
       self.sock.bind((config.host, config.port))
     except OSError as e:
       self.sock.close()
+      if isinstance(e, socket.gaierror) or e.errno == errno.EADDRNOTAVAIL:
+        raise OSError(f"cannot bind --host {config.host}: not an address of this machine "
+                      f"({e.strerror or e}); use 127.0.0.1, or an address `ip addr` lists") from None
       raise OSError(f"cannot bind {config.host}:{config.port} for commands ({e.strerror or e}); "
                     "is another server or a DJITelloPy client using it? Try --port 9889") from None
     self.out = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
