@@ -56,10 +56,10 @@ def _scenes(args: argparse.Namespace):
 
 
 def _eval(args: argparse.Namespace) -> None:
-  out = writable_dir(args.out)
   gl.choose_backend()  # before anything imports MuJoCo
   scenes, room = _scenes(args)
   policy, camera, name = load_policy(args)
+  out = writable_dir(args.out)  # after the checks: a bad input leaves no folder behind
   from tello_mj.pipeline import evaluate, files, progress, report
   flights = len(scenes) if scenes else (args.flights or 1000)
   config = evaluate.EvalConfig(flights=flights, seed=args.seed, camera=camera, split=args.split,

@@ -38,7 +38,11 @@ def _train(args: argparse.Namespace) -> None:
   from tello_mj.pipeline import dataset
   if not args.data.exists():
     raise CliError(f"--data {args.data}: no such file")
-  dataset.inspect(args.data)  # a bad file: one line, exit 2
+  with dataset.Dataset(args.data) as data:  # a bad file: one line, exit 2
+    n_train = len(data.split_indices("train"))
+  if n_train and args.batch > n_train:
+    raise CliError(f"--batch {args.batch:,} is larger than the train split ({n_train:,} samples of "
+                   f"{args.data}); use --batch {n_train:,} or less")
   writable_dir(args.out)
   from train_jax import checkpoint, train
   config = train.TrainConfig(epochs=args.epochs, batch=args.batch, patience=args.patience,
