@@ -46,7 +46,7 @@ def test_gen_scene_is_deterministic(tmp_path):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--seed", "-1"], "must be >= 0"),
+    (["--seed", "-1"], "must be in 0..9,223,372,036,854,775,807"),
     (["--seed", "x"], "expected an integer"),
     (["--seed", "1", "--obstacles", "11"], "0..10"),
     (["--seed", "1", "--camera", "wide"], "invalid choice"),

@@ -154,3 +154,12 @@ def test_eval_reports_the_rooms_it_redrew(tmp_path):
   assert saved["redrawn_rooms"] == sum(r["redraws"] for r in flown) > 0
   assert f"{saved['redrawn_rooms']} random rooms without a path were drawn again" in (
       tmp_path / "report.md").read_text()
+
+
+def test_fly_says_when_it_overwrites_a_video(tmp_path, capsys):
+  video = tmp_path / "f.mp4"
+  assert cli.main(["fly", "--policy", "oracle", "--fps", "5", "--out", str(video)]) == 0
+  assert "overwriting" not in capsys.readouterr().err
+  first = video.stat().st_size
+  assert cli.main(["fly", "--policy", "oracle", "--fps", "5", "--out", str(video)]) == 0
+  assert f"note: overwriting {video}" in capsys.readouterr().err and video.stat().st_size == first

@@ -171,3 +171,21 @@ def test_the_cli_writes_the_same_file_byte_for_byte_for_any_worker_count(tmp_pat
                     "--workers", str(workers), "--out", str(tmp_path / f"{workers}.h5")],
                    check=True, capture_output=True, env=env, timeout=300)
   assert (tmp_path / "1.h5").read_bytes() == (tmp_path / "2.h5").read_bytes()
+
+
+def test_a_larger_samples_grows_the_file_to_what_one_run_would_write(tmp_path, capsys):
+  path = tmp_path / "g.h5"
+  assert cli.main(["collect", "--samples", "70", "--seed", "2", "--out", str(path)]) == 0
+  with dataset.Dataset(path) as data:
+    last = data.flights[-1]
+    assert last["n_samples"] < last["bfs_length"]  # the budget cut the last flight short
+  capsys.readouterr()
+  assert cli.main(["collect", "--samples", "160", "--seed", "2", "--out", str(path)]) == 0
+  assert "growing" in capsys.readouterr().err
+  collect.run(collect.CollectConfig(samples=160, seed=2), tmp_path / "once.h5")
+  grown, once = _columns(path), _columns(tmp_path / "once.h5")
+  for key in grown:
+    np.testing.assert_array_equal(grown[key], once[key], err_msg=key)
+  assert dataset.inspect(path)["config"]["samples"] == 160
+  assert cli.main(["collect", "--samples", "160", "--seed", "3", "--out", str(path)]) == 2
+  assert "other settings" in capsys.readouterr().err
