@@ -4,6 +4,7 @@ known, its paths fly, and the fast search is never shorter than it."""
 import math
 
 from conftest import make_scene
+
 from tello_mj.oracle.exact import exact_search
 from tello_mj.oracle.labeller import fast_bfs
 from tello_mj.pipeline import flight

@@ -3,15 +3,7 @@
 import argparse
 import pathlib
 
-from tello_mj.cli.common import (
-  PRESET_NAMES,
-  CliError,
-  positive_int,
-  samples,
-  seed,
-  workers,
-  writable_dir,
-)
+from tello_mj.cli.common import PRESET_NAMES, CliError, positive_int, samples, seed, workers, writable_dir
 from tello_mj.sim import gl
 
 

@@ -3,14 +3,7 @@
 import argparse
 import pathlib
 
-from tello_mj.cli.common import (
-  CliError,
-  load_policy,
-  policy_options,
-  positive_int,
-  workers,
-  writable_dir,
-)
+from tello_mj.cli.common import CliError, load_policy, policy_options, positive_int, workers, writable_dir
 from tello_mj.sim import gl
 
 

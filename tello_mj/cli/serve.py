@@ -3,13 +3,7 @@
 import argparse
 import pathlib
 
-from tello_mj.cli.common import (
-  PRESET_NAMES,
-  CliError,
-  parent_dir,
-  port,
-  writable_dir,
-)
+from tello_mj.cli.common import PRESET_NAMES, CliError, parent_dir, port, writable_dir
 from tello_mj.sim import gl
 
 

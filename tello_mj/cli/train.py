@@ -3,13 +3,7 @@
 import argparse
 import pathlib
 
-from tello_mj.cli.common import (
-  CliError,
-  non_negative_float,
-  positive_int,
-  seed,
-  writable_dir,
-)
+from tello_mj.cli.common import CliError, non_negative_float, positive_int, seed, writable_dir
 
 
 def add(commands) -> None:

@@ -17,8 +17,8 @@ from tello_mj.oracle.exact import exact_search
 from tello_mj.oracle.labeller import fast_bfs
 from tello_mj.pipeline import flight, parallel
 from tello_mj.pipeline.flight import OUTCOMES, OraclePolicy, RandomPolicy  # noqa: F401 (public here)
-from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
 from tello_mj.sim import scene
+from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
 from tello_mj.sim.rig import Rig
 
 

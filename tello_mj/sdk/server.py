@@ -10,8 +10,8 @@ move runs in real time and keeps the state packets and video flowing from the st
 """
 
 import dataclasses
-import pathlib
 import errno
+import pathlib
 import select
 import socket
 import sys
