@@ -23,7 +23,7 @@ $(BIN)/python:
 
 $(VENV)/.installed: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[test]'
+	$(BIN)/python -m pip install -q -e '.[test,gym]'
 	# Test-only: DJITelloPy without its opencv-python (it would replace the headless OpenCV).
 	$(BIN)/python -m pip install -q --no-deps djitellopy==2.5.0 av pillow
 	touch $@

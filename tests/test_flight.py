@@ -163,7 +163,7 @@ def _imports(path: pathlib.Path) -> set[str]:
   return names
 
 
-GROUPS = ("actions", "sim", "oracle", "pipeline", "sdk", "cli")  # each may import only those before it
+GROUPS = ("actions", "sim", "oracle", "pipeline", "envs", "sdk", "cli")  # each imports only those before it
 
 
 def _group(module: str) -> str | None:
@@ -174,7 +174,7 @@ def _group(module: str) -> str | None:
 def test_tello_mj_imports_train_jax_only_in_its_command_line_and_groups_import_one_way():
   for path in sorted((ROOT / "tello_mj").rglob("*.py")):
     own = path.relative_to(ROOT / "tello_mj").parts
-    own_group = own[0].removesuffix(".py") if len(own) > 1 or own[0] == "actions.py" else None
+    own_group = own[0].removesuffix(".py")  # a folder, or a top-level module (actions, envs)
     for module in _imports(path):
       if module.split(".")[0] == "train_jax":
         assert own_group == "cli", f"{path.relative_to(ROOT)} imports {module}"

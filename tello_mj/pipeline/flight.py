@@ -180,6 +180,24 @@ def _pose(drone: Drone) -> tuple:
   return (*drone.position, drone.yaw, float(drone.flying))
 
 
+def command(drone: Drone, action: int) -> tuple[bool, str | None]:
+  """Sends one command of the action table: (accepted, how the flight ended or None).
+
+  A command the SDK refuses (forward before takeoff) is a no-op that still counts; a flight ends
+  with a crash, or with a `land` the drone carried out.
+  """
+  try:
+    drone.execute(action)
+    accepted = True
+  except CommandError:
+    accepted = False
+  if drone.crashed:
+    return accepted, "crashed"
+  if accepted and action == actions.LAND:
+    return accepted, "landed"
+  return accepted, None
+
+
 def fly(rig: Rig, params: scene.SceneParams, policy, max_commands: int, flight: int = 0,
         observers=(), keep_images: bool = True) -> FlightLog:
   """Flies the rig's drone in the loaded room `params` from where it is, with `policy`.
@@ -212,11 +230,7 @@ def fly(rig: Rig, params: scene.SceneParams, policy, max_commands: int, flight: 
       ended = "abandoned"
       break
     action = int(action)
-    try:
-      drone.execute(action)
-      ok = True
-    except CommandError:
-      ok = False
+    ok, end = command(drone, action)
     seconds["fly"] += time.perf_counter() - t2
     if keep_images:
       images.append(image)
@@ -228,11 +242,8 @@ def fly(rig: Rig, params: scene.SceneParams, policy, max_commands: int, flight: 
     prev = actions.push(prev, action)
     for observer in observers:
       observer(step, action, ok, drone)
-    if drone.crashed:
-      ended = "crashed"
-      break
-    if ok and action == actions.LAND:
-      ended = "landed"
+    if end is not None:
+      ended = end
       break
   return FlightLog(images=np.array(images, np.uint8).reshape(-1, h, w) if keep_images
                    else np.zeros((0, h, w), np.uint8),

@@ -1,0 +1,112 @@
+"""The Gymnasium environment: Gymnasium's own checker, seeds as eval's rooms, rewards and ends."""
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import tello_mj.envs as envs
+from tello_mj import actions
+from tello_mj.pipeline import evaluate, flight
+from tello_mj.sim import scene
+from tello_mj.sim.config import RoomConfig
+
+
+@pytest.fixture(scope="module")
+def env():
+  env = gymnasium.make(envs.ENV_ID, oracle=True)
+  yield env
+  env.close()
+
+
+def test_gymnasiums_checker_passes_and_the_id_needs_no_import(env):
+  check_env(env.unwrapped, skip_render_check=True)
+  with gymnasium.make("tello_mj.envs:" + envs.ENV_ID, render_mode="rgb_array") as other:
+    other.reset(seed=1)
+    frame = other.render()
+  assert frame.dtype == np.uint8 and frame.shape[0] == 360 and frame.shape[2] == 3 and frame.std() > 10
+
+
+def test_the_same_seed_gives_the_same_first_observation(env):
+  a, info = env.reset(seed=4)
+  b, _ = env.reset(seed=4)
+  c, _ = env.reset(seed=5)
+  for key in a:
+    np.testing.assert_array_equal(a[key], b[key])
+  assert not np.array_equal(a["image"], c["image"])
+  assert a["prev_commands"].tolist() == [-1, -1] and a["sensors"].tolist() == [0, 0, 0]
+  assert info["outcome"] == "flying" and info["commands"] == 0 and info["room"] == 4
+
+
+def _episode(env, seed, policy):
+  obs, info = env.reset(seed=seed)
+  total, steps = 0.0, 0
+  while True:
+    obs, reward, terminated, truncated, info = env.step(policy(obs, info))
+    total, steps = total + reward, steps + 1
+    if terminated or truncated:
+      return total, steps, terminated, truncated, info
+
+
+def test_the_oracle_flies_the_environment_as_it_flies_eval(env):
+  records = evaluate.run(evaluate.EvalConfig(flights=5), flight.OraclePolicy())
+  oracle = flight.OraclePolicy()
+  for k, record in enumerate(records):
+    oracle.reset()
+    base = env.unwrapped
+
+    def policy(obs, info, k=k):
+      step = info["commands"]
+      return oracle(flight.Observation(obs["image"][..., 0], obs["sensors"], obs["prev_commands"], k, step,
+                                       base.rig.drone, base.params))
+
+    taken = []
+    reward, steps, terminated, truncated, info = _episode(env, k, lambda o, i: taken.append(policy(o, i)) or taken[-1])
+    assert taken == record["actions"] and info["outcome"] == record["outcome"] == "landed_on_platform"
+    assert (reward, terminated, truncated) == (1.0, True, False)
+    assert info["distance"] == pytest.approx(record["end_distance"], abs=1e-4)
+
+
+def test_following_the_optimal_set_lands_on_the_platform(env):
+  for k in range(5):
+    reward, steps, terminated, truncated, info = _episode(
+        env, k, lambda obs, info: envs.act_on_optimal_set(info["optimal_set"]))
+    assert (reward, terminated, info["outcome"]) == (1.0, True, "landed_on_platform")
+
+
+def test_flying_into_a_wall_is_a_crash_and_turning_forever_is_truncated(env, tmp_path):
+  wall = scene.SceneParams(room=RoomConfig(), platform=scene.Pose2D(0.6, 0.6, 0.0),
+                           start=scene.Pose2D(2.9, 1.65, 0.0), obstacles=())  # 0.4 m before the +x wall
+  scene.save_scene(wall, tmp_path / "wall.json")
+  env.reset(options={"scene": str(tmp_path / "wall.json")})
+  obs, reward, terminated, truncated, info = env.step(actions.TAKEOFF)
+  assert obs["prev_commands"].tolist() == [actions.TAKEOFF, -1] and obs["sensors"][0] == pytest.approx(1.0)
+  for _ in range(3):
+    obs, reward, terminated, truncated, info = env.step(actions.FORWARD)
+    if terminated:
+      break
+  assert (reward, terminated, truncated, info["outcome"]) == (-1.0, True, False, "crashed")
+  reward, steps, terminated, truncated, info = _episode(
+      env, 2, lambda obs, info: actions.TAKEOFF if obs["prev_commands"][0] == -1 else actions.CW)
+  assert (steps, terminated, truncated, info["outcome"], reward) == (100, False, True, "did_not_land", 0.0)
+  with pytest.raises(RuntimeError, match="reset"):
+    env.step(actions.CW)
+
+
+def test_a_command_cost_is_paid_for_every_command():
+  with gymnasium.make(envs.ENV_ID, command_cost=0.01, max_commands=5) as env:
+    env.reset(seed=0)
+    rewards = [env.step(actions.CW)[1] for _ in range(5)]  # turns before takeoff: refused, counted
+  assert rewards == [-0.01] * 5
+
+
+def test_two_environments_run_in_two_processes():
+  vector = gymnasium.vector.AsyncVectorEnv([lambda: gymnasium.make(envs.ENV_ID)] * 2, context="spawn")
+  try:
+    obs, _ = vector.reset(seed=[0, 1])
+    assert obs["image"].shape == (2, 120, 160, 1) and not np.array_equal(obs["image"][0], obs["image"][1])
+    obs, rewards, terminated, truncated, _ = vector.step(np.array([actions.TAKEOFF, actions.TAKEOFF]))
+    np.testing.assert_allclose(obs["sensors"][:, 0], 1.0, atol=1e-6)
+    assert not terminated.any() and not truncated.any()
+  finally:
+    vector.close()
