@@ -51,6 +51,7 @@ bench: setup
 	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_train.py
 	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_eval.py
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_serve.py
+	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_envs.py
 
 clean:
 	rm -rf $(VENV) $(DEMO_OUT) .pytest_cache

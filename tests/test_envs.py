@@ -110,3 +110,29 @@ def test_two_environments_run_in_two_processes():
     assert not terminated.any() and not truncated.any()
   finally:
     vector.close()
+
+
+def test_the_example_flies_the_shipped_model_as_eval_does(tmp_path):
+  import os
+  import subprocess
+  import sys
+  root = __import__("pathlib").Path(__file__).resolve().parent.parent
+  env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+  out = subprocess.run([sys.executable, str(root / "examples" / "fly_env.py"), "--rooms", "4"], capture_output=True,
+                       text=True, env=env, timeout=300, check=True).stdout.splitlines()
+  from tello_mj.cli.common import SHIPPED_MODEL
+  from train_jax.policy import ModelPolicy
+  records = evaluate.run(evaluate.EvalConfig(flights=4), ModelPolicy(SHIPPED_MODEL))
+  expected = {}
+  for r in records:
+    expected[r["outcome"]] = expected.get(r["outcome"], 0) + 1
+  assert out[0] == f"shipped model, 4 rooms: {expected}"
+  assert out[1] == "oracle (its optimal sets), 4 rooms: {'landed_on_platform': 4}"
+
+
+def test_without_gymnasium_the_module_says_how_to_install_it():
+  import subprocess
+  import sys
+  code = "import sys; sys.modules['gymnasium'] = None; import tello_mj.envs"
+  result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+  assert result.returncode == 1 and "pip install 'tello-mj[gym]'" in result.stderr

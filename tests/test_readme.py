@@ -40,3 +40,9 @@ def test_the_policy_example_prints_its_outcomes(tmp_path):
   out = _run(_blocks()[1], tmp_path)
   assert out.strip() == str({"landed_on_platform": 0.0, "crashed": 0.0, "landed_outside": 0.0,
                              "did_not_land": 1.0, "unreachable": 0.0})
+
+
+def test_the_gymnasium_example_lands(tmp_path):
+  block = _blocks()[2]
+  assert "gymnasium.make" in block
+  assert _run(block, tmp_path).strip() == "landed_on_platform 1.0"
