@@ -139,7 +139,7 @@ def test_eval_scenes_flies_given_rooms_and_reports_the_unreachable_one(tmp_path,
   assert flown[2]["scene_file"] == str(tmp_path / "drawn" / "scene.json")
   saved = json.loads((tmp_path / "r" / "report.json").read_text())
   assert saved["counts"]["unreachable"] == 1 and saved["redrawn_rooms"] == 0
-  assert "1 of the given rooms have no path" in (tmp_path / "r" / "report.md").read_text()
+  assert "1 of the given rooms has no path" in (tmp_path / "r" / "report.md").read_text()
   capsys.readouterr()
   assert cli.main(["eval", "--policy", "oracle", "--scenes", str(tmp_path / "none.json")]) == 2
   assert "no such scene file" in capsys.readouterr().err
@@ -152,8 +152,8 @@ def test_eval_reports_the_rooms_it_redrew(tmp_path):
   flown = json.loads((tmp_path / "flights.json").read_text())
   saved = json.loads((tmp_path / "report.json").read_text())
   assert saved["redrawn_rooms"] == sum(r["redraws"] for r in flown) > 0
-  assert f"{saved['redrawn_rooms']} random rooms without a path were drawn again" in (
-      tmp_path / "report.md").read_text()
+  n = saved["redrawn_rooms"]
+  assert f"{n} random room{'' if n == 1 else 's'} without a path" in (tmp_path / "report.md").read_text()
 
 
 def test_fly_says_when_it_overwrites_a_video(tmp_path, capsys):

@@ -163,8 +163,11 @@ def markdown(report: dict) -> str:
     return "-" if v is None else format(v, spec)
 
   scenes = report.get("config", {}).get("scenes")
-  rooms = (f"{report['counts']['unreachable']} of the given rooms have no path to the platform (not flown)."
-           if scenes else f"{report.get('redrawn_rooms', 0)} random rooms without a path were drawn again.")
+  redrawn, unreachable = report.get("redrawn_rooms", 0), report["counts"]["unreachable"]
+  rooms = (f"{unreachable} of the given rooms {'has' if unreachable == 1 else 'have'} no path to the platform "
+           "(not flown)." if scenes else
+           f"{redrawn} random room{'' if redrawn == 1 else 's'} without a path {'was' if redrawn == 1 else 'were'} "
+           "drawn again.")
   lines += ["", f"Successful flights within 20% of the BFS length: "
             f"{'-' if within is None else f'{100 * within:.1f}%'}. Mean flight length "
             f"{fmt(report['mean_flight_length'], '.1f')} commands (BFS {fmt(report['mean_bfs_length'], '.1f')}); "
