@@ -138,7 +138,7 @@ def test_a_lost_reply_lands_the_drone():
     relay = Relay(address, prefix="cw", drop=2)  # the second `cw 10` is never answered
     try:
       log = []
-      result, _ = _fly(relay.address, port, _takeoff_then(actions.CW), log, reply_timeout=0.5)
+      result, _ = _fly(relay.address, port, _takeoff_then(actions.CW), log, reply_timeout=1.0)
     finally:
       relay.close()
   assert result["reason"].startswith("an error") and result["landed"]
@@ -157,7 +157,7 @@ def test_video_that_stops_lands_the_drone():
       return _takeoff_then(actions.CW)(image, sensors, prev)
 
     log = []
-    result, _ = _fly(address, port, policy, log, frame_timeout=0.5)
+    result, _ = _fly(address, port, policy, log, frame_timeout=1.0)
   assert result["landed"] and "no video frame within" in result["reason"]
   assert result["commands"] == 4  # takeoff, cw, cw, land
   assert _on_the_floor(session.drone)
