@@ -1,1 +1,2 @@
-"""pipeline"""
+"""The pipeline: the one flight loop and its policies (flight), collection and datasets, closed-loop
+evaluation and reports, DAgger, videos, worker processes and whole-file writes."""
