@@ -36,13 +36,14 @@ import numpy as np
 
 from tello_mj import actions
 from tello_mj.oracle.labeller import optimal_set
-from tello_mj.pipeline import flight
-from tello_mj.sim import scene, topdown
+from tello_mj.pipeline import flight, video
+from tello_mj.sim import scene
 from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
 from tello_mj.sim.rig import Rig
 
 ENV_ID = "tello_mj/TelloLand-v0"
 PLATFORM_RADIUS = 0.30  # m: landed this close to the centre is on the platform (as `eval`)
+RENDER_HEIGHT = 360  # px of the rgb_array frame
 SEED_WORDS = 2**63  # seeds without `reset(seed=...)` are drawn below this
 
 
@@ -83,8 +84,7 @@ class TelloLandEnv(gymnasium.Env):
     drone = self.rig.drone
     if "scene" in options:
       self.params, self.room_index = scene.load_scene(options["scene"]), None
-      self.rig.stage.load(self.params)
-      drone.reset(scene.start_position(self.params), self.params.start.yaw)
+      self.rig.load(self.params)
     else:
       index = seed if seed is not None else int(self.np_random.integers(SEED_WORDS))
       rng = flight.evaluation_rng(self.eval_seed, index)
@@ -119,14 +119,8 @@ class TelloLandEnv(gymnasium.Env):
     if self.render_mode != "rgb_array":
       return None
     drone = self.rig.drone
-    grey = self.rig.camera.render(drone.data)
-    height = 360
-    view = cv2.resize(cv2.cvtColor(grey, cv2.COLOR_GRAY2BGR), (height * grey.shape[1] // grey.shape[0], height),
-                      interpolation=cv2.INTER_NEAREST)
-    top = topdown.draw_map(self.params, pose=(*drone.position[:2], drone.yaw), trajectory=np.array(self._trail),
-                           scale=(height - 2 * topdown.BORDER) / self.params.room.size[1])
-    top = cv2.resize(top, (top.shape[1] * height // top.shape[0], height))
-    return cv2.cvtColor(np.concatenate([view, top], axis=1), cv2.COLOR_BGR2RGB)
+    frame = video.view_and_map(self.params, self.rig.camera.render(drone.data), drone, self._trail, RENDER_HEIGHT)
+    return cv2.cvtColor(frame, cv2.COLOR_BGR2RGB)
 
   def close(self):
     self.rig.close()

@@ -163,13 +163,15 @@ class DatasetWriter:
                                 chunks=(256,))
       self._file.attrs["schema_version"] = SCHEMA_VERSION
       self._file.attrs["config"] = text
-      self.n_samples = self.n_flights = 0
-      self._commit()
+      self._commit(0, 0)
 
-  def _commit(self) -> None:
-    self._file.attrs["n_samples"] = self.n_samples
-    self._file.attrs["n_flights"] = self.n_flights
+  def _commit(self, n_samples: int, n_flights: int) -> None:
+    """Makes the first `n_samples` rows and `n_flights` flights the file's, on disk; the writer's
+    counts follow only once that has succeeded."""
+    self._file.attrs["n_samples"] = n_samples
+    self._file.attrs["n_flights"] = n_flights
     self._file.flush()
+    self.n_samples, self.n_flights = n_samples, n_flights
 
   def append_flight(self, record: dict, images, sensors, prev_commands, labels, optimal=None) -> None:
     """Writes one flight (its rows and its table entry) and flushes; then commits the new sample
@@ -219,11 +221,7 @@ class DatasetWriter:
     flights.resize(self.n_flights + 1, axis=0)
     flights[self.n_flights] = row[0]
     self._file.flush()  # the flight's data, before the count that makes it part of the file
-    self._file.attrs["n_samples"] = start + n
-    self._file.attrs["n_flights"] = self.n_flights + 1
-    self._file.flush()
-    self.n_samples += n
-    self.n_flights += 1
+    self._commit(start + n, self.n_flights + 1)
 
   def truncate(self, n_flights: int) -> None:
     """Keeps the first `n_flights` flights and their samples (resuming a job at a boundary)."""
@@ -231,12 +229,11 @@ class DatasetWriter:
       raise ValueError(f"n_flights must be in 0..{self.n_flights}, got {n_flights}")
     if n_flights == self.n_flights:
       return
-    self.n_samples = int(self._file["flights"][n_flights]["first_sample"])
-    self.n_flights = n_flights
+    n_samples = int(self._file["flights"][n_flights]["first_sample"])
     for name in _columns(1, 1):
-      self._file[name].resize(self.n_samples, axis=0)
-    self._file["flights"].resize(self.n_flights, axis=0)
-    self._commit()
+      self._file[name].resize(n_samples, axis=0)
+    self._file["flights"].resize(n_flights, axis=0)
+    self._commit(n_samples, n_flights)
 
   def close(self) -> None:
     if self._file is not None:

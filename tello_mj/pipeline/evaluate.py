@@ -13,8 +13,6 @@ import functools
 import math
 import time
 
-from tello_mj.oracle.exact import exact_search
-from tello_mj.oracle.labeller import fast_bfs
 from tello_mj.pipeline import flight, parallel
 from tello_mj.pipeline.flight import OUTCOMES, OraclePolicy, RandomPolicy  # noqa: F401 (public here)
 from tello_mj.sim import scene
@@ -74,12 +72,8 @@ class Evaluator(Rig):
     finds no path the exact one decides, and the path is None when no path exists."""
     if self.config.scenes:
       params = scene.load_scene(self.config.scenes[index])
-      self.stage.load(params)
-      self.drone.reset(scene.start_position(params), params.start.yaw)
-      path, _ = fast_bfs(self.drone, params)
-      if not path:
-        path, _, _ = exact_search(self.drone, params, max_nodes=flight.EXACT_BUDGET)
-      return params, path, 0
+      self.load(params)
+      return params, flight.shortest_path(self.drone, params), 0
     rng = flight.evaluation_rng(self.config.seed, index, self.config.split)
     return flight.solvable_scene(rng, self, f"{self.config.split} flight {index}", self.config.max_redraws)
 

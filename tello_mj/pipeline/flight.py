@@ -57,15 +57,22 @@ def solvable_scene(rng: np.random.Generator, rig: Rig, what: str, max_redraws: i
   names the flight in the error."""
   for redraws in range(max_redraws):
     params = scene.sample_scene(rig.stage.room, rng)
-    rig.stage.load(params)
-    if place is None:
-      rig.drone.reset(scene.start_position(params), params.start.yaw)
-    else:
+    rig.load(params, landed=place is None)
+    if place is not None:
       place(params)
     path, _ = fast_bfs(rig.drone, params)
     if path:
       return params, path, redraws
   raise RuntimeError(f"no scene with a path in {max_redraws} draws for {what}")
+
+
+def shortest_path(drone: Drone, params: scene.SceneParams) -> list | None:
+  """The fast search's path from the drone's pose, or where it finds none the exact search's
+  (within EXACT_BUDGET nodes); None when neither finds a path."""
+  path, _ = fast_bfs(drone, params)
+  if not path:
+    path, _, _ = exact_search(drone, params, max_nodes=EXACT_BUDGET)
+  return path
 
 
 def outcome(drone: Drone, params: scene.SceneParams, radius: float) -> str:
@@ -123,9 +130,7 @@ class OraclePolicy(Policy):
 
   def __call__(self, obs: Observation) -> int:
     if self._expect != (obs.flight, obs.step) or not self._plan:  # (a wrapper may skip it)
-      path, _ = fast_bfs(obs.drone, obs.scene)
-      if not path:
-        path, _, _ = exact_search(obs.drone, obs.scene, max_nodes=EXACT_BUDGET)
+      path = shortest_path(obs.drone, obs.scene)
       self._plan = list(path) if path else [actions.LAND]
     self._expect = (obs.flight, obs.step + 1)
     return self._plan.pop(0)

@@ -19,6 +19,17 @@ HEIGHT = 420  # px of each half of the frame
 HOLD_S = 0.25  # still frames at the start, after each command's end, and at the end (s)
 
 
+def view_and_map(params, grey: np.ndarray, drone, trail, height: int = HEIGHT) -> np.ndarray:
+  """(height, W, 3) uint8 BGR: the camera frame `grey` beside a top-down map of the room with the
+  drone's pose and its `trail` of (x, y) positions."""
+  view = cv2.resize(cv2.cvtColor(grey, cv2.COLOR_GRAY2BGR), (height * grey.shape[1] // grey.shape[0], height),
+                    interpolation=cv2.INTER_NEAREST)
+  top = topdown.draw_map(params, pose=(*drone.position[:2], drone.yaw), trajectory=np.array(trail),
+                         scale=(height - 2 * topdown.BORDER) / params.room.size[1])
+  top = cv2.resize(top, (top.shape[1] * height // top.shape[0], height))
+  return np.concatenate([view, top], axis=1)
+
+
 class _Recorder:
   """Writes a frame every 1/fps s of simulated time; the evaluator calls it after each step."""
 
@@ -40,13 +51,7 @@ class _Recorder:
     ev = self.evaluator
     drone = ev.drone
     self.trail.append(drone.position[:2].copy())
-    grey = ev.camera.render(drone.data)
-    view = cv2.resize(cv2.cvtColor(grey, cv2.COLOR_GRAY2BGR), (HEIGHT * grey.shape[1] // grey.shape[0], HEIGHT),
-                      interpolation=cv2.INTER_NEAREST)
-    top = topdown.draw_map(ev.stage.params, pose=(*drone.position[:2], drone.yaw),
-                           trajectory=np.array(self.trail), scale=(HEIGHT - 2 * topdown.BORDER) / ev.stage.params.room.size[1])
-    top = cv2.resize(top, (top.shape[1] * HEIGHT // top.shape[0], HEIGHT))
-    image = np.concatenate([view, top], axis=1)
+    image = view_and_map(ev.stage.params, ev.camera.render(drone.data), drone, self.trail)
     height, distance, commands = drone.sensors()
     for i, text in enumerate((self.caption, f"h {100 * height:.0f} cm  tof {100 * distance:.0f} cm  "
                               f"commands {commands:.0f}")):

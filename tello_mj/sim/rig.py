@@ -3,6 +3,7 @@ camera, released together. Collection, evaluation and DAgger build on it."""
 
 import math
 
+from tello_mj.sim import scene
 from tello_mj.sim.camera import Camera
 from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
 from tello_mj.sim.drone import Drone
@@ -19,6 +20,12 @@ class Rig:
     self.stage = Stage(room)
     self.drone = Drone(self.stage.model, self.stage.data, drone, on_step=on_step)
     self.camera = Camera(self.stage.model, camera)
+
+  def load(self, params, landed: bool = True) -> None:
+    """Makes the stage the room `params`; `landed`: the drone landed at the room's start."""
+    self.stage.load(params)
+    if landed:
+      self.drone.reset(scene.start_position(params), params.start.yaw)
 
   def scene_columns(self, params, path: list) -> dict:
     """A flight table's columns for the room loaded now, the drone at its start."""
