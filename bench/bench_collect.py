@@ -1,4 +1,4 @@
-"""Collection benchmarks: labeller speed against the reference BFS, end-to-end samples/s for 1 and
+"""Collection benchmarks: labeller speed against the exact search, end-to-end samples/s for 1 and
 2 workers with the time per stage, and peak memory for growing sample counts.
 
 Run with `make bench`. Writes its section into docs/benchmarks.md between `collect` markers.
@@ -24,9 +24,10 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  
 import numpy as np  # noqa: E402
 
 import docs  # noqa: E402
-from tello_mj.oracle import labeller, planner
+from tello_mj.oracle import costmap, labeller  # noqa: E402
+from tello_mj.oracle.exact import exact_search  # noqa: E402
 from tello_mj.pipeline import collect  # noqa: E402
-from tello_mj.sim import scene
+from tello_mj.sim import scene  # noqa: E402
 from tello_mj.sim.config import RoomConfig  # noqa: E402
 from tello_mj.sim.drone import Drone  # noqa: E402
 from tello_mj.sim.stage import Stage  # noqa: E402
@@ -37,11 +38,12 @@ BEGIN, END = docs.markers("collect")
 def labeller_rows(n_scenes: int) -> list[str]:
   stage = Stage()
   drone = Drone(stage.model, stage.data)
-  fast_ms, ref_ms, ratios, nodes, unsolved = [], [], [], [], []
+  fast_ms, exact_ms, nodes, same, unsolved = [], [], [], 0, []
 
   def best_of(search, repeats):  # this machine stalls now and then: the best of a few runs
     times = []
     for _ in range(repeats):
+      costmap.cost_to_go.cache_clear()  # each run builds the room's map, as a room's first search does
       t0 = time.perf_counter()
       result = search(drone, params)
       times.append(time.perf_counter() - t0)
@@ -49,38 +51,41 @@ def labeller_rows(n_scenes: int) -> list[str]:
 
   params = scene.sample_scene(RoomConfig(), np.random.default_rng([7, 0]))
   stage.load(params)
-  labeller.fast_bfs(drone, params)  # warm-up: numpy's first calls
+  labeller.search(drone, params)  # warm-up: numpy's first calls
   for i in range(n_scenes):
     params = scene.sample_scene(RoomConfig(), np.random.default_rng([7, i]))
     stage.load(params)
     drone.reset(scene.start_position(params), params.start.yaw)
-    (fast, n_fast), t_fast = best_of(labeller.fast_bfs, 5)
-    (ref, n_ref), t_ref = best_of(planner.reference_bfs, 2)
-    assert (fast, n_fast) == (ref, n_ref), i
+    (fast, n_fast), t_fast = best_of(labeller.search, 3)
+    (best, _, _), t_exact = best_of(lambda d, p: exact_search(d, p, max_nodes=100_000), 1)
     if fast is None:
-      unsolved.append((t_fast, t_ref, n_ref))
+      t0 = time.perf_counter()
+      proven = labeller.proven_unreachable(drone, params)
+      unsolved.append((t_fast, 1e3 * (time.perf_counter() - t0), proven))
       continue
+    assert best is None or len(fast) >= len(best), i  # the exact search is the shortest
+    same += best is not None and len(fast) == len(best)
     fast_ms.append(t_fast)
-    ref_ms.append(t_ref)
-    ratios.append(t_ref / t_fast)
-    nodes.append(n_ref)
+    exact_ms.append(t_exact)
+    nodes.append(n_fast)
   q = lambda v, p: float(np.percentile(v, p))
   rows = [
       f"Optimal path from the landed start of {n_scenes} random scenes (0-10 obstacles, scene "
-      f"`default_rng([7, i])`); {len(fast_ms)} solvable. Both searches return the same path and node "
-      "count in every scene (asserted). Per scene the best of 5 runs (fast) and of 2 (reference).",
+      f"`default_rng([7, i])`); {len(fast_ms)} solved by the labeller, {same} of them as short as the "
+      "exact search's path (never shorter, asserted). Per scene the best of 3 runs (labeller, each "
+      "building the room's cost-to-go map) and 1 (exact, 100,000-node budget).",
       "",
-      "| search | median ms | p90 ms | max ms | median nodes expanded |",
-      "|---|---|---|---|---|",
-      f"| `labeller.fast_bfs` | {q(fast_ms, 50):.1f} | {q(fast_ms, 90):.1f} | {max(fast_ms):.1f} | {q(nodes, 50):,.0f} |",
-      f"| `planner.reference_bfs` | {q(ref_ms, 50):.1f} | {q(ref_ms, 90):.1f} | {max(ref_ms):.1f} | {q(nodes, 50):,.0f} |",
+      "| search | median ms | p90 ms | max ms |",
+      "|---|---|---|---|",
+      f"| `labeller.search` (first in a room) | {q(fast_ms, 50):.1f} | {q(fast_ms, 90):.1f} | {max(fast_ms):.1f} |",
+      f"| `exact.exact_search` | {q(exact_ms, 50):.1f} | {q(exact_ms, 90):.1f} | {max(exact_ms):.1f} |",
       "",
-      f"Speed-up, median of per-scene ratios: {statistics.median(ratios):.1f}x. ",
+      f"Labeller nodes expanded: median {q(nodes, 50):,.0f}, max {max(nodes):,}. ",
   ]
   if unsolved:
-    worst = max(unsolved)
-    rows[-1] += (f"{len(unsolved)} scenes have no path; proving it took at most {worst[0]:.0f} ms fast, "
-                 f"{max(u[1] for u in unsolved):.0f} ms reference (up to {max(u[2] for u in unsolved):,} nodes).")
+    rows[-1] += (f"{len(unsolved)} scenes have no path ({sum(u[2] for u in unsolved)} proven by the flood "
+                 f"fill, at most {max(u[1] for u in unsolved):.0f} ms); the labeller's search gives up "
+                 f"after at most {max(u[0] for u in unsolved):.0f} ms.")
   return rows
 
 

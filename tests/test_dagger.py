@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tello_mj import cli
-from tello_mj.oracle.labeller import fast_bfs, optimal_set
+from tello_mj.oracle.labeller import optimal_set, search
 from tello_mj.pipeline import dagger, dataset
 from train_jax import train
 from train_jax.policy import ModelPolicy
@@ -36,7 +36,7 @@ def test_dagger_rounds_add_off_path_states_with_oracle_labels(straight):
       # The oracle's own flight from the same start, pose by pose.
       start = flight.poses[0]
       drone.reset(start[:3], start[3])
-      oracle, _ = fast_bfs(drone, params)
+      oracle, _ = search(drone, params)
       on_path = [(*drone.position, drone.yaw)]
       for action in oracle:
         drone.execute(action)
@@ -47,7 +47,7 @@ def test_dagger_rounds_add_off_path_states_with_oracle_labels(straight):
           off_path += 1
         drone.teleport(pose[:3], pose[3])
         drone.flying = bool(pose[4])
-        path, _ = fast_bfs(drone, params)
+        path, _ = search(drone, params)
         assert path[0] == label and optimal_set(drone, params, path) == mask
   assert off_path > 0  # the model's own states, which behaviour cloning never sees
 

@@ -1,12 +1,12 @@
 """The exact reference for optimal paths (A* over exact poses): hand-built rooms whose answers are
-known, its paths fly, and the fast search is never shorter than it."""
+known, its paths fly, and the labeller is never shorter than it."""
 
 import math
 
 from conftest import make_scene
 
 from tello_mj.oracle.exact import exact_search
-from tello_mj.oracle.labeller import fast_bfs
+from tello_mj.oracle import labeller
 from tello_mj.pipeline import flight
 from tello_mj.sim import scene
 from tello_mj.sim.config import RoomConfig
@@ -40,7 +40,7 @@ def test_straight_ahead_is_takeoff_forwards_land_when_the_goal_is_wide_enough():
   assert len(path) == 8 and path[0] == T and path[-1] == L
   assert _flies_to_the_platform(drone, params, path, 0.10)
   drone.reset(scene.start_position(params), params.start.yaw)
-  assert fast_bfs(drone, params)[0] is None  # the lattice search loses it (the defect it measures)
+  assert labeller.search(drone, params, 0.10)[0] == path  # the labeller finds the same sidestep
 
 
 def test_a_platform_behind_is_reached_and_a_boxed_in_drone_is_proven_stuck():
@@ -54,10 +54,10 @@ def test_a_platform_behind_is_reached_and_a_boxed_in_drone_is_proven_stuck():
   drone, params = _landed((1.65, 1.65, 0.0), (0.5, 0.5, 0.0), walls)
   path, expanded, proven = exact_search(drone, params)
   assert path is None and proven and expanded == 1 + 36  # the landed start, then every heading
-  assert fast_bfs(drone, params)[0] is None
+  assert labeller.search(drone, params)[0] is None and labeller.proven_unreachable(drone, params)
 
 
-def test_on_random_rooms_exact_paths_fly_and_the_fast_search_is_never_shorter():
+def test_on_random_rooms_exact_paths_fly_and_the_labeller_is_never_shorter():
   room = RoomConfig()
   stage = Stage(room)
   drone = Drone(stage.model, stage.data)
@@ -73,8 +73,8 @@ def test_on_random_rooms_exact_paths_fly_and_the_fast_search_is_never_shorter():
     assert proven and best[0] == T and best[-1] == L
     assert _flies_to_the_platform(drone, params, best, 0.10)
     drone.reset(scene.start_position(params), params.start.yaw)
-    fast, _ = fast_bfs(drone, params)
-    assert fast is None or len(fast) >= len(best)
+    fast, _ = labeller.search(drone, params)
+    assert len(best) <= len(fast) <= len(best) + 1
   assert compared >= 8
 
 

@@ -1,5 +1,5 @@
-"""The one flight loop: outputs digested before it replaced four loops, stateful policies, and the
-rules that keep the packages layered."""
+"""The one flight loop: its outputs byte for byte, stateful policies, and the rules that keep the
+packages layered."""
 
 import ast
 import hashlib
@@ -20,22 +20,23 @@ from train_jax.policy import ModelPolicy
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
-# sha256 (first 16 hex digits) of outputs made by the four separate loops this module replaced:
-# a 300-sample collection (seed 3), 50 naive samples (seed 2), 50 eval flights of the shipped model, 8 oracle and 8 random
-# flights, and 6 flights of DAgger round 1 flown by the shipped model.
+# sha256 (first 16 hex digits) of outputs: a 300-sample collection (seed 3), 50 naive samples (seed 2),
+# 50 eval flights of the shipped model, 8 oracle and 8 random flights, and 6 flights of DAgger round 1
+# flown by the shipped model. First recorded from the four separate loops this module replaced (the
+# same bytes); recorded again when the labeller's search replaced the lattice BFS (docs/decisions.md).
 DIGESTS = {
-    "collect/images": "aea7df054c647428", "collect/sensors": "72e92e7cb9f47df5",
-    "collect/prev_commands": "5b60c7caf3999d1d", "collect/labels": "3e45bfaae7721cd4",
-    "collect/optimal": "329518adde8ce427", "collect/flight": "792ae078dd0afd8f",
-    "collect/flights": "40ae250d20153975",
-    "naive/images": "c003ba0cd683c519", "naive/sensors": "62ceda0b807b867b",
-    "naive/prev_commands": "4d5fd5b95e40a26c", "naive/labels": "6ee777a7dc03e4a2",
-    "naive/optimal": "3b3b8f33fa4053c4", "naive/flight": "f234d0f65ba480ab", "naive/flights": "de0a0ec3106b62f3",
-    "eval/model": "6165b9035b5af252", "eval/oracle": "97ca50e412b716f8", "eval/random": "7e67fa697b7e5970",
-    "dagger/images": "8f941fe6aa5eeb6b", "dagger/sensors": "cd7b75ce2d530acf",
-    "dagger/prev_commands": "5e3d104b21b5fa70", "dagger/labels": "74aa2c37949a9162",
-    "dagger/optimal": "a41a4a18aba73017", "dagger/records": "da7a2728bb3c513a",
-    "dagger/poses": "62981827a7e2514f",
+    "collect/images": "79437e40af31d9ef", "collect/sensors": "d831447abb6b4c01",
+    "collect/prev_commands": "2fd20a22dd4762aa", "collect/labels": "11313587cb5b268c",
+    "collect/optimal": "44d54929035118c2", "collect/flight": "6c95a50e94401d19",
+    "collect/flights": "f6835448509d0ee8", "naive/images": "2eceba3e1b458376",
+    "naive/sensors": "08470b1f9000d4f9", "naive/prev_commands": "4d5fd5b95e40a26c",
+    "naive/labels": "985802bd8d029440", "naive/optimal": "03312801161999bf",
+    "naive/flight": "f234d0f65ba480ab", "naive/flights": "347837340a85cdb4",
+    "eval/model": "f006bace5793e153", "eval/oracle": "1bd13dd34a42b7ed",
+    "eval/random": "994a635ebb1076f2", "dagger/images": "3fd1f922b277c28a",
+    "dagger/sensors": "d0adda2d6f1786f1", "dagger/prev_commands": "54b9ccd1658c6ba1",
+    "dagger/labels": "32c8923947d0524a", "dagger/optimal": "a3266a32e09095ca",
+    "dagger/poses": "1d588d4b2f1b8ff5", "dagger/records": "23a04ffe044059ef",
 }
 
 
@@ -54,7 +55,7 @@ RENDERED_WITH = "4.0.1"
 FROM_PIXELS = {"collect/images", "naive/images", "eval/model"} | {k for k in DIGESTS if k.startswith("dagger/")}
 
 
-def test_outputs_are_byte_for_byte_those_of_the_loops_it_replaced(tmp_path):
+def test_outputs_are_byte_for_byte_the_recorded_ones(tmp_path):
   got = {}
   for name, config in (("collect", collect.CollectConfig(samples=300, seed=3)),
                        ("naive", collect.CollectConfig(samples=50, method="naive", seed=2))):

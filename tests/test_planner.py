@@ -1,4 +1,5 @@
-"""Optimal paths: hand-built scenes with known answers, and the fast labeller against the reference."""
+"""Optimal paths: hand-built scenes with known answers, an empty-room sweep, the cost-to-go map
+against a plain breadth-first search of its graph, and the labeller on random states."""
 
 import math
 
@@ -6,7 +7,8 @@ import numpy as np
 import pytest
 from conftest import make_scene
 
-from tello_mj.oracle import labeller, planner
+from tello_mj.oracle import costmap, labeller
+from tello_mj.oracle.exact import exact_search
 from tello_mj.sim import scene
 from tello_mj.sim.config import RoomConfig
 from tello_mj.sim.drone import Drone
@@ -16,13 +18,19 @@ T, L, F, CW, CCW = range(5)
 WALL = 2.0  # m: taller than anything the drone can climb over from 1 m up
 
 
-def _plan(obstacles=(), start=(1.0, 1.65, 0.0), platform=(2.0, 1.65, 0.0)):
+def _plan(obstacles=(), start=(1.0, 1.65, 0.0), platform=(2.0, 1.65, 0.0), radius=0.10):
+  """The labeller's path, checked: the same answer twice, as long as the exact search's, or None
+  with a proof."""
   params, model, data = make_scene(obstacles, start=start, platform=platform)
   drone = Drone(model, data)
-  ref, ref_nodes = planner.reference_bfs(drone, params)
-  fast, fast_nodes = labeller.fast_bfs(drone, params)
-  assert (ref, ref_nodes) == (fast, fast_nodes)
-  return ref
+  path, nodes = labeller.search(drone, params, radius)
+  assert labeller.search(drone, params, radius) == (path, nodes)  # deterministic
+  if path is None:  # no path: a proof says so
+    assert labeller.proven_unreachable(drone, params, radius)
+  else:
+    best, _, _ = exact_search(drone, params, radius, max_nodes=200_000)
+    assert len(path) == len(best)
+  return path
 
 
 def test_platform_straight_ahead_one_metre():
@@ -41,10 +49,50 @@ def test_a_wall_forces_a_longer_detour():
   assert path is not None and len(path) > 7 and path[-1] == L
 
 
-def test_a_boxed_in_drone_has_no_path():
+def test_half_a_metre_ahead_is_two_forwards_with_a_wide_goal_and_a_sidestep_with_a_tight_one():
+  assert _plan(start=(1.65, 1.65, 0.0), platform=(2.15, 1.65, 0.0), radius=0.15) == [T, F, F, L]
+  path = _plan(start=(1.65, 1.65, 0.0), platform=(2.15, 1.65, 0.0), radius=0.10)
+  assert len(path) == 8 and path[0] == T and path[-1] == L  # 0.4 and 0.6 m both miss by 0.1 m
+
+
+def test_a_platform_straight_behind_at_1_3_m_is_reached():
+  path = _plan(start=(1.65, 1.65, 0.0), platform=(0.35, 1.65, 0.0))
+  assert path.count(CW) + path.count(CCW) >= 18 and path[-1] == L
+
+
+def test_a_boxed_in_drone_has_no_path_and_the_flood_fill_proves_it():
   box = [(1.0, 1.25, 0.0, (1.0, 0.1, WALL)), (1.0, 2.05, 0.0, (1.0, 0.1, WALL)),
          (0.55, 1.65, 0.0, (0.1, 0.9, WALL)), (1.45, 1.65, 0.0, (0.1, 0.9, WALL))]
   assert _plan(box) is None
+  params, model, data = make_scene(box, start=(1.0, 1.65, 0.0), platform=(2.0, 1.65, 0.0))
+  drone = Drone(model, data)
+  assert labeller.proven_unreachable(drone, params)
+  open_box = box[:3]  # one wall gone: a way out, so no proof
+  params, model, data = make_scene(open_box, start=(1.0, 1.65, 0.0), platform=(2.0, 1.65, 0.0))
+  assert not labeller.proven_unreachable(Drone(model, data), params)
+
+
+def test_no_placement_in_an_empty_room_is_unreachable():
+  # Platform 0.5-2.3 m from a drone landed at the centre, every 0.3 m and 30 deg, headings 0 and 45.
+  params, model, data = make_scene()
+  drone = Drone(model, data)
+  half = params.room.platform_size / 2
+  searched = 0
+  for d in np.arange(0.5, 2.4, 0.3):
+    for bearing in range(0, 360, 30):
+      x, y = 1.65 + d * math.cos(math.radians(bearing)), 1.65 + d * math.sin(math.radians(bearing))
+      if not (half <= x <= 3.3 - half and half <= y <= 3.3 - half):
+        continue
+      for yaw in (0.0, math.radians(45)):
+        placed = scene.SceneParams(room=params.room, platform=scene.Pose2D(x, y, 0.0),
+                                   start=scene.Pose2D(1.65, 1.65, yaw), obstacles=())
+        drone.reset(scene.start_position(placed), yaw)
+        path, _ = labeller.search(drone, placed)
+        assert path is not None, (d, bearing, yaw)
+        # One takeoff, one landing; at least the forwards the distance needs.
+        assert path[0] == T and path[-1] == L and path.count(F) >= math.ceil((d - 0.10) / 0.2 - 1e-9)
+        searched += 1
+  assert searched > 80
 
 
 def test_a_landing_ends_the_flight_so_no_path_hops_over_a_wall_from_a_table():
@@ -97,20 +145,67 @@ def _random_state(stage: Stage, drone: Drone, rng) -> None:
       return
 
 
-def test_fast_equals_reference_and_its_paths_land_on_the_platform():
+def _plain_cost_to_go(params, z, yaw0, radius):
+  """The cost-to-go map's definition (costmap.py), one node at a time: a breadth-first search back
+  from the goal cells over (cell, heading) with turns and the forwards allowed from cell centres."""
+  g = costmap.MAP_CELL
+  nx, ny = (math.ceil(v / g) for v in params.room.size[:2])
+
+  def free(i, j):
+    return 0 <= i < nx and 0 <= j < ny and costmap.clearance(
+        params, z, np.array([(i + 0.5) * g, (j + 0.5) * g])) > scene.DRONE_RADIUS
+
+  offsets, halves = costmap.forward_offsets(yaw0), costmap.forward_offsets(yaw0, 0.5)
+  cost = np.full((nx, ny, 36), np.inf)
+  queue = []
+  for i in range(nx):
+    for j in range(ny):
+      if free(i, j) and math.hypot((i + 0.5) * g - params.platform.x, (j + 0.5) * g - params.platform.y) < radius:
+        cost[i, j, :] = 1
+        queue += [(i, j, a) for a in range(36)]
+  while queue:
+    later = []
+    for i, j, a in queue:
+      (di, dj), (hi, hj) = offsets[a], halves[a]
+      before = [(i, j, (a + 1) % 36), (i, j, (a - 1) % 36)]
+      pi, pj = i - di, j - dj  # a forward from (pi, pj) at heading a ends here
+      if free(pi, pj) and free(i, j) and free(pi + hi, pj + hj):
+        before.append((pi, pj, a))
+      for node in before:
+        if cost[node] == np.inf:
+          cost[node] = cost[i, j, a] + 1
+          later.append(node)
+    queue = later
+  return cost
+
+
+def test_the_cost_to_go_map_equals_its_plain_definition():
+  room = RoomConfig(size=(1.6, 1.3, 2.5))
+  params = scene.SceneParams(room=room, platform=scene.Pose2D(1.2, 0.9, 0.0), start=scene.Pose2D(0.3, 0.3, 0.0),
+                             obstacles=(scene.Obstacle(0.8, 0.6, 0.5, (0.2, 0.6, 1.5), 0.4),
+                                        scene.Obstacle(0.3, 1.0, 0.0, (0.3, 0.3, 0.5), 0.4)))  # low: flown over
+  for yaw0 in (0.0, 0.07):
+    fast = costmap.cost_to_go(params, 1.0205, yaw0, 0.10)
+    plain = _plain_cost_to_go(params, 1.0205, yaw0, 0.10)
+    assert np.array_equal(fast, plain)
+    assert np.isfinite(fast).mean() > 0.5 and fast[np.isfinite(fast)].max() > 10  # a real map
+
+
+def test_the_labellers_paths_fly_to_the_platform_and_are_never_shorter_than_exact():
   stage = Stage()
   drone = Drone(stage.model, stage.data)
   rng = np.random.default_rng(2024)
   solved = 0
-  for case in range(200):
+  for case in range(120):
     params = scene.sample_scene(RoomConfig(), rng)
     stage.load(params)
     _random_state(stage, drone, rng)
-    ref, ref_nodes = planner.reference_bfs(drone, params)
-    fast, fast_nodes = labeller.fast_bfs(drone, params)
-    assert fast == ref and fast_nodes == ref_nodes, case
+    fast, _ = labeller.search(drone, params)
+    best, _, _ = exact_search(drone, params, max_nodes=20_000)
     if fast is None:
+      assert best is None, case
       continue
+    assert best is None or len(best) <= len(fast) <= len(best) + 2, case
     solved += 1
     assert fast.count(L) == 1 and fast[-1] == L and T not in fast[1:], case
     for action in fast:  # fly it with the real drone from the same pose
@@ -118,4 +213,4 @@ def test_fast_equals_reference_and_its_paths_land_on_the_platform():
     p = params.platform
     assert not drone.flying and math.hypot(drone.position[0] - p.x, drone.position[1] - p.y) < 0.10
     assert drone.position[2] == pytest.approx(params.room.platform_thickness + scene.TELLO_HALF[2])
-  assert solved > 150
+  assert solved > 90

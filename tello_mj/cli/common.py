@@ -69,6 +69,14 @@ def non_negative_float(text: str) -> float:
   return value
 
 
+def goal_radius(text: str) -> float:
+  """--goal-radius (m): above 0, at most the platform's half-width (0.30)."""
+  value = non_negative_float(text)
+  if not 0 < value <= 0.30:
+    raise argparse.ArgumentTypeError(f"must be above 0 and at most 0.30 m (the platform's half-width), got {text}")
+  return value
+
+
 def workers(text: str) -> int:
   """--workers: 1.. the machine's cores (more only share them: each worker holds a GL context,
   and for a model its JAX runtime)."""

@@ -1,12 +1,12 @@
-"""The exact reference for optimal paths: A* over the drone's exact poses, without the lattice's lossy
-deduplication, to measure the fast search against (tests, bench/bench_oracle.py).
+"""The exact reference for optimal paths: A* over the drone's exact poses with an admissible bound
+only, to measure the labeller against (tests, bench/bench_oracle.py).
 
 A pose is (x, y, z, k, flying) as in planner.py, computed with the same floating-point operations.
 Two poses are the same node only when their positions agree to 1 mm (and heading and flying flag
 agree), so no pose that could land on the platform is ever dropped for another one nearby. The
-heuristic is admissible and consistent: every forward moves exactly `STEP` horizontally, so at least
-ceil((distance - goal radius) / STEP) forwards remain; one turn more when the heading's ray passes
-the goal disk or points away from it; one `land`; one `takeoff` more for a landed drone.
+heuristic is `planner.lower_bound` (admissible: forwards for the distance, turns for the angle by
+which the goal lies outside the heading, one `land`, one `takeoff` for a landed drone); a node
+reached again by a shorter way is searched again, so the path is the shortest.
 """
 
 import heapq
@@ -21,19 +21,6 @@ from tello_mj.sim.scene import SceneParams
 MM = 1000.0  # node keys: positions rounded to 1 mm
 
 
-def _heuristic(x: float, y: float, k: int, flying: bool, problem: planner.Problem, radius: float) -> int:
-  gx, gy = problem.goal
-  dx, dy = gx - x, gy - y
-  d = math.hypot(dx, dy)
-  if d < radius:
-    return 1 if flying else 2
-  forwards = math.ceil((d - radius) / STEP - 1e-9)
-  c, s = problem.headings[k]
-  along, across = dx * c + dy * s, abs(dx * s - dy * c)
-  turns = 0 if (along > 0 and across < radius) else 1
-  return forwards + turns + 1 + (0 if flying else 1)
-
-
 def exact_search(drone: Drone, params: SceneParams, radius: float = planner.GOAL_RADIUS,
                  max_nodes: int = 2_000_000):
   """Shortest command list from the drone's pose to a landing within `radius` of the platform.
@@ -41,7 +28,7 @@ def exact_search(drone: Drone, params: SceneParams, radius: float = planner.GOAL
   Returns (path, nodes expanded, proven): path None and proven True when no path exists (the search
   ran out of poses); path None and proven False when `max_nodes` ran out first.
   """
-  problem = planner.make_problem(drone, params)
+  problem = planner.make_problem(drone, params, radius)
   h = problem.takeoff_height
   up = planner.UP
   start = (*problem.start, 0, problem.start_flying)
@@ -55,7 +42,7 @@ def exact_search(drone: Drone, params: SceneParams, radius: float = planner.GOAL
   best = {key(start): 0}
   parents = {key(start): (None, None)}
   tie = 0
-  frontier = [(_heuristic(start[0], start[1], 0, start[4], problem, radius), 0, tie, start)]
+  frontier = [(planner.lower_bound(start[0], start[1], 0, start[4], problem), 0, tie, start)]
   expanded = 0
   while frontier and expanded < max_nodes:
     _, neg_g, _, pose = heapq.heappop(frontier)
@@ -84,7 +71,7 @@ def exact_search(drone: Drone, params: SceneParams, radius: float = planner.GOAL
       best[child_key] = g + 1
       parents[child_key] = (node, action)
       tie += 1
-      f = g + 1 + _heuristic(child[0], child[1], child[3], child[4], problem, radius)
+      f = g + 1 + planner.lower_bound(child[0], child[1], child[3], child[4], problem)
       heapq.heappush(frontier, (f, -(g + 1), tie, child))  # deeper first among equal f
   return None, expanded, not frontier
 

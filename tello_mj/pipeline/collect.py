@@ -19,6 +19,7 @@ import time
 import numpy as np
 
 from tello_mj.oracle.labeller import optimal_set
+from tello_mj.oracle.planner import GOAL_RADIUS
 from tello_mj.pipeline import flight, parallel
 from tello_mj.pipeline.dataset import single_label_mask
 from tello_mj.sim import scene
@@ -40,6 +41,7 @@ class CollectConfig:
   drone: DroneConfig = DroneConfig()
   max_redraws: int = 1000  # scenes drawn per flight before giving up
   optimal_sets: bool = True  # label every optimal first command too (dataset `optimal` masks)
+  goal_radius: float = GOAL_RADIUS  # the oracle lands within this of the platform centre (m)
 
   def __post_init__(self):
     if self.samples <= 0:
@@ -48,6 +50,9 @@ class CollectConfig:
       raise ValueError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
     if self.seed < 0:
       raise ValueError(f"seed must be >= 0, got {self.seed}")
+    if not 0 < self.goal_radius <= self.room.platform_size / 2:
+      raise ValueError(f"goal radius must be in (0, {self.room.platform_size / 2}] m (the platform's "
+                       f"half-width), got {self.goal_radius}")
 
   def to_dict(self) -> dict:
     return dataclasses.asdict(self)
@@ -78,14 +83,14 @@ class Flight:
 class _OraclePath(flight.PathPolicy):
   """The oracle's path as a policy that also labels every state with its optimal set."""
 
-  def __init__(self, path, optimal_sets: bool):
+  def __init__(self, path, optimal_sets: bool, radius: float):
     super().__init__(path)
-    self.optimal_sets = optimal_sets
+    self.optimal_sets, self.radius = optimal_sets, radius
     self.masks = []
 
   def __call__(self, obs: flight.Observation) -> int | None:
     if self.optimal_sets and obs.step < len(self.path):
-      self.masks.append(optimal_set(obs.drone, obs.scene, self.path[obs.step:]))
+      self.masks.append(optimal_set(obs.drone, obs.scene, self.path[obs.step:], self.radius))
     return super().__call__(obs)
 
 
@@ -108,12 +113,13 @@ class Collector(Rig):
     t0 = time.perf_counter()
     params, path, redraws = flight.solvable_scene(
         rng, self, f"flight {index}", self.config.max_redraws,
-        place=(lambda params: self._place_flying(params, rng)) if naive else None)
+        place=(lambda params: self._place_flying(params, rng)) if naive else None,
+        radius=self.config.goal_radius)
     scene_s = time.perf_counter() - t0  # drawing rooms and searching their paths
     record = {"index": index, "seed": self.config.seed, "redraws": redraws,
               **self.scene_columns(params, path)}
     n = 1 if naive else len(path)
-    policy = _OraclePath(path, self.config.optimal_sets)  # the whole path: sets look ahead on it
+    policy = _OraclePath(path, self.config.optimal_sets, self.config.goal_radius)  # the whole path: sets look ahead on it
     log = flight.fly(self, params, policy, n, flight=index)
     n = len(log)
     optimal = (np.array(policy.masks[:n], np.uint8) if self.config.optimal_sets

@@ -22,7 +22,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from tello_mj.oracle.labeller import fast_bfs, optimal_set
+from tello_mj.oracle.labeller import optimal_set, search
 from tello_mj.pipeline import evaluate, files, flight, parallel, report
 from tello_mj.pipeline.collect import CollectConfig, Collector, Flight
 from tello_mj.pipeline.dataset import DatasetWriter
@@ -98,7 +98,7 @@ class _DaggerPilot(flight.Policy):
       self.model.reset()
 
   def __call__(self, obs: flight.Observation) -> int | None:
-    path = self.start_path if obs.step == 0 else fast_bfs(obs.drone, obs.scene)[0]
+    path = self.start_path if obs.step == 0 else search(obs.drone, obs.scene)[0]
     if not path:  # the model flew somewhere the platform cannot be reached from
       return None
     self.labels.append(path[0])

@@ -22,7 +22,8 @@ import numpy as np
 
 from tello_mj import actions
 from tello_mj.oracle.exact import exact_search
-from tello_mj.oracle.labeller import fast_bfs
+from tello_mj.oracle import labeller
+from tello_mj.oracle.planner import GOAL_RADIUS
 from tello_mj.sim import scene
 from tello_mj.sim.drone import CommandError, Drone
 from tello_mj.sim.rig import Rig
@@ -51,27 +52,30 @@ def dagger_rng(seed: int, round_index: int, index: int) -> np.random.Generator:
 
 
 def solvable_scene(rng: np.random.Generator, rig: Rig, what: str, max_redraws: int = MAX_REDRAWS,
-                   place=None):
+                   place=None, radius: float = GOAL_RADIUS):
   """Draws rooms from `rng` into the rig, the drone placed by `place(params)` (default: landed at
-  the start), until the optimal-path search finds a path: (params, optimal path, redraws). `what`
-  names the flight in the error."""
+  the start), until the oracle finds a path to a landing within `radius` of the platform centre:
+  (params, optimal path, redraws). `what` names the flight in the error."""
   for redraws in range(max_redraws):
     params = scene.sample_scene(rig.stage.room, rng)
     rig.load(params, landed=place is None)
     if place is not None:
       place(params)
-    path, _ = fast_bfs(rig.drone, params)
+    path = shortest_path(rig.drone, params, radius)
     if path:
       return params, path, redraws
   raise RuntimeError(f"no scene with a path in {max_redraws} draws for {what}")
 
 
-def shortest_path(drone: Drone, params: scene.SceneParams) -> list | None:
-  """The fast search's path from the drone's pose, or where it finds none the exact search's
-  (within EXACT_BUDGET nodes); None when neither finds a path."""
-  path, _ = fast_bfs(drone, params)
+def shortest_path(drone: Drone, params: scene.SceneParams, radius: float = GOAL_RADIUS) -> list | None:
+  """The labeller's path from the drone's pose to a landing within `radius` of the platform centre;
+  where it finds none, the exact search's (within EXACT_BUDGET nodes). None when a flood fill proves
+  there is no path, or neither search found one."""
+  if labeller.proven_unreachable(drone, params, radius):
+    return None
+  path, _ = labeller.search(drone, params, radius)
   if not path:
-    path, _, _ = exact_search(drone, params, max_nodes=EXACT_BUDGET)
+    path, _, _ = exact_search(drone, params, radius, max_nodes=EXACT_BUDGET)
   return path
 
 

@@ -1,5 +1,5 @@
 """Frozen configuration dataclasses of the room, the drone and its camera (the action set is in
-tello_mj.actions; the planner's lattice and goal in tello_mj.oracle.planner).
+tello_mj.actions; the planner's poses and goal in tello_mj.oracle.planner).
 
 Units: metres, radians and seconds inside; the Tello SDK speaks centimetres and degrees.
 """
