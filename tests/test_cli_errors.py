@@ -99,6 +99,8 @@ CASES = [  # (name, set-up, arguments ({d}: the folder), what the line must say)
      "dagger.json is not JSON"),
     ("collect into a directory", _nothing, "collect --samples 10 --out {d}/dir", "is a directory"),
     ("absurd sample count", _nothing, "collect --samples 100000000000000000000000 --out {d}/s.h5", "--samples"),
+    ("goal radius wider than the platform", _nothing, "collect --samples 10 --goal-radius 0.4 --out {d}/s.h5",
+     "--goal-radius"),
     ("absurd fps", _nothing, "fly --policy oracle --fps 100000000000000 --out {d}/f.mp4", "--fps"),
     ("record where nothing can be written", _nothing, "serve --record /proc/x/v.mp4", "--record"),
     ("host that is not an address", _nothing, "serve --host 127.0.0.999 --port 9897", "--host 127.0.0.999"),

@@ -98,7 +98,7 @@ def test_dagger_cli_runs_two_rounds(tmp_path, capsys):
   assert (out / "dagger.png").stat().st_size > 1000 and (out / "round_1" / "model.npz").exists()
 
 
-@pytest.mark.parametrize("options", [["--single-labels"], ["--method", "naive"]])
+@pytest.mark.parametrize("options", [["--single-labels"], ["--method", "naive"], ["--goal-radius", "0.2"]])
 def test_collect_cli_options(tmp_path, options):
   path = tmp_path / "d.h5"
   assert cli.main(["collect", "--samples", "60", "--out", str(path), *options]) == 0
@@ -109,10 +109,19 @@ def test_collect_cli_options(tmp_path, options):
   if options == ["--single-labels"]:
     np.testing.assert_array_equal(masks, 1 << labels)  # only the search's own command
     assert dataset.inspect(path)["config"]["optimal_sets"] is False
-  else:
+  elif options[0] == "--method":
     assert (lengths == 1).all() and not (labels == 0).any()  # one flying pose per flight
     assert dataset.inspect(path)["config"]["method"] == "naive"
     assert np.all((masks >> labels) & 1)
+  else:  # the same rooms as a default collection, whose paths the wider goal shortens
+    assert dataset.inspect(path)["config"]["goal_radius"] == 0.2
+    assert cli.main(["collect", "--samples", "60", "--out", str(tmp_path / "default.h5")]) == 0
+    with h5py.File(path, "r") as wide, h5py.File(tmp_path / "default.h5", "r") as tight:
+      n = min(len(wide["flights"]), len(tight["flights"])) - 1  # whole flights of both
+      a, b = wide["flights"][:n], tight["flights"][:n]
+    same = (a["redraws"] == 0) & (b["redraws"] == 0)
+    assert same.sum() >= 2 and (a["bfs_length"][same] <= b["bfs_length"][same]).all()
+    assert a["bfs_length"][same].sum() < b["bfs_length"][same].sum()
 
 
 def test_eval_scenes_flies_given_rooms_and_reports_the_unreachable_one(tmp_path, capsys):

@@ -1,0 +1,119 @@
+"""The recurrent pilot's network: the GRU against numpy, padded batches against one flight at a time,
+gradients through the scan against finite differences."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from train_jax import recurrent
+
+# Small images keep the tests quick; the encoder is the thesis network's (tests/test_model.py).
+ARCH = recurrent.RecurrentArchitecture(height=48, width=64, filters=(4, 4, 4, 4), kernels=(3, 3, 3, 3), hidden=16)
+
+
+def _sigmoid(v):
+  return 1.0 / (1.0 + np.exp(-v))
+
+
+def _numpy_gru(gru: dict, xs: np.ndarray) -> np.ndarray:
+  """The GRU of the module docstring in float64 numpy, one step at a time: (T, n_in) -> (T, hidden)."""
+  p = {k: np.asarray(v, np.float64) for k, v in gru.items()}
+  h = np.zeros(p["U_z"].shape[0])
+  out = []
+  for x in xs:
+    z = _sigmoid(x @ p["W_z"] + h @ p["U_z"] + p["b_z"])
+    r = _sigmoid(x @ p["W_r"] + h @ p["U_r"] + p["b_r"])
+    n = np.tanh(x @ p["W_n"] + (r * h) @ p["U_n"] + p["b_n"])
+    h = (1 - z) * n + z * h
+    out.append(h)
+  return np.array(out)
+
+
+def _random_gru(seed: int, n_in: int = 7, hidden: int = 5) -> dict:
+  rng = np.random.default_rng(seed)
+  gru = {}
+  for g in recurrent.GATES:
+    gru[f"W_{g}"] = jnp.asarray(rng.normal(0, 0.5, (n_in, hidden)), jnp.float32)
+    gru[f"U_{g}"] = jnp.asarray(rng.normal(0, 0.5, (hidden, hidden)), jnp.float32)
+    gru[f"b_{g}"] = jnp.asarray(rng.normal(0, 0.5, hidden), jnp.float32)
+  return gru
+
+
+def test_the_gru_step_equals_numpy_over_20_steps():
+  gru = _random_gru(0)
+  xs = np.random.default_rng(1).normal(0, 1, (20, 7)).astype(np.float32)
+  h = jnp.zeros((1, 5))
+  got = []
+  for x in xs:
+    h = recurrent.gru_cell(gru, h, jnp.asarray(x[None]))
+    got.append(np.asarray(h[0]))
+  want = _numpy_gru(gru, xs.astype(np.float64))
+  np.testing.assert_allclose(np.array(got), want, atol=1e-5)
+  assert np.abs(want[-1]).max() > 0.1  # a state that moved
+
+
+def _flights(rng, lengths, arch=ARCH):
+  """Random flights padded to the longest: images, sensors, prev commands, mask."""
+  b, t = len(lengths), max(lengths)
+  images = rng.integers(0, 256, (b, t, arch.height, arch.width), dtype=np.uint8)
+  sensors = rng.normal(0, 1, (b, t, 3)).astype(np.float32)
+  prev = rng.integers(-1, 5, (b, t, 2)).astype(np.int32)
+  mask = np.arange(t)[None] < np.array(lengths)[:, None]
+  return images, sensors, prev, mask
+
+
+def test_a_padded_batch_equals_each_flight_alone_and_step_by_step():
+  params = recurrent.init(jax.random.PRNGKey(0), ARCH)
+  step = jax.jit(recurrent.step)
+  lengths = [6, 2, 4]
+  images, sensors, prev, mask = _flights(np.random.default_rng(2), lengths)
+  batch = np.asarray(recurrent.apply(params, images, sensors, prev, mask))
+  for i, n in enumerate(lengths):
+    alone = np.asarray(recurrent.apply(params, images[i:i + 1, :n], sensors[i:i + 1, :n], prev[i:i + 1, :n],
+                                       mask[i:i + 1, :n]))[0]
+    np.testing.assert_allclose(batch[i, :n], alone, atol=1e-5)
+    h = recurrent.initial_state(params, 1)
+    for t in range(n if i == 0 else 0):  # the policy's one step per command
+      logits, h = step(params, h, images[i:i + 1, t], sensors[i:i + 1, t], prev[i:i + 1, t])
+      np.testing.assert_allclose(np.asarray(logits)[0], alone[t], atol=1e-5)
+  # Padding changes nothing: other values in the masked steps give the same logits on real steps.
+  noisy = images.copy()
+  noisy[~mask] = 255 - noisy[~mask]
+  again = np.asarray(recurrent.apply(params, noisy, sensors * (1 + ~mask[..., None]), prev, mask))
+  np.testing.assert_array_equal(again[mask], batch[mask])
+  assert np.abs(batch[0, 5] - batch[0, 0]).max() > 1e-3  # the logits move along a flight
+
+
+def test_gradients_through_the_scan_match_finite_differences():
+  params = recurrent.init(jax.random.PRNGKey(1), ARCH)
+  images, sensors, prev, mask = _flights(np.random.default_rng(3), [5, 2])
+  labels = np.random.default_rng(4).integers(0, 5, mask.shape)
+
+  def loss(p):
+    logits = recurrent.apply(p, images, sensors, prev, mask)
+    nll = -jnp.take_along_axis(jax.nn.log_softmax(logits), labels[..., None], axis=-1)[..., 0]
+    return jnp.sum(nll * mask) / mask.sum()
+
+  loss = jax.jit(loss)
+  grads = jax.grad(loss)(params)
+  p64 = jax.tree_util.tree_map(lambda v: np.asarray(v, np.float64), params)
+  for name in ("U_z", "U_n", "W_r"):  # recurrent kernels reach back through the steps
+    analytic = np.asarray(grads["gru"][name])
+    for index in [(0, 0), (3, 7), (15, 2)]:
+      eps = 1e-3
+      plus = jax.tree_util.tree_map(lambda v: v.copy(), p64)
+      minus = jax.tree_util.tree_map(lambda v: v.copy(), p64)
+      plus["gru"][name][index] += eps
+      minus["gru"][name][index] -= eps
+      to32 = lambda p: jax.tree_util.tree_map(lambda v: jnp.asarray(v, jnp.float32), p)  # noqa: E731
+      numeric = (float(loss(to32(plus))) - float(loss(to32(minus)))) / (2 * eps)
+      assert analytic[index] == pytest.approx(numeric, rel=0.05, abs=2e-4), (name, index)
+  assert np.abs(np.asarray(grads["gru"]["U_z"])).max() > 1e-4
+
+
+def test_parameter_count_of_the_default_architecture():
+  params = recurrent.init(jax.random.PRNGKey(0))
+  conv = 8 * 9 + 8 + 16 * 72 + 16 + 8 * 16 * 25 + 8 + 32 * 8 * 49 + 32  # the thesis encoder
+  gru = 3 * (493 * 64 + 64 * 64 + 64)  # 480 image features + 3 sensors + 10 one-hot
+  assert recurrent.count_params(params) == conv + gru + 64 * 5 + 5
