@@ -27,7 +27,7 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 DIGESTS = {
     "collect/images": "79437e40af31d9ef", "collect/sensors": "d831447abb6b4c01",
     "collect/prev_commands": "2fd20a22dd4762aa", "collect/labels": "11313587cb5b268c",
-    "collect/optimal": "44d54929035118c2", "collect/flight": "6c95a50e94401d19",
+    "collect/optimal": "bc54507bc65643a2", "collect/flight": "6c95a50e94401d19",
     "collect/flights": "f6835448509d0ee8", "naive/images": "2eceba3e1b458376",
     "naive/sensors": "08470b1f9000d4f9", "naive/prev_commands": "4d5fd5b95e40a26c",
     "naive/labels": "985802bd8d029440", "naive/optimal": "03312801161999bf",
@@ -35,7 +35,7 @@ DIGESTS = {
     "eval/model": "f006bace5793e153", "eval/oracle": "1bd13dd34a42b7ed",
     "eval/random": "994a635ebb1076f2", "dagger/images": "3fd1f922b277c28a",
     "dagger/sensors": "d0adda2d6f1786f1", "dagger/prev_commands": "54b9ccd1658c6ba1",
-    "dagger/labels": "32c8923947d0524a", "dagger/optimal": "a3266a32e09095ca",
+    "dagger/labels": "32c8923947d0524a", "dagger/optimal": "64ed6aabaf439475",
     "dagger/poses": "1d588d4b2f1b8ff5", "dagger/records": "23a04ffe044059ef",
 }
 

@@ -25,13 +25,11 @@ MARGIN = 1  # the cost-to-go map's estimate less this guides the search
 MAX_NODES = 100_000  # node budget of one search (the hardest of 1,000 test rooms needs ~10,000)
 
 
-def search(drone: Drone, params: SceneParams, radius: float = GOAL_RADIUS, max_nodes: int = MAX_NODES,
-           max_length: int | None = None):
+def search(drone: Drone, params: SceneParams, radius: float = GOAL_RADIUS, max_nodes: int = MAX_NODES):
   """Shortest command list (action indices) from the drone's pose to a landing within `radius` of
-  the platform centre: (path or None, nodes expanded). max_length: give up (None) on paths longer
-  than this many commands."""
+  the platform centre: (path or None, nodes expanded)."""
   problem = planner.make_problem(drone, params, radius)
-  return _Search(problem, params, drone).run(max_nodes, max_length)
+  return _Search(problem, params, drone).run(max_nodes)
 
 
 def proven_unreachable(drone: Drone, params: SceneParams, radius: float = GOAL_RADIUS) -> bool:
@@ -48,9 +46,9 @@ def optimal_set(drone: Drone, params: SceneParams, path: list[int] | None = None
   """5-bit mask of the commands that start an optimal path from the drone's state (bit a = action a).
 
   A command is in the set when it is allowed, its move is clear, and the search from where it leads
-  finds a path one command shorter than the path from here (ties are common: cw or ccw when the
-  platform is behind, turn-then-forward or forward-then-turn); a command whose lower bound already
-  rules that out is not searched. `path`, the search's path from here when already known, saves a
+  finds a path at least one command shorter than the path from here (ties are common: cw or ccw
+  when the platform is behind, turn-then-forward or forward-then-turn); a command whose admissible
+  lower bound already rules that out is not searched. `path`, the search's path from here when already known, saves a
   search. 0 when the platform cannot be reached.
   """
   if path is None:
@@ -81,8 +79,8 @@ def optimal_set(drone: Drone, params: SceneParams, path: list[int] | None = None
         if planner.lower_bound(x, y, 35 if action == CW else 1, True, problem) > rest_max:
           continue
         drone.teleport(position, yaw + (planner.TURN if action == CCW else -planner.TURN))
-      rest, _ = search(drone, params, radius, max_length=rest_max)
-      if rest is not None:  # (a search from a successor can beat the path's own suffix)
+      rest, _ = search(drone, params, radius)
+      if rest is not None and len(rest) <= rest_max:  # (a search from a successor can beat the path's suffix)
         mask |= 1 << action
   finally:
     drone.teleport(position, yaw)
@@ -108,10 +106,9 @@ class _Search:
     guess = self.cost[i, j, (p.key_offset + k) % 36] + (0 if flying else 1) - MARGIN
     return bound if guess == math.inf or guess < bound else float(guess)
 
-  def run(self, max_nodes: int, max_length: int | None):
+  def run(self, max_nodes: int):
     p, drone = self.problem, self.drone
     h, (gx, gy), r2 = p.takeoff_height, p.goal, p.radius**2
-    limit = math.inf if max_length is None else max_length
     start = (*p.start, 0, p.start_flying)
 
     def key(pose):
@@ -142,8 +139,6 @@ class _Search:
       for action, child in children:
         child_key = key(child)
         if best.get(child_key, math.inf) <= g + 1:
-          continue
-        if g + 1 + planner.lower_bound(child[0], child[1], child[3], child[4], p) > limit:
           continue
         best[child_key] = g + 1
         parents[child_key] = (node, action)
