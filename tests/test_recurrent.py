@@ -1,5 +1,6 @@
-"""The recurrent pilot's network: the GRU against numpy, padded batches against one flight at a time,
-gradients through the scan against finite differences."""
+"""The recurrent pilot: the GRU against numpy, padded batches against one flight at a time, gradients
+through the scan against finite differences, flights that need memory learned, resume, and the
+policy's state through flights."""
 
 import jax
 import jax.numpy as jnp
@@ -117,3 +118,86 @@ def test_parameter_count_of_the_default_architecture():
   conv = 8 * 9 + 8 + 16 * 72 + 16 + 8 * 16 * 25 + 8 + 32 * 8 * 49 + 32  # the thesis encoder
   gru = 3 * (493 * 64 + 64 * 64 + 64)  # 480 image features + 3 sensors + 10 one-hot
   assert recurrent.count_params(params) == conv + gru + 64 * 5 + 5
+
+
+def _memory_flights(path, n_flights=20, n=6, seed=0):
+  """Flights that need memory: the first image shows the flight's label as a bright square's
+  position, the later ones are blank, and every step's label is the first one's."""
+  from tello_mj.pipeline import dataset
+  rng = np.random.default_rng(seed)
+  with dataset.DatasetWriter(path, {"fake": True, "camera": {"preset": "fisheye"}}, (120, 160)) as w:
+    for i in range(n_flights):
+      label = int(rng.integers(0, 5))
+      images = np.zeros((n, 120, 160), np.uint8)
+      images[0, 20:50, 10 + 28 * label:38 + 28 * label] = 255
+      w.append_flight({"index": i, "bfs_length": n}, images, np.zeros((n, 3), np.float32),
+                      np.full((n, 2), -1, np.int8), np.full(n, label, np.int8))
+  return path
+
+
+def test_twenty_flights_that_need_memory_are_learned(tmp_path):
+  from tello_mj.pipeline import dataset
+  from train_jax import adam, sequences
+  with dataset.Dataset(_memory_flights(tmp_path / "m.h5")) as data:
+    flights = sequences.FlightBatches(data, "train", 16)  # 14 of the 20 flights
+    flights.flights += sequences.FlightBatches(data, "val", 16).flights + sequences.FlightBatches(data, "test", 16).flights
+  arch = recurrent.RecurrentArchitecture(hidden=16)
+  state = adam.init(recurrent.init(jax.random.PRNGKey(0), arch))
+  weights = jnp.ones(5)
+  for epoch in range(60):
+    for batch in flights.epoch(epoch):
+      state, loss = sequences.train_step(state, batch, weights, 0.0, 3e-3, "set")
+    if epoch % 10 == 9 and sequences.evaluate(state.params, flights)["set_accuracy"] > 0.95:
+      break
+  # Five of every six steps see a blank image and no previous command: only memory gets them right.
+  assert sequences.evaluate(state.params, flights)["set_accuracy"] > 0.95
+
+
+def test_recurrent_training_resumes_to_the_uninterrupted_weights(tmp_path):
+  from train_jax import checkpoint, train
+  data = _memory_flights(tmp_path / "m.h5", n_flights=12)
+  two = train.TrainConfig(epochs=2, patience=5, arch="recurrent", hidden=8, batch=4)
+  train.fit(two, data, tmp_path / "straight")
+  train.fit(train.TrainConfig(epochs=1, patience=5, arch="recurrent", hidden=8, batch=4), data, tmp_path / "resumed")
+  train.fit(two, data, tmp_path / "resumed", resume=True)
+  s, card = checkpoint.load_model(tmp_path / "straight")
+  r, _ = checkpoint.load_model(tmp_path / "resumed")
+  assert card["kind"] == "recurrent" and card["architecture"]["hidden"] == 8 and card["epochs"] == 2
+  for x, y in zip(jax.tree_util.tree_leaves(s), jax.tree_util.tree_leaves(r)):
+    np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+
+
+def test_a_recurrent_policy_carries_its_state_in_a_flight_and_resets_between_flights(tmp_path):
+  from tello_mj.pipeline import evaluate, flight
+  from tello_mj.sim.rig import Rig
+  from train_jax import checkpoint
+  from train_jax.policy import ModelPolicy
+  arch = recurrent.RecurrentArchitecture(hidden=8)
+  params = recurrent.init(jax.random.PRNGKey(5), arch)
+  (tmp_path / "m").mkdir()
+  checkpoint.save_model(tmp_path / "m", params, {"architecture": arch.to_dict(), "camera": {"preset": "fisheye"}})
+  policy = ModelPolicy(tmp_path / "m", "fisheye")
+
+  class Watch(flight.Policy):  # records the model's state after each of its steps
+    def __init__(self):
+      self.states = []
+
+    def reset(self):
+      policy.reset()
+
+    def __call__(self, obs):
+      action = policy(obs)
+      self.states.append(np.asarray(policy.model.state).copy())
+      return action
+
+  watch = Watch()
+  with Rig(evaluate.RoomConfig(), evaluate.DroneConfig(), evaluate.CameraConfig()) as rig:
+    params_room, _, _ = flight.solvable_scene(flight.evaluation_rng(0, 3), rig, "test flight 3")
+    logs = []
+    for _ in range(2):
+      rig.load(params_room)
+      logs.append(flight.fly(rig, params_room, watch, 12))
+  first, second = watch.states[:len(logs[0])], watch.states[len(logs[0]):]
+  assert logs[0].actions.tolist() == logs[1].actions.tolist()  # reset: the same flight twice
+  np.testing.assert_array_equal(np.array(first), np.array(second))
+  assert len(first) >= 2 and np.abs(first[-1] - first[0]).max() > 1e-3  # the state moves within one

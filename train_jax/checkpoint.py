@@ -26,23 +26,32 @@ class CheckpointError(ValueError):
   """A model directory or checkpoint that cannot be used here (missing, other version or model)."""
 
 
+LAYER_GROUPS = ("conv", "dense", "out")  # lists of (kernel, bias); "gru" (recurrent.py) is a dict
+
+
 def flatten(params: dict, prefix: str = "") -> dict:
-  """{"conv0_w": ..., "conv0_b": ..., "dense2_b": ...} as numpy arrays."""
+  """{"conv0_w": ..., "conv0_b": ..., "dense2_b": ..., "gru_U_z": ...} as numpy arrays."""
   out = {}
-  for group in ("conv", "dense"):
-    for i, (w, b) in enumerate(params[group]):
+  for group in LAYER_GROUPS:
+    for i, (w, b) in enumerate(params.get(group, ())):
       out[f"{prefix}{group}{i}_w"], out[f"{prefix}{group}{i}_b"] = np.asarray(w), np.asarray(b)
+  for name, value in params.get("gru", {}).items():
+    out[f"{prefix}gru_{name}"] = np.asarray(value)
   return out
 
 
 def unflatten(arrays, prefix: str = "") -> dict:
   params = {}
-  for group in ("conv", "dense"):
+  for group in LAYER_GROUPS:
     layers, i = [], 0
     while f"{prefix}{group}{i}_w" in arrays:
       layers.append((jnp.asarray(arrays[f"{prefix}{group}{i}_w"]), jnp.asarray(arrays[f"{prefix}{group}{i}_b"])))
       i += 1
-    params[group] = layers
+    if layers:
+      params[group] = layers
+  gru = {k[len(prefix) + 4:]: jnp.asarray(arrays[k]) for k in arrays if k.startswith(f"{prefix}gru_")}
+  if gru:
+    params["gru"] = gru
   return params
 
 

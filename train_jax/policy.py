@@ -1,6 +1,8 @@
 """A trained model as a policy: `Policy` maps (image, sensors, previous commands) to a command;
 `ModelPolicy` is the same model as a flight policy (tello_mj.pipeline.flight) for eval, fly, DAgger.
-Both pickle with their weights, so worker processes get the model without reading it again."""
+A recurrent model (train_jax.recurrent) keeps its GRU state between the calls of one flight;
+`reset()` starts the next flight from h = 0. Both pickle with their weights, so worker processes
+get the model without reading it again."""
 
 import json
 import pathlib
@@ -11,12 +13,23 @@ import numpy as np
 
 from tello_mj.pipeline import flight
 from tello_mj.sim.config import CameraConfig
-from train_jax import checkpoint, model
+from train_jax import checkpoint, model, recurrent
 
 
 @jax.jit
 def _logits(params, images, sensors, prev_commands):
   return model.apply(params, images, sensors, prev_commands)
+
+
+_step = jax.jit(recurrent.step)
+
+
+def _expected(arch: dict):
+  """The architecture a model.json describes: the thesis network, or the recurrent one."""
+  if "hidden" in arch:
+    return recurrent.RecurrentArchitecture(height=arch.get("height", 0), width=arch.get("width", 0),
+                                           hidden=arch["hidden"])
+  return model.Architecture(height=arch.get("height", 0), width=arch.get("width", 0))
 
 
 class Policy:
@@ -31,12 +44,14 @@ class Policy:
   def __init__(self, directory: pathlib.Path, camera: str | None = None):
     self.params, self.card = checkpoint.load_model(directory)
     arch = self.card.get("architecture", {})
-    expected = model.Architecture(height=arch.get("height", 0), width=arch.get("width", 0))
+    expected = _expected(arch)
     if arch != json.loads(json.dumps(expected.to_dict())):  # as model.json stores it
-      raise checkpoint.CheckpointError(f"{directory}: architecture {arch} is not the thesis network "
+      raise checkpoint.CheckpointError(f"{directory}: architecture {arch} is not a network "
                                        "this tello-mj runs; train it again")
+    self.recurrent = isinstance(expected, recurrent.RecurrentArchitecture)
+    init = recurrent.init if self.recurrent else model.init
     shapes = jax.tree_util.tree_map(lambda a: a.shape, self.params)
-    want = jax.tree_util.tree_map(lambda a: a.shape, model.init(jax.random.PRNGKey(0), expected))
+    want = jax.tree_util.tree_map(lambda a: a.shape, init(jax.random.PRNGKey(0), expected))
     if shapes != want:
       raise checkpoint.CheckpointError(f"{directory}: model.npz does not match model.json's architecture")
     trained_on = self.card.get("camera", {}).get("preset")
@@ -44,14 +59,25 @@ class Policy:
       raise checkpoint.CheckpointError(f"{directory} was trained on the {trained_on!r} camera, not "
                                        f"{camera!r}; use that camera or another model")
     self.image_shape = (expected.height, expected.width)
+    self.state = None  # recurrent: (B, hidden) GRU state of the flights in progress; None at a start
+
+  def reset(self) -> None:
+    """Forget the flights in progress (a recurrent model's next call starts from h = 0)."""
+    self.state = None
 
   def logits(self, images, sensors, prev_commands) -> np.ndarray:
-    """(B, 5) float32 logits for (B, H, W) uint8 images, (B, 3) sensors, (B, 2) previous commands."""
+    """(B, 5) float32 logits for (B, H, W) uint8 images, (B, 3) sensors, (B, 2) previous commands.
+    A recurrent model takes these as the next step of B flights and keeps their new state."""
     images = np.asarray(images)
     if images.shape[1:] != self.image_shape:
       raise ValueError(f"images must be {self.image_shape}, got {images.shape[1:]}")
-    return np.asarray(_logits(self.params, images, np.asarray(sensors, np.float32),
-                              np.asarray(prev_commands, np.int32)))
+    sensors, prev_commands = np.asarray(sensors, np.float32), np.asarray(prev_commands, np.int32)
+    if not self.recurrent:
+      return np.asarray(_logits(self.params, images, sensors, prev_commands))
+    if self.state is None or self.state.shape[0] != len(images):
+      self.state = recurrent.initial_state(self.params, len(images))
+    logits, self.state = _step(self.params, self.state, images, sensors, prev_commands)
+    return np.asarray(logits)
 
   def batch(self, images, sensors, prev_commands) -> np.ndarray:
     """(B,) int commands (the argmax of `logits`)."""
@@ -64,7 +90,7 @@ class Policy:
     return CameraConfig(preset=preset, width=self.image_shape[1], height=self.image_shape[0])
 
   def __getstate__(self) -> dict:
-    return {**self.__dict__, "params": jax.tree_util.tree_map(np.asarray, self.params)}
+    return {**self.__dict__, "params": jax.tree_util.tree_map(np.asarray, self.params), "state": None}
 
   def __setstate__(self, state: dict) -> None:
     self.__dict__.update(state)
@@ -76,12 +102,16 @@ class Policy:
 
 
 class ModelPolicy(flight.Policy):
-  """A trained model (run directory) as a flight policy. The thesis network has no memory, so
-  `reset` has nothing to forget. Loaded once; copies for worker processes carry the weights."""
+  """A trained model (run directory) as a flight policy; `reset` at a flight's start clears a
+  recurrent model's state (the thesis network has none). Loaded once; copies for worker processes
+  carry the weights."""
 
   def __init__(self, directory, camera: str | None = None):
     self.model = Policy(directory, camera=camera)
     self.name = str(directory)
+
+  def reset(self) -> None:
+    self.model.reset()
 
   @property
   def camera(self) -> CameraConfig:

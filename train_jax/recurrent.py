@@ -50,7 +50,7 @@ class RecurrentArchitecture:
 def init(key: jax.Array, arch: RecurrentArchitecture = RecurrentArchitecture()) -> dict:
   """Glorot-uniform input and output kernels, orthogonal recurrent kernels, zero biases.
 
-  Returns {"conv": [(w, b), ...], "gru": {"W_z", "U_z", "b_z", ...}, "out": (w (hidden, 5), b)}.
+  Returns {"conv": [(w, b), ...], "gru": {"W_z", "U_z", "b_z", ...}, "out": [(w (hidden, 5), b)]}.
   """
   k_conv, k_gru, k_out = jax.random.split(key, 3)
   conv = model.init(k_conv, arch.encoder())["conv"]
@@ -61,7 +61,7 @@ def init(key: jax.Array, arch: RecurrentArchitecture = RecurrentArchitecture()) 
     gru[f"W_{g}"] = model._glorot(keys[2 * i], (n_in, n_h), n_in, n_h)
     gru[f"U_{g}"] = jax.nn.initializers.orthogonal()(keys[2 * i + 1], (n_h, n_h), jnp.float32)
     gru[f"b_{g}"] = jnp.zeros(n_h, jnp.float32)
-  out = (model._glorot(k_out, (n_h, N_ACTIONS), n_h, N_ACTIONS), jnp.zeros(N_ACTIONS, jnp.float32))
+  out = [(model._glorot(k_out, (n_h, N_ACTIONS), n_h, N_ACTIONS), jnp.zeros(N_ACTIONS, jnp.float32))]
   return {"conv": conv, "gru": gru, "out": out}
 
 
@@ -110,7 +110,7 @@ def apply(params: dict, images: jax.Array, sensors: jax.Array, prev_commands: ja
     return h, h
 
   _, hs = jax.lax.scan(scan_step, initial_state(params, b), (jnp.swapaxes(x, 0, 1), jnp.swapaxes(mask, 0, 1)))
-  w, bias = params["out"]
+  w, bias = params["out"][0]
   return jnp.swapaxes(hs, 0, 1) @ w + bias
 
 
@@ -119,7 +119,7 @@ def step(params: dict, h: jax.Array, images: jax.Array, sensors: jax.Array,
   """One command for B flights at once: (logits (B, 5), next state (B, hidden)) from state h
   (B, hidden) and one observation each (images (B, H, W), sensors (B, 3), prev_commands (B, 2))."""
   h = gru_cell(params["gru"], h, encode(params, images, sensors, prev_commands))
-  w, bias = params["out"]
+  w, bias = params["out"][0]
   return h @ w + bias, h
 
 

@@ -1,5 +1,7 @@
 """Training: class-weighted cross-entropy + L2, a jitted Adam step, early stopping on validation
-macro-F1, a resumable checkpoint after every epoch, and the final model with its metrics."""
+macro-F1, a resumable checkpoint after every epoch, and the final model with its metrics. The thesis
+network learns from samples shuffled across flights; the recurrent one (`arch="recurrent"`) from
+batches of whole flights (train_jax.sequences)."""
 
 import dataclasses
 import functools
@@ -14,7 +16,7 @@ import numpy as np
 
 from tello_mj.pipeline import files
 from tello_mj.pipeline.dataset import Dataset, DatasetError, single_label_mask
-from train_jax import adam, metrics, model
+from train_jax import adam, metrics, model, recurrent
 
 
 @dataclasses.dataclass(frozen=True)
@@ -29,16 +31,23 @@ class TrainConfig:
   cache_bytes: int = 4 << 30  # a training split at most this big is held in memory
   bf16: bool = False
   target: str = "label"  # "label": the search's command; "set": any command of its optimal set
+  arch: str = "thesis"  # "thesis": the thesis CNN on one step; "recurrent": train_jax.recurrent on whole flights
+  hidden: int = 64  # GRU state size (arch "recurrent")
 
   def __post_init__(self):
-    for name in ("epochs", "batch", "patience"):
+    for name in ("epochs", "batch", "patience", "hidden"):
       if getattr(self, name) <= 0:
         raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
     if self.target not in TARGETS:
       raise ValueError(f"target must be one of {', '.join(TARGETS)}, got {self.target!r}")
+    if self.arch not in ARCHS:
+      raise ValueError(f"arch must be one of {', '.join(ARCHS)}, got {self.arch!r}")
+    if self.arch == "recurrent" and self.bf16:
+      raise ValueError("bf16 is for the thesis network only")
 
 
 TARGETS = ("label", "set")
+ARCHS = ("thesis", "recurrent")
 SELECT_BY = {"label": "macro_f1", "set": "set_accuracy"}  # validation score that picks the best epoch
 
 
@@ -149,11 +158,13 @@ def dataset_hash(data: Dataset) -> str:
   return h.hexdigest()
 
 
-def _run_identity(config: TrainConfig, data: Dataset, arch: model.Architecture) -> dict:
+def _run_identity(config: TrainConfig, data: Dataset, arch) -> dict:
   """What a resumed run must share with the interrupted one (all but the epoch budget)."""
   settings = {k: v for k, v in dataclasses.asdict(config).items() if k not in ("epochs", "cache_bytes")}
   if settings["target"] == "label":  # as checkpoints written before `target` existed
     del settings["target"]
+  if settings["arch"] == "thesis":  # as checkpoints written before `arch` existed
+    del settings["arch"], settings["hidden"]
   identity = {"settings": settings, "dataset": dataset_hash(data), "architecture": arch.to_dict()}
   return json.loads(json.dumps(identity))  # as the checkpoint stores it (lists, not tuples)
 
@@ -180,6 +191,53 @@ def run_epoch(state: adam.AdamState, batches, weights, config: TrainConfig, on_s
   return state, losses
 
 
+class _Thesis:
+  """What `fit` needs of the thesis network: samples shuffled across flights."""
+
+  def __init__(self, config: TrainConfig, data: Dataset):
+    self.config, self.data = config, data
+    self.arch = model.Architecture(height=data.image_shape[0], width=data.image_shape[1])
+    self.train = Batches(data, "train", config.batch, config.seed, config.cache_bytes)
+    for split in ("val", "test"):
+      if not len(data.split_indices(split)):
+        raise DatasetError(f"the {split} split of {data.path} is empty; collect more flights")
+
+  def init(self, key):
+    return model.init(key, self.arch)
+
+  def epoch(self, state, e: int, weights, show):
+    return run_epoch(state, self.train.epoch(e), weights, self.config, on_step=show)
+
+  def evaluate(self, params, split: str) -> dict:
+    return evaluate(params, self.data, split, self.config.bf16)
+
+
+class _Recurrent:
+  """What `fit` needs of the recurrent network: batches of whole flights (train_jax.sequences)."""
+
+  def __init__(self, config: TrainConfig, data: Dataset):
+    from train_jax import sequences
+    self.config, self.sequences = config, sequences
+    self.arch = recurrent.RecurrentArchitecture(height=data.image_shape[0], width=data.image_shape[1],
+                                                hidden=config.hidden)
+    self.train = sequences.FlightBatches(data, "train", config.batch)
+    self.splits = {split: sequences.FlightBatches(data, split, config.batch) for split in ("val", "test")}
+
+  def init(self, key):
+    return recurrent.init(key, self.arch)
+
+  def epoch(self, state, e: int, weights, show):
+    c, losses = self.config, []
+    for step, batch in enumerate(self.train.epoch(e, c.seed)):
+      state, loss = self.sequences.train_step(state, batch, weights, c.l2, c.lr, c.target)
+      losses.append(loss)
+      show(step, state, loss, int(batch["mask"].sum()))
+    return state, losses
+
+  def evaluate(self, params, split: str) -> dict:
+    return self.sequences.evaluate(params, self.splits[split])
+
+
 def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, init=None) -> dict:
   """Trains on `data_path`, writing runs files into `out`; returns the final metrics.
 
@@ -193,11 +251,8 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
   out = pathlib.Path(out)
   out.mkdir(parents=True, exist_ok=True)
   with Dataset(data_path) as data:
-    arch = model.Architecture(height=data.image_shape[0], width=data.image_shape[1])
-    train = Batches(data, "train", config.batch, config.seed, config.cache_bytes)
-    for split in ("val", "test"):
-      if not len(data.split_indices(split)):
-        raise DatasetError(f"the {split} split of {data_path} is empty; collect more flights")
+    recipe = (_Thesis if config.arch == "thesis" else _Recurrent)(config, data)
+    arch, train = recipe.arch, recipe.train
     identity = _run_identity(config, data, arch)
     weights = jnp.asarray(config.class_weights, jnp.float32)
     if resume:
@@ -210,7 +265,7 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
       best, history = ckpt.unflatten(arrays, "best_"), meta["history"]
       best_score, bad = meta["best_f1"], meta["bad_epochs"]
     else:
-      state = adam.init(model.init(jax.random.PRNGKey(config.seed), arch) if init is None else init)
+      state = adam.init(recipe.init(jax.random.PRNGKey(config.seed)) if init is None else init)
       best, history, best_score, bad = state.params, [], -1.0, 0
     for epoch in range(len(history), config.epochs):
       if bad >= config.patience:
@@ -225,10 +280,10 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
         if step % 50 == 0 or seen == len(train):
           bar.update(seen, f"loss {float(loss):.4f}")
 
-      state, losses = run_epoch(state, train.epoch(epoch), weights, config, on_step=show)
+      state, losses = recipe.epoch(state, epoch, weights, show)
       bar.close()
       seconds = time.perf_counter() - t0
-      val = evaluate(state.params, data, "val", config.bf16)
+      val = recipe.evaluate(state.params, "val")
       if val[SELECT_BY[config.target]] > best_score:
         best, best_score, bad = state.params, val[SELECT_BY[config.target]], 0
       else:
@@ -241,14 +296,14 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
                        {"identity": identity, "step": int(state.step), "history": history,
                         "best_f1": best_score, "bad_epochs": bad})  # key kept: older checkpoints
       files.write_json(out / "history.json", history, then=ckpt.RESUME)
-    test = evaluate(best, data, "test", config.bf16)
+    test = recipe.evaluate(best, "test")
     card = {"architecture": arch.to_dict(), "input": {"height": arch.height, "width": arch.width},
             "camera": data.config.get("camera", {}), "dataset": {"path": str(data_path),
             "hash": identity["dataset"], "samples": data.n_samples, "flights": len(data.flights)},
             "train": identity["settings"], "epochs": len(history),
             "selected_by": f"val_{SELECT_BY[config.target]}", f"best_val_{SELECT_BY[config.target]}": best_score,
             "test": {k: test[k] for k in ("accuracy", "macro_f1", "set_accuracy")},
-            "parameters": model.count_params(best)}
+            "parameters": model.count_params(best), **({"kind": "recurrent"} if config.arch == "recurrent" else {})}
     ckpt.save_model(out, best, card)
     files.write_json(out / "metrics.json", {"split": "test", **test}, then=ckpt.RETRAIN)
     files.write_png(out / "confusion.png", metrics.confusion_image(

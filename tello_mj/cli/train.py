@@ -1,4 +1,4 @@
-"""`tello-mj train`: train the thesis network on a dataset."""
+"""`tello-mj train`: train the thesis network (or the recurrent pilot) on a dataset."""
 
 import argparse
 import pathlib
@@ -7,14 +7,15 @@ from tello_mj.cli.common import CliError, non_negative_float, positive_int, seed
 
 
 def add(commands) -> None:
-  tr = commands.add_parser("train", help="train the thesis CNN on a dataset (pure JAX)",
+  tr = commands.add_parser("train", help="train the thesis CNN (or a recurrent pilot) on a dataset (pure JAX)",
                            description="Trains with class-weighted cross-entropy and Adam, keeps the "
                            "epoch with the best validation macro-F1, and writes model.npz, "
                            "model.json, metrics.json, confusion.png and history.json into --out.")
   tr.add_argument("--data", type=pathlib.Path, required=True, help="dataset (.h5) from collect")
   tr.add_argument("--out", type=pathlib.Path, required=True, help="run directory, e.g. runs/NAME")
   tr.add_argument("--epochs", type=positive_int, default=100, help="epoch budget (default 100)")
-  tr.add_argument("--batch", type=positive_int, default=32, help="batch size (default 32)")
+  tr.add_argument("--batch", type=positive_int, default=None,
+                  help="batch size: samples (default 32), or whole flights for --arch recurrent (default 8)")
   tr.add_argument("--patience", type=positive_int, default=10,
                   help="epochs without a better validation macro-F1 before stopping (default 10)")
   tr.add_argument("--seed", type=seed, default=0, help="initialisation and shuffling seed, 0..2**63-1")
@@ -23,6 +24,10 @@ def add(commands) -> None:
   tr.add_argument("--target", choices=("label", "set"), default="label",
                   help="label: the search's command (default); set: any command of the optimal set "
                   "(the best epoch is then the one with the best validation set accuracy)")
+  tr.add_argument("--arch", choices=("thesis", "recurrent"), default="thesis",
+                  help="thesis: the thesis CNN on one step (default); recurrent: its encoder and a GRU "
+                  "over whole flights, a pilot with memory (the split is held in memory)")
+  tr.add_argument("--hidden", type=positive_int, default=64, help="GRU state size for --arch recurrent (default 64)")
   tr.add_argument("--cache-gb", type=non_negative_float, default=4.0,
                   help="hold the training split in memory when it fits (default 4 GB)")
   tr.set_defaults(run=_train)
@@ -32,16 +37,22 @@ def _train(args: argparse.Namespace) -> None:
   from tello_mj.pipeline import dataset
   if not args.data.exists():
     raise CliError(f"--data {args.data}: no such file")
+  recurrent = args.arch == "recurrent"
+  if args.batch is None:
+    args.batch = 8 if recurrent else 32
+  if args.bf16 and recurrent:
+    raise CliError("--bf16 is for the thesis network only")
   with dataset.Dataset(args.data) as data:  # a bad file: one line, exit 2
-    n_train = len(data.split_indices("train"))
+    n_train = len(data.split_flights("train")) if recurrent else len(data.split_indices("train"))
+  unit = "flights" if recurrent else "samples"
   if n_train and args.batch > n_train:
-    raise CliError(f"--batch {args.batch:,} is larger than the train split ({n_train:,} samples of "
+    raise CliError(f"--batch {args.batch:,} is larger than the train split ({n_train:,} {unit} of "
                    f"{args.data}); use --batch {n_train:,} or less")
   writable_dir(args.out)
   from train_jax import checkpoint, train
   config = train.TrainConfig(epochs=args.epochs, batch=args.batch, patience=args.patience,
                              seed=args.seed, bf16=args.bf16, cache_bytes=round(args.cache_gb * 2**30),
-                             target=args.target)
+                             target=args.target, arch=args.arch, hidden=args.hidden)
   try:
     result = train.fit(config, args.data, args.out, resume=args.resume)
   except checkpoint.CheckpointError as e:

@@ -86,7 +86,8 @@ class Learner:
 class _DaggerPilot(flight.Policy):
   """One DAgger flight's pilot: labels every state with the oracle's command and optimal set, then
   lets the oracle act with probability `beta` (drawn from the flight's `rng`), the model otherwise.
-  It gives up (ends the flight) where the platform can no longer be reached."""
+  The model sees every state, so a model with memory keeps its own state through the oracle's
+  steps. It gives up (ends the flight) where the platform can no longer be reached."""
 
   def __init__(self, model, beta: float, rng: np.random.Generator, start_path: list):
     self.model, self.beta, self.rng, self.start_path = model, beta, rng, start_path
@@ -103,9 +104,8 @@ class _DaggerPilot(flight.Policy):
       return None
     self.labels.append(path[0])
     self.masks.append(optimal_set(obs.drone, obs.scene, path))
-    if self.rng.random() < self.beta:
-      return path[0]
-    return int(self.model(obs))
+    learner = int(self.model(obs))  # every step: a model with memory carries its state on
+    return path[0] if self.rng.random() < self.beta else learner
 
 
 class DaggerFlyer(Rig):
