@@ -8,7 +8,7 @@ For each radius r: `collect --samples N --goal-radius r` (collection seed 0), `t
 (seed 0, the best epoch by validation macro-F1), then `eval` on --val-flights validation rooms and
 --flights test rooms (seed 0). The choice is the radius with the most validation landings on the
 platform (fewest crashes on a tie); the test flights only report. Rows of earlier runs stay
-(out/study.json). Writes section `goal-radius` of docs/results.md; runs go to --out.
+(out/study.json); a rerun reuses finished collections and trainings. Writes section `goal-radius` of docs/results.md; runs go to --out.
 """
 
 import argparse
@@ -18,8 +18,6 @@ import os
 import pathlib
 import platform
 import sys
-import time
-
 import h5py
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -57,20 +55,22 @@ def main() -> None:
     name = f"{radius:.2f}"
     out = args.out / f"r{name}"
     out.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
     data = out / "data.h5"
     collect.run(collect.CollectConfig(samples=args.samples, goal_radius=radius), data, workers=args.workers)
     with h5py.File(data, "r") as f:
       lengths = f["flights"]["bfs_length"][:]
-    t1 = time.perf_counter()
-    fit = train.fit(train.TrainConfig(epochs=args.epochs, patience=args.epochs, target="label"), data,
-                    out / "model")
-    t2 = time.perf_counter()
+    model = out / "model"
+    if (model / "metrics.json").exists():  # trained by an earlier run of the study: reused
+      test_metrics = json.loads((model / "metrics.json").read_text())
+    else:
+      test_metrics = train.fit(train.TrainConfig(epochs=args.epochs, patience=args.epochs, target="label"),
+                               data, model)["test"]
+    history = json.loads((model / "history.json").read_text())
     rows[name] = {"radius": radius, "samples": args.samples, "mean_path": float(lengths.mean()),
-                  "test_metrics": fit["test"],
-                  "validation": _eval(out / "model", args.val_flights, "validation", args.workers)["outcomes"],
-                  "test": _eval(out / "model", args.flights, "test", args.workers)["outcomes"],
-                  "seconds": {"collect": t1 - t0, "train": t2 - t1, "eval": time.perf_counter() - t2}}
+                  "test_metrics": {k: test_metrics[k] for k in ("accuracy", "macro_f1", "set_accuracy")},
+                  "train_seconds": sum(h["seconds"] for h in history),
+                  "validation": _eval(model, args.val_flights, "validation", args.workers)["outcomes"],
+                  "test": _eval(model, args.flights, "test", args.workers)["outcomes"]}
     study.write_text(json.dumps({"rows": rows, "command": command(args)}, indent=1))
     print(name, json.dumps(rows[name]["validation"]), json.dumps(rows[name]["test"]), flush=True)
   if not args.no_write:
@@ -97,7 +97,7 @@ def write(args, rows: dict) -> None:
            f"{args.epochs} epochs on the labels (best epoch by validation macro-F1), flown on {n_val} "
            f"validation rooms (for the choice) and {args.flights} test rooms (seed 0, reported).", "",
            "| goal radius | mean optimal path (commands) | validation: landed / crashed | test: landed on "
-           "platform | crashed | landed outside | did not land | test macro-F1 | hours |",
+           "platform | crashed | landed outside | did not land | test macro-F1 | training hours |",
            "|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
   for name in sorted(rows):
     row = rows[name]
@@ -106,7 +106,7 @@ def write(args, rows: dict) -> None:
     lines.append(f"| {name} m{mark} | {row['mean_path']:.2f} | {100 * v['landed_on_platform']:.1f}% / "
                  f"{100 * v['crashed']:.1f}% | {100 * o['landed_on_platform']:.1f}% | {100 * o['crashed']:.1f}% | "
                  f"{100 * o['landed_outside']:.1f}% | {100 * o['did_not_land']:.1f}% | "
-                 f"{100 * row['test_metrics']['macro_f1']:.1f}% | {sum(row['seconds'].values()) / 3600:.2f} |")
+                 f"{100 * row['test_metrics']['macro_f1']:.1f}% | {row['train_seconds'] / 3600:.2f} |")
   lines += ["", f"Chosen on the validation rooms: {pick} m.", end]
   docs.write_section("goal-radius", "\n".join(lines), docs.RESULTS)
 
