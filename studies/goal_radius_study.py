@@ -46,11 +46,12 @@ def main() -> None:
   parser.add_argument("--workers", type=int, default=2)
   parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/goal-radius"))
   parser.add_argument("--no-write", action="store_true", help="do not write docs/results.md")
+  parser.add_argument("--write-only", action="store_true", help="write docs/results.md from out/study.json")
   args = parser.parse_args()
   args.out.mkdir(parents=True, exist_ok=True)
   study = args.out / "study.json"
   rows = json.loads(study.read_text())["rows"] if study.exists() else {}
-  for text in args.radii.split(","):
+  for text in [] if args.write_only else args.radii.split(","):
     radius = float(text)
     name = f"{radius:.2f}"
     out = args.out / f"r{name}"
@@ -70,8 +71,8 @@ def main() -> None:
                   "test_metrics": {k: test_metrics[k] for k in ("accuracy", "macro_f1", "set_accuracy")},
                   "train_seconds": sum(h["seconds"] for h in history),
                   "validation": _eval(model, args.val_flights, "validation", args.workers)["outcomes"],
-                  "test": _eval(model, args.flights, "test", args.workers)["outcomes"]}
-    study.write_text(json.dumps({"rows": rows, "command": command(args)}, indent=1))
+                  "test": _eval(model, args.flights, "test", args.workers)["outcomes"], "command": command(args)}
+    study.write_text(json.dumps({"rows": rows}, indent=1))
     print(name, json.dumps(rows[name]["validation"]), json.dumps(rows[name]["test"]), flush=True)
   if not args.no_write:
     write(args, rows)
@@ -91,8 +92,10 @@ def write(args, rows: dict) -> None:
   begin, end = docs.markers("goal-radius")
   pick = chosen(rows)
   n_val = args.val_flights
+  commands = sorted({r["command"] for r in rows.values()})
   lines = [begin, "## The oracle's goal radius", "",
-           f"{datetime.date.today()}, `{command(args)}` on {platform.machine()}, {os.cpu_count()} cores (CPU "
+           f"{datetime.date.today()}, {', '.join(f'`{c}`' for c in commands)} on {platform.machine()}, "
+           f"{os.cpu_count()} cores (CPU "
            f"only). Per radius: {args.samples:,} samples (collection seed 0), the thesis network trained "
            f"{args.epochs} epochs on the labels (best epoch by validation macro-F1), flown on {n_val} "
            f"validation rooms (for the choice) and {args.flights} test rooms (seed 0, reported).", "",

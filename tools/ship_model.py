@@ -32,8 +32,9 @@ def main() -> None:
   timing = json.loads((args.eval / "timing.json").read_text())
   out = ROOT / "tello_mj" / "models" / args.name
   out.mkdir(parents=True, exist_ok=True)
-  for name in ("model.npz", "model.json", "metrics.json", "history.json"):
-    shutil.copy(args.run / name, out / name)
+  if args.run.resolve() != out.resolve():  # (re-carding a shipped model: --run is its own folder)
+    for name in ("model.npz", "model.json", "metrics.json", "history.json"):
+      shutil.copy(args.run / name, out / name)
   score = card.get("selected_by", "val_macro_f1")  # cards before `target` chose by macro-F1
   best = max(history, key=lambda h: h[score])
   ds, tr = card["dataset"], card["train"]
