@@ -41,6 +41,15 @@ def proven_unreachable(drone: Drone, params: SceneParams, radius: float = GOAL_R
   return costmap.disconnected(params, problem.start[:2], _flight_height(problem), radius)
 
 
+def map_says_unreachable(drone: Drone, params: SceneParams, radius: float = GOAL_RADIUS) -> bool:
+  """True when the room's cost-to-go map has no way from the drone's cell and heading (an estimate,
+  not a proof: see `proven_unreachable`)."""
+  problem = planner.make_problem(drone, params, radius)
+  cost = _Search(problem, params, drone).cost
+  x, y, _ = problem.start
+  return math.isinf(cost[(*costmap.cell_of(x, y, cost.shape), problem.key_offset % 36)])
+
+
 def optimal_set(drone: Drone, params: SceneParams, path: list[int] | None = None,
                 radius: float = GOAL_RADIUS) -> int:
   """5-bit mask of the commands that start an optimal path from the drone's state (bit a = action a).

@@ -71,10 +71,10 @@ def shortest_path(drone: Drone, params: scene.SceneParams, radius: float = GOAL_
   """The labeller's path from the drone's pose to a landing within `radius` of the platform centre;
   where it finds none, the exact search's (within EXACT_BUDGET nodes). None when a flood fill proves
   there is no path, or neither search found one."""
-  if labeller.proven_unreachable(drone, params, radius):
-    return None
+  if labeller.map_says_unreachable(drone, params, radius) and labeller.proven_unreachable(drone, params, radius):
+    return None  # (the proof costs ~5 ms: asked only where the room's map finds no way either)
   path, _ = labeller.search(drone, params, radius)
-  if not path:
+  if not path and not labeller.proven_unreachable(drone, params, radius):
     path, _, _ = exact_search(drone, params, radius, max_nodes=EXACT_BUDGET)
   return path
 
