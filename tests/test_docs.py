@@ -16,4 +16,4 @@ def test_the_results_summary_is_generated_from_the_tables_below_it():
   assert text.index("<!-- summary:begin -->") < text.index("<!-- shipped:begin -->")
   current = results_summary.section(text, "summary") + docs.markers("summary")[1]
   assert current == results_summary.summary(text)
-  assert "| **89.5%** | **3.5%** |" in current  # the shipped model's row, from its section
+  assert "| **89.5%** | **3.4%** |" in current  # the shipped model's row, from its section
