@@ -25,9 +25,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
 import docs  # noqa: E402
-from tello_mj.oracle import planner  # noqa: E402
+from tello_mj.oracle import costmap, labeller, planner  # noqa: E402
 from tello_mj.oracle.exact import exact_search  # noqa: E402
-from tello_mj.oracle import costmap, labeller  # noqa: E402
 from tello_mj.pipeline import flight  # noqa: E402
 from tello_mj.sim import scene  # noqa: E402
 from tello_mj.sim.config import RoomConfig  # noqa: E402
@@ -98,7 +97,7 @@ def main() -> None:
       drone.reset(scene.start_position(params), params.start.yaw)
       for step, action in enumerate(path[:-1]):
         t0 = time.perf_counter()
-        rest, nodes = labeller.search(drone, params, r)
+        _, nodes = labeller.search(drone, params, r)
         t1 = time.perf_counter()
         labeller.optimal_set(drone, params, path[step:], r)
         t2 = time.perf_counter()

@@ -18,6 +18,7 @@ import os
 import pathlib
 import platform
 import sys
+
 import h5py
 
 os.environ.setdefault("MUJOCO_GL", "egl")

@@ -146,7 +146,7 @@ def test_twenty_flights_that_need_memory_are_learned(tmp_path):
   weights = jnp.ones(5)
   for epoch in range(60):
     for batch in flights.epoch(epoch):
-      state, loss = sequences.train_step(state, batch, weights, 0.0, 3e-3, "set")
+      state, _ = sequences.train_step(state, batch, weights, 0.0, 3e-3, "set")
     if epoch % 10 == 9 and sequences.evaluate(state.params, flights)["set_accuracy"] > 0.95:
       break
   # Five of every six steps see a blank image and no previous command: only memory gets them right.

@@ -4,8 +4,7 @@ import argparse
 import pathlib
 import sys
 
-from tello_mj.cli.common import (PRESET_NAMES, CliError, goal_radius, parent_dir, samples, seed, workers,
-                                 writable_dir)
+from tello_mj.cli.common import PRESET_NAMES, CliError, goal_radius, parent_dir, samples, seed, workers, writable_dir
 from tello_mj.sim import gl
 
 

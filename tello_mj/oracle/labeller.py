@@ -4,8 +4,8 @@ Poses are nodes of the search; two are the same node when their positions share 
 their heading and flying flag agree (positions themselves are never rounded, so paths replay
 exactly in flight). The search orders nodes by g + h with h the larger of the admissible
 `planner.lower_bound` and the room's cost-to-go map (costmap.py), which also counts the turns a
-detour needs; the map is an estimate, so a path can be a command longer than the shortest one
-(measured against exact.py in bench/bench_oracle.py and docs/benchmarks.md). Where the search finds
+detour needs; the map is an estimate, so a path can be a command or two longer than the shortest
+one (measured against exact.py in bench/bench_oracle.py and docs/benchmarks.md). Where the search finds
 nothing, `costmap.disconnected` says whether that is proven.
 """
 
@@ -57,8 +57,8 @@ def optimal_set(drone: Drone, params: SceneParams, path: list[int] | None = None
   A command is in the set when it is allowed, its move is clear, and the search from where it leads
   finds a path at least one command shorter than the path from here (ties are common: cw or ccw
   when the platform is behind, turn-then-forward or forward-then-turn); a command whose admissible
-  lower bound already rules that out is not searched. `path`, the search's path from here when already known, saves a
-  search. 0 when the platform cannot be reached.
+  lower bound already rules that out is not searched. `path`, the search's path from here when
+  already known, saves a search. 0 when the platform cannot be reached.
   """
   if path is None:
     path, _ = search(drone, params, radius)

@@ -21,8 +21,8 @@ from typing import NamedTuple
 import numpy as np
 
 from tello_mj import actions
-from tello_mj.oracle.exact import exact_search
 from tello_mj.oracle import labeller
+from tello_mj.oracle.exact import exact_search
 from tello_mj.oracle.planner import GOAL_RADIUS
 from tello_mj.sim import scene
 from tello_mj.sim.drone import CommandError, Drone
