@@ -146,7 +146,7 @@ def main():
            f"LP_NUM_THREADS={os.environ['LP_NUM_THREADS']}.", ""]
   lines += ["### Labeller", "", *labeller_rows(args.scenes), ""]
   print("\n".join(lines), flush=True)
-  rows = []
+  rows, rates = [], {}
   for optimal_sets in (False, True):
     for workers in (1, 2):
       rate, stages = collection_rate(args.samples, workers, args.repeats, optimal_sets)
@@ -156,13 +156,18 @@ def main():
       labels = "optimal sets (default)" if optimal_sets else "single labels (`--single-labels`)"
       rows.append(f"| {labels} | {workers} | {rate:,.0f} | {hours * 60:,.0f} min | {share} |")
       print(rows[-1], flush=True)
+      rates[optimal_sets, workers] = rate
   lines += ["### End-to-end collection (sophisticated, fisheye 160x120, lzf)", "",
             f"`collect.run` of {args.samples:,} samples into a new file, median of {args.repeats} runs; "
             "the stage shares are of the time spent making and writing flights (first run; with 2 "
             "workers they add the two workers' time). The optimal sets cost up to three more searches "
-            "a sample (the `plan` stage).", "",
+            "a sample, bounded at the path's length (the `plan` stage); the `scene` stage holds the "
+            "search from each flight's start, which builds the room's cost-to-go map.", "",
             "| labels | workers | samples/s | projected 1M samples | time per stage |",
-            "|---|---|---|---|---|", *rows, ""]
+            "|---|---|---|---|---|", *rows, "",
+            "Time with optimal sets against single labels: " + ", ".join(
+                f"{rates[False, w] / rates[True, w]:.2f}x with {w} worker{'s' if w > 1 else ''}" for w in (1, 2)) + ".",
+            ""]
   mem = [f"| {n:,} | {peak_rss_mb(n):,.0f} MB |" for n in args.memory]
   lines += ["### Memory", "", "Peak resident memory of `tello-mj collect --workers 2 --single-labels` and its workers "
             "(sum over the process tree, sampled every 0.2 s):", "", "| samples | peak RSS |", "|---|---|",

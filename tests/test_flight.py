@@ -27,7 +27,7 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 DIGESTS = {
     "collect/images": "79437e40af31d9ef", "collect/sensors": "d831447abb6b4c01",
     "collect/prev_commands": "2fd20a22dd4762aa", "collect/labels": "11313587cb5b268c",
-    "collect/optimal": "bc54507bc65643a2", "collect/flight": "6c95a50e94401d19",
+    "collect/optimal": "35f47cb7e5aeca69", "collect/flight": "6c95a50e94401d19",
     "collect/flights": "f6835448509d0ee8", "naive/images": "2eceba3e1b458376",
     "naive/sensors": "08470b1f9000d4f9", "naive/prev_commands": "4d5fd5b95e40a26c",
     "naive/labels": "985802bd8d029440", "naive/optimal": "03312801161999bf",

@@ -214,3 +214,40 @@ def test_the_labellers_paths_fly_to_the_platform_and_are_never_shorter_than_exac
     assert not drone.flying and math.hypot(drone.position[0] - p.x, drone.position[1] - p.y) < 0.10
     assert drone.position[2] == pytest.approx(params.room.platform_thickness + scene.TELLO_HALF[2])
   assert solved > 90
+
+
+def test_an_optimal_set_is_every_move_whose_search_is_one_command_shorter():
+  """The definition, checked move by move on random states: a is in the set exactly when the
+  labeller's search after a, bounded at one command less than its path from here and at SET_NODES
+  nodes, finds a path; and that path is never longer than the bound."""
+  stage = Stage()
+  drone = Drone(stage.model, stage.data)
+  rng = np.random.default_rng(7)
+  ties = checked = 0
+  for case in range(40):
+    params = scene.sample_scene(RoomConfig(), rng)
+    stage.load(params)
+    _random_state(stage, drone, rng)
+    path, _ = labeller.search(drone, params)
+    if not path or not drone.flying or len(path) == 1:
+      continue
+    mask = labeller.optimal_set(drone, params, path)
+    position, yaw = drone.position.copy(), drone.yaw
+    for action, move in ((F, None), (CW, -math.radians(10)), (CCW, math.radians(10))):
+      if action == F:
+        if not drone.path_clear((0.2, 0.0, 0.0), position, yaw):
+          assert not mask >> F & 1, case
+          continue
+        drone.teleport(position + 0.2 * np.array([math.cos(yaw), math.sin(yaw), 0.0]), yaw)
+      else:
+        drone.teleport(position, yaw + move)
+      rest, _ = labeller.search(drone, params, max_nodes=labeller.SET_NODES, max_length=len(path) - 1)
+      free, _ = labeller.search(drone, params)
+      drone.teleport(position, yaw)
+      assert rest is None or len(rest) <= len(path) - 1
+      assert rest is None or len(free) <= len(rest)  # the bound only ever loses paths
+      optimal = action == path[0] or rest is not None
+      assert bool(mask >> action & 1) == optimal, (case, action)
+    checked += 1
+    ties += bin(mask).count("1") > 1
+  assert checked > 15 and ties > 0

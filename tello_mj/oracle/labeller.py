@@ -22,14 +22,17 @@ from tello_mj.sim.scene import SceneParams
 
 KEY = 100.0  # node keys: positions floored to 1 cm
 MARGIN = 1  # the cost-to-go map's estimate less this guides the search
-MAX_NODES = 100_000  # node budget of one search (the hardest of 1,000 test rooms needs ~10,000)
+MAX_NODES = 100_000  # node budget of one search (a search along a flight expands a median of ~13)
+SET_NODES = 2_000  # node budget of an optimal set's search from a successor (docs/decisions.md)
 
 
-def search(drone: Drone, params: SceneParams, radius: float = GOAL_RADIUS, max_nodes: int = MAX_NODES):
+def search(drone: Drone, params: SceneParams, radius: float = GOAL_RADIUS, max_nodes: int = MAX_NODES,
+           max_length: int | None = None):
   """Shortest command list (action indices) from the drone's pose to a landing within `radius` of
-  the platform centre: (path or None, nodes expanded)."""
+  the platform centre: (path or None, nodes expanded). max_length: look only at poses whose
+  estimated total (g + h) is at most this many commands, None when none of them lands."""
   problem = planner.make_problem(drone, params, radius)
-  return _Search(problem, params, drone).run(max_nodes)
+  return _Search(problem, params, drone).run(max_nodes, math.inf if max_length is None else max_length)
 
 
 def proven_unreachable(drone: Drone, params: SceneParams, radius: float = GOAL_RADIUS) -> bool:
@@ -54,10 +57,10 @@ def optimal_set(drone: Drone, params: SceneParams, path: list[int] | None = None
                 radius: float = GOAL_RADIUS) -> int:
   """5-bit mask of the commands that start an optimal path from the drone's state (bit a = action a).
 
-  A command is in the set when it is allowed, its move is clear, and the search from where it leads
-  finds a path at least one command shorter than the path from here (ties are common: cw or ccw
-  when the platform is behind, turn-then-forward or forward-then-turn); a command whose admissible
-  lower bound already rules that out is not searched. `path`, the search's path from here when
+  A command is in the set when it is allowed, its move is clear, and the search from where it leads,
+  looking only at poses whose estimated total is at most one command less than the path from here,
+  finds a path within SET_NODES nodes (ties are common: cw or ccw when the platform is behind, turn-then-forward or
+  forward-then-turn); a command whose admissible lower bound already rules that out is not searched. `path`, the search's path from here when
   already known, saves a search. 0 when the platform cannot be reached.
   """
   if path is None:
@@ -88,8 +91,8 @@ def optimal_set(drone: Drone, params: SceneParams, path: list[int] | None = None
         if planner.lower_bound(x, y, 35 if action == CW else 1, True, problem) > rest_max:
           continue
         drone.teleport(position, yaw + (planner.TURN if action == CCW else -planner.TURN))
-      rest, _ = search(drone, params, radius)
-      if rest is not None and len(rest) <= rest_max:  # (a search from a successor can beat the path's suffix)
+      rest, _ = search(drone, params, radius, max_nodes=SET_NODES, max_length=rest_max)
+      if rest is not None:  # (a search from a successor can beat the path's suffix)
         mask |= 1 << action
   finally:
     drone.teleport(position, yaw)
@@ -115,7 +118,7 @@ class _Search:
     guess = self.cost[i, j, (p.key_offset + k) % 36] + (0 if flying else 1) - MARGIN
     return bound if guess == math.inf or guess < bound else float(guess)
 
-  def run(self, max_nodes: int):
+  def run(self, max_nodes: int, limit: float):
     p, drone = self.problem, self.drone
     h, (gx, gy), r2 = p.takeoff_height, p.goal, p.radius**2
     start = (*p.start, 0, p.start_flying)
@@ -149,10 +152,12 @@ class _Search:
         child_key = key(child)
         if best.get(child_key, math.inf) <= g + 1:
           continue
+        f = g + 1 + self.heuristic(child[0], child[1], child[3], child[4])
+        if f > limit:
+          continue
         best[child_key] = g + 1
         parents[child_key] = (node, action)
         tie += 1
-        f = g + 1 + self.heuristic(child[0], child[1], child[3], child[4])
         heapq.heappush(frontier, (f, -(g + 1), tie, child))  # deeper first among equal f
     return None, expanded
 
