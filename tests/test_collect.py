@@ -156,7 +156,8 @@ def test_collected_optimal_sets_hold_the_label_and_its_ties(tmp_path):
   labels, masks = rows["labels"].astype(int), rows["optimal"].astype(int)
   assert np.all((masks >> labels) & 1)  # the search's own command is always optimal
   sizes = np.array([bin(m).count("1") for m in masks])
-  assert 0.1 < np.mean(sizes > 1) < 0.6 and sizes.max() <= 3  # ties are common, never 4+
+  # Ties: ~10% of samples over exact poses (29% on the thesis's 14 cm lattice); never 4 or more.
+  assert 0.05 < np.mean(sizes > 1) < 0.3 and sizes.max() <= 3
   assert np.all(masks[labels == 0] == 1) and np.all(masks[labels == 1] == 2)  # takeoff, land alone
   single = collect.CollectConfig(samples=100, seed=5, optimal_sets=False)
   collect.run(single, tmp_path / "s.h5")
