@@ -73,7 +73,7 @@ def labeller_rows(n_scenes: int) -> list[str]:
       f"Optimal path from the landed start of {n_scenes} random scenes (0-10 obstacles, scene "
       f"`default_rng([7, i])`); {len(fast_ms)} solved by the labeller, {same} of them as short as the "
       "exact search's path (never shorter, asserted). Per scene the best of 3 runs (labeller, each "
-      "building the room's cost-to-go map) and 1 (exact, 100,000-node budget).",
+      "building the room's cost-to-go map where it needs one) and 1 (exact, 100,000-node budget).",
       "",
       "| search | median ms | p90 ms | max ms |",
       "|---|---|---|---|",
@@ -162,7 +162,7 @@ def main():
             "the stage shares are of the time spent making and writing flights (first run; with 2 "
             "workers they add the two workers' time). The optimal sets cost up to three more searches "
             "a sample, bounded at the path's length (the `plan` stage); the `scene` stage holds the "
-            "search from each flight's start, which builds the room's cost-to-go map.", "",
+            "search from each flight's start, which builds the room's cost-to-go map where it needs one.", "",
             "| labels | workers | samples/s | projected 1M samples | time per stage |",
             "|---|---|---|---|---|", *rows, "",
             "Time with optimal sets against single labels: " + ", ".join(

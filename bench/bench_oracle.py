@@ -143,7 +143,7 @@ def main() -> None:
             f"{sum(d * n for d, n in excess.items()) / max(compared, 1):.3f} commands. Exact search: median "
             f"{statistics.median(exact_ms):.1f} ms, max {max(exact_ms) / 1e3:.1f} s per room.", "",
            "| labeller, per call | calls | median ms | 99th percentile ms | max ms |", "|---|---:|---:|---:|---:|",
-           f"| first search in a room (builds the cost-to-go map) | {len(first_ms):,} | "
+           f"| first search in a room (builds the cost-to-go map where the bound alone runs out) | {len(first_ms):,} | "
            f"{statistics.median(first_ms):.1f} | {q(first_ms, 99):.1f} | {max(first_ms):.0f} |",
            f"| search from a state of the flight (map cached) | {len(search_ms):,} | "
            f"{statistics.median(search_ms):.2f} | {q(search_ms, 99):.1f} | {max(search_ms):.0f} |",

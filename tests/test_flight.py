@@ -25,18 +25,18 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 # flown by the shipped model. First recorded from the four separate loops this module replaced (the
 # same bytes); recorded again when the labeller's search replaced the lattice BFS (docs/decisions.md).
 DIGESTS = {
-    "collect/images": "79437e40af31d9ef", "collect/sensors": "d831447abb6b4c01",
-    "collect/prev_commands": "2fd20a22dd4762aa", "collect/labels": "11313587cb5b268c",
-    "collect/optimal": "35f47cb7e5aeca69", "collect/flight": "6c95a50e94401d19",
+    "collect/images": "42901349684df7a0", "collect/sensors": "15ed90e0eba732d2",
+    "collect/prev_commands": "a30c1e13b6b3bc1a", "collect/labels": "1ec66f3de116032f",
+    "collect/optimal": "9c44f684a1692a8f", "collect/flight": "6c95a50e94401d19",
     "collect/flights": "f6835448509d0ee8", "naive/images": "2eceba3e1b458376",
     "naive/sensors": "08470b1f9000d4f9", "naive/prev_commands": "4d5fd5b95e40a26c",
     "naive/labels": "985802bd8d029440", "naive/optimal": "03312801161999bf",
-    "naive/flight": "f234d0f65ba480ab", "naive/flights": "347837340a85cdb4",
-    "eval/model": "f006bace5793e153", "eval/oracle": "1bd13dd34a42b7ed",
-    "eval/random": "994a635ebb1076f2", "dagger/images": "3fd1f922b277c28a",
-    "dagger/sensors": "d0adda2d6f1786f1", "dagger/prev_commands": "54b9ccd1658c6ba1",
-    "dagger/labels": "32c8923947d0524a", "dagger/optimal": "64ed6aabaf439475",
-    "dagger/poses": "1d588d4b2f1b8ff5", "dagger/records": "23a04ffe044059ef",
+    "naive/flight": "f234d0f65ba480ab", "naive/flights": "b4ad0b188a01b537",
+    "eval/model": "ba9f2af5308cfa0b", "eval/oracle": "6ba49810174eea18",
+    "eval/random": "994a635ebb1076f2", "dagger/images": "0e902903581dcd6f",
+    "dagger/sensors": "c7557c66d8a48643", "dagger/prev_commands": "eff13b0d69ce6f8c",
+    "dagger/labels": "fb4ad311311c1596", "dagger/optimal": "d9b2973193618450",
+    "dagger/poses": "48a540d9f2a165d6", "dagger/records": "23a04ffe044059ef",
 }
 
 

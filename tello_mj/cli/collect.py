@@ -23,7 +23,7 @@ def add(commands) -> None:
   col.add_argument("--seed", type=seed, default=0, help="collection seed, 0..2**63-1 (default 0)")
   col.add_argument("--single-labels", action="store_true",
                    help="store only the search's command, not the set of all optimal ones "
-                   "(collection up to ~1.5x faster)")
+                   "(collection ~1.2x faster)")
   col.add_argument("--goal-radius", type=goal_radius, default=None,
                    help="the oracle lands within this of the platform centre, in m "
                    "(default 0.10; at most 0.30, the platform's half-width)")

@@ -2,10 +2,12 @@
 
 Poses are nodes of the search; two are the same node when their positions share a 1 cm cube and
 their heading and flying flag agree (positions themselves are never rounded, so paths replay
-exactly in flight). The search orders nodes by g + h with h the larger of the admissible
-`planner.lower_bound` and the room's cost-to-go map (costmap.py), which also counts the turns a
-detour needs; the map is an estimate, so a path can be a command or two longer than the shortest
-one (measured against exact.py in bench/bench_oracle.py and docs/benchmarks.md). Where the search finds
+exactly in flight). A search first tries A* with the admissible `planner.lower_bound` alone, for
+QUICK_NODES nodes: that finds the shortest path in most rooms. Where it runs out (rooms with
+detours, whose turns the bound cannot see), it searches again with h the larger of the bound and
+the room's cost-to-go map (costmap.py), built once per room; the map is an estimate, so such a path
+can be a command or two longer than the shortest one (measured against exact.py in
+bench/bench_oracle.py and docs/benchmarks.md). Where the search finds
 nothing, `costmap.disconnected` says whether that is proven.
 """
 
@@ -23,16 +25,23 @@ from tello_mj.sim.scene import SceneParams
 KEY = 100.0  # node keys: positions floored to 1 cm
 MARGIN = 1  # the cost-to-go map's estimate less this guides the search
 MAX_NODES = 100_000  # node budget of one search (a search along a flight expands a median of ~13)
+QUICK_NODES = 300  # nodes of the first try, guided by the admissible bound alone (no map)
 SET_NODES = 2_000  # node budget of an optimal set's search from a successor (docs/decisions.md)
 
 
 def search(drone: Drone, params: SceneParams, radius: float = GOAL_RADIUS, max_nodes: int = MAX_NODES,
-           max_length: int | None = None):
+           max_length: int | None = None, guided: bool = True):
   """Shortest command list (action indices) from the drone's pose to a landing within `radius` of
   the platform centre: (path or None, nodes expanded). max_length: look only at poses whose
-  estimated total (g + h) is at most this many commands, None when none of them lands."""
+  estimated total (g + h) is at most this many commands, None when none of them lands. guided
+  False: the first try only (no map is built)."""
   problem = planner.make_problem(drone, params, radius)
-  return _Search(problem, params, drone).run(max_nodes, math.inf if max_length is None else max_length)
+  limit = math.inf if max_length is None else max_length
+  path, quick = _Search(problem, params, drone, guided=False).run(min(QUICK_NODES, max_nodes), limit)
+  if path is not None or quick < QUICK_NODES or not guided:
+    return path, quick  # found, or the bound alone proved that none is short enough
+  path, expanded = _Search(problem, params, drone).run(max_nodes, limit)
+  return path, quick + expanded
 
 
 def proven_unreachable(drone: Drone, params: SceneParams, radius: float = GOAL_RADIUS) -> bool:
@@ -106,14 +115,17 @@ def _flight_height(problem: planner.Problem) -> float:
 class _Search:
   """One A* search; see the module docstring."""
 
-  def __init__(self, problem: planner.Problem, params: SceneParams, drone: Drone):
-    self.problem, self.drone = problem, drone
+  def __init__(self, problem: planner.Problem, params: SceneParams, drone: Drone, guided: bool = True):
+    self.problem, self.drone, self.guided = problem, drone, guided
     yaw0 = problem.start_yaw - planner.TURN * problem.key_offset  # the map's heading 0, in [-5, 5] deg
-    self.cost = costmap.cost_to_go(params, round(_flight_height(problem), 6), round(yaw0, 9), radius=problem.radius)
+    self.cost = costmap.cost_to_go(params, round(_flight_height(problem), 6), round(yaw0, 9),
+                                   radius=problem.radius) if guided else None
 
   def heuristic(self, x: float, y: float, k: int, flying: bool) -> float:
     p = self.problem
     bound = planner.lower_bound(x, y, k, flying, p)
+    if not self.guided:
+      return bound
     i, j = costmap.cell_of(x, y, self.cost.shape)
     guess = self.cost[i, j, (p.key_offset + k) % 36] + (0 if flying else 1) - MARGIN
     return bound if guess == math.inf or guess < bound else float(guess)

@@ -71,6 +71,9 @@ def shortest_path(drone: Drone, params: scene.SceneParams, radius: float = GOAL_
   """The labeller's path from the drone's pose to a landing within `radius` of the platform centre;
   where it finds none, the exact search's (within EXACT_BUDGET nodes). None when a flood fill proves
   there is no path, or neither search found one."""
+  path, _ = labeller.search(drone, params, radius, guided=False)  # most rooms: no map, no proof
+  if path:
+    return path
   if labeller.map_says_unreachable(drone, params, radius) and labeller.proven_unreachable(drone, params, radius):
     return None  # (the proof costs ~5 ms: asked only where the room's map finds no way either)
   path, _ = labeller.search(drone, params, radius)
