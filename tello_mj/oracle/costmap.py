@@ -51,10 +51,17 @@ def clearance(params: SceneParams, z: float, xy: np.ndarray) -> np.ndarray:
 
 
 def _centres(params: SceneParams, cell: float = MAP_CELL) -> np.ndarray:
-  """(nx, ny, 2) centres of a grid's cells (m)."""
-  nx, ny = (math.ceil(v / cell) for v in params.room.size[:2])
+  """(nx, ny, 2) centres of a grid's cells (m); read-only, shared by every room of one size."""
+  return _grid(tuple(params.room.size[:2]), cell)
+
+
+@functools.lru_cache(maxsize=4)
+def _grid(size: tuple[float, float], cell: float) -> np.ndarray:
+  nx, ny = (math.ceil(v / cell) for v in size)
   xs, ys = (np.arange(nx) + 0.5) * cell, (np.arange(ny) + 0.5) * cell
-  return np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1)
+  grid = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1)
+  grid.setflags(write=False)
+  return grid
 
 
 def cell_of(x: float, y: float, shape: tuple, cell: float = MAP_CELL) -> tuple[int, int]:

@@ -53,7 +53,7 @@ def exact_search(drone: Drone, params: SceneParams, radius: float = planner.GOAL
     expanded += 1
     x, y, z, k, flying = pose
     if flying and (x - gx) ** 2 + (y - gy) ** 2 < r2:
-      return _path(parents, node) + [LAND], expanded, True
+      return planner.backtrack(parents, node) + [LAND], expanded, True
     children = []
     if not flying:
       if drone.ray(pose[:3], up) > h:
@@ -75,11 +75,3 @@ def exact_search(drone: Drone, params: SceneParams, radius: float = planner.GOAL
       heapq.heappush(frontier, (f, -(g + 1), tie, child))  # deeper first among equal f
   return None, expanded, not frontier
 
-
-def _path(parents: dict, node) -> list[int]:
-  path = []
-  while True:
-    node, action = parents[node]
-    if node is None:
-      return path[::-1]
-    path.append(action)

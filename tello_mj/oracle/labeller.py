@@ -37,11 +37,18 @@ def search(drone: Drone, params: SceneParams, radius: float = GOAL_RADIUS, max_n
   False: the first try only (no map is built)."""
   problem = planner.make_problem(drone, params, radius)
   limit = math.inf if max_length is None else max_length
-  path, quick = _Search(problem, params, drone, guided=False).run(min(QUICK_NODES, max_nodes), limit)
+  path, quick = _Search(problem, drone).run(min(QUICK_NODES, max_nodes), limit)
   if path is not None or quick < QUICK_NODES or not guided:
     return path, quick  # found, or the bound alone proved that none is short enough
-  path, expanded = _Search(problem, params, drone).run(max_nodes, limit)
+  path, expanded = _Search(problem, drone, _room_map(problem, params)).run(max_nodes, limit)
   return path, quick + expanded
+
+
+def guided_search(drone: Drone, params: SceneParams, radius: float = GOAL_RADIUS, max_nodes: int = MAX_NODES):
+  """`search`'s second stage alone (guided by the room's map), for a caller whose first try
+  (`search(..., guided=False)`) found nothing: (path or None, nodes expanded)."""
+  problem = planner.make_problem(drone, params, radius)
+  return _Search(problem, drone, _room_map(problem, params)).run(max_nodes, math.inf)
 
 
 def proven_unreachable(drone: Drone, params: SceneParams, radius: float = GOAL_RADIUS) -> bool:
@@ -57,7 +64,7 @@ def map_says_unreachable(drone: Drone, params: SceneParams, radius: float = GOAL
   """True when the room's cost-to-go map has no way from the drone's cell and heading (an estimate,
   not a proof: see `proven_unreachable`)."""
   problem = planner.make_problem(drone, params, radius)
-  cost = _Search(problem, params, drone).cost
+  cost = _room_map(problem, params)
   x, y, _ = problem.start
   return math.isinf(cost[(*costmap.cell_of(x, y, cost.shape), problem.key_offset % 36)])
 
@@ -112,19 +119,22 @@ def _flight_height(problem: planner.Problem) -> float:
   return problem.start[2] + (0.0 if problem.start_flying else problem.takeoff_height)
 
 
+def _room_map(problem: planner.Problem, params: SceneParams) -> np.ndarray:
+  """The room's cost-to-go map (cached) for the problem's flight height, headings and radius."""
+  yaw0 = problem.start_yaw - planner.TURN * problem.key_offset  # the map's heading 0, in [-5, 5] deg
+  return costmap.cost_to_go(params, round(_flight_height(problem), 6), round(yaw0, 9), radius=problem.radius)
+
+
 class _Search:
   """One A* search; see the module docstring."""
 
-  def __init__(self, problem: planner.Problem, params: SceneParams, drone: Drone, guided: bool = True):
-    self.problem, self.drone, self.guided = problem, drone, guided
-    yaw0 = problem.start_yaw - planner.TURN * problem.key_offset  # the map's heading 0, in [-5, 5] deg
-    self.cost = costmap.cost_to_go(params, round(_flight_height(problem), 6), round(yaw0, 9),
-                                   radius=problem.radius) if guided else None
+  def __init__(self, problem: planner.Problem, drone: Drone, cost: np.ndarray | None = None):
+    self.problem, self.drone, self.cost = problem, drone, cost  # cost: the room's map, None: bound only
 
   def heuristic(self, x: float, y: float, k: int, flying: bool) -> float:
     p = self.problem
     bound = planner.lower_bound(x, y, k, flying, p)
-    if not self.guided:
+    if self.cost is None:
       return bound
     i, j = costmap.cell_of(x, y, self.cost.shape)
     guess = self.cost[i, j, (p.key_offset + k) % 36] + (0 if flying else 1) - MARGIN
@@ -152,7 +162,7 @@ class _Search:
       expanded += 1
       x, y, z, k, flying = pose
       if flying and (x - gx) ** 2 + (y - gy) ** 2 < r2:
-        return _path(parents, node) + [LAND], expanded
+        return planner.backtrack(parents, node) + [LAND], expanded
       if not flying:
         children = [(TAKEOFF, (x, y, z + h, k, True))] if drone.ray(pose[:3], planner.UP) > h else []
       else:
@@ -173,11 +183,3 @@ class _Search:
         heapq.heappush(frontier, (f, -(g + 1), tie, child))  # deeper first among equal f
     return None, expanded
 
-
-def _path(parents: dict, node) -> list[int]:
-  path = []
-  while True:
-    node, action = parents[node]
-    if node is None:
-      return path[::-1]
-    path.append(action)

@@ -53,6 +53,16 @@ def is_goal(x: float, y: float, problem: Problem) -> bool:
   return (x - gx) ** 2 + (y - gy) ** 2 < problem.radius**2
 
 
+def backtrack(parents: dict, node) -> list[int]:
+  """The actions from the start to `node`, by `parents[node] = (parent node, action)` (start: None)."""
+  path = []
+  while True:
+    node, action = parents[node]
+    if node is None:
+      return path[::-1]
+    path.append(action)
+
+
 def lower_bound(x: float, y: float, k: int, flying: bool, problem: Problem) -> int:
   """Admissible: at least this many commands from the pose to a landing on the goal.
 

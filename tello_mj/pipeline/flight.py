@@ -76,7 +76,7 @@ def shortest_path(drone: Drone, params: scene.SceneParams, radius: float = GOAL_
     return path
   if labeller.map_says_unreachable(drone, params, radius) and labeller.proven_unreachable(drone, params, radius):
     return None  # (the proof costs ~5 ms: asked only where the room's map finds no way either)
-  path, _ = labeller.search(drone, params, radius)
+  path, _ = labeller.guided_search(drone, params, radius)
   if not path and not labeller.proven_unreachable(drone, params, radius):
     path, _, _ = exact_search(drone, params, radius, max_nodes=EXACT_BUDGET)
   return path
