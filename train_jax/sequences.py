@@ -11,8 +11,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from tello_mj.pipeline.dataset import Dataset, DatasetError, single_label_mask
-from train_jax import adam, metrics, recurrent
+from tello_mj.pipeline.dataset import Dataset, DatasetError
+from train_jax import adam, recurrent, train
 
 PAD_TO = 8  # flights are padded to a multiple of this many steps (fewer shapes to compile)
 
@@ -31,9 +31,7 @@ class FlightBatches:
     if not len(flights):
       raise DatasetError(f"the {split} split of {data.path} is empty; collect more flights")
     indices = data.split_indices(split)
-    rows = data.read(indices)
-    if "optimal" not in rows:
-      rows["optimal"] = single_label_mask(rows["labels"])
+    rows = data.read(indices)  # (with the label's bit as the optimal set of a version 1 file)
     starts = np.concatenate([[0], np.cumsum(flights["n_samples"])[:-1]])
     self.flights = [{k: v[s:s + n] for k, v in rows.items()} for s, n in zip(starts, flights["n_samples"])]
     self.n_samples = int(flights["n_samples"].sum())
@@ -60,28 +58,15 @@ def pad(flights: list[dict], batch: int) -> dict:
     for k, v in f.items():
       out[k][i, :n] = v
     out["mask"][i, :n] = 1.0
-  out["labels"] = out["labels"].astype(np.int32)
-  out["prev_commands"] = out["prev_commands"].astype(np.int32)
-  single = single_label_mask(out["labels"]).astype(np.int32)
-  optimal = out["optimal"].astype(np.int32)
-  out["optimal"] = np.where(optimal == 0, single, optimal)  # padding: a finite (unused) loss
-  return out
+  return train.with_targets(out)
 
 
 def loss_fn(params, batch: dict, weights: jax.Array, l2: float, target: str = "label") -> jax.Array:
   """Mean over the batch's real steps of class-weighted cross-entropy (of the label, or of the
   optimal set for target "set", as train.loss_fn), plus l2 * sum of squared input and output
   kernels (biases and recurrent kernels excluded)."""
-  mask = batch["mask"]
-  logits = recurrent.apply(params, batch["images"], batch["sensors"], batch["prev_commands"], mask > 0)
-  logp = jax.nn.log_softmax(logits)
-  if target == "set":
-    bits = (batch["optimal"][..., None] >> jnp.arange(logp.shape[-1])) & 1
-    ce = -jax.nn.logsumexp(jnp.where(bits == 1, logp, -jnp.inf), axis=-1)
-  else:
-    ce = -jnp.take_along_axis(logp, batch["labels"][..., None], axis=-1)[..., 0]
-  w = weights[batch["labels"]] * mask
-  data = jnp.sum(w * ce) / jnp.maximum(jnp.sum(mask), 1.0)
+  logits = recurrent.apply(params, batch["images"], batch["sensors"], batch["prev_commands"], batch["mask"] > 0)
+  data = train.weighted_nll(jax.nn.log_softmax(logits), batch, weights, target)
   kernels = [w for w, _ in params["conv"]] + [params["gru"][f"W_{g}"] for g in recurrent.GATES] + [params["out"][0][0]]
   return data + l2 * sum(jnp.sum(k * k) for k in kernels)
 
@@ -106,7 +91,4 @@ def evaluate(params, flights: FlightBatches) -> dict:
     predictions.append(np.asarray(predict(params, batch))[real])
     labels.append(batch["labels"][real].astype(np.int64))
     optimal.append(batch["optimal"][real].astype(np.int64))
-  predictions = np.concatenate(predictions)
-  out = metrics.summary(metrics.confusion(np.concatenate(labels), predictions))
-  out["set_accuracy"] = metrics.set_accuracy(np.concatenate(optimal), predictions)
-  return out
+  return train.scores(labels, predictions, optimal)

@@ -61,16 +61,22 @@ def loss_fn(params, batch: dict, weights: jax.Array, l2: float, dtype=jnp.float3
   `forward` is the network (model.apply_reference in the benchmark's baseline).
   """
   logits = forward(params, batch["images"], batch["sensors"], batch["prev_commands"], dtype)
-  logp = jax.nn.log_softmax(logits.astype(jnp.float32))
-  if target == "set":
-    bits = (batch["optimal"][:, None] >> jnp.arange(model.N_ACTIONS)) & 1
-    ce = -jax.nn.logsumexp(jnp.where(bits == 1, logp, -jnp.inf), axis=1)
-  else:
-    ce = -jnp.take_along_axis(logp, batch["labels"][:, None], axis=1)[:, 0]
-  w = weights[batch["labels"]] * batch["mask"]
-  data = jnp.sum(w * ce) / jnp.maximum(jnp.sum(batch["mask"]), 1.0)
+  data = weighted_nll(jax.nn.log_softmax(logits.astype(jnp.float32)), batch, weights, target)
   kernels = [w for w, _ in params["conv"]] + [w for w, _ in params["dense"]]
   return data + l2 * sum(jnp.sum(k * k) for k in kernels)
+
+
+def weighted_nll(logp: jax.Array, batch: dict, weights: jax.Array, target: str) -> jax.Array:
+  """Mean over the real rows (`batch["mask"]`) of the class-weighted negative log-likelihood of the
+  label, or of the optimal set (`batch["optimal"]` bits) for target "set"; log-probabilities on the
+  last axis, any leading shape (samples, or flights x steps)."""
+  if target == "set":
+    bits = (batch["optimal"][..., None] >> jnp.arange(logp.shape[-1])) & 1
+    ce = -jax.nn.logsumexp(jnp.where(bits == 1, logp, -jnp.inf), axis=-1)
+  else:
+    ce = -jnp.take_along_axis(logp, batch["labels"][..., None], axis=-1)[..., 0]
+  w = weights[batch["labels"]] * batch["mask"]
+  return jnp.sum(w * ce) / jnp.maximum(jnp.sum(batch["mask"]), 1.0)
 
 
 @functools.partial(jax.jit, static_argnames=("l2", "lr", "bf16", "target"))
@@ -93,12 +99,18 @@ def pad_batch(rows: dict, size: int) -> dict:
   out = {k: np.concatenate([v, np.zeros((size - n, *v.shape[1:]), v.dtype)]) if n < size else v
          for k, v in rows.items()}
   out["mask"] = (np.arange(size) < n).astype(np.float32)
-  out["labels"] = out["labels"].astype(np.int32)
-  out["prev_commands"] = out["prev_commands"].astype(np.int32)
-  single = single_label_mask(out["labels"]).astype(np.int32)
-  optimal = out["optimal"].astype(np.int32) if "optimal" in out else single
-  out["optimal"] = np.where(optimal == 0, single, optimal)  # padding rows: a finite (unused) loss
-  return out
+  return with_targets(out)
+
+
+def with_targets(batch: dict) -> dict:
+  """`batch` with int32 labels and previous commands, and optimal sets where padding (set 0, or no
+  sets at all) gets the label's bit, so its (unused) set loss stays finite."""
+  batch["labels"] = batch["labels"].astype(np.int32)
+  batch["prev_commands"] = batch["prev_commands"].astype(np.int32)
+  single = single_label_mask(batch["labels"]).astype(np.int32)
+  optimal = batch["optimal"].astype(np.int32) if "optimal" in batch else single
+  batch["optimal"] = np.where(optimal == 0, single, optimal)
+  return batch
 
 
 class Batches:
@@ -144,6 +156,12 @@ def evaluate(params, data: Dataset, split: str, bf16: bool = False, batch: int =
     optimal.append(rows["optimal"].astype(np.int64))
   if not labels:
     raise DatasetError(f"the {split} split of {data.path} is empty; collect more flights")
+  return scores(labels, predictions, optimal)
+
+
+def scores(labels: list, predictions: list, optimal: list) -> dict:
+  """metrics.summary of the concatenated labels and predictions, plus `set_accuracy`: the share
+  of predictions inside the sample's optimal set."""
   predictions = np.concatenate(predictions)
   out = metrics.summary(metrics.confusion(np.concatenate(labels), predictions))
   out["set_accuracy"] = metrics.set_accuracy(np.concatenate(optimal), predictions)
