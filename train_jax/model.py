@@ -25,7 +25,17 @@ class Architecture:
   kernels: tuple = (3, 3, 5, 7)
   dense: tuple = (32, 32)
   n_sensors: int = 3
-  n_prev: int = 2
+  n_prev: int = 2  # previous commands in the input (the thesis: 2; `--arch history`: more)
+  frames: int = 1  # images stacked as input channels, the newest first (`--arch history`)
+
+  def __post_init__(self):
+    if self.n_prev < 2 or self.frames < 1:
+      raise ValueError(f"n_prev must be at least 2 and frames at least 1, got {self.n_prev}, {self.frames}")
+
+  @classmethod
+  def from_dict(cls, d: dict) -> "Architecture":
+    """The architecture a model.json stores (tuples as lists; `frames` absent before it existed)."""
+    return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
 
   def feature_shape(self) -> tuple[int, int, int]:
     """(h, w, c) after the four conv + pool blocks."""
@@ -37,7 +47,10 @@ class Architecture:
     return h, w, self.filters[-1]
 
   def to_dict(self) -> dict:
-    return dataclasses.asdict(self)
+    d = dataclasses.asdict(self)
+    if d["frames"] == 1:  # as model.json files written before stacked frames existed
+      del d["frames"]
+    return d
 
 
 def _glorot(key, shape, fan_in, fan_out):
@@ -51,7 +64,7 @@ def init(key: jax.Array, arch: Architecture = Architecture()) -> dict:
   Returns {"conv": [(w (k, k, c_in, c_out), b), ...], "dense": [(w (n_in, n_out), b), ...]}.
   """
   keys = jax.random.split(key, len(arch.kernels) + len(arch.dense) + 1)
-  conv, c_in = [], 1
+  conv, c_in = [], arch.frames
   for i, (k, c_out) in enumerate(zip(arch.kernels, arch.filters)):
     w = _glorot(keys[i], (k, k, c_in, c_out), k * k * c_in, k * k * c_out)
     conv.append((w, jnp.zeros(c_out, jnp.float32)))
@@ -165,7 +178,7 @@ _max_pool.defvjp(_max_pool_fwd, _max_pool_bwd)
 
 
 def one_hot_prev(prev_commands: jax.Array) -> jax.Array:
-  """(B, 2) int commands (-1 none) -> (B, 10) one-hot, zeros for none (as tello_mj.actions.one_hot)."""
+  """(B, K) int commands (-1 none) -> (B, 5 K) one-hot, zeros for none (as tello_mj.actions.one_hot)."""
   return jax.nn.one_hot(prev_commands, N_ACTIONS).reshape(prev_commands.shape[0], -1)
 
 
@@ -174,9 +187,10 @@ def apply(params: dict, images: jax.Array, sensors: jax.Array, prev_commands: ja
   """Logits (B, 5).
 
   Args:
-    images: (B, H, W) float in [0, 1] (or uint8, divided by 255 here).
+    images: (B, H, W) float in [0, 1] (or uint8, divided by 255 here); (B, F, H, W) for a network
+      whose first convolution takes F stacked frames.
     sensors: (B, 3) height m, distance m, command count.
-    prev_commands: (B, 2) int, -1 for none.
+    prev_commands: (B, K) int, the last command first, -1 for none (K = 2 for the thesis network).
     dtype: compute dtype (bfloat16 on accelerators); parameters stay float32.
   """
   return _network(params, images, sensors, prev_commands, dtype, conv, max_pool)
@@ -200,7 +214,7 @@ def _network(params, images, sensors, prev_commands, dtype, conv_fn, pool_fn):
   x = images.astype(dtype)
   if images.dtype == jnp.uint8:
     x = x / 255.0
-  x = x[..., None]
+  x = x[..., None] if x.ndim == 3 else jnp.moveaxis(x, 1, -1)  # frames as channels
   for w, b in params["conv"]:
     x = pool_fn(jax.nn.relu(conv_fn(x, w.astype(dtype)) + b.astype(dtype)))
   x = x.reshape(x.shape[0], -1)

@@ -1,7 +1,8 @@
 """A trained model as a policy: `Policy` maps (image, sensors, previous commands) to a command;
 `ModelPolicy` is the same model as a flight policy (tello_mj.pipeline.flight) for eval, fly, DAgger.
-A recurrent model (train_jax.recurrent) keeps its GRU state between the calls of one flight;
-`reset()` starts the next flight from h = 0. Both pickle with their weights, so worker processes
+A recurrent model (train_jax.recurrent) keeps its GRU state between the calls of one flight, a
+history model (train_jax.history) its last commands and frames; `reset()` starts the next flight
+afresh. Both pickle with their weights, so worker processes
 get the model without reading it again."""
 
 import json
@@ -13,7 +14,7 @@ import numpy as np
 
 from tello_mj.pipeline import flight
 from tello_mj.sim.config import CameraConfig
-from train_jax import checkpoint, model, recurrent
+from train_jax import checkpoint, history, model, recurrent
 
 
 @jax.jit
@@ -25,11 +26,16 @@ _step = jax.jit(recurrent.step)
 
 
 def _expected(arch: dict):
-  """The architecture a model.json describes: the thesis network, or the recurrent one."""
+  """The architecture a model.json describes: the thesis network (with its command history and
+  frames), or the recurrent one."""
   if "hidden" in arch:
     return recurrent.RecurrentArchitecture(height=arch.get("height", 0), width=arch.get("width", 0),
                                            hidden=arch["hidden"])
-  return model.Architecture(height=arch.get("height", 0), width=arch.get("width", 0))
+  try:
+    return model.Architecture(height=arch.get("height", 0), width=arch.get("width", 0),
+                              n_prev=arch.get("n_prev", 2), frames=arch.get("frames", 1))
+  except (TypeError, ValueError):
+    return model.Architecture(height=0, width=0)  # refused below
 
 
 class Policy:
@@ -59,7 +65,9 @@ class Policy:
       raise checkpoint.CheckpointError(f"{directory} was trained on the {trained_on!r} camera, not "
                                        f"{camera!r}; use that camera or another model")
     self.image_shape = (expected.height, expected.width)
-    self.state = None  # recurrent: (B, hidden) GRU state of the flights in progress; None at a start
+    self.history = (None if self.recurrent or (expected.n_prev, expected.frames) == (2, 1)
+                    else (expected.n_prev, expected.frames))
+    self.state = None  # the flights in progress: the GRU's (B, hidden) or a HistoryState; None at a start
 
   def reset(self) -> None:
     """Forget the flights in progress (a recurrent model's next call starts from h = 0)."""
@@ -67,11 +75,15 @@ class Policy:
 
   def logits(self, images, sensors, prev_commands) -> np.ndarray:
     """(B, 5) float32 logits for (B, H, W) uint8 images, (B, 3) sensors, (B, 2) previous commands.
-    A recurrent model takes these as the next step of B flights and keeps their new state."""
+    A recurrent or history model takes these as the next step of B flights and keeps their state."""
     images = np.asarray(images)
     if images.shape[1:] != self.image_shape:
       raise ValueError(f"images must be {self.image_shape}, got {images.shape[1:]}")
     sensors, prev_commands = np.asarray(sensors, np.float32), np.asarray(prev_commands, np.int32)
+    if self.history is not None:
+      if self.state is None:
+        self.state = history.HistoryState(*self.history)
+      images, prev_commands = self.state.step(images, prev_commands)
     if not self.recurrent:
       return np.asarray(_logits(self.params, images, sensors, prev_commands))
     if self.state is None or self.state.shape[0] != len(images):
@@ -103,7 +115,7 @@ class Policy:
 
 class ModelPolicy(flight.Policy):
   """A trained model (run directory) as a flight policy; `reset` at a flight's start clears a
-  recurrent model's state (the thesis network has none). Loaded once; copies for worker processes
+  recurrent or history model's state (the thesis network has none). Loaded once; copies for worker processes
   carry the weights."""
 
   def __init__(self, directory, camera: str | None = None):

@@ -31,23 +31,29 @@ class TrainConfig:
   cache_bytes: int = 4 << 30  # a training split at most this big is held in memory
   bf16: bool = False
   target: str = "label"  # "label": the search's command; "set": any command of its optimal set
-  arch: str = "thesis"  # "thesis": the thesis CNN on one step; "recurrent": train_jax.recurrent on whole flights
+  arch: str = "thesis"  # "thesis": the thesis CNN on one step; "recurrent": train_jax.recurrent on
+  # whole flights; "history": the thesis CNN with more of the flight's past (train_jax.history)
   hidden: int = 64  # GRU state size (arch "recurrent")
+  history: int = 8  # previous commands in the input (arch "history"; the thesis network has 2)
+  frames: int = 1  # stacked frames (arch "history")
 
   def __post_init__(self):
-    for name in ("epochs", "batch", "patience", "hidden"):
+    for name in ("epochs", "batch", "patience", "hidden", "frames"):
       if getattr(self, name) <= 0:
         raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
     if self.target not in TARGETS:
       raise ValueError(f"target must be one of {', '.join(TARGETS)}, got {self.target!r}")
     if self.arch not in ARCHS:
       raise ValueError(f"arch must be one of {', '.join(ARCHS)}, got {self.arch!r}")
-    if self.arch == "recurrent" and self.bf16:
+    if self.arch != "thesis" and self.bf16:
       raise ValueError("bf16 is for the thesis network only")
+    if self.history < 2:
+      raise ValueError(f"history must be at least 2 commands, got {self.history}")
 
 
 TARGETS = ("label", "set")
-ARCHS = ("thesis", "recurrent")
+ARCHS = ("thesis", "recurrent", "history")
+KIND_SETTINGS = {"thesis": (), "recurrent": ("hidden",), "history": ("history", "frames")}
 SELECT_BY = {"label": "macro_f1", "set": "set_accuracy"}  # validation score that picks the best epoch
 
 
@@ -181,8 +187,10 @@ def _run_identity(config: TrainConfig, data: Dataset, arch) -> dict:
   settings = {k: v for k, v in dataclasses.asdict(config).items() if k not in ("epochs", "cache_bytes")}
   if settings["target"] == "label":  # as checkpoints written before `target` existed
     del settings["target"]
+  for name in {"hidden", "history", "frames"} - set(KIND_SETTINGS[config.arch]):  # another kind's
+    del settings[name]
   if settings["arch"] == "thesis":  # as checkpoints written before `arch` existed
-    del settings["arch"], settings["hidden"]
+    del settings["arch"]
   identity = {"settings": settings, "dataset": dataset_hash(data), "architecture": arch.to_dict()}
   return json.loads(json.dumps(identity))  # as the checkpoint stores it (lists, not tuples)
 
@@ -256,6 +264,33 @@ class _Recurrent:
     return self.sequences.evaluate(params, self.splits[split])
 
 
+class _History:
+  """What `fit` needs of the history network: samples shuffled across flights, each with its
+  flight's past commands and frames (train_jax.history); every split held in memory."""
+
+  def __init__(self, config: TrainConfig, data: Dataset):
+    from train_jax import history
+    self.config, self.history = config, history
+    self.arch = model.Architecture(height=data.image_shape[0], width=data.image_shape[1],
+                                   n_prev=config.history, frames=config.frames)
+    self.splits = {split: history.HistoryBatches(data, split, config.batch if split == "train" else 1,
+                                                 self.arch, config.seed) for split in SPLIT_NAMES}
+    self.train = self.splits["train"]
+
+  def init(self, key):
+    return model.init(key, self.arch)
+
+  def epoch(self, state, e: int, weights, show):
+    return run_epoch(state, self.train.epoch(e), weights, self.config, on_step=show)
+
+  def evaluate(self, params, split: str) -> dict:
+    return self.history.evaluate(params, self.splits[split])
+
+
+SPLIT_NAMES = ("train", "val", "test")
+RECIPES = {"thesis": _Thesis, "recurrent": _Recurrent, "history": _History}
+
+
 def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, init=None) -> dict:
   """Trains on `data_path`, writing runs files into `out`; returns the final metrics.
 
@@ -269,7 +304,7 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
   out = pathlib.Path(out)
   out.mkdir(parents=True, exist_ok=True)
   with Dataset(data_path) as data:
-    recipe = (_Thesis if config.arch == "thesis" else _Recurrent)(config, data)
+    recipe = RECIPES[config.arch](config, data)
     arch, train = recipe.arch, recipe.train
     identity = _run_identity(config, data, arch)
     weights = jnp.asarray(config.class_weights, jnp.float32)
@@ -321,7 +356,7 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
             "train": identity["settings"], "epochs": len(history),
             "selected_by": f"val_{SELECT_BY[config.target]}", f"best_val_{SELECT_BY[config.target]}": best_score,
             "test": {k: test[k] for k in ("accuracy", "macro_f1", "set_accuracy")},
-            "parameters": model.count_params(best), **({"kind": "recurrent"} if config.arch == "recurrent" else {})}
+            "parameters": model.count_params(best), **({"kind": config.arch} if config.arch != "thesis" else {})}
     ckpt.save_model(out, best, card)
     files.write_json(out / "metrics.json", {"split": "test", **test}, then=ckpt.RETRAIN)
     files.write_png(out / "confusion.png", metrics.confusion_image(

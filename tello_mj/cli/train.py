@@ -1,4 +1,4 @@
-"""`tello-mj train`: train the thesis network (or the recurrent pilot) on a dataset."""
+"""`tello-mj train`: train the thesis network (or the recurrent pilot, or the history baseline) on a dataset."""
 
 import argparse
 import pathlib
@@ -24,10 +24,15 @@ def add(commands) -> None:
   tr.add_argument("--target", choices=("label", "set"), default="label",
                   help="label: the search's command (default); set: any command of the optimal set "
                   "(the best epoch is then the one with the best validation set accuracy)")
-  tr.add_argument("--arch", choices=("thesis", "recurrent"), default="thesis",
+  tr.add_argument("--arch", choices=("thesis", "recurrent", "history"), default="thesis",
                   help="thesis: the thesis CNN on one step (default); recurrent: its encoder and a GRU "
-                  "over whole flights, a pilot with memory (the split is held in memory)")
+                  "over whole flights, a pilot with memory; history: the thesis CNN given the last "
+                  "--history commands and --frames images (recurrent and history hold the dataset in memory)")
   tr.add_argument("--hidden", type=positive_int, default=64, help="GRU state size for --arch recurrent (default 64)")
+  tr.add_argument("--history", type=positive_int, default=8,
+                  help="previous commands the network sees, for --arch history (default 8; the thesis: 2)")
+  tr.add_argument("--frames", type=positive_int, default=1,
+                  help="stacked images (this one and the ones before), for --arch history (default 1)")
   tr.add_argument("--cache-gb", type=non_negative_float, default=4.0,
                   help="hold the training split in memory when it fits (default 4 GB)")
   tr.set_defaults(run=_train)
@@ -40,8 +45,10 @@ def _train(args: argparse.Namespace) -> None:
   recurrent = args.arch == "recurrent"
   if args.batch is None:
     args.batch = 8 if recurrent else 32
-  if args.bf16 and recurrent:
+  if args.bf16 and args.arch != "thesis":
     raise CliError("--bf16 is for the thesis network only")
+  if args.history < 2:
+    raise CliError(f"--history must be at least 2 commands, got {args.history}")
   with dataset.Dataset(args.data) as data:  # a bad file: one line, exit 2
     n_train = len(data.split_flights("train")) if recurrent else len(data.split_indices("train"))
   unit = "flights" if recurrent else "samples"
@@ -52,7 +59,8 @@ def _train(args: argparse.Namespace) -> None:
   from train_jax import checkpoint, train
   config = train.TrainConfig(epochs=args.epochs, batch=args.batch, patience=args.patience,
                              seed=args.seed, bf16=args.bf16, cache_bytes=round(args.cache_gb * 2**30),
-                             target=args.target, arch=args.arch, hidden=args.hidden)
+                             target=args.target, arch=args.arch, hidden=args.hidden,
+                             history=args.history, frames=args.frames)
   try:
     result = train.fit(config, args.data, args.out, resume=args.resume)
   except checkpoint.CheckpointError as e:

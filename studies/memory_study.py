@@ -1,0 +1,160 @@
+"""Does memory help the pilot? The thesis network, the history baseline (more past commands and
+frames) and the recurrent pilot trained by behaviour cloning on the same oracle flights, at equal
+labelled samples, flown on validation rooms (for any choice) and on the test rooms (reported), split
+by the room's optimal path length.
+
+    python studies/memory_study.py --sizes 25000 --methods thesis,history-8,recurrent-64
+
+Per size N: `collect --samples N` (collection seed 0; a larger size grows a copy of the smaller
+file, so the sizes are nested), then per method `train --target set` (seed 0, the best epoch by
+validation set accuracy) and `eval` on --val-flights validation rooms and --flights test rooms
+(seed 0), each flight's record kept (records_validation.json, records_test.json). A rerun reuses
+finished collections, trainings and evaluations; rows go to out/study.json. Writes section
+`memory` of docs/results.md.
+"""
+
+import argparse
+import datetime
+import json
+import os
+import pathlib
+import platform
+import shutil
+import sys
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("LP_NUM_THREADS", "0")
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
+import docs  # noqa: E402
+from tello_mj.pipeline import collect, evaluate, report  # noqa: E402
+from train_jax import train  # noqa: E402
+from train_jax.policy import ModelPolicy  # noqa: E402
+
+METHODS = {  # name: train.TrainConfig settings
+    "thesis": {"arch": "thesis", "batch": 32},
+    "history-8": {"arch": "history", "history": 8, "frames": 1, "batch": 32},
+    "history-8x3": {"arch": "history", "history": 8, "frames": 3, "batch": 32},
+    "recurrent-64": {"arch": "recurrent", "hidden": 64, "batch": 8},
+}
+BUCKETS = ((0, 20, "<= 20"), (21, 30, "21-30"), (31, 40, "31-40"), (41, 10_000, "> 40"))  # optimal commands
+
+
+def _records(model_dir: pathlib.Path, flights: int, split: str, workers: int) -> list[dict]:
+  path = model_dir / f"records_{split}.json"
+  if path.exists():
+    return json.loads(path.read_text())
+  records = evaluate.run(evaluate.EvalConfig(flights=flights, split=split), ModelPolicy(model_dir, "fisheye"),
+                         workers=workers)
+  records = json.loads(json.dumps(records, default=float))
+  path.write_text(json.dumps(records))
+  return records
+
+
+def by_length(records: list[dict]) -> list[dict]:
+  """Landed on the platform and crashed per optimal-path bucket (BUCKETS)."""
+  out = []
+  for lo, hi, name in BUCKETS:
+    group = [r for r in records if lo <= r["bfs_length"] <= hi]
+    share = (lambda o: sum(r["outcome"] == o for r in group) / len(group)) if group else (lambda o: None)
+    out.append({"bucket": name, "flights": len(group), "landed_on_platform": share("landed_on_platform"),
+                "crashed": share("crashed")})
+  return out
+
+
+def dataset(out: pathlib.Path, samples: int, workers: int) -> pathlib.Path:
+  """out/data{N}.h5 with N samples (seed 0); grown from the largest smaller one when there is one."""
+  path = out / f"data{samples}.h5"
+  if not path.exists():
+    smaller = sorted((int(p.stem[4:]), p) for p in out.glob("data*.h5") if p.stem[4:].isdigit()
+                     and int(p.stem[4:]) < samples)
+    growing = out / f"data{samples}.partial.h5"
+    if smaller and not growing.exists():
+      shutil.copyfile(smaller[-1][1], growing)
+    collect.run(collect.CollectConfig(samples=samples), growing, workers=workers)
+    growing.rename(path)
+  return path
+
+
+def main() -> None:
+  parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+  parser.add_argument("--sizes", default="25000", help="comma-separated labelled sample budgets")
+  parser.add_argument("--methods", default=",".join(METHODS), help=f"comma-separated, of {', '.join(METHODS)}")
+  parser.add_argument("--epochs", type=int, default=8)
+  parser.add_argument("--val-flights", type=int, default=500)
+  parser.add_argument("--flights", type=int, default=1000)
+  parser.add_argument("--workers", type=int, default=2)
+  parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/memory"))
+  parser.add_argument("--no-write", action="store_true", help="do not write docs/results.md")
+  parser.add_argument("--write-only", action="store_true", help="write docs/results.md from out/study.json")
+  args = parser.parse_args()
+  args.out.mkdir(parents=True, exist_ok=True)
+  study = args.out / "study.json"
+  rows = json.loads(study.read_text())["rows"] if study.exists() else {}
+  for size in [] if args.write_only else [int(s) for s in args.sizes.split(",")]:
+    data = dataset(args.out, size, args.workers)
+    for method in args.methods.split(","):
+      name = f"{method}@{size}"
+      model = args.out / name.replace("@", "-")
+      if not (model / "metrics.json").exists():
+        config = train.TrainConfig(epochs=args.epochs, patience=args.epochs, target="set", **METHODS[method])
+        train.fit(config, data, model, resume=(model / "checkpoint.npz").exists())
+      history = json.loads((model / "history.json").read_text())
+      metrics = json.loads((model / "metrics.json").read_text())
+      val = _records(model, args.val_flights, "validation", args.workers)
+      test = _records(model, args.flights, "test", args.workers)
+      rows[name] = {"method": method, "samples": size, "settings": METHODS[method],
+                    "test_metrics": {k: metrics[k] for k in ("accuracy", "macro_f1", "set_accuracy")},
+                    "train_seconds": sum(h["seconds"] for h in history), "epochs": len(history),
+                    "validation": report.summarize(val, {})["outcomes"],
+                    "test": report.summarize(test, {})["outcomes"], "test_by_length": by_length(test),
+                    "command": command(args)}
+      study.write_text(json.dumps({"rows": rows}, indent=1))
+      print(name, json.dumps(rows[name]["validation"]), json.dumps(rows[name]["test"]), flush=True)
+  if not args.no_write:
+    write(args, rows)
+
+
+def command(args) -> str:
+  return (f"python studies/memory_study.py --sizes {args.sizes} --methods {args.methods} --epochs {args.epochs} "
+          f"--val-flights {args.val_flights} --flights {args.flights} --workers {args.workers}")
+
+
+def _pct(v) -> str:
+  return "-" if v is None else f"{100 * v:.1f}%"
+
+
+def write(args, rows: dict) -> None:
+  begin, end = docs.markers("memory")
+  order = sorted(rows, key=lambda k: (rows[k]["samples"], list(METHODS).index(rows[k]["method"])))
+  commands = sorted({rows[k]["command"] for k in order})
+  lines = [begin, "## Memory: thesis network, history baseline, recurrent pilot", "",
+           f"{datetime.date.today()}, {', '.join(f'`{c}`' for c in commands)} on {platform.machine()}, "
+           f"{os.cpu_count()} cores (CPU only). Behaviour cloning on oracle flights (collection seed 0; "
+           "the sizes are nested), target `set`, the best epoch by validation set accuracy; flown on "
+           f"{args.val_flights} validation rooms and on the {args.flights} test rooms (seed 0). "
+           "`history-K` sees the last K commands, `history-KxF` also F stacked frames; "
+           "`recurrent-H` is the GRU pilot with H state units, trained on whole flights.", "",
+           "| method | samples | validation: landed / crashed | test: landed on platform | crashed | "
+           "landed outside | did not land | test set accuracy | epochs | training hours |",
+           "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+  for k in order:
+    r = rows[k]
+    v, o = r["validation"], r["test"]
+    lines.append(f"| {r['method']} | {r['samples']:,} | {_pct(v['landed_on_platform'])} / {_pct(v['crashed'])} | "
+                 f"{_pct(o['landed_on_platform'])} | {_pct(o['crashed'])} | {_pct(o['landed_outside'])} | "
+                 f"{_pct(o['did_not_land'])} | {_pct(r['test_metrics']['set_accuracy'])} | {r['epochs']} | "
+                 f"{r['train_seconds'] / 3600:.2f} |")
+  lines += ["", "Test flights landed on the platform (and crashed) by the room's optimal path length:", "",
+            "| method | samples | " + " | ".join(f"{name} commands" for _, _, name in BUCKETS) + " |",
+            "|---|---:|" + "---:|" * len(BUCKETS)]
+  for k in order:
+    r = rows[k]
+    cells = [f"{_pct(b['landed_on_platform'])} ({_pct(b['crashed'])}), n={b['flights']}" for b in r["test_by_length"]]
+    lines.append(f"| {r['method']} | {r['samples']:,} | " + " | ".join(cells) + " |")
+  lines.append(end)
+  docs.write_section("memory", "\n".join(lines), docs.RESULTS)
+
+
+if __name__ == "__main__":
+  main()
