@@ -91,3 +91,20 @@ def test_a_full_disk_in_a_round_stops_with_one_line_and_the_rerun_ends_as_uninte
   monkeypatch.undo()
   assert cli.main(args) == 0
   assert (tmp_path / "dagger.json").read_text() == (out / "dagger.json").read_text()
+
+
+def test_a_recurrent_learner_flies_dagger_with_its_own_state(tmp_path):
+  config = dagger.DaggerConfig(rounds=2, samples_per_round=120, epochs=1, eval_flights=2, arch="recurrent", hidden=8)
+  assert "arch" not in CONFIG.identity() and config.identity()["hidden"] == 8  # thesis runs resume as before
+  state = dagger.run(config, tmp_path, LEARNER, log=lambda line: None)
+  assert [r["samples"] for r in state["rounds"]] == [120, 240]
+  card = json.loads((tmp_path / "round_1" / "model.json").read_text())
+  assert card["kind"] == "recurrent" and card["architecture"]["hidden"] == 8 and card["train"]["batch"] == 8
+  model = ModelPolicy(tmp_path / "round_0")
+  with dagger.DaggerFlyer(config, 1, model) as flyer:
+    first = flyer(0)
+    state_after = np.asarray(model.model.state).copy()  # the learner's GRU state at the flight's end
+    again = flyer(0)  # the same flight again: its state started from zero again
+  assert first.labels.tolist() == again.labels.tolist() and np.abs(state_after).max() > 1e-3
+  np.testing.assert_array_equal(first.images, again.images)
+  np.testing.assert_array_equal(np.asarray(model.model.state), state_after)

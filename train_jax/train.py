@@ -368,11 +368,14 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
 
 def fit_dagger_round(data_path, run_dir, previous_run, config) -> dict:
   """A DAgger round's training (tello_mj.pipeline.dagger.Learner.fit): from the previous round's
-  weights when there is one, with the round's epochs, patience, seed and target."""
+  weights when there is one, with the round's epochs, patience, seed, target and network (batches
+  of 8 whole flights for the recurrent one, 32 samples otherwise)."""
   from train_jax import checkpoint
   init = None if previous_run is None else checkpoint.load_model(previous_run)[0]
+  arch = config.arch
   train_config = TrainConfig(epochs=config.epochs, patience=config.patience, seed=config.seed,
-                             target=config.target)
+                             target=config.target, arch=arch, batch=8 if arch == "recurrent" else 32,
+                             hidden=config.hidden, history=config.history, frames=config.frames)
   return fit(train_config, data_path, run_dir, init=init)
 
 

@@ -25,6 +25,12 @@ def add(commands) -> None:
   dg.add_argument("--patience", type=positive_int, default=10, help="early-stopping patience")
   dg.add_argument("--eval-flights", type=positive_int, default=200,
                   help="test flights after each round (default 200, seed 0 as eval)")
+  dg.add_argument("--arch", choices=("thesis", "recurrent", "history"), default="thesis",
+                  help="the learner's network, as for train (default thesis); a recurrent or history "
+                  "learner flies every DAgger flight with its own state")
+  dg.add_argument("--hidden", type=positive_int, default=64, help="GRU state size for --arch recurrent (default 64)")
+  dg.add_argument("--history", type=positive_int, default=8, help="previous commands for --arch history (default 8)")
+  dg.add_argument("--frames", type=positive_int, default=1, help="stacked frames for --arch history (default 1)")
   dg.add_argument("--camera", choices=PRESET_NAMES, default="fisheye", help="camera preset")
   dg.add_argument("--workers", type=workers, default=1, help="processes, at most the cores (default 1)")
   dg.set_defaults(run=_dagger)
@@ -33,6 +39,8 @@ def add(commands) -> None:
 def _dagger(args: argparse.Namespace) -> None:
   if not 0.0 <= args.beta <= 1.0:
     raise CliError(f"--beta must be in [0, 1], got {args.beta}")
+  if args.history < 2:
+    raise CliError(f"--history must be at least 2 commands, got {args.history}")
   writable_dir(args.out)
   gl.choose_backend()
   from tello_mj.pipeline import dagger
@@ -42,7 +50,8 @@ def _dagger(args: argparse.Namespace) -> None:
   from train_jax.checkpoint import CheckpointError
   config = dagger.DaggerConfig(rounds=args.rounds, samples_per_round=args.samples_per_round,
                                first_round_samples=args.first_round_samples, seed=args.seed, beta=args.beta, target=args.target, epochs=args.epochs,
-                               patience=args.patience, eval_flights=args.eval_flights,
+                               patience=args.patience, eval_flights=args.eval_flights, arch=args.arch,
+                               hidden=args.hidden, history=args.history, frames=args.frames,
                                camera=CameraConfig(preset=args.camera))
   from tello_mj.pipeline.progress import Progress
   bars = {}

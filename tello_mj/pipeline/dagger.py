@@ -43,6 +43,10 @@ class DaggerConfig:
   target: str = "set"  # training target (train.TrainConfig.target)
   epochs: int = 10  # per round (early stopping with `patience` inside it)
   patience: int = 10
+  arch: str = "thesis"  # the learner's network (train.TrainConfig.arch), with its own settings:
+  hidden: int = 64  # "recurrent": GRU state size
+  history: int = 8  # "history": previous commands seen
+  frames: int = 1  # "history": stacked frames
   eval_flights: int = 200
   eval_seed: int = 0
   max_commands: int = 100
@@ -58,6 +62,8 @@ class DaggerConfig:
       raise ValueError(f"beta must be in [0, 1], got {self.beta}")
     if self.first_round_samples is not None and self.first_round_samples <= 0:
       raise ValueError(f"first_round_samples must be positive, got {self.first_round_samples}")
+    if self.arch not in ARCH_SETTINGS:
+      raise ValueError(f"arch must be one of {', '.join(ARCH_SETTINGS)}, got {self.arch!r}")
 
   def round_samples(self, round_index: int) -> int:
     if round_index == 0 and self.first_round_samples is not None:
@@ -65,8 +71,13 @@ class DaggerConfig:
     return self.samples_per_round
 
   def identity(self) -> dict:
-    """What a resumed run must share with the stopped one: everything but the round budget."""
-    return {k: v for k, v in dataclasses.asdict(self).items() if k != "rounds"}
+    """What a resumed run must share with the stopped one: everything but the round budget (and
+    the settings of networks it does not train; a thesis network's run as before `arch` existed)."""
+    unused = {"arch", "hidden", "history", "frames"} - set(ARCH_SETTINGS[self.arch])
+    return {k: v for k, v in dataclasses.asdict(self).items() if k != "rounds" and k not in unused}
+
+
+ARCH_SETTINGS = {"thesis": (), "recurrent": ("arch", "hidden"), "history": ("arch", "history", "frames")}
 
 
 @dataclasses.dataclass(frozen=True)
