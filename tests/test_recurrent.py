@@ -86,6 +86,41 @@ def test_a_padded_batch_equals_each_flight_alone_and_step_by_step():
   assert np.abs(batch[0, 5] - batch[0, 0]).max() > 1e-3  # the logits move along a flight
 
 
+def test_a_packed_batch_runs_the_encoder_on_real_steps_only_and_gives_the_same_logits():
+  from train_jax import sequences
+  params = recurrent.init(jax.random.PRNGKey(0), ARCH)
+  lengths = [11, 3, 7]
+  images, sensors, prev, mask = _flights(np.random.default_rng(3), lengths)
+  flights = [{"images": images[i, :n], "sensors": sensors[i, :n], "prev_commands": prev[i, :n],
+              "labels": np.full(n, 2, np.int8), "optimal": np.full(n, 4, np.uint8)} for i, n in enumerate(lengths)]
+  batch = sequences.pad(flights, 4)  # one empty row
+  assert batch["mask"].shape == (4, 16) and batch["mask"].sum() == 21
+  assert len(batch["images"]) == sequences.PACK  # 21 real steps packed, not 4 x 16
+  packed = np.asarray(recurrent.apply_packed(params, batch["images"], batch["sensors"], batch["prev_commands"],
+                                             batch["where"], batch["mask"] > 0))
+  padded = np.asarray(recurrent.apply(params, images, sensors, prev, mask))
+  for i, n in enumerate(lengths):
+    np.testing.assert_allclose(packed[i, :n], padded[i, :n], atol=1e-5)
+
+
+def test_shuffled_epochs_put_flights_of_similar_length_together_and_keep_every_flight():
+  from train_jax import sequences
+  rng = np.random.default_rng(0)
+  lengths = rng.integers(3, 60, 8 * sequences.POOL * 2)
+  flights = [{"labels": np.zeros(n, np.int8)} for n in lengths]
+  batches = sequences.FlightBatches(flights, 8)
+  orders = []
+  for e in (0, 0, 1):
+    seen = []
+    for rows in batches._order(e, seed=0):
+      seen += list(rows)
+    orders.append(seen)
+  assert orders[0] == orders[1] != orders[2]  # one order per epoch, as a resumed run needs
+  assert sorted(orders[0]) == list(range(len(lengths)))
+  spread = np.mean([np.ptp(lengths[rows]) for rows in batches._order(0, seed=0)])
+  assert spread < 0.25 * np.ptp(lengths)  # a batch's flights are of similar length
+
+
 def test_gradients_through_the_scan_match_finite_differences():
   params = recurrent.init(jax.random.PRNGKey(1), ARCH)
   images, sensors, prev, mask = _flights(np.random.default_rng(3), [5, 2])
@@ -139,8 +174,8 @@ def test_twenty_flights_that_need_memory_are_learned(tmp_path):
   from tello_mj.pipeline import dataset
   from train_jax import adam, sequences
   with dataset.Dataset(_memory_flights(tmp_path / "m.h5")) as data:
-    flights = sequences.FlightBatches(data, "train", 16)  # 14 of the 20 flights
-    flights.flights += sequences.FlightBatches(data, "val", 16).flights + sequences.FlightBatches(data, "test", 16).flights
+    flights = sequences.FlightBatches([f for split in ("train", "val", "test")
+                                       for f in sequences.FlightBatches.read(data, split, 16).flights], 16)
   arch = recurrent.RecurrentArchitecture(hidden=16)
   state = adam.init(recurrent.init(jax.random.PRNGKey(0), arch))
   weights = jnp.ones(5)

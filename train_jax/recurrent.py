@@ -102,6 +102,24 @@ def apply(params: dict, images: jax.Array, sensors: jax.Array, prev_commands: ja
   b, t = mask.shape
   x = encode(params, images.reshape(b * t, *images.shape[2:]), sensors.reshape(b * t, -1),
              prev_commands.reshape(b * t, -1)).reshape(b, t, -1)
+  return _through_gru(params, x, mask)
+
+
+def apply_packed(params: dict, images: jax.Array, sensors: jax.Array, prev_commands: jax.Array,
+                 where: jax.Array, mask: jax.Array) -> jax.Array:
+  """`apply` with the encoder run on the real steps only: images (N, H, W), sensors (N, 3) and
+  prev_commands (N, 2) of N packed steps, `where` (N,) their flat index b * T + t in the (B, T)
+  batch (B * T for a packing row, dropped). Logits (B, T, 5); padded steps get the encoding of a
+  zero input, which their mask ignores."""
+  b, t = mask.shape
+  x = encode(params, images, sensors, prev_commands)
+  grid = jnp.zeros((b * t + 1, x.shape[1]), x.dtype).at[where].set(x)[:-1]
+  return _through_gru(params, grid.reshape(b, t, -1), mask)
+
+
+def _through_gru(params: dict, x: jax.Array, mask: jax.Array) -> jax.Array:
+  """Logits (B, T, 5) of the GRU run over inputs x (B, T, n_inputs) from h = 0; a masked step
+  keeps h."""
   gru = params["gru"]
 
   def scan_step(h, inputs):
@@ -109,7 +127,8 @@ def apply(params: dict, images: jax.Array, sensors: jax.Array, prev_commands: ja
     h = jnp.where(m_t[:, None], gru_cell(gru, h, x_t), h)
     return h, h
 
-  _, hs = jax.lax.scan(scan_step, initial_state(params, b), (jnp.swapaxes(x, 0, 1), jnp.swapaxes(mask, 0, 1)))
+  _, hs = jax.lax.scan(scan_step, initial_state(params, mask.shape[0]),
+                       (jnp.swapaxes(x, 0, 1), jnp.swapaxes(mask, 0, 1)))
   w, bias = params["out"][0]
   return jnp.swapaxes(hs, 0, 1) @ w + bias
 

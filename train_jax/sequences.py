@@ -15,57 +15,89 @@ from tello_mj.pipeline.dataset import Dataset, DatasetError
 from train_jax import adam, recurrent, train
 
 PAD_TO = 8  # flights are padded to a multiple of this many steps (fewer shapes to compile)
+PACK = 32  # the encoder's inputs: the batch's real steps, padded to a multiple of this many
+POOL = 16  # a shuffled epoch sorts each POOL batches' flights by length: ~80% of the padded steps
+# are real on oracle flights, ~58% with plain shuffling (docs/decisions.md)
 
 
 class FlightBatches:
   """The flights of one split, in memory, as padded batches of `batch` flights.
 
   Epoch e is shuffled by `default_rng([seed, e])` (None: file order), so a resumed run sees the same
-  batches. Each batch: images (B, T, H, W) uint8, sensors (B, T, 3), prev_commands (B, T, 2),
-  labels (B, T), optimal (B, T) (padding: the label's bit), mask (B, T) float.
+  batches; flights of similar length share a batch (`epoch`). Each batch is `pad`'s.
   """
 
-  def __init__(self, data: Dataset, split: str, batch: int):
-    self.batch = batch
+  def __init__(self, flights: list[dict], batch: int):
+    self.flights, self.batch = flights, batch
+    self.n_samples = sum(len(f["labels"]) for f in flights)
+
+  @classmethod
+  def read(cls, data: Dataset, split: str, batch: int) -> "FlightBatches":
+    """The flights of `split` of `data`."""
     flights = data.flights[data.split_flights(split)]
     if not len(flights):
       raise DatasetError(f"the {split} split of {data.path} is empty; collect more flights")
-    indices = data.split_indices(split)
-    rows = data.read(indices)  # (with the label's bit as the optimal set of a version 1 file)
+    rows = data.read(data.split_indices(split))  # (with the label's bit as the optimal set of a version 1 file)
     starts = np.concatenate([[0], np.cumsum(flights["n_samples"])[:-1]])
-    self.flights = [{k: v[s:s + n] for k, v in rows.items()} for s, n in zip(starts, flights["n_samples"])]
-    self.n_samples = int(flights["n_samples"].sum())
+    return cls([{k: v[s:s + n] for k, v in rows.items()} for s, n in zip(starts, flights["n_samples"])], batch)
 
   def __len__(self) -> int:
     return self.n_samples
 
   def epoch(self, e: int | None, seed: int = 0):
-    order = np.arange(len(self.flights)) if e is None else np.random.default_rng([seed, e]).permutation(
-        len(self.flights))
-    for i in range(0, len(order), self.batch):
-      yield pad([self.flights[j] for j in order[i:i + self.batch]], self.batch)
+    """Padded batches (`pad`) in file order (e None), or shuffled (`_order`)."""
+    for rows in self._order(e, seed):
+      yield pad([self.flights[j] for j in rows], self.batch)
+
+  def _order(self, e: int | None, seed: int = 0) -> list[np.ndarray]:
+    """Each batch's flights: in file order (e None), or pools of POOL batches' flights drawn at
+    random, each pool's flights sorted by length into batches (less padding), in random order."""
+    if e is None:
+      return [np.arange(i, min(i + self.batch, len(self.flights))) for i in range(0, len(self.flights), self.batch)]
+    rng = np.random.default_rng([seed, e])
+    order, lengths = rng.permutation(len(self.flights)), np.array([len(f["labels"]) for f in self.flights])
+    batches = []
+    for i in range(0, len(order), self.batch * POOL):
+      pool = order[i:i + self.batch * POOL]
+      pool = pool[np.argsort(lengths[pool], kind="stable")]
+      batches += [pool[j:j + self.batch] for j in range(0, len(pool), self.batch)]
+    return [batches[k] for k in rng.permutation(len(batches))]
 
 
 def pad(flights: list[dict], batch: int) -> dict:
   """`flights` (dicts of per-step columns) as one batch of `batch` rows padded to a multiple of
-  PAD_TO steps; missing rows and steps are zeros with mask 0."""
+  PAD_TO steps: labels, optimal and mask (B, T) (missing rows and steps: zeros, mask 0); the
+  encoder's inputs (images, sensors, prev_commands) packed, real steps only, to a multiple of
+  PACK rows, with `where` their flat index in (B, T) (recurrent.apply_packed)."""
   t = -(-max(len(f["labels"]) for f in flights) // PAD_TO) * PAD_TO
-  first = flights[0]
-  out = {k: np.zeros((batch, t, *v.shape[1:]), v.dtype) for k, v in first.items()}
+  out = {k: np.zeros((batch, t), flights[0][k].dtype) for k in ("labels", "optimal")}
   out["mask"] = np.zeros((batch, t), np.float32)
+  n = sum(len(f["labels"]) for f in flights)
+  size = -(-n // PACK) * PACK
+  for k in ("images", "sensors", "prev_commands"):
+    v = np.concatenate([f[k] for f in flights])
+    out[k] = np.concatenate([v, np.zeros((size - n, *v.shape[1:]), v.dtype)])
+  out["where"] = np.full(size, batch * t, np.int32)
+  start = 0
   for i, f in enumerate(flights):
-    n = len(f["labels"])
-    for k, v in f.items():
-      out[k][i, :n] = v
-    out["mask"][i, :n] = 1.0
+    steps = len(f["labels"])
+    out["labels"][i, :steps], out["optimal"][i, :steps] = f["labels"], f["optimal"]
+    out["mask"][i, :steps] = 1.0
+    out["where"][start:start + steps] = i * t + np.arange(steps)
+    start += steps
   return train.with_targets(out)
+
+
+def _logits(params, batch: dict) -> jax.Array:
+  return recurrent.apply_packed(params, batch["images"], batch["sensors"], batch["prev_commands"],
+                                batch["where"], batch["mask"] > 0)
 
 
 def loss_fn(params, batch: dict, weights: jax.Array, l2: float, target: str = "label") -> jax.Array:
   """Mean over the batch's real steps of class-weighted cross-entropy (of the label, or of the
   optimal set for target "set", as train.loss_fn), plus l2 * sum of squared input and output
   kernels (biases and recurrent kernels excluded)."""
-  logits = recurrent.apply(params, batch["images"], batch["sensors"], batch["prev_commands"], batch["mask"] > 0)
+  logits = _logits(params, batch)
   data = train.weighted_nll(jax.nn.log_softmax(logits), batch, weights, target)
   kernels = [w for w, _ in params["conv"]] + [params["gru"][f"W_{g}"] for g in recurrent.GATES] + [params["out"][0][0]]
   return data + l2 * sum(jnp.sum(k * k) for k in kernels)
@@ -79,8 +111,7 @@ def train_step(state: adam.AdamState, batch: dict, weights, l2: float, lr: float
 
 @jax.jit
 def predict(params, batch: dict) -> jax.Array:
-  return jnp.argmax(recurrent.apply(params, batch["images"], batch["sensors"], batch["prev_commands"],
-                                    batch["mask"] > 0), axis=-1)
+  return jnp.argmax(_logits(params, batch), axis=-1)
 
 
 def evaluate(params, flights: FlightBatches) -> dict:

@@ -246,8 +246,8 @@ class _Recurrent:
     self.config, self.sequences = config, sequences
     self.arch = recurrent.RecurrentArchitecture(height=data.image_shape[0], width=data.image_shape[1],
                                                 hidden=config.hidden)
-    self.train = sequences.FlightBatches(data, "train", config.batch)
-    self.splits = {split: sequences.FlightBatches(data, split, config.batch) for split in ("val", "test")}
+    self.train = sequences.FlightBatches.read(data, "train", config.batch)
+    self.splits = {split: sequences.FlightBatches.read(data, split, config.batch) for split in ("val", "test")}
 
   def init(self, key):
     return recurrent.init(key, self.arch)
