@@ -62,6 +62,37 @@ def by_length(records: list[dict]) -> list[dict]:
   return out
 
 
+def in_view(out: pathlib.Path, records: list[dict]) -> dict[int, bool]:
+  """Whether the camera sees the platform (any pixel, tello_mj.sim.rig.Rig.platform_pixels) when
+  the drone hovers at its start after takeoff, per test flight; out/in_view_test.json caches it
+  (the rooms and starts are the same for every method)."""
+  path = out / "in_view_test.json"
+  seen = {int(k): v for k, v in json.loads(path.read_text()).items()} if path.exists() else {}
+  missing = [r for r in records if r["flight"] not in seen and r["outcome"] != "unreachable"]
+  if missing:
+    from tello_mj import actions
+    from tello_mj.sim.rig import Rig
+    config = evaluate.EvalConfig(flights=len(records))
+    with Rig(config.room, config.drone, config.camera) as rig:
+      for r in missing:
+        rig.load(report.scene_of(r, config.room, "test"))
+        rig.drone.execute(actions.TAKEOFF)
+        seen[r["flight"]] = rig.platform_pixels() > 0
+    path.write_text(json.dumps({str(k): v for k, v in sorted(seen.items())}))
+  return seen
+
+
+def by_view(records: list[dict], seen: dict[int, bool]) -> dict:
+  """Landed on the platform and crashed, split by whether the platform is in view at takeoff."""
+  out = {}
+  for name, want in (("in view", True), ("not in view", False)):
+    group = [r for r in records if r["outcome"] != "unreachable" and seen[r["flight"]] == want]
+    out[name] = {"flights": len(group),
+                 "landed_on_platform": sum(r["outcome"] == "landed_on_platform" for r in group) / max(len(group), 1),
+                 "crashed": sum(r["outcome"] == "crashed" for r in group) / max(len(group), 1)}
+  return out
+
+
 def dataset(out: pathlib.Path, samples: int, workers: int) -> pathlib.Path:
   """out/data{N}.h5 with N samples (seed 0); grown from the largest smaller one when there is one."""
   path = out / f"data{samples}.h5"
@@ -152,8 +183,55 @@ def write(args, rows: dict) -> None:
     r = rows[k]
     cells = [f"{_pct(b['landed_on_platform'])} ({_pct(b['crashed'])}), n={b['flights']}" for b in r["test_by_length"]]
     lines.append(f"| {r['method']} | {r['samples']:,} | " + " | ".join(cells) + " |")
-  lines.append(end)
+  records = {k: json.loads((args.out / k.replace("@", "-") / "records_test.json").read_text()) for k in order}
+  seen = in_view(args.out, records[order[0]])
+  lines += ["", "Test flights by whether the platform is in view at takeoff (any pixel of it in the image "
+            "when the drone hovers at its start): landed on the platform (crashed):", "",
+            "| method | samples | in view | not in view |", "|---|---:|---:|---:|"]
+  for k in order:
+    v = by_view(records[k], seen)
+    lines.append(f"| {rows[k]['method']} | {rows[k]['samples']:,} | " + " | ".join(
+        f"{_pct(v[n]['landed_on_platform'])} ({_pct(v[n]['crashed'])}), n={v[n]['flights']}"
+        for n in ("in view", "not in view")) + " |")
+  lines += ["", pictures(args.out, rows, order, records), end]
   docs.write_section("memory", "\n".join(lines), docs.RESULTS)
+
+
+COLOURS = {"thesis": (60, 60, 200), "history-8": (40, 160, 230), "history-8x3": (160, 120, 40),
+           "recurrent-64": (60, 160, 60)}  # BGR
+
+
+def pictures(out: pathlib.Path, rows: dict, order: list, records: dict) -> str:
+  """docs/img/memory_by_length.png (landed by optimal path length, each method at its largest
+  size) and docs/img/memory_recurrent_maps.png (the recurrent pilot's flights in test rooms where
+  the thesis network did not land on the platform, same size); the markdown that shows them."""
+  from tello_mj.pipeline import files, plots
+  from tello_mj.pipeline.evaluate import RoomConfig
+  img = docs.RESULTS.parent / "img"
+  largest = {}
+  for k in order:
+    largest[rows[k]["method"]] = k
+  centres = {"<= 20": 15, "21-30": 25, "31-40": 35, "> 40": 45}
+  series = [(f"{rows[k]['method']} {rows[k]['samples'] // 1000}k",
+             [(centres[b["bucket"]], 100 * b["landed_on_platform"]) for b in rows[k]["test_by_length"]
+              if b["landed_on_platform"] is not None], COLOURS[rows[k]["method"]]) for k in largest.values()]
+  files.write_png(img / "memory_by_length.png", plots.scatter(
+      series, "landed on the platform by optimal path length (test flights)",
+      "optimal path (commands, bucket centre)", "landed %", connect=True, y_max=100))
+  text = "![landed by optimal path length](img/memory_by_length.png)"
+  recurrent = [k for k in largest.values() if rows[k]["method"].startswith("recurrent")]
+  thesis = {rows[k]["samples"]: k for k in order if rows[k]["method"] == "thesis"}
+  if recurrent and rows[recurrent[0]]["samples"] in thesis:
+    k = recurrent[0]
+    failed = {r["flight"] for r in records[thesis[rows[k]["samples"]]] if r["outcome"] != "landed_on_platform"}
+    chosen = [r for r in records[k] if r["flight"] in failed]
+    files.write_png(img / "memory_recurrent_maps.png", report.trajectory_grid(chosen, RoomConfig(), per_outcome=4))
+    landed = sum(r["outcome"] == "landed_on_platform" for r in chosen)
+    text += (f"\n\nThe recurrent pilot ({rows[k]['samples']:,} samples) in the {len(failed)} test rooms where the "
+             f"thesis network did not land on the platform: it lands in {landed} of them. Up to four flights "
+             "of each outcome, top down:\n\n![recurrent flights where the thesis network fails]"
+             "(img/memory_recurrent_maps.png)")
+  return text
 
 
 if __name__ == "__main__":

@@ -52,3 +52,26 @@ def test_a_loaded_stage_is_a_fresh_compile_in_poses_rays_and_pixels(stage, seed)
     image = a.render(stage.data)
     np.testing.assert_array_equal(image, b.render(fresh_data))
   assert image.std() > 5
+
+
+def test_platform_pixels_count_what_the_camera_sees_of_the_platform():
+  from conftest import make_scene
+  from tello_mj import actions
+  from tello_mj.sim.config import DroneConfig
+  from tello_mj.sim.rig import Rig
+  ahead, _, _ = make_scene()  # platform 1.5 m straight ahead
+  behind, _, _ = make_scene(start=(1.0, 1.65, np.pi))
+  wall = ((1.75, 1.65, 0.0, (0.2, 2.0, 2.0)),)  # a tall wall between them
+  hidden, _, _ = make_scene(obstacles=wall)
+  with Rig(RoomConfig(), DroneConfig(), CameraConfig()) as rig:
+    counts = {}
+    for name, params in (("ahead", ahead), ("behind", behind), ("hidden", hidden)):
+      rig.load(params)
+      rig.drone.execute(actions.TAKEOFF)  # hovering at the start, as a pilot sees it at takeoff
+      counts[name] = rig.platform_pixels()
+    rig.load(ahead)
+    before = rig.camera.render(rig.stage.data)
+    rig.platform_pixels()
+    after = rig.camera.render(rig.stage.data)
+  assert counts["ahead"] > 30 and counts["behind"] == 0 and counts["hidden"] == 0, counts
+  np.testing.assert_array_equal(before, after)  # the platform is back where it was

@@ -3,6 +3,8 @@ camera, released together. Collection, evaluation and DAgger build on it."""
 
 import math
 
+import numpy as np
+
 from tello_mj.sim import scene
 from tello_mj.sim.camera import Camera
 from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
@@ -32,6 +34,19 @@ class Rig:
     p, d = params.platform, self.drone.position
     return {"n_obstacles": len(params.obstacles), "obstacle_volume": params.total_obstacle_volume,
             "start_distance": math.hypot(d[0] - p.x, d[1] - p.y), "bfs_length": len(path)}
+
+  def platform_pixels(self) -> int:
+    """Pixels of the drone camera's image that show the platform, at the drone's current pose:
+    those that change when the platform is moved out of the room (two renders)."""
+    data, platform = self.stage.data, self.stage.model.geom("platform").id
+    seen = self.camera.render(data)
+    kept = data.geom_xpos[platform].copy()
+    data.geom_xpos[platform] = kept + (0.0, 0.0, -100.0)
+    try:
+      hidden = self.camera.render(data)
+    finally:
+      data.geom_xpos[platform] = kept
+    return int(np.count_nonzero(seen != hidden))
 
   def close(self) -> None:
     self.camera.close()
