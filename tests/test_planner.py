@@ -67,6 +67,8 @@ def test_a_boxed_in_drone_has_no_path_and_the_flood_fill_proves_it():
   params, model, data = make_scene(box, start=(1.0, 1.65, 0.0), platform=(2.0, 1.65, 0.0))
   drone = Drone(model, data)
   assert labeller.proven_unreachable(drone, params)
+  path, nodes = labeller.search(drone, params)
+  assert path is None and nodes <= labeller.QUICK_NODES  # proven first: the budget is not spent
   open_box = box[:3]  # one wall gone: a way out, so no proof
   params, model, data = make_scene(open_box, start=(1.0, 1.65, 0.0), platform=(2.0, 1.65, 0.0))
   assert not labeller.proven_unreachable(Drone(model, data), params)

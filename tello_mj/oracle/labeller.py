@@ -7,8 +7,11 @@ QUICK_NODES nodes: that finds the shortest path in most rooms. Where it runs out
 detours, whose turns the bound cannot see), it searches again with h the larger of the bound and
 the room's cost-to-go map (costmap.py), built once per room; the map is an estimate, so such a path
 can be a command or two longer than the shortest one (measured against exact.py in
-bench/bench_oracle.py and docs/benchmarks.md). Where the search finds
-nothing, `costmap.disconnected` says whether that is proven.
+bench/bench_oracle.py and docs/benchmarks.md). Where the map sees no way either, the flood fill
+(`costmap.disconnected`) is asked first: a proven unreachable room returns None at once, and an
+unproven one gets NO_WAY_NODES nodes (gaps the fill lets through but the drone's moves cannot
+thread; flight.shortest_path then asks the exact search). Where the search finds nothing,
+`proven_unreachable` says whether that is proven.
 """
 
 import heapq
@@ -26,6 +29,7 @@ KEY = 100.0  # node keys: positions floored to 1 cm
 MARGIN = 1  # the cost-to-go map's estimate less this guides the search
 MAX_NODES = 100_000  # node budget of one search (a search along a flight expands a median of ~13)
 QUICK_NODES = 300  # nodes of the first try, guided by the admissible bound alone (no map)
+NO_WAY_NODES = 5_000  # node budget where the map sees no way and the flood fill proves nothing
 SET_NODES = 2_000  # node budget of an optimal set's search from a successor (docs/decisions.md)
 
 
@@ -40,7 +44,12 @@ def search(drone: Drone, params: SceneParams, radius: float = GOAL_RADIUS, max_n
   path, quick = _Search(problem, drone).run(min(QUICK_NODES, max_nodes), limit)
   if path is not None or quick < QUICK_NODES or not guided:
     return path, quick  # found, or the bound alone proved that none is short enough
-  path, expanded = _Search(problem, drone, _room_map(problem, params)).run(max_nodes, limit)
+  cost = _room_map(problem, params)
+  if _map_has_no_way(problem, cost):
+    if proven_unreachable(drone, params, radius):
+      return None, quick  # a proof costs a few ms; the search would spend its whole budget
+    max_nodes = min(max_nodes, NO_WAY_NODES)
+  path, expanded = _Search(problem, drone, cost).run(max_nodes, limit)
   return path, quick + expanded
 
 
@@ -64,7 +73,10 @@ def map_says_unreachable(drone: Drone, params: SceneParams, radius: float = GOAL
   """True when the room's cost-to-go map has no way from the drone's cell and heading (an estimate,
   not a proof: see `proven_unreachable`)."""
   problem = planner.make_problem(drone, params, radius)
-  cost = _room_map(problem, params)
+  return _map_has_no_way(problem, _room_map(problem, params))
+
+
+def _map_has_no_way(problem: planner.Problem, cost: np.ndarray) -> bool:
   x, y, _ = problem.start
   return math.isinf(cost[(*costmap.cell_of(x, y, cost.shape), problem.key_offset % 36)])
 
