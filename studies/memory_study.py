@@ -31,12 +31,15 @@ from tello_mj.pipeline import collect, evaluate, report  # noqa: E402
 from train_jax import train  # noqa: E402
 from train_jax.policy import ModelPolicy  # noqa: E402
 
-METHODS = {  # name: train.TrainConfig settings
+METHODS = {  # name: train.TrainConfig settings (the -dagger ones: dagger.DaggerConfig's)
     "thesis": {"arch": "thesis", "batch": 32},
     "history-8": {"arch": "history", "history": 8, "frames": 1, "batch": 32},
     "history-8x3": {"arch": "history", "history": 8, "frames": 3, "batch": 32},
     "recurrent-64": {"arch": "recurrent", "hidden": 64, "batch": 8},
+    "thesis-dagger": {"arch": "thesis"},
+    "recurrent-64-dagger": {"arch": "recurrent", "hidden": 64},
 }
+DAGGER_ROUNDS = 4  # round 0: half the samples from the oracle; then three rounds of a sixth each
 BUCKETS = ((0, 20, "<= 20"), (21, 30, "21-30"), (31, 40, "31-40"), (41, 10_000, "> 40"))  # optimal commands
 
 
@@ -127,16 +130,20 @@ def main() -> None:
     for method in args.methods.split(","):
       name = f"{method}@{size}"
       model = args.out / name.replace("@", "-")
-      if not (model / "metrics.json").exists():
+      if method.endswith("-dagger"):
+        model, seconds = _dagger(args, size, method, model)
+      elif not (model / "metrics.json").exists():
         config = train.TrainConfig(epochs=args.epochs, patience=args.epochs, target="set", **METHODS[method])
         train.fit(config, data, model, resume=(model / "checkpoint.npz").exists())
       history = json.loads((model / "history.json").read_text())
+      if not method.endswith("-dagger"):
+        seconds = sum(h["seconds"] for h in history)
       metrics = json.loads((model / "metrics.json").read_text())
       val = _records(model, args.val_flights, "validation", args.workers)
       test = _records(model, args.flights, "test", args.workers)
       rows[name] = {"method": method, "samples": size, "settings": METHODS[method],
                     "test_metrics": {k: metrics[k] for k in ("accuracy", "macro_f1", "set_accuracy")},
-                    "train_seconds": sum(h["seconds"] for h in history), "epochs": len(history),
+                    "train_seconds": seconds, "epochs": len(history), "model": str(model),
                     "validation": report.summarize(val, {})["outcomes"],
                     "test": report.summarize(test, {})["outcomes"], "test_by_length": by_length(test),
                     "command": command(args)}
@@ -144,6 +151,20 @@ def main() -> None:
       print(name, json.dumps(rows[name]["validation"]), json.dumps(rows[name]["test"]), flush=True)
   if not args.no_write:
     write(args, rows)
+
+
+def _dagger(args, size: int, method: str, run_dir: pathlib.Path) -> tuple[pathlib.Path, float]:
+  """`dagger` with `size` labelled samples in DAGGER_ROUNDS rounds (target set, --epochs a round,
+  100 test flights a round for its curve; nothing is chosen by them): the last round's model and
+  the seconds all rounds spent training."""
+  from tello_mj.pipeline import dagger
+  per_round = size // 2 // (DAGGER_ROUNDS - 1)
+  config = dagger.DaggerConfig(rounds=DAGGER_ROUNDS, samples_per_round=per_round,
+                               first_round_samples=size - per_round * (DAGGER_ROUNDS - 1), epochs=args.epochs,
+                               patience=args.epochs, eval_flights=min(100, args.flights), **METHODS[method])
+  state = dagger.run(config, run_dir, train.dagger_learner(), workers=args.workers)
+  timing = json.loads((run_dir / "dagger_timing.json").read_text())
+  return run_dir / f"round_{state['rounds'][-1]['round']}", sum(r["train_s"] for r in timing)
 
 
 def command(args) -> str:
@@ -183,7 +204,7 @@ def write(args, rows: dict) -> None:
     r = rows[k]
     cells = [f"{_pct(b['landed_on_platform'])} ({_pct(b['crashed'])}), n={b['flights']}" for b in r["test_by_length"]]
     lines.append(f"| {r['method']} | {r['samples']:,} | " + " | ".join(cells) + " |")
-  records = {k: json.loads((args.out / k.replace("@", "-") / "records_test.json").read_text()) for k in order}
+  records = {k: json.loads((pathlib.Path(rows[k]["model"]) / "records_test.json").read_text()) for k in order}
   seen = in_view(args.out, records[order[0]])
   lines += ["", "Test flights by whether the platform is in view at takeoff (any pixel of it in the image "
             "when the drone hovers at its start): landed on the platform (crashed):", "",
@@ -198,7 +219,8 @@ def write(args, rows: dict) -> None:
 
 
 COLOURS = {"thesis": (60, 60, 200), "history-8": (40, 160, 230), "history-8x3": (160, 120, 40),
-           "recurrent-64": (60, 160, 60)}  # BGR
+           "recurrent-64": (60, 160, 60), "thesis-dagger": (150, 60, 150),
+           "recurrent-64-dagger": (30, 90, 30)}  # BGR
 
 
 def pictures(out: pathlib.Path, rows: dict, order: list, records: dict) -> str:
