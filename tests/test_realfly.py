@@ -185,3 +185,26 @@ def test_a_second_press_of_the_kill_switch_sends_emergency():
   assert result["reason"] == "the kill switch" and not result["landed"]
   assert any("EMERGENCY" in line for line in log) and not any(line.startswith("landing (") for line in log)
   assert not session.drone.flying and session.drone.position[2] < 0.1  # it fell to the floor
+
+
+def test_a_policy_with_memory_is_reset_and_carries_its_state_through_a_flight():
+  class Counting:  # its commands depend only on its own count of calls: takeoff, cw, cw, land
+    def __init__(self):
+      self.calls = 0
+
+    def reset(self):
+      self.calls = 0
+
+    def __call__(self, image, sensors, prev):
+      self.calls += 1
+      return [actions.TAKEOFF, actions.CW, actions.CW, actions.LAND][min(self.calls - 1, 3)]
+
+  policy, results = Counting(), []
+  for _ in range(2):  # the same policy object flies twice: reset at each flight's start
+    port = free_port()
+    session = _session(Clock())
+    with served(session, port) as address:
+      log = []
+      results.append(_fly(address, port, policy, log)[0])
+    assert session.drone.yaw == pytest.approx(np.radians(-2 * actions.TURN_DEG)) and _on_the_floor(session.drone)
+  assert results[0] == results[1] == {"commands": 4, "landed": True, "reason": "the policy landed"}

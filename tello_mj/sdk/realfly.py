@@ -90,11 +90,15 @@ def _read_int(drone: TelloClient, query: str) -> int:
 def fly(policy, image_shape, config: RealFlightConfig, kill: KillSwitch, log=print) -> dict:
   """Flies until the policy lands, the kill switch, the command limit, the battery or a timeout.
 
-  Returns {"commands", "landed", "reason"}. `policy(image, sensors, prev_commands) -> action`.
+  Returns {"commands", "landed", "reason"}. `policy(image, sensors, prev_commands) -> action`, one
+  call per command; a policy with memory (a `reset()` method, e.g. train_jax.policy.Policy) is
+  reset first and carries its state through the flight.
   Sensors are what the simulator gives the model: height above takeoff from `height?`, distance
   from takeoff by dead reckoning of the commands that answered ok, commands since takeoff.
   """
   flying, sent, reason = False, 0, "the command limit"
+  if hasattr(policy, "reset"):
+    policy.reset()
   bind = "127.0.0.1" if config.address[0].startswith("127.") else "0.0.0.0"
   with TelloClient(config.address, timeout=config.reply_timeout, local_port=config.local_port) as drone, \
        contextlib.ExitStack() as stack:
