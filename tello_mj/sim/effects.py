@@ -1,0 +1,65 @@
+"""Camera effects after rendering, as a real Tello's video has them: exposure and gamma, lens blur,
+sensor noise and the blocks of lossy compression. Pure functions of an image, the effects and a
+random generator; every effect at zero strength is the identity, so `CameraEffects()` leaves an
+image exactly as rendered.
+
+Order, as in a camera: exposure and gamma (the sensor's response), blur (the optics), Gaussian noise
+(the sensor), then JPEG compression at `jpeg_quality` (8x8 blocks and ringing, like the Tello's
+H.264 stream at low bit rates).
+"""
+
+import dataclasses
+
+import cv2
+import numpy as np
+
+
+@dataclasses.dataclass(frozen=True)
+class CameraEffects:
+  exposure: float = 1.0  # gain on linear intensity (1: none)
+  gamma: float = 1.0  # output = input ** (1 / gamma) on [0, 1] (1: none)
+  blur: float = 0.0  # Gaussian blur sigma (px; 0: none)
+  noise: float = 0.0  # Gaussian noise sd (grey levels of 255; 0: none)
+  jpeg_quality: int = 0  # JPEG quality 1..100 (0: no compression)
+
+  def __post_init__(self):
+    if self.exposure <= 0 or self.gamma <= 0:
+      raise ValueError(f"exposure and gamma must be positive, got {self.exposure}, {self.gamma}")
+    if self.blur < 0 or self.noise < 0:
+      raise ValueError(f"blur and noise must be non-negative, got {self.blur}, {self.noise}")
+    if not 0 <= self.jpeg_quality <= 100:
+      raise ValueError(f"jpeg_quality must be in 0..100, got {self.jpeg_quality}")
+
+  @property
+  def identity(self) -> bool:
+    return self == CameraEffects()
+
+
+def _tone(image: np.ndarray, exposure: float, gamma: float) -> np.ndarray:
+  """Exposure and gamma through a 256-entry lookup table (uint8 in, uint8 out)."""
+  levels = np.arange(256) / 255.0
+  table = np.clip(np.clip(levels * exposure, 0.0, 1.0) ** (1.0 / gamma) * 255.0 + 0.5, 0, 255).astype(np.uint8)
+  return cv2.LUT(image, table)
+
+
+def apply(image: np.ndarray, effects: CameraEffects, rng: np.random.Generator) -> np.ndarray:
+  """`image` (H, W) or (H, W, 3) uint8 with `effects`; same shape and dtype. `rng` draws the noise
+  (nothing is drawn when there is none)."""
+  if image.dtype != np.uint8:
+    raise ValueError(f"images must be uint8, got {image.dtype}")
+  if effects.identity:
+    return image
+  out = image
+  if effects.exposure != 1.0 or effects.gamma != 1.0:
+    out = _tone(out, effects.exposure, effects.gamma)
+  if effects.blur > 0:
+    out = cv2.GaussianBlur(out, (0, 0), effects.blur)
+  if effects.noise > 0:
+    noisy = out.astype(np.float32) + rng.normal(0.0, effects.noise, out.shape).astype(np.float32)
+    out = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+  if effects.jpeg_quality:
+    ok, data = cv2.imencode(".jpg", out, [cv2.IMWRITE_JPEG_QUALITY, effects.jpeg_quality])
+    if not ok:
+      raise RuntimeError("JPEG encoding failed")
+    out = cv2.imdecode(data, cv2.IMREAD_UNCHANGED).reshape(image.shape)
+  return out
