@@ -40,8 +40,9 @@ def main() -> None:
   ds, tr = card["dataset"], card["train"]
   lines = [
       f"# Model card: {args.name}", "",
-      "The thesis network (34,061 parameters), made by the commands below. `tello-mj eval` and "
-      "`tello-mj fly` fly it when no `--model` is given.", "",
+      f"{_network(card)}, made by the commands below. " + (
+          "`tello-mj eval` and `tello-mj fly` fly it when no `--model` is given." if args.name == "tello-fisheye"
+          else f"Fly it with `--model tello_mj/models/{args.name}`."), "",
       "## How it was made", "", "```", args.how, "```", "",
       f"- Dataset: {ds['samples']:,} samples in {ds['flights']:,} flights, camera "
       f"`{card['camera'].get('preset')}` {card['input']['width']}x{card['input']['height']}, dataset "
@@ -107,6 +108,17 @@ def _results_section(args, card, test, rep) -> str:
             f"tello-mj eval --model {args.run} --flights {rep['flights']} --seed {rep['seed']} "
             f"--workers 2 --out {args.eval}", "```", end]
   return "\n".join(lines)
+
+
+def _network(card: dict) -> str:
+  """What network a model.json describes, in words, with its parameter count."""
+  arch, n = card["architecture"], f"{card['parameters']:,} parameters"
+  if card.get("kind") == "recurrent":
+    return f"The recurrent pilot (the thesis encoder into a GRU of {arch['hidden']} units; {n})"
+  if card.get("kind") == "history":
+    return (f"The thesis network given the last {arch['n_prev']} commands and {arch.get('frames', 1)} "
+            f"frame(s) ({n})")
+  return f"The thesis network ({n})"
 
 
 def _num(value, spec: str) -> str:
