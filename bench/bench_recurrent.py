@@ -27,7 +27,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
 import docs  # noqa: E402
-from train_jax import adam, model, recurrent, sequences, train  # noqa: E402
+from train_jax import adam, history, model, recurrent, sequences, train  # noqa: E402
 
 WEIGHTS = jnp.asarray(train.TrainConfig().class_weights)
 
@@ -96,17 +96,26 @@ def training_rates(flights: int, hidden: int, n_flights: int, repeats: int) -> t
   return rec_rate, plain_rate, cnn_rate
 
 
-def latency_ms(hidden: int, calls: int) -> tuple[float, float]:
-  """Median ms per command of the recurrent step and of the thesis network, one flight at a time."""
+def latency_ms(hidden: int, calls: int) -> tuple[float, float, float]:
+  """Median ms per command, one flight at a time, of the recurrent step, the thesis network and the
+  history network (8 commands, 3 frames, its context built as the policy builds it)."""
   rng = np.random.default_rng(1)
   params = recurrent.init(jax.random.PRNGKey(0), recurrent.RecurrentArchitecture(hidden=hidden))
   cnn = model.init(jax.random.PRNGKey(0))
+  arch = model.Architecture(n_prev=8, frames=3)
+  long = model.init(jax.random.PRNGKey(0), arch)
+  context = history.HistoryState(arch.n_prev, arch.frames)
   step, logits = jax.jit(recurrent.step), jax.jit(model.apply)
   image = rng.integers(0, 256, (1, 120, 160), dtype=np.uint8)
   sensors, prev = np.zeros((1, 3), np.float32), np.full((1, 2), -1, np.int32)
   h = recurrent.initial_state(params, 1)
   out = []
-  for fn in (lambda: step(params, h, image, sensors, prev)[0], lambda: logits(cnn, image, sensors, prev)):
+  def with_history():
+    images, commands = context.step(image, prev)
+    return logits(long, images, sensors, commands)
+
+  for fn in (lambda: step(params, h, image, sensors, prev)[0], lambda: logits(cnn, image, sensors, prev),
+             with_history):
     np.asarray(fn())
     times = []
     for _ in range(calls):
@@ -126,7 +135,7 @@ def main():
   parser.add_argument("--no-write", action="store_true")
   args = parser.parse_args()
   rec_rate, plain_rate, cnn_rate = training_rates(args.flights, args.hidden, args.n_flights, args.repeats)
-  rec_ms, cnn_ms = latency_ms(args.hidden, 200)
+  rec_ms, cnn_ms, hist_ms = latency_ms(args.hidden, 200)
   begin, end = docs.markers("recurrent")
   lines = [begin, "## Recurrent pilot: training and latency", "",
            f"{datetime.date.today()}, `python bench/bench_recurrent.py --flights {args.flights} --n-flights "
@@ -137,7 +146,8 @@ def main():
            f"| recurrent (GRU {args.hidden}), today's batching | {args.flights} flights, similar lengths, "
            f"encoder on real steps | {rec_rate:,.0f} | {rec_ms:.2f} |",
            f"| recurrent, plain padded batches | {args.flights} shuffled flights | {plain_rate:,.0f} | |",
-           f"| thesis network | 32 samples | {cnn_rate:,.0f} | {cnn_ms:.2f} |", "",
+           f"| thesis network | 32 samples | {cnn_rate:,.0f} | {cnn_ms:.2f} |",
+           f"| history network (8 commands, 3 frames) | | | {hist_ms:.2f} |", "",
            f"Recurrent / thesis training throughput: {rec_rate / cnn_rate:.2f}x (plain batches: "
            f"{plain_rate / cnn_rate:.2f}x).", end]
   section = "\n".join(lines)
