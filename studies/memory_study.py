@@ -36,6 +36,7 @@ METHODS = {  # name: train.TrainConfig settings (the -dagger ones: dagger.Dagger
     "history-8": {"arch": "history", "history": 8, "frames": 1, "batch": 32},
     "history-8x3": {"arch": "history", "history": 8, "frames": 3, "batch": 32},
     "recurrent-64": {"arch": "recurrent", "hidden": 64, "batch": 8},
+    "recurrent-64-noprev": {"arch": "recurrent", "hidden": 64, "batch": 8, "prev_commands": 0},
     "thesis-dagger": {"arch": "thesis"},
     "recurrent-64-dagger": {"arch": "recurrent", "hidden": 64},
 }
@@ -186,7 +187,9 @@ def write(args, rows: dict) -> None:
            "the sizes are nested), target `set`, the best epoch by validation set accuracy; flown on "
            f"{args.val_flights} validation rooms and on the {args.flights} test rooms (seed 0). "
            "`history-K` sees the last K commands, `history-KxF` also F stacked frames; "
-           "`recurrent-H` is the GRU pilot with H state units, trained on whole flights.", "",
+           "`recurrent-H` is the GRU pilot with H state units, trained on whole flights (`-noprev`: without the "
+           "previous commands in its input); `-dagger`: DAgger in 4 rounds, half the samples from the oracle "
+           "in round 0, the last round's model.", "",
            "| method | samples | validation: landed / crashed | test: landed on platform | crashed | "
            "landed outside | did not land | test set accuracy | epochs | training hours |",
            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
@@ -219,7 +222,7 @@ def write(args, rows: dict) -> None:
 
 
 COLOURS = {"thesis": (60, 60, 200), "history-8": (40, 160, 230), "history-8x3": (160, 120, 40),
-           "recurrent-64": (60, 160, 60), "thesis-dagger": (150, 60, 150),
+           "recurrent-64": (60, 160, 60), "recurrent-64-noprev": (120, 200, 120), "thesis-dagger": (150, 60, 150),
            "recurrent-64-dagger": (30, 90, 30)}  # BGR
 
 

@@ -236,3 +236,26 @@ def test_a_recurrent_policy_carries_its_state_in_a_flight_and_resets_between_fli
   assert logs[0].actions.tolist() == logs[1].actions.tolist()  # reset: the same flight twice
   np.testing.assert_array_equal(np.array(first), np.array(second))
   assert len(first) >= 2 and np.abs(first[-1] - first[0]).max() > 1e-3  # the state moves within one
+
+
+def test_a_recurrent_network_without_previous_commands_ignores_them_and_flies_as_a_policy(tmp_path):
+  from train_jax import checkpoint
+  from train_jax.policy import Policy
+  arch = recurrent.RecurrentArchitecture(height=48, width=64, filters=(4, 4, 4, 4), kernels=(3, 3, 3, 3),
+                                         hidden=16, n_prev=0)
+  params = recurrent.init(jax.random.PRNGKey(0), arch)
+  assert params["gru"]["W_z"].shape[0] == ARCH.n_inputs() - 10 == arch.n_inputs()
+  images, sensors, prev, mask = _flights(np.random.default_rng(4), [5, 3])
+  a = np.asarray(recurrent.apply(params, images, sensors, prev, mask))
+  b = np.asarray(recurrent.apply(params, images, sensors, (prev + 3) % 5, mask))
+  np.testing.assert_array_equal(a, b)  # the previous commands do not enter
+  full = recurrent.RecurrentArchitecture(hidden=8, n_prev=0)  # the input size a policy flies
+  params = recurrent.init(jax.random.PRNGKey(1), full)
+  (tmp_path / "m").mkdir()
+  checkpoint.save_model(tmp_path / "m", params, {"architecture": full.to_dict(), "camera": {"preset": "fisheye"}})
+  policy = Policy(tmp_path / "m", "fisheye")
+  images, sensors, prev, mask = _flights(np.random.default_rng(5), [1], full)
+  got = policy.logits(images[:, 0], sensors[:, 0], prev[:, 0])
+  np.testing.assert_allclose(got, np.asarray(recurrent.apply(params, images, sensors, prev, mask))[:, 0], atol=1e-5)
+  with pytest.raises(ValueError):
+    recurrent.RecurrentArchitecture(n_prev=1)

@@ -29,8 +29,11 @@ def _expected(arch: dict):
   """The architecture a model.json describes: the thesis network (with its command history and
   frames), or the recurrent one."""
   if "hidden" in arch:
-    return recurrent.RecurrentArchitecture(height=arch.get("height", 0), width=arch.get("width", 0),
-                                           hidden=arch["hidden"])
+    try:
+      return recurrent.RecurrentArchitecture(height=arch.get("height", 0), width=arch.get("width", 0),
+                                             hidden=arch["hidden"], n_prev=arch.get("n_prev", 2))
+    except (TypeError, ValueError):
+      return recurrent.RecurrentArchitecture(height=0, width=0)  # refused below
   try:
     return model.Architecture(height=arch.get("height", 0), width=arch.get("width", 0),
                               n_prev=arch.get("n_prev", 2), frames=arch.get("frames", 1))

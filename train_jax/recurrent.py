@@ -33,11 +33,15 @@ class RecurrentArchitecture:
   kernels: tuple = (3, 3, 5, 7)
   hidden: int = 64
   n_sensors: int = 3
-  n_prev: int = 2
+  n_prev: int = 2  # previous commands in the input: 2 (as the thesis network) or 0 (memory only)
+
+  def __post_init__(self):
+    if self.n_prev not in (0, 2):
+      raise ValueError(f"n_prev must be 0 or 2, got {self.n_prev}")
 
   def encoder(self) -> model.Architecture:
     return model.Architecture(height=self.height, width=self.width, filters=self.filters,
-                              kernels=self.kernels, n_sensors=self.n_sensors, n_prev=self.n_prev)
+                              kernels=self.kernels, n_sensors=self.n_sensors)
 
   def n_inputs(self) -> int:
     h, w, c = self.encoder().feature_shape()
@@ -66,7 +70,8 @@ def init(key: jax.Array, arch: RecurrentArchitecture = RecurrentArchitecture()) 
 
 
 def encode(params: dict, images: jax.Array, sensors: jax.Array, prev_commands: jax.Array) -> jax.Array:
-  """(N, n_inputs) GRU inputs of N steps: images (N, H, W), sensors (N, 3), prev_commands (N, 2)."""
+  """(N, n_inputs) GRU inputs of N steps: images (N, H, W), sensors (N, 3), prev_commands (N, 2)
+  (of which the network takes as many as its GRU's input has room for: 2, or 0)."""
   x = images.astype(jnp.float32)
   if images.dtype == jnp.uint8:
     x = x / 255.0
@@ -74,7 +79,8 @@ def encode(params: dict, images: jax.Array, sensors: jax.Array, prev_commands: j
   for w, b in params["conv"]:
     x = model.max_pool(jax.nn.relu(model.conv(x, w) + b))
   x = x.reshape(x.shape[0], -1)
-  return jnp.concatenate([x, sensors.astype(jnp.float32), model.one_hot_prev(prev_commands)], axis=1)
+  n_prev = (params["gru"]["W_z"].shape[0] - x.shape[1] - sensors.shape[1]) // N_ACTIONS
+  return jnp.concatenate([x, sensors.astype(jnp.float32), model.one_hot_prev(prev_commands[:, :n_prev])], axis=1)
 
 
 def gru_cell(gru: dict, h: jax.Array, x: jax.Array) -> jax.Array:

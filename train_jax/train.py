@@ -34,6 +34,7 @@ class TrainConfig:
   arch: str = "thesis"  # "thesis": the thesis CNN on one step; "recurrent": train_jax.recurrent on
   # whole flights; "history": the thesis CNN with more of the flight's past (train_jax.history)
   hidden: int = 64  # GRU state size (arch "recurrent")
+  prev_commands: int = 2  # previous commands in the recurrent network's input: 2, or 0 (memory only)
   history: int = 8  # previous commands in the input (arch "history"; the thesis network has 2)
   frames: int = 1  # stacked frames (arch "history")
 
@@ -49,11 +50,13 @@ class TrainConfig:
       raise ValueError("bf16 is for the thesis network only")
     if self.history < 2:
       raise ValueError(f"history must be at least 2 commands, got {self.history}")
+    if self.prev_commands not in (0, 2):
+      raise ValueError(f"prev_commands must be 0 or 2, got {self.prev_commands}")
 
 
 TARGETS = ("label", "set")
 ARCHS = ("thesis", "recurrent", "history")
-KIND_SETTINGS = {"thesis": (), "recurrent": ("hidden",), "history": ("history", "frames")}
+KIND_SETTINGS = {"thesis": (), "recurrent": ("hidden", "prev_commands"), "history": ("history", "frames")}
 SELECT_BY = {"label": "macro_f1", "set": "set_accuracy"}  # validation score that picks the best epoch
 
 
@@ -187,8 +190,10 @@ def _run_identity(config: TrainConfig, data: Dataset, arch) -> dict:
   settings = {k: v for k, v in dataclasses.asdict(config).items() if k not in ("epochs", "cache_bytes")}
   if settings["target"] == "label":  # as checkpoints written before `target` existed
     del settings["target"]
-  for name in {"hidden", "history", "frames"} - set(KIND_SETTINGS[config.arch]):  # another kind's
+  for name in {"hidden", "prev_commands", "history", "frames"} - set(KIND_SETTINGS[config.arch]):  # another kind's
     del settings[name]
+  if settings.get("prev_commands") == 2:  # as checkpoints written before `prev_commands` existed
+    del settings["prev_commands"]
   if settings["arch"] == "thesis":  # as checkpoints written before `arch` existed
     del settings["arch"]
   identity = {"settings": settings, "dataset": dataset_hash(data), "architecture": arch.to_dict()}
@@ -245,7 +250,7 @@ class _Recurrent:
     from train_jax import sequences
     self.config, self.sequences = config, sequences
     self.arch = recurrent.RecurrentArchitecture(height=data.image_shape[0], width=data.image_shape[1],
-                                                hidden=config.hidden)
+                                                hidden=config.hidden, n_prev=config.prev_commands)
     self.train = sequences.FlightBatches.read(data, "train", config.batch)
     self.splits = {split: sequences.FlightBatches.read(data, split, config.batch) for split in ("val", "test")}
 

@@ -29,6 +29,9 @@ def add(commands) -> None:
                   "over whole flights, a pilot with memory; history: the thesis CNN given the last "
                   "--history commands and --frames images (recurrent and history hold the dataset in memory)")
   tr.add_argument("--hidden", type=positive_int, default=64, help="GRU state size for --arch recurrent (default 64)")
+  tr.add_argument("--prev-commands", type=int, choices=(0, 2), default=2,
+                  help="previous commands in the input of --arch recurrent: 2 (default, as the thesis "
+                  "network) or 0 (its memory only)")
   tr.add_argument("--history", type=positive_int, default=8,
                   help="previous commands the network sees, for --arch history (default 8; the thesis: 2)")
   tr.add_argument("--frames", type=positive_int, default=1,
@@ -60,7 +63,7 @@ def _train(args: argparse.Namespace) -> None:
   config = train.TrainConfig(epochs=args.epochs, batch=args.batch, patience=args.patience,
                              seed=args.seed, bf16=args.bf16, cache_bytes=round(args.cache_gb * 2**30),
                              target=args.target, arch=args.arch, hidden=args.hidden,
-                             history=args.history, frames=args.frames)
+                             history=args.history, frames=args.frames, prev_commands=args.prev_commands)
   try:
     result = train.fit(config, args.data, args.out, resume=args.resume)
   except checkpoint.CheckpointError as e:
