@@ -27,6 +27,7 @@ os.environ.setdefault("LP_NUM_THREADS", "0")
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
 import docs  # noqa: E402
+from tello_mj import actions  # noqa: E402
 from tello_mj.pipeline import collect, evaluate, report  # noqa: E402
 from train_jax import train  # noqa: E402
 from train_jax.policy import ModelPolicy  # noqa: E402
@@ -74,7 +75,6 @@ def in_view(out: pathlib.Path, records: list[dict]) -> dict[int, bool]:
   seen = {int(k): v for k, v in json.loads(path.read_text()).items()} if path.exists() else {}
   missing = [r for r in records if r["flight"] not in seen and r["outcome"] != "unreachable"]
   if missing:
-    from tello_mj import actions
     from tello_mj.sim.rig import Rig
     config = evaluate.EvalConfig(flights=len(records))
     with Rig(config.room, config.drone, config.camera) as rig:
@@ -84,6 +84,17 @@ def in_view(out: pathlib.Path, records: list[dict]) -> dict[int, bool]:
         seen[r["flight"]] = rig.platform_pixels() > 0
     path.write_text(json.dumps({str(k): v for k, v in sorted(seen.items())}))
   return seen
+
+
+def overturn(commands: list[int], limit: int = 18) -> bool:
+  """Whether a flight turned more than `limit` times in a row one way (more than 180 deg)."""
+  run, last = 0, None
+  for c in commands:
+    run = run + 1 if c == last and c in (actions.CW, actions.CCW) else 1
+    last = c
+    if c in (actions.CW, actions.CCW) and run > limit:
+      return True
+  return False
 
 
 def by_view(records: list[dict], seen: dict[int, bool]) -> dict:
@@ -217,6 +228,18 @@ def write(args, rows: dict) -> None:
     lines.append(f"| {rows[k]['method']} | {rows[k]['samples']:,} | " + " | ".join(
         f"{_pct(v[n]['landed_on_platform'])} ({_pct(v[n]['crashed'])}), n={v[n]['flights']}"
         for n in ("in view", "not in view")) + " |")
+  lines += ["", "Turning on past the goal's heading (a run of more than 18 turns one way, 180 deg, which no "
+            "optimal path has) and what followed it, test flights:", "",
+            "| method | samples | flights with such a run | of them crashed | of them landed on platform | "
+            "crashes after such a run |", "|---|---:|---:|---:|---:|---:|"]
+  for k in order:
+    flown = [r for r in records[k] if r["outcome"] != "unreachable"]
+    over = [r for r in flown if overturn(r["actions"])]
+    crashed = [r for r in flown if r["outcome"] == "crashed"]
+    share = lambda group, o: _pct(sum(r["outcome"] == o for r in group) / len(group)) if group else "-"  # noqa: E731
+    lines.append(f"| {rows[k]['method']} | {rows[k]['samples']:,} | {_pct(len(over) / len(flown))} | "
+                 f"{share(over, 'crashed')} | {share(over, 'landed_on_platform')} | "
+                 f"{_pct(sum(overturn(r['actions']) for r in crashed) / len(crashed)) if crashed else '-'} |")
   lines += ["", pictures(args.out, rows, order, records), end]
   docs.write_section("memory", "\n".join(lines), docs.RESULTS)
 
