@@ -1,0 +1,162 @@
+"""How a room looks, apart from its geometry: surface textures and colours, lights, camera effects
+and a small camera-mount jitter, drawn from the room's own generator.
+
+Three families: `default` (today's grey room: nothing is drawn), `random` (for training) and
+`heldout` (for testing what training never saw). The two drawn families share no texture
+generator, no colour and no light layout: textures come from a fixed bank whose ids are split by
+generator (`RANDOM_GENERATORS` / `HELDOUT_GENERATORS`), hues from alternating 30 deg bins, lights
+from the upper (random) or lower (heldout) part of the room. Textures are grey patterns made with
+numpy (`texture`); a surface's colour tints its pattern.
+"""
+
+import colorsys
+import dataclasses
+import math
+
+import numpy as np
+
+from tello_mj.sim.effects import CameraEffects
+
+FAMILIES = ("default", "random", "heldout")
+SURFACES = ("floor", "ceiling", "walls", "obstacles", "platform_surround")
+RANDOM_GENERATORS = ("noise", "stripes", "checks")
+HELDOUT_GENERATORS = ("grain", "tiles")
+GENERATORS = RANDOM_GENERATORS + HELDOUT_GENERATORS
+PER_GENERATOR = 6  # bank textures per generator (fixed patterns, seed BANK_SEED)
+BANK_SEED = 20261214
+TEXTURE_SIZE = 64  # (px)
+HUE_BIN = 30.0  # deg: random draws hues from even bins, heldout from odd ones
+MAX_LIGHTS = 3
+
+
+@dataclasses.dataclass(frozen=True)
+class Surface:
+  """A surface class's look: bank texture id (-1: the default look) and RGB tint in [0, 1]."""
+
+  texture: int = -1
+  rgb: tuple = (1.0, 1.0, 1.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class Light:
+  """A directional light: position (m), unit direction, diffuse and ambient intensity (grey)."""
+
+  pos: tuple
+  dir: tuple
+  diffuse: float
+  ambient: float
+
+
+@dataclasses.dataclass(frozen=True)
+class Appearance:
+  """A room's look. `Appearance()` is the default one (renders exactly as a room without it)."""
+
+  family: str = "default"
+  surfaces: tuple = ()  # (name, Surface) per entry of SURFACES; () for the default look
+  lights: tuple = ()  # Light, 1..MAX_LIGHTS; () for the default light
+  effects: CameraEffects = CameraEffects()
+  tilt_deg: float = 0.0  # camera mount jitter: extra pitch (deg)
+  fov_deg: float = 0.0  # camera mount jitter: extra field of view (deg)
+  noise_seed: int = 0  # seeds the camera noise of this room's frames
+
+  def __post_init__(self):
+    if self.family not in FAMILIES:
+      raise ValueError(f"appearance must be one of {', '.join(FAMILIES)}, got {self.family!r}")
+
+  @property
+  def is_default(self) -> bool:
+    return self == Appearance()
+
+
+def bank_ids(generators) -> list[int]:
+  """The bank's texture ids made by `generators` (bank order: GENERATORS x PER_GENERATOR)."""
+  return [GENERATORS.index(g) * PER_GENERATOR + i for g in generators for i in range(PER_GENERATOR)]
+
+
+def texture(texture_id: int, size: int = TEXTURE_SIZE) -> np.ndarray:
+  """(size, size) uint8 grey pattern of bank texture `texture_id`; the same id, the same pixels."""
+  generator = GENERATORS[texture_id // PER_GENERATOR]
+  rng = np.random.default_rng([BANK_SEED, texture_id])
+  y, x = np.mgrid[0:size, 0:size] / size
+  if generator == "noise":  # smooth value noise: coarse random grid, bilinear upsampling
+    n = int(rng.integers(4, 12))
+    coarse = rng.random((n + 1, n + 1))
+    gx, gy = x * n, y * n
+    i, j = gx.astype(int), gy.astype(int)
+    fx, fy = gx - i, gy - j
+    v = (coarse[j, i] * (1 - fx) * (1 - fy) + coarse[j, i + 1] * fx * (1 - fy)
+         + coarse[j + 1, i] * (1 - fx) * fy + coarse[j + 1, i + 1] * fx * fy)
+  elif generator == "stripes":
+    angle, period = rng.uniform(0, math.pi), rng.uniform(0.08, 0.3)
+    v = 0.5 + 0.5 * np.sign(np.sin(2 * math.pi * (x * math.cos(angle) + y * math.sin(angle)) / period))
+  elif generator == "checks":
+    n = int(rng.integers(2, 9))
+    v = ((np.floor(x * n) + np.floor(y * n)) % 2).astype(float)
+  elif generator == "grain":  # wood-like: rings of a distorted distance from an off-image centre
+    cx, cy, rings = rng.uniform(-1, 2), rng.uniform(-1, 2), rng.uniform(3, 9)
+    r = np.hypot(x - cx, (y - cy) * 0.25) + 0.03 * np.sin(2 * math.pi * 3 * y + rng.uniform(0, 6))
+    v = 0.5 + 0.5 * np.sin(2 * math.pi * rings * r)
+  else:  # tiles: bright tiles separated by dark grout lines
+    n, grout = int(rng.integers(2, 6)), rng.uniform(0.04, 0.12)
+    fx, fy = (x * n) % 1.0, (y * n) % 1.0
+    v = np.where((fx < grout) | (fy < grout), 0.0, 1.0)
+  lo, hi = rng.uniform(0.45, 0.7), rng.uniform(0.85, 1.0)  # contrast: a pattern, not black and white
+  return np.round(255 * (lo + (hi - lo) * v)).astype(np.uint8)
+
+
+def hue_bin(hue_deg: float) -> int:
+  return int(hue_deg % 360 // HUE_BIN)
+
+
+def _colour(rng: np.random.Generator, family: str) -> tuple:
+  bins = [b for b in range(int(360 // HUE_BIN)) if b % 2 == (0 if family == "random" else 1)]
+  hue = (rng.choice(bins) + rng.uniform(0.0, 1.0)) * HUE_BIN % 360
+  saturation, value = rng.uniform(0.05, 0.6), rng.uniform(0.45, 1.0)
+  return tuple(float(c) for c in colorsys.hsv_to_rgb(hue / 360, saturation, value))
+
+
+def _light(rng: np.random.Generator, family: str, room_size) -> Light:
+  sx, sy, sz = room_size
+  z = rng.uniform(0.72 * sz, 0.98 * sz) if family == "random" else rng.uniform(0.24 * sz, 0.56 * sz)
+  pos = (float(rng.uniform(0.1, 0.9) * sx), float(rng.uniform(0.1, 0.9) * sy), float(z))
+  target = np.array([rng.uniform(0.2, 0.8) * sx, rng.uniform(0.2, 0.8) * sy, 0.0])
+  d = target - np.array(pos)
+  d /= np.linalg.norm(d)
+  return Light(pos, tuple(float(v) for v in d), float(rng.uniform(0.2, 0.6)), float(rng.uniform(0.05, 0.25)))
+
+
+def _effects(rng: np.random.Generator, family: str) -> CameraEffects:
+  strong = family == "heldout"
+  return CameraEffects(exposure=float(rng.uniform(0.7, 1.3)), gamma=float(rng.uniform(0.8, 1.25)),
+                       blur=float(rng.uniform(0.0, 1.2 if strong else 0.8)),
+                       noise=float(rng.uniform(0.0, 8.0 if strong else 5.0)),
+                       jpeg_quality=int(rng.integers(15, 50) if strong else rng.integers(40, 96)))
+
+
+def draw(family: str, rng: np.random.Generator, room_size=(3.3, 3.3, 2.5)) -> Appearance:
+  """A room's look from its own generator; `default` draws nothing (the room's other draws and
+  its pixels stay as they were)."""
+  if family not in FAMILIES:
+    raise ValueError(f"appearance must be one of {', '.join(FAMILIES)}, got {family!r}")
+  if family == "default":
+    return Appearance()
+  ids = bank_ids(RANDOM_GENERATORS if family == "random" else HELDOUT_GENERATORS)
+  surfaces = tuple((name, Surface(int(rng.choice(ids)), _colour(rng, family))) for name in SURFACES)
+  lights = tuple(_light(rng, family, room_size) for _ in range(int(rng.integers(1, MAX_LIGHTS + 1))))
+  return Appearance(family=family, surfaces=surfaces, lights=lights, effects=_effects(rng, family),
+                    tilt_deg=float(rng.uniform(-5.0, 5.0)), fov_deg=float(rng.uniform(-3.0, 3.0)),
+                    noise_seed=int(rng.integers(0, 2**31)))
+
+
+def to_dict(appearance: Appearance) -> dict:
+  return dataclasses.asdict(appearance)
+
+
+def from_dict(raw: dict) -> Appearance:
+  """Inverse of `to_dict` (KeyError / TypeError on a malformed dict)."""
+  return Appearance(
+      family=raw["family"],
+      surfaces=tuple((name, Surface(s["texture"], tuple(s["rgb"]))) for name, s in raw["surfaces"]),
+      lights=tuple(Light(tuple(li["pos"]), tuple(li["dir"]), li["diffuse"], li["ambient"]) for li in raw["lights"]),
+      effects=CameraEffects(**raw["effects"]), tilt_deg=raw["tilt_deg"], fov_deg=raw["fov_deg"],
+      noise_seed=raw["noise_seed"])

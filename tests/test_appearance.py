@@ -1,0 +1,60 @@
+"""Room looks (tello_mj.sim.appearance): the default draws nothing, a seed gives one look, and the
+held-out family shares no texture generator, colour or light layout with the random one."""
+
+import json
+
+import numpy as np
+import pytest
+
+from tello_mj.sim import appearance
+from tello_mj.sim.appearance import Appearance
+
+
+def test_the_default_look_draws_nothing_from_the_rooms_generator():
+  rng = np.random.default_rng(3)
+  assert appearance.draw("default", rng).is_default
+  assert rng.random() == np.random.default_rng(3).random()
+
+
+def test_a_seed_gives_one_look_and_two_seeds_two():
+  a = appearance.draw("random", np.random.default_rng(1))
+  assert a == appearance.draw("random", np.random.default_rng(1))
+  assert a != appearance.draw("random", np.random.default_rng(2))
+  assert appearance.from_dict(json.loads(json.dumps(appearance.to_dict(a)))) == a  # scene.json round trip
+
+
+def _draws(family: str, n: int = 400):
+  rng = np.random.default_rng(0)
+  return [appearance.draw(family, rng) for _ in range(n)]
+
+
+def test_held_out_looks_share_no_texture_colour_or_light_layout_with_random_ones():
+  import colorsys
+  looks = {family: _draws(family) for family in ("random", "heldout")}
+  textures = {f: {s.texture for a in looks[f] for _, s in a.surfaces} for f in looks}
+  assert textures["random"] and textures["heldout"] and not textures["random"] & textures["heldout"]
+  assert textures["random"] <= set(appearance.bank_ids(appearance.RANDOM_GENERATORS))
+  hues = {f: {appearance.hue_bin(360 * colorsys.rgb_to_hsv(*s.rgb)[0]) for a in looks[f] for _, s in a.surfaces}
+          for f in looks}
+  assert not hues["random"] & hues["heldout"]
+  heights = {f: [li.pos[2] for a in looks[f] for li in a.lights] for f in looks}
+  assert min(heights["random"]) > max(heights["heldout"])  # high lights vs low, side-on lights
+  counts = {len(a.lights) for a in looks["random"]}
+  assert counts == {1, 2, 3}
+  for a in looks["random"] + looks["heldout"]:
+    assert abs(a.tilt_deg) <= 5 and abs(a.fov_deg) <= 3 and not a.effects.identity
+
+
+@pytest.mark.parametrize("texture_id", range(len(appearance.GENERATORS) * appearance.PER_GENERATOR))
+def test_bank_textures_are_fixed_patterns_with_contrast(texture_id):
+  t = appearance.texture(texture_id)
+  assert t.shape == (appearance.TEXTURE_SIZE,) * 2 and t.dtype == np.uint8
+  np.testing.assert_array_equal(t, appearance.texture(texture_id))
+  assert t.std() > 5 and t.min() >= 0.4 * 255  # a visible pattern, never black
+
+
+def test_an_unknown_family_is_refused():
+  with pytest.raises(ValueError, match="appearance must be one of"):
+    appearance.draw("sepia", np.random.default_rng(0))
+  with pytest.raises(ValueError):
+    Appearance(family="sepia")
