@@ -110,13 +110,12 @@ def test_a_trained_history_model_flies_with_the_context_it_was_trained_on(tmp_pa
       np.testing.assert_allclose(got, np.asarray(want), rtol=1e-5, atol=1e-6)
 
 
-def test_a_dagger_round_trains_the_history_network_it_is_given(tmp_path):
+def test_a_dagger_round_trains_the_history_network_it_is_given(tmp_path):  # (warm starts: test_dagger.py)
   from tello_mj.pipeline.dagger import DaggerConfig
   from train_jax import checkpoint, train
   data = _counting_flights(tmp_path / "c.h5", n_flights=12)
   config = DaggerConfig(rounds=2, samples_per_round=10, epochs=1, arch="history", history=4, frames=2)
   assert config.identity()["history"] == 4 and "hidden" not in config.identity()
   train.fit_dagger_round(data, tmp_path / "r0", None, config)
-  train.fit_dagger_round(data, tmp_path / "r1", tmp_path / "r0", config)  # from the last round's weights
-  _, card = checkpoint.load_model(tmp_path / "r1")
+  _, card = checkpoint.load_model(tmp_path / "r0")
   assert card["kind"] == "history" and card["architecture"]["n_prev"] == 4 and card["architecture"]["frames"] == 2
