@@ -31,7 +31,8 @@ def _draws(family: str, n: int = 400):
 def test_held_out_looks_share_no_texture_colour_or_light_layout_with_random_ones():
   import colorsys
   looks = {family: _draws(family) for family in ("random", "heldout")}
-  textures = {f: {s.texture for a in looks[f] for _, s in a.surfaces} for f in looks}
+  textures = {f: {s.texture for a in looks[f] for name, s in a.surfaces if name != "platform"} for f in looks}
+  assert all(a.surface("platform").texture == -1 for f in looks for a in looks[f])  # its marker stays
   assert textures["random"] and textures["heldout"] and not textures["random"] & textures["heldout"]
   assert textures["random"] <= set(appearance.bank_ids(appearance.RANDOM_GENERATORS))
   hues = {f: {appearance.hue_bin(360 * colorsys.rgb_to_hsv(*s.rgb)[0]) for a in looks[f] for _, s in a.surfaces}
@@ -58,3 +59,29 @@ def test_an_unknown_family_is_refused():
     appearance.draw("sepia", np.random.default_rng(0))
   with pytest.raises(ValueError):
     Appearance(family="sepia")
+
+
+def test_a_look_renders_the_same_pixels_twice_and_another_seed_other_ones():
+  from tello_mj import actions
+  from tello_mj.sim import scene
+  from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
+  from tello_mj.sim.rig import Rig
+
+  def frames(params, rig):
+    rig.load(params)
+    first = rig.camera.render(rig.stage.data)
+    rig.drone.execute(actions.TAKEOFF)
+    return np.stack([first, rig.camera.render(rig.stage.data)])
+
+  rooms = {(f, s): scene.sample_scene(RoomConfig(), np.random.default_rng(s), appearance=f)
+           for f in ("default", "random", "heldout") for s in (5, 6)}
+  with Rig(RoomConfig(), DroneConfig(), CameraConfig()) as rig:
+    shots = {key: frames(params, rig) for key, params in rooms.items()}
+    again = frames(rooms[("random", 5)], rig)  # after other rooms: the look and its noise again
+    plain = frames(rooms[("default", 5)], rig)
+  np.testing.assert_array_equal(again, shots[("random", 5)])
+  np.testing.assert_array_equal(plain, shots[("default", 5)])  # nothing of a drawn look stays behind
+  for s in (5, 6):  # the same geometry, another look
+    assert np.abs(shots[("random", s)].astype(int) - shots[("default", s)]).mean() > 10
+    assert np.abs(shots[("heldout", s)].astype(int) - shots[("random", s)]).mean() > 10
+  assert rooms[("random", 5)].appearance != rooms[("random", 6)].appearance

@@ -90,3 +90,19 @@ def test_scene_json_of_another_version_is_refused(tmp_path):
   path.write_text("{not json")
   with pytest.raises(scene.SceneFileError, match="not valid JSON"):
     scene.load_scene(path)
+
+
+def test_version_1_scene_files_load_with_the_default_look_and_version_2_keeps_a_drawn_one(tmp_path):
+  params = _sample(4)
+  old = {k: v for k, v in scene.scene_to_dict(params).items() if k != "appearance"}
+  path = tmp_path / "v1.json"
+  path.write_text(json.dumps({**old, "version": 1}))  # as tello-mj wrote it before appearances
+  loaded = scene.load_scene(path)
+  assert loaded == params and loaded.appearance.is_default
+  rng = np.random.default_rng(4)
+  drawn = scene.sample_scene(RoomConfig(), rng, appearance="heldout")
+  assert not drawn.appearance.is_default and drawn.appearance.family == "heldout"
+  default = scene.sample_scene(RoomConfig(), np.random.default_rng(4))
+  assert (drawn.platform, drawn.start, drawn.obstacles) == (default.platform, default.start, default.obstacles)
+  scene.save_scene(drawn, tmp_path / "v2.json")
+  assert scene.load_scene(tmp_path / "v2.json") == drawn

@@ -18,7 +18,7 @@ import numpy as np
 from tello_mj.sim.effects import CameraEffects
 
 FAMILIES = ("default", "random", "heldout")
-SURFACES = ("floor", "ceiling", "walls", "obstacles", "platform_surround")
+SURFACES = ("floor", "ceiling", "walls", "obstacles", "platform")  # the platform: a tint of its marker
 RANDOM_GENERATORS = ("noise", "stripes", "checks")
 HELDOUT_GENERATORS = ("grain", "tiles")
 GENERATORS = RANDOM_GENERATORS + HELDOUT_GENERATORS
@@ -66,6 +66,9 @@ class Appearance:
   @property
   def is_default(self) -> bool:
     return self == Appearance()
+
+  def surface(self, name: str) -> Surface:
+    return dict(self.surfaces).get(name, Surface())
 
 
 def bank_ids(generators) -> list[int]:
@@ -141,7 +144,8 @@ def draw(family: str, rng: np.random.Generator, room_size=(3.3, 3.3, 2.5)) -> Ap
   if family == "default":
     return Appearance()
   ids = bank_ids(RANDOM_GENERATORS if family == "random" else HELDOUT_GENERATORS)
-  surfaces = tuple((name, Surface(int(rng.choice(ids)), _colour(rng, family))) for name in SURFACES)
+  surfaces = tuple((name, Surface(-1 if name == "platform" else int(rng.choice(ids)), _colour(rng, family)))
+                   for name in SURFACES)
   lights = tuple(_light(rng, family, room_size) for _ in range(int(rng.integers(1, MAX_LIGHTS + 1))))
   return Appearance(family=family, surfaces=surfaces, lights=lights, effects=_effects(rng, family),
                     tilt_deg=float(rng.uniform(-5.0, 5.0)), fov_deg=float(rng.uniform(-3.0, 3.0)),

@@ -12,7 +12,10 @@ import cv2
 import mujoco
 import numpy as np
 
+from tello_mj.sim import effects as effect
+from tello_mj.sim.appearance import Appearance
 from tello_mj.sim.config import CameraConfig
+from tello_mj.sim.effects import CameraEffects
 from tello_mj.sim.gl import GL_HELP
 
 ASPECT_H_OVER_D = 0.6  # image height over image diagonal for 4:3
@@ -100,10 +103,8 @@ class Camera:
     model.vis.map.zfar = config.far / model.stat.extent
     self._cam_id = model.camera("fpv").id
     self._body_id = model.cam_bodyid[self._cam_id]
-    band_h = h // len(self.views)
-    self._bands = [(tilt_matrix(v.tilt_deg), band_fovy(v.vfov_deg, len(self.views)),
-                    mujoco.MjrRect(0, h - (k + 1) * band_h, w, band_h))
-                   for k, v in enumerate(self.views)]
+    self._bands = self._band_views(0.0, 0.0)
+    self._effects, self._noise = CameraEffects(), None
     try:
       self._gl = mujoco.GLContext(w, h)
       self._gl.make_current()
@@ -122,8 +123,23 @@ class Camera:
     self._cam_pos = model.cam_pos[self._cam_id].copy()
     self._fovy = float(model.cam_fovy[self._cam_id])
 
-  def render_rgb(self, data: mujoco.MjData) -> np.ndarray:
-    """(H, W, 3) uint8 image of the drone camera; `data` needs current body poses (mj_kinematics)."""
+  def _band_views(self, tilt_deg: float, fov_deg: float) -> list:
+    """(rotation, fovy, viewport) per band of the preset, with a mount's extra tilt and field of view."""
+    w, h = self.config.width, self.config.height
+    band_h = h // len(self.views)
+    return [(tilt_matrix(v.tilt_deg + tilt_deg), band_fovy(v.vfov_deg + fov_deg, len(self.views)),
+             mujoco.MjrRect(0, h - (k + 1) * band_h, w, band_h)) for k, v in enumerate(self.views)]
+
+  def set_look(self, look: Appearance) -> None:
+    """Renders the next frames with a room's camera effects and mount jitter (tello_mj.sim.
+    appearance); its noise starts again from the look's seed, so a room's frames repeat."""
+    self._bands = self._band_views(look.tilt_deg, look.fov_deg)
+    self._effects = look.effects
+    self._noise = np.random.default_rng([look.noise_seed, 0x0E1])
+
+  def render_rgb(self, data: mujoco.MjData, effects: bool = True) -> np.ndarray:
+    """(H, W, 3) uint8 image of the drone camera; `data` needs current body poses (mj_kinematics).
+    `effects`: with the look's camera effects (`set_look`; none by default)."""
     if self._gl is None:
       raise RenderError("render called after close")
     self._gl.make_current()
@@ -142,11 +158,12 @@ class Camera:
     finally:
       self._model.cam_fovy[self._cam_id] = self._fovy
     mujoco.mjr_readPixels(self._rgb, None, self._rect, self._context)
-    return self._rgb[::-1].copy()
+    image = self._rgb[::-1].copy()
+    return effect.apply(image, self._effects, self._noise) if effects and not self._effects.identity else image
 
-  def render(self, data: mujoco.MjData) -> np.ndarray:
+  def render(self, data: mujoco.MjData, effects: bool = True) -> np.ndarray:
     """(H, W) uint8 grey image of the drone camera (the model divides by 255)."""
-    return cv2.cvtColor(self.render_rgb(data), cv2.COLOR_RGB2GRAY)
+    return cv2.cvtColor(self.render_rgb(data, effects), cv2.COLOR_RGB2GRAY)
 
   def close(self) -> None:
     if self._gl is not None:

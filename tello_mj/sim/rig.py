@@ -26,6 +26,7 @@ class Rig:
   def load(self, params, landed: bool = True) -> None:
     """Makes the stage the room `params`; `landed`: the drone landed at the room's start."""
     self.stage.load(params)
+    self.camera.set_look(params.appearance)
     if landed:
       self.drone.reset(scene.start_position(params), params.start.yaw)
 
@@ -39,11 +40,11 @@ class Rig:
     """Pixels of the drone camera's image that show the platform, at the drone's current pose:
     those that change when the platform is moved out of the room (two renders)."""
     data, platform = self.stage.data, self.stage.model.geom("platform").id
-    seen = self.camera.render(data)
+    seen = self.camera.render(data, effects=False)
     kept = data.geom_xpos[platform].copy()
     data.geom_xpos[platform] = kept + (0.0, 0.0, -100.0)
     try:
-      hidden = self.camera.render(data)
+      hidden = self.camera.render(data, effects=False)
     finally:
       data.geom_xpos[platform] = kept
     return int(np.count_nonzero(seen != hidden))

@@ -12,10 +12,11 @@ import pathlib
 import mujoco
 import numpy as np
 
+from tello_mj.sim import appearance as looks
 from tello_mj.sim import geometry
 from tello_mj.sim.config import RoomConfig
 
-SCENE_VERSION = 1
+SCENE_VERSION = 2  # 2: the room's appearance; version 1 files load with the default one
 
 
 def _mjcf_dir() -> pathlib.Path:
@@ -80,6 +81,7 @@ class SceneParams:
   platform: Pose2D
   start: Pose2D
   obstacles: tuple[Obstacle, ...]
+  appearance: looks.Appearance = looks.Appearance()  # how it looks (default: the grey room)
 
   @property
   def total_obstacle_volume(self) -> float:
@@ -113,13 +115,16 @@ def _sample_inside(rng: np.random.Generator, room: RoomConfig, half: tuple[float
   return Pose2D(x, y, yaw)
 
 
-def sample_scene(room: RoomConfig, rng: np.random.Generator, n_obstacles: int | None = None) -> SceneParams:
+def sample_scene(room: RoomConfig, rng: np.random.Generator, n_obstacles: int | None = None,
+                 appearance: str = "default") -> SceneParams:
   """Draws a random scene.
 
   Args:
     room: room, platform and obstacle constants.
     rng: the only source of randomness.
     n_obstacles: fixed obstacle count; None draws it from U{0..room.max_obstacles}.
+    appearance: the look's family (tello_mj.sim.appearance), drawn after the geometry, so the
+      geometry of a seed is the same in every family; "default" draws nothing.
   Returns:
     SceneParams with obstacles that overlap neither the platform nor the drone start footprint.
   """
@@ -158,7 +163,8 @@ def sample_scene(room: RoomConfig, rng: np.random.Generator, n_obstacles: int | 
         break
     else:
       raise RuntimeError("could not place an obstacle clear of the platform and the start")
-  return SceneParams(room=room, platform=platform, start=start, obstacles=tuple(obstacles))
+  return SceneParams(room=room, platform=platform, start=start, obstacles=tuple(obstacles),
+                     appearance=looks.draw(appearance, rng, room.size))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -295,10 +301,12 @@ def start_position(params: SceneParams) -> np.ndarray:
 
 
 def build_spec(params: SceneParams, slots: int | None = None) -> mujoco.MjSpec:
-  """Builds the MuJoCo scene (room, platform, obstacles, the Tello at its start pose).
+  """Builds the MuJoCo scene (room, platform, obstacles, the Tello at its start pose) in the
+  default look.
 
   Every box of the room also gets a grown twin in geom group CLEARANCE_GROUP (invisible, no
   contacts) for the drone's ray-cast path checks; see `_grown`. `slots`: see `scene_geoms`.
+  (A Stage adds the appearances' bank to it: tello_mj.sim.stage.add_looks_bank.)
   """
   room = params.room
   # The scene grows around the drone model, so its classes and materials come along unprefixed.
@@ -324,20 +332,22 @@ def build_spec(params: SceneParams, slots: int | None = None) -> mujoco.MjSpec:
   return spec
 
 
+
 # ----------------------------------------------------------------------------------------------
 # scene.json: every parameter, versioned.
 
 
 def scene_to_dict(params: SceneParams) -> dict:
-  return {"version": SCENE_VERSION, **dataclasses.asdict(params)}
+  return {"version": SCENE_VERSION, **dataclasses.asdict(params), "appearance": looks.to_dict(params.appearance)}
 
 
 def scene_from_dict(raw: dict) -> SceneParams:
-  """Inverse of `scene_to_dict`; raises SceneFileError with what to do when it cannot."""
+  """Inverse of `scene_to_dict` (version 1 files: the default appearance); raises SceneFileError
+  with what to do when it cannot."""
   version = raw.get("version") if isinstance(raw, dict) else None
-  if version != SCENE_VERSION:
+  if version not in (1, SCENE_VERSION):
     raise SceneFileError(f"scene version {version!r} is not supported (this tello-mj reads "
-                         f"version {SCENE_VERSION}); regenerate it with 'tello-mj gen-scene'")
+                         f"versions 1 and {SCENE_VERSION}); regenerate it with 'tello-mj gen-scene'")
   try:
     room = raw["room"]
     return SceneParams(
@@ -345,8 +355,9 @@ def scene_from_dict(raw: dict) -> SceneParams:
         platform=Pose2D(**raw["platform"]),
         start=Pose2D(**raw["start"]),
         obstacles=tuple(Obstacle(**{**o, "size": tuple(o["size"])}) for o in raw["obstacles"]),
+        appearance=looks.from_dict(raw["appearance"]) if version >= 2 else looks.Appearance(),
     )
-  except (KeyError, TypeError) as e:
+  except (KeyError, TypeError, ValueError) as e:
     raise SceneFileError(f"scene file is malformed ({type(e).__name__}: {e}); regenerate it") from e
 
 

@@ -2,13 +2,14 @@
 
 Compiling a scene costs ~9 ms and a render context for it ~80 ms (textures go to the GPU), more than
 the ~20 frames a flight records. A Stage compiles once, with `RoomConfig.max_obstacles` obstacle
-slots (unused ones parked below the floor), and `load` writes a scene's geom poses, sizes and
-colours into that model. Tests hold a loaded Stage equal, array for array, to a fresh compile.
+slots (unused ones parked below the floor) and the appearances' texture bank, and `load` writes
+a scene's geom poses, sizes and colours, and its look (materials, tints, lights), into that model. Tests hold a loaded Stage equal, array for array, to a fresh compile.
 """
 
 import mujoco
 import numpy as np
 
+from tello_mj.sim import appearance as looks
 from tello_mj.sim import geometry, scene
 from tello_mj.sim.config import RoomConfig
 
@@ -21,6 +22,74 @@ def _bounds(types: np.ndarray, sizes: np.ndarray) -> tuple[np.ndarray, np.ndarra
   return radius, np.concatenate([np.zeros_like(half), half], axis=1)
 
 
+LOOK_REPEAT = {"floor": (6, 6), "ceiling": (3, 3), "walls": (2, 2), "obstacles": (1, 1)}  # texture repeats per m
+
+
+def add_looks_bank(spec: mujoco.MjSpec) -> None:
+  """The bank textures (`look_tex_i`), a material per surface class (`look_floor`, ...; texture and
+  tint set when a look is loaded) and MAX_LIGHTS lights (`look_light_k`), inactive: a model with
+  them renders the default look exactly as one without."""
+  tex = mujoco.mjtTexture.mjTEXTURE_2D
+  for i in range(len(looks.GENERATORS) * looks.PER_GENERATOR):
+    grey = looks.texture(i)
+    t = spec.add_texture(name=f"look_tex_{i}", type=tex, width=grey.shape[1], height=grey.shape[0], nchannel=3)
+    t.data = np.repeat(grey[..., None], 3, axis=2).tobytes()
+  for name, repeat in LOOK_REPEAT.items():
+    spec.add_material(name=f"look_{name}", textures=["", "look_tex_0"], texrepeat=list(repeat), texuniform=True)
+  for k in range(looks.MAX_LIGHTS):
+    spec.worldbody.add_light(name=f"look_light_{k}", pos=[1.0, 1.0, 2.0], dir=[0, 0, -1], active=False,
+                             type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, castshadow=False,
+                             diffuse=[0.0, 0.0, 0.0])
+
+
+class _LookArrays:
+  """The model arrays a look changes, their default values, and how a look sets them."""
+
+  def __init__(self, model: mujoco.MjModel, room: RoomConfig):
+    geom = lambda name: model.geom(name).id  # noqa: E731
+    self.surfaces = {"floor": [geom("floor")], "ceiling": [geom("ceiling")],
+                     "walls": [geom(f"wall_{side}") for side in "nsew"],
+                     "obstacles": [geom(f"obstacle_{k}") for k in range(room.max_obstacles)]}
+    self.geoms = np.concatenate([ids for ids in self.surfaces.values()])
+    self.default_matid = model.geom_matid[self.geoms].copy()
+    self.materials = {name: model.material(f"look_{name}").id for name in self.surfaces}
+    self.textures = np.array([model.texture(f"look_tex_{i}").id for i in range(len(looks.GENERATORS) * looks.PER_GENERATOR)])
+    self.marker = model.material("marker").id
+    self.default_marker_rgba = model.mat_rgba[self.marker].copy()
+    self.top = model.light("top").id
+    self.lights = [model.light(f"look_light_{k}").id for k in range(looks.MAX_LIGHTS)]
+    self.default_headlight = (model.vis.headlight.ambient.copy(), model.vis.headlight.diffuse.copy())
+
+  def apply(self, m: mujoco.MjModel, params: scene.SceneParams) -> None:
+    """Sets the look of `params` (the default one: every array back to its compiled value); run after
+    the geoms' rgba are written (obstacle tints multiply their greys)."""
+    look = params.appearance
+    m.geom_matid[self.geoms] = self.default_matid
+    m.mat_rgba[self.marker] = self.default_marker_rgba
+    m.light_active[self.top] = True
+    m.light_active[self.lights] = False
+    m.vis.headlight.ambient[:], m.vis.headlight.diffuse[:] = self.default_headlight
+    if look.is_default:
+      return
+    for name, ids in self.surfaces.items():
+      surface, mat = look.surface(name), self.materials[name]
+      m.mat_texid[mat, mujoco.mjtTextureRole.mjTEXROLE_RGB] = self.textures[surface.texture]
+      m.mat_rgba[mat] = (*surface.rgb, 1.0)
+      used = ids if name != "obstacles" else ids[:len(params.obstacles)]
+      m.geom_matid[used] = mat
+    for o, gid in zip(params.obstacles, self.surfaces["obstacles"]):  # each keeps its own shade
+      m.geom_rgba[gid] = (*np.clip(np.array(look.surface("obstacles").rgb) * (0.55 + o.grey), 0, 1), 1.0)
+    m.mat_rgba[self.marker] = (*look.surface("platform").rgb, 1.0)
+    m.light_active[self.top] = False
+    for light, lid in zip(look.lights, self.lights):
+      m.light_active[lid] = True
+      m.light_pos[lid], m.light_dir[lid] = light.pos, light.dir
+      m.light_diffuse[lid] = (light.diffuse,) * 3
+      m.light_ambient[lid] = (light.ambient,) * 3
+    m.vis.headlight.ambient[:] = sum(light.ambient for light in look.lights)
+    m.vis.headlight.diffuse[:] = 0.2
+
+
 class Stage:
   """A scene model and data to load scenes into; `model` and `data` stay the same objects."""
 
@@ -28,7 +97,9 @@ class Stage:
     self.room = room
     blank = scene.SceneParams(room=room, platform=scene.Pose2D(room.size[0] / 2, room.size[1] / 2, 0.0),
                               start=scene.Pose2D(0.3, 0.3, 0.0), obstacles=())
-    self.model = scene.build_spec(blank, slots=room.max_obstacles).compile()
+    spec = scene.build_spec(blank, slots=room.max_obstacles)
+    add_looks_bank(spec)
+    self.model = spec.compile()
     # Loading moves geoms without rebuilding the collision tree; the drone flies by ray casts.
     self.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
     self.data = mujoco.MjData(self.model)
@@ -37,6 +108,7 @@ class Stage:
     self._rgba_ids = np.array([self.model.geom(g.name).id for g in geoms if not g.material])
     self._types = self.model.geom_type[self._ids]
     self._tello = self.model.body("tello").id
+    self._look = _LookArrays(self.model, room)
     self.params = None
 
   def load(self, params: scene.SceneParams) -> None:
@@ -54,6 +126,7 @@ class Stage:
     # The compiler flags geoms whose frame matches their body's, and kinematics then skips their
     # own quaternion; loaded geoms may turn, so they always use it (same result when they don't).
     m.geom_sameframe[self._ids] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE
+    self._look.apply(m, params)
     m.body_pos[self._tello] = scene.start_position(params)
     m.body_quat[self._tello] = geometry.yaw_quat(params.start.yaw)
     mujoco.mj_resetData(m, self.data)  # mocap poses start from body_pos and body_quat
