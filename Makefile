@@ -53,6 +53,7 @@ bench: setup
 	LP_NUM_THREADS=0 $(BIN)/python bench/bench_recurrent.py
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_serve.py
 	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_envs.py
+	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_appearance.py
 
 clean:
 	rm -rf $(VENV) $(DEMO_OUT) .pytest_cache

@@ -85,3 +85,34 @@ def test_a_look_renders_the_same_pixels_twice_and_another_seed_other_ones():
     assert np.abs(shots[("random", s)].astype(int) - shots[("default", s)]).mean() > 10
     assert np.abs(shots[("heldout", s)].astype(int) - shots[("random", s)]).mean() > 10
   assert rooms[("random", 5)].appearance != rooms[("random", 6)].appearance
+
+
+def test_collect_eval_and_gen_scene_take_the_appearance_and_a_seed_gives_the_same_data_on_any_workers(tmp_path):
+  import h5py
+
+  from tello_mj import cli
+  from tello_mj.pipeline import collect
+  assert "appearance" not in collect.CollectConfig(samples=5).to_dict()  # older files resume as before
+  images = {}
+  for name, args in (("default", []), ("random", ["--appearance", "random"]),
+                     ("random2", ["--appearance", "random", "--workers", "2"])):
+    out = tmp_path / f"{name}.h5"
+    assert cli.main(["collect", "--samples", "40", "--out", str(out), "--single-labels", *args]) == 0
+    with h5py.File(out, "r") as f:
+      images[name] = f["images"][:]
+      assert json.loads(f.attrs["config"]).get("appearance", "default") == name.rstrip("2")
+  np.testing.assert_array_equal(images["random"], images["random2"])  # the same looks on two workers
+  n = min(len(images["default"]), len(images["random"]))
+  assert np.abs(images["random"][:n].astype(int) - images["default"][:n]).mean() > 10
+  assert cli.main(["eval", "--policy", "oracle", "--flights", "2", "--appearance", "heldout",
+                   "--out", str(tmp_path / "eval")]) == 0
+  records = json.loads((tmp_path / "eval" / "flights.json").read_text())
+  assert [r["appearance"] for r in records] == ["heldout"] * 2
+  assert [r["outcome"] for r in records] == ["landed_on_platform"] * 2  # the oracle flies any look
+  for family in ("default", "heldout"):
+    assert cli.main(["gen-scene", "--seed", "3", "--appearance", family, "--out", str(tmp_path / family)]) == 0
+  saved = json.loads((tmp_path / "heldout" / "scene.json").read_text())
+  assert saved["version"] == 2 and saved["appearance"]["family"] == "heldout"
+  import cv2
+  views = [cv2.imread(str(tmp_path / f / "view.png"), cv2.IMREAD_GRAYSCALE) for f in ("default", "heldout")]
+  assert np.abs(views[0].astype(int) - views[1]).mean() > 10

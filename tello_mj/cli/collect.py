@@ -4,7 +4,17 @@ import argparse
 import pathlib
 import sys
 
-from tello_mj.cli.common import PRESET_NAMES, CliError, goal_radius, parent_dir, samples, seed, workers, writable_dir
+from tello_mj.cli.common import (
+  PRESET_NAMES,
+  CliError,
+  add_appearance,
+  goal_radius,
+  parent_dir,
+  samples,
+  seed,
+  workers,
+  writable_dir,
+)
 from tello_mj.sim import gl
 
 
@@ -27,6 +37,7 @@ def add(commands) -> None:
   col.add_argument("--goal-radius", type=goal_radius, default=None,
                    help="the oracle lands within this of the platform centre, in m "
                    "(default 0.10; at most 0.30, the platform's half-width)")
+  add_appearance(col)
   col.set_defaults(run=_collect)
 
 
@@ -46,7 +57,7 @@ def _collect(args: argparse.Namespace) -> None:
   from tello_mj.sim.config import CameraConfig
   config = collect.CollectConfig(samples=args.samples, method=args.method, seed=args.seed,
                                  camera=CameraConfig(preset=args.camera),
-                                 optimal_sets=not args.single_labels,
+                                 optimal_sets=not args.single_labels, appearance=args.appearance,
                                  **({} if args.goal_radius is None else {"goal_radius": args.goal_radius}))
   if start >= args.samples:
     print(f"{args.out} already holds {start:,} samples", file=sys.stderr)

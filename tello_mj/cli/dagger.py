@@ -3,7 +3,16 @@
 import argparse
 import pathlib
 
-from tello_mj.cli.common import PRESET_NAMES, CliError, positive_int, samples, seed, workers, writable_dir
+from tello_mj.cli.common import (
+  PRESET_NAMES,
+  CliError,
+  add_appearance,
+  positive_int,
+  samples,
+  seed,
+  workers,
+  writable_dir,
+)
 from tello_mj.sim import gl
 
 
@@ -33,6 +42,7 @@ def add(commands) -> None:
   dg.add_argument("--frames", type=positive_int, default=1, help="stacked frames for --arch history (default 1)")
   dg.add_argument("--camera", choices=PRESET_NAMES, default="fisheye", help="camera preset")
   dg.add_argument("--workers", type=workers, default=1, help="processes, at most the cores (default 1)")
+  add_appearance(dg)
   dg.set_defaults(run=_dagger)
 
 
@@ -52,6 +62,7 @@ def _dagger(args: argparse.Namespace) -> None:
                                first_round_samples=args.first_round_samples, seed=args.seed, beta=args.beta, target=args.target, epochs=args.epochs,
                                patience=args.patience, eval_flights=args.eval_flights, arch=args.arch,
                                hidden=args.hidden, history=args.history, frames=args.frames,
+                               appearance=args.appearance,
                                camera=CameraConfig(preset=args.camera))
   from tello_mj.pipeline.progress import Progress
   bars = {}

@@ -3,7 +3,15 @@
 import argparse
 import pathlib
 
-from tello_mj.cli.common import CliError, load_policy, policy_options, positive_int, workers, writable_dir
+from tello_mj.cli.common import (
+  CliError,
+  add_appearance,
+  load_policy,
+  policy_options,
+  positive_int,
+  workers,
+  writable_dir,
+)
 from tello_mj.sim import gl
 
 
@@ -23,6 +31,7 @@ def add(commands) -> None:
   ev.add_argument("--workers", type=workers, default=1, help="processes, at most the cores (default 1)")
   ev.add_argument("--out", type=pathlib.Path, default=pathlib.Path("reports/eval"),
                   help="report directory (default reports/eval)")
+  add_appearance(ev, "the random rooms (not --scenes files, which carry their own)")
   ev.set_defaults(run=_eval)
 
 
@@ -56,7 +65,7 @@ def _eval(args: argparse.Namespace) -> None:
   from tello_mj.pipeline import evaluate, files, progress, report
   flights = len(scenes) if scenes else (args.flights or 1000)
   config = evaluate.EvalConfig(flights=flights, seed=args.seed, camera=camera, split=args.split,
-                               scenes=scenes, **({"room": room} if room is not None else {}))
+                               scenes=scenes, appearance=args.appearance, **({"room": room} if room is not None else {}))
   bar = progress.Progress(flights, "eval", unit="flights")
 
   def show(records):

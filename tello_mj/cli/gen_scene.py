@@ -3,7 +3,7 @@
 import argparse
 import pathlib
 
-from tello_mj.cli.common import PRESET_NAMES, CliError, non_negative_int, seed, writable_dir
+from tello_mj.cli.common import PRESET_NAMES, CliError, add_appearance, non_negative_int, seed, writable_dir
 from tello_mj.sim import gl
 
 
@@ -16,6 +16,7 @@ def add(commands) -> None:
   gen.add_argument("--camera", choices=PRESET_NAMES, default="fisheye",
                    help="camera preset for view.png (default: fisheye)")
   gen.add_argument("--out", type=pathlib.Path, required=True, help="output directory")
+  add_appearance(gen, "the room")
   gen.set_defaults(run=_gen_scene)
 
 
@@ -27,6 +28,6 @@ def _gen_scene(args: argparse.Namespace) -> None:
   out = writable_dir(args.out)
   gl.choose_backend()
   from tello_mj.sim import preview  # imports MuJoCo, so only after the GL choice
-  files = preview.write_scene(args.seed, args.obstacles, args.camera, out, room)
+  files = preview.write_scene(args.seed, args.obstacles, args.camera, out, room, appearance=args.appearance)
   for name in files:
     print(out / name)

@@ -23,6 +23,7 @@ from tello_mj.oracle.planner import GOAL_RADIUS
 from tello_mj.pipeline import flight, parallel
 from tello_mj.pipeline.dataset import single_label_mask
 from tello_mj.sim import scene
+from tello_mj.sim.appearance import FAMILIES
 from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
 from tello_mj.sim.rig import Rig
 
@@ -42,6 +43,7 @@ class CollectConfig:
   max_redraws: int = 1000  # scenes drawn per flight before giving up
   optimal_sets: bool = True  # label every optimal first command too (dataset `optimal` masks)
   goal_radius: float = GOAL_RADIUS  # the oracle lands within this of the platform centre (m)
+  appearance: str = "default"  # the rooms' looks (tello_mj.sim.appearance.FAMILIES)
 
   def __post_init__(self):
     if self.samples <= 0:
@@ -50,12 +52,18 @@ class CollectConfig:
       raise ValueError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
     if self.seed < 0:
       raise ValueError(f"seed must be >= 0, got {self.seed}")
+    if self.appearance not in FAMILIES:
+      raise ValueError(f"appearance must be one of {', '.join(FAMILIES)}, got {self.appearance!r}")
     if not 0 < self.goal_radius <= self.room.platform_size / 2:
       raise ValueError(f"goal radius must be in (0, {self.room.platform_size / 2}] m (the platform's "
                        f"half-width), got {self.goal_radius}")
 
   def to_dict(self) -> dict:
-    return dataclasses.asdict(self)
+    """The file's config; `appearance` only when not the default (as files written before it)."""
+    d = dataclasses.asdict(self)
+    if d["appearance"] == "default":
+      del d["appearance"]
+    return d
 
 
 @dataclasses.dataclass
@@ -114,7 +122,7 @@ class Collector(Rig):
     params, path, redraws = flight.solvable_scene(
         rng, self, f"flight {index}", self.config.max_redraws,
         place=(lambda params: self._place_flying(params, rng)) if naive else None,
-        radius=self.config.goal_radius)
+        radius=self.config.goal_radius, appearance=self.config.appearance)
     scene_s = time.perf_counter() - t0  # drawing rooms and searching their paths
     record = {"index": index, "seed": self.config.seed, "redraws": redraws,
               **self.scene_columns(params, path)}

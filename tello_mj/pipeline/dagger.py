@@ -47,6 +47,7 @@ class DaggerConfig:
   hidden: int = 64  # "recurrent": GRU state size
   history: int = 8  # "history": previous commands seen
   frames: int = 1  # "history": stacked frames
+  appearance: str = "default"  # the rooms' looks (tello_mj.sim.appearance.FAMILIES)
   eval_flights: int = 200
   eval_seed: int = 0
   max_commands: int = 100
@@ -74,6 +75,8 @@ class DaggerConfig:
     """What a resumed run must share with the stopped one: everything but the round budget (and
     the settings of networks it does not train; a thesis network's run as before `arch` existed)."""
     unused = {"arch", "hidden", "history", "frames"} - set(ARCH_SETTINGS[self.arch])
+    if self.appearance == "default":
+      unused.add("appearance")
     return {k: v for k, v in dataclasses.asdict(self).items() if k != "rounds" and k not in unused}
 
 
@@ -136,7 +139,7 @@ class DaggerFlyer(Rig):
   def flight(self, k: int) -> Flight:
     c = self.config
     rng = flight.dagger_rng(c.seed, self.round, k)
-    params, path, redraws = flight.solvable_scene(rng, self, f"DAgger flight {k}")
+    params, path, redraws = flight.solvable_scene(rng, self, f"DAgger flight {k}", appearance=c.appearance)
     record = {"index": self.round * ROUND_STRIDE + k, "seed": c.seed, "redraws": redraws,
               **self.scene_columns(params, path)}
     pilot = _DaggerPilot(self.policy, self.beta, rng, path)
@@ -147,8 +150,8 @@ class DaggerFlyer(Rig):
 
 def _round_flights(config: DaggerConfig, round_index: int, policy, workers: int):
   if round_index == 0:
-    collect_config = CollectConfig(samples=config.round_samples(0), seed=config.seed,
-                                   camera=config.camera, room=config.room, drone=config.drone)
+    collect_config = CollectConfig(samples=config.round_samples(0), seed=config.seed, camera=config.camera,
+                                   room=config.room, drone=config.drone, appearance=config.appearance)
     make = functools.partial(Collector, collect_config)
   else:
     make = functools.partial(DaggerFlyer, config, round_index, policy)
@@ -219,7 +222,7 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
     t2 = time.perf_counter()
     eval_config = evaluate.EvalConfig(flights=config.eval_flights, seed=config.eval_seed,
                                       camera=config.camera, room=config.room, drone=config.drone,
-                                      max_commands=config.max_commands)
+                                      max_commands=config.max_commands, appearance=config.appearance)
     records = evaluate.run(eval_config, learner.load(run_dir, config.camera.preset), workers=workers)
     summary = report.summarize(records, {})
     t3 = time.perf_counter()

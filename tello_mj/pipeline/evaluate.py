@@ -16,6 +16,7 @@ import time
 from tello_mj.pipeline import flight, parallel
 from tello_mj.pipeline.flight import OUTCOMES, OraclePolicy, RandomPolicy  # noqa: F401 (public here)
 from tello_mj.sim import scene
+from tello_mj.sim.appearance import FAMILIES
 from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
 from tello_mj.sim.rig import Rig
 
@@ -34,6 +35,7 @@ class EvalConfig:
   max_redraws: int = flight.MAX_REDRAWS
   split: str = "test"  # which room stream: "test" (reported) or "validation" (model choice)
   scenes: tuple = ()  # scene.json files to fly instead, one flight each (flights = their count)
+  appearance: str = "default"  # the random rooms' looks (tello_mj.sim.appearance.FAMILIES)
 
   def __post_init__(self):
     if self.flights <= 0:
@@ -44,11 +46,17 @@ class EvalConfig:
       raise ValueError(f"max_commands must be positive, got {self.max_commands}")
     if self.split not in flight.ROOM_STREAMS:
       raise ValueError(f"split must be one of {', '.join(flight.ROOM_STREAMS)}, got {self.split!r}")
+    if self.appearance not in FAMILIES:
+      raise ValueError(f"appearance must be one of {', '.join(FAMILIES)}, got {self.appearance!r}")
     if self.scenes and self.flights != len(self.scenes):
       raise ValueError(f"flights must be the number of scenes ({len(self.scenes)}), got {self.flights}")
 
   def to_dict(self) -> dict:
-    return dataclasses.asdict(self)
+    """The config as reports store it; `appearance` only when not the default (as before it)."""
+    d = dataclasses.asdict(self)
+    if d["appearance"] == "default":
+      del d["appearance"]
+    return d
 
 
 def _pose(pose) -> list:
@@ -75,7 +83,8 @@ class Evaluator(Rig):
       self.load(params)
       return params, flight.shortest_path(self.drone, params), 0
     rng = flight.evaluation_rng(self.config.seed, index, self.config.split)
-    return flight.solvable_scene(rng, self, f"{self.config.split} flight {index}", self.config.max_redraws)
+    return flight.solvable_scene(rng, self, f"{self.config.split} flight {index}", self.config.max_redraws,
+                                 appearance=self.config.appearance)
 
   def flight(self, index: int, on_start=None, on_command=None) -> dict:
     """Flies evaluation flight `index`; returns its record.
@@ -110,7 +119,8 @@ class Evaluator(Rig):
 
   def _room_columns(self, index: int, redraws: int, params, start) -> dict:
     p = params.platform
-    return {"flight": index, "seed": self.config.seed, "redraws": redraws,
+    look = {} if self.config.appearance == "default" else {"appearance": self.config.appearance}
+    return {"flight": index, "seed": self.config.seed, "redraws": redraws, **look,
             "n_obstacles": len(params.obstacles), "obstacle_volume": round(params.total_obstacle_volume, 6),
             "start_distance": round(math.hypot(start[0] - p.x, start[1] - p.y), 4)}
 

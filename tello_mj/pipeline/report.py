@@ -89,7 +89,7 @@ def scene_of(record: dict, room, split: str = "test") -> scene.SceneParams:
     return scene.load_scene(record["scene_file"])
   rng = evaluation_rng(record["seed"], record["flight"], split)
   for _ in range(record["redraws"] + 1):
-    params = scene.sample_scene(room, rng)
+    params = scene.sample_scene(room, rng, appearance=record.get("appearance", "default"))
   return params
 
 

@@ -50,7 +50,7 @@ class _LookArrays:
     self.surfaces = {"floor": [geom("floor")], "ceiling": [geom("ceiling")],
                      "walls": [geom(f"wall_{side}") for side in "nsew"],
                      "obstacles": [geom(f"obstacle_{k}") for k in range(room.max_obstacles)]}
-    self.geoms = np.concatenate([ids for ids in self.surfaces.values()])
+    self.geoms = np.concatenate([np.asarray(ids, int) for ids in self.surfaces.values()])
     self.default_matid = model.geom_matid[self.geoms].copy()
     self.materials = {name: model.material(f"look_{name}").id for name in self.surfaces}
     self.textures = np.array([model.texture(f"look_tex_{i}").id for i in range(len(looks.GENERATORS) * looks.PER_GENERATOR)])

@@ -1,0 +1,94 @@
+"""Do room looks cost speed? Frames/s of the drone camera and collection samples/s with the default
+look against `random` and `heldout` looks, measured in one run.
+
+    python bench/bench_appearance.py
+
+Frames: rooms 0..--rooms-1, each loaded then rendered --frames times after takeoff (160x120 fisheye,
+one process); collection: `collect --samples --samples --single-labels` with one worker. Medians of
+--repeats runs, in alternating order. Writes its section into docs/benchmarks.md between
+`appearance` markers.
+"""
+
+import argparse
+import datetime
+import os
+import pathlib
+import platform
+import statistics
+import sys
+import tempfile
+import time
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
+import docs  # noqa: E402
+from tello_mj import actions  # noqa: E402
+from tello_mj.pipeline import collect  # noqa: E402
+from tello_mj.sim import scene  # noqa: E402
+from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig  # noqa: E402
+from tello_mj.sim.rig import Rig  # noqa: E402
+
+FAMILIES = ("default", "random", "heldout")
+
+
+def frames_per_s(rig: Rig, family: str, rooms: int, frames: int) -> float:
+  params = [scene.sample_scene(RoomConfig(), np.random.default_rng(k), appearance=family) for k in range(rooms)]
+  t0 = time.perf_counter()
+  for p in params:
+    rig.load(p)
+    rig.drone.execute(actions.TAKEOFF)
+    for _ in range(frames):
+      rig.camera.render(rig.stage.data)
+  return rooms * frames / (time.perf_counter() - t0)
+
+
+def samples_per_s(family: str, samples: int) -> float:
+  with tempfile.TemporaryDirectory() as tmp:
+    t0 = time.perf_counter()
+    collect.run(collect.CollectConfig(samples=samples, optimal_sets=False, appearance=family),
+                pathlib.Path(tmp) / "d.h5", workers=1)
+    return samples / (time.perf_counter() - t0)
+
+
+def main() -> None:
+  parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+  parser.add_argument("--rooms", type=int, default=40)
+  parser.add_argument("--frames", type=int, default=20)
+  parser.add_argument("--samples", type=int, default=2000)
+  parser.add_argument("--repeats", type=int, default=3)
+  parser.add_argument("--no-write", action="store_true")
+  args = parser.parse_args()
+  fps = {f: [] for f in FAMILIES}
+  sps = {f: [] for f in FAMILIES}
+  with Rig(RoomConfig(), DroneConfig(), CameraConfig()) as rig:
+    frames_per_s(rig, "random", 2, 2)  # warm-up
+    for r in range(args.repeats):
+      for f in FAMILIES if r % 2 == 0 else FAMILIES[::-1]:
+        fps[f].append(frames_per_s(rig, f, args.rooms, args.frames))
+  for r in range(args.repeats):
+    for f in FAMILIES if r % 2 == 0 else FAMILIES[::-1]:
+      sps[f].append(samples_per_s(f, args.samples))
+  fps = {f: statistics.median(v) for f, v in fps.items()}
+  sps = {f: statistics.median(v) for f, v in sps.items()}
+  begin, end = docs.markers("appearance")
+  lines = [begin, "## Room looks: rendering and collection speed", "",
+           f"{datetime.date.today()}, `python bench/bench_appearance.py --rooms {args.rooms} --frames {args.frames} "
+           f"--samples {args.samples} --repeats {args.repeats}` on {platform.machine()}, {os.cpu_count()} cores "
+           f"(CPU rendering, EGL); medians of {args.repeats} runs in alternating order.", "",
+           "| look | frames/s (160x120 fisheye, effects included) | vs default | collection samples/s (1 worker, "
+           "single labels) | vs default |", "|---|---:|---:|---:|---:|"]
+  for f in FAMILIES:
+    lines.append(f"| {f} | {fps[f]:,.0f} | {fps[f] / fps['default']:.2f}x | {sps[f]:,.0f} | "
+                 f"{sps[f] / sps['default']:.2f}x |")
+  lines.append(end)
+  section = "\n".join(lines)
+  print(section)
+  if not args.no_write:
+    docs.write_section("appearance", section)
+
+
+if __name__ == "__main__":
+  main()
