@@ -1,5 +1,6 @@
 """Do room looks cost speed? Frames/s of the drone camera and collection samples/s with the default
-look against `random` and `heldout` looks, measured in one run.
+look against `random` and `heldout` looks, and the true fisheye's frames/s against the pinhole
+`fisheye` preset, measured in one run.
 
     python bench/bench_appearance.py
 
@@ -63,15 +64,20 @@ def main() -> None:
   args = parser.parse_args()
   fps = {f: [] for f in FAMILIES}
   sps = {f: [] for f in FAMILIES}
-  with Rig(RoomConfig(), DroneConfig(), CameraConfig()) as rig:
+  true_fps = []
+  with Rig(RoomConfig(), DroneConfig(), CameraConfig()) as rig, \
+       Rig(RoomConfig(), DroneConfig(), CameraConfig(preset="fisheye-true")) as true_rig:
     frames_per_s(rig, "random", 2, 2)  # warm-up
+    frames_per_s(true_rig, "default", 2, 2)
     for r in range(args.repeats):
       for f in FAMILIES if r % 2 == 0 else FAMILIES[::-1]:
         fps[f].append(frames_per_s(rig, f, args.rooms, args.frames))
+      true_fps.append(frames_per_s(true_rig, "default", args.rooms, args.frames))
   for r in range(args.repeats):
     for f in FAMILIES if r % 2 == 0 else FAMILIES[::-1]:
       sps[f].append(samples_per_s(f, args.samples))
   fps = {f: statistics.median(v) for f, v in fps.items()}
+  true_fps = statistics.median(true_fps)
   sps = {f: statistics.median(v) for f, v in sps.items()}
   begin, end = docs.markers("appearance")
   lines = [begin, "## Room looks: rendering and collection speed", "",
@@ -83,7 +89,8 @@ def main() -> None:
   for f in FAMILIES:
     lines.append(f"| {f} | {fps[f]:,.0f} | {fps[f] / fps['default']:.2f}x | {sps[f]:,.0f} | "
                  f"{sps[f] / sps['default']:.2f}x |")
-  lines.append(end)
+  lines += ["", f"`fisheye-true` (equidistant, five 128x128 cube faces remapped), default look: {true_fps:,.0f} "
+            f"frames/s, {true_fps / fps['default']:.2f}x the pinhole `fisheye`.", end]
   section = "\n".join(lines)
   print(section)
   if not args.no_write:

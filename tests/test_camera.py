@@ -111,3 +111,31 @@ def test_rig_renders_its_stage_and_frees_the_camera_on_exit():
     assert image.shape == (120, 160) and image.std() > 5  # a room, not a blank frame
   with pytest.raises(camera.RenderError, match="after close"):
     rig.camera.render(rig.drone.data)
+
+
+def test_the_true_fisheye_is_equidistant_over_the_cube_faces():
+  f_px = math.hypot(160, 120) / 2 / math.radians(75)  # 150 deg diagonal
+  map_x, map_y = camera.fisheye_maps(160, 120, 150.0)
+  face = camera.FACE
+  # The axis: the front face's centre. (Pixel centres: the output's centre lies between pixels.)
+  assert (map_x[59:61, 79:81].mean(), map_y[59:61, 79:81].mean()) == pytest.approx((face / 2 - 0.5,) * 2, abs=0.6)
+  for theta_deg, want_face, want_x in ((30, 0, math.tan(math.radians(30))), (60, 1, -math.tan(math.radians(30)))):
+    u = 80 + f_px * math.radians(theta_deg) - 0.5  # a pixel that far right of the axis, on the middle row
+    col = np.interp(u, np.arange(160), (map_x[59] + map_x[60]) / 2)
+    assert int(col // face) == want_face
+    assert (col % face + 0.5) / face * 2 - 1 == pytest.approx(want_x, abs=0.02)
+  assert map_x.min() >= -0.5 and map_x.max() <= 5 * face and map_y.min() >= -0.5 and map_y.max() <= face
+
+
+def test_the_true_fisheye_renders_a_curved_view_of_the_same_room():
+  from tello_mj import actions
+  params = scene.sample_scene(RoomConfig(), np.random.default_rng(2))
+  shots = {}
+  for preset in ("fisheye", "fisheye-true"):
+    with Rig(RoomConfig(), DroneConfig(), CameraConfig(preset=preset)) as rig:
+      rig.load(params)
+      rig.drone.execute(actions.TAKEOFF)
+      shots[preset] = rig.camera.render(rig.stage.data)
+  true = shots["fisheye-true"]
+  assert true.shape == (120, 160) and true.dtype == np.uint8 and true.std() > 10
+  assert np.abs(true.astype(int) - shots["fisheye"]).mean() > 5  # another projection of the same view

@@ -6,7 +6,7 @@ import os
 import pathlib
 import sys
 
-PRESET_NAMES = ("front", "bottom", "diagonal", "half", "fisheye")  # camera.PRESETS, without MuJoCo
+PRESET_NAMES = ("front", "bottom", "diagonal", "half", "fisheye", "fisheye-true")  # camera.PRESETS + FISHEYES, without MuJoCo
 SHIPPED_MODEL = pathlib.Path(__file__).resolve().parent.parent / "models" / "tello-fisheye"
 POLICIES = ("model", "oracle", "random")
 MAX_SEED = 2**63 - 1  # every command: seeds are 0..2**63-1 (they are stored as int64)

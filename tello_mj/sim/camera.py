@@ -1,8 +1,11 @@
-"""The drone camera: the thesis's five presets and an off-screen grey renderer.
+"""The drone camera: the thesis's five presets, a true fisheye, and an off-screen grey renderer.
 
 The scene holds one camera, `fpv`, at the front of the Tello. A preset sets its tilt and field of
 view at render time, so one scene serves every preset. The `half` preset stacks a bottom view (upper
-half of the image) over a front view (lower half), like a mirror in front of the lens.
+half of the image) over a front view (lower half), like a mirror in front of the lens. The thesis's
+`fisheye` is a 150 deg *pinhole* view, which no lens makes; `fisheye-true` is an equidistant
+fisheye (image radius = f * angle off the axis) of the same 150 deg diagonal, made from five cube
+faces of 90 deg rendered side by side and remapped (`cv2.remap`) through tables computed once.
 """
 
 import dataclasses
@@ -55,10 +58,37 @@ PRESETS: dict[str, tuple[View, ...]] = {
 }
 
 
+FISHEYES = {"fisheye-true": View(10.0, 150.0)}  # equidistant lenses: tilt and diagonal field of view
+FACE = 128  # px: the cube faces a true fisheye is remapped from (about its centre's resolution at 160x120)
+# Cube faces in the camera frame (x right, y up, looking along -z): front, right, left, up, down.
+FACES = tuple(np.array(m, float).T for m in (
+    [[1, 0, 0], [0, 1, 0], [0, 0, 1]], [[0, 0, 1], [0, 1, 0], [-1, 0, 0]], [[0, 0, -1], [0, 1, 0], [1, 0, 0]],
+    [[1, 0, 0], [0, 0, 1], [0, -1, 0]], [[1, 0, 0], [0, 0, -1], [0, 1, 0]]))
+
+
 def check_preset(name: str) -> tuple[View, ...]:
+  if name in FISHEYES:
+    return (FISHEYES[name],)
   if name not in PRESETS:
-    raise ValueError(f"unknown camera preset {name!r}; choose one of {', '.join(PRESETS)}")
+    raise ValueError(f"unknown camera preset {name!r}; choose one of {', '.join([*PRESETS, *FISHEYES])}")
   return PRESETS[name]
+
+
+def fisheye_maps(width: int, height: int, dfov_deg: float, face: int = FACE) -> tuple[np.ndarray, np.ndarray]:
+  """cv2.remap tables from the five faces side by side ((face, 5 face) image, FACES order) to a
+  (height, width) equidistant fisheye whose diagonal spans `dfov_deg`."""
+  v, u = np.mgrid[0:height, 0:width].astype(np.float64)
+  dx, dy = u + 0.5 - width / 2, v + 0.5 - height / 2
+  f = math.hypot(width, height) / 2 / math.radians(dfov_deg / 2)  # px per rad
+  theta, phi = np.hypot(dx, dy) / f, np.arctan2(dy, dx)
+  d = np.stack([np.sin(theta) * np.cos(phi), -np.sin(theta) * np.sin(phi), -np.cos(theta)], axis=-1)
+  q = np.stack([d @ r for r in FACES])  # (5, h, w, 3): the direction in each face's frame
+  k = np.argmax(-q[..., 2], axis=0)  # the face it looks most straight into
+  q = np.take_along_axis(q, k[None, ..., None], axis=0)[0]
+  x, y = q[..., 0] / -q[..., 2], q[..., 1] / -q[..., 2]  # in [-1, 1] on a 90 deg face
+  map_x = k * face + (x + 1) / 2 * face - 0.5
+  map_y = (1 - y) / 2 * face - 0.5
+  return map_x.astype(np.float32), map_y.astype(np.float32)
 
 
 def tilt_matrix(tilt_deg: float) -> np.ndarray:
@@ -94,9 +124,11 @@ class Camera:
     if w <= 0 or h <= 0 or h % len(self.views):
       raise ValueError(f"image size {w}x{h} must be positive and split into {len(self.views)} bands")
     buf_w, buf_h = model.vis.global_.offwidth, model.vis.global_.offheight
-    if w > buf_w or h > buf_h:
+    self._fisheye = config.preset in FISHEYES
+    need_w, need_h = (len(FACES) * FACE, FACE) if self._fisheye else (w, h)
+    if need_w > buf_w or need_h > buf_h or w > buf_w or h > buf_h:
       raise RenderError(f"image {w}x{h} exceeds the off-screen framebuffer {buf_w}x{buf_h}; "
-                        f"set <visual><global offwidth='{w}' offheight='{h}'/></visual>")
+                        f"set <visual><global offwidth='{max(w, need_w)}' offheight='{max(h, need_h)}'/></visual>")
     self._model = model
     # MuJoCo scales the clipping planes by the model extent.
     model.vis.map.znear = config.near / model.stat.extent
@@ -118,14 +150,20 @@ class Camera:
     self._camera = mujoco.MjvCamera()
     self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
     self._camera.fixedcamid = self._cam_id
-    self._rect = mujoco.MjrRect(0, 0, w, h)
-    self._rgb = np.empty((h, w, 3), np.uint8)
+    self._rect = mujoco.MjrRect(0, 0, need_w, need_h)
+    self._rgb = np.empty((need_h, need_w, 3), np.uint8)
     self._cam_pos = model.cam_pos[self._cam_id].copy()
     self._fovy = float(model.cam_fovy[self._cam_id])
 
   def _band_views(self, tilt_deg: float, fov_deg: float) -> list:
-    """(rotation, fovy, viewport) per band of the preset, with a mount's extra tilt and field of view."""
+    """(rotation, fovy, viewport) per band of the preset (per cube face of a true fisheye, whose
+    remap tables it sets), with a mount's extra tilt and field of view."""
     w, h = self.config.width, self.config.height
+    if self._fisheye:
+      view = self.views[0]
+      self._maps = fisheye_maps(w, h, view.dfov_deg + fov_deg)
+      axis = tilt_matrix(view.tilt_deg + tilt_deg)
+      return [(axis @ face, 90.0, mujoco.MjrRect(k * FACE, 0, FACE, FACE)) for k, face in enumerate(FACES)]
     band_h = h // len(self.views)
     return [(tilt_matrix(v.tilt_deg + tilt_deg), band_fovy(v.vfov_deg + fov_deg, len(self.views)),
              mujoco.MjrRect(0, h - (k + 1) * band_h, w, band_h)) for k, v in enumerate(self.views)]
@@ -159,6 +197,8 @@ class Camera:
       self._model.cam_fovy[self._cam_id] = self._fovy
     mujoco.mjr_readPixels(self._rgb, None, self._rect, self._context)
     image = self._rgb[::-1].copy()
+    if self._fisheye:
+      image = cv2.remap(image, *self._maps, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     return effect.apply(image, self._effects, self._noise) if effects and not self._effects.identity else image
 
   def render(self, data: mujoco.MjData, effects: bool = True) -> np.ndarray:
