@@ -68,3 +68,15 @@ def test_bad_strengths_are_refused(bad):
     CameraEffects(**bad)
   with pytest.raises(ValueError, match="uint8"):
     effects.apply(np.zeros((4, 4), np.float32), CameraEffects(noise=1.0), np.random.default_rng(0))
+
+
+def test_noise_from_a_field_is_a_window_of_it_with_the_asked_strength():
+  image, rng = _image(), np.random.default_rng(2)
+  field = effects.noise_field((240, 320), np.random.default_rng(3))
+  a = effects.apply(image, CameraEffects(noise=6.0), np.random.default_rng(2), field)
+  b = effects.apply(image, CameraEffects(noise=6.0), np.random.default_rng(2), field)
+  np.testing.assert_array_equal(a, b)
+  assert (a.astype(int) - image)[:, 20:50].std() == pytest.approx(6.0, rel=0.1)
+  c = effects.apply(image, CameraEffects(noise=6.0), rng, field)
+  d = effects.apply(image, CameraEffects(noise=6.0), rng, field)  # the next frame: another window
+  assert np.any(c != d)

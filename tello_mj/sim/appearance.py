@@ -133,7 +133,8 @@ def _effects(rng: np.random.Generator, family: str) -> CameraEffects:
   return CameraEffects(exposure=float(rng.uniform(0.7, 1.3)), gamma=float(rng.uniform(0.8, 1.25)),
                        blur=float(rng.uniform(0.0, 1.2 if strong else 0.8)),
                        noise=float(rng.uniform(0.0, 8.0 if strong else 5.0)),
-                       jpeg_quality=int(rng.integers(15, 50) if strong else rng.integers(40, 96)))
+                       jpeg_quality=int(rng.integers(15, 50) if strong else rng.integers(40, 96))
+                       if rng.random() < 0.5 else 0)  # half the rooms compressed (its cost: docs/benchmarks.md)
 
 
 def draw(family: str, rng: np.random.Generator, room_size=(3.3, 3.3, 2.5)) -> Appearance:

@@ -136,7 +136,7 @@ class Camera:
     self._cam_id = model.camera("fpv").id
     self._body_id = model.cam_bodyid[self._cam_id]
     self._bands = self._band_views(0.0, 0.0)
-    self._effects, self._noise = CameraEffects(), None
+    self._effects, self._noise, self._field = CameraEffects(), None, None
     try:
       self._gl = mujoco.GLContext(w, h)
       self._gl.make_current()
@@ -174,6 +174,8 @@ class Camera:
     self._bands = self._band_views(look.tilt_deg, look.fov_deg)
     self._effects = look.effects
     self._noise = np.random.default_rng([look.noise_seed, 0x0E1])
+    h, w = self.config.height, self.config.width
+    self._field = effect.noise_field((2 * h, 2 * w), self._noise) if look.effects.noise > 0 else None
 
   def render_rgb(self, data: mujoco.MjData, effects: bool = True) -> np.ndarray:
     """(H, W, 3) uint8 image of the drone camera; `data` needs current body poses (mj_kinematics).
@@ -199,11 +201,16 @@ class Camera:
     image = self._rgb[::-1].copy()
     if self._fisheye:
       image = cv2.remap(image, *self._maps, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    return effect.apply(image, self._effects, self._noise) if effects and not self._effects.identity else image
+    return self._with_effects(image) if effects else image
 
   def render(self, data: mujoco.MjData, effects: bool = True) -> np.ndarray:
-    """(H, W) uint8 grey image of the drone camera (the model divides by 255)."""
-    return cv2.cvtColor(self.render_rgb(data, effects), cv2.COLOR_RGB2GRAY)
+    """(H, W) uint8 grey image of the drone camera (the model divides by 255); the look's effects
+    act on the grey image (a third of the work of the RGB one)."""
+    grey = cv2.cvtColor(self.render_rgb(data, effects=False), cv2.COLOR_RGB2GRAY)
+    return self._with_effects(grey, self._field) if effects else grey
+
+  def _with_effects(self, image: np.ndarray, field: np.ndarray | None = None) -> np.ndarray:
+    return image if self._effects.identity else effect.apply(image, self._effects, self._noise, field)
 
   def close(self) -> None:
     if self._gl is not None:

@@ -35,6 +35,11 @@ class CameraEffects:
     return self == CameraEffects()
 
 
+def noise_field(shape: tuple, rng: np.random.Generator) -> np.ndarray:
+  """Standard normal float32 noise of `shape` (e.g. twice an image's height and width) for `apply`."""
+  return rng.standard_normal(shape, dtype=np.float32)
+
+
 def _tone(image: np.ndarray, exposure: float, gamma: float) -> np.ndarray:
   """Exposure and gamma through a 256-entry lookup table (uint8 in, uint8 out)."""
   levels = np.arange(256) / 255.0
@@ -42,9 +47,11 @@ def _tone(image: np.ndarray, exposure: float, gamma: float) -> np.ndarray:
   return cv2.LUT(image, table)
 
 
-def apply(image: np.ndarray, effects: CameraEffects, rng: np.random.Generator) -> np.ndarray:
+def apply(image: np.ndarray, effects: CameraEffects, rng: np.random.Generator,
+          field: np.ndarray | None = None) -> np.ndarray:
   """`image` (H, W) or (H, W, 3) uint8 with `effects`; same shape and dtype. `rng` draws the noise
-  (nothing is drawn when there is none)."""
+  (nothing is drawn when there is none). `field`: standard normal noise at least the image's size
+  (`noise_field`), of which `rng` picks a window, ~20x cheaper than drawing every pixel's noise."""
   if image.dtype != np.uint8:
     raise ValueError(f"images must be uint8, got {image.dtype}")
   if effects.identity:
@@ -55,7 +62,12 @@ def apply(image: np.ndarray, effects: CameraEffects, rng: np.random.Generator) -
   if effects.blur > 0:
     out = cv2.GaussianBlur(out, (0, 0), effects.blur)
   if effects.noise > 0:
-    noisy = out.astype(np.float32) + rng.normal(0.0, effects.noise, out.shape).astype(np.float32)
+    if field is None:
+      unit = rng.standard_normal(out.shape, dtype=np.float32)
+    else:
+      y, x = (int(rng.integers(0, n - m + 1)) for n, m in zip(field.shape[:2], out.shape[:2]))
+      unit = field[y:y + out.shape[0], x:x + out.shape[1]]
+    noisy = out + np.float32(effects.noise) * unit
     out = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
   if effects.jpeg_quality:
     ok, data = cv2.imencode(".jpg", out, [cv2.IMWRITE_JPEG_QUALITY, effects.jpeg_quality])
