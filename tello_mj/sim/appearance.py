@@ -118,20 +118,22 @@ def _colour(rng: np.random.Generator, family: str) -> tuple:
   return tuple(float(c) for c in colorsys.hsv_to_rgb(hue / 360, saturation, value))
 
 
-def _light(rng: np.random.Generator, family: str, room_size) -> Light:
+def _light(rng: np.random.Generator, family: str, room_size, n_lights: int) -> Light:
+  """A light aimed at a point of the floor; the room's ambient (0.3-0.6, as the default headlight's
+  0.5) is shared by its lights."""
   sx, sy, sz = room_size
   z = rng.uniform(0.72 * sz, 0.98 * sz) if family == "random" else rng.uniform(0.24 * sz, 0.56 * sz)
   pos = (float(rng.uniform(0.1, 0.9) * sx), float(rng.uniform(0.1, 0.9) * sy), float(z))
   target = np.array([rng.uniform(0.2, 0.8) * sx, rng.uniform(0.2, 0.8) * sy, 0.0])
   d = target - np.array(pos)
   d /= np.linalg.norm(d)
-  return Light(pos, tuple(float(v) for v in d), float(rng.uniform(0.2, 0.6)), float(rng.uniform(0.05, 0.25)))
+  return Light(pos, tuple(float(v) for v in d), float(rng.uniform(0.3, 0.7)), float(rng.uniform(0.3, 0.6) / n_lights))
 
 
 def _effects(rng: np.random.Generator, family: str) -> CameraEffects:
   strong = family == "heldout"
   return CameraEffects(exposure=float(rng.uniform(0.7, 1.3)), gamma=float(rng.uniform(0.8, 1.25)),
-                       blur=float(rng.uniform(0.0, 1.2 if strong else 0.8)),
+                       blur=float(rng.uniform(0.0, 1.2 if strong else 0.8)) if rng.random() < 0.5 else 0.0,
                        noise=float(rng.uniform(0.0, 8.0 if strong else 5.0)),
                        jpeg_quality=int(rng.integers(15, 50) if strong else rng.integers(40, 96))
                        if rng.random() < 0.5 else 0)  # half the rooms compressed (its cost: docs/benchmarks.md)
@@ -147,7 +149,8 @@ def draw(family: str, rng: np.random.Generator, room_size=(3.3, 3.3, 2.5)) -> Ap
   ids = bank_ids(RANDOM_GENERATORS if family == "random" else HELDOUT_GENERATORS)
   surfaces = tuple((name, Surface(-1 if name == "platform" else int(rng.choice(ids)), _colour(rng, family)))
                    for name in SURFACES)
-  lights = tuple(_light(rng, family, room_size) for _ in range(int(rng.integers(1, MAX_LIGHTS + 1))))
+  n_lights = int(rng.integers(1, MAX_LIGHTS + 1))
+  lights = tuple(_light(rng, family, room_size, n_lights) for _ in range(n_lights))
   return Appearance(family=family, surfaces=surfaces, lights=lights, effects=_effects(rng, family),
                     tilt_deg=float(rng.uniform(-5.0, 5.0)), fov_deg=float(rng.uniform(-3.0, 3.0)),
                     noise_seed=int(rng.integers(0, 2**31)))

@@ -58,7 +58,8 @@ class _LookArrays:
     self.default_marker_rgba = model.mat_rgba[self.marker].copy()
     self.top = model.light("top").id
     self.lights = [model.light(f"look_light_{k}").id for k in range(looks.MAX_LIGHTS)]
-    self.default_headlight = (model.vis.headlight.ambient.copy(), model.vis.headlight.diffuse.copy())
+    self.default_headlight = (model.vis.headlight.ambient.copy(), model.vis.headlight.diffuse.copy(),
+                              int(model.vis.headlight.active))
 
   def apply(self, m: mujoco.MjModel, params: scene.SceneParams) -> None:
     """Sets the look of `params` (the default one: every array back to its compiled value); run after
@@ -68,7 +69,7 @@ class _LookArrays:
     m.mat_rgba[self.marker] = self.default_marker_rgba
     m.light_active[self.top] = True
     m.light_active[self.lights] = False
-    m.vis.headlight.ambient[:], m.vis.headlight.diffuse[:] = self.default_headlight
+    m.vis.headlight.ambient[:], m.vis.headlight.diffuse[:], m.vis.headlight.active = self.default_headlight
     if look.is_default:
       return
     for name, ids in self.surfaces.items():
@@ -86,8 +87,7 @@ class _LookArrays:
       m.light_pos[lid], m.light_dir[lid] = light.pos, light.dir
       m.light_diffuse[lid] = (light.diffuse,) * 3
       m.light_ambient[lid] = (light.ambient,) * 3
-    m.vis.headlight.ambient[:] = sum(light.ambient for light in look.lights)
-    m.vis.headlight.diffuse[:] = 0.2
+    m.vis.headlight.active = 0  # the look's lights instead (each light costs a pass per pixel on CPUs)
 
 
 class Stage:
