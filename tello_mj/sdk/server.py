@@ -31,13 +31,13 @@ H264_NOTE = ("video: OpenCV here cannot encode H.264 (its wheels carry no softwa
 
 def make_session(scene_arg: str, velocity: bool = False, preset: str = "front", size=VIDEO_SIZE):
   """(Session, Camera, description) for `serve --scene SEED|DIR`; raises ValueError for a bad one."""
-  import mujoco
   import numpy as np
 
   from tello_mj.sim import scene
   from tello_mj.sim.camera import Camera
   from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
   from tello_mj.sim.drone import Drone
+  from tello_mj.sim.stage import Stage
   if scene_arg.isdigit():
     params = scene.sample_scene(RoomConfig(), np.random.default_rng(int(scene_arg)))
     described = f"scene seed {scene_arg}"
@@ -48,11 +48,12 @@ def make_session(scene_arg: str, velocity: bool = False, preset: str = "front", 
       raise ValueError(f"--scene {scene_arg}: neither a seed nor a gen-scene directory")
     params = scene.load_scene(path)
     described = f"scene {path}"
-  model = scene.build_spec(params).compile()
-  data = mujoco.MjData(model)
-  drone = Drone(model, data, DroneConfig(mode="velocity" if velocity else "simple"))
+  stage = Stage(params.room)  # (a Stage, so a scene file's look renders too)
+  stage.load(params)
+  drone = Drone(stage.model, stage.data, DroneConfig(mode="velocity" if velocity else "simple"))
   drone.reset(scene.start_position(params), params.start.yaw)
-  camera = Camera(model, CameraConfig(preset=preset, width=size[0], height=size[1]))
+  camera = Camera(stage.model, CameraConfig(preset=preset, width=size[0], height=size[1]))
+  camera.set_look(params.appearance)
   return Session(drone), camera, described
 
 
