@@ -15,7 +15,9 @@ from tello_mj.pipeline.dataset import Dataset, DatasetError
 from train_jax import adam, recurrent, train
 
 PAD_TO = 8  # flights are padded to a multiple of this many steps (fewer shapes to compile)
-PACK = 32  # the encoder's inputs: the batch's real steps, padded to a multiple of this many
+PACK = 32  # the encoder's inputs: the batch's real steps, padded to a multiple of this many (of
+# about an eighth of the (B, T) grid for long flights: each shape is compiled code, and a process
+# holding hundreds of them ran out of memory maps in a DAgger run)
 POOL = 16  # a shuffled epoch sorts each POOL batches' flights by length: ~80% of the padded steps
 # are real on oracle flights, ~58% with plain shuffling (docs/decisions.md)
 
@@ -68,12 +70,14 @@ def pad(flights: list[dict], batch: int) -> dict:
   """`flights` (dicts of per-step columns) as one batch of `batch` rows padded to a multiple of
   PAD_TO steps: labels, optimal and mask (B, T) (missing rows and steps: zeros, mask 0); the
   encoder's inputs (images, sensors, prev_commands) packed, real steps only, to a multiple of
-  PACK rows, with `where` their flat index in (B, T) (recurrent.apply_packed)."""
+  PACK rows (or of about an eighth of B * T, whichever is more), with `where` their flat index in
+  (B, T) (recurrent.apply_packed)."""
   t = -(-max(len(f["labels"]) for f in flights) // PAD_TO) * PAD_TO
   out = {k: np.zeros((batch, t), flights[0][k].dtype) for k in ("labels", "optimal")}
   out["mask"] = np.zeros((batch, t), np.float32)
   n = sum(len(f["labels"]) for f in flights)
-  size = -(-n // PACK) * PACK
+  step = PACK * max(1, round(batch * t / 8 / PACK))  # at most ~8 packed sizes per step count
+  size = -(-n // step) * step
   for k in ("images", "sensors", "prev_commands"):
     v = np.concatenate([f[k] for f in flights])
     out[k] = np.concatenate([v, np.zeros((size - n, *v.shape[1:]), v.dtype)])
