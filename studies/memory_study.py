@@ -40,6 +40,7 @@ METHODS = {  # name: train.TrainConfig settings (the -dagger ones: dagger.Dagger
     "recurrent-64-noprev": {"arch": "recurrent", "hidden": 64, "batch": 8, "prev_commands": 0},
     "thesis-dagger": {"arch": "thesis"},
     "recurrent-64-dagger": {"arch": "recurrent", "hidden": 64},
+    "recurrent-64-noprev-dagger": {"arch": "recurrent", "hidden": 64, "prev_commands": 0},
 }
 DAGGER_ROUNDS = 4  # round 0: half the samples from the oracle; then three rounds of a sixth each
 BUCKETS = ((0, 20, "<= 20"), (21, 30, "21-30"), (31, 40, "31-40"), (41, 10_000, "> 40"))  # optimal commands
@@ -246,7 +247,7 @@ def write(args, rows: dict) -> None:
 
 COLOURS = {"thesis": (60, 60, 200), "history-8": (40, 160, 230), "history-8x3": (160, 120, 40),
            "recurrent-64": (60, 160, 60), "recurrent-64-noprev": (120, 200, 120), "thesis-dagger": (150, 60, 150),
-           "recurrent-64-dagger": (30, 90, 30)}  # BGR
+           "recurrent-64-dagger": (30, 90, 30), "recurrent-64-noprev-dagger": (0, 200, 0)}  # BGR
 
 
 def pictures(out: pathlib.Path, rows: dict, order: list, records: dict) -> str:

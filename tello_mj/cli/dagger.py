@@ -38,6 +38,8 @@ def add(commands) -> None:
                   help="the learner's network, as for train (default thesis); a recurrent or history "
                   "learner flies every DAgger flight with its own state")
   dg.add_argument("--hidden", type=positive_int, default=64, help="GRU state size for --arch recurrent (default 64)")
+  dg.add_argument("--prev-commands", type=int, choices=(0, 2), default=2,
+                  help="previous commands in the input of --arch recurrent: 2 (default) or 0 (its memory only)")
   dg.add_argument("--history", type=positive_int, default=8, help="previous commands for --arch history (default 8)")
   dg.add_argument("--frames", type=positive_int, default=1, help="stacked frames for --arch history (default 1)")
   dg.add_argument("--camera", choices=PRESET_NAMES, default="fisheye", help="camera preset")
@@ -62,7 +64,7 @@ def _dagger(args: argparse.Namespace) -> None:
                                first_round_samples=args.first_round_samples, seed=args.seed, beta=args.beta, target=args.target, epochs=args.epochs,
                                patience=args.patience, eval_flights=args.eval_flights, arch=args.arch,
                                hidden=args.hidden, history=args.history, frames=args.frames,
-                               appearance=args.appearance,
+                               appearance=args.appearance, prev_commands=args.prev_commands,
                                camera=CameraConfig(preset=args.camera))
   from tello_mj.pipeline.progress import Progress
   bars = {}

@@ -45,6 +45,7 @@ class DaggerConfig:
   patience: int = 10
   arch: str = "thesis"  # the learner's network (train.TrainConfig.arch), with its own settings:
   hidden: int = 64  # "recurrent": GRU state size
+  prev_commands: int = 2  # "recurrent": previous commands in its input (2, or 0: memory only)
   history: int = 8  # "history": previous commands seen
   frames: int = 1  # "history": stacked frames
   appearance: str = "default"  # the rooms' looks (tello_mj.sim.appearance.FAMILIES)
@@ -74,13 +75,16 @@ class DaggerConfig:
   def identity(self) -> dict:
     """What a resumed run must share with the stopped one: everything but the round budget (and
     the settings of networks it does not train; a thesis network's run as before `arch` existed)."""
-    unused = {"arch", "hidden", "history", "frames"} - set(ARCH_SETTINGS[self.arch])
+    unused = {"arch", "hidden", "prev_commands", "history", "frames"} - set(ARCH_SETTINGS[self.arch])
     if self.appearance == "default":
       unused.add("appearance")
+    if self.prev_commands == 2:  # as runs made before the option
+      unused.add("prev_commands")
     return {k: v for k, v in dataclasses.asdict(self).items() if k != "rounds" and k not in unused}
 
 
-ARCH_SETTINGS = {"thesis": (), "recurrent": ("arch", "hidden"), "history": ("arch", "history", "frames")}
+ARCH_SETTINGS = {"thesis": (), "recurrent": ("arch", "hidden", "prev_commands"),
+                 "history": ("arch", "history", "frames")}
 
 
 @dataclasses.dataclass(frozen=True)
