@@ -266,9 +266,11 @@ def pictures(out: pathlib.Path, rows: dict, order: list, records: dict) -> str:
               if b["landed_on_platform"] is not None], COLOURS[rows[k]["method"]]) for k in largest.values()]
   files.write_png(img / "memory_by_length.png", plots.scatter(
       series, "landed on the platform by optimal path length (test flights)",
-      "optimal path (commands, bucket centre)", "landed %", connect=True, y_max=100))
+      "optimal path (commands, bucket centre)", "landed %", connect=True, y_max=100,
+      width=max(640, 170 * len(series))))  # room for the legend's row
   text = "![landed by optimal path length](img/memory_by_length.png)"
-  recurrent = [k for k in largest.values() if rows[k]["method"].startswith("recurrent")]
+  recurrent = sorted((k for k in largest.values() if rows[k]["method"].startswith("recurrent")),  # best on validation
+                     key=lambda k: -rows[k]["validation"]["landed_on_platform"])
   thesis = {rows[k]["samples"]: k for k in order if rows[k]["method"] == "thesis"}
   if recurrent and rows[recurrent[0]]["samples"] in thesis:
     k = recurrent[0]
@@ -276,7 +278,8 @@ def pictures(out: pathlib.Path, rows: dict, order: list, records: dict) -> str:
     chosen = [r for r in records[k] if r["flight"] in failed]
     files.write_png(img / "memory_recurrent_maps.png", report.trajectory_grid(chosen, RoomConfig(), per_outcome=4))
     landed = sum(r["outcome"] == "landed_on_platform" for r in chosen)
-    text += (f"\n\nThe recurrent pilot ({rows[k]['samples']:,} samples) in the {len(failed)} test rooms where the "
+    text += (f"\n\nThe recurrent pilot with the most validation landings ({rows[k]['method']}, {rows[k]['samples']:,} "
+             f"samples) in the {len(failed)} test rooms where the "
              f"thesis network did not land on the platform: it lands in {landed} of them. Up to four flights "
              "of each outcome, top down:\n\n![recurrent flights where the thesis network fails]"
              "(img/memory_recurrent_maps.png)")
