@@ -48,9 +48,7 @@ class HistoryBatches:
     if not len(flights):
       raise DatasetError(f"the {split} split of {data.path} is empty; collect more flights")
     indices = data.split_indices(split)
-    if batch > len(indices):
-      raise ValueError(f"batch {batch:,} is larger than the {split} split ({len(indices):,} "
-                       f"samples of {data.path}); use --batch {len(indices):,} or less")
+    train.check_batch(batch, len(indices), split, data.path)
     self.rows = data.read(indices)
     self.frame_rows, self.rows["prev_commands"] = context(flights["n_samples"], self.rows["prev_commands"],
                                                           arch.n_prev, arch.frames)
@@ -72,15 +70,8 @@ class HistoryBatches:
 
 def evaluate(params, batches: HistoryBatches, batch: int = 256) -> dict:
   """train.evaluate's metrics for a history network on one split held in memory."""
-  labels, predictions, optimal = [], [], []
-  for i in range(0, len(batches), batch):
-    rows = batches.take(np.arange(i, min(i + batch, len(batches))))
-    padded = train.pad_batch(dict(rows), batch)
-    p = train.predict(params, padded["images"], padded["sensors"], padded["prev_commands"])
-    predictions.append(np.asarray(p)[: len(rows["labels"])])
-    labels.append(rows["labels"].astype(np.int64))
-    optimal.append(rows["optimal"].astype(np.int64))
-  return train.scores(labels, predictions, optimal)
+  return train.evaluate_rows(params, (batches.take(np.arange(i, min(i + batch, len(batches))))
+                                      for i in range(0, len(batches), batch)), batch=batch)
 
 
 class HistoryState:

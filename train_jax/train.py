@@ -122,6 +122,14 @@ def with_targets(batch: dict) -> dict:
   return batch
 
 
+def check_batch(batch: int, n_samples: int, split: str, path) -> None:
+  """ValueError, saying what to use, when `batch` is larger than the split's `n_samples` (every
+  batch would be padded to it: the memory, for nothing)."""
+  if batch > n_samples:
+    raise ValueError(f"batch {batch:,} is larger than the {split} split ({n_samples:,} "
+                     f"samples of {path}); use --batch {n_samples:,} or less")
+
+
 class Batches:
   """Training batches per epoch: from memory when the split fits `cache_bytes`, else streamed.
 
@@ -133,9 +141,7 @@ class Batches:
     self.indices = data.split_indices(split)
     if not len(self.indices):
       raise DatasetError(f"the {split} split of {data.path} is empty; collect more flights")
-    if batch > len(self.indices):  # every batch would be padded to it: the memory, for nothing
-      raise ValueError(f"batch {batch:,} is larger than the {split} split ({len(self.indices):,} "
-                       f"samples of {data.path}); use --batch {len(self.indices):,} or less")
+    check_batch(batch, len(self.indices), split, data.path)
     row_bytes = int(np.prod(data.image_shape)) + 3 * 4 + 2 + 1 + 1
     self.cached = data.read(self.indices) if len(self.indices) * row_bytes <= cache_bytes else None
 
@@ -156,16 +162,23 @@ class Batches:
 def evaluate(params, data: Dataset, split: str, bf16: bool = False, batch: int = 256) -> dict:
   """Metrics (metrics.summary) of the model on a split, streamed in file order, plus
   `set_accuracy`: the share of predictions inside the sample's optimal set."""
+  result = evaluate_rows(params, data.batches(split, batch), bf16, batch)
+  if result is None:
+    raise DatasetError(f"the {split} split of {data.path} is empty; collect more flights")
+  return result
+
+
+def evaluate_rows(params, batches, bf16: bool = False, batch: int = 256) -> dict | None:
+  """`scores` of the model's predictions on `batches` (dicts of at most `batch` rows, each padded
+  to `batch`); None when there are none."""
   labels, predictions, optimal = [], [], []
-  for rows in data.batches(split, batch):
+  for rows in batches:
     padded = pad_batch(rows, batch)
     p = predict(params, padded["images"], padded["sensors"], padded["prev_commands"], bf16)
     predictions.append(np.asarray(p)[: len(rows["labels"])])
     labels.append(rows["labels"].astype(np.int64))
     optimal.append(rows["optimal"].astype(np.int64))
-  if not labels:
-    raise DatasetError(f"the {split} split of {data.path} is empty; collect more flights")
-  return scores(labels, predictions, optimal)
+  return scores(labels, predictions, optimal) if labels else None
 
 
 def scores(labels: list, predictions: list, optimal: list) -> dict:
@@ -269,11 +282,12 @@ class _Recurrent:
     return self.sequences.evaluate(params, self.splits[split])
 
 
-class _History:
+class _History(_Thesis):
   """What `fit` needs of the history network: samples shuffled across flights, each with its
-  flight's past commands and frames (train_jax.history); every split held in memory."""
+  flight's past commands and frames (train_jax.history); every split held in memory. Initialised
+  and trained as the thesis network."""
 
-  def __init__(self, config: TrainConfig, data: Dataset):
+  def __init__(self, config: TrainConfig, data: Dataset):  # (not _Thesis's: its splits are its own)
     from train_jax import history
     self.config, self.history = config, history
     self.arch = model.Architecture(height=data.image_shape[0], width=data.image_shape[1],
@@ -281,12 +295,6 @@ class _History:
     self.splits = {split: history.HistoryBatches(data, split, config.batch if split == "train" else 1,
                                                  self.arch, config.seed) for split in SPLIT_NAMES}
     self.train = self.splits["train"]
-
-  def init(self, key):
-    return model.init(key, self.arch)
-
-  def epoch(self, state, e: int, weights, show):
-    return run_epoch(state, self.train.epoch(e), weights, self.config, on_step=show)
 
   def evaluate(self, params, split: str) -> dict:
     return self.history.evaluate(params, self.splits[split])

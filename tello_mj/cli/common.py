@@ -144,3 +144,21 @@ def load_policy(args: argparse.Namespace):
     raise CliError(f"--model {args.model}: not a usable model ({e})") from None
   name = "shipped tello-fisheye" if args.model == SHIPPED_MODEL else str(args.model)
   return policy, policy.camera, name  # render what the model was trained on
+
+
+def add_network_options(parser, arch_help: str) -> None:
+  """--arch and each network's own settings, as train.TrainConfig takes them (train, dagger)."""
+  parser.add_argument("--arch", choices=("thesis", "recurrent", "history"), default="thesis", help=arch_help)
+  parser.add_argument("--hidden", type=positive_int, default=64, help="GRU state size for --arch recurrent (default 64)")
+  parser.add_argument("--prev-commands", type=int, choices=(0, 2), default=2,
+                      help="previous commands in the input of --arch recurrent: 2 (default, as the thesis "
+                      "network) or 0 (its memory only)")
+  parser.add_argument("--history", type=positive_int, default=8,
+                      help="previous commands the network sees, for --arch history (default 8; the thesis: 2)")
+  parser.add_argument("--frames", type=positive_int, default=1,
+                      help="stacked images (this one and the ones before), for --arch history (default 1)")
+
+
+def check_network_options(args: argparse.Namespace) -> None:
+  if args.history < 2:
+    raise CliError(f"--history must be at least 2 commands, got {args.history}")

@@ -7,6 +7,8 @@ from tello_mj.cli.common import (
   PRESET_NAMES,
   CliError,
   add_appearance,
+  add_network_options,
+  check_network_options,
   positive_int,
   samples,
   seed,
@@ -34,14 +36,8 @@ def add(commands) -> None:
   dg.add_argument("--patience", type=positive_int, default=10, help="early-stopping patience")
   dg.add_argument("--eval-flights", type=positive_int, default=200,
                   help="test flights after each round (default 200, seed 0 as eval)")
-  dg.add_argument("--arch", choices=("thesis", "recurrent", "history"), default="thesis",
-                  help="the learner's network, as for train (default thesis); a recurrent or history "
-                  "learner flies every DAgger flight with its own state")
-  dg.add_argument("--hidden", type=positive_int, default=64, help="GRU state size for --arch recurrent (default 64)")
-  dg.add_argument("--prev-commands", type=int, choices=(0, 2), default=2,
-                  help="previous commands in the input of --arch recurrent: 2 (default) or 0 (its memory only)")
-  dg.add_argument("--history", type=positive_int, default=8, help="previous commands for --arch history (default 8)")
-  dg.add_argument("--frames", type=positive_int, default=1, help="stacked frames for --arch history (default 1)")
+  add_network_options(dg, "the learner's network, as for train (default thesis); a recurrent or history "
+                      "learner flies every DAgger flight with its own state")
   dg.add_argument("--camera", choices=PRESET_NAMES, default="fisheye", help="camera preset")
   dg.add_argument("--workers", type=workers, default=1, help="processes, at most the cores (default 1)")
   add_appearance(dg)
@@ -51,8 +47,7 @@ def add(commands) -> None:
 def _dagger(args: argparse.Namespace) -> None:
   if not 0.0 <= args.beta <= 1.0:
     raise CliError(f"--beta must be in [0, 1], got {args.beta}")
-  if args.history < 2:
-    raise CliError(f"--history must be at least 2 commands, got {args.history}")
+  check_network_options(args)
   writable_dir(args.out)
   gl.choose_backend()
   from tello_mj.pipeline import dagger

@@ -3,7 +3,15 @@
 import argparse
 import pathlib
 
-from tello_mj.cli.common import CliError, non_negative_float, positive_int, seed, writable_dir
+from tello_mj.cli.common import (
+  CliError,
+  add_network_options,
+  check_network_options,
+  non_negative_float,
+  positive_int,
+  seed,
+  writable_dir,
+)
 
 
 def add(commands) -> None:
@@ -24,18 +32,9 @@ def add(commands) -> None:
   tr.add_argument("--target", choices=("label", "set"), default="label",
                   help="label: the search's command (default); set: any command of the optimal set "
                   "(the best epoch is then the one with the best validation set accuracy)")
-  tr.add_argument("--arch", choices=("thesis", "recurrent", "history"), default="thesis",
-                  help="thesis: the thesis CNN on one step (default); recurrent: its encoder and a GRU "
-                  "over whole flights, a pilot with memory; history: the thesis CNN given the last "
-                  "--history commands and --frames images (recurrent and history hold the dataset in memory)")
-  tr.add_argument("--hidden", type=positive_int, default=64, help="GRU state size for --arch recurrent (default 64)")
-  tr.add_argument("--prev-commands", type=int, choices=(0, 2), default=2,
-                  help="previous commands in the input of --arch recurrent: 2 (default, as the thesis "
-                  "network) or 0 (its memory only)")
-  tr.add_argument("--history", type=positive_int, default=8,
-                  help="previous commands the network sees, for --arch history (default 8; the thesis: 2)")
-  tr.add_argument("--frames", type=positive_int, default=1,
-                  help="stacked images (this one and the ones before), for --arch history (default 1)")
+  add_network_options(tr, "thesis: the thesis CNN on one step (default); recurrent: its encoder and a GRU "
+                      "over whole flights, a pilot with memory; history: the thesis CNN given the last "
+                      "--history commands and --frames images (recurrent and history hold the dataset in memory)")
   tr.add_argument("--cache-gb", type=non_negative_float, default=4.0,
                   help="hold the training split in memory when it fits (default 4 GB)")
   tr.set_defaults(run=_train)
@@ -50,8 +49,7 @@ def _train(args: argparse.Namespace) -> None:
     args.batch = 8 if recurrent else 32
   if args.bf16 and args.arch != "thesis":
     raise CliError("--bf16 is for the thesis network only")
-  if args.history < 2:
-    raise CliError(f"--history must be at least 2 commands, got {args.history}")
+  check_network_options(args)
   with dataset.Dataset(args.data) as data:  # a bad file: one line, exit 2
     n_train = len(data.split_flights("train")) if recurrent else len(data.split_indices("train"))
   unit = "flights" if recurrent else "samples"
