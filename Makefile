@@ -23,7 +23,7 @@ $(BIN)/python:
 
 $(VENV)/.installed: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[test,gym]'
+	$(BIN)/python -m pip install -q -e '.[test,gym,ray]'
 	# Test-only: DJITelloPy without its opencv-python (it would replace the headless OpenCV).
 	$(BIN)/python -m pip install -q --no-deps djitellopy==2.5.0 av pillow
 	touch $@
@@ -54,6 +54,7 @@ bench: setup
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_serve.py
 	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_envs.py
 	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_appearance.py
+	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_cluster.py
 
 clean:
 	rm -rf $(VENV) $(DEMO_OUT) .pytest_cache

@@ -8,11 +8,12 @@ from tello_mj.cli.common import (
   PRESET_NAMES,
   CliError,
   add_appearance,
+  add_workers_options,
+  executor,
   goal_radius,
   parent_dir,
   samples,
   seed,
-  workers,
   writable_dir,
 )
 from tello_mj.sim import gl
@@ -29,7 +30,7 @@ def add(commands) -> None:
   col.add_argument("--method", choices=("sophisticated", "naive"), default="sophisticated",
                    help="sophisticated: whole optimal flights (default); naive: random poses")
   col.add_argument("--camera", choices=PRESET_NAMES, default="fisheye", help="camera preset")
-  col.add_argument("--workers", type=workers, default=1, help="processes, at most the cores (default 1)")
+  add_workers_options(col)
   col.add_argument("--seed", type=seed, default=0, help="collection seed, 0..2**63-1 (default 0)")
   col.add_argument("--single-labels", action="store_true",
                    help="store only the search's command, not the set of all optimal ones "
@@ -43,6 +44,7 @@ def add(commands) -> None:
 
 def _collect(args: argparse.Namespace) -> None:
   from tello_mj.pipeline import dataset
+  runner = executor(args)
   if args.out.is_dir():
     raise CliError(f"--out {args.out} is a directory; give the dataset's file name, e.g. {args.out / 'data.h5'}")
   writable_dir(parent_dir(args.out))
@@ -66,7 +68,7 @@ def _collect(args: argparse.Namespace) -> None:
   elif start:
     print(f"resuming {args.out} at {start:,} samples", file=sys.stderr)
   bar = progress.Progress(args.samples, "collect", start=start)
-  summary = collect.run(config, args.out, workers=args.workers,
+  summary = collect.run(config, args.out, workers=args.workers, executor=runner,
                         progress=lambda n, f: bar.update(n, f"flights {f:,}"))
   bar.close()
   seconds = bar.seconds

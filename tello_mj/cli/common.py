@@ -6,6 +6,8 @@ import os
 import pathlib
 import sys
 
+from tello_mj.pipeline import cluster
+
 PRESET_NAMES = ("front", "bottom", "diagonal", "half", "fisheye", "fisheye-true")  # camera.PRESETS + FISHEYES, without MuJoCo
 SHIPPED_MODEL = pathlib.Path(__file__).resolve().parent.parent / "models" / "tello-fisheye"
 POLICIES = ("model", "oracle", "random")
@@ -84,15 +86,36 @@ def goal_radius(text: str) -> float:
   return value
 
 
-def workers(text: str) -> int:
-  """--workers: 1.. the machine's cores (more only share them: each worker holds a GL context,
-  and for a model its JAX runtime)."""
-  value = positive_int(text)
-  cores = os.cpu_count() or 1
-  if value > cores:
-    print(f"note: --workers {value} is more than the {cores} cores here; using {cores}",
-          file=sys.stderr, flush=True)
-  return min(value, cores)
+def add_workers_options(parser) -> None:
+  """--workers, --executor and --ray-address (collect, eval, dagger)."""
+  parser.add_argument("--workers", type=positive_int, default=1,
+                      help="worker processes (default 1): at most the cores here; with --executor ray, Ray actors "
+                      "of one CPU each, anywhere in the cluster")
+  parser.add_argument("--executor", choices=("local", "ray"), default="local",
+                      help="local: processes of this machine (default); ray: actors of a Ray cluster "
+                      f"({cluster.INSTALL})")
+  parser.add_argument("--ray-address", default=None,
+                      help="the Ray cluster to join (default: RAY_ADDRESS, else a Ray instance started here)")
+
+
+def executor(args):
+  """The parallel.Executor the options name. Local workers are capped at the cores (more only share them:
+  each holds a GL context, and for a model its JAX runtime); Ray must be installed."""
+  from tello_mj.pipeline.parallel import Executor
+  if args.executor == "local":
+    if args.ray_address is not None:
+      raise CliError("--ray-address needs --executor ray")
+    cores = os.cpu_count() or 1
+    if args.workers > cores:
+      print(f"note: --workers {args.workers} is more than the {cores} cores here; using {cores}",
+            file=sys.stderr, flush=True)
+      args.workers = cores
+    return Executor()
+  try:
+    cluster.require()
+  except cluster.MissingRay as e:
+    raise CliError(str(e)) from None
+  return Executor("ray", args.ray_address)
 
 
 def writable_dir(path: pathlib.Path, option: str = "--out") -> pathlib.Path:

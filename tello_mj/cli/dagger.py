@@ -8,11 +8,12 @@ from tello_mj.cli.common import (
   CliError,
   add_appearance,
   add_network_options,
+  add_workers_options,
   check_network_options,
+  executor,
   positive_int,
   samples,
   seed,
-  workers,
   writable_dir,
 )
 from tello_mj.sim import gl
@@ -39,7 +40,7 @@ def add(commands) -> None:
   add_network_options(dg, "the learner's network, as for train (default thesis); a recurrent or history "
                       "learner flies every DAgger flight with its own state")
   dg.add_argument("--camera", choices=PRESET_NAMES, default="fisheye", help="camera preset")
-  dg.add_argument("--workers", type=workers, default=1, help="processes, at most the cores (default 1)")
+  add_workers_options(dg)
   add_appearance(dg)
   dg.set_defaults(run=_dagger)
 
@@ -48,6 +49,7 @@ def _dagger(args: argparse.Namespace) -> None:
   if not 0.0 <= args.beta <= 1.0:
     raise CliError(f"--beta must be in [0, 1], got {args.beta}")
   check_network_options(args)
+  runner = executor(args)
   writable_dir(args.out)
   gl.choose_backend()
   from tello_mj.pipeline import dagger
@@ -76,7 +78,7 @@ def _dagger(args: argparse.Namespace) -> None:
 
   try:
     state = dagger.run(config, args.out, train.dagger_learner(), workers=args.workers, progress=show,
-                       log=lambda line: print(line, flush=True))
+                       log=lambda line: print(line, flush=True), executor=runner)
   except (DatasetError, CheckpointError) as e:
     raise CliError(str(e)) from None
   finally:

@@ -6,10 +6,11 @@ import pathlib
 from tello_mj.cli.common import (
   CliError,
   add_appearance,
+  add_workers_options,
+  executor,
   load_policy,
   policy_options,
   positive_int,
-  workers,
   writable_dir,
 )
 from tello_mj.sim import gl
@@ -28,7 +29,7 @@ def add(commands) -> None:
   ev.add_argument("--split", choices=("test", "validation"), default="test",
                   help="test rooms (default; the numbers to report) or validation rooms (to choose a "
                   "model or a setting without looking at the test flights)")
-  ev.add_argument("--workers", type=workers, default=1, help="processes, at most the cores (default 1)")
+  add_workers_options(ev)
   ev.add_argument("--out", type=pathlib.Path, default=pathlib.Path("reports/eval"),
                   help="report directory (default reports/eval)")
   add_appearance(ev, "the random rooms (not --scenes files, which carry their own)")
@@ -59,6 +60,7 @@ def _scenes(args: argparse.Namespace):
 
 def _eval(args: argparse.Namespace) -> None:
   gl.choose_backend()  # before anything imports MuJoCo
+  runner = executor(args)
   scenes, room = _scenes(args)
   policy, camera, name = load_policy(args)
   out = writable_dir(args.out)  # after the checks: a bad input leaves no folder behind
@@ -74,16 +76,17 @@ def _eval(args: argparse.Namespace) -> None:
     bar.update(n, f"landed on platform {100 * share['landed_on_platform']:.1f}%  crashed "
                f"{100 * share['crashed']:.1f}%")
 
-  records = evaluate.run(config, policy, workers=args.workers, progress=show)
+  records = evaluate.run(config, policy, workers=args.workers, progress=show, executor=runner)
   bar.close()
   seconds = {k: sum(r["seconds"][k] for r in records) for k in records[0]["seconds"]}
-  timing = {"wall_s": bar.seconds, "workers": args.workers, "stage_s": seconds}
+  timing = {"wall_s": bar.seconds, "workers": args.workers, "executor": args.executor, "stage_s": seconds}
   files.write_json(out / "timing.json", timing)
   meta = {"policy": name, "seed": args.seed, "camera": camera.preset, "config": config.to_dict()}
   rep = report.write(records, meta, out, config.room, split=args.split)
   split = "" if args.split == "test" else f" ({args.split} rooms)"
-  print(f"{flights:,} flights in {bar.seconds:.1f} s ({args.workers} worker"
-        f"{'s' if args.workers > 1 else ''}); policy {name}, seed {args.seed}{split}")
+  where = " on Ray" if args.executor == "ray" else ""
+  print(f"{flights:,} flights in {bar.seconds:.1f} s ({args.workers} worker{'s' if args.workers > 1 else ''}"
+        f"{where}); policy {name}, seed {args.seed}{split}")
   for o in evaluate.OUTCOMES:
     print(f"  {o.replace('_', ' '):20s} {rep['counts'][o]:6,}  {100 * rep['outcomes'][o]:5.1f}%")
   total = sum(seconds.values()) or 1.0

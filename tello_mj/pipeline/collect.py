@@ -155,19 +155,21 @@ class Collector(Rig):
 # Running a collection: worker processes, an ordered merge, and a durable file.
 
 
-def _flights_in_order(config: CollectConfig, start: int, workers: int):
+def _flights_in_order(config: CollectConfig, start: int, workers: int, executor: parallel.Executor):
   """Yields flights start, start+1, ... made by `workers` processes (in this one when 1)."""
-  return parallel.ordered(functools.partial(Collector, config), start, workers=workers,
+  return parallel.ordered(functools.partial(Collector, config), start, workers=workers, executor=executor,
                           name="collection worker")
 
 
-def run(config: CollectConfig, path, workers: int = 1, progress=None) -> dict:
+def run(config: CollectConfig, path, workers: int = 1, progress=None,
+        executor: parallel.Executor = parallel.LOCAL) -> dict:
   """Collects `config.samples` samples into `path`, resuming a partly written file.
 
   Args:
     config: what to collect.
     path: the .h5 file; an existing one must come from the same config.
     workers: processes that make flights (the file is the same for any count).
+    executor: local processes or Ray actors (the file is the same for either).
     progress: called as progress(n_samples, n_flights) after each flight written.
   Returns:
     {"samples", "flights", "resumed_from", "seconds": time per stage summed over the flights
@@ -185,7 +187,7 @@ def run(config: CollectConfig, path, workers: int = 1, progress=None) -> dict:
     resumed_from = writer.n_samples
     seconds = collections.Counter()
     if writer.n_samples < config.samples:
-      flights = _flights_in_order(config, writer.n_flights, workers)
+      flights = _flights_in_order(config, writer.n_flights, workers, executor)
       try:
         for made in flights:
           remaining = config.samples - writer.n_samples

@@ -152,22 +152,22 @@ class DaggerFlyer(Rig):
                   np.array(pilot.masks, np.uint8), seconds=log.seconds, poses=log.poses[:len(log)])
 
 
-def _round_flights(config: DaggerConfig, round_index: int, policy, workers: int):
+def _round_flights(config: DaggerConfig, round_index: int, policy, workers: int, executor: parallel.Executor):
   if round_index == 0:
     collect_config = CollectConfig(samples=config.round_samples(0), seed=config.seed, camera=config.camera,
                                    room=config.room, drone=config.drone, appearance=config.appearance)
     make = functools.partial(Collector, collect_config)
   else:
     make = functools.partial(DaggerFlyer, config, round_index, policy)
-  return parallel.ordered(make, 0, workers=workers, name="DAgger worker")
+  return parallel.ordered(make, 0, workers=workers, name="DAgger worker", executor=executor)
 
 
-def _write_round(config, round_index, policy, writer, workers, progress) -> int:
+def _write_round(config, round_index, policy, writer, workers, progress, executor) -> int:
   """Appends the round's flights until it holds its new samples; returns their flight count."""
   target = writer.n_samples + config.round_samples(round_index)
   if progress is not None:
     progress(round_index, writer.n_samples)  # the round starts
-  flights = _round_flights(config, round_index, policy, workers)
+  flights = _round_flights(config, round_index, policy, workers, executor)
   n = 0
   try:
     for made in flights:
@@ -187,7 +187,8 @@ def _write_round(config, round_index, policy, writer, workers, progress) -> int:
   return n
 
 
-def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=None, log=print) -> dict:
+def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=None, log=print,
+        executor: parallel.Executor = parallel.LOCAL) -> dict:
   """Runs (or resumes) the rounds; returns the dagger.json contents.
 
   learner: trains and loads the models (see Learner).
@@ -219,7 +220,7 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
     previous = None if r == 0 else out / f"round_{r - 1}"
     model = None if r == 0 else learner.load(previous, config.camera.preset)
     with DatasetWriter(out / "data.h5", file_config, shape) as writer:
-      new_flights = _write_round(config, r, model, writer, workers, progress)
+      new_flights = _write_round(config, r, model, writer, workers, progress, executor)
       samples, flights = writer.n_samples, writer.n_flights
     t1 = time.perf_counter()
     result = learner.fit(out / "data.h5", run_dir, previous, config)
@@ -227,7 +228,8 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
     eval_config = evaluate.EvalConfig(flights=config.eval_flights, seed=config.eval_seed,
                                       camera=config.camera, room=config.room, drone=config.drone,
                                       max_commands=config.max_commands, appearance=config.appearance)
-    records = evaluate.run(eval_config, learner.load(run_dir, config.camera.preset), workers=workers)
+    records = evaluate.run(eval_config, learner.load(run_dir, config.camera.preset), workers=workers,
+                           executor=executor)
     summary = report.summarize(records, {})
     t3 = time.perf_counter()
     test = result["test"]

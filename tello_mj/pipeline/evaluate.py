@@ -128,16 +128,19 @@ class Evaluator(Rig):
     return {"scene_file": str(self.config.scenes[index])} if self.config.scenes else {}
 
 
-def run(config: EvalConfig, policy, workers: int = 1, progress=None) -> list[dict]:
+def run(config: EvalConfig, policy, workers: int = 1, progress=None,
+        executor: parallel.Executor = parallel.LOCAL) -> list[dict]:
   """Flies flights 0..config.flights-1; records in flight order, the same for any `workers`.
 
   Args:
     policy: a picklable policy value (flight.Policy); each worker flies its own copy.
     progress: called as progress(records so far) after each flight.
+    executor: local processes or Ray actors (the same records either way).
   """
   records = []
   flights = parallel.ordered(functools.partial(Evaluator, config, policy), 0, config.flights,
-                             workers=min(workers, config.flights), name="evaluation worker")
+                             workers=min(workers, config.flights), name="evaluation worker",
+                             executor=executor)
   try:
     for record in flights:
       records.append(record)

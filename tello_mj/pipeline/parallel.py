@@ -3,10 +3,12 @@
 Job i goes to worker i % W, so what each index produces never depends on the number of workers;
 the consumer receives results start, start + 1, ... exactly as one process would make them.
 Workers are spawned (not forked: MuJoCo's GL contexts and JAX do not survive a fork), pinned to
-one core each (docs/decisions.md), and leave on their own when the consumer dies.
+one core each (docs/decisions.md), and leave on their own when the consumer dies. The same jobs
+can run on Ray actors instead (`Executor("ray")`, tello_mj.pipeline.cluster), with the same order.
 """
 
 import ctypes
+import dataclasses
 import multiprocessing as mp
 import os
 import queue as queue_lib
@@ -16,6 +18,24 @@ import traceback
 from collections.abc import Callable, Iterator
 
 PR_SET_PDEATHSIG = 1  # prctl(2)
+EXECUTORS = ("local", "ray")
+
+
+@dataclasses.dataclass(frozen=True)
+class Executor:
+  """Where the workers run: "local" processes of this machine, or "ray" actors of a Ray cluster
+  at `address` (None: the RAY_ADDRESS variable, else a Ray instance started on this machine)."""
+  kind: str = "local"
+  address: str | None = None
+
+  def __post_init__(self):
+    if self.kind not in EXECUTORS:
+      raise ValueError(f"executor must be one of {', '.join(EXECUTORS)}, got {self.kind!r}")
+    if self.kind == "local" and self.address is not None:
+      raise ValueError("a Ray address needs the ray executor")
+
+
+LOCAL = Executor()
 
 
 def _first_index(start: int, worker: int, workers: int) -> int:
@@ -64,18 +84,23 @@ def _worker(make: Callable, worker: int, workers: int, start: int, stop: int | N
 
 
 def ordered(make: Callable, start: int = 0, stop: int | None = None, workers: int = 1,
-            name: str = "worker") -> Iterator:
+            name: str = "worker", executor: Executor = LOCAL) -> Iterator:
   """Yields job(start), job(start + 1), ... up to `stop` (forever when None), in order.
 
   Args:
     make: a picklable callable returning a context manager whose `__enter__` gives `job`, a
-      callable index -> picklable result. Each worker makes its own.
-    workers: processes; 1 runs the jobs in this process.
+      callable index -> picklable result that depends on the index only. Each worker makes its own.
+    workers: processes; 1 runs the jobs in this process (with the local executor).
     name: what the jobs are, for error messages.
+    executor: local processes, or Ray actors (each job's result is the same either way).
   Close the generator (or leave a `for` loop) to stop the workers.
   """
   if workers < 1:
     raise ValueError(f"workers must be >= 1, got {workers}")
+  if executor.kind == "ray":
+    from tello_mj.pipeline import cluster
+    yield from cluster.ordered(make, start, stop, workers, name, executor.address)
+    return
   if workers == 1:
     with make() as job:
       for index in _indices(start, stop):

@@ -1,0 +1,107 @@
+"""Does the ray executor cost speed? `collect` samples/s with local workers against Ray actors on
+this machine, an evaluation's flights/s, and how fast one driver writes streamed flights.
+
+    python bench/bench_cluster.py
+
+Collection: --samples samples with optimal sets (the default) into a new file, by --workers local
+processes or --workers Ray actors of a Ray instance started here before the clocks (--workers
+CPUs, no dashboard, its workers at the local workers' priority); the start-up of the workers or
+actors (a rig each) is counted. Evaluation: --flights oracle flights. Medians of --repeats runs in
+alternating order. Driver: 100 finished flights written into a dataset. Writes its section into
+docs/cluster.md between `cluster` markers.
+"""
+
+import argparse
+import datetime
+import functools
+import os
+import pathlib
+import platform
+import statistics
+import sys
+import tempfile
+import time
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("LP_NUM_THREADS", "0")
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
+import docs  # noqa: E402
+from tello_mj.pipeline import cluster, collect, evaluate, parallel  # noqa: E402
+from tello_mj.pipeline.flight import OraclePolicy  # noqa: E402
+
+EXECUTORS = {"local": parallel.LOCAL, "ray": parallel.Executor("ray")}
+
+
+def samples_per_s(executor: parallel.Executor, samples: int, workers: int) -> float:
+  with tempfile.TemporaryDirectory() as tmp:
+    t0 = time.perf_counter()
+    collect.run(collect.CollectConfig(samples=samples), pathlib.Path(tmp) / "d.h5", workers=workers,
+                executor=executor)
+    return samples / (time.perf_counter() - t0)
+
+
+def flights_per_s(executor: parallel.Executor, flights: int, workers: int) -> float:
+  t0 = time.perf_counter()
+  evaluate.run(evaluate.EvalConfig(flights=flights), OraclePolicy(), workers=workers, executor=executor)
+  return flights / (time.perf_counter() - t0)
+
+
+def driver_samples_per_s(flights: list) -> float:
+  """How fast one driver writes finished flights into a dataset (the ceiling of a streamed
+  collection, whatever the number of actors)."""
+  from tello_mj.pipeline.dataset import DatasetWriter
+  with tempfile.TemporaryDirectory() as tmp:
+    with DatasetWriter(pathlib.Path(tmp) / "d.h5", {"bench": 1}, flights[0].images.shape[1:]) as writer:
+      t0 = time.perf_counter()
+      for f in flights:
+        writer.append_flight(f.record, f.images, f.sensors, f.prev_commands, f.labels, f.optimal)
+      return sum(len(f) for f in flights) / (time.perf_counter() - t0)
+
+
+def main() -> None:
+  parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+  parser.add_argument("--samples", type=int, default=6000)
+  parser.add_argument("--flights", type=int, default=300)
+  parser.add_argument("--workers", type=int, default=2)
+  parser.add_argument("--repeats", type=int, default=3)
+  parser.add_argument("--note", default="", help="a sentence on the conditions (e.g. a shared machine)")
+  parser.add_argument("--no-write", action="store_true")
+  args = parser.parse_args()
+  ray = cluster.connect(num_cpus=args.workers)
+  sps = {k: [] for k in EXECUTORS}
+  fps = {k: [] for k in EXECUTORS}
+  for r in range(args.repeats):
+    for kind in EXECUTORS if r % 2 == 0 else list(EXECUTORS)[::-1]:
+      sps[kind].append(samples_per_s(EXECUTORS[kind], args.samples, args.workers))
+      fps[kind].append(flights_per_s(EXECUTORS[kind], args.flights, args.workers))
+  made = list(parallel.ordered(functools.partial(collect.Collector, collect.CollectConfig(samples=10**6)), 0, 100,
+                               workers=args.workers))
+  ray.shutdown()
+  driver = statistics.median(driver_samples_per_s(made) for _ in range(args.repeats))
+  sps = {k: statistics.median(v) for k, v in sps.items()}
+  fps = {k: statistics.median(v) for k, v in fps.items()}
+  begin, end = docs.markers("cluster")
+  lines = [begin, "## Ray executor against local workers", "",
+           f"{datetime.date.today()}, `python bench/bench_cluster.py --samples {args.samples} --flights "
+           f"{args.flights} --workers {args.workers} --repeats {args.repeats}` on {platform.machine()}, "
+           f"{os.cpu_count()} cores, Ray {ray.__version__} (a local instance of {args.workers} CPUs); medians "
+           f"of {args.repeats} runs in alternating order, start-up of the workers or actors counted."
+           + (f" {args.note}" if args.note else ""), "",
+           f"| executor, {args.workers} workers | collection samples/s (optimal sets) | vs local | "
+           "oracle evaluation flights/s | vs local |", "|---|---:|---:|---:|---:|"]
+  for k in EXECUTORS:
+    lines.append(f"| {k} | {sps[k]:,.0f} | {sps[k] / sps['local']:.2f}x | {fps[k]:,.1f} | "
+                 f"{fps[k] / fps['local']:.2f}x |")
+  per_flight = sum(len(f) for f in made) / len(made)
+  lines += ["", f"One driver writes streamed flights at {driver:,.0f} samples/s (100 flights of {per_flight:.1f} "
+            f"samples on average, lzf-compressed images, two flushes a flight): the ceiling of one "
+            f"collection, {driver / (sps['ray'] / args.workers):.1f} actors' worth at the rate per actor above.", end]
+  section = "\n".join(lines)
+  print(section)
+  if not args.no_write:
+    docs.write_section("cluster", section, docs.DOCS.with_name("cluster.md"))
+
+
+if __name__ == "__main__":
+  main()
