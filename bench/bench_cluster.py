@@ -82,7 +82,7 @@ def main() -> None:
   sps = {k: statistics.median(v) for k, v in sps.items()}
   fps = {k: statistics.median(v) for k, v in fps.items()}
   begin, end = docs.markers("cluster")
-  lines = [begin, "## Ray executor against local workers", "",
+  lines = [begin, "## Measured on this machine: Ray actors against local workers", "",
            f"{datetime.date.today()}, `python bench/bench_cluster.py --samples {args.samples} --flights "
            f"{args.flights} --workers {args.workers} --repeats {args.repeats}` on {platform.machine()}, "
            f"{os.cpu_count()} cores, Ray {ray.__version__} (a local instance of {args.workers} CPUs); medians "
