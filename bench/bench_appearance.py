@@ -5,8 +5,8 @@ look against `random` and `heldout` looks, and the true fisheye's frames/s again
     python bench/bench_appearance.py
 
 Frames: rooms 0..--rooms-1, each loaded then rendered --frames times after takeoff (160x120 fisheye,
-one process); collection: `collect --samples --samples --single-labels` with one worker. Medians of
---repeats runs, in alternating order. Writes its section into docs/benchmarks.md between
+one process); collection: `collect --samples --samples --single-labels` with one and with two
+workers. Medians of --repeats runs, in alternating order. Writes its section into docs/benchmarks.md between
 `appearance` markers.
 """
 
@@ -46,11 +46,11 @@ def frames_per_s(rig: Rig, family: str, rooms: int, frames: int) -> float:
   return rooms * frames / (time.perf_counter() - t0)
 
 
-def samples_per_s(family: str, samples: int) -> float:
+def samples_per_s(family: str, samples: int, workers: int = 1) -> float:
   with tempfile.TemporaryDirectory() as tmp:
     t0 = time.perf_counter()
     collect.run(collect.CollectConfig(samples=samples, optimal_sets=False, appearance=family),
-                pathlib.Path(tmp) / "d.h5", workers=1)
+                pathlib.Path(tmp) / "d.h5", workers=workers)
     return samples / (time.perf_counter() - t0)
 
 
@@ -64,6 +64,7 @@ def main() -> None:
   args = parser.parse_args()
   fps = {f: [] for f in FAMILIES}
   sps = {f: [] for f in FAMILIES}
+  sps2 = {f: [] for f in FAMILIES}
   true_fps = []
   with Rig(RoomConfig(), DroneConfig(), CameraConfig()) as rig, \
        Rig(RoomConfig(), DroneConfig(), CameraConfig(preset="fisheye-true")) as true_rig:
@@ -76,19 +77,21 @@ def main() -> None:
   for r in range(args.repeats):
     for f in FAMILIES if r % 2 == 0 else FAMILIES[::-1]:
       sps[f].append(samples_per_s(f, args.samples))
+      sps2[f].append(samples_per_s(f, args.samples, workers=2))
   fps = {f: statistics.median(v) for f, v in fps.items()}
   true_fps = statistics.median(true_fps)
   sps = {f: statistics.median(v) for f, v in sps.items()}
+  sps2 = {f: statistics.median(v) for f, v in sps2.items()}
   begin, end = docs.markers("appearance")
   lines = [begin, "## Room looks: rendering and collection speed", "",
            f"{datetime.date.today()}, `python bench/bench_appearance.py --rooms {args.rooms} --frames {args.frames} "
            f"--samples {args.samples} --repeats {args.repeats}` on {platform.machine()}, {os.cpu_count()} cores "
            f"(CPU rendering, EGL); medians of {args.repeats} runs in alternating order.", "",
            "| look | frames/s (160x120 fisheye, effects included) | vs default | collection samples/s (1 worker, "
-           "single labels) | vs default |", "|---|---:|---:|---:|---:|"]
+           "single labels) | vs default | the same, 2 workers | vs default |", "|---|---:|---:|---:|---:|---:|---:|"]
   for f in FAMILIES:
     lines.append(f"| {f} | {fps[f]:,.0f} | {fps[f] / fps['default']:.2f}x | {sps[f]:,.0f} | "
-                 f"{sps[f] / sps['default']:.2f}x |")
+                 f"{sps[f] / sps['default']:.2f}x | {sps2[f]:,.0f} | {sps2[f] / sps2['default']:.2f}x |")
   lines += ["", f"`fisheye-true` (equidistant, five 128x128 cube faces remapped), default look: {true_fps:,.0f} "
             f"frames/s, {true_fps / fps['default']:.2f}x the pinhole `fisheye`.", end]
   section = "\n".join(lines)

@@ -51,7 +51,9 @@ def connect(address: str | None = None, num_cpus: int | None = None):
 class _Holder:
   """One actor's job: made once, kept for the actor's life."""
 
-  def __init__(self, make: Callable):
+  def __init__(self, make: Callable, core: int | None = None):
+    if core is not None and hasattr(os, "sched_setaffinity"):  # as local workers (docs/decisions.md)
+      os.sched_setaffinity(0, {core})
     self._context = make()
     self._job = self._context.__enter__()
 
@@ -65,13 +67,16 @@ class _Holder:
 
 def actors(make: Callable, workers: int, address: str | None = None) -> list:
   """`workers` actors (one CPU each) holding `make()`'s job, restarted when they die. On a cluster
-  they get the driver's GL and thread settings (ENV); a Ray instance started here has them already
-  (its workers inherit this process's environment), which saves starting fresh worker processes."""
+  they get the driver's GL and thread settings (ENV); a Ray instance on this machine has them
+  already (its workers inherit this process's environment, which saves starting fresh worker
+  processes), and there actor w is pinned to core w as local worker w is."""
   ray = connect(address)
   joined = address is not None or bool(os.environ.get("RAY_ADDRESS"))
   env = {k: os.environ[k] for k in ENV if k in os.environ} if joined else {}
+  cores = None if joined else os.cpu_count()
   remote = ray.remote(num_cpus=1, max_restarts=RESTARTS, max_task_retries=RESTARTS)(_Holder)
-  return [remote.options(runtime_env={"env_vars": env} if env else None).remote(make) for _ in range(workers)]
+  return [remote.options(runtime_env={"env_vars": env} if env else None).remote(make, w % cores if cores else None)
+          for w in range(workers)]
 
 
 def ordered(make: Callable, start: int = 0, stop: int | None = None, workers: int = 1,

@@ -9,6 +9,7 @@ H.264 stream at low bit rates).
 """
 
 import dataclasses
+import functools
 
 import cv2
 import numpy as np
@@ -40,11 +41,18 @@ def noise_field(shape: tuple, rng: np.random.Generator) -> np.ndarray:
   return rng.standard_normal(shape, dtype=np.float32)
 
 
-def _tone(image: np.ndarray, exposure: float, gamma: float) -> np.ndarray:
-  """Exposure and gamma through a 256-entry lookup table (uint8 in, uint8 out)."""
+@functools.lru_cache(maxsize=64)
+def _tone_table(exposure: float, gamma: float) -> np.ndarray:
+  """The 256-entry lookup table of exposure and gamma (made once per look, not per frame)."""
   levels = np.arange(256) / 255.0
   table = np.clip(np.clip(levels * exposure, 0.0, 1.0) ** (1.0 / gamma) * 255.0 + 0.5, 0, 255).astype(np.uint8)
-  return cv2.LUT(image, table)
+  table.flags.writeable = False
+  return table
+
+
+def _tone(image: np.ndarray, exposure: float, gamma: float) -> np.ndarray:
+  """Exposure and gamma through a lookup table (uint8 in, uint8 out)."""
+  return cv2.LUT(image, _tone_table(exposure, gamma))
 
 
 def apply(image: np.ndarray, effects: CameraEffects, rng: np.random.Generator,
