@@ -13,12 +13,14 @@ import pytest
 
 ray = pytest.importorskip("ray", reason="the ray extra: pip install '.[ray]' (make test installs it)")
 
+import test_evaluate  # noqa: E402  (its ClumsyOracle: flights with mixed outcomes)
+
 from tello_mj.pipeline import cluster, collect, evaluate, parallel, report  # noqa: E402
-from tello_mj.pipeline.flight import OraclePolicy  # noqa: E402
 from tello_mj.sim.config import RoomConfig  # noqa: E402
 
 RAY = parallel.Executor("ray")
-ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])  # actors cannot import tests/
+for _module in (sys.modules[__name__], test_evaluate):  # actors cannot import tests/
+  ray.cloudpickle.register_pickle_by_value(_module)
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -46,23 +48,10 @@ def test_collect_on_ray_writes_the_local_file_and_resumes_the_same(tmp_path):
     np.testing.assert_array_equal(remote[key], local[key], err_msg=key)
 
 
-class ClumsyOracle:
-  """The oracle with every seventh command a random one: flights with mixed outcomes."""
-
-  def __init__(self):
-    self.oracle = OraclePolicy()
-
-  def __call__(self, obs):
-    rng = np.random.default_rng([obs.flight, obs.step, 7])
-    if obs.step > 1 and rng.random() < 1 / 7:
-      return int(rng.integers(5))
-    return self.oracle(obs)
-
-
 def test_eval_on_ray_gives_the_local_report(tmp_path):
   config = evaluate.EvalConfig(flights=12, seed=3)
-  local = evaluate.run(config, ClumsyOracle(), workers=2)
-  remote = evaluate.run(config, ClumsyOracle(), workers=2, executor=RAY)
+  local = evaluate.run(config, test_evaluate.ClumsyOracle(), workers=2)
+  remote = evaluate.run(config, test_evaluate.ClumsyOracle(), workers=2, executor=RAY)
   for name, records in (("local", local), ("ray", remote)):
     report.write(records, {"policy": "clumsy"}, tmp_path / name, RoomConfig())
   for name in ("report.json", "flights.csv", "flights.json", "report.md"):
