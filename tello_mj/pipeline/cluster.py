@@ -17,6 +17,10 @@ from collections.abc import Callable, Iterator
 INSTALL = "pip install 'tello-mj[ray]'"
 IN_FLIGHT = 2  # jobs queued per actor, as the local workers' queues hold
 RESTARTS = 3  # times an actor (and its unfinished jobs) is started again before the run fails
+LOCAL_CONFIG = {  # a Ray instance started here (docs/decisions.md); the user's own settings win
+    "RAY_worker_niceness": "0",  # Ray's 15 starves the actors on a busy machine
+    "RAY_max_direct_call_object_size": str(4 * 2**20),  # a flight (0.4-2 MB) inline, not via the object store
+}
 ENV = ("MUJOCO_GL", "PYOPENGL_PLATFORM", "LP_NUM_THREADS", "XLA_FLAGS")  # what actors inherit from the driver
 
 
@@ -35,14 +39,14 @@ def require():
 
 def connect(address: str | None = None, num_cpus: int | None = None):
   """Joins the Ray cluster at `address` (None: RAY_ADDRESS, else a Ray instance started on this
-  machine with `num_cpus` CPUs, all when None, without dashboard) unless this process already has;
-  returns the ray module. A Ray instance started here runs its workers at the priority of local
-  workers (Ray's default niceness of 15 starves them on a busy machine; docs/decisions.md)."""
+  machine with `num_cpus` CPUs, all when None, without dashboard and with LOCAL_CONFIG) unless
+  this process already has; returns the ray module."""
   ray = require()
   if not ray.is_initialized():
     local = address is None and not os.environ.get("RAY_ADDRESS")
     if local:
-      os.environ.setdefault("RAY_worker_niceness", "0")
+      for key, value in LOCAL_CONFIG.items():
+        os.environ.setdefault(key, value)
     ray.init(address=address, logging_level=logging.WARNING,
              **({"include_dashboard": False, "num_cpus": num_cpus} if local else {}))
   return ray
