@@ -116,3 +116,14 @@ def test_collect_eval_and_gen_scene_take_the_appearance_and_a_seed_gives_the_sam
   import cv2
   views = [cv2.imread(str(tmp_path / f / "view.png"), cv2.IMREAD_GRAYSCALE) for f in ("default", "heldout")]
   assert np.abs(views[0].astype(int) - views[1]).mean() > 10
+
+
+def test_a_model_card_names_the_looks_of_its_training_rooms():
+  from tello_mj.pipeline import collect, dagger
+  from train_jax import train
+  assert train._appearance(collect.CollectConfig(samples=10).to_dict()) == "default"
+  assert train._appearance(collect.CollectConfig(samples=10, appearance="random").to_dict()) == "random"
+  run = dagger.DaggerConfig(rounds=1, samples_per_round=10, appearance="random")
+  assert train._appearance({"camera": {}, "dagger": run.identity()}) == "random"
+  assert train._appearance({"camera": {}, "dagger": dagger.DaggerConfig(rounds=1, samples_per_round=10).identity()}) \
+      == "default"

@@ -15,6 +15,8 @@ import shutil
 import docs
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
+LOOKS = {"default": "the grey room", "random": "textures, colours, lights and camera effects drawn per room",
+         "heldout": "the held-out family"}
 
 
 def main() -> None:
@@ -47,6 +49,9 @@ def main() -> None:
       f"- Dataset: {ds['samples']:,} samples in {ds['flights']:,} flights, camera "
       f"`{card['camera'].get('preset')}` {card['input']['width']}x{card['input']['height']}, dataset "
       f"hash `{ds['hash'][:16]}`.",
+      f"- Looks: trained in rooms of the `{card.get('appearance', 'default')}` appearance "
+      f"({LOOKS[card.get('appearance', 'default')]}; docs/results.md, \"Room looks\", flies the shipped "
+      "models under every look).",
       f"- Training: seed {tr['seed']}, batch {tr['batch']}, lr {tr['lr']}, class weights "
       f"{tr['class_weights']}, L2 {tr['l2']}, patience {tr['patience']}; {card['epochs']} epochs run, "
       f"best {score.replace('val_', 'validation ').replace('_', ' ').replace('macro f1', 'macro-F1')} "
