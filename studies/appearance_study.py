@@ -126,11 +126,26 @@ def write(args, rows: dict) -> None:
     minutes = "-" if row["train_s"] is None else f"{row['train_s'] / 60:.0f}"
     lines.append(f"| {name} | {100 * row['validation']['landed_on_platform']:.1f}% | " + " | ".join(cells)
                  + f" | {ratio:.2f} | {minutes} |")
+  landed = {n: {look: r["test"][look]["landed_on_platform"] for look in LOOKS} for n, r in rows.items()}
+  lines.append("")
+  for name in ("shipped", "bc-default", "dagger-default"):
+    if name in landed:
+      d = landed[name]
+      lines.append(f"- `{name}` (default looks only) lands {100 * d['default']:.1f}% in the grey rooms, "
+                   f"{100 * d['random']:.1f}% under random looks and {100 * d['heldout']:.1f}% under held-out "
+                   f"ones ({d['heldout'] / d['default']:.2f}x; the target is 0.95x).")
+  for method in ("bc", "dagger"):
+    plain, rand = landed.get(f"{method}-default"), landed.get(f"{method}-random")
+    if plain and rand:
+      lines.append(f"- `{method}-random` against `{method}-default`: held-out looks {100 * rand['heldout']:.1f}% "
+                   f"vs {100 * plain['heldout']:.1f}%, grey rooms {100 * rand['default']:.1f}% vs "
+                   f"{100 * plain['default']:.1f}%.")
   if shipped is not None:
     within = [n for n, r in rows.items() if "random" in n
               and r["validation"]["landed_on_platform"] >= shipped - 0.01]
-    lines += ["", "Randomised models within one point of the shipped model's validation landings "
-              f"({100 * shipped:.1f}%): {', '.join(within) if within else 'none'}."]
+    lines.append("- Shipping (validation rooms, default look): randomised models within one point of the "
+                 f"shipped model's {100 * shipped:.1f}%: {', '.join(within) if within else 'none'}"
+                 + ("." if within else ", so the shipped model stays the default."))
   lines.append(end)
   docs.write_section("appearance", "\n".join(lines), docs.RESULTS)
 
