@@ -79,6 +79,9 @@ def main() -> None:
                                workers=args.workers))
   ray.shutdown()
   driver = statistics.median(driver_samples_per_s(made) for _ in range(args.repeats))
+  # Paired ratios (ray / local of one repeat, run back to back) resist the machine's drift.
+  sps_ratio = sorted(r / lo for r, lo in zip(sps["ray"], sps["local"]))
+  fps_ratio = sorted(r / lo for r, lo in zip(fps["ray"], fps["local"]))
   sps = {k: statistics.median(v) for k, v in sps.items()}
   fps = {k: statistics.median(v) for k, v in fps.items()}
   begin, end = docs.markers("cluster")
@@ -88,11 +91,13 @@ def main() -> None:
            f"{os.cpu_count()} cores, Ray {ray.__version__} (a local instance of {args.workers} CPUs); medians "
            f"of {args.repeats} runs in alternating order, start-up of the workers or actors counted."
            + (f" {args.note}" if args.note else ""), "",
-           f"| executor, {args.workers} workers | collection samples/s (optimal sets) | vs local | "
-           "oracle evaluation flights/s | vs local |", "|---|---:|---:|---:|---:|"]
+           f"| executor, {args.workers} workers | collection samples/s (optimal sets) | oracle evaluation flights/s |",
+           "|---|---:|---:|"]
   for k in EXECUTORS:
-    lines.append(f"| {k} | {sps[k]:,.0f} | {sps[k] / sps['local']:.2f}x | {fps[k]:,.1f} | "
-                 f"{fps[k] / fps['local']:.2f}x |")
+    lines.append(f"| {k} | {sps[k]:,.0f} | {fps[k]:,.1f} |")
+  lines.append(f"| ray / local: median of the {args.repeats} paired runs (range) | "
+               f"{statistics.median(sps_ratio):.2f}x ({sps_ratio[0]:.2f}-{sps_ratio[-1]:.2f}) | "
+               f"{statistics.median(fps_ratio):.2f}x ({fps_ratio[0]:.2f}-{fps_ratio[-1]:.2f}) |")
   per_flight = sum(len(f) for f in made) / len(made)
   lines += ["", f"One driver writes streamed flights at {driver:,.0f} samples/s (100 flights of {per_flight:.1f} "
             f"samples on average, lzf-compressed images, two flushes a flight): the ceiling of one "
