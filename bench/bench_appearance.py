@@ -78,6 +78,11 @@ def main() -> None:
     for f in FAMILIES if r % 2 == 0 else FAMILIES[::-1]:
       sps[f].append(samples_per_s(f, args.samples))
       sps2[f].append(samples_per_s(f, args.samples, workers=2))
+  # "vs default": the median of paired ratios (a look against default in the same repeat), which
+  # resists the machine's drift between repeats better than a ratio of medians.
+  ratios = {name: {f: statistics.median(a / b for a, b in zip(runs[f], runs["default"])) for f in FAMILIES}
+            for name, runs in (("fps", fps), ("sps", sps), ("sps2", sps2))}
+  true_ratio = statistics.median(a / b for a, b in zip(true_fps, fps["default"]))
   fps = {f: statistics.median(v) for f, v in fps.items()}
   true_fps = statistics.median(true_fps)
   sps = {f: statistics.median(v) for f, v in sps.items()}
@@ -86,14 +91,15 @@ def main() -> None:
   lines = [begin, "## Room looks: rendering and collection speed", "",
            f"{datetime.date.today()}, `python bench/bench_appearance.py --rooms {args.rooms} --frames {args.frames} "
            f"--samples {args.samples} --repeats {args.repeats}` on {platform.machine()}, {os.cpu_count()} cores "
-           f"(CPU rendering, EGL); medians of {args.repeats} runs in alternating order.", "",
+           f"(CPU rendering, EGL); medians of {args.repeats} runs in alternating order; \"vs default\": the median of "
+           "the repeats' paired ratios.", "",
            "| look | frames/s (160x120 fisheye, effects included) | vs default | collection samples/s (1 worker, "
            "single labels) | vs default | the same, 2 workers | vs default |", "|---|---:|---:|---:|---:|---:|---:|"]
   for f in FAMILIES:
-    lines.append(f"| {f} | {fps[f]:,.0f} | {fps[f] / fps['default']:.2f}x | {sps[f]:,.0f} | "
-                 f"{sps[f] / sps['default']:.2f}x | {sps2[f]:,.0f} | {sps2[f] / sps2['default']:.2f}x |")
+    lines.append(f"| {f} | {fps[f]:,.0f} | {ratios['fps'][f]:.2f}x | {sps[f]:,.0f} | "
+                 f"{ratios['sps'][f]:.2f}x | {sps2[f]:,.0f} | {ratios['sps2'][f]:.2f}x |")
   lines += ["", f"`fisheye-true` (equidistant, five 128x128 cube faces remapped), default look: {true_fps:,.0f} "
-            f"frames/s, {true_fps / fps['default']:.2f}x the pinhole `fisheye`.", end]
+            f"frames/s, {true_ratio:.2f}x the pinhole `fisheye`.", end]
   section = "\n".join(lines)
   print(section)
   if not args.no_write:
