@@ -118,12 +118,15 @@ def test_collect_eval_and_gen_scene_take_the_appearance_and_a_seed_gives_the_sam
   assert np.abs(views[0].astype(int) - views[1]).mean() > 10
 
 
-def test_a_model_card_names_the_looks_of_its_training_rooms():
-  from tello_mj.pipeline import collect, dagger
-  from train_jax import train
-  assert train._appearance(collect.CollectConfig(samples=10).to_dict()) == "default"
-  assert train._appearance(collect.CollectConfig(samples=10, appearance="random").to_dict()) == "random"
-  run = dagger.DaggerConfig(rounds=1, samples_per_round=10, appearance="random")
-  assert train._appearance({"camera": {}, "dagger": run.identity()}) == "random"
-  assert train._appearance({"camera": {}, "dagger": dagger.DaggerConfig(rounds=1, samples_per_round=10).identity()}) \
-      == "default"
+def test_a_model_card_names_the_looks_of_its_training_rooms(tmp_path):
+  from tello_mj.pipeline import collect, dagger, dataset
+  for config, looks in ((collect.CollectConfig(samples=10).to_dict(), "default"),
+                        (collect.CollectConfig(samples=10, appearance="random").to_dict(), "random"),
+                        ({"dagger": dagger.DaggerConfig(rounds=1, samples_per_round=9).identity()}, "default"),
+                        ({"dagger": dagger.DaggerConfig(rounds=1, samples_per_round=9, appearance="heldout")
+                          .identity()}, "heldout")):
+    path = tmp_path / f"{len(list(tmp_path.iterdir()))}.h5"
+    with dataset.DatasetWriter(path, config, (120, 160)):
+      pass
+    with dataset.Dataset(path) as data:
+      assert data.appearance == looks

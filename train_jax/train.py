@@ -304,11 +304,6 @@ SPLIT_NAMES = ("train", "val", "test")
 RECIPES = {"thesis": _Thesis, "recurrent": _Recurrent, "history": _History}
 
 
-
-def _appearance(data_config: dict) -> str:
-  """The looks a dataset's rooms were drawn with (collect's config, or a DAgger run's)."""
-  return data_config.get("appearance", data_config.get("dagger", {}).get("appearance", "default"))
-
 def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, init=None) -> dict:
   """Trains on `data_path`, writing runs files into `out`; returns the final metrics.
 
@@ -369,13 +364,12 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
       files.write_json(out / "history.json", history, then=ckpt.RESUME)
     test = recipe.evaluate(best, "test")
     card = {"architecture": arch.to_dict(), "input": {"height": arch.height, "width": arch.width},
-            "camera": data.config.get("camera", {}), "dataset": {"path": str(data_path),
+            "camera": data.config.get("camera", {}), "appearance": data.appearance, "dataset": {"path": str(data_path),
             "hash": identity["dataset"], "samples": data.n_samples, "flights": len(data.flights)},
             "train": identity["settings"], "epochs": len(history),
             "selected_by": f"val_{SELECT_BY[config.target]}", f"best_val_{SELECT_BY[config.target]}": best_score,
             "test": {k: test[k] for k in ("accuracy", "macro_f1", "set_accuracy")},
-            "parameters": model.count_params(best), **({"kind": config.arch} if config.arch != "thesis" else {}),
-            **({"appearance": looks} if (looks := _appearance(data.config)) != "default" else {})}
+            "parameters": model.count_params(best), **({"kind": config.arch} if config.arch != "thesis" else {})}
     ckpt.save_model(out, best, card)
     files.write_json(out / "metrics.json", {"split": "test", **test}, then=ckpt.RETRAIN)
     files.write_png(out / "confusion.png", metrics.confusion_image(

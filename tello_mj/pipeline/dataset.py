@@ -268,6 +268,12 @@ class Dataset:
     self.flights = self._file["flights"][: int(self._file.attrs["n_flights"])]
     self.image_shape = tuple(self._file["images"].shape[1:])
 
+  @property
+  def appearance(self) -> str:
+    """The looks its rooms were drawn with (collect's config, or a DAgger run's; "default" in files
+    written before looks existed)."""
+    return self.config.get("appearance", self.config.get("dagger", {}).get("appearance", "default"))
+
   def labels(self) -> np.ndarray:
     """(n_samples,) int8 labels of the whole file (1 byte a sample: fits in memory)."""
     return self._file["labels"][: self.n_samples]
