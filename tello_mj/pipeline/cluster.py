@@ -65,9 +65,6 @@ class _Holder:
     # Pickled here and unpickled by the driver: arrays come back writable, as from local workers.
     return pickle.dumps(self._job(index), protocol=pickle.HIGHEST_PROTOCOL)
 
-  def pid(self) -> int:
-    return os.getpid()
-
 
 def actors(make: Callable, workers: int, address: str | None = None) -> list:
   """`workers` actors (one CPU each) holding `make()`'s job, restarted when they die. On a cluster
@@ -102,7 +99,7 @@ def ordered(make: Callable, start: int = 0, stop: int | None = None, workers: in
       except ray.exceptions.RayTaskError as error:
         raise RuntimeError(f"{name} {index % workers} failed:\n{error}") from None
       except ray.exceptions.RayActorError as error:
-        raise RuntimeError(f"{name} {index % workers} died {RESTARTS + 1} times: {error}") from None
+        raise RuntimeError(f"{name} {index % workers} died, also after {RESTARTS} restarts: {error}") from None
       yield pickle.loads(result)
       index += 1
   finally:
