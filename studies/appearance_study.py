@@ -26,14 +26,15 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
+from memory_study import DAGGER_ROUNDS, dagger_run  # noqa: E402  (studies/, beside this script)
+
 import docs  # noqa: E402
 from tello_mj.cli.common import SHIPPED_MODEL  # noqa: E402
-from tello_mj.pipeline import collect, dagger, evaluate, report  # noqa: E402
+from tello_mj.pipeline import collect, evaluate, report  # noqa: E402
 from train_jax import train  # noqa: E402
 from train_jax.policy import ModelPolicy  # noqa: E402
 
 LOOKS = ("default", "random", "heldout")
-DAGGER_ROUNDS = 4  # as studies/memory_study.py: round 0 half the samples, then three rounds of a sixth
 
 
 def outcomes(model: pathlib.Path, look: str, flights: int, split: str, workers: int, out: pathlib.Path) -> dict:
@@ -57,17 +58,10 @@ def behaviour_cloned(args, look: str) -> tuple[pathlib.Path, float]:
 
 
 def daggered(args, look: str) -> tuple[pathlib.Path, float]:
-  """A thesis network by DAgger with --samples labelled samples of `look` rooms; the last round's
-  model and the seconds its rounds spent training."""
-  run = args.out / f"dagger-{look}"
-  per_round = args.samples // 2 // (DAGGER_ROUNDS - 1)
-  config = dagger.DaggerConfig(rounds=DAGGER_ROUNDS, samples_per_round=per_round,
-                               first_round_samples=args.samples - per_round * (DAGGER_ROUNDS - 1),
-                               epochs=args.epochs, patience=args.epochs, appearance=look,
-                               eval_flights=min(100, args.flights))
-  state = dagger.run(config, run, train.dagger_learner(), workers=args.workers)
-  timing = json.loads((run / "dagger_timing.json").read_text())
-  return run / f"round_{state['rounds'][-1]['round']}", sum(r["train_s"] for r in timing)
+  """A thesis network by DAgger with --samples labelled samples of `look` rooms, as the memory
+  study's `-dagger` rows: the last round's model and the seconds its rounds spent training."""
+  return dagger_run(args.out / f"dagger-{look}", args.samples, args.epochs, args.flights, args.workers,
+                    appearance=look)
 
 
 def main() -> None:

@@ -144,7 +144,7 @@ def main() -> None:
       name = f"{method}@{size}"
       model = args.out / name.replace("@", "-")
       if method.endswith("-dagger"):
-        model, seconds = _dagger(args, size, method, model)
+        model, seconds = dagger_run(model, size, args.epochs, args.flights, args.workers, **METHODS[method])
       elif not (model / "metrics.json").exists():
         config = train.TrainConfig(epochs=args.epochs, patience=args.epochs, target="set", **METHODS[method])
         train.fit(config, data, model, resume=(model / "checkpoint.npz").exists())
@@ -166,16 +166,18 @@ def main() -> None:
     write(args, rows)
 
 
-def _dagger(args, size: int, method: str, run_dir: pathlib.Path) -> tuple[pathlib.Path, float]:
-  """`dagger` with `size` labelled samples in DAGGER_ROUNDS rounds (target set, --epochs a round,
-  100 test flights a round for its curve; nothing is chosen by them): the last round's model and
-  the seconds all rounds spent training."""
+def dagger_run(run_dir: pathlib.Path, samples: int, epochs: int, flights: int, workers: int,
+               **settings) -> tuple[pathlib.Path, float]:
+  """`dagger` with `samples` labelled samples in DAGGER_ROUNDS rounds (target set, `epochs` a round,
+  min(100, `flights`) test flights a round for its curve; nothing is chosen by them), with
+  dagger.DaggerConfig `settings`: the last round's model and the seconds all rounds spent
+  training. studies/appearance_study.py runs its DAgger models through it too."""
   from tello_mj.pipeline import dagger
-  per_round = size // 2 // (DAGGER_ROUNDS - 1)
+  per_round = samples // 2 // (DAGGER_ROUNDS - 1)
   config = dagger.DaggerConfig(rounds=DAGGER_ROUNDS, samples_per_round=per_round,
-                               first_round_samples=size - per_round * (DAGGER_ROUNDS - 1), epochs=args.epochs,
-                               patience=args.epochs, eval_flights=min(100, args.flights), **METHODS[method])
-  state = dagger.run(config, run_dir, train.dagger_learner(), workers=args.workers)
+                               first_round_samples=samples - per_round * (DAGGER_ROUNDS - 1), epochs=epochs,
+                               patience=epochs, eval_flights=min(100, flights), **settings)
+  state = dagger.run(config, run_dir, train.dagger_learner(), workers=workers)
   timing = json.loads((run_dir / "dagger_timing.json").read_text())
   return run_dir / f"round_{state['rounds'][-1]['round']}", sum(r["train_s"] for r in timing)
 
