@@ -6,7 +6,7 @@ import os
 import pathlib
 import sys
 
-from tello_mj.pipeline import cluster
+from tello_mj.pipeline import cluster, parallel
 
 PRESET_NAMES = ("front", "bottom", "diagonal", "half", "fisheye", "fisheye-true")  # camera.PRESETS + FISHEYES, without MuJoCo
 SHIPPED_MODEL = pathlib.Path(__file__).resolve().parent.parent / "models" / "tello-fisheye"
@@ -91,7 +91,7 @@ def add_workers_options(parser) -> None:
   parser.add_argument("--workers", type=positive_int, default=1,
                       help="worker processes (default 1): at most the cores here; with --executor ray, Ray actors "
                       "of one CPU each, anywhere in the cluster")
-  parser.add_argument("--executor", choices=("local", "ray"), default="local",
+  parser.add_argument("--executor", choices=parallel.EXECUTORS, default="local",
                       help="local: processes of this machine (default); ray: actors of a Ray cluster "
                       f"({cluster.INSTALL})")
   parser.add_argument("--ray-address", default=None,
@@ -101,7 +101,6 @@ def add_workers_options(parser) -> None:
 def executor(args):
   """The parallel.Executor the options name. Local workers are capped at the cores (more only share them:
   each holds a GL context, and for a model its JAX runtime); Ray must be installed."""
-  from tello_mj.pipeline.parallel import Executor
   if args.executor == "local":
     if args.ray_address is not None:
       raise CliError("--ray-address needs --executor ray")
@@ -110,12 +109,12 @@ def executor(args):
       print(f"note: --workers {args.workers} is more than the {cores} cores here; using {cores}",
             file=sys.stderr, flush=True)
       args.workers = cores
-    return Executor()
+    return parallel.LOCAL
   try:
     cluster.require()
   except cluster.MissingRay as e:
     raise CliError(str(e)) from None
-  return Executor("ray", args.ray_address)
+  return parallel.Executor("ray", args.ray_address)
 
 
 def writable_dir(path: pathlib.Path, option: str = "--out") -> pathlib.Path:
@@ -172,7 +171,8 @@ def load_policy(args: argparse.Namespace):
 def add_network_options(parser, arch_help: str) -> None:
   """--arch and each network's own settings, as train.TrainConfig takes them (train, dagger)."""
   parser.add_argument("--arch", choices=("thesis", "recurrent", "history"), default="thesis", help=arch_help)
-  parser.add_argument("--hidden", type=positive_int, default=64, help="GRU state size for --arch recurrent (default 64)")
+  parser.add_argument("--hidden", type=positive_int, default=64,
+                      help="GRU state size for --arch recurrent (default 64)")
   parser.add_argument("--prev-commands", type=int, choices=(0, 2), default=2,
                       help="previous commands in the input of --arch recurrent: 2 (default, as the thesis "
                       "network) or 0 (its memory only)")

@@ -37,13 +37,18 @@ def require():
   return ray
 
 
+def _on_this_machine(address: str | None) -> bool:
+  """Whether `connect(address)` starts (or started) a Ray instance on this machine."""
+  return address is None and not os.environ.get("RAY_ADDRESS")
+
+
 def connect(address: str | None = None, num_cpus: int | None = None):
   """Joins the Ray cluster at `address` (None: RAY_ADDRESS, else a Ray instance started on this
   machine with `num_cpus` CPUs, all when None, without dashboard and with LOCAL_CONFIG) unless
   this process already has; returns the ray module."""
   ray = require()
   if not ray.is_initialized():
-    local = address is None and not os.environ.get("RAY_ADDRESS")
+    local = _on_this_machine(address)
     if local:
       for key, value in LOCAL_CONFIG.items():
         os.environ.setdefault(key, value)
@@ -72,9 +77,9 @@ def actors(make: Callable, workers: int, address: str | None = None) -> list:
   already (its workers inherit this process's environment, which saves starting fresh worker
   processes), and there actor w is pinned to core w as local worker w is."""
   ray = connect(address)
-  joined = address is not None or bool(os.environ.get("RAY_ADDRESS"))
-  env = {k: os.environ[k] for k in ENV if k in os.environ} if joined else {}
-  cores = None if joined else os.cpu_count()
+  local = _on_this_machine(address)
+  env = {} if local else {k: os.environ[k] for k in ENV if k in os.environ}
+  cores = os.cpu_count() if local else None
   remote = ray.remote(num_cpus=1, max_restarts=RESTARTS, max_task_retries=RESTARTS)(_Holder)
   return [remote.options(runtime_env={"env_vars": env} if env else None).remote(make, w % cores if cores else None)
           for w in range(workers)]
@@ -84,8 +89,8 @@ def ordered(make: Callable, start: int = 0, stop: int | None = None, workers: in
             name: str = "worker", address: str | None = None) -> Iterator:
   """Yields job(start), job(start + 1), ... up to `stop` (forever when None), in order, from
   `workers` Ray actors. Close the generator (or leave a `for` loop) to stop them."""
-  ray = connect(address)
-  pool = actors(make, workers, address)
+  pool = actors(make, workers, address)  # (joins the cluster)
+  ray = require()
   pending = {}  # index -> the result's reference
   submitted = start
   try:
