@@ -147,7 +147,8 @@ def main() -> None:
            f"{statistics.median(first_ms):.1f} | {q(first_ms, 99):.1f} | {max(first_ms):.0f} |",
            f"| search from a state of the flight (map cached) | {len(search_ms):,} | "
            f"{statistics.median(search_ms):.2f} | {q(search_ms, 99):.1f} | {max(search_ms):.0f} |",
-           f"| optimal set of that state (path known) | {len(set_ms):,} | {statistics.median(set_ms):.2f} | "
+           f"| optimal set of that state (path known; up to two searches of at most {labeller.SET_NODES:,} nodes) | "
+           f"{len(set_ms):,} | {statistics.median(set_ms):.2f} | "
            f"{q(set_ms, 99):.1f} | {max(set_ms):.0f} |", "",
            f"Nodes expanded per search along the flights: median {statistics.median(search_nodes):,.0f}, "
            f"max {max(search_nodes):,}.", "",

@@ -23,12 +23,13 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 # sha256 (first 16 hex digits) of outputs: a 300-sample collection (seed 3), 50 naive samples (seed 2),
 # 50 eval flights of the shipped model, 8 oracle and 8 random flights, and 6 flights of DAgger round 1
 # flown by the shipped model. First recorded from the four separate loops this module replaced (the
-# same bytes); recorded again when the labeller's search replaced the lattice BFS (docs/decisions.md).
+# same bytes); recorded again when the labeller's search replaced the lattice BFS and when its map-guided search
+# was staged (docs/decisions.md).
 DIGESTS = {
-    "collect/images": "42901349684df7a0", "collect/sensors": "15ed90e0eba732d2",
-    "collect/prev_commands": "a30c1e13b6b3bc1a", "collect/labels": "1ec66f3de116032f",
-    "collect/optimal": "9c44f684a1692a8f", "collect/flight": "6c95a50e94401d19",
-    "collect/flights": "f6835448509d0ee8", "naive/images": "2eceba3e1b458376",
+    "collect/images": "c5406c0fd68267bf", "collect/sensors": "1e7959f38b6ac5da",
+    "collect/prev_commands": "86abbe3eeca333bc", "collect/labels": "73146074775d987a",
+    "collect/optimal": "7264908137a27856", "collect/flight": "6ebd5daabc037db8",
+    "collect/flights": "032c3a03aca1296f", "naive/images": "2eceba3e1b458376",
     "naive/sensors": "08470b1f9000d4f9", "naive/prev_commands": "4d5fd5b95e40a26c",
     "naive/labels": "985802bd8d029440", "naive/optimal": "03312801161999bf",
     "naive/flight": "f234d0f65ba480ab", "naive/flights": "b4ad0b188a01b537",
@@ -36,7 +37,7 @@ DIGESTS = {
     "eval/random": "994a635ebb1076f2", "dagger/images": "0e902903581dcd6f",
     "dagger/sensors": "c7557c66d8a48643", "dagger/prev_commands": "eff13b0d69ce6f8c",
     "dagger/labels": "fb4ad311311c1596", "dagger/optimal": "d9b2973193618450",
-    "dagger/poses": "48a540d9f2a165d6", "dagger/records": "23a04ffe044059ef",
+    "dagger/poses": "4569917e0bf5a4eb", "dagger/records": "23a04ffe044059ef",
 }
 
 
@@ -50,8 +51,9 @@ def _records_digest(records) -> str:
 
 
 # Pixels differ between MuJoCo releases (measured: 3.3.7 renders other bytes than 4.0.1, every other
-# digest equal), and so does whatever a model decides from them: those digests hold for this one.
-RENDERED_WITH = "4.0.1"
+# digest equal; 4.1.0 renders the same bytes as 4.0.1), and so does whatever a model decides from
+# them: those digests hold for these.
+RENDERED_WITH = ("4.0.1", "4.1.0")
 FROM_PIXELS = {"collect/images", "naive/images", "eval/model"} | {k for k in DIGESTS if k.startswith("dagger/")}
 
 
@@ -75,8 +77,8 @@ def test_outputs_are_byte_for_byte_the_recorded_ones(tmp_path):
   got["dagger/records"] = _digest(json.dumps([m.record for m in made], sort_keys=True, default=float).encode())
   assert {k: v for k, v in got.items() if k not in FROM_PIXELS} == {
       k: v for k, v in DIGESTS.items() if k not in FROM_PIXELS}
-  if mujoco.__version__ != RENDERED_WITH:
-    pytest.skip(f"pixel digests were recorded with MuJoCo {RENDERED_WITH}, this is {mujoco.__version__}")
+  if mujoco.__version__ not in RENDERED_WITH:
+    pytest.skip(f"pixel digests were recorded with MuJoCo {' and '.join(RENDERED_WITH)}, this is {mujoco.__version__}")
   assert got == DIGESTS
 
 

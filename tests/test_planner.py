@@ -193,6 +193,37 @@ def test_the_cost_to_go_map_equals_its_plain_definition():
     assert np.isfinite(fast).mean() > 0.5 and fast[np.isfinite(fast)].max() > 10  # a real map
 
 
+def test_free_cells_measured_in_windows_equal_the_clearance_everywhere():
+  rng = np.random.default_rng(5)
+  for _ in range(20):
+    params = scene.sample_scene(RoomConfig(), rng)
+    for cell, threshold in ((costmap.MAP_CELL, scene.DRONE_RADIUS), (costmap.FILL_CELL, 0.15)):
+      for z in (0.3, 1.0):
+        plain = costmap.clearance(params, z, costmap._centres(params, cell)) > threshold
+        assert np.array_equal(costmap.free_cells(params, z, cell, threshold), plain)
+
+
+def test_detour_rooms_are_solved_within_the_staged_budgets():
+  """Test rooms (seed 0) whose detours outrun the bound and the first map-guided stage: the weighted
+  stage lands each within ~1,000 nodes, with a path that flies and is at most two commands longer
+  than the exact search's (35, 27 and 40 commands; bench/bench_oracle.py measures how often)."""
+  from tello_mj.pipeline import flight
+  stage = Stage()
+  drone = Drone(stage.model, stage.data)
+  for room, exact in ((294, 35), (266, 27), (264, 40)):
+    params = scene.sample_scene(RoomConfig(), flight.evaluation_rng(0, room))
+    stage.load(params)
+    drone.reset(scene.start_position(params), params.start.yaw)
+    path, nodes = labeller.search(drone, params)
+    assert labeller.QUICK_NODES + labeller.STAGES[0][2] < nodes < 1_500, room  # the weighted stage ran, briefly
+    assert exact <= len(path) <= exact + 2, room
+    for action in path:
+      assert drone.execute(action), (room, action)
+    assert flight.outcome(drone, params, 0.10) == "landed_on_platform"
+    drone.reset(scene.start_position(params), params.start.yaw)
+    assert labeller.search(drone, params, max_nodes=500) == (None, 500)  # a budget is a budget
+
+
 def test_the_labellers_paths_fly_to_the_platform_and_are_never_shorter_than_exact():
   stage = Stage()
   drone = Drone(stage.model, stage.data)

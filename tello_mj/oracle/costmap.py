@@ -31,6 +31,7 @@ from tello_mj.sim.scene import DRONE_HALF_HEIGHT, DRONE_RADIUS, SceneParams
 MAP_CELL = 0.05  # grid edge of the cost-to-go (m)
 FILL_CELL = 0.01  # grid edge of the flood fill (m)
 HEADINGS = 36
+PAD = 5  # cells of padding around the cost-to-go grid: more than a forward's offset (4)
 
 
 def clearance(params: SceneParams, z: float, xy: np.ndarray) -> np.ndarray:
@@ -48,6 +49,32 @@ def clearance(params: SceneParams, z: float, xy: np.ndarray) -> np.ndarray:
     ly = np.maximum(np.abs(-s * dx + c * dy) - o.size[1] / 2, 0.0)
     out = np.minimum(out, np.hypot(lx, ly))
   return out
+
+
+def free_cells(params: SceneParams, z: float, cell: float, threshold: float) -> np.ndarray:
+  """(nx, ny) bool: the centres of a grid of `cell` squares whose clearance at height z exceeds
+  `threshold` (m). Equal to `clearance(params, z, centres) > threshold`; each obstacle is measured
+  only in the window of cells within its reach, where it can change the answer."""
+  centres = _centres(params, cell)
+  sx, sy, _ = params.room.size
+  x, y = centres[..., 0], centres[..., 1]
+  free = (np.minimum(np.minimum(x, sx - x), np.minimum(y, sy - y)) > threshold)
+  nx, ny = free.shape
+  for o in params.obstacles:
+    if z - DRONE_HALF_HEIGHT >= o.size[2]:
+      continue  # the drone flies over it
+    reach = math.hypot(o.size[0], o.size[1]) / 2 + threshold + cell  # farther centres stay as they are
+    i0, i1 = max(0, math.floor((o.x - reach) / cell)), min(nx, math.ceil((o.x + reach) / cell) + 1)
+    j0, j1 = max(0, math.floor((o.y - reach) / cell)), min(ny, math.ceil((o.y + reach) / cell) + 1)
+    if i0 >= i1 or j0 >= j1:
+      continue
+    window = centres[i0:i1, j0:j1]
+    dx, dy = window[..., 0] - o.x, window[..., 1] - o.y
+    c, s = math.cos(o.yaw), math.sin(o.yaw)
+    lx = np.maximum(np.abs(c * dx + s * dy) - o.size[0] / 2, 0.0)
+    ly = np.maximum(np.abs(-s * dx + c * dy) - o.size[1] / 2, 0.0)
+    free[i0:i1, j0:j1] &= np.hypot(lx, ly) > threshold
+  return free
 
 
 def _centres(params: SceneParams, cell: float = MAP_CELL) -> np.ndarray:
@@ -83,49 +110,51 @@ def cost_to_go(params: SceneParams, z: float, yaw0: float, radius: float) -> np.
   heading lattice and radius: a flight's searches share one map. The array is read-only."""
   centres = _centres(params)
   nx, ny = centres.shape[:2]
-  free = clearance(params, z, centres) > DRONE_RADIUS
+  free = free_cells(params, z, MAP_CELL, DRONE_RADIUS)
   offsets = forward_offsets(yaw0)
-  # allowed[i, j, a]: a forward from cell (i, j) at heading a.
-  allowed = np.zeros((nx, ny, HEADINGS), bool)
-  for a, (di, dj) in enumerate(offsets):
-    lo_i, hi_i, lo_j, hi_j = max(0, -di), min(nx, nx - di), max(0, -dj), min(ny, ny - dj)
-    here = free[lo_i:hi_i, lo_j:hi_j]
-    there = free[lo_i + di:hi_i + di, lo_j + dj:hi_j + dj]
-    allowed[lo_i:hi_i, lo_j:hi_j, a] = here & there
-  for a, (di, dj) in enumerate(forward_offsets(yaw0, 0.5)):  # and the cell of the middle is free
-    lo_i, hi_i, lo_j, hi_j = max(0, -di), min(nx, nx - di), max(0, -dj), min(ny, ny - dj)
-    middle = np.zeros((nx, ny), bool)
-    middle[lo_i:hi_i, lo_j:hi_j] = free[lo_i + di:hi_i + di, lo_j + dj:hi_j + dj]
-    allowed[:, :, a] &= middle
+  assert np.abs(offsets).max() < PAD
+  # States (cell, heading) index a grid padded by PAD cells: a forward's start is its end less one
+  # offset per heading, and a padded cell is never free, so no move wraps onto another row.
+  px, py = nx + 2 * PAD, ny + 2 * PAD
+  padded = np.zeros((px, py), bool)
+  padded[PAD:-PAD, PAD:-PAD] = free
+  # allowed[state]: a forward from there (start, middle and end centres free).
+  allowed = np.zeros((px, py, HEADINGS), bool)
+  for a, ((di, dj), (hi, hj)) in enumerate(zip(offsets, forward_offsets(yaw0, 0.5))):
+    end = padded[PAD + di:PAD + di + nx, PAD + dj:PAD + dj + ny]
+    middle = padded[PAD + hi:PAD + hi + nx, PAD + hj:PAD + hj + ny]
+    allowed[PAD:-PAD, PAD:-PAD, a] = free & end & middle
+  allowed = allowed.reshape(-1)
+  shift = (offsets[:, 0] * py + offsets[:, 1]) * HEADINGS
 
-  cost = np.full(nx * ny * HEADINGS, np.inf)
+  cost = np.full(px * py * HEADINGS, np.inf)
   gx, gy = params.platform.x, params.platform.y
-  goal = free & (np.hypot(centres[..., 0] - gx, centres[..., 1] - gy) < radius)
+  goal = np.zeros((px, py), bool)
+  goal[PAD:-PAD, PAD:-PAD] = free & (np.hypot(centres[..., 0] - gx, centres[..., 1] - gy) < radius)
   frontier = np.flatnonzero(np.repeat(goal.reshape(-1), HEADINGS))
   cost[frontier] = 1  # land
-  allowed = allowed.reshape(-1)
+  stamp = np.zeros(len(cost), np.int64)  # dedups a level without sorting it
   level = 1
   while len(frontier):
     level += 1
-    cell, a = frontier // HEADINGS, frontier % HEADINGS
-    turned = np.concatenate([cell * HEADINGS + (a + 1) % HEADINGS, cell * HEADINGS + (a - 1) % HEADINGS])
-    ci, cj = cell // ny - offsets[a, 0], cell % ny - offsets[a, 1]  # where a forward came from
-    inside = (ci >= 0) & (ci < nx) & (cj >= 0) & (cj < ny)
-    before = ((ci * ny + cj) * HEADINGS + a)[inside]
-    before = before[allowed[before]]
-    nxt = np.concatenate([turned, before])
-    nxt = np.sort(nxt[cost[nxt] == np.inf])
-    frontier = nxt[np.r_[True, nxt[1:] != nxt[:-1]]] if len(nxt) else nxt
+    a = frontier % HEADINGS
+    ccw = np.where(a == HEADINGS - 1, frontier - (HEADINGS - 1), frontier + 1)
+    cw = np.where(a == 0, frontier + (HEADINGS - 1), frontier - 1)
+    before = frontier - shift[a]  # where a forward came from
+    nxt = np.concatenate([ccw, cw, before[allowed[before]]])
+    nxt = nxt[cost[nxt] == np.inf]
+    order = np.arange(len(nxt))
+    stamp[nxt] = order
+    frontier = nxt[stamp[nxt] == order]  # each state once: its last entry
     cost[frontier] = level
-  cost = cost.reshape(nx, ny, HEADINGS)
+  cost = np.ascontiguousarray(cost.reshape(px, py, HEADINGS)[PAD:-PAD, PAD:-PAD])
   cost.setflags(write=False)
   return cost
 
 
 @functools.lru_cache(maxsize=16)
 def _open_components(params: SceneParams, z: float) -> np.ndarray:
-  centres = _centres(params, FILL_CELL)
-  open_ = clearance(params, z, centres) > DRONE_RADIUS - FILL_CELL / math.sqrt(2)
+  open_ = free_cells(params, z, FILL_CELL, DRONE_RADIUS - FILL_CELL / math.sqrt(2))
   _, labels = cv2.connectedComponents(open_.astype(np.uint8), connectivity=8)
   labels[~open_] = -1
   labels.setflags(write=False)
@@ -139,6 +168,9 @@ def disconnected(params: SceneParams, start: tuple[float, float], z: float, radi
   mine = labels[cell_of(*start, labels.shape, FILL_CELL)]
   if mine < 0:
     return True
-  centres = _centres(params, FILL_CELL)
-  near = np.hypot(centres[..., 0] - params.platform.x, centres[..., 1] - params.platform.y)
-  return not np.any(labels[near < radius + FILL_CELL / math.sqrt(2)] == mine)
+  reach, (gx, gy) = radius + FILL_CELL / math.sqrt(2), (params.platform.x, params.platform.y)
+  i0, j0 = (max(0, math.floor((v - reach) / FILL_CELL) - 1) for v in (gx, gy))
+  i1, j1 = (math.ceil((v + reach) / FILL_CELL) + 1 for v in (gx, gy))
+  window = _centres(params, FILL_CELL)[i0:i1, j0:j1]  # the cells that can touch the goal disk
+  near = np.hypot(window[..., 0] - gx, window[..., 1] - gy) < reach
+  return not np.any(labels[i0:i1, j0:j1][near] == mine)

@@ -5,10 +5,13 @@ their heading and flying flag agree (positions themselves are never rounded, so 
 exactly in flight). A search first tries A* with the admissible `planner.lower_bound` alone, for
 QUICK_NODES nodes: that finds the shortest path in most rooms. Where it runs out (rooms with
 detours, whose turns the bound cannot see), it searches again with h the larger of the bound and
-the room's cost-to-go map (costmap.py), built once per room; the map is an estimate, so such a path
-can be a command or two longer than the shortest one (measured against exact.py in
-bench/bench_oracle.py and docs/benchmarks.md). Where the map sees no way either, the flood fill
-(`costmap.disconnected`) is asked first: a proven unreachable room returns None at once, and an
+the room's cost-to-go map (costmap.py) less one command, built once per room, for 600 nodes;
+where that runs out too (long detours, where the margin leaves thousands of near-optimal orderings
+of the same turns to expand), a weighted search (f = g + 1.3 h, h the map itself) finishes within
+the budget (STAGES). The map is an estimate, so such a path can be a
+command or two longer than the shortest one (measured against exact.py in bench/bench_oracle.py and
+docs/benchmarks.md; the stages' budgets in docs/decisions.md). Where the map sees no way, the flood
+fill (`costmap.disconnected`) is asked first: a proven unreachable room returns None at once, and an
 unproven one gets NO_WAY_NODES nodes (gaps the fill lets through but the drone's moves cannot
 thread; flight.shortest_path then asks the exact search). Where the search finds nothing,
 `proven_unreachable` says whether that is proven.
@@ -26,10 +29,10 @@ from tello_mj.sim.drone import Drone
 from tello_mj.sim.scene import SceneParams
 
 KEY = 100.0  # node keys: positions floored to 1 cm
-MARGIN = 1  # the cost-to-go map's estimate less this guides the search
 MAX_NODES = 100_000  # node budget of one search (a search along a flight expands a median of ~13)
 QUICK_NODES = 300  # nodes of the first try, guided by the admissible bound alone (no map)
-NO_WAY_NODES = 5_000  # node budget where the map sees no way and the flood fill proves nothing
+NO_WAY_NODES = 1_000  # node budget where the map sees no way and the flood fill proves nothing
+STAGES = ((1, 1.0, 600), (0, 1.3, None))  # the map-guided stages: (margin, weight on h, nodes)
 SET_NODES = 2_000  # node budget of an optimal set's search from a successor (docs/decisions.md)
 
 
@@ -49,7 +52,7 @@ def search(drone: Drone, params: SceneParams, radius: float = GOAL_RADIUS, max_n
     if proven_unreachable(drone, params, radius):
       return None, quick  # a proof costs a few ms; the search would spend its whole budget
     max_nodes = min(max_nodes, NO_WAY_NODES)
-  path, expanded = _Search(problem, drone, cost).run(max_nodes, limit)
+  path, expanded = _guided(problem, drone, cost, max_nodes - quick, limit)
   return path, quick + expanded
 
 
@@ -57,7 +60,21 @@ def guided_search(drone: Drone, params: SceneParams, radius: float = GOAL_RADIUS
   """`search`'s second stage alone (guided by the room's map), for a caller whose first try
   (`search(..., guided=False)`) found nothing: (path or None, nodes expanded)."""
   problem = planner.make_problem(drone, params, radius)
-  return _Search(problem, drone, _room_map(problem, params)).run(max_nodes, math.inf)
+  return _guided(problem, drone, _room_map(problem, params), max_nodes, math.inf)
+
+
+def _guided(problem: planner.Problem, drone: Drone, cost: np.ndarray, budget: int, limit: float):
+  """The map-guided stages within `budget` nodes: each of STAGES for its nodes (the last for the
+  rest), until one finds a path or proves that none is within the limit."""
+  total = 0
+  for k, (margin, weight, nodes) in enumerate(STAGES):
+    last = k == len(STAGES) - 1 or budget - total <= nodes
+    room = budget - total if last else nodes
+    path, expanded = _Search(problem, drone, cost, margin, weight).run(room, limit)
+    total += expanded
+    if path is not None or expanded < room or last:
+      return path, total
+  return None, total
 
 
 def proven_unreachable(drone: Drone, params: SceneParams, radius: float = GOAL_RADIUS) -> bool:
@@ -87,9 +104,10 @@ def optimal_set(drone: Drone, params: SceneParams, path: list[int] | None = None
 
   A command is in the set when it is allowed, its move is clear, and the search from where it leads,
   looking only at poses whose estimated total is at most one command less than the path from here,
-  finds a path within SET_NODES nodes (ties are common: cw or ccw when the platform is behind, turn-then-forward or
-  forward-then-turn); a command whose admissible lower bound already rules that out is not searched. `path`, the search's path from here when
-  already known, saves a search. 0 when the platform cannot be reached.
+  finds a path within SET_NODES nodes (ties are common: cw or ccw when the platform is behind,
+  turn-then-forward or forward-then-turn); a command whose admissible lower bound already rules
+  that out is not searched. `path`, the search's path from here when already known, saves a search.
+  0 when the platform cannot be reached.
   """
   if path is None:
     path, _ = search(drone, params, radius)
@@ -138,60 +156,102 @@ def _room_map(problem: planner.Problem, params: SceneParams) -> np.ndarray:
 
 
 class _Search:
-  """One A* search; see the module docstring."""
+  """One A* search; see the module docstring.
 
-  def __init__(self, problem: planner.Problem, drone: Drone, cost: np.ndarray | None = None):
+  The inner loop is written for CPython: a node's key is one int (positions floored to 1 cm; the
+  height needs no key, flying poses all share one), the map is read through a memoryview, and the
+  bound's terms that depend on the position only are worked out once for a node's two turns. The
+  arithmetic is `planner.lower_bound`'s, operation for operation, so the numbers are the same.
+  """
+
+  def __init__(self, problem: planner.Problem, drone: Drone, cost: np.ndarray | None = None,
+               margin: float = 1, weight: float = 1.0):
     self.problem, self.drone, self.cost = problem, drone, cost  # cost: the room's map, None: bound only
-
-  def heuristic(self, x: float, y: float, k: int, flying: bool) -> float:
-    p = self.problem
-    bound = planner.lower_bound(x, y, k, flying, p)
-    if self.cost is None:
-      return bound
-    i, j = costmap.cell_of(x, y, self.cost.shape)
-    guess = self.cost[i, j, (p.key_offset + k) % 36] + (0 if flying else 1) - MARGIN
-    return bound if guess == math.inf or guess < bound else float(guess)
+    self.margin, self.weight = margin, weight
 
   def run(self, max_nodes: int, limit: float):
-    p, drone = self.problem, self.drone
-    h, (gx, gy), r2 = p.takeoff_height, p.goal, p.radius**2
-    start = (*p.start, 0, p.start_flying)
+    p, ray = self.problem, self.drone.ray
+    h, (gx, gy), radius = p.takeoff_height, p.goal, p.radius
+    r2, headings, up = radius**2, p.headings, planner.UP
+    floor, hypot, atan2, asin, ceil, inf = math.floor, math.hypot, math.atan2, math.asin, math.ceil, math.inf
+    turn, step, offset, margin, weight = planner.TURN, STEP, p.key_offset, self.margin, self.weight
+    if self.cost is None:
+      flat = None
+    else:
+      flat = memoryview(self.cost.reshape(-1))
+      cell, ny = costmap.MAP_CELL, self.cost.shape[1]
 
-    def key(pose):
-      x, y, z, k, f = pose
-      return (math.floor(x * KEY), math.floor(y * KEY), math.floor(z * KEY), k, f)
+    def position_terms(x, y):
+      """(dx, dy, d, forwards, asin(r / d)) of planner.lower_bound, or None inside the goal disk."""
+      dx, dy = gx - x, gy - y
+      d = hypot(dx, dy)
+      if d < radius:
+        return None
+      return dx, dy, ceil((d - radius) / step - 1e-9), asin(radius / d)
 
-    best = {key(start): 0}
-    parents = {key(start): (None, None)}
-    frontier = [(self.heuristic(start[0], start[1], 0, start[4]), 0, 0, start)]
+    def heuristic(x, y, k, flying, terms):
+      if terms is None:
+        bound = 1 if flying else 2
+      else:
+        dx, dy, forwards, half = terms
+        c, s = headings[k]
+        alpha = abs(atan2(dx * s - dy * c, dx * c + dy * s)) - half
+        turns = ceil(alpha / turn - 1e-9)
+        bound = forwards + (turns if turns > 0 else 0) + (1 if flying else 2)
+      if flat is None:
+        return bound
+      guess = flat[(int(x // cell) * ny + int(y // cell)) * 36 + (offset + k) % 36] + (0 if flying else 1) - margin
+      return bound if guess == inf or guess < bound else guess
+
+    def key(x, y, k, flying):
+      return ((floor(x * KEY) * 4096 + floor(y * KEY)) * 36 + k) * 2 + flying
+
+    x0, y0, z0 = p.start
+    start = (x0, y0, z0, 0, p.start_flying)
+    start_key = key(x0, y0, 0, p.start_flying)
+    best = {start_key: 0}
+    parents = {start_key: (None, None)}
+    frontier = [(heuristic(x0, y0, 0, p.start_flying, position_terms(x0, y0)), 0, 0, start)]
+    push, pop = heapq.heappush, heapq.heappop
     tie = expanded = 0
     while frontier and expanded < max_nodes:
-      _, neg_g, _, pose = heapq.heappop(frontier)
+      _, neg_g, _, pose = pop(frontier)
+      x, y, z, k, flying = pose
+      node = key(x, y, k, flying)
       g = -neg_g
-      node = key(pose)
       if best[node] < g:
         continue  # reached by a shorter way after this entry was queued
       expanded += 1
-      x, y, z, k, flying = pose
       if flying and (x - gx) ** 2 + (y - gy) ** 2 < r2:
         return planner.backtrack(parents, node) + [LAND], expanded
+      g1 = g + 1
       if not flying:
-        children = [(TAKEOFF, (x, y, z + h, k, True))] if drone.ray(pose[:3], planner.UP) > h else []
+        if ray((x, y, z), up) <= h:
+          continue
+        children = ((TAKEOFF, x, y, z + h, k),)
       else:
-        c, s = p.headings[k]
-        children = [(CW, (x, y, z, (k - 1) % 36, True)), (CCW, (x, y, z, (k + 1) % 36, True))]
-        if drone.ray(pose[:3], (c, s, 0.0)) > STEP:
-          children.insert(0, (FORWARD, (x + STEP * c, y + STEP * s, z, k, True)))
-      for action, child in children:
-        child_key = key(child)
-        if best.get(child_key, math.inf) <= g + 1:
+        c, s = headings[k]
+        cw, ccw = (k - 1) % 36, (k + 1) % 36
+        if ray((x, y, z), (c, s, 0.0)) > step:
+          children = ((FORWARD, x + step * c, y + step * s, z, k), (CW, x, y, z, cw), (CCW, x, y, z, ccw))
+        else:
+          children = ((CW, x, y, z, cw), (CCW, x, y, z, ccw))
+      terms = here = None
+      for action, cx, cy, cz, ck in children:
+        child = key(cx, cy, ck, True)
+        if best.get(child, inf) <= g1:
           continue
-        f = g + 1 + self.heuristic(child[0], child[1], child[3], child[4])
-        if f > limit:
+        if action == FORWARD:
+          estimate = heuristic(cx, cy, ck, True, position_terms(cx, cy))
+        else:
+          if here is None:
+            here, terms = True, position_terms(x, y)
+          estimate = heuristic(cx, cy, ck, True, terms)
+        if g1 + estimate > limit:
           continue
-        best[child_key] = g + 1
-        parents[child_key] = (node, action)
+        f = g1 + weight * estimate
+        best[child] = g1
+        parents[child] = (node, action)
         tie += 1
-        heapq.heappush(frontier, (f, -(g + 1), tie, child))  # deeper first among equal f
+        push(frontier, (f, -g1, tie, (cx, cy, cz, ck, True)))  # deeper first among equal f
     return None, expanded
-
