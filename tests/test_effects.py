@@ -72,7 +72,8 @@ def test_bad_strengths_are_refused(bad):
 
 def test_noise_from_a_field_is_a_window_of_it_with_the_asked_strength():
   image, rng = _image(), np.random.default_rng(2)
-  field = effects.noise_field((240, 320), np.random.default_rng(3))
+  field = effects.noise_field((240, 320), np.random.default_rng(3), 6.0)
+  assert field.shape == (2, 240, 320) and field.dtype == np.uint8
   a = effects.apply(image, CameraEffects(noise=6.0), np.random.default_rng(2), field)
   b = effects.apply(image, CameraEffects(noise=6.0), np.random.default_rng(2), field)
   np.testing.assert_array_equal(a, b)
@@ -80,3 +81,14 @@ def test_noise_from_a_field_is_a_window_of_it_with_the_asked_strength():
   c = effects.apply(image, CameraEffects(noise=6.0), rng, field)
   d = effects.apply(image, CameraEffects(noise=6.0), rng, field)  # the next frame: another window
   assert np.any(c != d)
+  # A window of the field added with saturation: what rounding, adding and clipping each pixel gives.
+  same = np.random.default_rng(2)
+  y, x = (int(same.integers(0, n - m + 1)) for n, m in zip(field.shape[1:], image.shape))
+  window = field[:, y:y + image.shape[0], x:x + image.shape[1]].astype(int)
+  assert not np.any(window[0] * window[1])  # each pixel's noise is one part or the other
+  noise = window[0] - window[1]
+  np.testing.assert_array_equal(a, np.clip(image.astype(int) + noise, 0, 255))
+  assert np.any(image.astype(int) + noise > 255)  # clipped (the test card's bright square)
+  assert noise.std() == pytest.approx(6.0, rel=0.05)
+  with pytest.raises(ValueError, match="noise field"):
+    effects.apply(image, CameraEffects(noise=6.0), rng, field.astype(np.float32))

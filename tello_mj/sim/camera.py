@@ -175,7 +175,8 @@ class Camera:
     self._effects = look.effects
     self._noise = np.random.default_rng([look.noise_seed, 0x0E1])
     h, w = self.config.height, self.config.width
-    self._field = effect.noise_field((2 * h, 2 * w), self._noise) if look.effects.noise > 0 else None
+    noise = look.effects.noise
+    self._field = effect.noise_field((h + h // 4, w + w // 4), self._noise, noise) if noise > 0 else None
 
   def render_rgb(self, data: mujoco.MjData, effects: bool = True) -> np.ndarray:
     """(H, W, 3) uint8 image of the drone camera; `data` needs current body poses (mj_kinematics).

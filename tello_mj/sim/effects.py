@@ -36,9 +36,17 @@ class CameraEffects:
     return self == CameraEffects()
 
 
-def noise_field(shape: tuple, rng: np.random.Generator) -> np.ndarray:
-  """Standard normal float32 noise of `shape` (e.g. twice an image's height and width) for `apply`."""
-  return rng.standard_normal(shape, dtype=np.float32)
+def noise_field(shape: tuple, rng: np.random.Generator, sd: float) -> np.ndarray:
+  """Gaussian noise of standard deviation `sd` grey levels, rounded, of `shape` (a grey image's
+  size and a margin for the frames' windows: the camera makes 1.25x at each room load, 0.6 ms) for
+  `apply`, as (2, *shape) uint8: the positive part, then the negative part. A frame adds one window
+  and subtracts the other, both saturating: the rounded noise added and clipped to 0..255 (each
+  pixel has one part zero) at ~1/10 of the cost of drawing, scaling, rounding and clipping floats."""
+  levels = np.rint(np.float32(sd) * rng.standard_normal(shape, dtype=np.float32)).astype(np.int16)
+  out = np.empty((2, *shape), np.uint8)
+  np.clip(levels, 0, 255, out=out[0], casting="unsafe")
+  np.clip(-levels, 0, 255, out=out[1], casting="unsafe")
+  return out
 
 
 @functools.lru_cache(maxsize=64)
@@ -58,8 +66,9 @@ def _tone(image: np.ndarray, exposure: float, gamma: float) -> np.ndarray:
 def apply(image: np.ndarray, effects: CameraEffects, rng: np.random.Generator,
           field: np.ndarray | None = None) -> np.ndarray:
   """`image` (H, W) or (H, W, 3) uint8 with `effects`; same shape and dtype. `rng` draws the noise
-  (nothing is drawn when there is none). `field`: standard normal noise at least the image's size
-  (`noise_field`), of which `rng` picks a window, ~20x cheaper than drawing every pixel's noise."""
+  (nothing is drawn when there is none). `field`: the noise of `noise_field(shape, rng,
+  effects.noise)`, at least the image's size and of its rank, of which `rng` picks a window for the
+  frame (~20x cheaper than drawing every pixel's noise; the same pixels as rounding the noise first)."""
   if image.dtype != np.uint8:
     raise ValueError(f"images must be uint8, got {image.dtype}")
   if effects.identity:
@@ -71,15 +80,17 @@ def apply(image: np.ndarray, effects: CameraEffects, rng: np.random.Generator,
     out = cv2.GaussianBlur(out, (0, 0), effects.blur)
   if effects.noise > 0:
     if field is None:
-      unit = rng.standard_normal(out.shape, dtype=np.float32)
+      noisy = out + np.float32(effects.noise) * rng.standard_normal(out.shape, dtype=np.float32)
+      out = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
     else:
-      y, x = (int(rng.integers(0, n - m + 1)) for n, m in zip(field.shape[:2], out.shape[:2]))
-      unit = field[y:y + out.shape[0], x:x + out.shape[1]]
-    noisy = out + np.float32(effects.noise) * unit
-    out = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+      if field.dtype != np.uint8 or field.ndim != out.ndim + 1 or len(field) != 2:
+        raise ValueError(f"a noise field is noise_field's (2, ...) uint8, got {field.dtype} {field.shape}")
+      y, x = (int(rng.integers(0, n - m + 1)) for n, m in zip(field.shape[1:3], out.shape[:2]))
+      window = field[:, y:y + out.shape[0], x:x + out.shape[1]]
+      out = cv2.subtract(cv2.add(out, window[0]), window[1])  # uint8 arithmetic saturates
   if effects.jpeg_quality:
     ok, data = cv2.imencode(".jpg", out, [cv2.IMWRITE_JPEG_QUALITY, effects.jpeg_quality])
     if not ok:
       raise RuntimeError("JPEG encoding failed")
-    out = cv2.imdecode(data, cv2.IMREAD_UNCHANGED).reshape(image.shape)
+    out = cv2.imdecode(data, cv2.IMREAD_GRAYSCALE if out.ndim == 2 else cv2.IMREAD_UNCHANGED).reshape(image.shape)
   return out

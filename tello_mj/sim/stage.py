@@ -3,7 +3,8 @@
 Compiling a scene costs ~9 ms and a render context for it ~80 ms (textures go to the GPU), more than
 the ~20 frames a flight records. A Stage compiles once, with `RoomConfig.max_obstacles` obstacle
 slots (unused ones parked below the floor) and the appearances' texture bank, and `load` writes
-a scene's geom poses, sizes and colours, and its look (materials, tints, lights), into that model. Tests hold a loaded Stage equal, array for array, to a fresh compile.
+a scene's geom poses, sizes and colours, and its look (materials, tints, lights), into that model.
+Tests hold a loaded Stage equal, array for array, to a fresh compile.
 """
 
 import mujoco
@@ -53,7 +54,8 @@ class _LookArrays:
     self.geoms = np.concatenate([np.asarray(ids, int) for ids in self.surfaces.values()])
     self.default_matid = model.geom_matid[self.geoms].copy()
     self.materials = {name: model.material(f"look_{name}").id for name in self.surfaces}
-    self.textures = np.array([model.texture(f"look_tex_{i}").id for i in range(len(looks.GENERATORS) * looks.PER_GENERATOR)])
+    bank = len(looks.GENERATORS) * looks.PER_GENERATOR
+    self.textures = np.array([model.texture(f"look_tex_{i}").id for i in range(bank)])
     self.marker = model.material("marker").id
     self.default_marker_rgba = model.mat_rgba[self.marker].copy()
     self.top = model.light("top").id
