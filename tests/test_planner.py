@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from conftest import make_scene
 
-from tello_mj.oracle import costmap, labeller
+from tello_mj.oracle import costmap, labeller, planner
 from tello_mj.oracle.exact import exact_search
 from tello_mj.sim import scene
 from tello_mj.sim.config import RoomConfig
@@ -251,12 +251,12 @@ def test_the_labellers_paths_fly_to_the_platform_and_are_never_shorter_than_exac
 
 def test_an_optimal_set_is_every_move_whose_search_is_one_command_shorter():
   """The definition, checked move by move on random states: a is in the set exactly when the
-  labeller's search after a, bounded at one command less than its path from here and at SET_NODES
+  successor search after a, bounded at one command less than its path from here and at SET_NODES
   nodes, finds a path; and that path is never longer than the bound."""
   stage = Stage()
   drone = Drone(stage.model, stage.data)
   rng = np.random.default_rng(7)
-  ties = checked = 0
+  ties = checked = detours = 0
   for case in range(40):
     params = scene.sample_scene(RoomConfig(), rng)
     stage.load(params)
@@ -266,6 +266,9 @@ def test_an_optimal_set_is_every_move_whose_search_is_one_command_shorter():
       continue
     mask = labeller.optimal_set(drone, params, path)
     position, yaw = drone.position.copy(), drone.yaw
+    problem = planner.make_problem(drone, params)
+    detour = len(path) - planner.lower_bound(*position[:2], 0, True, problem) >= labeller.SET_DETOUR
+    detours += detour
     for action, move in ((F, None), (CW, -math.radians(10)), (CCW, math.radians(10))):
       if action == F:
         if not drone.path_clear((0.2, 0.0, 0.0), position, yaw):
@@ -274,7 +277,7 @@ def test_an_optimal_set_is_every_move_whose_search_is_one_command_shorter():
         drone.teleport(position + 0.2 * np.array([math.cos(yaw), math.sin(yaw), 0.0]), yaw)
       else:
         drone.teleport(position, yaw + move)
-      rest, _ = labeller.search(drone, params, max_nodes=labeller.SET_NODES, max_length=len(path) - 1)
+      rest, _ = labeller.successor_search(drone, params, 0.10, len(path) - 1, detour)
       free, _ = labeller.search(drone, params)
       drone.teleport(position, yaw)
       assert rest is None or len(rest) <= len(path) - 1
@@ -283,4 +286,4 @@ def test_an_optimal_set_is_every_move_whose_search_is_one_command_shorter():
       assert bool(mask >> action & 1) == optimal, (case, action)
     checked += 1
     ties += bin(mask).count("1") > 1
-  assert checked > 15 and ties > 0
+  assert checked > 15 and ties > 0 and detours > 0  # (a detour state's successors skip the first try)

@@ -34,25 +34,29 @@ QUICK_NODES = 300  # nodes of the first try, guided by the admissible bound alon
 NO_WAY_NODES = 1_000  # node budget where the map sees no way and the flood fill proves nothing
 STAGES = ((1, 1.0, 600), (0, 1.3, None))  # the map-guided stages: (margin, weight on h, nodes)
 SET_NODES = 2_000  # node budget of an optimal set's search from a successor (docs/decisions.md)
+SET_STAGES = ((1, 1.3, None),)  # a successor's map-guided search: weighted, the map less one command
+SET_DETOUR = 5  # commands of path over the bound from which a state's successors go straight to the map
 
 
 def search(drone: Drone, params: SceneParams, radius: float = GOAL_RADIUS, max_nodes: int = MAX_NODES,
-           max_length: int | None = None, guided: bool = True):
+           max_length: int | None = None, guided: bool = True, quick_nodes: int = QUICK_NODES,
+           stages: tuple = None):
   """Shortest command list (action indices) from the drone's pose to a landing within `radius` of
   the platform centre: (path or None, nodes expanded). max_length: look only at poses whose
   estimated total (g + h) is at most this many commands, None when none of them lands. guided
-  False: the first try only (no map is built)."""
+  False: the first try only (no map is built). quick_nodes: the first try's budget (0: straight to
+  the map); stages: the map-guided stages (default STAGES)."""
   problem = planner.make_problem(drone, params, radius)
   limit = math.inf if max_length is None else max_length
-  path, quick = _Search(problem, drone).run(min(QUICK_NODES, max_nodes), limit)
-  if path is not None or quick < QUICK_NODES or not guided:
+  path, quick = _Search(problem, drone).run(min(quick_nodes, max_nodes), limit)
+  if path is not None or quick < quick_nodes or not guided:
     return path, quick  # found, or the bound alone proved that none is short enough
   cost = _room_map(problem, params)
   if _map_has_no_way(problem, cost):
     if proven_unreachable(drone, params, radius):
       return None, quick  # a proof costs a few ms; the search would spend its whole budget
     max_nodes = min(max_nodes, NO_WAY_NODES)
-  path, expanded = _guided(problem, drone, cost, max_nodes - quick, limit)
+  path, expanded = _guided(problem, drone, cost, max_nodes - quick, limit, stages or STAGES)
   return path, quick + expanded
 
 
@@ -60,15 +64,15 @@ def guided_search(drone: Drone, params: SceneParams, radius: float = GOAL_RADIUS
   """`search`'s second stage alone (guided by the room's map), for a caller whose first try
   (`search(..., guided=False)`) found nothing: (path or None, nodes expanded)."""
   problem = planner.make_problem(drone, params, radius)
-  return _guided(problem, drone, _room_map(problem, params), max_nodes, math.inf)
+  return _guided(problem, drone, _room_map(problem, params), max_nodes, math.inf, STAGES)
 
 
-def _guided(problem: planner.Problem, drone: Drone, cost: np.ndarray, budget: int, limit: float):
-  """The map-guided stages within `budget` nodes: each of STAGES for its nodes (the last for the
-  rest), until one finds a path or proves that none is within the limit."""
+def _guided(problem: planner.Problem, drone: Drone, cost: np.ndarray, budget: int, limit: float, stages: tuple):
+  """The map-guided `stages` within `budget` nodes: each for its nodes (the last for the rest),
+  until one finds a path or proves that none is within the limit."""
   total = 0
-  for k, (margin, weight, nodes) in enumerate(STAGES):
-    last = k == len(STAGES) - 1 or budget - total <= nodes
+  for k, (margin, weight, nodes) in enumerate(stages):
+    last = k == len(stages) - 1 or budget - total <= nodes
     room = budget - total if last else nodes
     path, expanded = _Search(problem, drone, cost, margin, weight).run(room, limit)
     total += expanded
@@ -102,12 +106,11 @@ def optimal_set(drone: Drone, params: SceneParams, path: list[int] | None = None
                 radius: float = GOAL_RADIUS) -> int:
   """5-bit mask of the commands that start an optimal path from the drone's state (bit a = action a).
 
-  A command is in the set when it is allowed, its move is clear, and the search from where it leads,
-  looking only at poses whose estimated total is at most one command less than the path from here,
-  finds a path within SET_NODES nodes (ties are common: cw or ccw when the platform is behind,
-  turn-then-forward or forward-then-turn); a command whose admissible lower bound already rules
-  that out is not searched. `path`, the search's path from here when already known, saves a search.
-  0 when the platform cannot be reached.
+  A command is in the set when it is allowed, its move is clear, and `successor_search` from where
+  it leads finds a path at least one command shorter than the path from here (ties are common: cw or
+  ccw when the platform is behind, turn-then-forward or forward-then-turn); a command whose
+  admissible lower bound already rules that out is not searched. `path`, the search's path from
+  here when already known, saves a search. 0 when the platform cannot be reached.
   """
   if path is None:
     path, _ = search(drone, params, radius)
@@ -122,6 +125,7 @@ def optimal_set(drone: Drone, params: SceneParams, path: list[int] | None = None
   x, y, _ = problem.start
   position, yaw = drone.position.copy(), drone.yaw
   rest_max = len(path) - 1
+  detour = len(path) - planner.lower_bound(x, y, 0, True, problem) >= SET_DETOUR
   try:
     for action in (FORWARD, CW, CCW):
       if action == path[0]:
@@ -137,12 +141,22 @@ def optimal_set(drone: Drone, params: SceneParams, path: list[int] | None = None
         if planner.lower_bound(x, y, 35 if action == CW else 1, True, problem) > rest_max:
           continue
         drone.teleport(position, yaw + (planner.TURN if action == CCW else -planner.TURN))
-      rest, _ = search(drone, params, radius, max_nodes=SET_NODES, max_length=rest_max)
+      rest, _ = successor_search(drone, params, radius, rest_max, detour)
       if rest is not None:  # (a search from a successor can beat the path's suffix)
         mask |= 1 << action
   finally:
     drone.teleport(position, yaw)
   return mask
+
+
+def successor_search(drone: Drone, params: SceneParams, radius: float, rest_max: int, detour: bool):
+  """An optimal set's search from a successor (the drone's pose): a path of at most `rest_max`
+  commands within SET_NODES nodes, looking only at poses whose estimated total is at most that;
+  (path or None, nodes expanded). The bound's first try, then the weighted stage (SET_STAGES);
+  `detour` (the state's path is SET_DETOUR or more commands longer than its bound) skips the first
+  try, which cannot see a detour's turns."""
+  return search(drone, params, radius, max_nodes=SET_NODES, max_length=rest_max,
+                quick_nodes=0 if detour else QUICK_NODES, stages=SET_STAGES)
 
 
 def _flight_height(problem: planner.Problem) -> float:
