@@ -8,9 +8,9 @@ detours, whose turns the bound cannot see), it searches again with h the larger 
 the room's cost-to-go map (costmap.py) less one command, built once per room, for 600 nodes;
 where that runs out too (long detours, where the margin leaves thousands of near-optimal orderings
 of the same turns to expand), a weighted search (f = g + 1.3 h, h the map itself) finishes within
-the budget (STAGES). The map is an estimate, so such a path can be a
-command or two longer than the shortest one (measured against exact.py in bench/bench_oracle.py and
-docs/benchmarks.md; the stages' budgets in docs/decisions.md). Where the map sees no way, the flood
+the budget (STAGES). The map is an estimate, so such a path can be a command or two longer than the
+shortest one (measured against exact.py in bench/bench_oracle.py and docs/benchmarks.md; the
+stages' budgets in docs/decisions.md). Where the map sees no way, the flood
 fill (`costmap.disconnected`) is asked first: a proven unreachable room returns None at once, and an
 unproven one gets NO_WAY_NODES nodes (gaps the fill lets through but the drone's moves cannot
 thread; flight.shortest_path then asks the exact search). Where the search finds nothing,
@@ -40,7 +40,7 @@ SET_DETOUR = 5  # commands of path over the bound from which a state's successor
 
 def search(drone: Drone, params: SceneParams, radius: float = GOAL_RADIUS, max_nodes: int = MAX_NODES,
            max_length: int | None = None, guided: bool = True, quick_nodes: int = QUICK_NODES,
-           stages: tuple = None):
+           stages: tuple | None = None):
   """Shortest command list (action indices) from the drone's pose to a landing within `radius` of
   the platform centre: (path or None, nodes expanded). max_length: look only at poses whose
   estimated total (g + h) is at most this many commands, None when none of them lands. guided
@@ -61,7 +61,7 @@ def search(drone: Drone, params: SceneParams, radius: float = GOAL_RADIUS, max_n
 
 
 def guided_search(drone: Drone, params: SceneParams, radius: float = GOAL_RADIUS, max_nodes: int = MAX_NODES):
-  """`search`'s second stage alone (guided by the room's map), for a caller whose first try
+  """`search`'s map-guided stages alone, for a caller whose first try
   (`search(..., guided=False)`) found nothing: (path or None, nodes expanded)."""
   problem = planner.make_problem(drone, params, radius)
   return _guided(problem, drone, _room_map(problem, params), max_nodes, math.inf, STAGES)
@@ -196,7 +196,7 @@ class _Search:
       cell, ny = costmap.MAP_CELL, self.cost.shape[1]
 
     def position_terms(x, y):
-      """(dx, dy, d, forwards, asin(r / d)) of planner.lower_bound, or None inside the goal disk."""
+      """(dx, dy, forwards, asin(r / d)) of planner.lower_bound, or None inside the goal disk."""
       dx, dy = gx - x, gy - y
       d = hypot(dx, dy)
       if d < radius:
