@@ -5,7 +5,8 @@ look against `random` and `heldout` looks, and the true fisheye's frames/s again
     python bench/bench_appearance.py
 
 Frames: rooms 0..--rooms-1, each loaded then rendered --frames times after takeoff (160x120 fisheye,
-one process); collection: `collect --samples --samples --single-labels` with one and with two
+one process), counted with the loads and takeoffs (as collection meets them) and as the renders
+alone; collection: `collect --samples --samples --single-labels` with one and with two
 workers. Medians of --repeats runs, in alternating order. Writes its section into docs/benchmarks.md between
 `appearance` markers.
 """
@@ -35,15 +36,19 @@ from tello_mj.sim.rig import Rig  # noqa: E402
 FAMILIES = ("default", "random", "heldout")
 
 
-def frames_per_s(rig: Rig, family: str, rooms: int, frames: int) -> float:
+def frames_per_s(rig: Rig, family: str, rooms: int, frames: int) -> tuple[float, float]:
+  """(frames/s with each room's load and takeoff counted, frames/s of the renders alone)."""
   params = [scene.sample_scene(RoomConfig(), np.random.default_rng(k), appearance=family) for k in range(rooms)]
+  rendering = 0.0
   t0 = time.perf_counter()
   for p in params:
     rig.load(p)
     rig.drone.execute(actions.TAKEOFF)
+    t1 = time.perf_counter()
     for _ in range(frames):
       rig.camera.render(rig.stage.data)
-  return rooms * frames / (time.perf_counter() - t0)
+    rendering += time.perf_counter() - t1
+  return rooms * frames / (time.perf_counter() - t0), rooms * frames / rendering
 
 
 def samples_per_s(family: str, samples: int, workers: int = 1) -> float:
@@ -63,6 +68,7 @@ def main() -> None:
   parser.add_argument("--no-write", action="store_true")
   args = parser.parse_args()
   fps = {f: [] for f in FAMILIES}
+  render_fps = {f: [] for f in FAMILIES}
   sps = {f: [] for f in FAMILIES}
   sps2 = {f: [] for f in FAMILIES}
   true_fps = []
@@ -72,8 +78,10 @@ def main() -> None:
     frames_per_s(true_rig, "default", 2, 2)
     for r in range(args.repeats):
       for f in FAMILIES if r % 2 == 0 else FAMILIES[::-1]:
-        fps[f].append(frames_per_s(rig, f, args.rooms, args.frames))
-      true_fps.append(frames_per_s(true_rig, "default", args.rooms, args.frames))
+        with_loads, alone = frames_per_s(rig, f, args.rooms, args.frames)
+        fps[f].append(with_loads)
+        render_fps[f].append(alone)
+      true_fps.append(frames_per_s(true_rig, "default", args.rooms, args.frames)[0])
   for r in range(args.repeats):
     for f in FAMILIES if r % 2 == 0 else FAMILIES[::-1]:
       sps[f].append(samples_per_s(f, args.samples))
@@ -81,9 +89,10 @@ def main() -> None:
   # "vs default": the median of paired ratios (a look against default in the same repeat), which
   # resists the machine's drift between repeats better than a ratio of medians.
   ratios = {name: {f: statistics.median(a / b for a, b in zip(runs[f], runs["default"])) for f in FAMILIES}
-            for name, runs in (("fps", fps), ("sps", sps), ("sps2", sps2))}
+            for name, runs in (("fps", fps), ("render", render_fps), ("sps", sps), ("sps2", sps2))}
   true_ratio = statistics.median(a / b for a, b in zip(true_fps, fps["default"]))
   fps = {f: statistics.median(v) for f, v in fps.items()}
+  render_fps = {f: statistics.median(v) for f, v in render_fps.items()}
   true_fps = statistics.median(true_fps)
   sps = {f: statistics.median(v) for f, v in sps.items()}
   sps2 = {f: statistics.median(v) for f, v in sps2.items()}
@@ -93,10 +102,12 @@ def main() -> None:
            f"--samples {args.samples} --repeats {args.repeats}` on {platform.machine()}, {os.cpu_count()} cores "
            f"(CPU rendering, EGL); medians of {args.repeats} runs in alternating order; \"vs default\": the median of "
            "the repeats' paired ratios.", "",
-           "| look | frames/s (160x120 fisheye, effects included) | vs default | collection samples/s (1 worker, "
-           "single labels) | vs default | the same, 2 workers | vs default |", "|---|---:|---:|---:|---:|---:|---:|"]
+           f"| look | frames/s (160x120 fisheye, effects included; a room loaded every {args.frames}) | vs default | "
+           "frames/s, the renders alone | vs default | collection samples/s (1 worker, single labels) | vs default | "
+           "the same, 2 workers | vs default |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
   for f in FAMILIES:
-    lines.append(f"| {f} | {fps[f]:,.0f} | {ratios['fps'][f]:.2f}x | {sps[f]:,.0f} | "
+    lines.append(f"| {f} | {fps[f]:,.0f} | {ratios['fps'][f]:.2f}x | {render_fps[f]:,.0f} | "
+                 f"{ratios['render'][f]:.2f}x | {sps[f]:,.0f} | "
                  f"{ratios['sps'][f]:.2f}x | {sps2[f]:,.0f} | {ratios['sps2'][f]:.2f}x |")
   lines += ["", f"`fisheye-true` (equidistant, five 128x128 cube faces remapped), default look: {true_fps:,.0f} "
             f"frames/s, {true_ratio:.2f}x the pinhole `fisheye`.", end]

@@ -5,8 +5,8 @@ import math
 
 from conftest import make_scene
 
-from tello_mj.oracle.exact import exact_search
 from tello_mj.oracle import labeller
+from tello_mj.oracle.exact import exact_search
 from tello_mj.pipeline import flight
 from tello_mj.sim import scene
 from tello_mj.sim.config import RoomConfig

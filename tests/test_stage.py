@@ -56,6 +56,7 @@ def test_a_loaded_stage_is_a_fresh_compile_in_poses_rays_and_pixels(stage, seed)
 
 def test_platform_pixels_count_what_the_camera_sees_of_the_platform():
   from conftest import make_scene
+
   from tello_mj import actions
   from tello_mj.sim.config import DroneConfig
   from tello_mj.sim.rig import Rig

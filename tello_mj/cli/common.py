@@ -8,7 +8,8 @@ import sys
 
 from tello_mj.pipeline import cluster, parallel
 
-PRESET_NAMES = ("front", "bottom", "diagonal", "half", "fisheye", "fisheye-true")  # camera.PRESETS + FISHEYES, without MuJoCo
+# camera.PRESETS + FISHEYES, named without importing MuJoCo
+PRESET_NAMES = ("front", "bottom", "diagonal", "half", "fisheye", "fisheye-true")
 SHIPPED_MODEL = pathlib.Path(__file__).resolve().parent.parent / "models" / "tello-fisheye"
 POLICIES = ("model", "oracle", "random")
 MAX_SEED = 2**63 - 1  # every command: seeds are 0..2**63-1 (they are stored as int64)

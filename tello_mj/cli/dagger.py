@@ -58,7 +58,8 @@ def _dagger(args: argparse.Namespace) -> None:
   from train_jax import train
   from train_jax.checkpoint import CheckpointError
   config = dagger.DaggerConfig(rounds=args.rounds, samples_per_round=args.samples_per_round,
-                               first_round_samples=args.first_round_samples, seed=args.seed, beta=args.beta, target=args.target, epochs=args.epochs,
+                               first_round_samples=args.first_round_samples, seed=args.seed, beta=args.beta,
+                               target=args.target, epochs=args.epochs,
                                patience=args.patience, eval_flights=args.eval_flights, arch=args.arch,
                                hidden=args.hidden, history=args.history, frames=args.frames,
                                appearance=args.appearance, prev_commands=args.prev_commands,
@@ -87,4 +88,5 @@ def _dagger(args: argparse.Namespace) -> None:
   last = state["rounds"][-1]
   print(f"{len(state['rounds'])} rounds, {last['samples']:,} labelled samples; last round: landed "
         f"{100 * last['outcomes']['landed_on_platform']:.1f}%, crashed {100 * last['outcomes']['crashed']:.1f}%")
-  print(f"curve: {args.out / 'dagger.json'}, {args.out / 'dagger.png'}; model: {args.out / ('round_' + str(last['round']))}")
+  model = args.out / f"round_{last['round']}"
+  print(f"curve: {args.out / 'dagger.json'}, {args.out / 'dagger.png'}; model: {model}")

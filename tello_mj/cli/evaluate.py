@@ -67,7 +67,8 @@ def _eval(args: argparse.Namespace) -> None:
   from tello_mj.pipeline import evaluate, files, progress, report
   flights = len(scenes) if scenes else (args.flights or 1000)
   config = evaluate.EvalConfig(flights=flights, seed=args.seed, camera=camera, split=args.split,
-                               scenes=scenes, appearance=args.appearance, **({"room": room} if room is not None else {}))
+                               scenes=scenes, appearance=args.appearance,
+                               **({"room": room} if room is not None else {}))
   bar = progress.Progress(flights, "eval", unit="flights")
 
   def show(records):

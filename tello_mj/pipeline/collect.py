@@ -127,7 +127,8 @@ class Collector(Rig):
     record = {"index": index, "seed": self.config.seed, "redraws": redraws,
               **self.scene_columns(params, path)}
     n = 1 if naive else len(path)
-    policy = _OraclePath(path, self.config.optimal_sets, self.config.goal_radius)  # the whole path: sets look ahead on it
+    # The whole path: the optimal sets look ahead on it.
+    policy = _OraclePath(path, self.config.optimal_sets, self.config.goal_radius)
     log = flight.fly(self, params, policy, n, flight=index)
     n = len(log)
     optimal = (np.array(policy.masks[:n], np.uint8) if self.config.optimal_sets

@@ -153,7 +153,8 @@ def markdown(report: dict) -> str:
   """report.md: the tables and the pictures."""
   split = report.get("config", {}).get("split", "test")
   rooms = "" if split == "test" else f" ({split} rooms)"
-  lines = [f"# Evaluation: {report.get('policy', 'policy')}, {report['flights']} flights, seed {report.get('seed')}{rooms}",
+  title = f"{report.get('policy', 'policy')}, {report['flights']} flights, seed {report.get('seed')}{rooms}"
+  lines = [f"# Evaluation: {title}",
            "", "| outcome | flights | share |", "|---|---:|---:|"]
   for o in OUTCOMES:
     lines.append(f"| {o.replace('_', ' ')} | {report['counts'][o]} | {100 * report['outcomes'][o]:.1f}% |")
