@@ -138,10 +138,10 @@ def cost_to_go(params: SceneParams, z: float, yaw0: float, radius: float) -> np.
   while len(frontier):
     level += 1
     a = frontier % HEADINGS
-    ccw = np.where(a == HEADINGS - 1, frontier - (HEADINGS - 1), frontier + 1)
-    cw = np.where(a == 0, frontier + (HEADINGS - 1), frontier - 1)
+    left = np.where(a == HEADINGS - 1, frontier - (HEADINGS - 1), frontier + 1)  # a cw turn came from here
+    right = np.where(a == 0, frontier + (HEADINGS - 1), frontier - 1)  # a ccw turn came from here
     before = frontier - shift[a]  # where a forward came from
-    nxt = np.concatenate([ccw, cw, before[allowed[before]]])
+    nxt = np.concatenate([left, right, before[allowed[before]]])
     nxt = nxt[cost[nxt] == np.inf]
     order = np.arange(len(nxt))
     stamp[nxt] = order
