@@ -266,8 +266,7 @@ def test_an_optimal_set_is_every_move_whose_search_is_one_command_shorter():
       continue
     mask = labeller.optimal_set(drone, params, path)
     position, yaw = drone.position.copy(), drone.yaw
-    problem = planner.make_problem(drone, params)
-    detour = len(path) - planner.lower_bound(*position[:2], 0, True, problem) >= labeller.SET_DETOUR
+    detour = labeller.is_detour(path, planner.make_problem(drone, params))
     detours += detour
     for action, move in ((F, None), (CW, -math.radians(10)), (CCW, math.radians(10))):
       if action == F:

@@ -37,18 +37,36 @@ PAD = 5  # cells of padding around the cost-to-go grid: more than a forward's of
 def clearance(params: SceneParams, z: float, xy: np.ndarray) -> np.ndarray:
   """(...) distance (m) from the points xy (..., 2) at height z to the nearest wall or obstacle
   that a drone centred there could touch (0 inside one)."""
+  out = _wall_distance(params, xy)
+  for o in _in_the_way(params, z):
+    out = np.minimum(out, _distance(o, xy))
+  return out
+
+
+def _wall_distance(params: SceneParams, xy: np.ndarray) -> np.ndarray:
+  """(...) distance (m) from the points xy (..., 2) to the nearest wall."""
   sx, sy, _ = params.room.size
   x, y = xy[..., 0], xy[..., 1]
-  out = np.minimum(np.minimum(x, sx - x), np.minimum(y, sy - y))
-  for o in params.obstacles:
-    if z - DRONE_HALF_HEIGHT >= o.size[2]:
-      continue  # the drone flies over it
-    dx, dy = x - o.x, y - o.y
-    c, s = math.cos(o.yaw), math.sin(o.yaw)
-    lx = np.maximum(np.abs(c * dx + s * dy) - o.size[0] / 2, 0.0)
-    ly = np.maximum(np.abs(-s * dx + c * dy) - o.size[1] / 2, 0.0)
-    out = np.minimum(out, np.hypot(lx, ly))
-  return out
+  return np.minimum(np.minimum(x, sx - x), np.minimum(y, sy - y))
+
+
+def _in_the_way(params: SceneParams, z: float) -> list:
+  """The obstacles a drone centred at height z could touch (the lower ones it flies over)."""
+  return [o for o in params.obstacles if z - DRONE_HALF_HEIGHT < o.size[2]]
+
+
+def _distance(o, xy: np.ndarray) -> np.ndarray:
+  """(...) horizontal distance (m) from the points xy (..., 2) to obstacle o's footprint."""
+  dx, dy = xy[..., 0] - o.x, xy[..., 1] - o.y
+  c, s = math.cos(o.yaw), math.sin(o.yaw)
+  lx = np.maximum(np.abs(c * dx + s * dy) - o.size[0] / 2, 0.0)
+  ly = np.maximum(np.abs(-s * dx + c * dy) - o.size[1] / 2, 0.0)
+  return np.hypot(lx, ly)
+
+
+def _window(x: float, y: float, reach: float, cell: float) -> tuple[slice, slice]:
+  """The cells of a `cell` grid whose centres may lie within `reach` of (x, y) (a superset)."""
+  return tuple(slice(max(0, math.floor((v - reach) / cell) - 1), math.ceil((v + reach) / cell) + 1) for v in (x, y))
 
 
 def free_cells(params: SceneParams, z: float, cell: float, threshold: float) -> np.ndarray:
@@ -56,24 +74,11 @@ def free_cells(params: SceneParams, z: float, cell: float, threshold: float) -> 
   `threshold` (m). Equal to `clearance(params, z, centres) > threshold`; each obstacle is measured
   only in the window of cells within its reach, where it can change the answer."""
   centres = _centres(params, cell)
-  sx, sy, _ = params.room.size
-  x, y = centres[..., 0], centres[..., 1]
-  free = (np.minimum(np.minimum(x, sx - x), np.minimum(y, sy - y)) > threshold)
-  nx, ny = free.shape
-  for o in params.obstacles:
-    if z - DRONE_HALF_HEIGHT >= o.size[2]:
-      continue  # the drone flies over it
-    reach = math.hypot(o.size[0], o.size[1]) / 2 + threshold + cell  # farther centres stay as they are
-    i0, i1 = max(0, math.floor((o.x - reach) / cell)), min(nx, math.ceil((o.x + reach) / cell) + 1)
-    j0, j1 = max(0, math.floor((o.y - reach) / cell)), min(ny, math.ceil((o.y + reach) / cell) + 1)
-    if i0 >= i1 or j0 >= j1:
-      continue
-    window = centres[i0:i1, j0:j1]
-    dx, dy = window[..., 0] - o.x, window[..., 1] - o.y
-    c, s = math.cos(o.yaw), math.sin(o.yaw)
-    lx = np.maximum(np.abs(c * dx + s * dy) - o.size[0] / 2, 0.0)
-    ly = np.maximum(np.abs(-s * dx + c * dy) - o.size[1] / 2, 0.0)
-    free[i0:i1, j0:j1] &= np.hypot(lx, ly) > threshold
+  free = _wall_distance(params, centres) > threshold
+  for o in _in_the_way(params, z):
+    reach = math.hypot(o.size[0], o.size[1]) / 2 + threshold  # farther centres stay as they are
+    window = _window(o.x, o.y, reach, cell)
+    free[window] &= _distance(o, centres[window]) > threshold
   return free
 
 
@@ -169,8 +174,7 @@ def disconnected(params: SceneParams, start: tuple[float, float], z: float, radi
   if mine < 0:
     return True
   reach, (gx, gy) = radius + FILL_CELL / math.sqrt(2), (params.platform.x, params.platform.y)
-  i0, j0 = (max(0, math.floor((v - reach) / FILL_CELL) - 1) for v in (gx, gy))
-  i1, j1 = (math.ceil((v + reach) / FILL_CELL) + 1 for v in (gx, gy))
-  window = _centres(params, FILL_CELL)[i0:i1, j0:j1]  # the cells that can touch the goal disk
-  near = np.hypot(window[..., 0] - gx, window[..., 1] - gy) < reach
-  return not np.any(labels[i0:i1, j0:j1][near] == mine)
+  window = _window(gx, gy, reach, FILL_CELL)  # the cells that can touch the goal disk
+  centres = _centres(params, FILL_CELL)[window]
+  near = np.hypot(centres[..., 0] - gx, centres[..., 1] - gy) < reach
+  return not np.any(labels[window][near] == mine)

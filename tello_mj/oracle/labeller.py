@@ -40,12 +40,12 @@ SET_DETOUR = 5  # commands of path over the bound from which a state's successor
 
 def search(drone: Drone, params: SceneParams, radius: float = GOAL_RADIUS, max_nodes: int = MAX_NODES,
            max_length: int | None = None, guided: bool = True, quick_nodes: int = QUICK_NODES,
-           stages: tuple | None = None):
+           stages: tuple = STAGES):
   """Shortest command list (action indices) from the drone's pose to a landing within `radius` of
   the platform centre: (path or None, nodes expanded). max_length: look only at poses whose
   estimated total (g + h) is at most this many commands, None when none of them lands. guided
   False: the first try only (no map is built). quick_nodes: the first try's budget (0: straight to
-  the map); stages: the map-guided stages (default STAGES)."""
+  the map); stages: the map-guided stages."""
   problem = planner.make_problem(drone, params, radius)
   limit = math.inf if max_length is None else max_length
   path, quick = _Search(problem, drone).run(min(quick_nodes, max_nodes), limit)
@@ -56,7 +56,7 @@ def search(drone: Drone, params: SceneParams, radius: float = GOAL_RADIUS, max_n
     if proven_unreachable(drone, params, radius):
       return None, quick  # a proof costs a few ms; the search would spend its whole budget
     max_nodes = min(max_nodes, NO_WAY_NODES)
-  path, expanded = _guided(problem, drone, cost, max_nodes - quick, limit, stages or STAGES)
+  path, expanded = _guided(problem, drone, cost, max_nodes - quick, limit, stages)
   return path, quick + expanded
 
 
@@ -125,7 +125,7 @@ def optimal_set(drone: Drone, params: SceneParams, path: list[int] | None = None
   x, y, _ = problem.start
   position, yaw = drone.position.copy(), drone.yaw
   rest_max = len(path) - 1
-  detour = len(path) - planner.lower_bound(x, y, 0, True, problem) >= SET_DETOUR
+  detour = is_detour(path, problem)
   try:
     for action in (FORWARD, CW, CCW):
       if action == path[0]:
@@ -149,12 +149,19 @@ def optimal_set(drone: Drone, params: SceneParams, path: list[int] | None = None
   return mask
 
 
+def is_detour(path: list[int], problem: planner.Problem) -> bool:
+  """True when `path` from the problem's start is SET_DETOUR or more commands longer than the
+  admissible bound there: a detour, whose turns the bound cannot see (its successors' searches
+  skip the bound's first try)."""
+  x, y, _ = problem.start
+  return len(path) - planner.lower_bound(x, y, 0, problem.start_flying, problem) >= SET_DETOUR
+
+
 def successor_search(drone: Drone, params: SceneParams, radius: float, rest_max: int, detour: bool):
   """An optimal set's search from a successor (the drone's pose): a path of at most `rest_max`
   commands within SET_NODES nodes, looking only at poses whose estimated total is at most that;
   (path or None, nodes expanded). The bound's first try, then the weighted stage (SET_STAGES);
-  `detour` (the state's path is SET_DETOUR or more commands longer than its bound) skips the first
-  try, which cannot see a detour's turns."""
+  `detour` (`is_detour` of the state the successor follows) skips the first try."""
   return search(drone, params, radius, max_nodes=SET_NODES, max_length=rest_max,
                 quick_nodes=0 if detour else QUICK_NODES, stages=SET_STAGES)
 
