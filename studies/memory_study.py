@@ -9,8 +9,10 @@ Per size N: `collect --samples N` (collection seed 0; a larger size grows a copy
 file, so the sizes are nested), then per method `train --target set` (seed 0, the best epoch by
 validation set accuracy) and `eval` on --val-flights validation rooms and --flights test rooms
 (seed 0), each flight's record kept (records_validation.json, records_test.json). A rerun reuses
-finished collections, trainings and evaluations; rows go to out/study.json. Writes section
-`memory` of docs/results.md.
+finished collections, trainings and evaluations. Each row's numbers (every figure the tables print)
+go to the measurement file studies/measurements/memory.json, kept in git, so later runs add rows
+to the tables without the models and records of earlier ones; section `memory` of docs/results.md
+is written from it.
 """
 
 import argparse
@@ -44,6 +46,26 @@ METHODS = {  # name: train.TrainConfig settings (the -dagger ones: dagger.Dagger
 }
 DAGGER_ROUNDS = 4  # round 0: half the samples from the oracle; then three rounds of a sixth each
 BUCKETS = ((0, 20, "<= 20"), (21, 30, "21-30"), (31, 40, "31-40"), (41, 10_000, "> 40"))  # optimal commands
+MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "memory.json"
+VERSION = 1  # of the measurement file
+
+
+def load(path: pathlib.Path) -> dict:
+  """The measurement file ({"version", "runs", "rows", "maps"}), or an empty one where there is none."""
+  if not path.exists():
+    return {"version": VERSION, "runs": [], "rows": {}, "maps": None}
+  study = json.loads(path.read_text())
+  if study.get("version") != VERSION:
+    raise SystemExit(f"{path} is version {study.get('version')}; this script reads version {VERSION}: "
+                     "measure its rows again into a new file (--measurements)")
+  return study
+
+
+def save(path: pathlib.Path, study: dict) -> None:
+  path.parent.mkdir(parents=True, exist_ok=True)
+  tmp = path.with_suffix(".partial")
+  tmp.write_text(json.dumps(study, indent=1) + "\n")
+  tmp.replace(path)
 
 
 def _records(model_dir: pathlib.Path, flights: int, split: str, workers: int) -> list[dict]:
@@ -131,39 +153,67 @@ def main() -> None:
   parser.add_argument("--val-flights", type=int, default=500)
   parser.add_argument("--flights", type=int, default=1000)
   parser.add_argument("--workers", type=int, default=2)
-  parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/memory"))
+  parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/memory"),
+                      help="datasets, models and flight records")
+  parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
   parser.add_argument("--no-write", action="store_true", help="do not write docs/results.md")
-  parser.add_argument("--write-only", action="store_true", help="write docs/results.md from out/study.json")
+  parser.add_argument("--write-only", action="store_true", help="write docs/results.md from the measurement file")
   args = parser.parse_args()
   args.out.mkdir(parents=True, exist_ok=True)
-  study = args.out / "study.json"
-  rows = json.loads(study.read_text())["rows"] if study.exists() else {}
+  study = load(args.measurements)
   for size in [] if args.write_only else [int(s) for s in args.sizes.split(",")]:
     data = dataset(args.out, size, args.workers)
     for method in args.methods.split(","):
       name = f"{method}@{size}"
-      model = args.out / name.replace("@", "-")
-      if method.endswith("-dagger"):
-        model, seconds = dagger_run(model, size, args.epochs, args.flights, args.workers, **METHODS[method])
-      elif not (model / "metrics.json").exists():
-        config = train.TrainConfig(epochs=args.epochs, patience=args.epochs, target="set", **METHODS[method])
-        train.fit(config, data, model, resume=(model / "checkpoint.npz").exists())
-      history = json.loads((model / "history.json").read_text())
-      if not method.endswith("-dagger"):
-        seconds = sum(h["seconds"] for h in history)
-      metrics = json.loads((model / "metrics.json").read_text())
-      val = _records(model, args.val_flights, "validation", args.workers)
-      test = _records(model, args.flights, "test", args.workers)
-      rows[name] = {"method": method, "samples": size, "settings": METHODS[method],
-                    "test_metrics": {k: metrics[k] for k in ("accuracy", "macro_f1", "set_accuracy")},
-                    "train_seconds": seconds, "epochs": len(history), "model": str(model),
-                    "validation": report.summarize(val, {})["outcomes"],
-                    "test": report.summarize(test, {})["outcomes"], "test_by_length": by_length(test),
-                    "command": command(args)}
-      study.write_text(json.dumps({"rows": rows}, indent=1))
-      print(name, json.dumps(rows[name]["validation"]), json.dumps(rows[name]["test"]), flush=True)
+      study["rows"][name] = measure(args, data, method, size)
+      run = {"date": str(datetime.date.today()), "command": command(args), "machine": machine()}
+      if run not in study["runs"]:
+        study["runs"].append(run)
+      save(args.measurements, study)
+      print(name, json.dumps(study["rows"][name]["validation"]), json.dumps(study["rows"][name]["test"]), flush=True)
   if not args.no_write:
-    write(args, rows)
+    study["maps"] = maps(study) or study["maps"]
+    save(args.measurements, study)
+    docs.write_section("memory", section(study, pictures(study)), docs.RESULTS)
+
+
+def machine() -> str:
+  return f"{platform.machine()}, {os.cpu_count()} cores (CPU only)"
+
+
+def measure(args, data: pathlib.Path, method: str, size: int) -> dict:
+  """Train (or reuse) `method` at `size` samples, fly it (or reuse its records) and summarise."""
+  model = args.out / f"{method}-{size}"
+  if method.endswith("-dagger"):
+    model, seconds = dagger_run(model, size, args.epochs, args.flights, args.workers, **METHODS[method])
+  elif not (model / "metrics.json").exists():
+    config = train.TrainConfig(epochs=args.epochs, patience=args.epochs, target="set", **METHODS[method])
+    train.fit(config, data, model, resume=(model / "checkpoint.npz").exists())
+  history = json.loads((model / "history.json").read_text())
+  if not method.endswith("-dagger"):
+    seconds = sum(h["seconds"] for h in history)
+  metrics = json.loads((model / "metrics.json").read_text())
+  val = _records(model, args.val_flights, "validation", args.workers)
+  test = _records(model, args.flights, "test", args.workers)
+  return {"method": method, "samples": size, "date": str(datetime.date.today()), "settings": METHODS[method],
+          "test_metrics": {k: metrics[k] for k in ("accuracy", "macro_f1", "set_accuracy")},
+          "train_seconds": seconds, "epochs": len(history), "model": str(model),
+          "flights": {"validation": len(val), "test": len(test)},
+          "validation": report.summarize(val, {})["outcomes"], "test": report.summarize(test, {})["outcomes"],
+          "test_by_length": by_length(test), "test_by_view": by_view(test, in_view(args.out, test)),
+          "overturn": overturns(test)}
+
+
+def overturns(records: list[dict]) -> dict:
+  """Flights that turned past the goal's heading (`overturn`), of them crashed and landed on the
+  platform, and the share of crashes that followed such a run."""
+  flown = [r for r in records if r["outcome"] != "unreachable"]
+  over = [r for r in flown if overturn(r["actions"])]
+  crashed = [r for r in flown if r["outcome"] == "crashed"]
+  share = lambda group, o: sum(r["outcome"] == o for r in group) / len(group) if group else None  # noqa: E731
+  return {"share": len(over) / len(flown), "crashed": share(over, "crashed"),
+          "landed_on_platform": share(over, "landed_on_platform"),
+          "crashes_after": sum(overturn(r["actions"]) for r in crashed) / len(crashed) if crashed else None}
 
 
 def dagger_run(run_dir: pathlib.Path, samples: int, epochs: int, flights: int, workers: int,
@@ -191,43 +241,51 @@ def _pct(v) -> str:
   return "-" if v is None else f"{100 * v:.1f}%"
 
 
-def write(args, rows: dict) -> None:
+def order(rows: dict) -> list[str]:
+  return sorted(rows, key=lambda k: (rows[k]["samples"], list(METHODS).index(rows[k]["method"])))
+
+
+def section(study: dict, picture_text: str) -> str:
+  """Section `memory` of docs/results.md from the measurement file alone."""
   begin, end = docs.markers("memory")
-  order = sorted(rows, key=lambda k: (rows[k]["samples"], list(METHODS).index(rows[k]["method"])))
-  commands = sorted({rows[k]["command"] for k in order})
+  rows = study["rows"]
+  keys = order(rows)
+  runs = "; ".join(f"{r['date']}: `{r['command']}`" for r in study["runs"])
+  flights = lambda split: " or ".join(  # noqa: E731
+      str(n) for n in sorted({rows[k]["flights"][split] for k in keys}))
   lines = [begin, "## Memory: thesis network, history baseline, recurrent pilot", "",
-           f"{datetime.date.today()}, {', '.join(f'`{c}`' for c in commands)} on {platform.machine()}, "
-           f"{os.cpu_count()} cores (CPU only). Behaviour cloning on oracle flights (collection seed 0; "
-           "the sizes are nested), target `set`, the best epoch by validation set accuracy; flown on "
-           f"{args.val_flights} validation rooms and on the {args.flights} test rooms (seed 0). "
+           f"On {study['runs'][-1]['machine']}, by {runs}. Written from `studies/measurements/memory.json` "
+           "(the 2026-12-14 rows restored from the tables they wrote, to the 0.1% printed; those were "
+           "labelled before the staged labeller, docs/decisions.md). Behaviour cloning on oracle flights "
+           "(collection seed 0; the sizes are nested within a run), target `set`, the best epoch by "
+           f"validation set accuracy; flown on {flights('validation')} validation rooms and on the "
+           f"{flights('test')} test rooms (seed 0). "
            "`history-K` sees the last K commands, `history-KxF` also F stacked frames; "
            "`recurrent-H` is the GRU pilot with H state units, trained on whole flights (`-noprev`: without the "
            "previous commands in its input); `-dagger`: DAgger in 4 rounds, half the samples from the oracle "
            "in round 0, the last round's model.", "",
-           "| method | samples | validation: landed / crashed | test: landed on platform | crashed | "
+           "| method | samples | measured | validation: landed / crashed | test: landed on platform | crashed | "
            "landed outside | did not land | test set accuracy | epochs | training hours |",
-           "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
-  for k in order:
+           "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+  for k in keys:
     r = rows[k]
     v, o = r["validation"], r["test"]
-    lines.append(f"| {r['method']} | {r['samples']:,} | {_pct(v['landed_on_platform'])} / {_pct(v['crashed'])} | "
-                 f"{_pct(o['landed_on_platform'])} | {_pct(o['crashed'])} | {_pct(o['landed_outside'])} | "
-                 f"{_pct(o['did_not_land'])} | {_pct(r['test_metrics']['set_accuracy'])} | {r['epochs']} | "
-                 f"{r['train_seconds'] / 3600:.2f} |")
+    lines.append(f"| {r['method']} | {r['samples']:,} | {r['date']} | {_pct(v['landed_on_platform'])} / "
+                 f"{_pct(v['crashed'])} | {_pct(o['landed_on_platform'])} | {_pct(o['crashed'])} | "
+                 f"{_pct(o['landed_outside'])} | {_pct(o['did_not_land'])} | "
+                 f"{_pct(r['test_metrics']['set_accuracy'])} | {r['epochs']} | {r['train_seconds'] / 3600:.2f} |")
   lines += ["", "Test flights landed on the platform (and crashed) by the room's optimal path length:", "",
             "| method | samples | " + " | ".join(f"{name} commands" for _, _, name in BUCKETS) + " |",
             "|---|---:|" + "---:|" * len(BUCKETS)]
-  for k in order:
-    r = rows[k]
-    cells = [f"{_pct(b['landed_on_platform'])} ({_pct(b['crashed'])}), n={b['flights']}" for b in r["test_by_length"]]
-    lines.append(f"| {r['method']} | {r['samples']:,} | " + " | ".join(cells) + " |")
-  records = {k: json.loads((pathlib.Path(rows[k]["model"]) / "records_test.json").read_text()) for k in order}
-  seen = in_view(args.out, records[order[0]])
+  for k in keys:
+    cells = [f"{_pct(b['landed_on_platform'])} ({_pct(b['crashed'])}), n={b['flights']}"
+             for b in rows[k]["test_by_length"]]
+    lines.append(f"| {rows[k]['method']} | {rows[k]['samples']:,} | " + " | ".join(cells) + " |")
   lines += ["", "Test flights by whether the platform is in view at takeoff (any pixel of it in the image "
             "when the drone hovers at its start): landed on the platform (crashed):", "",
             "| method | samples | in view | not in view |", "|---|---:|---:|---:|"]
-  for k in order:
-    v = by_view(records[k], seen)
+  for k in keys:
+    v = rows[k]["test_by_view"]
     lines.append(f"| {rows[k]['method']} | {rows[k]['samples']:,} | " + " | ".join(
         f"{_pct(v[n]['landed_on_platform'])} ({_pct(v[n]['crashed'])}), n={v[n]['flights']}"
         for n in ("in view", "not in view")) + " |")
@@ -235,16 +293,12 @@ def write(args, rows: dict) -> None:
             "optimal path has) and what followed it, test flights:", "",
             "| method | samples | flights with such a run | of them crashed | of them landed on platform | "
             "crashes after such a run |", "|---|---:|---:|---:|---:|---:|"]
-  for k in order:
-    flown = [r for r in records[k] if r["outcome"] != "unreachable"]
-    over = [r for r in flown if overturn(r["actions"])]
-    crashed = [r for r in flown if r["outcome"] == "crashed"]
-    share = lambda group, o: _pct(sum(r["outcome"] == o for r in group) / len(group)) if group else "-"  # noqa: E731
-    lines.append(f"| {rows[k]['method']} | {rows[k]['samples']:,} | {_pct(len(over) / len(flown))} | "
-                 f"{share(over, 'crashed')} | {share(over, 'landed_on_platform')} | "
-                 f"{_pct(sum(overturn(r['actions']) for r in crashed) / len(crashed)) if crashed else '-'} |")
-  lines += ["", pictures(args.out, rows, order, records), end]
-  docs.write_section("memory", "\n".join(lines), docs.RESULTS)
+  for k in keys:
+    o = rows[k]["overturn"]
+    lines.append(f"| {rows[k]['method']} | {rows[k]['samples']:,} | {_pct(o['share'])} | {_pct(o['crashed'])} | "
+                 f"{_pct(o['landed_on_platform'])} | {_pct(o['crashes_after'])} |")
+  lines += ["", picture_text, end]
+  return "\n".join(lines)
 
 
 COLOURS = {"thesis": (60, 60, 200), "history-8": (40, 160, 230), "history-8x3": (160, 120, 40),
@@ -252,40 +306,65 @@ COLOURS = {"thesis": (60, 60, 200), "history-8": (40, 160, 230), "history-8x3": 
            "recurrent-64-dagger": (30, 90, 30), "recurrent-64-noprev-dagger": (0, 200, 0)}  # BGR
 
 
-def pictures(out: pathlib.Path, rows: dict, order: list, records: dict) -> str:
-  """docs/img/memory_by_length.png (landed by optimal path length, each method at its largest
-  size) and docs/img/memory_recurrent_maps.png (the recurrent pilot's flights in test rooms where
-  the thesis network did not land on the platform, same size); the markdown that shows them."""
-  from tello_mj.pipeline import files, plots
-  from tello_mj.pipeline.evaluate import RoomConfig
-  img = docs.RESULTS.parent / "img"
+def _largest(rows: dict) -> dict[str, str]:
+  """Each method's row at its largest size."""
   largest = {}
-  for k in order:
+  for k in order(rows):
     largest[rows[k]["method"]] = k
+  return largest
+
+
+def pictures(study: dict, img: pathlib.Path = docs.RESULTS.parent / "img") -> str:
+  """docs/img/memory_by_length.png (landed by optimal path length, each method at its largest
+  size) from the measurement file; the markdown that shows it and the maps `maps` drew."""
+  from tello_mj.pipeline import files, plots
+  rows = study["rows"]
   centres = {"<= 20": 15, "21-30": 25, "31-40": 35, "> 40": 45}
   series = [(f"{rows[k]['method']} {rows[k]['samples'] // 1000}k",
              [(centres[b["bucket"]], 100 * b["landed_on_platform"]) for b in rows[k]["test_by_length"]
-              if b["landed_on_platform"] is not None], COLOURS[rows[k]["method"]]) for k in largest.values()]
+              if b["landed_on_platform"] is not None], COLOURS[rows[k]["method"]]) for k in _largest(rows).values()]
   files.write_png(img / "memory_by_length.png", plots.scatter(
       series, "landed on the platform by optimal path length (test flights)",
       "optimal path (commands, bucket centre)", "landed %", connect=True, y_max=100,
       width=max(640, 170 * len(series))))  # room for the legend's row
+  return picture_text(study)
+
+
+def picture_text(study: dict) -> str:
   text = "![landed by optimal path length](img/memory_by_length.png)"
-  recurrent = sorted((k for k in largest.values() if rows[k]["method"].startswith("recurrent")),  # best on validation
-                     key=lambda k: -rows[k]["validation"]["landed_on_platform"])
-  thesis = {rows[k]["samples"]: k for k in order if rows[k]["method"] == "thesis"}
-  if recurrent and rows[recurrent[0]]["samples"] in thesis:
-    k = recurrent[0]
-    failed = {r["flight"] for r in records[thesis[rows[k]["samples"]]] if r["outcome"] != "landed_on_platform"}
-    chosen = [r for r in records[k] if r["flight"] in failed]
-    files.write_png(img / "memory_recurrent_maps.png", report.trajectory_grid(chosen, RoomConfig(), per_outcome=4))
-    landed = sum(r["outcome"] == "landed_on_platform" for r in chosen)
-    text += (f"\n\nThe recurrent pilot with the most validation landings ({rows[k]['method']}, {rows[k]['samples']:,} "
-             f"samples) in the {len(failed)} test rooms where the "
-             f"thesis network did not land on the platform: it lands in {landed} of them. Up to four flights "
-             "of each outcome, top down:\n\n![recurrent flights where the thesis network fails]"
-             "(img/memory_recurrent_maps.png)")
+  m = study["maps"]
+  if m:
+    r = study["rows"][m["row"]]
+    text += (f"\n\nThe recurrent pilot with the most validation landings ({r['method']}, {r['samples']:,} "
+             f"samples) in the {m['thesis_failed']} test rooms where the thesis network did not land on the "
+             f"platform: it lands in {m['landed']} of them. Up to four flights of each outcome, top down:\n\n"
+             "![recurrent flights where the thesis network fails](img/memory_recurrent_maps.png)")
   return text
+
+
+def maps(study: dict, img: pathlib.Path = docs.RESULTS.parent / "img") -> dict | None:
+  """docs/img/memory_recurrent_maps.png: the flights of the recurrent row with the most validation
+  landings (each method at its largest size) in the test rooms where the thesis network at the
+  same size did not land on the platform, where both rows' flight records are on this machine
+  (their models' folders); what it shows (for `picture_text`), or None."""
+  from tello_mj.pipeline import files
+  from tello_mj.pipeline.evaluate import RoomConfig
+  rows = study["rows"]
+  recurrent = sorted((k for k in _largest(rows).values() if rows[k]["method"].startswith("recurrent")),
+                     key=lambda k: -rows[k]["validation"]["landed_on_platform"])
+  if not recurrent:
+    return None
+  k = recurrent[0]
+  thesis = next((t for t in rows if rows[t]["method"] == "thesis" and rows[t]["samples"] == rows[k]["samples"]), None)
+  paths = [pathlib.Path(rows[j]["model"]) / "records_test.json" for j in (k, thesis) if j and "model" in rows[j]]
+  if len(paths) < 2 or not all(p.exists() for p in paths):
+    return None
+  records, thesis = (json.loads(p.read_text()) for p in paths)
+  failed = {r["flight"] for r in thesis if r["outcome"] != "landed_on_platform"}
+  chosen = [r for r in records if r["flight"] in failed]
+  files.write_png(img / "memory_recurrent_maps.png", report.trajectory_grid(chosen, RoomConfig(), per_outcome=4))
+  return {"row": k, "thesis_failed": len(failed), "landed": sum(r["outcome"] == "landed_on_platform" for r in chosen),
+          "date": str(datetime.date.today())}
 
 
 if __name__ == "__main__":

@@ -17,3 +17,22 @@ def test_the_results_summary_is_generated_from_the_tables_below_it():
   current = results_summary.section(text, "summary") + docs.markers("summary")[1]
   assert current == results_summary.summary(text)
   assert "| **89.5%** | **3.4%** |" in current  # the shipped model's row, from its section
+
+
+def test_the_memory_section_is_written_from_its_measurement_file(tmp_path):
+  sys.path.insert(0, str(ROOT / "studies"))
+  import memory_study
+
+  study = memory_study.load(memory_study.MEASUREMENTS)
+  assert study["rows"]["thesis@25000"]["test"]["landed_on_platform"] == 0.798
+  begin, end = docs.markers("memory")
+  text = docs.RESULTS.read_text()
+  assert text[text.index(begin):text.index(end) + len(end)] == memory_study.section(
+      study, memory_study.picture_text(study))
+  (tmp_path / "old.json").write_text('{"version": 0, "rows": {}}')
+  try:
+    memory_study.load(tmp_path / "old.json")
+  except SystemExit as e:
+    assert "version 0" in str(e) and "measure its rows again" in str(e)
+  else:
+    raise AssertionError("an old measurement file was read")
