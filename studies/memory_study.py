@@ -40,6 +40,7 @@ METHODS = {  # name: train.TrainConfig settings (the -dagger ones: dagger.Dagger
     "history-8x3": {"arch": "history", "history": 8, "frames": 3, "batch": 32},
     "recurrent-64": {"arch": "recurrent", "hidden": 64, "batch": 8},
     "recurrent-64-noprev": {"arch": "recurrent", "hidden": 64, "batch": 8, "prev_commands": 0},
+    "recurrent-128-noprev": {"arch": "recurrent", "hidden": 128, "batch": 8, "prev_commands": 0},
     "thesis-dagger": {"arch": "thesis"},
     "recurrent-64-dagger": {"arch": "recurrent", "hidden": 64},
     "recurrent-64-noprev-dagger": {"arch": "recurrent", "hidden": 64, "prev_commands": 0},
@@ -302,7 +303,8 @@ def section(study: dict, picture_text: str) -> str:
 
 
 COLOURS = {"thesis": (60, 60, 200), "history-8": (40, 160, 230), "history-8x3": (160, 120, 40),
-           "recurrent-64": (60, 160, 60), "recurrent-64-noprev": (120, 200, 120), "thesis-dagger": (150, 60, 150),
+           "recurrent-64": (60, 160, 60), "recurrent-64-noprev": (120, 200, 120),
+           "recurrent-128-noprev": (90, 140, 200), "thesis-dagger": (150, 60, 150),
            "recurrent-64-dagger": (30, 90, 30), "recurrent-64-noprev-dagger": (0, 200, 0)}  # BGR
 
 
