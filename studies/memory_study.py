@@ -35,6 +35,7 @@ from train_jax import train  # noqa: E402
 from train_jax.policy import ModelPolicy  # noqa: E402
 
 METHODS = {  # name: train.TrainConfig settings (the -dagger ones: dagger.DaggerConfig's)
+    "shipped": {},  # tello_mj/models/tello-fisheye as it is (not trained here; its samples: its card's)
     "thesis": {"arch": "thesis", "batch": 32},
     "history-8": {"arch": "history", "history": 8, "frames": 1, "batch": 32},
     "history-8x3": {"arch": "history", "history": 8, "frames": 3, "batch": 32},
@@ -47,6 +48,7 @@ METHODS = {  # name: train.TrainConfig settings (the -dagger ones: dagger.Dagger
 }
 DAGGER_ROUNDS = 4  # round 0: half the samples from the oracle; then three rounds of a sixth each
 BUCKETS = ((0, 20, "<= 20"), (21, 30, "21-30"), (31, 40, "31-40"), (41, 10_000, "> 40"))  # optimal commands
+SHIPPED = pathlib.Path(__file__).resolve().parents[1] / "tello_mj" / "models" / "tello-fisheye"
 MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "memory.json"
 VERSION = 1  # of the measurement file
 
@@ -69,8 +71,11 @@ def save(path: pathlib.Path, study: dict) -> None:
   tmp.replace(path)
 
 
-def _records(model_dir: pathlib.Path, flights: int, split: str, workers: int) -> list[dict]:
-  path = model_dir / f"records_{split}.json"
+def _records(model_dir: pathlib.Path, flights: int, split: str, workers: int,
+             into: pathlib.Path | None = None) -> list[dict]:
+  """The flight records of `model_dir` on `flights` rooms of `split`, kept in `into` (default the
+  model's folder) as records_{split}.json and read from there when present."""
+  path = (into or model_dir) / f"records_{split}.json"
   if path.exists():
     return json.loads(path.read_text())
   records = evaluate.run(evaluate.EvalConfig(flights=flights, split=split), ModelPolicy(model_dir, "fisheye"),
@@ -162,11 +167,16 @@ def main() -> None:
   args = parser.parse_args()
   args.out.mkdir(parents=True, exist_ok=True)
   study = load(args.measurements)
+  methods = args.methods.split(",")
+  unknown = [m for m in methods if m not in METHODS]
+  if unknown:
+    raise SystemExit(f"unknown method(s) {', '.join(unknown)}: of {', '.join(METHODS)}")
   for size in [] if args.write_only else [int(s) for s in args.sizes.split(",")]:
-    data = dataset(args.out, size, args.workers)
-    for method in args.methods.split(","):
-      name = f"{method}@{size}"
-      study["rows"][name] = measure(args, data, method, size)
+    data = dataset(args.out, size, args.workers) if methods != ["shipped"] else None
+    for method in methods:
+      row = measure(args, data, method, size)
+      name = f"{method}@{row['samples']}"
+      study["rows"][name] = row
       run = {"date": str(datetime.date.today()), "command": command(args), "machine": machine()}
       if run not in study["runs"]:
         study["runs"].append(run)
@@ -183,19 +193,24 @@ def machine() -> str:
 
 
 def measure(args, data: pathlib.Path, method: str, size: int) -> dict:
-  """Train (or reuse) `method` at `size` samples, fly it (or reuse its records) and summarise."""
-  model = args.out / f"{method}-{size}"
-  if method.endswith("-dagger"):
+  """Train (or reuse) `method` at `size` samples, fly it (or reuse its records) and summarise
+  (`shipped`: the shipped model, at the samples it was trained on)."""
+  model, into, seconds = args.out / f"{method}-{size}", None, None
+  if method == "shipped":
+    model, into = SHIPPED, args.out / "shipped"
+    into.mkdir(parents=True, exist_ok=True)
+    size = json.loads((model / "model.json").read_text())["dataset"]["samples"]
+  elif method.endswith("-dagger"):
     model, seconds = dagger_run(model, size, args.epochs, args.flights, args.workers, **METHODS[method])
   elif not (model / "metrics.json").exists():
     config = train.TrainConfig(epochs=args.epochs, patience=args.epochs, target="set", **METHODS[method])
     train.fit(config, data, model, resume=(model / "checkpoint.npz").exists())
   history = json.loads((model / "history.json").read_text())
-  if not method.endswith("-dagger"):
+  if method != "shipped" and not method.endswith("-dagger"):
     seconds = sum(h["seconds"] for h in history)
   metrics = json.loads((model / "metrics.json").read_text())
-  val = _records(model, args.val_flights, "validation", args.workers)
-  test = _records(model, args.flights, "test", args.workers)
+  val = _records(model, args.val_flights, "validation", args.workers, into)
+  test = _records(model, args.flights, "test", args.workers, into)
   return {"method": method, "samples": size, "date": str(datetime.date.today()), "settings": METHODS[method],
           "test_metrics": {k: metrics[k] for k in ("accuracy", "macro_f1", "set_accuracy")},
           "train_seconds": seconds, "epochs": len(history), "model": str(model),
@@ -242,6 +257,23 @@ def _pct(v) -> str:
   return "-" if v is None else f"{100 * v:.1f}%"
 
 
+def _hours(seconds) -> str:
+  return "-" if seconds is None else f"{seconds / 3600:.2f}"
+
+
+def shipping(rows: dict) -> str:
+  """Which model the validation rooms choose: the most landings on the platform, then the fewest
+  crashes (the test flights choose nothing)."""
+  best = max(rows, key=lambda k: (rows[k]["validation"]["landed_on_platform"], -rows[k]["validation"]["crashed"]))
+  shipped = next(k for k in rows if rows[k]["method"] == "shipped")
+  v = lambda k: f"{_pct(rows[k]['validation']['landed_on_platform'])} / {_pct(rows[k]['validation']['crashed'])}"  # noqa: E731
+  verdict = ("the shipped model stays the default." if best == shipped else
+             f"{rows[best]['method']} at {rows[best]['samples']:,} samples is the one to ship.")
+  return (f"Shipping, by the validation rooms alone: the most landings (landed / crashed) are "
+          f"{rows[best]['method']}'s at {rows[best]['samples']:,} samples, {v(best)}; the shipped model "
+          f"{v(shipped)}: {verdict}")
+
+
 def order(rows: dict) -> list[str]:
   return sorted(rows, key=lambda k: (rows[k]["samples"], list(METHODS).index(rows[k]["method"])))
 
@@ -264,8 +296,9 @@ def section(study: dict, picture_text: str) -> str:
            "`history-K` sees the last K commands, `history-KxF` also F stacked frames; "
            "`recurrent-H` is the GRU pilot with H state units, trained on whole flights (`-noprev`: without the "
            "previous commands in its input); `-dagger`: DAgger in 4 rounds, half the samples from the oracle "
-           "in round 0, the last round's model.", "",
-           "| method | samples | measured | validation: landed / crashed | test: landed on platform | crashed | "
+           "in round 0, the last round's model; `shipped`: tello_mj/models/tello-fisheye as shipped (the "
+           "thesis network by DAgger; its card's samples, its set accuracy on its own dataset's test split).",
+           "", "| method | samples | measured | validation: landed / crashed | test: landed on platform | crashed | "
            "landed outside | did not land | test set accuracy | epochs | training hours |",
            "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
   for k in keys:
@@ -274,7 +307,8 @@ def section(study: dict, picture_text: str) -> str:
     lines.append(f"| {r['method']} | {r['samples']:,} | {r['date']} | {_pct(v['landed_on_platform'])} / "
                  f"{_pct(v['crashed'])} | {_pct(o['landed_on_platform'])} | {_pct(o['crashed'])} | "
                  f"{_pct(o['landed_outside'])} | {_pct(o['did_not_land'])} | "
-                 f"{_pct(r['test_metrics']['set_accuracy'])} | {r['epochs']} | {r['train_seconds'] / 3600:.2f} |")
+                 f"{_pct(r['test_metrics'].get('set_accuracy'))} | {r['epochs']} | {_hours(r['train_seconds'])} |")
+  lines += ["", shipping(rows)] if any(rows[k]["method"] == "shipped" for k in keys) else []
   lines += ["", "Test flights landed on the platform (and crashed) by the room's optimal path length:", "",
             "| method | samples | " + " | ".join(f"{name} commands" for _, _, name in BUCKETS) + " |",
             "|---|---:|" + "---:|" * len(BUCKETS)]
