@@ -86,10 +86,11 @@ def _records(model_dir: pathlib.Path, flights: int, split: str, workers: int,
 
 
 def by_length(records: list[dict]) -> list[dict]:
-  """Landed on the platform and crashed per optimal-path bucket (BUCKETS)."""
+  """Landed on the platform and crashed per optimal-path bucket (BUCKETS); unreachable rooms (no
+  optimal path) in none."""
   out = []
   for lo, hi, name in BUCKETS:
-    group = [r for r in records if lo <= r["bfs_length"] <= hi]
+    group = [r for r in records if r["bfs_length"] is not None and lo <= r["bfs_length"] <= hi]
     share = (lambda o: sum(r["outcome"] == o for r in group) / len(group)) if group else (lambda o: None)
     out.append({"bucket": name, "flights": len(group), "landed_on_platform": share("landed_on_platform"),
                 "crashed": share("crashed")})
