@@ -24,6 +24,8 @@ import platform
 import shutil
 import sys
 
+import numpy as np
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")
 
@@ -223,14 +225,16 @@ def measure(args, data: pathlib.Path, method: str, size: int) -> dict:
 
 def overturns(records: list[dict]) -> dict:
   """Flights that turned past the goal's heading (`overturn`), of them crashed and landed on the
-  platform, and the share of crashes that followed such a run."""
+  platform, the share of crashes that followed such a run, and the crashes' median distance from
+  the platform (m)."""
   flown = [r for r in records if r["outcome"] != "unreachable"]
   over = [r for r in flown if overturn(r["actions"])]
   crashed = [r for r in flown if r["outcome"] == "crashed"]
   share = lambda group, o: sum(r["outcome"] == o for r in group) / len(group) if group else None  # noqa: E731
   return {"share": len(over) / len(flown), "crashed": share(over, "crashed"),
           "landed_on_platform": share(over, "landed_on_platform"),
-          "crashes_after": sum(overturn(r["actions"]) for r in crashed) / len(crashed) if crashed else None}
+          "crashes_after": sum(overturn(r["actions"]) for r in crashed) / len(crashed) if crashed else None,
+          "crash_distance": float(np.median([r["end_distance"] for r in crashed])) if crashed else None}
 
 
 def dagger_run(run_dir: pathlib.Path, samples: int, epochs: int, flights: int, workers: int,
@@ -256,6 +260,10 @@ def command(args) -> str:
 
 def _pct(v) -> str:
   return "-" if v is None else f"{100 * v:.1f}%"
+
+
+def _metres(v) -> str:
+  return "-" if v is None else f"{v:.2f} m"
 
 
 def _hours(seconds) -> str:
@@ -328,11 +336,12 @@ def section(study: dict, picture_text: str) -> str:
   lines += ["", "Turning on past the goal's heading (a run of more than 18 turns one way, 180 deg, which no "
             "optimal path has) and what followed it, test flights:", "",
             "| method | samples | flights with such a run | of them crashed | of them landed on platform | "
-            "crashes after such a run |", "|---|---:|---:|---:|---:|---:|"]
+            "crashes after such a run | crashes' median distance from the platform |",
+            "|---|---:|---:|---:|---:|---:|---:|"]
   for k in keys:
     o = rows[k]["overturn"]
     lines.append(f"| {rows[k]['method']} | {rows[k]['samples']:,} | {_pct(o['share'])} | {_pct(o['crashed'])} | "
-                 f"{_pct(o['landed_on_platform'])} | {_pct(o['crashes_after'])} |")
+                 f"{_pct(o['landed_on_platform'])} | {_pct(o['crashes_after'])} | {_metres(o.get('crash_distance'))} |")
   lines += ["", picture_text, end]
   return "\n".join(lines)
 

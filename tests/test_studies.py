@@ -12,20 +12,21 @@ import memory_study  # noqa: E402
 from tello_mj import actions  # noqa: E402
 
 
-def _record(flight, outcome, commands, length=10):
-  return {"flight": flight, "outcome": outcome, "actions": commands, "bfs_length": length}
+def _record(flight, outcome, commands, length=10, end_distance=1.0):
+  return {"flight": flight, "outcome": outcome, "actions": commands, "bfs_length": length,
+          "end_distance": end_distance}
 
 
 def test_turning_runs_and_what_followed_them():
   turns = [actions.CW] * 19  # 19 in a row: past 180 deg
-  records = [_record(0, "crashed", [actions.FORWARD] + turns + [actions.FORWARD]),
+  records = [_record(0, "crashed", [actions.FORWARD] + turns + [actions.FORWARD], end_distance=2.0),
              _record(1, "landed_on_platform", turns + [actions.LAND]),
-             _record(2, "crashed", [actions.CW] * 18 + [actions.CCW] * 18),  # never more than 18 one way
+             _record(2, "crashed", [actions.CW] * 18 + [actions.CCW] * 18, end_distance=0.5),  # never 19 one way
              _record(3, "landed_on_platform", [actions.FORWARD, actions.LAND]),
              _record(4, "unreachable", turns)]
   assert memory_study.overturn(turns) and not memory_study.overturn(records[2]["actions"])
   assert memory_study.overturns(records) == {"share": 0.5, "crashed": 0.5, "landed_on_platform": 0.5,
-                                             "crashes_after": 0.5}
+                                             "crashes_after": 0.5, "crash_distance": 1.25}
 
 
 def test_buckets_and_view_split():
