@@ -273,14 +273,16 @@ def _hours(seconds) -> str:
 def shipping(rows: dict) -> str:
   """Which model the validation rooms choose: the most landings on the platform, then the fewest
   crashes (the test flights choose nothing)."""
-  best = max(rows, key=lambda k: (rows[k]["validation"]["landed_on_platform"], -rows[k]["validation"]["crashed"]))
+  rank = lambda k: (rows[k]["validation"]["landed_on_platform"], -rows[k]["validation"]["crashed"])  # noqa: E731
   shipped = next(k for k in rows if rows[k]["method"] == "shipped")
+  best = max((k for k in rows if k != shipped), key=rank)
   v = lambda k: f"{_pct(rows[k]['validation']['landed_on_platform'])} / {_pct(rows[k]['validation']['crashed'])}"  # noqa: E731
-  verdict = ("the shipped model stays the default." if best == shipped else
-             f"{rows[best]['method']} at {rows[best]['samples']:,} samples is the one to ship.")
-  return (f"Shipping, by the validation rooms alone: the most landings (landed / crashed) are "
-          f"{rows[best]['method']}'s at {rows[best]['samples']:,} samples, {v(best)}; the shipped model "
-          f"{v(shipped)}: {verdict}")
+  name = f"{rows[best]['method']} at {rows[best]['samples']:,} samples"
+  if rank(best) > rank(shipped):
+    return (f"Shipping, by the validation rooms alone (landed / crashed): {name} ({v(best)}) lands more often "
+            f"than the shipped model ({v(shipped)}): it is the one to ship.")
+  return (f"Shipping, by the validation rooms alone (landed / crashed): no row lands more often than the "
+          f"shipped model ({v(shipped)}), which stays the default; the nearest is {name} ({v(best)}).")
 
 
 def order(rows: dict) -> list[str]:
@@ -349,7 +351,8 @@ def section(study: dict, picture_text: str) -> str:
 COLOURS = {"thesis": (60, 60, 200), "history-8": (40, 160, 230), "history-8x3": (160, 120, 40),
            "recurrent-64": (60, 160, 60), "recurrent-64-noprev": (120, 200, 120),
            "recurrent-128-noprev": (90, 140, 200), "thesis-dagger": (150, 60, 150),
-           "recurrent-64-dagger": (30, 90, 30), "recurrent-64-noprev-dagger": (0, 200, 0)}  # BGR
+           "recurrent-64-dagger": (30, 90, 30), "recurrent-64-noprev-dagger": (0, 200, 0),
+           "shipped": (0, 0, 0)}  # BGR
 
 
 def _largest(rows: dict) -> dict[str, str]:
@@ -361,8 +364,9 @@ def _largest(rows: dict) -> dict[str, str]:
 
 
 def pictures(study: dict, img: pathlib.Path = docs.RESULTS.parent / "img") -> str:
-  """docs/img/memory_by_length.png (landed by optimal path length, each method at its largest
-  size) from the measurement file; the markdown that shows it and the maps `maps` drew."""
+  """docs/img/memory_by_samples.png (test landings by labelled samples, per method) and
+  docs/img/memory_by_length.png (landed by optimal path length, each method at its largest size)
+  from the measurement file; the markdown that shows them and the maps `maps` drew."""
   from tello_mj.pipeline import files, plots
   rows = study["rows"]
   centres = {"<= 20": 15, "21-30": 25, "31-40": 35, "> 40": 45}
@@ -373,11 +377,19 @@ def pictures(study: dict, img: pathlib.Path = docs.RESULTS.parent / "img") -> st
       series, "landed on the platform by optimal path length (test flights)",
       "optimal path (commands, bucket centre)", "landed %", connect=True, y_max=100,
       width=max(640, 170 * len(series))))  # room for the legend's row
+  curves = {}
+  for k in order(rows):
+    point = (rows[k]["samples"] / 1000, 100 * rows[k]["test"]["landed_on_platform"])
+    curves.setdefault(rows[k]["method"], []).append(point)
+  files.write_png(img / "memory_by_samples.png", plots.scatter(
+      [(m, p, COLOURS[m]) for m, p in curves.items()], "landed on the platform by labelled samples (test flights)",
+      "labelled samples (thousands)", "landed %", connect=True, y_max=100, width=max(640, 170 * len(curves))))
   return picture_text(study)
 
 
 def picture_text(study: dict) -> str:
-  text = "![landed by optimal path length](img/memory_by_length.png)"
+  text = ("![landed by labelled samples](img/memory_by_samples.png)\n\n"
+          "![landed by optimal path length](img/memory_by_length.png)")
   m = study["maps"]
   if m:
     r = study["rows"][m["row"]]

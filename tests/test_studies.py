@@ -47,6 +47,6 @@ def test_shipping_is_chosen_by_validation_rooms_only():
   rows = {"shipped@29166": row("shipped", 0.896, 0.03, 0.895), "a@50000": row("recurrent-64", 0.90, 0.05, 0.80),
           "b@50000": row("thesis", 0.90, 0.02, 0.70), "c@50000": row("history-8", 0.85, 0.0, 0.99)}
   text = memory_study.shipping(rows)
-  assert "thesis at 50,000 samples is the one to ship" in text  # ties on landings: fewer crashes
+  assert "thesis at 50,000 samples (90.0% / 2.0%) lands more often" in text  # a tie on landings: fewer crashes
   rows["shipped@29166"]["validation"]["landed_on_platform"] = 0.95
-  assert memory_study.shipping(rows).endswith("the shipped model stays the default.")
+  assert "stays the default; the nearest is thesis at 50,000 samples" in memory_study.shipping(rows)
