@@ -50,7 +50,8 @@ METHODS = {  # name: train.TrainConfig settings (the -dagger ones: dagger.Dagger
 }
 DAGGER_ROUNDS = 4  # round 0: half the samples from the oracle; then three rounds of a sixth each
 BUCKETS = ((0, 20, "<= 20"), (21, 30, "21-30"), (31, 40, "31-40"), (41, 10_000, "> 40"))  # optimal commands
-SHIPPED = pathlib.Path(__file__).resolve().parents[1] / "tello_mj" / "models" / "tello-fisheye"
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+SHIPPED = pathlib.Path("tello_mj") / "models" / "tello-fisheye"  # (from ROOT)
 MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "memory.json"
 VERSION = 1  # of the measurement file
 
@@ -200,7 +201,7 @@ def measure(args, data: pathlib.Path, method: str, size: int) -> dict:
   (`shipped`: the shipped model, at the samples it was trained on)."""
   model, into, seconds = args.out / f"{method}-{size}", None, None
   if method == "shipped":
-    model, into = SHIPPED, args.out / "shipped"
+    model, into = ROOT / SHIPPED, args.out / "shipped"
     into.mkdir(parents=True, exist_ok=True)
     size = json.loads((model / "model.json").read_text())["dataset"]["samples"]
   elif method.endswith("-dagger"):
@@ -216,7 +217,8 @@ def measure(args, data: pathlib.Path, method: str, size: int) -> dict:
   test = _records(model, args.flights, "test", args.workers, into)
   return {"method": method, "samples": size, "date": str(datetime.date.today()), "settings": METHODS[method],
           "test_metrics": {k: metrics[k] for k in ("accuracy", "macro_f1", "set_accuracy")},
-          "train_seconds": seconds, "epochs": len(history), "model": str(model),
+          "train_seconds": seconds, "epochs": len(history),
+          "model": str(SHIPPED if method == "shipped" else model),
           "flights": {"validation": len(val), "test": len(test)},
           "validation": report.summarize(val, {})["outcomes"], "test": report.summarize(test, {})["outcomes"],
           "test_by_length": by_length(test), "test_by_view": by_view(test, in_view(args.out, test)),
