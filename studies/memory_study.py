@@ -12,7 +12,8 @@ validation set accuracy) and `eval` on --val-flights validation rooms and --flig
 finished collections, trainings and evaluations. Each row's numbers (every figure the tables print)
 go to the measurement file studies/measurements/memory.json, kept in git, so later runs add rows
 to the tables without the models and records of earlier ones; section `memory` of docs/results.md
-is written from it.
+is written from it. Method `shipped` flies tello_mj/models/tello-fisheye as it is, once per run
+(its row is named by its card's samples; --sizes does not apply to it).
 """
 
 import argparse
@@ -175,17 +176,19 @@ def main() -> None:
   unknown = [m for m in methods if m not in METHODS]
   if unknown:
     raise SystemExit(f"unknown method(s) {', '.join(unknown)}: of {', '.join(METHODS)}")
-  for size in [] if args.write_only else [int(s) for s in args.sizes.split(",")]:
-    data = dataset(args.out, size, args.workers) if methods != ["shipped"] else None
-    for method in methods:
-      row = measure(args, data, method, size)
-      name = f"{method}@{row['samples']}"
-      study["rows"][name] = row
-      run = {"date": str(datetime.date.today()), "command": command(args), "machine": machine()}
-      if run not in study["runs"]:
-        study["runs"].append(run)
-      save(args.measurements, study)
-      print(name, json.dumps(study["rows"][name]["validation"]), json.dumps(study["rows"][name]["test"]), flush=True)
+  sizes = [] if args.write_only else [int(s) for s in args.sizes.split(",")]
+  jobs = [(m, size) for size in sizes for m in methods if m != "shipped"]
+  if "shipped" in methods and not args.write_only:
+    jobs.insert(0, ("shipped", None))  # once, whatever the sizes
+  for method, size in jobs:
+    row = measure(args, size and dataset(args.out, size, args.workers), method, size)
+    name = f"{method}@{row['samples']}"
+    study["rows"][name] = row
+    run = {"date": str(datetime.date.today()), "command": command(args), "machine": machine()}
+    if run not in study["runs"]:
+      study["runs"].append(run)
+    save(args.measurements, study)
+    print(name, json.dumps(row["validation"]), json.dumps(row["test"]), flush=True)
   if not args.no_write:
     study["maps"] = maps(study) or study["maps"]
     save(args.measurements, study)
@@ -196,9 +199,9 @@ def machine() -> str:
   return f"{platform.machine()}, {os.cpu_count()} cores (CPU only)"
 
 
-def measure(args, data: pathlib.Path, method: str, size: int) -> dict:
-  """Train (or reuse) `method` at `size` samples, fly it (or reuse its records) and summarise
-  (`shipped`: the shipped model, at the samples it was trained on)."""
+def measure(args, data: pathlib.Path | None, method: str, size: int | None) -> dict:
+  """Train (or reuse) `method` at `size` samples on `data`, fly it (or reuse its records) and
+  summarise (`shipped`: the shipped model, at the samples it was trained on; no data or size)."""
   model, into, seconds = args.out / f"{method}-{size}", None, None
   if method == "shipped":
     model, into = ROOT / SHIPPED, args.out / "shipped"
