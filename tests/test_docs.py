@@ -36,3 +36,16 @@ def test_the_memory_section_is_written_from_its_measurement_file(tmp_path):
     assert "version 0" in str(e) and "measure its rows again" in str(e)
   else:
     raise AssertionError("an old measurement file was read")
+
+
+def test_the_landing_view_section_and_the_readme_agree_with_its_measurement_file():
+  sys.path.insert(0, str(ROOT / "studies"))
+  import landing_view_study
+
+  study = landing_view_study.load(landing_view_study.MEASUREMENTS)
+  begin, end = docs.markers("landing-view")
+  text = docs.RESULTS.read_text()
+  assert text[text.index(begin):text.index(end) + len(end)] == landing_view_study.section(study)
+  hidden = {look: f"{100 * study['views'][look]['none']:.1f}%" for look in ("random", "default")}
+  readme = " ".join((ROOT / "README.md").read_text().split())
+  assert f"hides it in {hidden['random']} of the rooms against {hidden['default']} in the grey room" in readme

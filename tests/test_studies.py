@@ -50,3 +50,35 @@ def test_shipping_is_chosen_by_validation_rooms_only():
   assert "thesis at 50,000 samples (90.0% / 2.0%) lands more often" in text  # a tie on landings: fewer crashes
   rows["shipped@29166"]["validation"]["landed_on_platform"] = 0.95
   assert "stays the default; the nearest is thesis at 50,000 samples" in memory_study.shipping(rows)
+
+
+def _per_step(acc, land, other=0.8):
+  return {"set_accuracy": acc, "f1": {"takeoff": 1.0, "land": land, "forward": other, "cw": other, "ccw": other},
+          "samples": 100}
+
+
+def test_the_landing_view_section_reports_its_figures_and_concludes_only_what_they_show():
+  import landing_view_study as study
+
+  assert study.view_row([0, 0, 5, 30, 200]) == {"rooms": 5, "none": 0.4, "few": 0.6, "median": 5.0}
+  views = {view: {"rooms": 500, "none": none, "few": 0.1, "median": 200.0}
+           for view, none in zip(study.VIEWS, (0.04, 0.105, 0.1, 0.045))}
+  flat = {"default": _per_step(0.87, 0.72), "random": _per_step(0.875, 0.7), "heldout": _per_step(0.868, 0.64)}
+  falling = {"default": _per_step(0.90, 0.9, 0.83), "random": _per_step(0.81, 0.7), "heldout": _per_step(0.79, 0.6)}
+  measured = {"measured": "2026-12-18", "command": "python studies/landing_view_study.py", "machine": "x86_64",
+              "train_samples": 10000, "epochs": 4, "views": views,
+              "per_step": {"shipped": falling, "bc-default": falling, "bc-random": flat}}
+  text = study.section(measured)
+  assert "| random | 10.5% | 10.0% | 200 |" in text and "| random, no jitter | 4.5% |" in text
+  assert "| bc-random | 87.0% / 0.72 | 87.5% / 0.70 | 86.8% / 0.64 |" in text
+  assert "spans 0.7 points across the three looks, so random looks in training carry" in text
+  assert "for 3.0 points less in grey rooms" in text
+  assert "random looks cost `land` the most: F1 0.72 for `bc-random` against 0.90 for `bc-default`." in text
+  assert "--augment" not in text  # not measured: no bullet
+  measured["per_step"]["bc-default-augment"] = {"default": _per_step(0.89, 0.8), "random": _per_step(0.85, 0.7),
+                                                "heldout": _per_step(0.838, 0.6)}
+  assert ("`train --augment` on the grey rooms' samples: 83.8% under held-out looks against 79.0% without it and "
+          "86.8% for `bc-random`, 89.0% in grey rooms against 90.0%: augmenting the images already collected buys "
+          "part of") in study.section(measured)
+  measured["per_step"]["bc-random"] = falling  # no gain: no such conclusion
+  assert "carry" not in study.section(measured)

@@ -12,6 +12,7 @@ import numpy as np
 
 from tello_mj.pipeline.dataset import Dataset, DatasetError
 from train_jax import model, train
+from train_jax.batches import check_batch
 
 
 def context(flight_lengths: np.ndarray, prev_commands: np.ndarray, n_prev: int, frames: int):
@@ -48,7 +49,7 @@ class HistoryBatches:
     if not len(flights):
       raise DatasetError(f"the {split} split of {data.path} is empty; collect more flights")
     indices = data.split_indices(split)
-    train.check_batch(batch, len(indices), split, data.path)
+    check_batch(batch, len(indices), split, data.path)
     self.rows = data.read(indices)
     self.frame_rows, self.rows["prev_commands"] = context(flights["n_samples"], self.rows["prev_commands"],
                                                           arch.n_prev, arch.frames)

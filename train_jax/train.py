@@ -16,7 +16,8 @@ import numpy as np
 
 from tello_mj.pipeline import files
 from tello_mj.pipeline.dataset import Dataset, DatasetError, single_label_mask
-from train_jax import adam, metrics, model, recurrent
+from train_jax import adam, augment, metrics, model, recurrent
+from train_jax.batches import Batches
 
 
 @dataclasses.dataclass(frozen=True)
@@ -37,6 +38,7 @@ class TrainConfig:
   prev_commands: int = 2  # previous commands in the recurrent network's input: 2, or 0 (memory only)
   history: int = 8  # previous commands in the input (arch "history"; the thesis network has 2)
   frames: int = 1  # stacked frames (arch "history")
+  augment: bool = False  # photometric augmentation of training images (train_jax.augment)
 
   def __post_init__(self):
     for name in ("epochs", "batch", "patience", "hidden", "frames"):
@@ -52,6 +54,8 @@ class TrainConfig:
       raise ValueError(f"history must be at least 2 commands, got {self.history}")
     if self.prev_commands not in (0, 2):
       raise ValueError(f"prev_commands must be 0 or 2, got {self.prev_commands}")
+    if self.augment and self.arch == "recurrent":
+      raise ValueError("augment is for the thesis and history networks")
 
 
 TARGETS = ("label", "set")
@@ -122,43 +126,6 @@ def with_targets(batch: dict) -> dict:
   return batch
 
 
-def check_batch(batch: int, n_samples: int, split: str, path) -> None:
-  """ValueError, saying what to use, when `batch` is larger than the split's `n_samples` (every
-  batch would be padded to it: the memory, for nothing)."""
-  if batch > n_samples:
-    raise ValueError(f"batch {batch:,} is larger than the {split} split ({n_samples:,} "
-                     f"samples of {path}); use --batch {n_samples:,} or less")
-
-
-class Batches:
-  """Training batches per epoch: from memory when the split fits `cache_bytes`, else streamed.
-
-  Epoch e is shuffled by `default_rng([seed, e])`, so a resumed run sees the same batches.
-  """
-
-  def __init__(self, data: Dataset, split: str, batch: int, seed: int, cache_bytes: int):
-    self.data, self.split, self.batch, self.seed = data, split, batch, seed
-    self.indices = data.split_indices(split)
-    if not len(self.indices):
-      raise DatasetError(f"the {split} split of {data.path} is empty; collect more flights")
-    check_batch(batch, len(self.indices), split, data.path)
-    row_bytes = int(np.prod(data.image_shape)) + 3 * 4 + 2 + 1 + 1
-    self.cached = data.read(self.indices) if len(self.indices) * row_bytes <= cache_bytes else None
-
-  def __len__(self) -> int:
-    return len(self.indices)
-
-  def epoch(self, e: int):
-    rng = np.random.default_rng([self.seed, e])
-    if self.cached is None:
-      yield from self.data.batches(self.split, self.batch, rng)
-      return
-    order = rng.permutation(len(self.indices))
-    for i in range(0, len(order), self.batch):
-      take = order[i:i + self.batch]
-      yield {k: v[take] for k, v in self.cached.items()}
-
-
 def evaluate(params, data: Dataset, split: str, bf16: bool = False, batch: int = 256) -> dict:
   """Metrics (metrics.summary) of the model on a split, streamed in file order, plus
   `set_accuracy`: the share of predictions inside the sample's optimal set."""
@@ -207,8 +174,9 @@ def _run_identity(config: TrainConfig, data: Dataset, arch) -> dict:
     del settings[name]
   if settings.get("prev_commands") == 2:  # as checkpoints written before `prev_commands` existed
     del settings["prev_commands"]
-  if settings["arch"] == "thesis":  # as checkpoints written before `arch` existed
-    del settings["arch"]
+  for name, default in (("arch", "thesis"), ("augment", False)):  # as checkpoints written before them
+    if settings[name] == default:
+      del settings[name]
   identity = {"settings": settings, "dataset": dataset_hash(data), "architecture": arch.to_dict()}
   return json.loads(json.dumps(identity))  # as the checkpoint stores it (lists, not tuples)
 
@@ -250,7 +218,9 @@ class _Thesis:
     return model.init(key, self.arch)
 
   def epoch(self, state, e: int, weights, show):
-    return run_epoch(state, self.train.epoch(e), weights, self.config, on_step=show)
+    rows = self.train.epoch(e)
+    rows = augment.batches(rows, self.config.seed, e) if self.config.augment else rows
+    return run_epoch(state, rows, weights, self.config, on_step=show)
 
   def evaluate(self, params, split: str) -> dict:
     return evaluate(params, self.data, split, self.config.bf16)

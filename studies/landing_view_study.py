@@ -1,0 +1,219 @@
+"""What do room looks take from a pilot without memory? The platform at the oracle's landing, and
+the per-step accuracy of pilots trained in the grey room or on random looks, under each look.
+
+    python studies/landing_view_study.py --rooms 500 --samples 3000 --train-samples 10000 --epochs 4
+
+Part 1, the landing view: test rooms 0..--rooms-1 (seed 0; a room has the same geometry under
+every look), the drone flown along the oracle's path to the state where the oracle lands, and the
+platform's pixels in the camera there (tello_mj.sim.rig.Rig.platform_pixels), under the default,
+random and held-out looks, and under random looks with the camera-mount jitter (tilt, field of
+view) set to zero.
+Part 2, per step: the shipped model, and the thesis network by behaviour cloning (target set, seed
+0, the best of --epochs by validation set accuracy) on --train-samples oracle samples of default
+or of random looks (collection seed 0), and on the default looks with `train --augment`
+(photometric augmentation, train_jax.augment), scored on --samples oracle samples of each look (collection
+seed 100, the same rooms under each look): set accuracy and the F1 of `land`.
+Figures go to studies/measurements/landing_view.json (in git); section `landing-view` of
+docs/results.md is written from it. A rerun reuses collections and trainings (--out).
+"""
+
+import argparse
+import dataclasses
+import datetime
+import itertools
+import json
+import os
+import pathlib
+import platform
+import sys
+
+import numpy as np
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("LP_NUM_THREADS", "0")
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
+import docs  # noqa: E402
+from tello_mj import actions  # noqa: E402
+from tello_mj.cli.common import SHIPPED_MODEL  # noqa: E402
+from tello_mj.pipeline import collect, evaluate, flight  # noqa: E402
+from tello_mj.pipeline.dataset import Dataset  # noqa: E402
+from tello_mj.sim.rig import Rig  # noqa: E402
+from train_jax import checkpoint, train  # noqa: E402
+
+LOOKS = ("default", "random", "heldout")
+VIEWS = (*LOOKS, "random, no jitter")
+FEW_PIXELS = 20
+VERSION = 1  # of the measurement file
+MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "landing_view.json"
+
+
+def without_jitter(params):
+  look = dataclasses.replace(params.appearance, tilt_deg=0.0, fov_deg=0.0)
+  return dataclasses.replace(params, appearance=look)
+
+
+def landing_pixels(rooms: int, view: str) -> list[int]:
+  """Platform pixels at the oracle's landing state in test rooms 0..rooms-1 under `view`."""
+  look = view.split(",")[0]
+  config = evaluate.EvalConfig(flights=rooms)
+  pixels = []
+  with Rig(config.room, config.drone, config.camera) as rig:
+    for k in range(rooms):
+      params, path, _ = flight.solvable_scene(flight.evaluation_rng(0, k), rig, f"test room {k}", appearance=look)
+      if view != look:
+        params = without_jitter(params)
+        rig.load(params)
+      if path[-1] != actions.LAND:
+        raise RuntimeError(f"the oracle's path in test room {k} does not end by landing")
+      for command in path[:-1]:
+        rig.drone.execute(command)
+      pixels.append(rig.platform_pixels())
+  return pixels
+
+
+def view_row(pixels: list[int]) -> dict:
+  p = np.asarray(pixels)
+  return {"rooms": len(p), "none": float(np.mean(p == 0)), "few": float(np.mean(p < FEW_PIXELS)),
+          "median": float(np.median(p))}
+
+
+def per_step(model_dir: pathlib.Path, data_path: pathlib.Path) -> dict:
+  """Set accuracy and per-class F1 of a thesis-network model on every sample of a dataset."""
+  params, _ = checkpoint.load_model(model_dir)
+  with Dataset(data_path) as data:
+    rows = itertools.chain(*(data.batches(split, 256) for split in ("train", "val", "test")))
+    s = train.evaluate_rows(params, rows)
+  return {"set_accuracy": s["set_accuracy"], "f1": {k: v["f1"] for k, v in s["per_class"].items()},
+          "samples": int(sum(v["support"] for v in s["per_class"].values()))}
+
+
+def trained(args, look: str, augment: bool = False) -> pathlib.Path:
+  data, run = args.out / f"train-{look}.h5", args.out / f"bc-{look}{'-augment' if augment else ''}"
+  collect.run(collect.CollectConfig(samples=args.train_samples, appearance=look), data, workers=args.workers)
+  if not (run / "metrics.json").exists():
+    config = train.TrainConfig(epochs=args.epochs, patience=args.epochs, target="set", augment=augment)
+    train.fit(config, data, run, resume=(run / "checkpoint.npz").exists())
+  return run
+
+
+def measure(args) -> dict:
+  cache = args.out / f"views-{args.rooms}.json"
+  views = json.loads(cache.read_text()) if cache.exists() else {}
+  for view in VIEWS:
+    if view not in views:
+      views[view] = view_row(landing_pixels(args.rooms, view))
+      cache.write_text(json.dumps(views))
+    print(view, views[view], flush=True)
+  tests = {}
+  for look in LOOKS:
+    tests[look] = args.out / f"test-{look}.h5"
+    collect.run(collect.CollectConfig(samples=args.samples, appearance=look, seed=100), tests[look],
+                workers=args.workers)
+  models = {"shipped": SHIPPED_MODEL, **{f"bc-{look}": trained(args, look) for look in ("default", "random")},
+            "bc-default-augment": trained(args, "default", augment=True)}
+  steps = {}
+  for name, model_dir in models.items():
+    steps[name] = {look: per_step(model_dir, tests[look]) for look in LOOKS}
+    print(name, json.dumps(steps[name]), flush=True)
+  command = (f"python studies/landing_view_study.py --rooms {args.rooms} --samples {args.samples} "
+             f"--train-samples {args.train_samples} --epochs {args.epochs} --workers {args.workers}")
+  return {"version": VERSION, "measured": str(datetime.date.today()), "command": command,
+          "machine": f"{platform.machine()}, {os.cpu_count()} cores", "train_samples": args.train_samples,
+          "epochs": args.epochs, "views": views, "per_step": steps}
+
+
+def load(path: pathlib.Path) -> dict:
+  study = json.loads(path.read_text())
+  if study.get("version") != VERSION:
+    raise SystemExit(f"{path} is version {study.get('version')}; this script reads version {VERSION}: "
+                     "measure again (run without --write-only)")
+  return study
+
+
+def section(study: dict) -> str:
+  begin, end = docs.markers("landing-view")
+  v, s = study["views"], study["per_step"]
+  pct = lambda x: f"{100 * x:.1f}%"  # noqa: E731
+  lines = [begin, "## Room looks: what they take from a pilot without memory", "",
+           f"{study['measured']}, `{study['command']}` on {study['machine']} (CPU only).", "",
+           f"The platform in the camera at the oracle's landing state ({v['default']['rooms']} test rooms, seed "
+           "0, the same rooms under each look; the mount jitter tilts the camera by up to 5 deg and widens or "
+           "narrows it by up to 3 deg):", "",
+           f"| look | platform out of view | fewer than {FEW_PIXELS} of its pixels | median pixels |",
+           "|---|---:|---:|---:|"]
+  lines += [f"| {view} | {pct(v[view]['none'])} | {pct(v[view]['few'])} | {v[view]['median']:.0f} |" for view in VIEWS]
+  lines += ["", "Per step, on oracle samples of each look (collection seed 100; set accuracy / F1 of `land`): "
+            f"`shipped` is the shipped model (default looks); `bc-default` and `bc-random` the thesis network "
+            f"by behaviour cloning on {study['train_samples']:,} samples of default or random looks "
+            f"({study['epochs']} epochs)" + ("; `bc-default-augment` the same on default looks with `train "
+                                           "--augment` (another exposure, gamma, black and white level and "
+                                           "sensor noise drawn for every training image)" if
+                                           "bc-default-augment" in s else "") + ".", "",
+            "| model | " + " | ".join(LOOKS) + " |", "|---|" + "---:|" * len(LOOKS)]
+  for name, row in s.items():
+    lines.append(f"| {name} | " + " | ".join(f"{pct(row[look]['set_accuracy'])} / {row[look]['f1']['land']:.2f}"
+                                             for look in LOOKS) + " |")
+  plain, rand = s["bc-default"], s["bc-random"]
+  acc = lambda row, look: row[look]["set_accuracy"]  # noqa: E731
+  spread = max(acc(rand, look) for look in LOOKS) - min(acc(rand, look) for look in LOOKS)
+  drop = acc(plain, "default") - acc(plain, "heldout")
+  worst = max(plain["default"]["f1"], key=lambda c: plain["default"]["f1"][c] - rand["default"]["f1"][c])
+  lines += ["",
+            f"- Per step, `bc-default` falls from {pct(acc(plain, 'default'))} in grey rooms to "
+            f"{pct(acc(plain, 'heldout'))} under held-out looks (the shipped model: "
+            f"{pct(acc(s['shipped'], 'default'))} to {pct(acc(s['shipped'], 'heldout'))}); `bc-random` spans "
+            f"{100 * spread:.1f} points across the three looks"
+            + (", so random looks in training carry its per-step accuracy to looks it never saw, "
+               f"for {100 * (acc(plain, 'default') - acc(rand, 'default')):.1f} points less in grey rooms."
+               if spread < drop / 2 else "."),
+            f"- In grey rooms random looks cost `{worst}` the most: F1 {rand['default']['f1'][worst]:.2f} for "
+            f"`bc-random` against {plain['default']['f1'][worst]:.2f} for `bc-default`"
+            + ("." if worst == "land" else f" (`land`: {rand['default']['f1']['land']:.2f} against "
+               f"{plain['default']['f1']['land']:.2f}).") +
+            " At the landing state the platform lies at the bottom edge of the image; the "
+            f"mount jitter puts it out of view in {pct(v['random']['none'])} of the rooms under random looks "
+            f"({pct(v['random, no jitter']['none'])} without the jitter, {pct(v['default']['none'])} in the grey "
+            "room). From one image such a state looks like one short of the platform; a pilot that "
+            "remembers its approach (`--arch recurrent`) need not confuse them.",
+            *augmented(s, acc), end]
+  return "\n".join(lines)
+
+
+def augmented(s: dict, acc) -> list[str]:
+  """The bullet on `train --augment`, where it was measured."""
+  if "bc-default-augment" not in s:
+    return []
+  plain, aug, rand = s["bc-default"], s["bc-default-augment"], s["bc-random"]
+  pct = lambda x: f"{100 * x:.1f}%"  # noqa: E731
+  return [f"- `train --augment` on the grey rooms' samples: {pct(acc(aug, 'heldout'))} under held-out looks "
+          f"against {pct(acc(plain, 'heldout'))} without it and {pct(acc(rand, 'heldout'))} for `bc-random`, "
+          f"{pct(acc(aug, 'default'))} in grey rooms against {pct(acc(plain, 'default'))}: augmenting the "
+          f"images already collected buys {'part' if acc(aug, 'heldout') < acc(rand, 'heldout') else 'all'} of "
+          "what rendering random looks buys there, at no rendering cost."
+          if acc(aug, "heldout") > acc(plain, "heldout") else
+          f"- `train --augment` on the grey rooms' samples: {pct(acc(aug, 'heldout'))} under held-out looks "
+          f"against {pct(acc(plain, 'heldout'))} without it: no gain."]
+
+
+def main() -> None:
+  parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+  parser.add_argument("--rooms", type=int, default=500)
+  parser.add_argument("--samples", type=int, default=3000, help="oracle samples per look to score on")
+  parser.add_argument("--train-samples", type=int, default=10_000)
+  parser.add_argument("--epochs", type=int, default=4)
+  parser.add_argument("--workers", type=int, default=2)
+  parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/landing-view"))
+  parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
+  parser.add_argument("--write-only", action="store_true", help="write docs/results.md from the measurement file")
+  args = parser.parse_args()
+  if not args.write_only:
+    args.out.mkdir(parents=True, exist_ok=True)
+    study = measure(args)
+    args.measurements.parent.mkdir(parents=True, exist_ok=True)
+    args.measurements.write_text(json.dumps(study, indent=1) + "\n")
+  docs.write_section("landing-view", section(load(args.measurements)), docs.RESULTS)
+
+
+if __name__ == "__main__":
+  main()

@@ -1,0 +1,64 @@
+"""Photometric augmentation of training images (train_jax.augment) and `train --augment`."""
+
+import json
+
+import numpy as np
+import pytest
+from test_train import _fake_data
+
+from tello_mj import cli
+from tello_mj.pipeline import dataset
+from train_jax import augment, model, train
+
+
+def _images(shape, seed=0):
+  return np.random.default_rng(seed).integers(0, 256, shape, dtype=np.uint8)
+
+
+def test_no_augmentation_is_the_identity_and_shape_and_dtype_stay():
+  for shape in ((4, 12, 16), (3, 2, 12, 16)):  # samples; samples of stacked frames
+    images = _images(shape)
+    np.testing.assert_array_equal(augment.apply(images, np.random.default_rng(1), augment.Photometric.none()), images)
+    out = augment.apply(images, np.random.default_rng(1))
+    assert out.shape == images.shape and out.dtype == np.uint8 and not np.array_equal(out, images)
+  with pytest.raises(ValueError, match="uint8"):
+    augment.apply(images.astype(np.float32), np.random.default_rng(1))
+  with pytest.raises(ValueError, match="gain"):
+    augment.Photometric(gain=(1.5, 0.6))
+
+
+def test_tone_curves_rise_from_their_black_to_their_white_level():
+  p = augment.Photometric()
+  tables = augment.tone_tables(200, np.random.default_rng(0), p).astype(int)
+  assert np.all(np.diff(tables, axis=1) >= 0)
+  assert tables[:, 0].min() >= 0 and tables[:, 0].max() <= round(255 * p.black[1])
+  assert tables[:, 0].std() > 10 and tables[:, -1].std() > 10  # drawn per sample
+  bright = augment.tone_tables(200, np.random.default_rng(0), augment.Photometric(gain=(1.0, 1.5))).astype(int)
+  assert bright[:, -1].min() >= round(255 * p.white[0])  # a gain of 1 or more reaches the white level
+
+
+def test_a_samples_frames_share_its_tone_and_the_same_seed_gives_the_same_images():
+  frame = _images((1, 1, 12, 16))
+  stacked = np.repeat(np.repeat(frame, 3, axis=1), 5, axis=0)  # 5 samples, 3 equal frames each
+  out = augment.apply(stacked, np.random.default_rng(2), augment.Photometric(noise=0.0))
+  assert all(np.array_equal(out[i, 0], out[i, k]) for i in range(5) for k in (1, 2))
+  assert not np.array_equal(out[0], out[1])  # another sample, another curve
+  rows = [{"images": _images((8, 12, 16), s), "labels": np.arange(8)} for s in range(3)]
+  a, b = list(augment.batches(rows, 7, 2)), list(augment.batches(rows, 7, 2))
+  assert all(np.array_equal(x["images"], y["images"]) for x, y in zip(a, b))
+  assert not np.array_equal(a[0]["images"], next(augment.batches(rows, 7, 3))["images"])  # another epoch
+  assert all(np.array_equal(x["labels"], r["labels"]) for x, r in zip(a, rows))
+
+
+def test_train_augment_is_part_of_the_run_and_refused_for_the_recurrent_pilot(tmp_path, capsys):
+  data = _fake_data(tmp_path / "d.h5")
+  with dataset.Dataset(data) as d:
+    plain = train._run_identity(train.TrainConfig(), d, model.Architecture())["settings"]
+    augmented = train._run_identity(train.TrainConfig(augment=True), d, model.Architecture())["settings"]
+  assert "augment" not in plain and augmented["augment"] is True  # plain runs: the identity of before
+  assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "a"), "--epochs", "1", "--augment"]) == 0
+  card = json.loads((tmp_path / "a" / "model.json").read_text())
+  assert card["train"]["augment"] is True
+  assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "r"), "--arch", "recurrent",
+                   "--augment"]) == 2
+  assert "--augment is for the thesis and history networks" in capsys.readouterr().err

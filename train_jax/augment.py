@@ -1,0 +1,66 @@
+"""Photometric augmentation of training images, drawn per sample: the same grey room seen through
+another exposure, gamma, black and white level, and sensor noise. It costs no rendering (the
+images are already collected) and changes no geometry, so labels stay right.
+
+A sample's tone curve maps grey level v in [0, 1] to black + (white - black) * min(1, gain v) ** (1 /
+gamma); its frames (the history network's stacked images) share it. Gaussian noise of a per-sample
+sd in [0, noise] grey levels follows. `Photometric.none()` is the identity.
+"""
+
+import dataclasses
+
+import numpy as np
+
+STREAM = 0xA06  # keeps the augmentation's draws apart from the batches' shuffling
+
+
+@dataclasses.dataclass(frozen=True)
+class Photometric:
+  gain: tuple = (0.6, 1.5)  # range of the gain on linear intensity
+  gamma: tuple = (0.7, 1.4)  # range, drawn log-uniform
+  black: tuple = (0.0, 0.25)  # range of the level black maps to
+  white: tuple = (0.75, 1.0)  # range of the level white maps to
+  noise: float = 6.0  # largest noise sd (grey levels of 255)
+
+  def __post_init__(self):
+    for name in ("gain", "gamma", "black", "white"):
+      lo, hi = getattr(self, name)
+      if not 0 <= lo <= hi or (name in ("gain", "gamma") and lo <= 0):
+        raise ValueError(f"{name} must be a range lo <= hi, positive for gain and gamma, got {(lo, hi)}")
+    if self.black[1] >= self.white[0] or self.white[1] > 1 or self.noise < 0:
+      raise ValueError("black levels must stay below white ones, white at most 1, noise non-negative")
+
+  @classmethod
+  def none(cls) -> "Photometric":
+    return cls(gain=(1.0, 1.0), gamma=(1.0, 1.0), black=(0.0, 0.0), white=(1.0, 1.0), noise=0.0)
+
+
+def tone_tables(n: int, rng: np.random.Generator, p: Photometric = Photometric()) -> np.ndarray:
+  """(n, 256) uint8: a tone curve per sample."""
+  gain = rng.uniform(*p.gain, (n, 1))
+  gamma = np.exp(rng.uniform(np.log(p.gamma[0]), np.log(p.gamma[1]), (n, 1)))
+  black, white = rng.uniform(*p.black, (n, 1)), rng.uniform(*p.white, (n, 1))
+  levels = np.arange(256) / 255.0
+  curve = black + (white - black) * np.minimum(levels[None] * gain, 1.0) ** (1.0 / gamma)
+  return np.clip(np.floor(255.0 * curve + 0.5), 0, 255).astype(np.uint8)
+
+
+def apply(images: np.ndarray, rng: np.random.Generator, p: Photometric = Photometric()) -> np.ndarray:
+  """(B, ...) uint8 images, each sample through its own tone curve and noise; same shape and dtype."""
+  if images.dtype != np.uint8:
+    raise ValueError(f"images must be uint8, got {images.dtype}")
+  n = len(images)
+  flat = np.take_along_axis(tone_tables(n, rng, p), images.reshape(n, -1).astype(np.intp), axis=1)
+  if p.noise > 0:
+    sd = rng.uniform(0.0, p.noise, (n, 1)).astype(np.float32)
+    noisy = flat + sd * rng.standard_normal(flat.shape, dtype=np.float32)
+    flat = np.clip(np.floor(noisy + 0.5), 0, 255).astype(np.uint8)
+  return flat.reshape(images.shape)
+
+
+def batches(rows_iter, seed: int, epoch: int, p: Photometric = Photometric()):
+  """The training batches `rows_iter` with their images augmented; batch k of epoch e draws from
+  default_rng([seed, e, k, STREAM]), so a resumed run sees the same images."""
+  for step, rows in enumerate(rows_iter):
+    rng = np.random.default_rng([seed, epoch, step, STREAM])
+    yield {**rows, "images": apply(rows["images"], rng, p)}
