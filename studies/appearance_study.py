@@ -11,7 +11,10 @@ oracle's in round 0, --epochs a round, the last round's model) with default and 
 Each flies --flights test rooms (seed 0) under each look, and --val-flights validation rooms under
 the default look: the one number a choice may look at (ship the randomised model if it lands within
 one point of the shipped model there). A rerun reuses finished collections, trainings and
-evaluations (out/...); rows go to out/study.json. Writes section `appearance` of docs/results.md.
+evaluations (out/...). `bc-default-augment`: as `bc-default`, trained with `train --augment`.
+Every figure the table prints goes to studies/measurements/appearance.json (in git), so a later
+run adds rows without the models of earlier ones; section `appearance` of docs/results.md is
+written from it (`--write-only`: from the file alone).
 """
 
 import argparse
@@ -35,6 +38,9 @@ from train_jax import train  # noqa: E402
 from train_jax.policy import ModelPolicy  # noqa: E402
 
 LOOKS = ("default", "random", "heldout")
+ORDER = ("shipped", "bc-default", "bc-random", "dagger-default", "dagger-random", "bc-default-augment")
+VERSION = 1  # of the measurement file
+MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "appearance.json"
 
 
 def outcomes(model: pathlib.Path, look: str, flights: int, split: str, workers: int, out: pathlib.Path) -> dict:
@@ -46,13 +52,13 @@ def outcomes(model: pathlib.Path, look: str, flights: int, split: str, workers: 
   return json.loads(path.read_text())
 
 
-def behaviour_cloned(args, look: str) -> tuple[pathlib.Path, float]:
+def behaviour_cloned(args, look: str, augment: bool = False) -> tuple[pathlib.Path, float]:
   """A thesis network trained on --samples oracle samples of `look` rooms; its training seconds."""
-  run = args.out / f"bc-{look}"
+  run = args.out / f"bc-{look}{'-augment' if augment else ''}"
   data = args.out / f"data-{look}.h5"
   collect.run(collect.CollectConfig(samples=args.samples, appearance=look), data, workers=args.workers)
   if not (run / "metrics.json").exists():
-    config = train.TrainConfig(epochs=args.epochs, patience=args.epochs, target="set")
+    config = train.TrainConfig(epochs=args.epochs, patience=args.epochs, target="set", augment=augment)
     train.fit(config, data, run, resume=(run / "checkpoint.npz").exists())
   return run, sum(e.get("seconds", 0.0) for e in json.loads((run / "history.json").read_text()))
 
@@ -64,6 +70,17 @@ def daggered(args, look: str) -> tuple[pathlib.Path, float]:
                     appearance=look)
 
 
+def load(path: pathlib.Path) -> dict:
+  """The measurement file ({"version", "rows"}), or an empty one where there is none."""
+  if not path.exists():
+    return {"version": VERSION, "rows": {}}
+  study = json.loads(path.read_text())
+  if study.get("version") != VERSION:
+    raise SystemExit(f"{path} is version {study.get('version')}; this script reads version {VERSION}: "
+                     "measure its rows again into a new file (--measurements)")
+  return study
+
+
 def main() -> None:
   parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   parser.add_argument("--samples", type=int, default=25_000)
@@ -72,54 +89,72 @@ def main() -> None:
   parser.add_argument("--val-flights", type=int, default=500)
   parser.add_argument("--workers", type=int, default=2)
   parser.add_argument("--models", default="shipped,bc-default,bc-random,dagger-default,dagger-random",
-                      help="comma-separated, in the table's order")
+                      help=f"comma-separated, of {', '.join(ORDER)}")
   parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/appearance"))
+  parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
+  parser.add_argument("--write-only", action="store_true", help="write docs/results.md from the measurement file")
   parser.add_argument("--no-write", action="store_true", help="do not write docs/results.md")
   args = parser.parse_args()
-  args.out.mkdir(parents=True, exist_ok=True)
-  study = args.out / "study.json"
-  rows = json.loads(study.read_text())["rows"] if study.exists() else {}
-  for name in args.models.split(","):
+  study = load(args.measurements)
+  names = [] if args.write_only else args.models.split(",")
+  unknown = [n for n in names if n not in ORDER]
+  if unknown:
+    raise SystemExit(f"unknown model {unknown[0]!r}: one of {', '.join(ORDER)}")
+  command = (f"python studies/appearance_study.py --samples {args.samples} --epochs {args.epochs} --flights "
+             f"{args.flights} --val-flights {args.val_flights} --workers {args.workers} --models {args.models}")
+  for name in names:
+    args.out.mkdir(parents=True, exist_ok=True)
     if name == "shipped":
       model, train_s = SHIPPED_MODEL, None
-    elif name.startswith(("bc-", "dagger-")):
-      method, look = name.split("-", 1)
-      model, train_s = (behaviour_cloned if method == "bc" else daggered)(args, look)
+    elif name.startswith("bc-"):
+      model, train_s = behaviour_cloned(args, name.split("-")[1], augment=name.endswith("-augment"))
     else:
-      raise SystemExit(f"unknown model {name!r}: shipped, bc-LOOK or dagger-LOOK")
+      model, train_s = daggered(args, name.split("-", 1)[1])
     evals = args.out / "evals" / name
     evals.mkdir(parents=True, exist_ok=True)
-    rows[name] = {"test": {look: outcomes(model, look, args.flights, "test", args.workers, evals) for look in LOOKS},
-                  "validation": outcomes(model, "default", args.val_flights, "validation", args.workers, evals),
-                  "train_s": train_s, "model": str(model)}
-    study.write_text(json.dumps({"rows": rows, "samples": args.samples}, indent=1))
-    print(name, json.dumps(rows[name]), flush=True)
+    study["rows"][name] = {
+        "test": {look: outcomes(model, look, args.flights, "test", args.workers, evals) for look in LOOKS},
+        "validation": outcomes(model, "default", args.val_flights, "validation", args.workers, evals),
+        "train_s": train_s, "samples": args.samples, "flights": args.flights, "val_flights": args.val_flights,
+        "measured": str(datetime.date.today()), "command": command,
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores"}
+    args.measurements.parent.mkdir(parents=True, exist_ok=True)
+    args.measurements.write_text(json.dumps(study, indent=1) + "\n")
+    print(name, json.dumps(study["rows"][name]), flush=True)
   if not args.no_write:
-    write(args, {name: rows[name] for name in args.models.split(",")})
+    docs.write_section("appearance", section(study), docs.RESULTS)
 
 
-def write(args, rows: dict) -> None:
+def section(study: dict) -> str:
+  """Section `appearance` of docs/results.md from the measurement file's rows."""
   begin, end = docs.markers("appearance")
+  rows = {name: study["rows"][name] for name in ORDER if name in study["rows"]}
+  first = next(iter(rows.values()))
+  samples, flights, val_flights = first["samples"], first["flights"], first["val_flights"]
+  runs = sorted({(r["measured"], r["command"], r["machine"]) for r in rows.values()})
   shipped = rows.get("shipped", {}).get("validation", {}).get("landed_on_platform")
   lines = [begin, "## Room looks: pilots trained in the grey room and on random looks", "",
-           f"{datetime.date.today()}, `python studies/appearance_study.py --samples {args.samples} --epochs "
-           f"{args.epochs} --flights {args.flights} --val-flights {args.val_flights} --workers {args.workers}` on "
-           f"{platform.machine()}, {os.cpu_count()} cores (CPU only). The same {args.flights} test rooms (seed 0) "
-           "under each look (landed on the platform / crashed); `heldout` looks are never drawn in training. "
-           f"`bc-*`: the thesis network by behaviour cloning (target set) on {args.samples:,} oracle samples of "
-           f"default or random looks; `dagger-*`: DAgger with {args.samples:,} labelled samples in "
-           f"{DAGGER_ROUNDS} rounds; `shipped`: the model shipped before this study (DAgger, 29,166 samples, "
-           f"default looks). Validation: {args.val_flights} validation rooms, default look.", "",
-           "| model | validation landed | " + " | ".join(f"test, {look}" for look in LOOKS)
+           "; ".join(f"{date}, `{command}` on {machine} (CPU only)" for date, command, machine in runs)
+           + f". The same {flights} test rooms (seed 0) under each look (landed on the platform / crashed); "
+           "`heldout` looks are never drawn in training. "
+           f"`bc-*`: the thesis network by behaviour cloning (target set) on {samples:,} oracle samples of "
+           "default or random looks" + ("" if "bc-default-augment" not in rows else
+                                        " (`bc-default-augment`: of default looks, with `train --augment`)")
+           + f"; `dagger-*`: DAgger with {samples:,} labelled samples in {DAGGER_ROUNDS} rounds; `shipped`: the "
+           "model shipped before this study (DAgger, 29,166 samples, default looks). Validation: "
+           f"{val_flights} validation rooms, default look."
+           + "".join(f" Rows measured on {date} were restored from the table they wrote (to the 0.1% printed)."
+                     for date in sorted({r["measured"] for r in rows.values() if r.get("restored")})), "",
+           "| model | measured | validation landed | " + " | ".join(f"test, {look}" for look in LOOKS)
            + " | held-out / default landed | training minutes |",
-           "|---|" + "---:|" * (len(LOOKS) + 3)]
+           "|---|---|" + "---:|" * (len(LOOKS) + 3)]
   for name, row in rows.items():
     test = row["test"]
     cells = [f"{100 * test[look]['landed_on_platform']:.1f}% / {100 * test[look]['crashed']:.1f}%" for look in LOOKS]
     ratio = test["heldout"]["landed_on_platform"] / max(test["default"]["landed_on_platform"], 1e-9)
     minutes = "-" if row["train_s"] is None else f"{row['train_s'] / 60:.0f}"
-    lines.append(f"| {name} | {100 * row['validation']['landed_on_platform']:.1f}% | " + " | ".join(cells)
-                 + f" | {ratio:.2f} | {minutes} |")
+    lines.append(f"| {name} | {row['measured']} | {100 * row['validation']['landed_on_platform']:.1f}% | "
+                 + " | ".join(cells) + f" | {ratio:.2f} | {minutes} |")
   landed = {n: {look: r["test"][look]["landed_on_platform"] for look in LOOKS} for n, r in rows.items()}
   lines.append("")
   for name in ("shipped", "bc-default", "dagger-default"):
@@ -128,20 +163,21 @@ def write(args, rows: dict) -> None:
       lines.append(f"- `{name}` (default looks only) lands {100 * d['default']:.1f}% in the grey rooms, "
                    f"{100 * d['random']:.1f}% under random looks and {100 * d['heldout']:.1f}% under held-out "
                    f"ones ({d['heldout'] / d['default']:.2f}x; the target is 0.95x).")
-  for method in ("bc", "dagger"):
-    plain, rand = landed.get(f"{method}-default"), landed.get(f"{method}-random")
-    if plain and rand:
-      lines.append(f"- `{method}-random` against `{method}-default`: held-out looks {100 * rand['heldout']:.1f}% "
-                   f"vs {100 * plain['heldout']:.1f}%, grey rooms {100 * rand['default']:.1f}% vs "
+  for name, base in (("bc-random", "bc-default"), ("dagger-random", "dagger-default"),
+                     ("bc-default-augment", "bc-default")):
+    plain, other = landed.get(base), landed.get(name)
+    if plain and other:
+      lines.append(f"- `{name}` against `{base}`: held-out looks {100 * other['heldout']:.1f}% "
+                   f"vs {100 * plain['heldout']:.1f}%, grey rooms {100 * other['default']:.1f}% vs "
                    f"{100 * plain['default']:.1f}%.")
   if shipped is not None:
-    within = [n for n, r in rows.items() if "random" in n
+    within = [n for n, r in rows.items() if ("random" in n or "augment" in n)
               and r["validation"]["landed_on_platform"] >= shipped - 0.01]
-    lines.append("- Shipping (validation rooms, default look): randomised models within one point of the "
-                 f"shipped model's {100 * shipped:.1f}%: {', '.join(within) if within else 'none'}"
+    lines.append("- Shipping (validation rooms, default look): models trained for other looks within one point "
+                 f"of the shipped model's {100 * shipped:.1f}%: {', '.join(within) if within else 'none'}"
                  + ("." if within else ", so the shipped model stays the default."))
   lines.append(end)
-  docs.write_section("appearance", "\n".join(lines), docs.RESULTS)
+  return "\n".join(lines)
 
 
 if __name__ == "__main__":

@@ -49,3 +49,14 @@ def test_the_landing_view_section_and_the_readme_agree_with_its_measurement_file
   hidden = {look: f"{100 * study['views'][look]['none']:.1f}%" for look in ("random", "default")}
   readme = " ".join((ROOT / "README.md").read_text().split())
   assert f"hides it in {hidden['random']} of the rooms against {hidden['default']} in the grey room" in readme
+
+
+def test_the_appearance_section_is_written_from_its_measurement_file():
+  sys.path.insert(0, str(ROOT / "studies"))
+  import appearance_study
+
+  study = appearance_study.load(appearance_study.MEASUREMENTS)
+  assert study["rows"]["shipped"]["test"]["heldout"]["landed_on_platform"] == 0.43
+  begin, end = docs.markers("appearance")
+  text = docs.RESULTS.read_text()
+  assert text[text.index(begin):text.index(end) + len(end)] == appearance_study.section(study)

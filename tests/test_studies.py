@@ -82,3 +82,35 @@ def test_the_landing_view_section_reports_its_figures_and_concludes_only_what_th
           "part of") in study.section(measured)
   measured["per_step"]["bc-random"] = falling  # no gain: no such conclusion
   assert "carry" not in study.section(measured)
+
+
+def _looks_row(validation, default, random, heldout, measured="2026-12-18", restored=False):
+  test = {look: {"landed_on_platform": v, "crashed": 0.02} for look, v in
+          zip(("default", "random", "heldout"), (default, random, heldout))}
+  return {"test": test, "validation": {"landed_on_platform": validation}, "train_s": 600.0, "samples": 25000,
+          "flights": 1000, "val_flights": 500, "measured": measured, "command": f"run of {measured}",
+          "machine": "x86_64", **({"restored": True} if restored else {})}
+
+
+def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_validation(monkeypatch):
+  import appearance_study as study
+
+  rows = {"bc-default-augment": _looks_row(0.80, 0.79, 0.6, 0.55),
+          "shipped": _looks_row(0.896, 0.895, 0.448, 0.43, "2026-12-14", restored=True),
+          "bc-default": _looks_row(0.818, 0.798, 0.376, 0.306, "2026-12-14", restored=True)}
+  text = study.section({"version": 1, "rows": rows})
+  assert text.index("| shipped |") < text.index("| bc-default |") < text.index("| bc-default-augment |")
+  assert "| bc-default-augment | 2026-12-18 | 80.0% | 79.0% / 2.0% | 60.0% / 2.0% | 55.0% / 2.0% | 0.70 | 10 |" in text
+  assert "`bc-default-augment` against `bc-default`: held-out looks 55.0% vs 30.6%, grey rooms 79.0% vs 79.8%." in text
+  assert "2026-12-14, `run of 2026-12-14`" in text and "2026-12-18, `run of 2026-12-18`" in text
+  assert "Rows measured on 2026-12-14 were restored" in text
+  assert "none, so the shipped model stays the default" in text
+  rows["bc-default-augment"]["validation"]["landed_on_platform"] = 0.888  # within a point, whatever the test says
+  assert "of the shipped model's 89.6%: bc-default-augment." in study.section({"version": 1, "rows": rows})
+  monkeypatch.setattr(sys, "argv", ["appearance_study.py", "--models", "bc-nothing", "--no-write"])
+  try:
+    study.main()
+  except SystemExit as e:
+    assert "unknown model 'bc-nothing'" in str(e)
+  else:
+    raise AssertionError("an unknown model was accepted")
