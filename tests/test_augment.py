@@ -62,3 +62,25 @@ def test_train_augment_is_part_of_the_run_and_refused_for_the_recurrent_pilot(tm
   assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "r"), "--arch", "recurrent",
                    "--augment"]) == 2
   assert "--augment is for the thesis and history networks" in capsys.readouterr().err
+
+
+def test_dagger_takes_augment_into_its_rounds_and_run_identity(tmp_path, capsys):
+  from tello_mj.pipeline.dagger import DaggerConfig
+
+  plain, augmented = DaggerConfig(rounds=2, samples_per_round=10), DaggerConfig(rounds=2, samples_per_round=10,
+                                                                                   augment=True)
+  assert "augment" not in plain.identity() and augmented.identity()["augment"] is True
+  with pytest.raises(ValueError, match="augment"):
+    DaggerConfig(rounds=2, samples_per_round=10, augment=True, arch="recurrent")
+  assert cli.main(["dagger", "--rounds", "2", "--samples-per-round", "10", "--out", str(tmp_path / "d"),
+                   "--arch", "recurrent", "--augment"]) == 2
+  assert "--augment is for the thesis and history networks" in capsys.readouterr().err
+
+
+def test_a_dagger_round_trains_with_augment(tmp_path):
+  from tello_mj.pipeline.dagger import DaggerConfig
+
+  data = _fake_data(tmp_path / "d.h5")
+  config = DaggerConfig(rounds=1, samples_per_round=10, epochs=1, augment=True)
+  train.fit_dagger_round(data, tmp_path / "round_0", None, config)
+  assert json.loads((tmp_path / "round_0" / "model.json").read_text())["train"]["augment"] is True

@@ -359,7 +359,7 @@ def fit_dagger_round(data_path, run_dir, previous_run, config) -> dict:
   train_config = TrainConfig(epochs=config.epochs, patience=config.patience, seed=config.seed,
                              target=config.target, arch=arch, batch=8 if arch == "recurrent" else 32,
                              hidden=config.hidden, history=config.history, frames=config.frames,
-                             prev_commands=config.prev_commands)
+                             prev_commands=config.prev_commands, augment=config.augment)
   return fit(train_config, data_path, run_dir, init=init)
 
 

@@ -63,7 +63,7 @@ def _dagger(args: argparse.Namespace) -> None:
                                patience=args.patience, eval_flights=args.eval_flights, arch=args.arch,
                                hidden=args.hidden, history=args.history, frames=args.frames,
                                appearance=args.appearance, prev_commands=args.prev_commands,
-                               camera=CameraConfig(preset=args.camera))
+                               augment=args.augment, camera=CameraConfig(preset=args.camera))
   from tello_mj.pipeline.progress import Progress
   bars = {}
 

@@ -35,9 +35,6 @@ def add(commands) -> None:
   add_network_options(tr, "thesis: the thesis CNN on one step (default); recurrent: its encoder and a GRU "
                       "over whole flights, a pilot with memory; history: the thesis CNN given the last "
                       "--history commands and --frames images (recurrent and history hold the dataset in memory)")
-  tr.add_argument("--augment", action="store_true",
-                  help="draw another exposure, gamma, black and white level and sensor noise for every training "
-                  "image (thesis and history networks; no rendering cost)")
   tr.add_argument("--cache-gb", type=non_negative_float, default=4.0,
                   help="hold the training split in memory when it fits (default 4 GB)")
   tr.set_defaults(run=_train)
@@ -52,8 +49,6 @@ def _train(args: argparse.Namespace) -> None:
     args.batch = 8 if recurrent else 32
   if args.bf16 and args.arch != "thesis":
     raise CliError("--bf16 is for the thesis network only")
-  if args.augment and recurrent:
-    raise CliError("--augment is for the thesis and history networks")
   check_network_options(args)
   with dataset.Dataset(args.data) as data:  # a bad file: one line, exit 2
     n_train = len(data.split_flights("train")) if recurrent else len(data.split_indices("train"))

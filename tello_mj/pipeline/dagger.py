@@ -48,6 +48,7 @@ class DaggerConfig:
   prev_commands: int = 2  # "recurrent": previous commands in its input (2, or 0: memory only)
   history: int = 8  # "history": previous commands seen
   frames: int = 1  # "history": stacked frames
+  augment: bool = False  # photometric augmentation of training images (train.TrainConfig.augment)
   appearance: str = "default"  # the rooms' looks (tello_mj.sim.appearance.FAMILIES)
   eval_flights: int = 200
   eval_seed: int = 0
@@ -66,6 +67,8 @@ class DaggerConfig:
       raise ValueError(f"first_round_samples must be positive, got {self.first_round_samples}")
     if self.arch not in ARCH_SETTINGS:
       raise ValueError(f"arch must be one of {', '.join(ARCH_SETTINGS)}, got {self.arch!r}")
+    if self.augment and self.arch == "recurrent":
+      raise ValueError("augment is for the thesis and history networks")
 
   def round_samples(self, round_index: int) -> int:
     if round_index == 0 and self.first_round_samples is not None:
@@ -78,6 +81,8 @@ class DaggerConfig:
     unused = {"arch", "hidden", "prev_commands", "history", "frames"} - set(ARCH_SETTINGS[self.arch])
     if self.appearance == "default":
       unused.add("appearance")
+    if not self.augment:  # as runs made before the option
+      unused.add("augment")
     if self.prev_commands == 2:  # as runs made before the option
       unused.add("prev_commands")
     return {k: v for k, v in dataclasses.asdict(self).items() if k != "rounds" and k not in unused}
