@@ -44,6 +44,7 @@ from train_jax import checkpoint, train  # noqa: E402
 LOOKS = ("default", "random", "heldout")
 VIEWS = (*LOOKS, "random, no jitter")
 FEW_PIXELS = 20
+SPLITS = ("train", "val", "test")
 VERSION = 1  # of the measurement file
 MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "landing_view.json"
 
@@ -79,20 +80,27 @@ def view_row(pixels: list[int]) -> dict:
 
 
 def per_step(model_dir: pathlib.Path, data_path: pathlib.Path) -> dict:
-  """Set accuracy and per-class F1 of a thesis-network model on every sample of a dataset."""
-  params, _ = checkpoint.load_model(model_dir)
+  """Set accuracy and per-class F1 of a model on every sample of a dataset (a recurrent one steps
+  through each flight from its start, as it flies)."""
+  params, card = checkpoint.load_model(model_dir)
   with Dataset(data_path) as data:
-    rows = itertools.chain(*(data.batches(split, 256) for split in ("train", "val", "test")))
-    s = train.evaluate_rows(params, rows)
+    if card.get("kind") == "recurrent":
+      from train_jax import sequences
+      flights = [f for split in SPLITS for f in sequences.FlightBatches.read(data, split, 8).flights]
+      s = sequences.evaluate(params, sequences.FlightBatches(flights, 8))
+    else:
+      s = train.evaluate_rows(params, itertools.chain(*(data.batches(split, 256) for split in SPLITS)))
   return {"set_accuracy": s["set_accuracy"], "f1": {k: v["f1"] for k, v in s["per_class"].items()},
           "samples": int(sum(v["support"] for v in s["per_class"].values()))}
 
 
-def trained(args, look: str, augment: bool = False) -> pathlib.Path:
-  data, run = args.out / f"train-{look}.h5", args.out / f"bc-{look}{'-augment' if augment else ''}"
+def trained(args, look: str, augment: bool = False, arch: str = "thesis") -> pathlib.Path:
+  name = {"thesis": "bc", "recurrent": "recurrent"}[arch]
+  data, run = args.out / f"train-{look}.h5", args.out / f"{name}-{look}{'-augment' if augment else ''}"
   collect.run(collect.CollectConfig(samples=args.train_samples, appearance=look), data, workers=args.workers)
   if not (run / "metrics.json").exists():
-    config = train.TrainConfig(epochs=args.epochs, patience=args.epochs, target="set", augment=augment)
+    config = train.TrainConfig(epochs=args.epochs, patience=args.epochs, target="set", augment=augment, arch=arch,
+                               batch=8 if arch == "recurrent" else 32)
     train.fit(config, data, run, resume=(run / "checkpoint.npz").exists())
   return run
 
@@ -111,7 +119,8 @@ def measure(args) -> dict:
     collect.run(collect.CollectConfig(samples=args.samples, appearance=look, seed=100), tests[look],
                 workers=args.workers)
   models = {"shipped": SHIPPED_MODEL, **{f"bc-{look}": trained(args, look) for look in ("default", "random")},
-            "bc-default-augment": trained(args, "default", augment=True)}
+            "bc-default-augment": trained(args, "default", augment=True),
+            "recurrent-random": trained(args, "random", arch="recurrent")}
   steps = {}
   for name, model_dir in models.items():
     steps[name] = {look: per_step(model_dir, tests[look]) for look in LOOKS}
@@ -149,7 +158,10 @@ def section(study: dict) -> str:
             f"({study['epochs']} epochs)" + ("; `bc-default-augment` the same on default looks with `train "
                                            "--augment` (another exposure, gamma, black and white level and "
                                            "sensor noise drawn for every training image)" if
-                                           "bc-default-augment" in s else "") + ".", "",
+                                           "bc-default-augment" in s else "")
+            + ("; `recurrent-random` the recurrent pilot (`--arch recurrent`, hidden size 64) on the random "
+               "looks' samples, scored stepping through each flight from its start" if "recurrent-random" in s
+               else "") + ".", "",
             "| model | " + " | ".join(LOOKS) + " |", "|---|" + "---:|" * len(LOOKS)]
   for name, row in s.items():
     lines.append(f"| {name} | " + " | ".join(f"{pct(row[look]['set_accuracy'])} / {row[look]['f1']['land']:.2f}"
@@ -174,9 +186,8 @@ def section(study: dict) -> str:
             " At the landing state the platform lies at the bottom edge of the image; the "
             f"mount jitter puts it out of view in {pct(v['random']['none'])} of the rooms under random looks "
             f"({pct(v['random, no jitter']['none'])} without the jitter, {pct(v['default']['none'])} in the grey "
-            "room). From one image such a state looks like one short of the platform; a pilot that "
-            "remembers its approach (`--arch recurrent`) need not confuse them.",
-            *augmented(s, acc), end]
+            "room). From one image such a state looks like one short of the platform.",
+            *augmented(s, acc), *remembered(s, acc), end]
   return "\n".join(lines)
 
 
@@ -194,6 +205,21 @@ def augmented(s: dict, acc) -> list[str]:
           if acc(aug, "heldout") > acc(plain, "heldout") else
           f"- `train --augment` on the grey rooms' samples: {pct(acc(aug, 'heldout'))} under held-out looks "
           f"against {pct(acc(plain, 'heldout'))} without it: no gain."]
+
+
+def remembered(s: dict, acc) -> list[str]:
+  """The bullet on the recurrent pilot, where it was measured."""
+  if "recurrent-random" not in s:
+    return []
+  rec, rand = s["recurrent-random"], s["bc-random"]
+  land = lambda row: " / ".join(f"{row[look]['f1']['land']:.2f}" for look in LOOKS)  # noqa: E731
+  better = all(rec[look]["f1"]["land"] > rand[look]["f1"]["land"] for look in LOOKS)
+  return [f"- With memory: `recurrent-random`'s `land` F1 is {land(rec)} (default / random / held-out) against "
+          f"{land(rand)} for `bc-random` on the same samples, its set accuracy "
+          f"{' / '.join(f'{100 * acc(rec, look):.1f}%' for look in LOOKS)} against "
+          f"{' / '.join(f'{100 * acc(rand, look):.1f}%' for look in LOOKS)}: "
+          + ("remembering the approach gives back part of the landings the image hides." if better else
+             "at this budget its memory does not give back the landings the image hides.")]
 
 
 def main() -> None:

@@ -80,6 +80,16 @@ def test_the_landing_view_section_reports_its_figures_and_concludes_only_what_th
   assert ("`train --augment` on the grey rooms' samples: 83.8% under held-out looks against 79.0% without it and "
           "86.8% for `bc-random`, 89.0% in grey rooms against 90.0%: augmenting the images already collected buys "
           "part of") in study.section(measured)
+  assert "With memory" not in study.section(measured)
+  measured["per_step"]["recurrent-random"] = {"default": _per_step(0.9, 0.8), "random": _per_step(0.89, 0.75),
+                                              "heldout": _per_step(0.88, 0.7)}
+  text = study.section(measured)
+  assert "| recurrent-random | 90.0% / 0.80 | 89.0% / 0.75 | 88.0% / 0.70 |" in text
+  assert ("`land` F1 is 0.80 / 0.75 / 0.70 (default / random / held-out) against 0.72 / 0.70 / 0.64 for "
+          "`bc-random` on the same samples, its set accuracy 90.0% / 89.0% / 88.0% against 87.0% / 87.5% / 86.8%: "
+          "remembering the approach gives back part") in text
+  measured["per_step"]["recurrent-random"]["heldout"] = _per_step(0.8, 0.6)
+  assert "does not give back" in study.section(measured)
   measured["per_step"]["bc-random"] = falling  # no gain: no such conclusion
   assert "carry" not in study.section(measured)
 
