@@ -84,3 +84,10 @@ def test_a_dagger_round_trains_with_augment(tmp_path):
   config = DaggerConfig(rounds=1, samples_per_round=10, epochs=1, augment=True)
   train.fit_dagger_round(data, tmp_path / "round_0", None, config)
   assert json.loads((tmp_path / "round_0" / "model.json").read_text())["train"]["augment"] is True
+
+
+def test_the_history_network_trains_with_augment(tmp_path):
+  data = _fake_data(tmp_path / "d.h5")
+  train.fit(train.TrainConfig(epochs=1, arch="history", frames=2, augment=True), data, tmp_path / "h")
+  card = json.loads((tmp_path / "h" / "model.json").read_text())
+  assert card["train"]["augment"] is True and card["architecture"]["frames"] == 2
