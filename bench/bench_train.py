@@ -26,7 +26,7 @@ import numpy as np  # noqa: E402
 import docs  # noqa: E402
 from tello_mj.pipeline import collect  # noqa: E402
 from tello_mj.pipeline.dataset import Dataset  # noqa: E402
-from train_jax import adam, model, train  # noqa: E402
+from train_jax import adam, augment, model, train  # noqa: E402
 
 BEGIN, END = docs.markers("train")
 
@@ -84,7 +84,7 @@ def policy_latency(n: int, calls: int) -> float:
   return 1e3 * statistics.median(times)
 
 
-def loader_and_epoch(path: pathlib.Path, samples: int) -> tuple[float, float, int]:
+def loader_and_epoch(path: pathlib.Path, samples: int) -> tuple[float, float, float, int]:
   if not path.exists():
     collect.run(collect.CollectConfig(samples=samples, seed=11), path, workers=2)
   config = train.TrainConfig()
@@ -93,6 +93,9 @@ def loader_and_epoch(path: pathlib.Path, samples: int) -> tuple[float, float, in
     t0 = time.perf_counter()
     n = sum(len(b["labels"]) for b in batches.epoch(0))
     loader = n / (time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    sum(len(b["labels"]) for b in augment.batches(batches.epoch(0), 0, 0))
+    augmented = n / (time.perf_counter() - t0)
     state = adam.init(model.init(jax.random.PRNGKey(0)))
     weights = jnp.asarray(config.class_weights)
     t0 = time.perf_counter()
@@ -100,7 +103,7 @@ def loader_and_epoch(path: pathlib.Path, samples: int) -> tuple[float, float, in
       state, loss = train.train_step(state, train.pad_batch(rows, 32), weights, 0.005, 1e-3, False)
     loss.block_until_ready()
     epoch = time.perf_counter() - t0
-  return loader, epoch, n
+  return loader, augmented, epoch, n
 
 
 def main():
@@ -115,7 +118,7 @@ def main():
   print(f"step: {rate:,.0f} samples/s (reference {reference:,.0f})", flush=True)
   one, many = policy_latency(1, 300), policy_latency(64, 100)
   print(f"policy: {one:.2f} ms for 1, {many:.2f} ms for 64", flush=True)
-  loader, epoch, n = loader_and_epoch(args.data, args.samples)
+  loader, augmented, epoch, n = loader_and_epoch(args.data, args.samples)
   print(f"loader {loader:,.0f}/s, epoch {epoch:.0f} s for {n:,}", flush=True)
   lines = [BEGIN, "## Training (train_jax)", "",
            f"{datetime.date.today()}, `make bench` (`bench/bench_train.py`), {platform.machine()}, "
@@ -126,6 +129,7 @@ def main():
            f"| policy, one command (jitted, warm, median of 300) | {one:.2f} ms |",
            f"| policy, 64 flights in one call (median of 100) | {many:.2f} ms ({many / one:.1f}x one call) |",
            f"| data loader alone, training split of a {args.samples:,}-sample file ({n:,} samples, in memory) | {loader:,.0f} samples/s |",
+           f"| the same with `train --augment` (`train_jax.augment`) | {augmented:,.0f} samples/s |",
            f"| one training epoch on those {n:,} samples (batch 32) | {epoch:,.0f} s ({n / epoch:,.0f} samples/s) |",
            END]
   section = "\n".join(lines)
