@@ -49,6 +49,8 @@ def test_the_landing_view_section_and_the_readme_agree_with_its_measurement_file
   hidden = {look: f"{100 * study['views'][look]['none']:.1f}%" for look in ("random", "default")}
   readme = " ".join((ROOT / "README.md").read_text().split())
   assert f"hides it in {hidden['random']} of the rooms against {hidden['default']} in the grey room" in readme
+  land = {name: f"{study['per_step'][name]['heldout']['f1']['land']:.2f}" for name in ("recurrent-random", "bc-random")}
+  assert f"under held-out looks {land['recurrent-random']} against {land['bc-random']})" in readme
 
 
 def test_the_appearance_section_is_written_from_its_measurement_file():
