@@ -11,7 +11,9 @@ oracle's in round 0, --epochs a round, the last round's model) with default and 
 Each flies --flights test rooms (seed 0) under each look, and --val-flights validation rooms under
 the default look: the one number a choice may look at (ship the randomised model if it lands within
 one point of the shipped model there). A rerun reuses finished collections, trainings and
-evaluations (out/...). `bc-default-augment`: as `bc-default`, trained with `train --augment`.
+evaluations (out/...). `bc-default-augment`: as `bc-default`, trained with `train --augment`;
+`recurrent-default` and `recurrent-random`: the recurrent pilot (hidden size 64, batches of 8
+flights) by behaviour cloning on the same samples.
 Every figure the table prints goes to studies/measurements/appearance.json (in git), so a later
 run adds rows without the models of earlier ones; section `appearance` of docs/results.md is
 written from it (`--write-only`: from the file alone).
@@ -38,7 +40,8 @@ from train_jax import train  # noqa: E402
 from train_jax.policy import ModelPolicy  # noqa: E402
 
 LOOKS = ("default", "random", "heldout")
-ORDER = ("shipped", "bc-default", "bc-random", "dagger-default", "dagger-random", "bc-default-augment")
+ORDER = ("shipped", "bc-default", "bc-random", "dagger-default", "dagger-random", "bc-default-augment",
+         "recurrent-default", "recurrent-random")
 VERSION = 1  # of the measurement file
 MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "appearance.json"
 
@@ -52,13 +55,15 @@ def outcomes(model: pathlib.Path, look: str, flights: int, split: str, workers: 
   return json.loads(path.read_text())
 
 
-def behaviour_cloned(args, look: str, augment: bool = False) -> tuple[pathlib.Path, float]:
-  """A thesis network trained on --samples oracle samples of `look` rooms; its training seconds."""
-  run = args.out / f"bc-{look}{'-augment' if augment else ''}"
+def behaviour_cloned(args, look: str, augment: bool = False, arch: str = "thesis") -> tuple[pathlib.Path, float]:
+  """A thesis network (or the recurrent pilot, hidden size 64) trained on --samples oracle samples
+  of `look` rooms; its training seconds."""
+  run = args.out / f"{'bc' if arch == 'thesis' else arch}-{look}{'-augment' if augment else ''}"
   data = args.out / f"data-{look}.h5"
   collect.run(collect.CollectConfig(samples=args.samples, appearance=look), data, workers=args.workers)
   if not (run / "metrics.json").exists():
-    config = train.TrainConfig(epochs=args.epochs, patience=args.epochs, target="set", augment=augment)
+    config = train.TrainConfig(epochs=args.epochs, patience=args.epochs, target="set", augment=augment, arch=arch,
+                               batch=8 if arch == "recurrent" else 32)
     train.fit(config, data, run, resume=(run / "checkpoint.npz").exists())
   return run, sum(e.get("seconds", 0.0) for e in json.loads((run / "history.json").read_text()))
 
@@ -106,8 +111,10 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     if name == "shipped":
       model, train_s = SHIPPED_MODEL, None
-    elif name.startswith("bc-"):
-      model, train_s = behaviour_cloned(args, name.split("-")[1], augment=name.endswith("-augment"))
+    elif name.startswith(("bc-", "recurrent-")):
+      method, look = name.split("-")[:2]
+      model, train_s = behaviour_cloned(args, look, augment=name.endswith("-augment"),
+                                        arch="thesis" if method == "bc" else "recurrent")
     else:
       model, train_s = daggered(args, name.split("-", 1)[1])
     evals = args.out / "evals" / name
@@ -140,6 +147,8 @@ def section(study: dict) -> str:
            f"`bc-*`: the thesis network by behaviour cloning (target set) on {samples:,} oracle samples of "
            "default or random looks" + ("" if "bc-default-augment" not in rows else
                                         " (`bc-default-augment`: of default looks, with `train --augment`)")
+           + ("; `recurrent-*`: the recurrent pilot (`--arch recurrent`, hidden size 64) by behaviour cloning on "
+              "the same samples" if any(n.startswith("recurrent-") for n in rows) else "")
            + f"; `dagger-*`: DAgger with {samples:,} labelled samples in {DAGGER_ROUNDS} rounds; `shipped`: the "
            "model shipped before this study (DAgger, 29,166 samples, default looks). Validation: "
            f"{val_flights} validation rooms, default look."
@@ -164,7 +173,8 @@ def section(study: dict) -> str:
                    f"{100 * d['random']:.1f}% under random looks and {100 * d['heldout']:.1f}% under held-out "
                    f"ones ({d['heldout'] / d['default']:.2f}x; the target is 0.95x).")
   for name, base in (("bc-random", "bc-default"), ("dagger-random", "dagger-default"),
-                     ("bc-default-augment", "bc-default")):
+                     ("bc-default-augment", "bc-default"), ("recurrent-random", "bc-random"),
+                     ("recurrent-default", "bc-default")):
     plain, other = landed.get(base), landed.get(name)
     if plain and other:
       lines.append(f"- `{name}` against `{base}`: held-out looks {100 * other['heldout']:.1f}% "
