@@ -62,3 +62,9 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   begin, end = docs.markers("appearance")
   text = docs.RESULTS.read_text()
   assert text[text.index(begin):text.index(end) + len(end)] == appearance_study.section(study)
+  landed = {name: {look: f"{100 * row['test'][look]['landed_on_platform']:.1f}%" for look in ("default", "heldout")}
+            for name, row in study["rows"].items()}
+  readme = " ".join((ROOT / "README.md").read_text().split())
+  augmented, plain = landed["bc-default-augment"], landed["bc-default"]
+  assert (f"lands {augmented['heldout']} under held-out looks against {plain['heldout']} without it, and "
+          f"{augmented['default']} in the grey room against {plain['default']}") in readme
