@@ -323,7 +323,10 @@ def section(study: dict, picture_text: str) -> str:
     lines.append(f"| {r['method']} | {r['samples']:,} | {r['date']} | {_pct(v['landed_on_platform'])} / "
                  f"{_pct(v['crashed'])} | {_pct(o['landed_on_platform'])} | {_pct(o['crashed'])} | "
                  f"{_pct(o['landed_outside'])} | {_pct(o['did_not_land'])} | "
-                 f"{_pct(r['test_metrics'].get('set_accuracy'))} | {r['epochs']} | {_hours(r['train_seconds'])} |")
+                 f"{_pct(r['test_metrics'].get('set_accuracy'))} | {r['epochs']} | {_hours(r['train_seconds'])}"
+                 f"{'*' if r.get('shared_machine') else ''} |")
+  if any(rows[k].get("shared_machine") for k in keys):
+    lines += ["", "*: trained while other jobs shared the machine's two cores, so slower than alone."]
   lines += ["", shipping(rows)] if any(rows[k]["method"] == "shipped" for k in keys) else []
   lines += ["", "Test flights landed on the platform (and crashed) by the room's optimal path length:", "",
             "| method | samples | " + " | ".join(f"{name} commands" for _, _, name in BUCKETS) + " |",
