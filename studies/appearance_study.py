@@ -13,7 +13,8 @@ the default look: the one number a choice may look at (ship the randomised model
 one point of the shipped model there). A rerun reuses finished collections, trainings and
 evaluations (out/...). `bc-default-augment`: as `bc-default`, trained with `train --augment`;
 `recurrent-default` and `recurrent-random`: the recurrent pilot (hidden size 64, batches of 8
-flights) by behaviour cloning on the same samples.
+flights) by behaviour cloning on the same samples; `recurrent-dagger-*`: the recurrent pilot by
+DAgger, as `dagger-*`.
 Every figure the table prints goes to studies/measurements/appearance.json (in git), so a later
 run adds rows without the models of earlier ones; section `appearance` of docs/results.md is
 written from it (`--write-only`: from the file alone).
@@ -41,7 +42,7 @@ from train_jax.policy import ModelPolicy  # noqa: E402
 
 LOOKS = ("default", "random", "heldout")
 ORDER = ("shipped", "bc-default", "bc-random", "dagger-default", "dagger-random", "bc-default-augment",
-         "recurrent-default", "recurrent-random")
+         "recurrent-default", "recurrent-random", "recurrent-dagger-default", "recurrent-dagger-random")
 VERSION = 1  # of the measurement file
 MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "appearance.json"
 
@@ -68,11 +69,12 @@ def behaviour_cloned(args, look: str, augment: bool = False, arch: str = "thesis
   return run, sum(e.get("seconds", 0.0) for e in json.loads((run / "history.json").read_text()))
 
 
-def daggered(args, look: str) -> tuple[pathlib.Path, float]:
+def daggered(args, look: str, arch: str = "thesis") -> tuple[pathlib.Path, float]:
   """A thesis network by DAgger with --samples labelled samples of `look` rooms, as the memory
   study's `-dagger` rows: the last round's model and the seconds its rounds spent training."""
-  return dagger_run(args.out / f"dagger-{look}", args.samples, args.epochs, args.flights, args.workers,
-                    appearance=look)
+  prefix = "dagger" if arch == "thesis" else f"{arch}-dagger"
+  return dagger_run(args.out / f"{prefix}-{look}", args.samples, args.epochs, args.flights, args.workers,
+                    appearance=look, **({} if arch == "thesis" else {"arch": arch}))
 
 
 def load(path: pathlib.Path) -> dict:
@@ -111,6 +113,8 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     if name == "shipped":
       model, train_s = SHIPPED_MODEL, None
+    elif name.startswith("recurrent-dagger-"):
+      model, train_s = daggered(args, name.split("-")[2], arch="recurrent")
     elif name.startswith(("bc-", "recurrent-")):
       method, look = name.split("-")[:2]
       model, train_s = behaviour_cloned(args, look, augment=name.endswith("-augment"),
@@ -148,7 +152,8 @@ def section(study: dict) -> str:
            "default or random looks" + ("" if "bc-default-augment" not in rows else
                                         " (`bc-default-augment`: of default looks, with `train --augment`)")
            + ("; `recurrent-*`: the recurrent pilot (`--arch recurrent`, hidden size 64) by behaviour cloning on "
-              "the same samples" if any(n.startswith("recurrent-") for n in rows) else "")
+              "the same samples (`recurrent-dagger-*`: by DAgger)" if any(n.startswith("recurrent-") for n in rows)
+              else "")
            + f"; `dagger-*`: DAgger with {samples:,} labelled samples in {DAGGER_ROUNDS} rounds; `shipped`: the "
            "model shipped before this study (DAgger, 29,166 samples, default looks). Validation: "
            f"{val_flights} validation rooms, default look."
@@ -161,10 +166,12 @@ def section(study: dict) -> str:
     test = row["test"]
     cells = [f"{100 * test[look]['landed_on_platform']:.1f}% / {100 * test[look]['crashed']:.1f}%" for look in LOOKS]
     ratio = test["heldout"]["landed_on_platform"] / max(test["default"]["landed_on_platform"], 1e-9)
-    minutes = "-" if row["train_s"] is None else f"{row['train_s'] / 60:.0f}"
+    minutes = "-" if row["train_s"] is None else f"{row['train_s'] / 60:.0f}{'*' if row.get('shared_machine') else ''}"
     lines.append(f"| {name} | {row['measured']} | {100 * row['validation']['landed_on_platform']:.1f}% | "
                  + " | ".join(cells) + f" | {ratio:.2f} | {minutes} |")
   landed = {n: {look: r["test"][look]["landed_on_platform"] for look in LOOKS} for n, r in rows.items()}
+  if any(r.get("shared_machine") for r in rows.values()):
+    lines += ["", "*: trained while other jobs shared the machine's two cores, so slower than alone."]
   lines.append("")
   for name in ("shipped", "bc-default", "dagger-default"):
     if name in landed:
@@ -174,12 +181,17 @@ def section(study: dict) -> str:
                    f"ones ({d['heldout'] / d['default']:.2f}x; the target is 0.95x).")
   for name, base in (("bc-random", "bc-default"), ("dagger-random", "dagger-default"),
                      ("bc-default-augment", "bc-default"), ("recurrent-random", "bc-random"),
-                     ("recurrent-default", "bc-default")):
+                     ("recurrent-default", "bc-default"), ("recurrent-dagger-random", "dagger-random")):
     plain, other = landed.get(base), landed.get(name)
     if plain and other:
       lines.append(f"- `{name}` against `{base}`: held-out looks {100 * other['heldout']:.1f}% "
                    f"vs {100 * plain['heldout']:.1f}%, grey rooms {100 * other['default']:.1f}% vs "
                    f"{100 * plain['default']:.1f}%.")
+  for name, row in rows.items():
+    held = row["test"]["heldout"]
+    if name.startswith("recurrent-") and "landed_outside" in held:
+      lines.append(f"- `{name}` under held-out looks: landed outside the platform {100 * held['landed_outside']:.1f}%, "
+                   f"crashed {100 * held['crashed']:.1f}%, did not land {100 * held['did_not_land']:.1f}%.")
   if shipped is not None:
     within = [n for n, r in rows.items() if ("random" in n or "augment" in n)
               and r["validation"]["landed_on_platform"] >= shipped - 0.01]

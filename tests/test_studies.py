@@ -117,6 +117,13 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
   assert "none, so the shipped model stays the default" in text
   rows["bc-default-augment"]["validation"]["landed_on_platform"] = 0.888  # within a point, whatever the test says
   assert "of the shipped model's 89.6%: bc-default-augment." in study.section({"version": 1, "rows": rows})
+  rows["recurrent-random"] = _looks_row(0.65, 0.65, 0.5, 0.43)
+  rows["recurrent-random"]["test"]["heldout"].update(landed_outside=0.013, did_not_land=0.353)
+  rows["recurrent-random"]["shared_machine"] = True
+  text = study.section({"version": 1, "rows": rows})
+  assert "| 0.66 | 10* |" in text and "*: trained while other jobs shared the machine" in text
+  assert ("`recurrent-random` under held-out looks: landed outside the platform 1.3%, crashed 2.0%, "
+          "did not land 35.3%.") in text
   monkeypatch.setattr(sys, "argv", ["appearance_study.py", "--models", "bc-nothing", "--no-write"])
   try:
     study.main()
