@@ -402,8 +402,9 @@ def picture_text(study: dict) -> str:
   if m:
     r = study["rows"][m["row"]]
     text += (f"\n\nThe recurrent pilot with the most validation landings, each method at its largest size "
-             f"({r['method']}, {r['samples']:,} samples), in the {m['thesis_failed']} test rooms where the thesis network did not land on the "
-             f"platform: it lands in {m['landed']} of them. Up to four flights of each outcome, top down:\n\n"
+             f"({r['method']}, {r['samples']:,} samples), in the {m['thesis_failed']} test rooms where the thesis "
+             f"network did not land on the platform: it lands in {m['landed']} of them. Up to four flights of "
+             "each outcome, top down:\n\n"
              "![recurrent flights where the thesis network fails](img/memory_recurrent_maps.png)")
   return text
 
