@@ -32,7 +32,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
-from memory_study import DAGGER_ROUNDS, dagger_run  # noqa: E402  (studies/, beside this script)
+import study_common  # noqa: E402  (studies/, beside this script)
+from memory_study import DAGGER_ROUNDS, dagger_run  # noqa: E402
 
 import docs  # noqa: E402
 from tello_mj.cli.common import SHIPPED_MODEL  # noqa: E402
@@ -62,11 +63,9 @@ def behaviour_cloned(args, look: str, augment: bool = False, arch: str = "thesis
   run = args.out / f"{'bc' if arch == 'thesis' else arch}-{look}{'-augment' if augment else ''}"
   data = args.out / f"data-{look}.h5"
   collect.run(collect.CollectConfig(samples=args.samples, appearance=look), data, workers=args.workers)
-  if not (run / "metrics.json").exists():
-    config = train.TrainConfig(epochs=args.epochs, patience=args.epochs, target="set", augment=augment, arch=arch,
-                               batch=8 if arch == "recurrent" else 32)
-    train.fit(config, data, run, resume=(run / "checkpoint.npz").exists())
-  return run, sum(e.get("seconds", 0.0) for e in json.loads((run / "history.json").read_text()))
+  config = train.TrainConfig(epochs=args.epochs, patience=args.epochs, target="set", augment=augment, arch=arch,
+                             batch=8 if arch == "recurrent" else 32)
+  return run, study_common.train_once(config, data, run)
 
 
 def daggered(args, look: str, arch: str = "thesis") -> tuple[pathlib.Path, float]:
@@ -79,13 +78,7 @@ def daggered(args, look: str, arch: str = "thesis") -> tuple[pathlib.Path, float
 
 def load(path: pathlib.Path) -> dict:
   """The measurement file ({"version", "rows"}), or an empty one where there is none."""
-  if not path.exists():
-    return {"version": VERSION, "rows": {}}
-  study = json.loads(path.read_text())
-  if study.get("version") != VERSION:
-    raise SystemExit(f"{path} is version {study.get('version')}; this script reads version {VERSION}: "
-                     "measure its rows again into a new file (--measurements)")
-  return study
+  return study_common.load(path, VERSION, {"rows": {}}, "measure its rows again into a new file (--measurements)")
 
 
 def main() -> None:
@@ -109,8 +102,9 @@ def main() -> None:
     raise SystemExit(f"unknown model {unknown[0]!r}: one of {', '.join(ORDER)}")
   command = (f"python studies/appearance_study.py --samples {args.samples} --epochs {args.epochs} --flights "
              f"{args.flights} --val-flights {args.val_flights} --workers {args.workers} --models {args.models}")
-  for name in names:
+  if names:
     args.out.mkdir(parents=True, exist_ok=True)
+  for name in names:
     if name == "shipped":
       model, train_s = SHIPPED_MODEL, None
     elif name.startswith("recurrent-dagger-"):
@@ -129,8 +123,7 @@ def main() -> None:
         "train_s": train_s, "samples": args.samples, "flights": args.flights, "val_flights": args.val_flights,
         "measured": str(datetime.date.today()), "command": command,
         "machine": f"{platform.machine()}, {os.cpu_count()} cores"}
-    args.measurements.parent.mkdir(parents=True, exist_ok=True)
-    args.measurements.write_text(json.dumps(study, indent=1) + "\n")
+    study_common.save(args.measurements, study)
     print(name, json.dumps(study["rows"][name]), flush=True)
   if not args.no_write:
     docs.write_section("appearance", section(study), docs.RESULTS)
@@ -166,12 +159,11 @@ def section(study: dict) -> str:
     test = row["test"]
     cells = [f"{100 * test[look]['landed_on_platform']:.1f}% / {100 * test[look]['crashed']:.1f}%" for look in LOOKS]
     ratio = test["heldout"]["landed_on_platform"] / max(test["default"]["landed_on_platform"], 1e-9)
-    minutes = "-" if row["train_s"] is None else f"{row['train_s'] / 60:.0f}{'*' if row.get('shared_machine') else ''}"
+    minutes = "-" if row["train_s"] is None else f"{row['train_s'] / 60:.0f}{study_common.shared_mark(row)}"
     lines.append(f"| {name} | {row['measured']} | {100 * row['validation']['landed_on_platform']:.1f}% | "
                  + " | ".join(cells) + f" | {ratio:.2f} | {minutes} |")
   landed = {n: {look: r["test"][look]["landed_on_platform"] for look in LOOKS} for n, r in rows.items()}
-  if any(r.get("shared_machine") for r in rows.values()):
-    lines += ["", "*: trained while other jobs shared the machine's two cores, so slower than alone."]
+  lines += study_common.shared_note(rows.values())
   lines.append("")
   for name in ("shipped", "bc-default", "dagger-default"):
     if name in landed:

@@ -33,6 +33,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
+import study_common  # noqa: E402  (studies/, beside this script)
+
 import docs  # noqa: E402
 from tello_mj import actions  # noqa: E402
 from tello_mj.cli.common import SHIPPED_MODEL  # noqa: E402
@@ -98,10 +100,9 @@ def trained(args, look: str, augment: bool = False, arch: str = "thesis") -> pat
   name = {"thesis": "bc", "recurrent": "recurrent"}[arch]
   data, run = args.out / f"train-{look}.h5", args.out / f"{name}-{look}{'-augment' if augment else ''}"
   collect.run(collect.CollectConfig(samples=args.train_samples, appearance=look), data, workers=args.workers)
-  if not (run / "metrics.json").exists():
-    config = train.TrainConfig(epochs=args.epochs, patience=args.epochs, target="set", augment=augment, arch=arch,
-                               batch=8 if arch == "recurrent" else 32)
-    train.fit(config, data, run, resume=(run / "checkpoint.npz").exists())
+  config = train.TrainConfig(epochs=args.epochs, patience=args.epochs, target="set", augment=augment, arch=arch,
+                             batch=8 if arch == "recurrent" else 32)
+  study_common.train_once(config, data, run)
   return run
 
 
@@ -133,11 +134,7 @@ def measure(args) -> dict:
 
 
 def load(path: pathlib.Path) -> dict:
-  study = json.loads(path.read_text())
-  if study.get("version") != VERSION:
-    raise SystemExit(f"{path} is version {study.get('version')}; this script reads version {VERSION}: "
-                     "measure again (run without --write-only)")
-  return study
+  return study_common.load(path, VERSION, None, "measure again (run without --write-only)")
 
 
 def section(study: dict) -> str:
@@ -236,8 +233,7 @@ def main() -> None:
   if not args.write_only:
     args.out.mkdir(parents=True, exist_ok=True)
     study = measure(args)
-    args.measurements.parent.mkdir(parents=True, exist_ok=True)
-    args.measurements.write_text(json.dumps(study, indent=1) + "\n")
+    study_common.save(args.measurements, study)
   docs.write_section("landing-view", section(load(args.measurements)), docs.RESULTS)
 
 

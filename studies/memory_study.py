@@ -31,6 +31,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
+import study_common  # noqa: E402  (studies/, beside this script)
+
 import docs  # noqa: E402
 from tello_mj import actions  # noqa: E402
 from tello_mj.pipeline import collect, evaluate, report  # noqa: E402
@@ -59,20 +61,11 @@ VERSION = 1  # of the measurement file
 
 def load(path: pathlib.Path) -> dict:
   """The measurement file ({"version", "runs", "rows", "maps"}), or an empty one where there is none."""
-  if not path.exists():
-    return {"version": VERSION, "runs": [], "rows": {}, "maps": None}
-  study = json.loads(path.read_text())
-  if study.get("version") != VERSION:
-    raise SystemExit(f"{path} is version {study.get('version')}; this script reads version {VERSION}: "
-                     "measure its rows again into a new file (--measurements)")
-  return study
+  return study_common.load(path, VERSION, {"runs": [], "rows": {}, "maps": None},
+                           "measure its rows again into a new file (--measurements)")
 
 
-def save(path: pathlib.Path, study: dict) -> None:
-  path.parent.mkdir(parents=True, exist_ok=True)
-  tmp = path.with_suffix(".partial")
-  tmp.write_text(json.dumps(study, indent=1) + "\n")
-  tmp.replace(path)
+save = study_common.save
 
 
 def _records(model_dir: pathlib.Path, flights: int, split: str, workers: int,
@@ -209,12 +202,10 @@ def measure(args, data: pathlib.Path | None, method: str, size: int | None) -> d
     size = json.loads((model / "model.json").read_text())["dataset"]["samples"]
   elif method.endswith("-dagger"):
     model, seconds = dagger_run(model, size, args.epochs, args.flights, args.workers, **METHODS[method])
-  elif not (model / "metrics.json").exists():
+  else:
     config = train.TrainConfig(epochs=args.epochs, patience=args.epochs, target="set", **METHODS[method])
-    train.fit(config, data, model, resume=(model / "checkpoint.npz").exists())
+    seconds = study_common.train_once(config, data, model)
   history = json.loads((model / "history.json").read_text())
-  if method != "shipped" and not method.endswith("-dagger"):
-    seconds = sum(h["seconds"] for h in history)
   metrics = json.loads((model / "metrics.json").read_text())
   val = _records(model, args.val_flights, "validation", args.workers, into)
   test = _records(model, args.flights, "test", args.workers, into)
@@ -324,9 +315,8 @@ def section(study: dict, picture_text: str) -> str:
                  f"{_pct(v['crashed'])} | {_pct(o['landed_on_platform'])} | {_pct(o['crashed'])} | "
                  f"{_pct(o['landed_outside'])} | {_pct(o['did_not_land'])} | "
                  f"{_pct(r['test_metrics'].get('set_accuracy'))} | {r['epochs']} | {_hours(r['train_seconds'])}"
-                 f"{'*' if r.get('shared_machine') else ''} |")
-  if any(rows[k].get("shared_machine") for k in keys):
-    lines += ["", "*: trained while other jobs shared the machine's two cores, so slower than alone."]
+                 f"{study_common.shared_mark(r)} |")
+  lines += study_common.shared_note(rows[k] for k in keys)
   lines += ["", shipping(rows)] if any(rows[k]["method"] == "shipped" for k in keys) else []
   lines += ["", "Test flights landed on the platform (and crashed) by the room's optimal path length:", "",
             "| method | samples | " + " | ".join(f"{name} commands" for _, _, name in BUCKETS) + " |",

@@ -131,3 +131,22 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
     assert "unknown model 'bc-nothing'" in str(e)
   else:
     raise AssertionError("an unknown model was accepted")
+
+
+def test_measurement_files_round_trip_and_say_what_to_do_when_missing_or_old(tmp_path):
+  import study_common
+
+  path = tmp_path / "m" / "study.json"
+  assert study_common.load(path, 1, {"rows": {}}, "redo") == {"version": 1, "rows": {}}
+  try:
+    study_common.load(path, 1, None, "measure again")
+  except SystemExit as e:
+    assert "no measurement file; measure again" in str(e)
+  else:
+    raise AssertionError("a missing file was read")
+  study_common.save(path, {"version": 1, "rows": {"a": {"shared_machine": True}}})
+  assert not path.with_suffix(".partial").exists()
+  study = study_common.load(path, 1, None, "measure again")
+  assert study["rows"]["a"]["shared_machine"] and study_common.shared_mark(study["rows"]["a"]) == "*"
+  assert study_common.shared_note(study["rows"].values()) == ["", study_common.SHARED_NOTE]
+  assert study_common.shared_note([{}]) == []

@@ -1,0 +1,47 @@
+"""What the study scripts share: their measurement files (studies/measurements/*.json, kept in git;
+read with their version checked, written whole or not at all), training a run once, and the mark
+of rows trained while other jobs shared the machine."""
+
+import json
+import pathlib
+
+SHARED_NOTE = "*: trained while other jobs shared the machine's two cores, so slower than alone."
+
+
+def load(path: pathlib.Path, version: int, empty: dict | None, redo: str) -> dict:
+  """The measurement file at `path`; where there is none, `{"version": version, **empty}` (or, for
+  `empty` None, SystemExit). SystemExit saying `redo` when it is another version."""
+  if not path.exists():
+    if empty is None:
+      raise SystemExit(f"{path}: no measurement file; {redo}")
+    return {"version": version, **empty}
+  study = json.loads(path.read_text())
+  if study.get("version") != version:
+    raise SystemExit(f"{path} is version {study.get('version')}; this script reads version {version}: {redo}")
+  return study
+
+
+def save(path: pathlib.Path, study: dict) -> None:
+  """Writes `study` to `path` through a temporary file, so an interrupted write loses nothing."""
+  path.parent.mkdir(parents=True, exist_ok=True)
+  tmp = path.with_suffix(".partial")
+  tmp.write_text(json.dumps(study, indent=1) + "\n")
+  tmp.replace(path)
+
+
+def train_once(config, data: pathlib.Path, run: pathlib.Path) -> float:
+  """Trains `run` on `data` with train_jax.train.TrainConfig `config` unless it finished (an
+  interrupted run resumes); the seconds its epochs took."""
+  from train_jax import train
+  if not (run / "metrics.json").exists():
+    train.fit(config, data, run, resume=(run / "checkpoint.npz").exists())
+  return sum(e["seconds"] for e in json.loads((run / "history.json").read_text()))
+
+
+def shared_mark(row: dict) -> str:
+  return "*" if row.get("shared_machine") else ""
+
+
+def shared_note(rows) -> list[str]:
+  """The lines that explain `shared_mark`, where a row has it."""
+  return ["", SHARED_NOTE] if any(row.get("shared_machine") for row in rows) else []
