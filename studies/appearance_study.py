@@ -14,7 +14,7 @@ one point of the shipped model there). A rerun reuses finished collections, trai
 evaluations (out/...). `bc-default-augment`: as `bc-default`, trained with `train --augment`;
 `recurrent-default` and `recurrent-random`: the recurrent pilot (hidden size 64, batches of 8
 flights) by behaviour cloning on the same samples; `recurrent-dagger-*`: the recurrent pilot by
-DAgger, as `dagger-*`.
+DAgger, as `dagger-*` (`-augment`: its rounds trained with `--augment`, one tone curve a flight).
 Every figure the table prints goes to studies/measurements/appearance.json (in git), so a later
 run adds rows without the models of earlier ones; section `appearance` of docs/results.md is
 written from it (`--write-only`: from the file alone).
@@ -43,7 +43,8 @@ from train_jax.policy import ModelPolicy  # noqa: E402
 
 LOOKS = ("default", "random", "heldout")
 ORDER = ("shipped", "bc-default", "bc-random", "dagger-default", "dagger-random", "bc-default-augment",
-         "recurrent-default", "recurrent-random", "recurrent-dagger-default", "recurrent-dagger-random")
+         "recurrent-default", "recurrent-random", "recurrent-dagger-default", "recurrent-dagger-random",
+         "recurrent-dagger-random-augment")
 VERSION = 1  # of the measurement file
 MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "appearance.json"
 
@@ -68,12 +69,13 @@ def behaviour_cloned(args, look: str, augment: bool = False, arch: str = "thesis
   return run, study_common.train_once(config, data, run)
 
 
-def daggered(args, look: str, arch: str = "thesis") -> tuple[pathlib.Path, float]:
+def daggered(args, look: str, arch: str = "thesis", augment: bool = False) -> tuple[pathlib.Path, float]:
   """A thesis network by DAgger with --samples labelled samples of `look` rooms, as the memory
   study's `-dagger` rows: the last round's model and the seconds its rounds spent training."""
   prefix = "dagger" if arch == "thesis" else f"{arch}-dagger"
-  return dagger_run(args.out / f"{prefix}-{look}", args.samples, args.epochs, args.flights, args.workers,
-                    appearance=look, **({} if arch == "thesis" else {"arch": arch}))
+  settings = ({} if arch == "thesis" else {"arch": arch}) | ({"augment": True} if augment else {})
+  return dagger_run(args.out / f"{prefix}-{look}{'-augment' if augment else ''}", args.samples, args.epochs,
+                    args.flights, args.workers, appearance=look, **settings)
 
 
 def load(path: pathlib.Path) -> dict:
@@ -108,7 +110,7 @@ def main() -> None:
     if name == "shipped":
       model, train_s = SHIPPED_MODEL, None
     elif name.startswith("recurrent-dagger-"):
-      model, train_s = daggered(args, name.split("-")[2], arch="recurrent")
+      model, train_s = daggered(args, name.split("-")[2], arch="recurrent", augment=name.endswith("-augment"))
     elif name.startswith(("bc-", "recurrent-")):
       method, look = name.split("-")[:2]
       model, train_s = behaviour_cloned(args, look, augment=name.endswith("-augment"),
@@ -145,7 +147,9 @@ def section(study: dict) -> str:
            "default or random looks" + ("" if "bc-default-augment" not in rows else
                                         " (`bc-default-augment`: of default looks, with `train --augment`)")
            + ("; `recurrent-*`: the recurrent pilot (`--arch recurrent`, hidden size 64) by behaviour cloning on "
-              "the same samples (`recurrent-dagger-*`: by DAgger)" if any(n.startswith("recurrent-") for n in rows)
+              "the same samples (`recurrent-dagger-*`: by DAgger"
+              + ("; `-augment`: with `--augment`)" if any(n.endswith("dagger-random-augment") for n in rows) else ")")
+              if any(n.startswith("recurrent-") for n in rows)
               else "")
            + f"; `dagger-*`: DAgger with {samples:,} labelled samples in {DAGGER_ROUNDS} rounds; `shipped`: the "
            "model shipped before this study (DAgger, 29,166 samples, default looks). Validation: "
@@ -173,7 +177,8 @@ def section(study: dict) -> str:
                    f"ones ({d['heldout'] / d['default']:.2f}x; the target is 0.95x).")
   for name, base in (("bc-random", "bc-default"), ("dagger-random", "dagger-default"),
                      ("bc-default-augment", "bc-default"), ("recurrent-random", "bc-random"),
-                     ("recurrent-default", "bc-default"), ("recurrent-dagger-random", "dagger-random")):
+                     ("recurrent-default", "bc-default"), ("recurrent-dagger-random", "dagger-random"),
+                     ("recurrent-dagger-random-augment", "recurrent-dagger-random")):
     plain, other = landed.get(base), landed.get(name)
     if plain and other:
       lines.append(f"- `{name}` against `{base}`: held-out looks {100 * other['heldout']:.1f}% "

@@ -50,7 +50,24 @@ def test_a_samples_frames_share_its_tone_and_the_same_seed_gives_the_same_images
   assert all(np.array_equal(x["labels"], r["labels"]) for x, r in zip(a, rows))
 
 
-def test_train_augment_is_part_of_the_run_and_refused_for_the_recurrent_pilot(tmp_path, capsys):
+def test_a_flights_steps_share_its_tone_in_the_recurrent_pilots_batches():
+  from train_jax import sequences
+
+  frame = _images((1, 12, 16))
+  flights = [{"images": np.repeat(frame, n, axis=0), "sensors": np.zeros((n, 3), np.float32),
+              "prev_commands": np.zeros((n, 2), np.int8), "labels": np.zeros(n, np.int64),
+              "optimal": np.ones(n, np.uint8)} for n in (3, 5, 2)]
+  batch = sequences.pad(flights, 4)
+  p = augment.Photometric(noise=0.0)
+  out = next(augment.flight_batches([batch], 7, 0, p))["images"]
+  per_flight = np.split(out[:10], np.cumsum([3, 5]))
+  assert all(np.array_equal(f[0], f[k]) for f in per_flight for k in range(len(f)))  # one curve a flight
+  assert not np.array_equal(per_flight[0][0], per_flight[1][0])  # another flight, another curve
+  with pytest.raises(ValueError, match="groups"):
+    augment.apply(batch["images"], np.random.default_rng(0), p, groups=np.zeros(3, int))
+
+
+def test_train_augment_is_part_of_the_run(tmp_path, capsys):
   data = _fake_data(tmp_path / "d.h5")
   with dataset.Dataset(data) as d:
     plain = train._run_identity(train.TrainConfig(), d, model.Architecture())["settings"]
@@ -59,9 +76,10 @@ def test_train_augment_is_part_of_the_run_and_refused_for_the_recurrent_pilot(tm
   assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "a"), "--epochs", "1", "--augment"]) == 0
   card = json.loads((tmp_path / "a" / "model.json").read_text())
   assert card["train"]["augment"] is True
-  assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "r"), "--arch", "recurrent",
-                   "--augment"]) == 2
-  assert "--augment is for the thesis and history networks" in capsys.readouterr().err
+  assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "r"), "--epochs", "1", "--arch",
+                   "recurrent", "--augment"]) == 0
+  card = json.loads((tmp_path / "r" / "model.json").read_text())
+  assert card["train"]["augment"] is True and card["kind"] == "recurrent"
 
 
 def test_dagger_takes_augment_into_its_rounds_and_run_identity(tmp_path, capsys):
@@ -70,11 +88,8 @@ def test_dagger_takes_augment_into_its_rounds_and_run_identity(tmp_path, capsys)
   plain, augmented = DaggerConfig(rounds=2, samples_per_round=10), DaggerConfig(rounds=2, samples_per_round=10,
                                                                                    augment=True)
   assert "augment" not in plain.identity() and augmented.identity()["augment"] is True
-  with pytest.raises(ValueError, match="augment"):
-    DaggerConfig(rounds=2, samples_per_round=10, augment=True, arch="recurrent")
-  assert cli.main(["dagger", "--rounds", "2", "--samples-per-round", "10", "--out", str(tmp_path / "d"),
-                   "--arch", "recurrent", "--augment"]) == 2
-  assert "--augment is for the thesis and history networks" in capsys.readouterr().err
+  recurrent = DaggerConfig(rounds=2, samples_per_round=10, augment=True, arch="recurrent")
+  assert recurrent.identity()["augment"] is True and recurrent.identity()["arch"] == "recurrent"
 
 
 def test_a_dagger_round_trains_with_augment(tmp_path):

@@ -3,8 +3,10 @@ another exposure, gamma, black and white level, and sensor noise. It costs no re
 images are already collected) and changes no geometry, so labels stay right.
 
 A sample's tone curve maps grey level v in [0, 1] to black + (white - black) * min(1, gain v) ** (1 /
-gamma); its frames (the history network's stacked images) share it. Gaussian noise of a per-sample
-sd in [0, noise] grey levels follows. `Photometric.none()` is the identity.
+gamma); its frames (the history network's stacked images) share it, and so do a flight's steps for
+the recurrent pilot (`groups`: one camera through a flight). Gaussian noise of a per-sample (per
+flight) sd in [0, noise] grey levels follows, drawn afresh for every image. `Photometric.none()` is
+the identity.
 """
 
 import dataclasses
@@ -46,15 +48,22 @@ def tone_tables(n: int, rng: np.random.Generator, p: Photometric = Photometric()
   return np.clip(np.floor(255.0 * curve + 0.5), 0, 255).astype(np.uint8)
 
 
-def apply(images: np.ndarray, rng: np.random.Generator, p: Photometric = Photometric()) -> np.ndarray:
+def apply(images: np.ndarray, rng: np.random.Generator, p: Photometric = Photometric(),
+          groups: np.ndarray | None = None) -> np.ndarray:
   """(B, ...) uint8 images, each sample through its own tone curve and noise; same shape and dtype.
-  OpenCV does the per-pixel work (a lookup table and saturating addition of rounded noise: ~5x
-  faster than numpy at 32 x 120 x 160); its noise generator, thread-local, is seeded from `rng`."""
+  groups: (B,) non-negative ints; samples of one group share the tone curve and noise sd (default:
+  each sample its own group). OpenCV does the per-pixel work (a lookup table and saturating addition
+  of rounded noise: ~5x faster than numpy at 32 x 120 x 160); its noise generator, thread-local, is
+  seeded from `rng`."""
   if images.dtype != np.uint8:
     raise ValueError(f"images must be uint8, got {images.dtype}")
   n = len(images)
-  tables = tone_tables(n, rng, p)
-  sd = rng.uniform(0.0, p.noise, n) if p.noise > 0 else np.zeros(n)
+  groups = np.arange(n) if groups is None else np.asarray(groups)
+  if groups.shape != (n,) or (n and groups.min() < 0):
+    raise ValueError(f"groups must be {n} non-negative ints, one a sample")
+  k = int(groups.max()) + 1 if n else 0
+  tables = tone_tables(k, rng, p)[groups]
+  sd = (rng.uniform(0.0, p.noise, k) if p.noise > 0 else np.zeros(k))[groups]
   cv2.setRNGSeed(int(rng.integers(0, 2**31)))
   out = np.empty_like(images)
   planes = images.reshape(n, -1, images.shape[-1])  # a sample's frames as one 2D image
@@ -74,3 +83,11 @@ def batches(rows_iter, seed: int, epoch: int, p: Photometric = Photometric()):
   for step, rows in enumerate(rows_iter):
     rng = np.random.default_rng([seed, epoch, step, STREAM])
     yield {**rows, "images": apply(rows["images"], rng, p)}
+
+
+def flight_batches(batches_iter, seed: int, epoch: int, p: Photometric = Photometric()):
+  """The recurrent pilot's padded flight batches (train_jax.sequences.pad) with their images
+  augmented, one tone curve a flight (its packed steps' `where` // steps); seeded as `batches`."""
+  for step, batch in enumerate(batches_iter):
+    rng = np.random.default_rng([seed, epoch, step, STREAM])
+    yield {**batch, "images": apply(batch["images"], rng, p, groups=batch["where"] // batch["mask"].shape[1])}

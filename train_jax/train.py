@@ -54,8 +54,6 @@ class TrainConfig:
       raise ValueError(f"history must be at least 2 commands, got {self.history}")
     if self.prev_commands not in (0, 2):
       raise ValueError(f"prev_commands must be 0 or 2, got {self.prev_commands}")
-    if self.augment and self.arch == "recurrent":
-      raise ValueError("augment is for the thesis and history networks")
 
 
 TARGETS = ("label", "set")
@@ -242,7 +240,9 @@ class _Recurrent:
 
   def epoch(self, state, e: int, weights, show):
     c, losses = self.config, []
-    for step, batch in enumerate(self.train.epoch(e, c.seed)):
+    batches = self.train.epoch(e, c.seed)
+    batches = augment.flight_batches(batches, c.seed, e) if c.augment else batches
+    for step, batch in enumerate(batches):
       state, loss = self.sequences.train_step(state, batch, weights, c.l2, c.lr, c.target)
       losses.append(loss)
       show(step, state, loss, int(batch["mask"].sum()))

@@ -183,11 +183,9 @@ def add_network_options(parser, arch_help: str) -> None:
                       help="stacked images (this one and the ones before), for --arch history (default 1)")
   parser.add_argument("--augment", action="store_true",
                       help="draw another exposure, gamma, black and white level and sensor noise for every "
-                      "training image (thesis and history networks; no rendering cost)")
+                      "training image (one for every flight with --arch recurrent; no rendering cost)")
 
 
 def check_network_options(args: argparse.Namespace) -> None:
-  if args.augment and args.arch == "recurrent":
-    raise CliError("--augment is for the thesis and history networks")
   if args.history < 2:
     raise CliError(f"--history must be at least 2 commands, got {args.history}")

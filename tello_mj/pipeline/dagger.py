@@ -67,8 +67,6 @@ class DaggerConfig:
       raise ValueError(f"first_round_samples must be positive, got {self.first_round_samples}")
     if self.arch not in ARCH_SETTINGS:
       raise ValueError(f"arch must be one of {', '.join(ARCH_SETTINGS)}, got {self.arch!r}")
-    if self.augment and self.arch == "recurrent":
-      raise ValueError("augment is for the thesis and history networks")
 
   def round_samples(self, round_index: int) -> int:
     if round_index == 0 and self.first_round_samples is not None:
