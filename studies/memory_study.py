@@ -94,6 +94,13 @@ def by_length(records: list[dict]) -> list[dict]:
   return out
 
 
+def empty_rooms(records: list[dict]) -> dict:
+  """Landed on the platform and crashed in the rooms without obstacles (the target: all landed)."""
+  group = [r for r in records if r["n_obstacles"] == 0]
+  share = lambda o: sum(r["outcome"] == o for r in group) / len(group) if group else None  # noqa: E731
+  return {"flights": len(group), "landed_on_platform": share("landed_on_platform"), "crashed": share("crashed")}
+
+
 def in_view(out: pathlib.Path, records: list[dict]) -> dict[int, bool]:
   """Whether the camera sees the platform (any pixel, tello_mj.sim.rig.Rig.platform_pixels) when
   the drone hovers at its start after takeoff, per test flight; out/in_view_test.json caches it
@@ -215,7 +222,8 @@ def measure(args, data: pathlib.Path | None, method: str, size: int | None) -> d
           "model": str(SHIPPED if method == "shipped" else model),
           "flights": {"validation": len(val), "test": len(test)},
           "validation": report.summarize(val, {})["outcomes"], "test": report.summarize(test, {})["outcomes"],
-          "test_by_length": by_length(test), "test_by_view": by_view(test, in_view(args.out, test)),
+          "test_by_length": by_length(test), "test_empty": empty_rooms(test),
+          "test_by_view": by_view(test, in_view(args.out, test)),
           "overturn": overturns(test)}
 
 
@@ -318,12 +326,14 @@ def section(study: dict, picture_text: str) -> str:
                  f"{study_common.shared_mark(r)} |")
   lines += study_common.shared_note(rows[k] for k in keys)
   lines += ["", shipping(rows)] if any(rows[k]["method"] == "shipped" for k in keys) else []
-  lines += ["", "Test flights landed on the platform (and crashed) by the room's optimal path length:", "",
-            "| method | samples | " + " | ".join(f"{name} commands" for _, _, name in BUCKETS) + " |",
-            "|---|---:|" + "---:|" * len(BUCKETS)]
+  lines += ["", "Test flights landed on the platform (and crashed) by the room's optimal path length, and in "
+            "the rooms without obstacles (rows measured before that column: -):", "",
+            "| method | samples | " + " | ".join(f"{name} commands" for _, _, name in BUCKETS) + " | empty rooms |",
+            "|---|---:|" + "---:|" * (len(BUCKETS) + 1)]
   for k in keys:
-    cells = [f"{_pct(b['landed_on_platform'])} ({_pct(b['crashed'])}), n={b['flights']}"
-             for b in rows[k]["test_by_length"]]
+    groups = rows[k]["test_by_length"] + [rows[k].get("test_empty")]
+    cells = ["-" if b is None else f"{_pct(b['landed_on_platform'])} ({_pct(b['crashed'])}), n={b['flights']}"
+             for b in groups]
     lines.append(f"| {rows[k]['method']} | {rows[k]['samples']:,} | " + " | ".join(cells) + " |")
   lines += ["", "Test flights by whether the platform is in view at takeoff (any pixel of it in the image "
             "when the drone hovers at its start): landed on the platform (crashed):", "",

@@ -38,6 +38,10 @@ def test_buckets_and_view_split():
   view = memory_study.by_view(records, {0: True, 1: True, 2: False, 3: False})
   assert view["in view"] == {"flights": 2, "landed_on_platform": 0.5, "crashed": 0.5}
   assert view["not in view"]["flights"] == 1
+  for r, n in zip(records, (0, 0, 3, 0)):
+    r["n_obstacles"] = n
+  assert memory_study.empty_rooms(records) == {"flights": 3, "landed_on_platform": 1 / 3, "crashed": 1 / 3}
+  assert memory_study.empty_rooms(records[2:3])["flights"] == 0
 
 
 def test_shipping_is_chosen_by_validation_rooms_only():
