@@ -69,6 +69,35 @@ def test_resume_after_a_kill_gives_the_same_dagger_json(straight, tmp_path):
     dagger.run(dagger.DaggerConfig(**{**CONFIG.__dict__, "beta": 0.9}), tmp_path, LEARNER, log=lambda line: None)
 
 
+def test_a_round_stopped_in_its_training_keeps_its_samples_and_goes_on_from_its_checkpoint(tmp_path):
+  import dataclasses
+
+  config = dagger.DaggerConfig(rounds=1, samples_per_round=120, epochs=2, eval_flights=3)
+
+  def stopped_after_one_epoch(data, run_dir, previous, round_config):
+    train.fit_dagger_round(data, run_dir, previous, dataclasses.replace(round_config, epochs=1))
+    raise KeyboardInterrupt  # the kill, after epoch 1's checkpoint
+
+  quiet = lambda line: None  # noqa: E731
+  with pytest.raises(KeyboardInterrupt):
+    dagger.run(config, tmp_path / "stopped", dagger.Learner(stopped_after_one_epoch, LEARNER.load), log=quiet)
+  collected = json.loads((tmp_path / "stopped" / "round_0" / "collected.json").read_text())
+  assert collected["samples"] == 120 and not (tmp_path / "stopped" / "dagger.json").exists()
+  starts = []
+  resumed = dagger.run(config, tmp_path / "stopped", LEARNER, progress=lambda *a: starts.append(a), log=quiet)
+  assert starts == []  # nothing collected again
+  uninterrupted = dagger.run(config, tmp_path / "whole", LEARNER, log=quiet)
+  assert resumed == uninterrupted and resumed["rounds"][0]["epochs"] == 2
+  timing = json.loads((tmp_path / "stopped" / "dagger_timing.json").read_text())[0]
+  assert timing["data_s"] == collected["data_s"] and timing["train_s"] > 0
+  # A damaged file's round is collected again: its samples are not all there.
+  with dataset.DatasetWriter(tmp_path / "whole" / "data.h5", {"camera": dict(CONFIG.camera.__dict__),
+                                                              "dagger": config.identity()}, (120, 160)) as w:
+    assert dagger._collected(tmp_path / "whole" / "round_0", w, 0)["samples"] == 120
+    w.truncate(2)
+    assert dagger._collected(tmp_path / "whole" / "round_0", w, 0) is None and w.n_flights == 0
+
+
 def test_dagger_cli_errors(tmp_path, capsys):
   assert cli.main(["dagger", "--rounds", "0", "--samples-per-round", "10", "--out", str(tmp_path)]) == 2
   assert cli.main(["dagger", "--rounds", "1", "--samples-per-round", "10", "--beta", "2",

@@ -352,15 +352,22 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
 def fit_dagger_round(data_path, run_dir, previous_run, config) -> dict:
   """A DAgger round's training (tello_mj.pipeline.dagger.Learner.fit): from the previous round's
   weights when there is one, with the round's epochs, patience, seed, target and network (batches
-  of 8 whole flights for the recurrent one, 32 samples otherwise)."""
+  of 8 whole flights for the recurrent one, 32 samples otherwise). A checkpoint in run_dir (a
+  stopped run's) is resumed, a damaged one dropped; `resumed_s`: its epochs' training seconds."""
   from train_jax import checkpoint
+  resume, resumed_s = pathlib.Path(run_dir) / "checkpoint.npz", 0.0
+  if resume.exists():
+    try:
+      resumed_s = sum(e["seconds"] for e in checkpoint.load_resume(resume)[1]["history"])
+    except checkpoint.CheckpointError:
+      resume.unlink()  # the round's training starts over
   init = None if previous_run is None else checkpoint.load_model(previous_run)[0]
   arch = config.arch
   train_config = TrainConfig(epochs=config.epochs, patience=config.patience, seed=config.seed,
                              target=config.target, arch=arch, batch=8 if arch == "recurrent" else 32,
                              hidden=config.hidden, history=config.history, frames=config.frames,
                              prev_commands=config.prev_commands, augment=config.augment)
-  return fit(train_config, data_path, run_dir, init=init)
+  return {**fit(train_config, data_path, run_dir, resume=resume.exists(), init=init), "resumed_s": resumed_s}
 
 
 def dagger_learner():

@@ -9,7 +9,9 @@ same test flights (closed-loop evaluation) and a line goes to dagger.json.
 Files in --out: data.h5 (every round's samples), round_K/ (that round's training run), dagger.json
 (config and one entry per finished round), dagger_timing.json, dagger.png. A run stopped at any
 point resumes at its last finished round: the unfinished round's samples are cut off and made
-again from the same seeds, so the result equals an uninterrupted run.
+again from the same seeds, so the result equals an uninterrupted run; a round stopped in its
+training keeps its samples (round_K/collected.json says they are all in the file) and its training
+goes on from its last epoch's checkpoint.
 """
 
 import dataclasses
@@ -96,8 +98,10 @@ class Learner:
   (`train_jax.train.dagger_learner()`), so this package never imports a learning library.
 
   fit(data_path, run_dir, previous_run_dir or None, DaggerConfig) trains a round's model into
-  run_dir (from the previous round's weights) and returns {"epochs", "test": {"accuracy",
-  "macro_f1", "set_accuracy"}}; load(run_dir, camera_preset) returns it as a picklable policy.
+  run_dir (from the previous round's weights; from run_dir's own checkpoint where a stopped run
+  left one) and returns {"epochs", "test": {"accuracy", "macro_f1", "set_accuracy"}, "resumed_s"
+  (training seconds spent before a resume, else 0)}; load(run_dir, camera_preset) returns it as a
+  picklable policy.
   """
 
   fit: Callable
@@ -215,19 +219,26 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
   file_config = {"camera": dataclasses.asdict(config.camera), "dagger": config.identity()}
   shape = (config.camera.height, config.camera.width)
   with DatasetWriter(out / "data.h5", file_config, shape) as writer:
-    writer.truncate(done[-1]["flights"] if done else 0)  # cut an unfinished round's samples
+    collected = _collected(out / f"round_{len(done)}", writer, done[-1]["flights"] if done else 0)
   for r in range(len(done), config.rounds):
     t0 = time.perf_counter()
     run_dir = out / f"round_{r}"
-    shutil.rmtree(run_dir, ignore_errors=True)  # an unfinished round starts over
     previous = None if r == 0 else out / f"round_{r - 1}"
-    model = None if r == 0 else learner.load(previous, config.camera.preset)
-    with DatasetWriter(out / "data.h5", file_config, shape) as writer:
-      new_flights = _write_round(config, r, model, writer, workers, progress, executor)
-      samples, flights = writer.n_samples, writer.n_flights
+    if collected is None:
+      shutil.rmtree(run_dir, ignore_errors=True)  # an unfinished round starts over
+      model = None if r == 0 else learner.load(previous, config.camera.preset)
+      with DatasetWriter(out / "data.h5", file_config, shape) as writer:
+        new_flights = _write_round(config, r, model, writer, workers, progress, executor)
+        collected = {"samples": writer.n_samples, "flights": writer.n_flights, "new_flights": new_flights,
+                     "data_s": time.perf_counter() - t0}
+      run_dir.mkdir(parents=True, exist_ok=True)
+      files.write_json(run_dir / "collected.json", collected, then=RESUME)
+    samples, flights, new_flights, data_s = (collected[k] for k in ("samples", "flights", "new_flights", "data_s"))
+    collected = None  # the next round collects its own
     t1 = time.perf_counter()
     result = learner.fit(out / "data.h5", run_dir, previous, config)
     t2 = time.perf_counter()
+    train_s = t2 - t1 + result.get("resumed_s", 0.0)
     eval_config = evaluate.EvalConfig(flights=config.eval_flights, seed=config.eval_seed,
                                       camera=config.camera, room=config.room, drone=config.drone,
                                       max_commands=config.max_commands, appearance=config.appearance)
@@ -241,7 +252,7 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
                  "test_accuracy": test["accuracy"], "test_macro_f1": test["macro_f1"],
                  "test_set_accuracy": test["set_accuracy"], "outcomes": summary["outcomes"],
                  "landed_no_obstacles": summary["by_obstacles"][0]["landed_on_platform"]})
-    timing.append({"round": r, "data_s": t1 - t0, "train_s": t2 - t1, "eval_s": t3 - t2})
+    timing.append({"round": r, "data_s": data_s, "train_s": train_s, "eval_s": t3 - t2})
     files.write_json(state_path, state, then=RESUME)
     files.write_json(timing_path, timing, then=RESUME)
     _plot(done, out / "dagger.png")
@@ -250,6 +261,21 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
         f"{100 * o['crashed']:.1f}% of {config.eval_flights} test flights; set accuracy "
         f"{100 * test['set_accuracy']:.1f}%")
   return state
+
+
+def _collected(run_dir: pathlib.Path, writer: DatasetWriter, finished_flights: int) -> dict | None:
+  """Cuts the file back to its finished rounds' flights, or to the next round's as well where its
+  collected.json says they were all written (and they are still there): then returns that."""
+  try:
+    collected = json.loads((run_dir / "collected.json").read_text())
+  except (OSError, json.JSONDecodeError, UnicodeDecodeError):
+    collected = None
+  if collected is not None and writer.n_flights >= collected["flights"] > finished_flights:
+    writer.truncate(collected["flights"])
+    if writer.n_samples == collected["samples"]:
+      return collected
+  writer.truncate(finished_flights)  # cut an unfinished round's samples
+  return None
 
 
 def _read_state(path: pathlib.Path) -> dict:
