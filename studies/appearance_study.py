@@ -17,7 +17,8 @@ flights) by behaviour cloning on the same samples; `recurrent-dagger-*`: the rec
 DAgger, as `dagger-*` (`-augment`: its rounds trained with `--augment`, one tone curve a flight).
 Every figure the table prints goes to studies/measurements/appearance.json (in git), so a later
 run adds rows without the models of earlier ones; section `appearance` of docs/results.md is
-written from it (`--write-only`: from the file alone).
+written from it (`--write-only`: from the file alone). A row is keyed by its model, and by
+`model@samples` where --samples is not the study's 25,000 (its folders in --out end in `-samples`).
 """
 
 import argparse
@@ -46,6 +47,7 @@ ORDER = ("shipped", "bc-default", "bc-random", "dagger-default", "dagger-random"
          "recurrent-default", "recurrent-random", "recurrent-dagger-default", "recurrent-dagger-random",
          "recurrent-dagger-random-augment")
 VERSION = 1  # of the measurement file
+SAMPLES = 25_000  # the study's sample budget: rows and folders at it carry no size in their names
 MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "appearance.json"
 
 
@@ -58,11 +60,20 @@ def outcomes(model: pathlib.Path, look: str, flights: int, split: str, workers: 
   return json.loads(path.read_text())
 
 
+def key(name: str, samples: int) -> str:
+  """A row's key in the measurement file (and its folders' name in --out, `@` as `-`)."""
+  return name if samples == SAMPLES or name == "shipped" else f"{name}@{samples}"
+
+
+def _sized(args, name: str) -> pathlib.Path:
+  return args.out / key(name, args.samples).replace("@", "-")
+
+
 def behaviour_cloned(args, look: str, augment: bool = False, arch: str = "thesis") -> tuple[pathlib.Path, float]:
   """A thesis network (or the recurrent pilot, hidden size 64) trained on --samples oracle samples
   of `look` rooms; its training seconds."""
-  run = args.out / f"{'bc' if arch == 'thesis' else arch}-{look}{'-augment' if augment else ''}"
-  data = args.out / f"data-{look}.h5"
+  run = _sized(args, f"{'bc' if arch == 'thesis' else arch}-{look}{'-augment' if augment else ''}")
+  data = _sized(args, f"data-{look}").with_suffix(".h5")
   collect.run(collect.CollectConfig(samples=args.samples, appearance=look), data, workers=args.workers)
   config = train.TrainConfig(epochs=args.epochs, patience=args.epochs, target="set", augment=augment, arch=arch,
                              batch=8 if arch == "recurrent" else 32)
@@ -74,7 +85,7 @@ def daggered(args, look: str, arch: str = "thesis", augment: bool = False) -> tu
   study's `-dagger` rows: the last round's model and the seconds its rounds spent training."""
   prefix = "dagger" if arch == "thesis" else f"{arch}-dagger"
   settings = ({} if arch == "thesis" else {"arch": arch}) | ({"augment": True} if augment else {})
-  return dagger_run(args.out / f"{prefix}-{look}{'-augment' if augment else ''}", args.samples, args.epochs,
+  return dagger_run(_sized(args, f"{prefix}-{look}{'-augment' if augment else ''}"), args.samples, args.epochs,
                     args.flights, args.workers, appearance=look, **settings)
 
 
@@ -117,16 +128,16 @@ def main() -> None:
                                         arch="thesis" if method == "bc" else "recurrent")
     else:
       model, train_s = daggered(args, name.split("-", 1)[1])
-    evals = args.out / "evals" / name
+    evals = args.out / "evals" / key(name, args.samples).replace("@", "-")
     evals.mkdir(parents=True, exist_ok=True)
-    study["rows"][name] = {
+    study["rows"][key(name, args.samples)] = {
         "test": {look: outcomes(model, look, args.flights, "test", args.workers, evals) for look in LOOKS},
         "validation": outcomes(model, "default", args.val_flights, "validation", args.workers, evals),
         "train_s": train_s, "samples": args.samples, "flights": args.flights, "val_flights": args.val_flights,
         "measured": str(datetime.date.today()), "command": command,
         "machine": f"{platform.machine()}, {os.cpu_count()} cores"}
     study_common.save(args.measurements, study)
-    print(name, json.dumps(study["rows"][name]), flush=True)
+    print(key(name, args.samples), json.dumps(study["rows"][key(name, args.samples)]), flush=True)
   if not args.no_write:
     docs.write_section("appearance", section(study), docs.RESULTS)
 
@@ -134,51 +145,58 @@ def main() -> None:
 def section(study: dict) -> str:
   """Section `appearance` of docs/results.md from the measurement file's rows."""
   begin, end = docs.markers("appearance")
-  rows = {name: study["rows"][name] for name in ORDER if name in study["rows"]}
+  model = lambda k: k.split("@")[0]  # noqa: E731
+  rows = {k: study["rows"][k] for k in sorted(study["rows"], key=lambda k: (ORDER.index(model(k)),
+                                                                            study["rows"][k]["samples"]))}
   first = next(iter(rows.values()))
-  samples, flights, val_flights = first["samples"], first["flights"], first["val_flights"]
+  flights, val_flights = first["flights"], first["val_flights"]
   runs = sorted({(r["measured"], r["command"], r["machine"]) for r in rows.values()})
   shipped = rows.get("shipped", {}).get("validation", {}).get("landed_on_platform")
   lines = [begin, "## Room looks: pilots trained in the grey room and on random looks", "",
            "; ".join(f"{date}, `{command}` on {machine} (CPU only)" for date, command, machine in runs)
            + f". The same {flights} test rooms (seed 0) under each look (landed on the platform / crashed); "
            "`heldout` looks are never drawn in training. "
-           f"`bc-*`: the thesis network by behaviour cloning (target set) on {samples:,} oracle samples of "
-           "default or random looks" + ("" if "bc-default-augment" not in rows else
+           "`bc-*`: the thesis network by behaviour cloning (target set) on the table's number of oracle samples "
+           "of default or random looks" + ("" if "bc-default-augment" not in rows else
                                         " (`bc-default-augment`: of default looks, with `train --augment`)")
            + ("; `recurrent-*`: the recurrent pilot (`--arch recurrent`, hidden size 64) by behaviour cloning on "
               "the same samples (`recurrent-dagger-*`: by DAgger"
               + ("; `-augment`: with `--augment`)" if any(n.endswith("dagger-random-augment") for n in rows) else ")")
               if any(n.startswith("recurrent-") for n in rows)
               else "")
-           + f"; `dagger-*`: DAgger with {samples:,} labelled samples in {DAGGER_ROUNDS} rounds; `shipped`: the "
+           + f"; `dagger-*`: DAgger with that many labelled samples in {DAGGER_ROUNDS} rounds; `shipped`: the "
            "model shipped before this study (DAgger, 29,166 samples, default looks). Validation: "
            f"{val_flights} validation rooms, default look."
            + "".join(f" Rows measured on {date} were restored from the table they wrote (to the 0.1% printed)."
                      for date in sorted({r["measured"] for r in rows.values() if r.get("restored")})), "",
-           "| model | measured | validation landed | " + " | ".join(f"test, {look}" for look in LOOKS)
+           "| model | samples | measured | validation landed | " + " | ".join(f"test, {look}" for look in LOOKS)
            + " | held-out / default landed | training minutes |",
-           "|---|---|" + "---:|" * (len(LOOKS) + 3)]
+           "|---|---:|---|" + "---:|" * (len(LOOKS) + 3)]
   for name, row in rows.items():
     test = row["test"]
     cells = [f"{100 * test[look]['landed_on_platform']:.1f}% / {100 * test[look]['crashed']:.1f}%" for look in LOOKS]
     ratio = test["heldout"]["landed_on_platform"] / max(test["default"]["landed_on_platform"], 1e-9)
     minutes = "-" if row["train_s"] is None else f"{row['train_s'] / 60:.0f}{study_common.shared_mark(row)}"
-    lines.append(f"| {name} | {row['measured']} | {100 * row['validation']['landed_on_platform']:.1f}% | "
-                 + " | ".join(cells) + f" | {ratio:.2f} | {minutes} |")
+    size = "-" if name == "shipped" else f"{row['samples']:,}"
+    lines.append(f"| {model(name)} | {size} | {row['measured']} | "
+                 f"{100 * row['validation']['landed_on_platform']:.1f}% | " + " | ".join(cells)
+                 + f" | {ratio:.2f} | {minutes} |")
   landed = {n: {look: r["test"][look]["landed_on_platform"] for look in LOOKS} for n, r in rows.items()}
   lines += study_common.shared_note(rows.values())
   lines.append("")
-  for name in ("shipped", "bc-default", "dagger-default"):
+  for name in (k for k in rows if model(k) in ("shipped", "bc-default", "dagger-default")):
     if name in landed:
       d = landed[name]
       lines.append(f"- `{name}` (default looks only) lands {100 * d['default']:.1f}% in the grey rooms, "
                    f"{100 * d['random']:.1f}% under random looks and {100 * d['heldout']:.1f}% under held-out "
                    f"ones ({d['heldout'] / d['default']:.2f}x; the target is 0.95x).")
-  for name, base in (("bc-random", "bc-default"), ("dagger-random", "dagger-default"),
-                     ("bc-default-augment", "bc-default"), ("recurrent-random", "bc-random"),
-                     ("recurrent-default", "bc-default"), ("recurrent-dagger-random", "dagger-random"),
-                     ("recurrent-dagger-random-augment", "recurrent-dagger-random")):
+  pairs = (("bc-random", "bc-default"), ("dagger-random", "dagger-default"),
+           ("bc-default-augment", "bc-default"), ("recurrent-random", "bc-random"),
+           ("recurrent-default", "bc-default"), ("recurrent-dagger-random", "dagger-random"),
+           ("recurrent-dagger-random-augment", "recurrent-dagger-random"))
+  sizes = sorted({r["samples"] for r in rows.values()})
+  for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples
+    name, base = key(name, size), key(base, size)
     plain, other = landed.get(base), landed.get(name)
     if plain and other:
       lines.append(f"- `{name}` against `{base}`: held-out looks {100 * other['heldout']:.1f}% "

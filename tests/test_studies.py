@@ -98,10 +98,10 @@ def test_the_landing_view_section_reports_its_figures_and_concludes_only_what_th
   assert "carry" not in study.section(measured)
 
 
-def _looks_row(validation, default, random, heldout, measured="2026-12-18", restored=False):
+def _looks_row(validation, default, random, heldout, measured="2026-12-18", restored=False, samples=25000):
   test = {look: {"landed_on_platform": v, "crashed": 0.02} for look, v in
           zip(("default", "random", "heldout"), (default, random, heldout))}
-  return {"test": test, "validation": {"landed_on_platform": validation}, "train_s": 600.0, "samples": 25000,
+  return {"test": test, "validation": {"landed_on_platform": validation}, "train_s": 600.0, "samples": samples,
           "flights": 1000, "val_flights": 500, "measured": measured, "command": f"run of {measured}",
           "machine": "x86_64", **({"restored": True} if restored else {})}
 
@@ -114,7 +114,8 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
           "bc-default": _looks_row(0.818, 0.798, 0.376, 0.306, "2026-12-14", restored=True)}
   text = study.section({"version": 1, "rows": rows})
   assert text.index("| shipped |") < text.index("| bc-default |") < text.index("| bc-default-augment |")
-  assert "| bc-default-augment | 2026-12-18 | 80.0% | 79.0% / 2.0% | 60.0% / 2.0% | 55.0% / 2.0% | 0.70 | 10 |" in text
+  assert ("| bc-default-augment | 25,000 | 2026-12-18 | 80.0% | 79.0% / 2.0% | 60.0% / 2.0% | 55.0% / 2.0% | 0.70 "
+          "| 10 |") in text and "| shipped | - |" in text
   assert "`bc-default-augment` against `bc-default`: held-out looks 55.0% vs 30.6%, grey rooms 79.0% vs 79.8%." in text
   assert "2026-12-14, `run of 2026-12-14`" in text and "2026-12-18, `run of 2026-12-18`" in text
   assert "Rows measured on 2026-12-14 were restored" in text
@@ -128,6 +129,14 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
   assert "| 0.66 | 10* |" in text and "*: trained while other jobs shared the machine" in text
   assert ("`recurrent-random` under held-out looks: landed outside the platform 1.3%, crashed 2.0%, "
           "did not land 35.3%.") in text
+  # A row at another budget: its own key, its own line, compared at its own size only.
+  assert study.key("bc-random", 50000) == "bc-random@50000" and study.key("bc-random", 25000) == "bc-random"
+  rows["bc-random@50000"] = _looks_row(0.75, 0.74, 0.65, 0.62, samples=50000)
+  rows["bc-default@50000"] = _looks_row(0.85, 0.84, 0.40, 0.35, samples=50000)
+  text = study.section({"version": 1, "rows": rows})
+  assert text.index("| bc-default | 25,000 |") < text.index("| bc-default | 50,000 |") < text.index("| bc-random |")
+  assert "`bc-random@50000` against `bc-default@50000`: held-out looks 62.0% vs 35.0%" in text
+  assert "`bc-random@50000` against `bc-default`:" not in text
   monkeypatch.setattr(sys, "argv", ["appearance_study.py", "--models", "bc-nothing", "--no-write"])
   try:
     study.main()
