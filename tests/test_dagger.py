@@ -84,8 +84,9 @@ def test_a_round_stopped_in_its_training_keeps_its_samples_and_goes_on_from_its_
   collected = json.loads((tmp_path / "stopped" / "round_0" / "collected.json").read_text())
   assert collected["samples"] == 120 and not (tmp_path / "stopped" / "dagger.json").exists()
   starts = []
-  resumed = dagger.run(config, tmp_path / "stopped", LEARNER, progress=lambda *a: starts.append(a), log=quiet)
-  assert starts == []  # nothing collected again
+  lines = []
+  resumed = dagger.run(config, tmp_path / "stopped", LEARNER, progress=lambda *a: starts.append(a), log=lines.append)
+  assert starts == [] and "round 0: its 120 samples are in" in lines[0]  # nothing collected again
   uninterrupted = dagger.run(config, tmp_path / "whole", LEARNER, log=quiet)
   assert resumed == uninterrupted and resumed["rounds"][0]["epochs"] == 2
   timing = json.loads((tmp_path / "stopped" / "dagger_timing.json").read_text())[0]

@@ -233,6 +233,9 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
                      "data_s": time.perf_counter() - t0}
       run_dir.mkdir(parents=True, exist_ok=True)
       files.write_json(run_dir / "collected.json", collected, then=RESUME)
+    else:
+      log(f"round {r}: its {collected['samples'] - (done[-1]['samples'] if done else 0):,} samples are in "
+          f"{out / 'data.h5'}; its training goes on from where it stopped")
     samples, flights, new_flights, data_s = (collected[k] for k in ("samples", "flights", "new_flights", "data_s"))
     collected = None  # the next round collects its own
     t1 = time.perf_counter()
