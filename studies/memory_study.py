@@ -85,18 +85,17 @@ def _records(model_dir: pathlib.Path, flights: int, split: str, workers: int,
 def by_length(records: list[dict]) -> list[dict]:
   """Landed on the platform and crashed per optimal-path bucket (BUCKETS); unreachable rooms (no
   optimal path) in none."""
-  out = []
-  for lo, hi, name in BUCKETS:
-    group = [r for r in records if r["bfs_length"] is not None and lo <= r["bfs_length"] <= hi]
-    share = (lambda o: sum(r["outcome"] == o for r in group) / len(group)) if group else (lambda o: None)
-    out.append({"bucket": name, "flights": len(group), "landed_on_platform": share("landed_on_platform"),
-                "crashed": share("crashed")})
-  return out
+  return [{"bucket": name, **_landed_crashed([r for r in records if r["bfs_length"] is not None
+                                               and lo <= r["bfs_length"] <= hi])} for lo, hi, name in BUCKETS]
 
 
 def empty_rooms(records: list[dict]) -> dict:
   """Landed on the platform and crashed in the rooms without obstacles (the target: all landed)."""
-  group = [r for r in records if r["n_obstacles"] == 0]
+  return _landed_crashed([r for r in records if r["n_obstacles"] == 0])
+
+
+def _landed_crashed(group: list[dict]) -> dict:
+  """The group's flights and its shares landed on the platform and crashed (None for no flights)."""
   share = lambda o: sum(r["outcome"] == o for r in group) / len(group) if group else None  # noqa: E731
   return {"flights": len(group), "landed_on_platform": share("landed_on_platform"), "crashed": share("crashed")}
 

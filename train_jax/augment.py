@@ -77,17 +77,16 @@ def apply(images: np.ndarray, rng: np.random.Generator, p: Photometric = Photome
   return out
 
 
-def batches(rows_iter, seed: int, epoch: int, p: Photometric = Photometric()):
+def batches(rows_iter, seed: int, epoch: int, p: Photometric = Photometric(), groups=None):
   """The training batches `rows_iter` with their images augmented; batch k of epoch e draws from
-  default_rng([seed, e, k, STREAM]), so a resumed run sees the same images."""
+  default_rng([seed, e, k, STREAM]), so a resumed run sees the same images. groups: None, or a
+  function of a batch giving its samples' groups (`apply`)."""
   for step, rows in enumerate(rows_iter):
     rng = np.random.default_rng([seed, epoch, step, STREAM])
-    yield {**rows, "images": apply(rows["images"], rng, p)}
+    yield {**rows, "images": apply(rows["images"], rng, p, None if groups is None else groups(rows))}
 
 
 def flight_batches(batches_iter, seed: int, epoch: int, p: Photometric = Photometric()):
-  """The recurrent pilot's padded flight batches (train_jax.sequences.pad) with their images
-  augmented, one tone curve a flight (its packed steps' `where` // steps); seeded as `batches`."""
-  for step, batch in enumerate(batches_iter):
-    rng = np.random.default_rng([seed, epoch, step, STREAM])
-    yield {**batch, "images": apply(batch["images"], rng, p, groups=batch["where"] // batch["mask"].shape[1])}
+  """The recurrent pilot's padded flight batches (train_jax.sequences.pad) through `batches`, one
+  tone curve a flight (its packed steps' `where` // steps)."""
+  return batches(batches_iter, seed, epoch, p, groups=lambda batch: batch["where"] // batch["mask"].shape[1])
