@@ -128,12 +128,13 @@ def main() -> None:
                                         arch="thesis" if method == "bc" else "recurrent")
     else:
       model, train_s = daggered(args, name.split("-", 1)[1])
+    samples = study_common.card_samples(model) if name == "shipped" else args.samples  # the shipped model: its card's
     evals = args.out / "evals" / key(name, args.samples).replace("@", "-")
     evals.mkdir(parents=True, exist_ok=True)
     study["rows"][key(name, args.samples)] = {
         "test": {look: outcomes(model, look, args.flights, "test", args.workers, evals) for look in LOOKS},
         "validation": outcomes(model, "default", args.val_flights, "validation", args.workers, evals),
-        "train_s": train_s, "samples": args.samples, "flights": args.flights, "val_flights": args.val_flights,
+        "train_s": train_s, "samples": samples, "flights": args.flights, "val_flights": args.val_flights,
         "measured": str(datetime.date.today()), "command": command,
         "machine": f"{platform.machine()}, {os.cpu_count()} cores"}
     study_common.save(args.measurements, study)
@@ -164,8 +165,9 @@ def section(study: dict) -> str:
               + ("; `-augment`: with `--augment`)" if any(n.endswith("dagger-random-augment") for n in rows) else ")")
               if any(n.startswith("recurrent-") for n in rows)
               else "")
-           + f"; `dagger-*`: DAgger with that many labelled samples in {DAGGER_ROUNDS} rounds; `shipped`: the "
-           "model shipped before this study (DAgger, 29,166 samples, default looks). Validation: "
+           + f"; `dagger-*`: DAgger with that many labelled samples in {DAGGER_ROUNDS} rounds"
+           + ("" if "shipped" not in rows else "; `shipped`: the model shipped before this study (DAgger, "
+              f"{rows['shipped']['samples']:,} samples, default looks)") + ". Validation: "
            f"{val_flights} validation rooms, default look."
            + "".join(f" Rows measured on {date} were restored from the table they wrote (to the 0.1% printed)."
                      for date in sorted({r["measured"] for r in rows.values() if r.get("restored")})), "",
@@ -177,8 +179,7 @@ def section(study: dict) -> str:
     cells = [f"{100 * test[look]['landed_on_platform']:.1f}% / {100 * test[look]['crashed']:.1f}%" for look in LOOKS]
     ratio = test["heldout"]["landed_on_platform"] / max(test["default"]["landed_on_platform"], 1e-9)
     minutes = "-" if row["train_s"] is None else f"{row['train_s'] / 60:.0f}{study_common.shared_mark(row)}"
-    size = "-" if name == "shipped" else f"{row['samples']:,}"
-    lines.append(f"| {model(name)} | {size} | {row['measured']} | "
+    lines.append(f"| {model(name)} | {row['samples']:,} | {row['measured']} | "
                  f"{100 * row['validation']['landed_on_platform']:.1f}% | " + " | ".join(cells)
                  + f" | {ratio:.2f} | {minutes} |")
   landed = {n: {look: r["test"][look]["landed_on_platform"] for look in LOOKS} for n, r in rows.items()}

@@ -205,7 +205,7 @@ def measure(args, data: pathlib.Path | None, method: str, size: int | None) -> d
   if method == "shipped":
     model, into = ROOT / SHIPPED, args.out / "shipped"
     into.mkdir(parents=True, exist_ok=True)
-    size = json.loads((model / "model.json").read_text())["dataset"]["samples"]
+    size = study_common.card_samples(model)
   elif method.endswith("-dagger"):
     model, seconds = dagger_run(model, size, args.epochs, args.flights, args.workers, **METHODS[method])
   else:

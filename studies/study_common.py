@@ -38,6 +38,11 @@ def train_once(config, data: pathlib.Path, run: pathlib.Path) -> float:
   return sum(e["seconds"] for e in json.loads((run / "history.json").read_text()))
 
 
+def card_samples(model: pathlib.Path) -> int:
+  """The labelled samples `model` was trained on, as its model.json (its card's data) says."""
+  return json.loads((model / "model.json").read_text())["dataset"]["samples"]
+
+
 def shared_mark(row: dict) -> str:
   return "*" if row.get("shared_machine") else ""
 

@@ -110,12 +110,13 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
   import appearance_study as study
 
   rows = {"bc-default-augment": _looks_row(0.80, 0.79, 0.6, 0.55),
-          "shipped": _looks_row(0.896, 0.895, 0.448, 0.43, "2026-12-14", restored=True),
+          "shipped": _looks_row(0.896, 0.895, 0.448, 0.43, "2026-12-14", restored=True, samples=29166),
           "bc-default": _looks_row(0.818, 0.798, 0.376, 0.306, "2026-12-14", restored=True)}
   text = study.section({"version": 1, "rows": rows})
   assert text.index("| shipped |") < text.index("| bc-default |") < text.index("| bc-default-augment |")
   assert ("| bc-default-augment | 25,000 | 2026-12-18 | 80.0% | 79.0% / 2.0% | 60.0% / 2.0% | 55.0% / 2.0% | 0.70 "
-          "| 10 |") in text and "| shipped | - |" in text
+          "| 10 |") in text and "| shipped | 29,166 |" in text
+  assert "`shipped`: the model shipped before this study (DAgger, 29,166 samples, default looks)" in text
   assert "`bc-default-augment` against `bc-default`: held-out looks 55.0% vs 30.6%, grey rooms 79.0% vs 79.8%." in text
   assert "2026-12-14, `run of 2026-12-14`" in text and "2026-12-18, `run of 2026-12-18`" in text
   assert "Rows measured on 2026-12-14 were restored" in text
