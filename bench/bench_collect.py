@@ -68,7 +68,7 @@ def labeller_rows(n_scenes: int) -> list[str]:
     fast_ms.append(t_fast)
     exact_ms.append(t_exact)
     nodes.append(n_fast)
-  q = lambda v, p: float(np.percentile(v, p))
+  q = lambda v, p: float(np.percentile(v, p))  # noqa: E731
   rows = [
       f"Optimal path from the landed start of {n_scenes} random scenes (0-10 obstacles, scene "
       f"`default_rng([7, i])`); {len(fast_ms)} solved by the labeller, {same} of them as short as the "

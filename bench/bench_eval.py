@@ -57,7 +57,8 @@ def main() -> None:
            f"MUJOCO_GL={os.environ['MUJOCO_GL']}. Median wall time of {args.repeats} runs (each starts "
            "its workers: GL contexts, JAX import and compilation included); stage times are summed "
            "over the workers for that run.", "",
-           "| policy | flights | wall time | commands (= frames) | scene + BFS | render | policy | fly | landed on platform |",
+           "| policy | flights | wall time | commands (= frames) | scene + BFS | render | policy | fly "
+           "| landed on platform |",
            "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
   for name, wall, s, frames, landed in rows:
     total = sum(s.values())

@@ -98,7 +98,7 @@ def main():
   parser.add_argument("--repeats", type=int, default=5)
   parser.add_argument("--no-write", action="store_true", help="print only")
   args = parser.parse_args()
-  median = lambda f: statistics.median(f() for _ in range(args.repeats))
+  median = lambda f: statistics.median(f() for _ in range(args.repeats))  # noqa: E731
   rows = []
   for preset in camera.PRESETS:
     free = median(lambda: process_fps(preset, args.frames, 1, pin=False))

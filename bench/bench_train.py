@@ -124,11 +124,14 @@ def main():
            f"{datetime.date.today()}, `make bench` (`bench/bench_train.py`), {platform.machine()}, "
            f"{os.cpu_count()} cores, JAX {jax.__version__} on {jax.devices()[0].platform}.", "",
            "| measure | value |", "|---|---|",
-           f"| jitted train step, batch 32 (random data, median of {args.repeats} x {args.steps} steps) | {rate:,.0f} samples/s |",
-           f"| the same step with `model.apply_reference` (XLA convolutions, autodiff), in turns with it | {reference:,.0f} samples/s (the step above: {rate / reference:.2f}x) |",
+           f"| jitted train step, batch 32 (random data, median of {args.repeats} x {args.steps} steps) "
+           f"| {rate:,.0f} samples/s |",
+           "| the same step with `model.apply_reference` (XLA convolutions, autodiff), in turns with it "
+           f"| {reference:,.0f} samples/s (the step above: {rate / reference:.2f}x) |",
            f"| policy, one command (jitted, warm, median of 300) | {one:.2f} ms |",
            f"| policy, 64 flights in one call (median of 100) | {many:.2f} ms ({many / one:.1f}x one call) |",
-           f"| data loader alone, training split of a {args.samples:,}-sample file ({n:,} samples, in memory) | {loader:,.0f} samples/s |",
+           f"| data loader alone, training split of a {args.samples:,}-sample file ({n:,} samples, in memory) "
+           f"| {loader:,.0f} samples/s |",
            f"| the same with `train --augment` (`train_jax.augment`) | {augmented:,.0f} samples/s |",
            f"| one training epoch on those {n:,} samples (batch 32) | {epoch:,.0f} s ({n / epoch:,.0f} samples/s) |",
            END]

@@ -106,7 +106,8 @@ def main() -> None:
            f"`python studies/dagger_curve.py --run {args.run}{chosen_option} --flights {n}` on "
            f"{platform.machine()}, "
            f"{os.cpu_count()} cores (CPU only).", "",
-           "| round | oracle share | samples | landed (200 flights) | crashed (200) | test set accuracy | test macro-F1 |",
+           "| round | oracle share | samples | landed (200 flights) | crashed (200) | test set accuracy "
+           "| test macro-F1 |",
            "|---:|---:|---:|---:|---:|---:|---:|"]
   for r in rounds:
     lines.append(f"| {r['round']} | {r['beta']:.3f} | {r['samples']:,} | "

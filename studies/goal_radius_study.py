@@ -8,7 +8,8 @@ For each radius r: `collect --samples N --goal-radius r` (collection seed 0), `t
 (seed 0, the best epoch by validation macro-F1), then `eval` on --val-flights validation rooms and
 --flights test rooms (seed 0). The choice is the radius with the most validation landings on the
 platform (fewest crashes on a tie); the test flights only report. Rows of earlier runs stay
-(out/study.json); a rerun reuses finished collections and trainings. Writes section `goal-radius` of docs/results.md; runs go to --out.
+(out/study.json); a rerun reuses finished collections and trainings. Writes section `goal-radius`
+of docs/results.md; runs go to --out.
 """
 
 import argparse

@@ -38,7 +38,7 @@ def test_gen_scene_is_deterministic(tmp_path):
   for name in ("a", "b", "c"):
     seed = "9" if name != "c" else "10"
     assert cli.main(["gen-scene", "--seed", seed, "--camera", "diagonal", "--out", str(tmp_path / name)]) == 0
-  read = lambda d: (json.loads((d / "scene.json").read_text()), cv2.imread(str(d / "view.png")))
+  read = lambda d: (json.loads((d / "scene.json").read_text()), cv2.imread(str(d / "view.png")))  # noqa: E731
   (ja, va), (jb, vb), (jc, vc) = read(tmp_path / "a"), read(tmp_path / "b"), read(tmp_path / "c")
   assert ja == jb and ja != jc
   np.testing.assert_array_equal(va, vb)

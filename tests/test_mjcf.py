@@ -52,7 +52,8 @@ def test_every_visual_geom_fits_the_envelope():
     elif kind == cylinder:
       local = np.concatenate([np.c_[size[0] * ring, np.full(len(ring), z)] for z in (-size[1], size[1])])
     elif kind == sphere:
-      local = size[0] * np.concatenate([np.c_[ring, np.zeros(len(ring))], np.c_[ring[:, :1], np.zeros(len(ring)), ring[:, 1:]],
+      local = size[0] * np.concatenate([np.c_[ring, np.zeros(len(ring))],
+                                        np.c_[ring[:, :1], np.zeros(len(ring)), ring[:, 1:]],
                                         np.c_[np.zeros(len(ring)), ring]])
     else:
       raise AssertionError(f"no outline for geom type {kind} ({model.geom(g).name})")

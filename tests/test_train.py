@@ -107,8 +107,8 @@ def test_adam_matches_numpy_over_20_steps():
 @pytest.mark.parametrize("jit", [False, True])
 def test_adam_minimises_a_quadratic(jit):
   target = {"x": jnp.array([1.0, -2.0]), "nested": {"y": jnp.array(3.0)}}
-  loss = lambda p: jnp.sum((p["x"] - target["x"]) ** 2) + (p["nested"]["y"] - target["nested"]["y"]) ** 2
-  step = lambda s: adam.update(jax.grad(loss)(s.params), s, lr=0.05)
+  loss = lambda p: jnp.sum((p["x"] - target["x"]) ** 2) + (p["nested"]["y"] - target["nested"]["y"]) ** 2  # noqa: E731
+  step = lambda s: adam.update(jax.grad(loss)(s.params), s, lr=0.05)  # noqa: E731
   step = jax.jit(step) if jit else step
   state = adam.init({"x": jnp.zeros(2), "nested": {"y": jnp.array(0.0)}})
   for _ in range(600):
