@@ -19,6 +19,7 @@ is written from it. Method `shipped` flies tello_mj/models/tello-fisheye as it i
 import argparse
 import datetime
 import json
+import math
 import os
 import pathlib
 import platform
@@ -388,9 +389,11 @@ def pictures(study: dict, img: pathlib.Path = docs.RESULTS.parent / "img") -> st
   for k in order(rows):
     point = (rows[k]["samples"] / 1000, 100 * rows[k]["test"]["landed_on_platform"])
     curves.setdefault(rows[k]["method"], []).append(point)
+  floor = 10 * math.floor(min(y for p in curves.values() for _, y in p) / 10)  # the band the rows differ in
   files.write_png(img / "memory_by_samples.png", plots.scatter(
       [(m, p, COLOURS[m]) for m, p in curves.items()], "landed on the platform by labelled samples (test flights)",
-      "labelled samples (thousands)", "landed %", connect=True, y_max=100, width=max(640, 170 * len(curves))))
+      "labelled samples (thousands)", "landed %", connect=True, y_max=100, y_min=floor,
+      width=max(640, 170 * len(curves))))
   return picture_text(study)
 
 

@@ -229,3 +229,20 @@ def test_chart_axes_cover_their_data():
   for hi in (0.7, 2.4, 51, 85, 99.9, 100, 23735):
     ticks = plots._ticks(0.0, hi)
     assert ticks[0] == 0 and ticks[-1] >= hi and len(ticks) <= 8, (hi, ticks)
+
+
+def test_scatter_y_axis_starts_at_y_min():
+  """A point at y_min sits on the plot's bottom edge and one at y_max on its top edge; a point
+  below y_min is drawn on the bottom edge, not off the plot."""
+  from tello_mj.pipeline import plots
+  red, blue = (0, 0, 255), (255, 0, 0)
+
+  def rows_of(image, colour):  # below the legend's row (rows 45-55)
+    return 60 + np.flatnonzero(np.all(image[60:] == colour, axis=2).any(axis=1))
+
+  image = plots.scatter([("a", [(10, 70), (20, 100)], red), ("b", [(15, 40)], blue)], "t", "x", "y",
+                        y_min=70, y_max=100)
+  top, bottom = 70, image.shape[0] - 55  # the plot frame's rows
+  assert abs(rows_of(image, red).max() - bottom) <= 4 and abs(rows_of(image, red).min() - top) <= 4
+  below = rows_of(image, blue)
+  assert abs(below.max() - bottom) <= 4 and below.min() > bottom - 8

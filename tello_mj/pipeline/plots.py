@@ -64,14 +64,17 @@ def _ticks(lo: float, hi: float) -> np.ndarray:
 
 
 def scatter(series, title: str, xlabel: str, ylabel: str, lines=(), width: int = 640,
-            height: int = 480, connect: bool = False, y_max: float | None = None) -> np.ndarray:
-  """(height, width, 3) BGR scatter plot starting at 0 on both axes.
+            height: int = 480, connect: bool = False, y_max: float | None = None,
+            y_min: float = 0.0) -> np.ndarray:
+  """(height, width, 3) BGR scatter plot; the x axis starts at 0, the y axis at `y_min`.
 
   Args:
     series: (name, (n, 2) points, BGR colour) per group; the legend shows names with counts.
     lines: (slope, label) lines y = slope * x through the origin, drawn dashed.
     connect: join each group's points in order (a line chart).
     y_max: a fixed top of the y axis (e.g. 100 for percentages).
+    y_min: the bottom of the y axis (a band such as 70-100% shows differences a 0-100% axis
+      flattens); points below it are drawn on it.
   """
   image = np.full((height, width, 3), 255, np.uint8)
   font = cv2.FONT_HERSHEY_SIMPLEX
@@ -82,11 +85,13 @@ def scatter(series, title: str, xlabel: str, ylabel: str, lines=(), width: int =
   x_hi = float(every[:, 0].max()) if len(every) else 1.0
   y_hi = float(every[:, 1].max()) if len(every) else 1.0
   y_hi = y_max if y_max is not None else y_hi
-  xt, yt = _ticks(0.0, max(x_hi, 1e-6)), _ticks(0.0, max(y_hi, 1e-6))
-  x_hi, y_hi = float(xt[-1]), float(yt[-1])
+  xt, yt = _ticks(0.0, max(x_hi, 1e-6)), _ticks(y_min, max(y_hi, y_min + 1e-6))
+  x_hi, y_lo, y_hi = float(xt[-1]), float(yt[0]), float(yt[-1])
 
   def px(x, y):
-    return (int(round(left + (right - left) * x / x_hi)), int(round(bottom - (bottom - top) * y / y_hi)))
+    y = max(y, y_lo)
+    return (int(round(left + (right - left) * x / x_hi)),
+            int(round(bottom - (bottom - top) * (y - y_lo) / (y_hi - y_lo))))
 
   for v in xt:
     x, _ = px(v, 0)
@@ -100,8 +105,8 @@ def scatter(series, title: str, xlabel: str, ylabel: str, lines=(), width: int =
   cv2.putText(image, xlabel, ((left + right) // 2 - 60, height - 12), font, 0.5, INK, 1, cv2.LINE_AA)
   cv2.putText(image, ylabel, (left + 6, top + 16), font, 0.5, INK, 1, cv2.LINE_AA)
   for slope, label in lines:
-    x_end = min(x_hi, y_hi / slope)
-    a, b = np.array(px(0, 0)), np.array(px(x_end, slope * x_end))
+    x_start, x_end = min(x_hi, y_lo / slope), min(x_hi, y_hi / slope)
+    a, b = np.array(px(x_start, slope * x_start)), np.array(px(x_end, slope * x_end))
     for s in np.arange(0, 1, 0.04):  # dashes
       cv2.line(image, tuple((a + (b - a) * s).astype(int)), tuple((a + (b - a) * (s + 0.02)).astype(int)),
                (120, 120, 120), 1, cv2.LINE_AA)
