@@ -4,8 +4,11 @@ packages layered."""
 import ast
 import hashlib
 import json
+import os
 import pathlib
 import pickle
+import subprocess
+import sys
 
 import h5py
 import mujoco
@@ -51,9 +54,9 @@ def _records_digest(records) -> str:
 
 
 # Pixels differ between MuJoCo releases (measured: 3.3.7 renders other bytes than 4.0.1, every other
-# digest equal; 4.1.0 renders the same bytes as 4.0.1), and so does whatever a model decides from
-# them: those digests hold for these.
-RENDERED_WITH = ("4.0.1", "4.1.0")
+# digest equal; 4.1.0 and 4.2.0 render the same bytes as 4.0.1), and so does whatever a model decides
+# from them: those digests hold for these.
+RENDERED_WITH = ("4.0.1", "4.1.0", "4.2.0")
 FROM_PIXELS = {"collect/images", "naive/images", "eval/model"} | {k for k in DIGESTS if k.startswith("dagger/")}
 
 
@@ -80,6 +83,34 @@ def test_outputs_are_byte_for_byte_the_recorded_ones(tmp_path):
   if mujoco.__version__ not in RENDERED_WITH:
     pytest.skip(f"pixel digests were recorded with MuJoCo {' and '.join(RENDERED_WITH)}, this is {mujoco.__version__}")
   assert got == DIGESTS
+
+
+# Every pose the drone takes goes through these; 20,000 angles, of which numpy's AVX-512 loops
+# round some to another last bit than the C library (measured: one yaw in 123 poses of the
+# digests' DAgger flights). On a CPU without such loops both runs are the same run.
+_GEOMETRY = """
+import hashlib, numpy as np
+from tello_mj.sim import geometry
+parts = []
+for yaw in np.random.default_rng(0).uniform(-8, 8, 20_000):
+  quat = geometry.yaw_quat(yaw)
+  parts += [quat, geometry.yaw_matrix(yaw), geometry.footprint((0.3, -1.2), (0.5, 0.25), yaw),
+            [geometry.quat_yaw(quat), geometry.point_rect_distance((2.0, 1.0), (0.0, 0.0), (0.5, 0.25), yaw),
+             *geometry.half_extent_xy((0.5, 0.25), yaw)]]
+print(hashlib.sha256(b"".join(np.asarray(p, np.float64).tobytes() for p in parts)).hexdigest())
+"""
+
+
+def test_poses_are_the_same_bits_whichever_simd_loops_numpy_dispatches():
+  from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+  simd = " ".join(k for k in __cpu_dispatch__ if __cpu_features__.get(k))
+  digests = []
+  for disabled in ("", simd):
+    env = {**os.environ, "NPY_DISABLE_CPU_FEATURES": disabled}
+    done = subprocess.run([sys.executable, "-c", _GEOMETRY], capture_output=True, text=True, timeout=120, env=env)
+    assert done.returncode == 0, done.stderr
+    digests.append(done.stdout.split()[-1])
+  assert digests[0] == digests[1], f"geometry differs with numpy's {simd} loops off"
 
 
 class Counter(flight.Policy):

@@ -1,7 +1,11 @@
 """Pure 2-D and 3-D geometry helpers: yaw rotations, footprints, overlap tests.
 
-Angles in radians, lengths in metres. No MuJoCo here.
+Angles in radians, lengths in metres. No MuJoCo here. Trigonometry of one angle goes through `math`
+(the C library), not numpy, whose AVX-512 loops round some angles to another last bit: the same
+seed flies the same poses with and without AVX-512 (docs/decisions.md, "Poses bit for bit across CPUs").
 """
+
+import math
 
 import numpy as np
 
@@ -13,26 +17,26 @@ def wrap_angle(angle: float) -> float:
 
 def yaw_matrix(yaw: float) -> np.ndarray:
   """(3, 3) rotation about +z by yaw (rad)."""
-  c, s = np.cos(yaw), np.sin(yaw)
+  c, s = math.cos(yaw), math.sin(yaw)
   return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def yaw_quat(yaw: float) -> np.ndarray:
   """(4,) MuJoCo quaternion (w, x, y, z) of a rotation about +z by yaw (rad)."""
-  return np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
+  return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
 
 
 def quat_yaw(quat: np.ndarray) -> float:
   """Yaw (rad) of a MuJoCo quaternion (w, x, y, z) that rotates about +z only."""
   w, _, _, z = quat
-  return float(2 * np.arctan2(z, w))
+  return 2 * math.atan2(z, w)
 
 
 def footprint(center: tuple[float, float], half: tuple[float, float], yaw: float) -> np.ndarray:
   """(4, 2) corners of a rectangle with half-extents `half`, rotated by yaw, at `center`."""
   hx, hy = half
   local = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
-  c, s = np.cos(yaw), np.sin(yaw)
+  c, s = math.cos(yaw), math.sin(yaw)
   return local @ np.array([[c, s], [-s, c]]) + np.asarray(center)
 
 
@@ -49,7 +53,7 @@ def polygons_overlap(a: np.ndarray, b: np.ndarray) -> bool:
 
 def half_extent_xy(half: tuple[float, float], yaw: float) -> tuple[float, float]:
   """Half-extents (m) of the axis-aligned bounding box of a rotated rectangle."""
-  c, s = abs(np.cos(yaw)), abs(np.sin(yaw))
+  c, s = abs(math.cos(yaw)), abs(math.sin(yaw))
   hx, hy = half
   return hx * c + hy * s, hx * s + hy * c
 
@@ -74,6 +78,6 @@ def point_rect_distance(point: tuple[float, float], center: tuple[float, float],
                         half: tuple[float, float], yaw: float) -> float:
   """Distance (m) from a 2-D point to a rotated rectangle (0 inside)."""
   dx, dy = point[0] - center[0], point[1] - center[1]
-  c, s = np.cos(yaw), np.sin(yaw)
+  c, s = math.cos(yaw), math.sin(yaw)
   lx, ly = abs(c * dx + s * dy) - half[0], abs(-s * dx + c * dy) - half[1]
-  return float(np.hypot(max(lx, 0.0), max(ly, 0.0)))
+  return math.hypot(max(lx, 0.0), max(ly, 0.0))
