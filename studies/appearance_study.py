@@ -147,6 +147,7 @@ def section(study: dict) -> str:
   """Section `appearance` of docs/results.md from the measurement file's rows."""
   begin, end = docs.markers("appearance")
   model = lambda k: k.split("@")[0]  # noqa: E731
+  label = lambda k: f"`{model(k)}`" + ("" if k == model(k) else f" at {study['rows'][k]['samples']:,} samples")  # noqa: E731
   rows = {k: study["rows"][k] for k in sorted(study["rows"], key=lambda k: (ORDER.index(model(k)),
                                                                             study["rows"][k]["samples"]))}
   first = next(iter(rows.values()))
@@ -188,7 +189,7 @@ def section(study: dict) -> str:
   for name in (k for k in rows if model(k) in ("shipped", "bc-default", "dagger-default")):
     if name in landed:
       d = landed[name]
-      lines.append(f"- `{name}` (default looks only) lands {100 * d['default']:.1f}% in the grey rooms, "
+      lines.append(f"- {label(name)} (default looks only) lands {100 * d['default']:.1f}% in the grey rooms, "
                    f"{100 * d['random']:.1f}% under random looks and {100 * d['heldout']:.1f}% under held-out "
                    f"ones ({d['heldout'] / d['default']:.2f}x; the target is 0.95x).")
   pairs = (("bc-random", "bc-default"), ("dagger-random", "dagger-default"),
@@ -200,19 +201,28 @@ def section(study: dict) -> str:
     name, base = key(name, size), key(base, size)
     plain, other = landed.get(base), landed.get(name)
     if plain and other:
-      lines.append(f"- `{name}` against `{base}`: held-out looks {100 * other['heldout']:.1f}% "
+      lines.append(f"- {label(name)} against {label(base)}: held-out looks {100 * other['heldout']:.1f}% "
                    f"vs {100 * plain['heldout']:.1f}%, grey rooms {100 * other['default']:.1f}% vs "
                    f"{100 * plain['default']:.1f}%.")
+  for m in dict.fromkeys(model(k) for k in rows):  # a model measured at several budgets: what more samples bought
+    sized = [k for k in rows if model(k) == m]
+    for small, large in zip(sized, sized[1:]):
+      a, b = landed[small], landed[large]
+      lines.append(f"- `{m}` from {rows[small]['samples']:,} to {rows[large]['samples']:,} samples: held-out looks "
+                   f"{100 * a['heldout']:.1f}% -> {100 * b['heldout']:.1f}%, grey rooms {100 * a['default']:.1f}% -> "
+                   f"{100 * b['default']:.1f}%, held-out / default {a['heldout'] / a['default']:.2f}x -> "
+                   f"{b['heldout'] / b['default']:.2f}x.")
   for name, row in rows.items():
     held = row["test"]["heldout"]
     if name.startswith("recurrent-") and "landed_outside" in held:
-      lines.append(f"- `{name}` under held-out looks: landed outside the platform {100 * held['landed_outside']:.1f}%, "
-                   f"crashed {100 * held['crashed']:.1f}%, did not land {100 * held['did_not_land']:.1f}%.")
+      lines.append(f"- {label(name)} under held-out looks: landed outside the platform "
+                   f"{100 * held['landed_outside']:.1f}%, crashed {100 * held['crashed']:.1f}%, "
+                   f"did not land {100 * held['did_not_land']:.1f}%.")
   if shipped is not None:
     within = [n for n, r in rows.items() if ("random" in n or "augment" in n)
               and r["validation"]["landed_on_platform"] >= shipped - 0.01]
     lines.append("- Shipping (validation rooms, default look): models trained for other looks within one point "
-                 f"of the shipped model's {100 * shipped:.1f}%: {', '.join(within) if within else 'none'}"
+                 f"of the shipped model's {100 * shipped:.1f}%: {', '.join(map(label, within)) if within else 'none'}"
                  + ("." if within else ", so the shipped model stays the default."))
   lines.append(end)
   return "\n".join(lines)

@@ -122,7 +122,7 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
   assert "Rows measured on 2026-12-14 were restored" in text
   assert "none, so the shipped model stays the default" in text
   rows["bc-default-augment"]["validation"]["landed_on_platform"] = 0.888  # within a point, whatever the test says
-  assert "of the shipped model's 89.6%: bc-default-augment." in study.section({"version": 1, "rows": rows})
+  assert "of the shipped model's 89.6%: `bc-default-augment`." in study.section({"version": 1, "rows": rows})
   rows["recurrent-random"] = _looks_row(0.65, 0.65, 0.5, 0.43)
   rows["recurrent-random"]["test"]["heldout"].update(landed_outside=0.013, did_not_land=0.353)
   rows["recurrent-random"]["shared_machine"] = True
@@ -136,8 +136,11 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
   rows["bc-default@50000"] = _looks_row(0.85, 0.84, 0.40, 0.35, samples=50000)
   text = study.section({"version": 1, "rows": rows})
   assert text.index("| bc-default | 25,000 |") < text.index("| bc-default | 50,000 |") < text.index("| bc-random |")
-  assert "`bc-random@50000` against `bc-default@50000`: held-out looks 62.0% vs 35.0%" in text
-  assert "`bc-random@50000` against `bc-default`:" not in text
+  assert ("`bc-random` at 50,000 samples against `bc-default` at 50,000 samples: held-out looks 62.0% vs 35.0%"
+          in text)
+  assert "`bc-random` at 50,000 samples against `bc-default`:" not in text
+  assert ("`bc-default` from 25,000 to 50,000 samples: held-out looks 30.6% -> 35.0%, grey rooms 79.8% -> 84.0%, "
+          "held-out / default 0.38x -> 0.42x.") in text
   monkeypatch.setattr(sys, "argv", ["appearance_study.py", "--models", "bc-nothing", "--no-write"])
   try:
     study.main()
