@@ -22,7 +22,7 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 
 $(VENV)/.installed: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q --upgrade pip "setuptools>=77"  # the SPDX `license` of pyproject.toml
 	$(BIN)/python -m pip install -q -e '.[test,gym,ray]'
 	# Test-only: DJITelloPy without its opencv-python (it would replace the headless OpenCV).
 	$(BIN)/python -m pip install -q --no-deps djitellopy==2.5.0 av pillow
