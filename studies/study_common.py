@@ -21,11 +21,12 @@ def load(path: pathlib.Path, version: int, empty: dict | None, redo: str) -> dic
   return study
 
 
-def save(path: pathlib.Path, study: dict) -> None:
-  """Writes `study` to `path` through a temporary file, so an interrupted write loses nothing."""
+def save(path: pathlib.Path, study: dict, indent: int | None = 1) -> None:
+  """Writes `study` to `path` through a temporary file, so an interrupted write loses nothing
+  (`indent` None: on one line, for files of long columns)."""
   path.parent.mkdir(parents=True, exist_ok=True)
   tmp = path.with_suffix(".partial")
-  tmp.write_text(json.dumps(study, indent=1) + "\n")
+  tmp.write_text(json.dumps(study, indent=indent) + "\n")
   tmp.replace(path)
 
 

@@ -68,3 +68,24 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   augmented, plain = landed["bc-default-augment"], landed["bc-default"]
   assert (f"lands {augmented['heldout']} under held-out looks against {plain['heldout']} without it, and "
           f"{augmented['default']} in the grey room against {plain['default']}") in readme
+
+
+def test_the_search_section_and_the_readme_agree_with_its_measurement_file():
+  sys.path.insert(0, str(ROOT / "studies"))
+  import search_study
+
+  study = search_study.load(search_study.MEASUREMENTS)
+  begin, end = docs.markers("search")
+  text = docs.RESULTS.read_text()
+  assert text[text.index(begin):text.index(end) + len(end)] == search_study.section(study)
+  turns = study["rooms"]["turns"]
+  assert len(turns) == 1000 and all(p["outcome"].count("unreachable") == 0 for p in study["pilots"].values())
+  hidden = f"{100 * turns.count(None) / len(turns):.1f}%"
+  readme = " ".join((ROOT / "README.md").read_text().split())
+  assert f"in {hidden} of the test rooms no heading from the start shows the platform" in readme
+  shipped = study["pilots"]["shipped"]["outcome"]
+  landed = {}
+  for kind in (None, 0):
+    flown = [o for o, t in zip(shipped, turns) if t == kind]
+    landed[kind] = f"{100 * flown.count('landed_on_platform') / len(flown):.1f}%"
+  assert f"the shipped model lands in {landed[None]} of its flights, against {landed[0]}" in readme

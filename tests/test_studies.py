@@ -167,3 +167,52 @@ def test_measurement_files_round_trip_and_say_what_to_do_when_missing_or_old(tmp
   assert study["rows"]["a"]["shared_machine"] and study_common.shared_mark(study["rows"]["a"]) == "*"
   assert study_common.shared_note(study["rows"].values()) == ["", study_common.SHARED_NOTE]
   assert study_common.shared_note([{}]) == []
+
+
+def test_turns_to_see_the_platform_from_where_the_drone_hovers():
+  import math
+
+  import numpy as np
+  import search_study
+  from conftest import make_scene
+
+  from tello_mj.pipeline import evaluate
+  from tello_mj.sim.rig import Rig
+
+  config = evaluate.EvalConfig(flights=1)
+  seen = {}
+  with Rig(config.room, config.drone, config.camera) as rig:
+    for name, yaw, obstacles in (("ahead", 0.0, ()), ("aside", 2 * math.pi / 3, ()), ("behind", math.pi, ()),
+                                 ("walled", 0.0, ((1.75, 1.65, 0.0, (0.1, 3.3, 2.5)),))):  # a wall across the room
+      params, _, _ = make_scene(obstacles, start=(1.0, 1.65, yaw))
+      rig.load(params)
+      rig.drone.execute(actions.TAKEOFF)
+      pose = (rig.drone.position.copy(), rig.drone.yaw)
+      seen[name] = search_study.turns_to_see(rig)
+      assert np.array_equal(rig.drone.position, pose[0]) and abs(rig.drone.yaw - pose[1]) < 1e-12  # left as it was
+  assert seen["ahead"] == 0 and seen["walled"] is None
+  assert 0 < seen["aside"] < seen["behind"] <= search_study.HEADINGS // 2
+  assert [search_study.kind_of(t) for t in (0, 9, 10, 18, None)] == [
+      "in view at takeoff", "up to 90 deg of turning away", "90-180 deg of turning away",
+      "90-180 deg of turning away", "hidden from the start"]
+
+
+def test_the_search_section_counts_rooms_and_failures_by_what_the_camera_showed():
+  import search_study
+
+  study = {"measured": "2026-12-19", "command": "python studies/search_study.py", "machine": "x86_64",
+           "rooms": {"bfs_length": [10, 12, 20, 24, 30, 40], "turns": [0, 0, 5, 12, None, None],
+                     "oracle_blind": [0, 0, 3, 5, 9, None]},
+           "pilots": {"a@100": {"outcome": ["landed_on_platform", "crashed", "landed_on_platform", "did_not_land",
+                                            "landed_outside", "did_not_land"],
+                                "first_seen": [0, 0, 4, None, 2, None]}}}
+  text = search_study.section(study)
+  assert "| in view at takeoff | 33.3% (n=2) | 11 | 0 | 50.0% (50.0%) |" in text
+  assert "| up to 90 deg of turning away | 16.7% (n=1) | 20 | 3 | 100.0% (0.0%) |" in text
+  assert "| hidden from the start | 33.3% (n=2) | 35 | 9 | 0.0% (0.0%) |" in text
+  assert "| a@100 | 4 | 2 | 0 / 0 / 2 | 2 | 1 / 1 / 0 |" in text
+  assert "out of view in 66.7% of the rooms; turning in place shows it in all but 33.3%" in text
+  assert "flies a median 5 commands before it shows" in text  # of 3, 5, 9 (one room's oracle never sees it)
+  assert "still have to land in 91.0% of the rooms that hide it from the start to land 97% of all flights" in text
+  assert "`a@100`: 4 failed flights, 1 of them in rooms where the platform is in view at takeoff (25.0%, " \
+         "against 33.3% of the rooms); in 2 (50.0%) the platform never showed" in text

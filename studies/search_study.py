@@ -1,0 +1,248 @@
+"""Where is the platform while the pilot cannot see it? What the test rooms ask a pilot to find and
+remember, and whether the pilots with and without memory fail where the platform is out of view.
+
+    python studies/search_study.py --rooms 1000 --pilots thesis-dagger@100000,recurrent-64-dagger@100000
+
+Part 1, the rooms: test rooms 0..--rooms-1 (seed 0, the rooms `eval` flies), the drone hovering at
+its start after takeoff, turned in place 10 deg at a time either way: the fewest turns after which
+the camera shows the platform (tello_mj.sim.rig.Rig.platform_pixels > 0), or none of the 36
+headings shows it; and the oracle's optimal path flown command by command: how many of its
+commands are flown before the platform first shows.
+Part 2, the pilots: rows of the memory study (studies/measurements/memory.json) whose test flight
+records are on this machine, each flight replayed pose by pose (its record's trajectory): whether
+the platform ever showed, and its outcome by the room's kind from part 1.
+Figures go to studies/measurements/search.json (in git); section `search` of docs/results.md is
+written from it.
+"""
+
+import argparse
+import datetime
+import json
+import os
+import pathlib
+import platform
+import sys
+
+import numpy as np
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("LP_NUM_THREADS", "0")
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
+import study_common  # noqa: E402  (studies/, beside this script)
+
+import docs  # noqa: E402
+from tello_mj import actions  # noqa: E402
+from tello_mj.cli.common import SHIPPED_MODEL  # noqa: E402
+from tello_mj.pipeline import evaluate, flight, report  # noqa: E402
+from tello_mj.sim.rig import Rig  # noqa: E402
+from train_jax.policy import ModelPolicy  # noqa: E402
+
+HEADINGS = round(360 / actions.TURN_DEG)  # headings of a turn in place, one command apart
+KINDS = (("in view at takeoff", 0, 0), ("up to 90 deg of turning away", 1, HEADINGS // 4),
+         ("90-180 deg of turning away", HEADINGS // 4 + 1, HEADINGS // 2), ("hidden from the start", None, None))
+FAILURES = ("crashed", "landed_outside", "did_not_land")
+TARGET = 0.97  # landed on the platform, the memory pilot's target
+VERSION = 1  # of the measurement file
+MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "search.json"
+MEMORY = MEASUREMENTS.with_name("memory.json")
+
+
+def turns_to_see(rig: Rig) -> int | None:
+  """The fewest turns in place (either way) after which the camera shows the platform, the drone
+  hovering where it is now; None where no heading shows it. Leaves the drone as it found it."""
+  position, yaw = rig.drone.position.copy(), rig.drone.yaw
+  try:
+    for turns in range(HEADINGS // 2 + 1):
+      for way in ((1,) if turns in (0, HEADINGS // 2) else (1, -1)):
+        rig.drone.teleport(position, yaw + way * turns * actions.TURN_RAD)
+        if rig.platform_pixels() > 0:
+          return turns
+    return None
+  finally:
+    rig.drone.teleport(position, yaw)
+
+
+def rooms(count: int) -> dict:
+  """Part 1 for test rooms 0..count-1, as columns: optimal path length, turns to see the platform
+  from the start (None: hidden), the oracle's commands flown before it shows (None: never)."""
+  config = evaluate.EvalConfig(flights=count)
+  columns = {"bfs_length": [], "turns": [], "oracle_blind": []}
+  with Rig(config.room, config.drone, config.camera) as rig:
+    for k in range(count):
+      _, path, _ = flight.solvable_scene(flight.evaluation_rng(0, k), rig, f"test room {k}")
+      rig.drone.execute(path[0])  # takeoff
+      columns["bfs_length"].append(len(path))
+      columns["turns"].append(turns_to_see(rig))
+      blind = 0
+      while rig.platform_pixels() == 0 and blind < len(path) - 1:
+        blind += 1
+        rig.drone.execute(path[blind])
+      columns["oracle_blind"].append(blind if rig.platform_pixels() > 0 else None)
+      if k % 100 == 99:
+        print(f"rooms: {k + 1}/{count}", flush=True)
+  return columns
+
+
+def replay(records: list[dict]) -> dict:
+  """Part 2 for one pilot's test flights, as columns: outcome, and the command after which the
+  platform first showed (0: at takeoff; None: never)."""
+  config = evaluate.EvalConfig(flights=len(records))
+  columns = {"outcome": [], "first_seen": []}
+  with Rig(config.room, config.drone, config.camera) as rig:
+    for r in sorted(records, key=lambda r: r["flight"]):
+      rig.load(report.scene_of(r, config.room, "test"))
+      first = None
+      for step, (x, y, z, yaw) in enumerate(r["trajectory"][1:]):
+        rig.drone.teleport((x, y, z), yaw)
+        if rig.platform_pixels() > 0:
+          first = step
+          break
+      columns["outcome"].append(r["outcome"])
+      columns["first_seen"].append(first)
+  return columns
+
+
+def pilot_records(key: str, out: pathlib.Path, flights: int, workers: int) -> list[dict]:
+  """The test flight records of the memory study's row `key` (method@samples), or of `shipped`
+  (the shipped model, flown here on `flights` test rooms once and kept in `out`)."""
+  if key == "shipped":
+    path = out / "shipped" / "records_test.json"
+    if not path.exists():
+      path.parent.mkdir(parents=True, exist_ok=True)
+      records = evaluate.run(evaluate.EvalConfig(flights=flights, split="test"), ModelPolicy(SHIPPED_MODEL, "fisheye"),
+                             workers=workers)
+      path.write_text(json.dumps(records, default=float))
+    return json.loads(path.read_text())
+  rows = json.loads(MEMORY.read_text())["rows"]
+  if key not in rows:
+    raise SystemExit(f"{key}: no such row in {MEMORY} (rows: {', '.join(sorted(rows))}), nor `shipped`")
+  path = pathlib.Path(rows[key].get("model", "")) / "records_test.json"
+  if not path.is_file():
+    raise SystemExit(f"{key}: its test flight records ({path}) are not on this machine; run its memory study row")
+  return json.loads(path.read_text())
+
+
+def measure(args) -> dict:
+  cache = args.out / f"rooms-{args.rooms}.json"
+  if not cache.exists():
+    cache.write_text(json.dumps(rooms(args.rooms)))
+  pilots = {}
+  for key in args.pilots.split(","):
+    records = [r for r in pilot_records(key, args.out, args.rooms, args.workers) if r["flight"] < args.rooms]
+    if len(records) != args.rooms:
+      raise SystemExit(f"{key}: {len(records)} test flights, fewer than --rooms {args.rooms}")
+    room_sizes = json.loads(cache.read_text())["bfs_length"]
+    moved = sum(r["bfs_length"] != room_sizes[r["flight"]] for r in records if r["outcome"] != "unreachable")
+    if moved:
+      print(f"{key}: {moved} flights' optimal path lengths differ from today's oracle's", flush=True)
+    pilots[key] = replay(records)
+    print(key, "replayed", flush=True)
+  command = f"python studies/search_study.py --rooms {args.rooms} --pilots {args.pilots} --workers {args.workers}"
+  return {"version": VERSION, "measured": str(datetime.date.today()), "command": command,
+          "machine": f"{platform.machine()}, {os.cpu_count()} cores", "rooms": json.loads(cache.read_text()),
+          "pilots": pilots}
+
+
+def load(path: pathlib.Path) -> dict:
+  return study_common.load(path, VERSION, None, "measure again (run without --write-only)")
+
+
+def kind_of(turns: int | None) -> str:
+  for name, low, high in KINDS:
+    if (turns is None and low is None) or (turns is not None and low is not None and low <= turns <= high):
+      return name
+  raise ValueError(f"turns {turns} out of range")
+
+
+def _pct(part: int, whole: int) -> str:
+  return f"{100 * part / whole:.1f}%" if whole else "-"
+
+
+def section(study: dict) -> str:
+  begin, end = docs.markers("search")
+  rooms, pilots = study["rooms"], study["pilots"]
+  kinds = [kind_of(t) for t in rooms["turns"]]
+  n = len(kinds)
+  lines = [begin, "## Memory: where the platform is out of view", "",
+           f"{study['measured']}, `{study['command']}` on {study['machine']} (CPU only). The {n} test rooms "
+           "(seed 0) by how far the drone, hovering at its start after takeoff, must turn in place (10 deg a "
+           "command, either way) before its camera shows the platform; the oracle's optimal path flown "
+           "command by command, and the pilots' test flights replayed pose by pose from their records "
+           "(pilots named by their rows in the memory section: method@labelled samples).", "",
+           "| room | share of rooms | median optimal path | oracle's commands before the platform shows (median) | "
+           + " | ".join(f"{key}: landed (crashed)" for key in pilots) + " |",
+           "|---|---:|---:|---:|" + "---:|" * len(pilots)]
+  for name, _, _ in KINDS:
+    mine = [i for i in range(n) if kinds[i] == name]
+    if not mine:
+      continue
+    blind = [rooms["oracle_blind"][i] for i in mine if rooms["oracle_blind"][i] is not None]
+    cells = []
+    for p in pilots.values():
+      out = [p["outcome"][i] for i in mine]
+      cells.append(f"{_pct(out.count('landed_on_platform'), len(out))} ({_pct(out.count('crashed'), len(out))})")
+    lines.append(f"| {name} | {_pct(len(mine), n)} (n={len(mine)}) | "
+                 f"{np.median([rooms['bfs_length'][i] for i in mine]):.0f} | "
+                 + (f"{np.median(blind):.0f}" if blind else "-") + " | " + " | ".join(cells) + " |")
+  lines += ["", "The pilots' failed flights (not landed on the platform), by whether the platform ever showed in "
+            "the camera during the flight:", "",
+            "| pilot | failed flights | never saw the platform | of them: crashed / landed outside / did not land "
+            "| saw it | of them: crashed / landed outside / did not land |", "|---|---:|---:|---:|---:|---:|"]
+  for key, p in pilots.items():
+    failed = [i for i, o in enumerate(p["outcome"]) if o not in ("landed_on_platform", "unreachable")]
+    never = [i for i in failed if p["first_seen"][i] is None]
+    seen = [i for i in failed if p["first_seen"][i] is not None]
+    split = lambda group: " / ".join(str(sum(p["outcome"][i] == o for i in group)) for o in FAILURES)  # noqa: E731
+    lines.append(f"| {key} | {len(failed)} | {len(never)} | {split(never)} | {len(seen)} | {split(seen)} |")
+  lines += ["", *findings(study, kinds), end]
+  return "\n".join(lines)
+
+
+def findings(study: dict, kinds: list[str]) -> list[str]:
+  """The bullets: what share of the rooms hides the platform, and where each pilot's failures lie."""
+  rooms, n = study["rooms"], len(kinds)
+  hidden_start = sum(k != KINDS[0][0] for k in kinds)
+  hidden_all = kinds.count(KINDS[-1][0])
+  out = [f"- At takeoff the platform is out of view in {_pct(hidden_start, n)} of the rooms; turning in place "
+         f"shows it in all but {_pct(hidden_all, n)} (hidden from the start at every heading). The oracle, which "
+         "knows where the platform is, flies a median "
+         f"{np.median([b for b, k in zip(rooms['oracle_blind'], kinds) if k != KINDS[0][0] and b is not None]):.0f}"
+         " commands before it shows in those rooms: those commands cannot be read from the image, only from "
+         "what the pilot saw before (a turn, then memory) or from the room."]
+  if hidden_all:
+    need = 1 - (1 - TARGET) * n / hidden_all
+    out.append(f"- A pilot that landed in every room where the platform shows from the start would still have to "
+               f"land in {_pct(max(need, 0.0) * hidden_all, hidden_all)} of the rooms that hide it from the start "
+               f"to land {100 * TARGET:.0f}% of all flights (the memory pilot's target): there it must search, "
+               "since no heading from the start shows where to go.")
+  for key, p in study["pilots"].items():
+    failed = [i for i, o in enumerate(p["outcome"]) if o not in ("landed_on_platform", "unreachable")]
+    never = sum(p["first_seen"][i] is None for i in failed)
+    in_view = [i for i in failed if kinds[i] == KINDS[0][0]]
+    out.append(f"- `{key}`: {len(failed)} failed flights, {len(in_view)} of them in rooms where the platform is "
+               f"in view at takeoff ({_pct(len(in_view), len(failed))}, against {_pct(kinds.count(KINDS[0][0]), n)} "
+               f"of the rooms); in {never} ({_pct(never, len(failed))}) the platform never showed during the flight.")
+  return out
+
+
+def main() -> None:
+  parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+  parser.add_argument("--rooms", type=int, default=1000)
+  parser.add_argument("--pilots", default="shipped,thesis-dagger@100000,recurrent-64-dagger@100000",
+                      help="memory study rows (method@samples) whose test flight records are on this machine, "
+                           "and `shipped`")
+  parser.add_argument("--workers", type=int, default=2, help="processes flying the shipped model")
+  parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/search"))
+  parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
+  parser.add_argument("--doc", type=pathlib.Path, default=docs.RESULTS, help="the page section `search` goes to")
+  parser.add_argument("--write-only", action="store_true", help="write docs/results.md from the measurement file")
+  args = parser.parse_args()
+  if not args.write_only:
+    args.out.mkdir(parents=True, exist_ok=True)
+    study_common.save(args.measurements, measure(args), indent=None)
+  docs.write_section("search", section(load(args.measurements)), args.doc)
+
+
+if __name__ == "__main__":
+  main()
