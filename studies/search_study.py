@@ -46,6 +46,7 @@ TARGET = 0.97  # landed on the platform, the memory pilot's target
 VERSION = 1  # of the measurement file
 MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "search.json"
 MEMORY = MEASUREMENTS.with_name("memory.json")
+MAPS = docs.RESULTS.parent / "img" / "search_hidden_rooms.png"
 
 
 def turns_to_see(rig: Rig) -> int | None:
@@ -127,7 +128,7 @@ def measure(args) -> dict:
   cache = args.out / f"rooms-{args.rooms}.json"
   if not cache.exists():
     cache.write_text(json.dumps(rooms(args.rooms)))
-  pilots = {}
+  pilots, drawn = {}, None
   for key in args.pilots.split(","):
     records = [r for r in pilot_records(key, args.out, args.rooms, args.workers) if r["flight"] < args.rooms]
     if len(records) != args.rooms:
@@ -138,10 +139,21 @@ def measure(args) -> dict:
       print(f"{key}: {moved} flights' optimal path lengths differ from today's oracle's", flush=True)
     pilots[key] = replay(records)
     print(key, "replayed", flush=True)
+    if drawn is None:
+      drawn = draw_hidden(records, json.loads(cache.read_text())["turns"], key)
   command = f"python studies/search_study.py --rooms {args.rooms} --pilots {args.pilots} --workers {args.workers}"
   return {"version": VERSION, "measured": str(datetime.date.today()), "command": command,
           "machine": f"{platform.machine()}, {os.cpu_count()} cores", "rooms": json.loads(cache.read_text()),
-          "pilots": pilots}
+          "pilots": pilots, "maps": drawn}
+
+
+def draw_hidden(records: list[dict], turns: list, key: str, path: pathlib.Path = MAPS) -> dict:
+  """`path`: top-down maps of up to four of `key`'s flights of each outcome in the rooms that hide
+  the platform from the start; what it shows."""
+  from tello_mj.pipeline import files
+  hidden = [r for r in records if turns[r["flight"]] is None]
+  files.write_png(path, report.trajectory_grid(hidden, evaluate.EvalConfig(flights=1).room, per_outcome=4))
+  return {"pilot": key, "rooms": len(hidden)}
 
 
 def load(path: pathlib.Path) -> dict:
@@ -195,7 +207,12 @@ def section(study: dict) -> str:
     seen = [i for i in failed if p["first_seen"][i] is not None]
     split = lambda group: " / ".join(str(sum(p["outcome"][i] == o for i in group)) for o in FAILURES)  # noqa: E731
     lines.append(f"| {key} | {len(failed)} | {len(never)} | {split(never)} | {len(seen)} | {split(seen)} |")
-  lines += ["", *findings(study, kinds), end]
+  lines += ["", *findings(study, kinds)]
+  if study.get("maps"):
+    lines += ["", f"`{study['maps']['pilot']}` in the {study['maps']['rooms']} rooms that hide the platform from the "
+              "start, up to four flights of each outcome, top down (the platform green, the flight blue, the frame "
+              "its outcome's colour):", "", f"![flights in rooms that hide the platform](img/{MAPS.name})"]
+  lines.append(end)
   return "\n".join(lines)
 
 
