@@ -41,7 +41,6 @@ from train_jax.policy import ModelPolicy  # noqa: E402
 HEADINGS = round(360 / actions.TURN_DEG)  # headings of a turn in place, one command apart
 KINDS = (("in view at takeoff", 0, 0), ("up to 90 deg of turning away", 1, HEADINGS // 4),
          ("90-180 deg of turning away", HEADINGS // 4 + 1, HEADINGS // 2), ("hidden from the start", None, None))
-FAILURES = ("crashed", "landed_outside", "did_not_land")
 TARGET = 0.97  # landed on the platform, the memory pilot's target
 VERSION = 1  # of the measurement file
 MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "search.json"
@@ -197,16 +196,16 @@ def section(study: dict) -> str:
     lines.append(f"| {name} | {_pct(len(mine), n)} (n={len(mine)}) | "
                  f"{np.median([rooms['bfs_length'][i] for i in mine]):.0f} | "
                  + (f"{np.median(blind):.0f}" if blind else "-") + " | " + " | ".join(cells) + " |")
-  lines += ["", "The pilots' failed flights (not landed on the platform), by whether the platform ever showed in "
-            "the camera during the flight:", "",
-            "| pilot | failed flights | never saw the platform | of them: crashed / landed outside / did not land "
-            "| saw it | of them: crashed / landed outside / did not land |", "|---|---:|---:|---:|---:|---:|"]
+  lines += ["", "Each pilot's flights by the room and by whether the platform ever showed in its camera during the "
+            "flight (flights, and the share of them landed on the platform):", "",
+            "| pilot | room | flights | saw the platform | of them landed | never saw it | of them landed |",
+            "|---|---|---:|---:|---:|---:|---:|"]
   for key, p in pilots.items():
-    failed = [i for i, o in enumerate(p["outcome"]) if o not in ("landed_on_platform", "unreachable")]
-    never = [i for i in failed if p["first_seen"][i] is None]
-    seen = [i for i in failed if p["first_seen"][i] is not None]
-    split = lambda group: " / ".join(str(sum(p["outcome"][i] == o for i in group)) for o in FAILURES)  # noqa: E731
-    lines.append(f"| {key} | {len(failed)} | {len(never)} | {split(never)} | {len(seen)} | {split(seen)} |")
+    for name, _, _ in KINDS:
+      saw, never = seen_split(p, kinds, name)
+      if saw or never:
+        lines.append(f"| {key} | {name} | {len(saw) + len(never)} | {len(saw)} | {_pct(_landed(p, saw), len(saw))} | "
+                     f"{len(never)} | {_pct(_landed(p, never), len(never))} |")
   lines += ["", *findings(study, kinds)]
   if study.get("maps"):
     lines += ["", f"`{study['maps']['pilot']}` in the {study['maps']['rooms']} rooms that hide the platform from the "
@@ -216,30 +215,49 @@ def section(study: dict) -> str:
   return "\n".join(lines)
 
 
+def seen_split(pilot: dict, kinds: list[str], kind: str) -> tuple[list[int], list[int]]:
+  """The flights (indices) of rooms of `kind` in which the platform showed, and those it never did."""
+  flown = [i for i, k in enumerate(kinds) if k == kind and pilot["outcome"][i] != "unreachable"]
+  return [i for i in flown if pilot["first_seen"][i] is not None], [i for i in flown if pilot["first_seen"][i] is None]
+
+
+def _landed(pilot: dict, flights: list[int]) -> int:
+  return sum(pilot["outcome"][i] == "landed_on_platform" for i in flights)
+
+
 def findings(study: dict, kinds: list[str]) -> list[str]:
-  """The bullets: what share of the rooms hides the platform, and where each pilot's failures lie."""
+  """The bullets: what share of the rooms hides the platform, whether the pilots find it where a
+  turn shows it, and what they do where none does."""
   rooms, n = study["rooms"], len(kinds)
-  hidden_start = sum(k != KINDS[0][0] for k in kinds)
-  hidden_all = kinds.count(KINDS[-1][0])
-  out = [f"- At takeoff the platform is out of view in {_pct(hidden_start, n)} of the rooms; turning in place "
-         f"shows it in all but {_pct(hidden_all, n)} (hidden from the start at every heading). The oracle, which "
-         "knows where the platform is, flies a median "
-         f"{np.median([b for b, k in zip(rooms['oracle_blind'], kinds) if k != KINDS[0][0] and b is not None]):.0f}"
-         " commands before it shows in those rooms: those commands cannot be read from the image, only from "
-         "what the pilot saw before (a turn, then memory) or from the room."]
-  if hidden_all:
-    need = 1 - (1 - TARGET) * n / hidden_all
-    out.append(f"- A pilot that landed in every room where the platform shows from the start would still have to "
-               f"land in {_pct(max(need, 0.0) * hidden_all, hidden_all)} of the rooms that hide it from the start "
-               f"to land {100 * TARGET:.0f}% of all flights (the memory pilot's target): there it must search, "
-               "since no heading from the start shows where to go.")
+  out_of_view = sum(k != KINDS[0][0] for k in kinds)
+  hidden = kinds.count(KINDS[-1][0])
+  turned = [i for i, t in enumerate(rooms["turns"]) if t]  # a turn in place shows it
+  blind = lambda group: np.median([rooms["oracle_blind"][i] for i in group  # noqa: E731
+                                   if rooms["oracle_blind"][i] is not None])
+  out = [f"- At takeoff the platform is out of view in {_pct(out_of_view, n)} of the rooms; turning in place "
+         f"shows it in all but {_pct(hidden, n)}, which hide it from the start at every heading. The oracle, which "
+         f"knows where it is, flies a median {blind(turned):.0f} commands before it shows where a turn shows it, "
+         f"and {blind([i for i, k in enumerate(kinds) if k == KINDS[-1][0]]):.0f} where it is hidden."
+         if turned and hidden else
+         f"- At takeoff the platform is out of view in {_pct(out_of_view, n)} of the rooms, hidden from the start "
+         f"at every heading in {_pct(hidden, n)}."]
   for key, p in study["pilots"].items():
-    failed = [i for i, o in enumerate(p["outcome"]) if o not in ("landed_on_platform", "unreachable")]
-    never = sum(p["first_seen"][i] is None for i in failed)
-    in_view = [i for i in failed if kinds[i] == KINDS[0][0]]
-    out.append(f"- `{key}`: {len(failed)} failed flights, {len(in_view)} of them in rooms where the platform is "
-               f"in view at takeoff ({_pct(len(in_view), len(failed))}, against {_pct(kinds.count(KINDS[0][0]), n)} "
-               f"of the rooms); in {never} ({_pct(never, len(failed))}) the platform never showed during the flight.")
+    saw = [i for i in turned if p["first_seen"][i] is not None]
+    late = [p["first_seen"][i] - rooms["turns"][i] for i in saw]
+    hid_saw, hid_never = seen_split(p, kinds, KINDS[-1][0])
+    if saw:
+      out.append(f"- `{key}`: where a turn in place shows the platform, it sees it in {len(saw)} of {len(turned)} "
+                 f"flights, a median {np.median(late):.0f} commands after the fewest turns that show it, and lands "
+                 f"in {_pct(_landed(p, saw), len(saw))} of those. In the rooms that hide it "
+                 f"from the start it sees it in {len(hid_saw)} of {len(hid_saw) + len(hid_never)} flights and "
+                 f"lands in {_pct(_landed(p, hid_saw), len(hid_saw))} of those, in {_landed(p, hid_never)} of "
+                 f"the {len(hid_never)} where it never saw it.")
+  if hidden:
+    need = 1 - (1 - TARGET) * n / hidden
+    out.append(f"- A pilot that landed in every room where the platform shows from the start would still have to "
+               f"land in {_pct(max(need, 0.0) * hidden, hidden)} of the rooms that hide it from the start "
+               f"to land {100 * TARGET:.0f}% of all flights (the memory pilot's target): there it must search, "
+               "since no heading from the start shows where to go, and the oracle it learns from never searches.")
   return out
 
 

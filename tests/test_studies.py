@@ -214,9 +214,11 @@ def test_the_search_section_counts_rooms_and_failures_by_what_the_camera_showed(
   assert "| in view at takeoff | 33.3% (n=2) | 11 | 0 | 50.0% (50.0%) |" in text
   assert "| up to 90 deg of turning away | 16.7% (n=1) | 20 | 3 | 100.0% (0.0%) |" in text
   assert "| hidden from the start | 33.3% (n=2) | 35 | 9 | 0.0% (0.0%) |" in text
-  assert "| a@100 | 4 | 2 | 0 / 0 / 2 | 2 | 1 / 1 / 0 |" in text
+  assert "| a@100 | in view at takeoff | 2 | 2 | 50.0% | 0 | - |" in text
+  assert "| a@100 | hidden from the start | 2 | 1 | 0.0% | 1 | 0.0% |" in text
   assert "out of view in 66.7% of the rooms; turning in place shows it in all but 33.3%" in text
-  assert "flies a median 5 commands before it shows" in text  # of 3, 5, 9 (one room's oracle never sees it)
+  assert "flies a median 4 commands before it shows where a turn shows it, and 9 where it is hidden" in text
   assert "still have to land in 91.0% of the rooms that hide it from the start to land 97% of all flights" in text
-  assert "`a@100`: 4 failed flights, 1 of them in rooms where the platform is in view at takeoff (25.0%, " \
-         "against 33.3% of the rooms); in 2 (50.0%) the platform never showed" in text
+  assert ("`a@100`: where a turn in place shows the platform, it sees it in 1 of 2 flights, a median -1 commands "
+          "after the fewest turns that show it, and lands in 100.0% of those. In the rooms that hide it from the "
+          "start it sees it in 1 of 2 flights and lands in 0.0% of those, in 0 of the 1 where it never saw it.") in text
