@@ -127,22 +127,23 @@ def measure(args) -> dict:
   cache = args.out / f"rooms-{args.rooms}.json"
   if not cache.exists():
     cache.write_text(json.dumps(rooms(args.rooms)))
+  room_columns = json.loads(cache.read_text())
   pilots, drawn = {}, None
   for key in args.pilots.split(","):
     records = [r for r in pilot_records(key, args.out, args.rooms, args.workers) if r["flight"] < args.rooms]
     if len(records) != args.rooms:
       raise SystemExit(f"{key}: {len(records)} test flights, fewer than --rooms {args.rooms}")
-    room_sizes = json.loads(cache.read_text())["bfs_length"]
-    moved = sum(r["bfs_length"] != room_sizes[r["flight"]] for r in records if r["outcome"] != "unreachable")
+    moved = sum(r["bfs_length"] != room_columns["bfs_length"][r["flight"]] for r in records
+                if r["outcome"] != "unreachable")
     if moved:
       print(f"{key}: {moved} flights' optimal path lengths differ from today's oracle's", flush=True)
     pilots[key] = replay(records)
     print(key, "replayed", flush=True)
     if drawn is None:
-      drawn = draw_hidden(records, json.loads(cache.read_text())["turns"], key)
+      drawn = draw_hidden(records, room_columns["turns"], key, args.doc.parent / "img" / MAPS.name)
   command = f"python studies/search_study.py --rooms {args.rooms} --pilots {args.pilots} --workers {args.workers}"
   return {"version": VERSION, "measured": str(datetime.date.today()), "command": command,
-          "machine": f"{platform.machine()}, {os.cpu_count()} cores", "rooms": json.loads(cache.read_text()),
+          "machine": f"{platform.machine()}, {os.cpu_count()} cores", "rooms": room_columns,
           "pilots": pilots, "maps": drawn}
 
 
@@ -151,6 +152,7 @@ def draw_hidden(records: list[dict], turns: list, key: str, path: pathlib.Path =
   the platform from the start; what it shows."""
   from tello_mj.pipeline import files
   hidden = [r for r in records if turns[r["flight"]] is None]
+  path.parent.mkdir(parents=True, exist_ok=True)
   files.write_png(path, report.trajectory_grid(hidden, evaluate.EvalConfig(flights=1).room, per_outcome=4))
   return {"pilot": key, "rooms": len(hidden)}
 
