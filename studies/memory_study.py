@@ -403,19 +403,21 @@ def picture_text(study: dict) -> str:
   m = study["maps"]
   if m:
     r = study["rows"][m["row"]]
+    thesis = study["rows"][m.get("thesis_row", f"thesis@{r['samples']}")]["method"]  # (maps of 2026-12-18: thesis)
     text += (f"\n\nThe recurrent pilot with the most validation landings, each method at its largest size "
              f"({r['method']}, {r['samples']:,} samples), in the {m['thesis_failed']} test rooms where the thesis "
-             f"network did not land on the platform: it lands in {m['landed']} of them. Up to four flights of "
-             "each outcome, top down:\n\n"
+             f"network trained the same way at the same size ({thesis}) did not land on the platform: it lands in "
+             f"{m['landed']} of them. Up to four flights of each outcome, top down:\n\n"
              "![recurrent flights where the thesis network fails](img/memory_recurrent_maps.png)")
   return text
 
 
 def maps(study: dict, img: pathlib.Path = docs.RESULTS.parent / "img") -> dict | None:
   """docs/img/memory_recurrent_maps.png: the flights of the recurrent row with the most validation
-  landings (each method at its largest size) in the test rooms where the thesis network at the
-  same size did not land on the platform, where both rows' flight records are on this machine
-  (their models' folders); what it shows (for `picture_text`), or None."""
+  landings (each method at its largest size) in the test rooms where the thesis network trained
+  the same way (thesis-dagger for a DAgger row, thesis otherwise) at the same size did not land on
+  the platform, where both rows' flight records are on this machine (their models' folders); what
+  it shows (for `picture_text`), or None."""
   from tello_mj.pipeline import files
   from tello_mj.pipeline.evaluate import RoomConfig
   rows = study["rows"]
@@ -424,17 +426,17 @@ def maps(study: dict, img: pathlib.Path = docs.RESULTS.parent / "img") -> dict |
   if not recurrent:
     return None
   k = recurrent[0]
-  thesis = next((t for t in rows if rows[t]["method"] == "thesis" and rows[t]["samples"] == rows[k]["samples"]), None)
-  paths = [pathlib.Path(rows[j]["model"]) / "records_test.json" for j in (k, thesis) if j and "model" in rows[j]]
+  thesis = f"thesis{'-dagger' if rows[k]['method'].endswith('-dagger') else ''}@{rows[k]['samples']}"
+  paths = [pathlib.Path(rows[j]["model"]) / "records_test.json" for j in (k, thesis)
+           if j in rows and "model" in rows[j]]
   if len(paths) < 2 or not all(p.exists() for p in paths):
     return None
-  records, thesis = (json.loads(p.read_text()) for p in paths)
-  failed = {r["flight"] for r in thesis if r["outcome"] != "landed_on_platform"}
+  records, thesis_records = (json.loads(p.read_text()) for p in paths)
+  failed = {r["flight"] for r in thesis_records if r["outcome"] != "landed_on_platform"}
   chosen = [r for r in records if r["flight"] in failed]
   files.write_png(img / "memory_recurrent_maps.png", report.trajectory_grid(chosen, RoomConfig(), per_outcome=4))
-  return {"row": k, "thesis_failed": len(failed), "landed": sum(r["outcome"] == "landed_on_platform" for r in chosen),
-          "date": str(datetime.date.today())}
-
+  return {"row": k, "thesis_row": thesis, "thesis_failed": len(failed),
+          "landed": sum(r["outcome"] == "landed_on_platform" for r in chosen), "date": str(datetime.date.today())}
 
 if __name__ == "__main__":
   main()
