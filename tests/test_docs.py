@@ -83,9 +83,11 @@ def test_the_search_section_and_the_readme_agree_with_its_measurement_file():
   hidden = f"{100 * turns.count(None) / len(turns):.1f}%"
   readme = " ".join((ROOT / "README.md").read_text().split())
   assert f"in {hidden} of the test rooms no heading from the start shows the platform" in readme
-  shipped = study["pilots"]["shipped"]["outcome"]
   landed = {}
-  for kind in (None, 0):
-    flown = [o for o, t in zip(shipped, turns) if t == kind]
-    landed[kind] = f"{100 * flown.count('landed_on_platform') / len(flown):.1f}%"
-  assert f"the shipped model lands in {landed[None]} of its flights, against {landed[0]}" in readme
+  for pilot in ("shipped", "recurrent-64-dagger@100000"):
+    for kind in (None, 0):
+      flown = [o for o, t in zip(study["pilots"][pilot]["outcome"], turns) if t == kind]
+      landed[pilot, kind] = f"{100 * flown.count('landed_on_platform') / len(flown):.1f}%"
+  assert (f"the shipped model lands in {landed['shipped', None]} of its flights and the recurrent pilot by DAgger "
+          f"on 100,000 samples in {landed['recurrent-64-dagger@100000', None]}, against {landed['shipped', 0]} and "
+          f"{landed['recurrent-64-dagger@100000', 0]} where the platform is in view at takeoff") in readme
