@@ -171,3 +171,15 @@ def test_an_eval_report_on_a_full_disk_is_one_line_and_leaves_no_half_file(tmp_p
   err = capsys.readouterr().err.strip().splitlines()[-1]
   assert err.startswith("tello-mj: error: no space left on device while writing") and "flights.json" in err
   assert not (out / "flights.json").exists() and not list(out.glob("*.tmp"))
+
+
+def test_a_write_into_a_missing_folder_says_so_and_does_not_ask_for_space(tmp_path):
+  from tello_mj.pipeline import files
+  try:
+    files.write_json(tmp_path / "no" / "such" / "folder.json", {"a": 1})
+  except OSError as e:
+    assert str(e) == (f"No such file or directory while writing {tmp_path / 'no' / 'such' / 'folder.json'}; "
+                      "check that its folder exists and can be written, then rerun")
+  else:
+    raise AssertionError("a write into a missing folder passed")
+  assert not (tmp_path / "no").exists()

@@ -2,6 +2,7 @@
 complete, so a full disk or a kill leaves the previous version (or none), never half a file, and
 no `.tmp` stays behind after an error."""
 
+import errno
 import json
 import os
 import pathlib
@@ -9,16 +10,19 @@ from collections.abc import Callable
 
 import numpy as np
 
+NO_SPACE = (errno.ENOSPC, errno.EDQUOT)
+OTHER = "check that its folder exists and can be written, then rerun"
+
 
 def _reason(error: OSError) -> str:
-  return "no space left on device" if error.errno == 28 else (error.strerror or str(error))
+  return "no space left on device" if error.errno == errno.ENOSPC else (error.strerror or str(error))
 
 
 def atomic_write(path, write: Callable, then: str = "free space and rerun") -> None:
   """Calls write(binary file) on a temporary file, then moves it over `path`.
 
-  An OSError becomes one whose message names the file and what to do (`then`); the temporary
-  file is removed.
+  An OSError becomes one whose message names the file and what to do (`then` when the disk or
+  quota is full, OTHER otherwise); the temporary file is removed.
   """
   path = pathlib.Path(path)
   tmp = path.with_name(path.name + ".tmp")
@@ -28,7 +32,7 @@ def atomic_write(path, write: Callable, then: str = "free space and rerun") -> N
     os.replace(tmp, path)
   except OSError as e:
     tmp.unlink(missing_ok=True)
-    raise OSError(f"{_reason(e)} while writing {path}; {then}") from None
+    raise OSError(f"{_reason(e)} while writing {path}; {then if e.errno in NO_SPACE else OTHER}") from None
 
 
 def write_text(path, text: str, then: str = "free space and rerun") -> None:
