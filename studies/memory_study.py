@@ -409,7 +409,8 @@ def picture_text(study: dict) -> str:
              f"network trained the same way at the same size ({thesis}) did not land on the platform: it lands in "
              f"{m['landed']} of them. Up to four flights of each outcome, top down:\n\n"
              "![recurrent flights where the thesis network fails](img/memory_recurrent_maps.png)")
-  return text
+  return text + ("\n\nWhere these pilots fail, by whether a turn at the start shows the platform: the next section, "
+                 "\"Memory: where the platform is out of view\" (`studies/search_study.py`).")
 
 
 def maps(study: dict, img: pathlib.Path = docs.RESULTS.parent / "img") -> dict | None:
