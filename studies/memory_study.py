@@ -38,7 +38,6 @@ import docs  # noqa: E402
 from tello_mj import actions  # noqa: E402
 from tello_mj.pipeline import collect, evaluate, report  # noqa: E402
 from train_jax import train  # noqa: E402
-from train_jax.policy import ModelPolicy  # noqa: E402
 
 METHODS = {  # name: train.TrainConfig settings (the -dagger ones: dagger.DaggerConfig's)
     "shipped": {},  # tello_mj/models/tello-fisheye as it is (not trained here; its samples: its card's)
@@ -67,20 +66,6 @@ def load(path: pathlib.Path) -> dict:
 
 
 save = study_common.save
-
-
-def _records(model_dir: pathlib.Path, flights: int, split: str, workers: int,
-             into: pathlib.Path | None = None) -> list[dict]:
-  """The flight records of `model_dir` on `flights` rooms of `split`, kept in `into` (default the
-  model's folder) as records_{split}.json and read from there when present."""
-  path = (into or model_dir) / f"records_{split}.json"
-  if path.exists():
-    return json.loads(path.read_text())
-  records = evaluate.run(evaluate.EvalConfig(flights=flights, split=split), ModelPolicy(model_dir, "fisheye"),
-                         workers=workers)
-  records = json.loads(json.dumps(records, default=float))
-  path.write_text(json.dumps(records))
-  return records
 
 
 def by_length(records: list[dict]) -> list[dict]:
@@ -214,8 +199,8 @@ def measure(args, data: pathlib.Path | None, method: str, size: int | None) -> d
     seconds = study_common.train_once(config, data, model)
   history = json.loads((model / "history.json").read_text())
   metrics = json.loads((model / "metrics.json").read_text())
-  val = _records(model, args.val_flights, "validation", args.workers, into)
-  test = _records(model, args.flights, "test", args.workers, into)
+  val = study_common.flight_records(model, args.val_flights, "validation", args.workers, into)
+  test = study_common.flight_records(model, args.flights, "test", args.workers, into)
   return {"method": method, "samples": size, "date": str(datetime.date.today()), "settings": METHODS[method],
           "test_metrics": {k: metrics[k] for k in ("accuracy", "macro_f1", "set_accuracy")},
           "train_seconds": seconds, "epochs": len(history),
@@ -438,6 +423,7 @@ def maps(study: dict, img: pathlib.Path = docs.RESULTS.parent / "img") -> dict |
   files.write_png(img / "memory_recurrent_maps.png", report.trajectory_grid(chosen, RoomConfig(), per_outcome=4))
   return {"row": k, "thesis_row": thesis, "thesis_failed": len(failed),
           "landed": sum(r["outcome"] == "landed_on_platform" for r in chosen), "date": str(datetime.date.today())}
+
 
 if __name__ == "__main__":
   main()

@@ -36,7 +36,6 @@ from tello_mj import actions  # noqa: E402
 from tello_mj.cli.common import SHIPPED_MODEL  # noqa: E402
 from tello_mj.pipeline import evaluate, flight, report  # noqa: E402
 from tello_mj.sim.rig import Rig  # noqa: E402
-from train_jax.policy import ModelPolicy  # noqa: E402
 
 HEADINGS = round(360 / actions.TURN_DEG)  # headings of a turn in place, one command apart
 KINDS = (("in view at takeoff", 0, 0), ("up to 90 deg of turning away", 1, HEADINGS // 4),
@@ -74,11 +73,12 @@ def rooms(count: int) -> dict:
       rig.drone.execute(path[0])  # takeoff
       columns["bfs_length"].append(len(path))
       columns["turns"].append(turns_to_see(rig))
-      blind = 0
-      while rig.platform_pixels() == 0 and blind < len(path) - 1:
+      blind, seen = 0, rig.platform_pixels() > 0
+      while not seen and blind < len(path) - 1:
         blind += 1
         rig.drone.execute(path[blind])
-      columns["oracle_blind"].append(blind if rig.platform_pixels() > 0 else None)
+        seen = rig.platform_pixels() > 0
+      columns["oracle_blind"].append(blind if seen else None)
       if k % 100 == 99:
         print(f"rooms: {k + 1}/{count}", flush=True)
   return columns
@@ -107,13 +107,8 @@ def pilot_records(key: str, out: pathlib.Path, flights: int, workers: int) -> li
   """The test flight records of the memory study's row `key` (method@samples), or of `shipped`
   (the shipped model, flown here on `flights` test rooms once and kept in `out`)."""
   if key == "shipped":
-    path = out / "shipped" / "records_test.json"
-    if not path.exists():
-      path.parent.mkdir(parents=True, exist_ok=True)
-      records = evaluate.run(evaluate.EvalConfig(flights=flights, split="test"), ModelPolicy(SHIPPED_MODEL, "fisheye"),
-                             workers=workers)
-      path.write_text(json.dumps(records, default=float))
-    return json.loads(path.read_text())
+    (out / "shipped").mkdir(parents=True, exist_ok=True)
+    return study_common.flight_records(SHIPPED_MODEL, flights, "test", workers, out / "shipped")
   rows = json.loads(MEMORY.read_text())["rows"]
   if key not in rows:
     raise SystemExit(f"{key}: no such row in {MEMORY} (rows: {', '.join(sorted(rows))}), nor `shipped`")

@@ -39,6 +39,22 @@ def train_once(config, data: pathlib.Path, run: pathlib.Path) -> float:
   return sum(e["seconds"] for e in json.loads((run / "history.json").read_text()))
 
 
+def flight_records(model_dir: pathlib.Path, flights: int, split: str, workers: int,
+                   into: pathlib.Path | None = None) -> list[dict]:
+  """The flight records of `model_dir` on `flights` rooms of `split`, kept in `into` (default the
+  model's folder) as records_{split}.json and read from there when present."""
+  path = (into or model_dir) / f"records_{split}.json"
+  if path.exists():
+    return json.loads(path.read_text())
+  from tello_mj.pipeline import evaluate
+  from train_jax.policy import ModelPolicy
+  records = evaluate.run(evaluate.EvalConfig(flights=flights, split=split), ModelPolicy(model_dir, "fisheye"),
+                         workers=workers)
+  records = json.loads(json.dumps(records, default=float))
+  path.write_text(json.dumps(records))
+  return records
+
+
 def card_samples(model: pathlib.Path) -> int:
   """The labelled samples `model` was trained on, as its model.json (its card's data) says."""
   return json.loads((model / "model.json").read_text())["dataset"]["samples"]
