@@ -197,7 +197,7 @@ def test_turns_to_see_the_platform_from_where_the_drone_hovers():
       "90-180 deg of turning away", "hidden from the start"]
 
 
-def test_the_search_section_counts_rooms_and_failures_by_what_the_camera_showed():
+def test_the_search_section_counts_rooms_and_flights_by_what_the_camera_showed():
   import search_study
 
   study = {"measured": "2026-12-19", "command": "python studies/search_study.py", "machine": "x86_64",
