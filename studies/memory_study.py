@@ -50,6 +50,7 @@ METHODS = {  # name: train.TrainConfig settings (the -dagger ones: dagger.Dagger
     "thesis-dagger": {"arch": "thesis"},
     "recurrent-64-dagger": {"arch": "recurrent", "hidden": 64},
     "recurrent-64-noprev-dagger": {"arch": "recurrent", "hidden": 64, "prev_commands": 0},
+    "recurrent-64-search-dagger": {"arch": "recurrent", "hidden": 64, "oracle": "searching"},
 }
 DAGGER_ROUNDS = 4  # round 0: half the samples from the oracle; then three rounds of a sixth each
 BUCKETS = ((0, 20, "<= 20"), (21, 30, "21-30"), (31, 40, "31-40"), (41, 10_000, "> 40"))  # optimal commands
@@ -166,7 +167,8 @@ def main() -> None:
   if "shipped" in methods and not args.write_only:
     jobs.insert(0, ("shipped", None))  # once, whatever the sizes
   for method, size in jobs:
-    row = measure(args, size and dataset(args.out, size, args.workers), method, size)
+    data = dataset(args.out, size, args.workers) if size and not method.endswith("-dagger") else None
+    row = measure(args, data, method, size)
     name = f"{method}@{row['samples']}"
     study["rows"][name] = row
     run = {"date": str(datetime.date.today()), "command": command(args), "machine": machine()}
@@ -296,7 +298,9 @@ def section(study: dict, picture_text: str) -> str:
            "`history-K` sees the last K commands, `history-KxF` also F stacked frames; "
            "`recurrent-H` is the GRU pilot with H state units, trained on whole flights (`-noprev`: without the "
            "previous commands in its input); `-dagger`: DAgger in 4 rounds, half the samples from the oracle "
-           "in round 0, the last round's model; `shipped`: tello_mj/models/tello-fisheye as shipped (the "
+           "in round 0, the last round's model (`-search-dagger`: the searching oracle, which knows only what "
+           "the flight's camera has shown, labels and flies instead of the optimal-path one; section "
+           "`search`); `shipped`: tello_mj/models/tello-fisheye as shipped (the "
            "thesis network by DAgger; its card's samples, its set accuracy on its own dataset's test split).",
            "", "| method | samples | measured | validation: landed / crashed | test: landed on platform | crashed | "
            "landed outside | did not land | test set accuracy | epochs | training hours |",
@@ -345,7 +349,7 @@ COLOURS = {"thesis": (60, 60, 200), "history-8": (40, 160, 230), "history-8x3": 
            "recurrent-64": (60, 160, 60), "recurrent-64-noprev": (120, 200, 120),
            "recurrent-128-noprev": (90, 140, 200), "thesis-dagger": (150, 60, 150),
            "recurrent-64-dagger": (30, 90, 30), "recurrent-64-noprev-dagger": (0, 200, 0),
-           "shipped": (0, 0, 0)}  # BGR
+           "recurrent-64-search-dagger": (0, 140, 255), "shipped": (0, 0, 0)}  # BGR
 
 
 def _largest(rows: dict) -> dict[str, str]:

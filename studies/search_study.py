@@ -34,6 +34,7 @@ import study_common  # noqa: E402  (studies/, beside this script)
 import docs  # noqa: E402
 from tello_mj import actions  # noqa: E402
 from tello_mj.cli.common import SHIPPED_MODEL  # noqa: E402
+from tello_mj.oracle.searching import SearchingOracle  # noqa: E402
 from tello_mj.pipeline import evaluate, flight, report  # noqa: E402
 from tello_mj.sim.rig import Rig  # noqa: E402
 
@@ -45,6 +46,7 @@ VERSION = 1  # of the measurement file
 MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "search.json"
 MEMORY = MEASUREMENTS.with_name("memory.json")
 MAPS = docs.RESULTS.parent / "img" / "search_hidden_rooms.png"
+SEARCHER = "searching-oracle"  # the pilot key of the oracle that knows only what its camera showed
 
 
 def turns_to_see(rig: Rig) -> int | None:
@@ -109,6 +111,8 @@ def pilot_records(key: str, out: pathlib.Path, flights: int, workers: int) -> li
   if key == "shipped":
     (out / "shipped").mkdir(parents=True, exist_ok=True)
     return study_common.flight_records(SHIPPED_MODEL, flights, "test", workers, out / "shipped")
+  if key == SEARCHER:
+    return searcher_records(flights, workers, out / SEARCHER / "records_test.json")
   rows = json.loads(MEMORY.read_text())["rows"]
   if key not in rows:
     raise SystemExit(f"{key}: no such row in {MEMORY} (rows: {', '.join(sorted(rows))}), nor `shipped`")
@@ -116,6 +120,19 @@ def pilot_records(key: str, out: pathlib.Path, flights: int, workers: int) -> li
   if not path.is_file():
     raise SystemExit(f"{key}: its test flight records ({path}) are not on this machine; run its memory study row")
   return json.loads(path.read_text())
+
+
+def searcher_records(flights: int, workers: int, path: pathlib.Path) -> list[dict]:
+  """The searching oracle's (tello_mj.oracle.searching) flights in test rooms 0..flights-1, kept in
+  `path` and read from there when present."""
+  if path.exists():
+    return json.loads(path.read_text())
+  records = evaluate.run(evaluate.EvalConfig(flights=flights), SearchingOracle(), workers=workers,
+                         progress=lambda done: len(done) % 100 == 0 and print(f"{SEARCHER}: {len(done)}/{flights}",
+                                                                              flush=True))
+  path.parent.mkdir(parents=True, exist_ok=True)
+  path.write_text(json.dumps(json.loads(json.dumps(records, default=float))))
+  return records
 
 
 def measure(args) -> dict:

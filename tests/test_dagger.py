@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 
 from tello_mj import cli
+from tello_mj.oracle import searching
 from tello_mj.oracle.labeller import optimal_set, search
 from tello_mj.pipeline import dagger, dataset
+from tello_mj.pipeline import flight as flight_loop
 from train_jax import train
 from train_jax.policy import ModelPolicy
 
@@ -138,3 +140,23 @@ def test_a_recurrent_learner_flies_dagger_with_its_own_state(tmp_path):
   assert first.labels.tolist() == again.labels.tolist() and np.abs(state_after).max() > 1e-3
   np.testing.assert_array_equal(first.images, again.images)
   np.testing.assert_array_equal(np.asarray(model.model.state), state_after)
+
+
+def test_a_searching_oracle_labels_dagger_with_what_the_camera_showed(tmp_path):
+  config = dagger.DaggerConfig(rounds=2, samples_per_round=120, epochs=1, eval_flights=2, oracle="searching")
+  assert "oracle" not in CONFIG.identity() and config.identity()["oracle"] == "searching"
+  with pytest.raises(ValueError, match="oracle must be one of"):
+    dagger.DaggerConfig(rounds=1, samples_per_round=10, oracle="psychic")
+  state = dagger.run(config, tmp_path, LEARNER, log=lambda line: None)
+  assert [r["samples"] for r in state["rounds"]] == [120, 240]
+  with dataset.Dataset(tmp_path / "data.h5") as data:
+    masks, labels = data.read(np.arange(240))["optimal"], data.labels()
+    assert np.all((masks.astype(int) >> labels.astype(int)) & 1)
+  with dagger.DaggerFlyer(config, 0, None) as flyer:  # round 0: the searching oracle flies alone
+    made = flyer(0)
+    drone, params = flyer.drone, flyer.stage.params
+    replay = searching.SearchingOracle(config.camera)
+    flyer.load(params)
+    log = flight_loop.fly(flyer, params, replay, config.max_commands, flight=0, keep_images=False)
+  assert made.labels.tolist() == log.actions.tolist()  # its labels are the commands it flew
+  assert flight_loop.outcome(drone, params, 0.1) == "landed_on_platform"

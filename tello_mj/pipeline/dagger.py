@@ -25,6 +25,7 @@ from collections.abc import Callable
 import numpy as np
 
 from tello_mj.oracle.labeller import optimal_set, search
+from tello_mj.oracle.searching import SearchingOracle
 from tello_mj.pipeline import evaluate, files, flight, parallel, report
 from tello_mj.pipeline.collect import CollectConfig, Collector, Flight
 from tello_mj.pipeline.dataset import DatasetWriter
@@ -52,6 +53,7 @@ class DaggerConfig:
   frames: int = 1  # "history": stacked frames
   augment: bool = False  # photometric augmentation of training images (train.TrainConfig.augment)
   appearance: str = "default"  # the rooms' looks (tello_mj.sim.appearance.FAMILIES)
+  oracle: str = "optimal"  # the expert: "optimal" (knows the platform) or "searching" (ORACLES)
   eval_flights: int = 200
   eval_seed: int = 0
   max_commands: int = 100
@@ -69,6 +71,8 @@ class DaggerConfig:
       raise ValueError(f"first_round_samples must be positive, got {self.first_round_samples}")
     if self.arch not in ARCH_SETTINGS:
       raise ValueError(f"arch must be one of {', '.join(ARCH_SETTINGS)}, got {self.arch!r}")
+    if self.oracle not in ORACLES:
+      raise ValueError(f"oracle must be one of {', '.join(ORACLES)}, got {self.oracle!r}")
 
   def round_samples(self, round_index: int) -> int:
     if round_index == 0 and self.first_round_samples is not None:
@@ -85,11 +89,17 @@ class DaggerConfig:
       unused.add("augment")
     if self.prev_commands == 2:  # as runs made before the option
       unused.add("prev_commands")
+    if self.oracle == "optimal":  # as runs made before the option
+      unused.add("oracle")
     return {k: v for k, v in dataclasses.asdict(self).items() if k != "rounds" and k not in unused}
 
 
 ARCH_SETTINGS = {"thesis": (), "recurrent": ("arch", "hidden", "prev_commands"),
                  "history": ("arch", "history", "frames")}
+# "optimal": the optimal-path search, which knows where the platform is (round 0 collects its
+# paths); "searching": tello_mj.oracle.searching, which knows only what the flight's camera has
+# shown (round 0 flies it, as later rounds' flights with beta 1).
+ORACLES = ("optimal", "searching")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -112,25 +122,35 @@ class _DaggerPilot(flight.Policy):
   """One DAgger flight's pilot: labels every state with the oracle's command and optimal set, then
   lets the oracle act with probability `beta` (drawn from the flight's `rng`), the model otherwise.
   The model sees every state, so a model with memory keeps its own state through the oracle's
-  steps. It gives up (ends the flight) where the platform can no longer be reached."""
+  steps. It gives up (ends the flight) where the platform can no longer be reached. `searcher`: a
+  searching oracle (labels from what the camera has shown) instead of the optimal-path search;
+  it sees every state too. `model` None: the oracle flies alone."""
 
-  def __init__(self, model, beta: float, rng: np.random.Generator, start_path: list):
+  def __init__(self, model, beta: float, rng: np.random.Generator, start_path: list, searcher=None):
     self.model, self.beta, self.rng, self.start_path = model, beta, rng, start_path
+    self.searcher = searcher
     self.labels, self.masks = [], []
 
   def reset(self) -> None:
     self.labels, self.masks = [], []
-    if hasattr(self.model, "reset"):
-      self.model.reset()
+    for policy in (self.model, self.searcher):
+      if hasattr(policy, "reset"):
+        policy.reset()
 
   def __call__(self, obs: flight.Observation) -> int | None:
-    path = self.start_path if obs.step == 0 else search(obs.drone, obs.scene)[0]
-    if not path:  # the model flew somewhere the platform cannot be reached from
+    if self.searcher is not None:
+      command, mask = self.searcher.label(obs)
+    else:
+      path = self.start_path if obs.step == 0 else search(obs.drone, obs.scene)[0]
+      command, mask = (path[0], optimal_set(obs.drone, obs.scene, path)) if path else (None, 0)
+    if command is None:  # the model flew somewhere the platform cannot be reached from
       return None
-    self.labels.append(path[0])
-    self.masks.append(optimal_set(obs.drone, obs.scene, path))
+    self.labels.append(command)
+    self.masks.append(mask)
+    if self.model is None:
+      return command
     learner = int(self.model(obs))  # every step: a model with memory carries its state on
-    return path[0] if self.rng.random() < self.beta else learner
+    return command if self.rng.random() < self.beta else learner
 
 
 class DaggerFlyer(Rig):
@@ -153,14 +173,15 @@ class DaggerFlyer(Rig):
     params, path, redraws = flight.solvable_scene(rng, self, f"DAgger flight {k}", appearance=c.appearance)
     record = {"index": self.round * ROUND_STRIDE + k, "seed": c.seed, "redraws": redraws,
               **self.scene_columns(params, path)}
-    pilot = _DaggerPilot(self.policy, self.beta, rng, path)
+    searcher = SearchingOracle(c.camera) if c.oracle == "searching" else None
+    pilot = _DaggerPilot(self.policy, self.beta, rng, path, searcher)
     log = flight.fly(self, params, pilot, c.max_commands, flight=k)
     return Flight(record, log.images, log.sensors, log.prev_commands, np.array(pilot.labels, np.int8),
                   np.array(pilot.masks, np.uint8), seconds=log.seconds, poses=log.poses[:len(log)])
 
 
 def _round_flights(config: DaggerConfig, round_index: int, policy, workers: int, executor: parallel.Executor):
-  if round_index == 0:
+  if round_index == 0 and config.oracle == "optimal":
     collect_config = CollectConfig(samples=config.round_samples(0), seed=config.seed, camera=config.camera,
                                    room=config.room, drone=config.drone, appearance=config.appearance)
     make = functools.partial(Collector, collect_config)
