@@ -105,8 +105,19 @@ def test_dagger_cli_errors(tmp_path, capsys):
   assert cli.main(["dagger", "--rounds", "0", "--samples-per-round", "10", "--out", str(tmp_path)]) == 2
   assert cli.main(["dagger", "--rounds", "1", "--samples-per-round", "10", "--beta", "2",
                    "--out", str(tmp_path)]) == 2
+  assert cli.main(["dagger", "--rounds", "1", "--samples-per-round", "10", "--oracle", "searching",
+                   "--camera", "half", "--out", str(tmp_path)]) == 2
   err = capsys.readouterr().err.strip().splitlines()
-  assert len(err) == 2 and "--rounds" in err[0] and "--beta" in err[1]
+  assert len(err) == 3 and "--rounds" in err[0] and "--beta" in err[1]
+  assert "--oracle searching sees with a single pinhole view" in err[2]
+
+
+def test_the_dagger_cli_offers_the_pipeline_s_oracles():
+  from tello_mj.cli import dagger as dagger_cli
+  from tello_mj.sim import camera
+  assert dagger_cli.ORACLES == dagger.ORACLES
+  singles = [p for p, views in camera.PRESETS.items() if len(views) == 1]
+  assert set(dagger_cli.SEARCHING_PRESETS) == set(singles)
 
 
 def test_a_full_disk_in_a_round_stops_with_one_line_and_the_rerun_ends_as_uninterrupted(

@@ -138,3 +138,24 @@ def test_labels_are_sets_holding_their_command(evaluator):
 def test_an_unsupported_camera_is_refused():
   with pytest.raises(ValueError, match="single pinhole"):
     searching._view(CameraConfig(preset="half"), Appearance())
+
+
+def test_a_forward_flown_by_someone_else_ends_the_look_round(evaluator):
+  params, _, _ = evaluator.draw_scene(2)  # a turn shows the platform: the oracle looks round first
+  evaluator.load(params)
+  policy = searching.SearchingOracle()
+  flown = []
+
+  class Learner(flight.Policy):  # as in DAgger: the oracle labels every state, a learner flies
+    def reset(self):
+      policy.reset()
+
+    def __call__(self, obs):
+      label = policy.label(obs)[0]
+      flown.append(label)
+      return actions.FORWARD if obs.step == 1 else label
+
+  log = flight.fly(evaluator, params, Learner(), 3, keep_images=False)
+  assert log.ended == "limit" and len(flown) == 3
+  assert flown[0] == actions.TAKEOFF and flown[1] == actions.CCW  # a look round it did not fly
+  assert policy._belief.moved and policy._belief.looked == 1  # then no more of it

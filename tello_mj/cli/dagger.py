@@ -18,6 +18,9 @@ from tello_mj.cli.common import (
 )
 from tello_mj.sim import gl
 
+ORACLES = ("optimal", "searching")  # tello_mj.pipeline.dagger.ORACLES (imported only to run)
+SEARCHING_PRESETS = ("fisheye", "front", "diagonal", "bottom")  # the single pinhole views it sees with
+
 
 def add(commands) -> None:
   dg = commands.add_parser("dagger", help="DAgger: fly the model, label with the oracle, retrain",
@@ -40,6 +43,10 @@ def add(commands) -> None:
   add_network_options(dg, "the learner's network, as for train (default thesis); a recurrent or history "
                       "learner flies every DAgger flight with its own state")
   dg.add_argument("--camera", choices=PRESET_NAMES, default="fisheye", help="camera preset")
+  dg.add_argument("--oracle", choices=ORACLES, default="optimal",
+                  help="the expert: optimal (the optimal-path search, which knows where the platform is) or "
+                  "searching (knows only what the flight's camera has shown, and searches; round 0 flies it; "
+                  "single-view presets: fisheye, front, diagonal, bottom)")
   add_workers_options(dg)
   add_appearance(dg)
   dg.set_defaults(run=_dagger)
@@ -49,6 +56,9 @@ def _dagger(args: argparse.Namespace) -> None:
   if not 0.0 <= args.beta <= 1.0:
     raise CliError(f"--beta must be in [0, 1], got {args.beta}")
   check_network_options(args)
+  if args.oracle == "searching" and args.camera not in SEARCHING_PRESETS:
+    raise CliError(f"--oracle searching sees with a single pinhole view: --camera {' or '.join(SEARCHING_PRESETS)}, "
+                   f"not {args.camera}")
   runner = executor(args)
   writable_dir(args.out)
   gl.choose_backend()
@@ -63,7 +73,7 @@ def _dagger(args: argparse.Namespace) -> None:
                                patience=args.patience, eval_flights=args.eval_flights, arch=args.arch,
                                hidden=args.hidden, history=args.history, frames=args.frames,
                                appearance=args.appearance, prev_commands=args.prev_commands,
-                               augment=args.augment, camera=CameraConfig(preset=args.camera))
+                               augment=args.augment, oracle=args.oracle, camera=CameraConfig(preset=args.camera))
   from tello_mj.pipeline.progress import Progress
   bars = {}
 

@@ -23,7 +23,7 @@ keeps the set of platform positions still consistent with the flight's frames, a
   edge of a view), or no exact path leads to any open one, the optimal-path oracle flies;
   `exhausted` says so.
 
-Only single-view pinhole presets are supported (the default `fisheye`, `front`, `diagonal`).
+Only single-view pinhole presets are supported (the default `fisheye`, `front`, `diagonal`, `bottom`).
 """
 
 import dataclasses
@@ -155,6 +155,7 @@ class SearchingOracle(flight.Policy):
     leads to it (a learner flew somewhere it cannot be reached from)."""
     drone, params = obs.drone, obs.scene
     b = self._observe(drone, params)
+    b.moved |= int(obs.prev_commands[0]) == actions.FORWARD  # (in DAgger a learner may have flown it)
     if not drone.flying:
       return actions.TAKEOFF, 1 << actions.TAKEOFF
     if b.seen or b.exhausted:
@@ -164,10 +165,7 @@ class SearchingOracle(flight.Policy):
       if turn is not None:
         return turn, 1 << turn
     step = self._qmdp(drone, params, b)
-    if step is None:
-      return self._oracle(obs)
-    b.moved |= step[0] == actions.FORWARD
-    return step
+    return self._oracle(obs) if step is None else step
 
   @property
   def seen(self) -> bool:
