@@ -393,7 +393,8 @@ def picture_text(study: dict) -> str:
   if m:
     r = study["rows"][m["row"]]
     thesis = study["rows"][m.get("thesis_row", f"thesis@{r['samples']}")]["method"]  # (maps of 2026-12-18: thesis)
-    text += (f"\n\nThe recurrent pilot with the most validation landings, each method at its largest size "
+    text += (f"\n\nThe recurrent pilot with the most validation landings, each method at its largest size, "
+             "of those whose flight records and the thesis network's were on the machine that drew this "
              f"({r['method']}, {r['samples']:,} samples), in the {m['thesis_failed']} test rooms where the thesis "
              f"network trained the same way at the same size ({thesis}) did not land on the platform: it lands in "
              f"{m['landed']} of them. Up to four flights of each outcome, top down:\n\n"
@@ -406,8 +407,8 @@ def maps(study: dict, img: pathlib.Path = docs.RESULTS.parent / "img") -> dict |
   """docs/img/memory_recurrent_maps.png: the flights of the recurrent row with the most validation
   landings (each method at its largest size) in the test rooms where the thesis network trained
   the same way (thesis-dagger for a DAgger row, thesis otherwise) at the same size did not land on
-  the platform, where both rows' flight records are on this machine (their models' folders); what
-  it shows (for `picture_text`), or None."""
+  the platform, of the rows where both rows' flight records are on this machine (their models'
+  folders); what it shows (for `picture_text`), or None."""
   from tello_mj.pipeline import files
   from tello_mj.pipeline.evaluate import RoomConfig
   rows = study["rows"]
@@ -415,11 +416,13 @@ def maps(study: dict, img: pathlib.Path = docs.RESULTS.parent / "img") -> dict |
                      key=lambda k: -rows[k]["validation"]["landed_on_platform"])
   if not recurrent:
     return None
-  k = recurrent[0]
-  thesis = f"thesis{'-dagger' if rows[k]['method'].endswith('-dagger') else ''}@{rows[k]['samples']}"
-  paths = [pathlib.Path(rows[j]["model"]) / "records_test.json" for j in (k, thesis)
-           if j in rows and "model" in rows[j]]
-  if len(paths) < 2 or not all(p.exists() for p in paths):
+  for k in recurrent:
+    thesis = f"thesis{'-dagger' if rows[k]['method'].endswith('-dagger') else ''}@{rows[k]['samples']}"
+    paths = [pathlib.Path(rows[j]["model"]) / "records_test.json" for j in (k, thesis)
+             if j in rows and "model" in rows[j]]
+    if len(paths) == 2 and all(p.exists() for p in paths):
+      break
+  else:
     return None
   records, thesis_records = (json.loads(p.read_text()) for p in paths)
   failed = {r["flight"] for r in thesis_records if r["outcome"] != "landed_on_platform"}

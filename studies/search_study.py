@@ -9,8 +9,9 @@ the camera shows the platform (tello_mj.sim.rig.Rig.platform_pixels > 0), or non
 headings shows it; and the oracle's optimal path flown command by command: how many of its
 commands are flown before the platform first shows.
 Part 2, the pilots: rows of the memory study (studies/measurements/memory.json) whose test flight
-records are on this machine, each flight replayed pose by pose (its record's trajectory): whether
-the platform ever showed, and its outcome by the room's kind from part 1.
+records are on this machine, `shipped`, and `searching-oracle` (tello_mj.oracle.searching, flown
+here once), each flight replayed pose by pose (its record's trajectory): whether the platform ever
+showed, and its outcome and commands by the room's kind from part 1.
 Figures go to studies/measurements/search.json (in git); section `search` of docs/results.md is
 written from it.
 """
@@ -42,7 +43,7 @@ HEADINGS = round(360 / actions.TURN_DEG)  # headings of a turn in place, one com
 KINDS = (("in view at takeoff", 0, 0), ("up to 90 deg of turning away", 1, HEADINGS // 4),
          ("90-180 deg of turning away", HEADINGS // 4 + 1, HEADINGS // 2), ("hidden from the start", None, None))
 TARGET = 0.97  # landed on the platform, the memory pilot's target
-VERSION = 1  # of the measurement file
+VERSION = 2  # of the measurement file (2: each pilot's flight lengths)
 MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "search.json"
 MEMORY = MEASUREMENTS.with_name("memory.json")
 MAPS = docs.RESULTS.parent / "img" / "search_hidden_rooms.png"
@@ -87,10 +88,10 @@ def rooms(count: int) -> dict:
 
 
 def replay(records: list[dict]) -> dict:
-  """Part 2 for one pilot's test flights, as columns: outcome, and the command after which the
-  platform first showed (0: at takeoff; None: never)."""
+  """Part 2 for one pilot's test flights, as columns: outcome, commands flown, and the command
+  after which the platform first showed (0: at takeoff; None: never)."""
   config = evaluate.EvalConfig(flights=len(records))
-  columns = {"outcome": [], "first_seen": []}
+  columns = {"outcome": [], "length": [], "first_seen": []}
   with Rig(config.room, config.drone, config.camera) as rig:
     for r in sorted(records, key=lambda r: r["flight"]):
       rig.load(report.scene_of(r, config.room, "test"))
@@ -101,6 +102,7 @@ def replay(records: list[dict]) -> dict:
           first = step
           break
       columns["outcome"].append(r["outcome"])
+      columns["length"].append(r["flight_length"])
       columns["first_seen"].append(first)
   return columns
 
@@ -256,6 +258,9 @@ def findings(study: dict, kinds: list[str]) -> list[str]:
          f"- At takeoff the platform is out of view in {_pct(out_of_view, n)} of the rooms, hidden from the start "
          f"at every heading in {_pct(hidden, n)}."]
   for key, p in study["pilots"].items():
+    if key == SEARCHER:
+      out.append(searcher_finding(p, rooms, kinds))
+      continue
     saw = [i for i in turned if p["first_seen"][i] is not None]
     late = [p["first_seen"][i] - rooms["turns"][i] for i in saw]
     hid_saw, hid_never = seen_split(p, kinds, KINDS[-1][0])
@@ -266,19 +271,60 @@ def findings(study: dict, kinds: list[str]) -> list[str]:
                  f"from the start it sees it in {len(hid_saw)} of {len(hid_saw) + len(hid_never)} flights and "
                  f"lands in {_pct(_landed(p, hid_saw), len(hid_saw))} of those, in {_landed(p, hid_never)} of "
                  f"the {len(hid_never)} where it never saw it.")
+  out += taught_findings(study, kinds)
   if hidden:
     need = 1 - (1 - TARGET) * n / hidden
     out.append(f"- A pilot that landed in every room where the platform shows from the start would still have to "
                f"land in {_pct(max(need, 0.0) * hidden, hidden)} of the rooms that hide it from the start "
                f"to land {100 * TARGET:.0f}% of all flights (the memory pilot's target): there it must search, "
-               "since no heading from the start shows where to go, and the oracle it learns from never searches.")
+               "since no heading from the start shows where to go, and the optimal-path oracle never searches"
+               + (f"; `{SEARCHER}` does, and the memory section's `-search-dagger` rows learn from it." if SEARCHER
+                  in study["pilots"] else "."))
   return out
+
+
+def taught_findings(study: dict, kinds: list[str]) -> list[str]:
+  """A bullet per pilot taught by the searching oracle (a `-search-dagger` row), set against the
+  pilots of the same method taught by the optimal-path oracle, in the rooms that hide the platform."""
+  pilots, hidden = study["pilots"], [i for i, k in enumerate(kinds) if k == KINDS[-1][0]]
+  out = []
+  for key, p in pilots.items():
+    method = key.split("@")[0]
+    if not method.endswith("-search-dagger") or not hidden:
+      continue
+    others = [k for k in pilots if k.split("@")[0] == method.replace("-search-dagger", "-dagger")]
+    versus = "; ".join(f"`{k}` {_pct(_landed(pilots[k], hidden), len(hidden))}" for k in others)
+    saw = lambda q: sum(q["first_seen"][i] is not None for i in hidden)  # noqa: E731
+    out.append(f"- `{key}`, taught by `{SEARCHER}`, lands in {_pct(_landed(p, hidden), len(hidden))} of the rooms "
+               f"that hide the platform from the start and sees the platform in {saw(p)} of them"
+               + (f" (taught by the optimal-path oracle: {versus}; seen in "
+                  f"{', '.join(str(saw(pilots[k])) for k in others)})" if others else "")
+               + (f"; `{SEARCHER}` itself lands in {_pct(_landed(pilots[SEARCHER], hidden), len(hidden))}."
+                  if SEARCHER in pilots else "."))
+  return out
+
+
+def searcher_finding(p: dict, rooms: dict, kinds: list[str]) -> str:
+  """The bullet on the searching oracle: where it lands, and the commands its search costs."""
+  n, hidden = len(kinds), [i for i, k in enumerate(kinds) if k == KINDS[-1][0]]
+  landed = [i for i, o in enumerate(p["outcome"]) if o == "landed_on_platform"]
+  extra = lambda group: [p["length"][i] - rooms["bfs_length"][i] for i in group if i in set(landed)]  # noqa: E731
+  hid, rest = extra(hidden), extra([i for i in range(n) if kinds[i] != KINDS[-1][0]])
+  return (f"- `{SEARCHER}` (tello_mj.oracle.searching: it knows the room's walls and obstacles but not where the "
+          f"platform is until its camera shows it) lands in {_pct(len(landed), n)} of the rooms and "
+          f"{_pct(_landed(p, hidden), len(hidden))} of those that hide the platform from the start, and crashes "
+          f"in {_pct(p['outcome'].count('crashed'), n)}. Its search costs a median "
+          f"{np.median(hid):.0f} commands over the optimal path there (90th percentile "
+          f"{np.percentile(hid, 90):.0f}, most {max(hid)}), {np.median(rest):.0f} elsewhere (90th percentile "
+          f"{np.percentile(rest, 90):.0f}): a pilot that flew as it does would meet the target."
+          if hid and rest else f"- `{SEARCHER}` lands in {_pct(len(landed), n)} of the rooms.")
 
 
 def main() -> None:
   parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   parser.add_argument("--rooms", type=int, default=1000)
-  parser.add_argument("--pilots", default="shipped,thesis-dagger@100000,recurrent-64-dagger@100000",
+  parser.add_argument("--pilots", default="shipped,thesis-dagger@100000,recurrent-64-dagger@100000,searching-oracle,"
+                                           "recurrent-64-search-dagger@25000",
                       help="memory study rows (method@samples) whose test flight records are on this machine, "
                            "and `shipped`")
   parser.add_argument("--workers", type=int, default=2, help="processes flying the shipped model")

@@ -91,3 +91,12 @@ def test_the_search_section_and_the_readme_agree_with_its_measurement_file():
   assert (f"the shipped model lands in {landed['shipped', None]} of its flights and the recurrent pilot by DAgger "
           f"on 100,000 samples in {landed['recurrent-64-dagger@100000', None]}, against {landed['shipped', 0]} and "
           f"{landed['recurrent-64-dagger@100000', 0]} where the platform is in view at takeoff") in readme
+
+  def share(pilot: str, hidden_only: bool) -> str:
+    out = [o for o, t in zip(study["pilots"][pilot]["outcome"], turns) if t is None or not hidden_only]
+    return f"{100 * out.count('landed_on_platform') / len(out):.1f}%"
+
+  assert (f"(`dagger --oracle searching`, which knows only what its camera has shown) lands in "
+          f"{share('searching-oracle', False)} of the test rooms and {share('searching-oracle', True)} of the hidden "
+          f"ones; the recurrent pilot it teaches by DAgger on 25,000 samples lands in "
+          f"{share('recurrent-64-search-dagger@25000', True)} of the hidden rooms") in readme

@@ -207,6 +207,24 @@ def test_the_search_section_counts_rooms_and_flights_by_what_the_camera_showed()
                                             "landed_outside", "did_not_land"],
                                 "first_seen": [0, 0, 4, None, 2, None]}}}
   assert "![flights in rooms that hide the platform]" not in search_study.section(study)
+  assert "the optimal-path oracle never searches." in search_study.section(study)
+  study["pilots"][search_study.SEARCHER] = {"outcome": ["landed_on_platform"] * 6, "length": [10, 12, 22, 24, 33, 49],
+                                            "first_seen": [0, 0, 5, 12, 7, 20]}
+  text = search_study.section(study)
+  assert ("`searching-oracle` (tello_mj.oracle.searching: it knows the room's walls and obstacles but not where the "
+          "platform is until its camera shows it) lands in 100.0% of the rooms and 100.0% of those that hide the "
+          "platform from the start, and crashes in 0.0%. Its search costs a median 6 commands over the optimal path "
+          "there (90th percentile 8, most 9), 0 elsewhere (90th percentile 1)") in text
+  assert "`searching-oracle` does, and the memory section's `-search-dagger` rows learn from it." in text
+  assert "| searching-oracle | hidden from the start | 2 | 2 | 100.0% | 0 | - |" in text
+  study["pilots"]["r-search-dagger@50"] = {"outcome": ["landed_on_platform"] * 5 + ["crashed"], "length": [10] * 6,
+                                          "first_seen": [0, 0, 5, 12, 7, None]}
+  study["pilots"]["r-dagger@100"] = {"outcome": ["crashed"] * 6, "length": [10] * 6, "first_seen": [0] * 4 + [None] * 2}
+  assert ("- `r-search-dagger@50`, taught by `searching-oracle`, lands in 50.0% of the rooms that hide the platform "
+          "from the start and sees the platform in 1 of them (taught by the optimal-path oracle: `r-dagger@100` 0.0%; "
+          "seen in 0); `searching-oracle` itself lands in 100.0%.") in search_study.section(study)
+  for key in (search_study.SEARCHER, "r-search-dagger@50", "r-dagger@100"):
+    del study["pilots"][key]
   study["maps"] = {"pilot": "a@100", "rooms": 2}
   text = search_study.section(study)
   assert "`a@100` in the 2 rooms that hide the platform from the start" in text

@@ -4,7 +4,9 @@ Round 0 collects oracle flights (as `collect`) and trains. Each later round i fl
 model in fresh rooms, with the oracle acting instead at each command with probability
 beta_i = beta ** i, labels every visited state with the oracle's command and optimal set, appends
 the samples, and retrains from the previous round's weights. After every round the model flies the
-same test flights (closed-loop evaluation) and a line goes to dagger.json.
+same test flights (closed-loop evaluation) and a line goes to dagger.json. With `oracle`
+"searching" the expert is tello_mj.oracle.searching (it knows only what the flight's camera has
+shown): round 0 flies it instead of collecting optimal paths, and it labels every later state.
 
 Files in --out: data.h5 (every round's samples), round_K/ (that round's training run), dagger.json
 (config and one entry per finished round), dagger_timing.json, dagger.png. A run stopped at any
