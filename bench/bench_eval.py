@@ -1,4 +1,5 @@
-"""Evaluation benchmark: wall time of `eval --flights N` with the shipped model, and time per stage.
+"""Evaluation benchmark: wall time of `eval --flights N` with the shipped model, the optimal-path
+oracle and the searching oracle (tello_mj.pipeline.searching), and time per stage.
 
     python bench/bench_eval.py --flights 1000 --workers 2 --repeats 3
 
@@ -21,6 +22,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  
 import docs  # noqa: E402
 from tello_mj.cli.common import SHIPPED_MODEL  # noqa: E402
 from tello_mj.pipeline import evaluate, flight  # noqa: E402
+from tello_mj.pipeline.searching import SearchingOracle  # noqa: E402
 from train_jax.policy import ModelPolicy  # noqa: E402
 
 BEGIN, END = docs.markers("eval")
@@ -43,7 +45,8 @@ def main() -> None:
   parser.add_argument("--repeats", type=int, default=3)
   args = parser.parse_args()
   config = evaluate.EvalConfig(flights=args.flights)
-  policies = {"shipped model": ModelPolicy(SHIPPED_MODEL, "fisheye"), "oracle": flight.OraclePolicy()}
+  policies = {"shipped model": ModelPolicy(SHIPPED_MODEL, "fisheye"), "oracle": flight.OraclePolicy(),
+              "searching oracle": SearchingOracle()}
   rows = []
   for name, make in policies.items():
     runs = [timed(config, make, args.workers) for _ in range(args.repeats)]
@@ -65,7 +68,10 @@ def main() -> None:
     share = {k: f"{v:.1f} s ({100 * v / total:.0f}%)" for k, v in s.items()}
     lines.append(f"| {name} | {args.flights:,} | {wall:.1f} s | {frames:,} | {share['scene']} | "
                  f"{share['render']} | {share['policy']} | {share['fly']} | {100 * landed:.1f}% |")
-  lines.append(END)
+  per_command = {name: 1000 * s["policy"] / frames for name, _, s, frames, _ in rows}
+  lines += ["", "Policy time per command: " + ", ".join(f"{name} {ms:.2f} ms" for name, ms in per_command.items())
+            + " (the searching oracle's includes a cost-to-go map per candidate, made in the flights where it "
+            "must search).", END]
   docs.write_section("eval", "\n".join(lines))
 
 

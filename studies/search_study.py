@@ -9,7 +9,7 @@ the camera shows the platform (tello_mj.sim.rig.Rig.platform_pixels > 0), or non
 headings shows it; and the oracle's optimal path flown command by command: how many of its
 commands are flown before the platform first shows.
 Part 2, the pilots: rows of the memory study (studies/measurements/memory.json) whose test flight
-records are on this machine, `shipped`, and `searching-oracle` (tello_mj.oracle.searching, flown
+records are on this machine, `shipped`, and `searching-oracle` (tello_mj.pipeline.searching, flown
 here once), each flight replayed pose by pose (its record's trajectory): whether the platform ever
 showed, and its outcome and commands by the room's kind from part 1.
 Figures go to studies/measurements/search.json (in git); section `search` of docs/results.md is
@@ -35,8 +35,8 @@ import study_common  # noqa: E402  (studies/, beside this script)
 import docs  # noqa: E402
 from tello_mj import actions  # noqa: E402
 from tello_mj.cli.common import SHIPPED_MODEL  # noqa: E402
-from tello_mj.oracle.searching import SearchingOracle  # noqa: E402
 from tello_mj.pipeline import evaluate, flight, report  # noqa: E402
+from tello_mj.pipeline.searching import SearchingOracle  # noqa: E402
 from tello_mj.sim.rig import Rig  # noqa: E402
 
 HEADINGS = round(360 / actions.TURN_DEG)  # headings of a turn in place, one command apart
@@ -125,7 +125,7 @@ def pilot_records(key: str, out: pathlib.Path, flights: int, workers: int) -> li
 
 
 def searcher_records(flights: int, workers: int, path: pathlib.Path) -> list[dict]:
-  """The searching oracle's (tello_mj.oracle.searching) flights in test rooms 0..flights-1, kept in
+  """The searching oracle's (tello_mj.pipeline.searching) flights in test rooms 0..flights-1, kept in
   `path` and read from there when present."""
   if path.exists():
     return json.loads(path.read_text())
@@ -310,7 +310,7 @@ def searcher_finding(p: dict, rooms: dict, kinds: list[str]) -> str:
   landed = [i for i, o in enumerate(p["outcome"]) if o == "landed_on_platform"]
   extra = lambda group: [p["length"][i] - rooms["bfs_length"][i] for i in group if i in set(landed)]  # noqa: E731
   hid, rest = extra(hidden), extra([i for i in range(n) if kinds[i] != KINDS[-1][0]])
-  return (f"- `{SEARCHER}` (tello_mj.oracle.searching: it knows the room's walls and obstacles but not where the "
+  return (f"- `{SEARCHER}` (tello_mj.pipeline.searching: it knows the room's walls and obstacles but not where the "
           f"platform is until its camera shows it) lands in {_pct(len(landed), n)} of the rooms and "
           f"{_pct(_landed(p, hidden), len(hidden))} of those that hide the platform from the start, and crashes "
           f"in {_pct(p['outcome'].count('crashed'), n)}. Its search costs a median "

@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 
 from tello_mj import cli
-from tello_mj.oracle import searching
 from tello_mj.oracle.labeller import optimal_set, search
-from tello_mj.pipeline import dagger, dataset
+from tello_mj.pipeline import dagger, dataset, searching
 from tello_mj.pipeline import flight as flight_loop
 from train_jax import train
 from train_jax.policy import ModelPolicy

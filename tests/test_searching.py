@@ -1,4 +1,4 @@
-"""The searching oracle: labels from what the flight's camera has shown (tello_mj.oracle.searching)."""
+"""The searching oracle: labels from what the flight's camera has shown (tello_mj.pipeline.searching)."""
 
 import dataclasses
 import math
@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 
 from tello_mj import actions
-from tello_mj.oracle import searching
-from tello_mj.pipeline import evaluate, flight
+from tello_mj.pipeline import evaluate, flight, searching
 from tello_mj.sim import geometry, scene
 from tello_mj.sim.appearance import Appearance
 from tello_mj.sim.config import CameraConfig

@@ -211,7 +211,7 @@ def test_the_search_section_counts_rooms_and_flights_by_what_the_camera_showed()
   study["pilots"][search_study.SEARCHER] = {"outcome": ["landed_on_platform"] * 6, "length": [10, 12, 22, 24, 33, 49],
                                             "first_seen": [0, 0, 5, 12, 7, 20]}
   text = search_study.section(study)
-  assert ("`searching-oracle` (tello_mj.oracle.searching: it knows the room's walls and obstacles but not where the "
+  assert ("`searching-oracle` (tello_mj.pipeline.searching: it knows the room's walls and obstacles but not where the "
           "platform is until its camera shows it) lands in 100.0% of the rooms and 100.0% of those that hide the "
           "platform from the start, and crashes in 0.0%. Its search costs a median 6 commands over the optimal path "
           "there (90th percentile 8, most 9), 0 elsewhere (90th percentile 1)") in text

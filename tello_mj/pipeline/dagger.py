@@ -5,7 +5,7 @@ model in fresh rooms, with the oracle acting instead at each command with probab
 beta_i = beta ** i, labels every visited state with the oracle's command and optimal set, appends
 the samples, and retrains from the previous round's weights. After every round the model flies the
 same test flights (closed-loop evaluation) and a line goes to dagger.json. With `oracle`
-"searching" the expert is tello_mj.oracle.searching (it knows only what the flight's camera has
+"searching" the expert is tello_mj.pipeline.searching (it knows only what the flight's camera has
 shown): round 0 flies it instead of collecting optimal paths, and it labels every later state.
 
 Files in --out: data.h5 (every round's samples), round_K/ (that round's training run), dagger.json
@@ -27,10 +27,10 @@ from collections.abc import Callable
 import numpy as np
 
 from tello_mj.oracle.labeller import optimal_set, search
-from tello_mj.oracle.searching import SearchingOracle
 from tello_mj.pipeline import evaluate, files, flight, parallel, report
 from tello_mj.pipeline.collect import CollectConfig, Collector, Flight
 from tello_mj.pipeline.dataset import DatasetWriter
+from tello_mj.pipeline.searching import SearchingOracle
 from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
 from tello_mj.sim.rig import Rig
 
@@ -99,7 +99,7 @@ class DaggerConfig:
 ARCH_SETTINGS = {"thesis": (), "recurrent": ("arch", "hidden", "prev_commands"),
                  "history": ("arch", "history", "frames")}
 # "optimal": the optimal-path search, which knows where the platform is (round 0 collects its
-# paths); "searching": tello_mj.oracle.searching, which knows only what the flight's camera has
+# paths); "searching": tello_mj.pipeline.searching, which knows only what the flight's camera has
 # shown (round 0 flies it, as later rounds' flights with beta 1).
 ORACLES = ("optimal", "searching")
 

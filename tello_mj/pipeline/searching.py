@@ -14,16 +14,17 @@ keeps the set of platform positions still consistent with the flight's frames, a
 - Commands, in order: a landed drone takes off. Once the platform has shown, the optimal-path
   oracle flies (it knows nothing the pilot has not seen). Before the first forward, the drone turns
   in place while a turn can show a candidate still open (at most once round), the way round that
-  shows them all in fewer turns. Then each command minimises the mean over open candidates of the commands left to
-  land on each (QMDP: the room's cost-to-go map per candidate, costmap.cost_to_go), ties broken
-  by the nearest candidate; where that would turn straight back with nothing ruled out since
-  (a mean of costs can cycle), it heads for the nearest open candidate until the open set changes.
-  It lands before the platform has shown only on the last open candidate. Where every candidate
-  is ruled out and the platform has not shown (the grid's points and the platform's differ at the
-  edge of a view), or no exact path leads to any open one, the optimal-path oracle flies;
-  `exhausted` says so.
+  shows them all in fewer turns. Then each command minimises the mean over open candidates of the
+  commands left to land on each (QMDP: the room's cost-to-go map per candidate,
+  costmap.cost_to_go), ties broken by the nearest candidate; where that would turn straight back
+  with nothing ruled out since (a mean of costs can cycle), it follows an exact search to the
+  nearest open candidate until the open set changes. It lands before the platform has shown only
+  on the last open candidate. Where every candidate is ruled out and the platform has not shown
+  (the grid's points and the platform's differ at the edge of a view), or no exact path leads to
+  any open one, the optimal-path oracle flies; `exhausted` says so.
 
-Only single-view pinhole presets are supported (the default `fisheye`, `front`, `diagonal`, `bottom`).
+Only single-view pinhole presets are supported (the default `fisheye`, `front`, `diagonal`,
+`bottom`).
 """
 
 import dataclasses
