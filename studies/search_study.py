@@ -307,8 +307,8 @@ def taught_findings(study: dict, kinds: list[str]) -> list[str]:
 def searcher_finding(p: dict, rooms: dict, kinds: list[str]) -> str:
   """The bullet on the searching oracle: where it lands, and the commands its search costs."""
   n, hidden = len(kinds), [i for i, k in enumerate(kinds) if k == KINDS[-1][0]]
-  landed = [i for i, o in enumerate(p["outcome"]) if o == "landed_on_platform"]
-  extra = lambda group: [p["length"][i] - rooms["bfs_length"][i] for i in group if i in set(landed)]  # noqa: E731
+  landed = {i for i, o in enumerate(p["outcome"]) if o == "landed_on_platform"}
+  extra = lambda group: [p["length"][i] - rooms["bfs_length"][i] for i in group if i in landed]  # noqa: E731
   hid, rest = extra(hidden), extra([i for i in range(n) if kinds[i] != KINDS[-1][0]])
   return (f"- `{SEARCHER}` (tello_mj.pipeline.searching: it knows the room's walls and obstacles but not where the "
           f"platform is until its camera shows it) lands in {_pct(len(landed), n)} of the rooms and "
