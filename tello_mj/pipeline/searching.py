@@ -115,9 +115,15 @@ def shows(drone: Drone, params: scene.SceneParams, centres: np.ndarray, view: tu
   return np.any(in_view(points, lens, drone.yaw, view) & clear[..., None], axis=1)
 
 
+def _placed(params: scene.SceneParams, centre) -> scene.SceneParams:
+  """The room with its platform moved to `centre` (x, y), yaw 0."""
+  return dataclasses.replace(params, platform=scene.Pose2D(float(centre[0]), float(centre[1]), 0.0))
+
+
 @dataclasses.dataclass
 class _Belief:
   centres: np.ndarray  # (n, 2): candidates
+  view: tuple  # the camera's, for this room's look (`_view`)
   open: np.ndarray  # (n,) bool: still consistent with every frame
   seen: bool = False
   exhausted: bool = False  # every candidate ruled out, the platform not shown
@@ -130,7 +136,6 @@ class _Belief:
   target: int | None = None  # the candidate headed for after a turn back, while the open set holds
   target_open: int = 0
   skipped: set = dataclasses.field(default_factory=set)  # candidates no exact path leads to
-  yaw0: float = 0.0
 
 
 class SearchingOracle(flight.Policy):
@@ -183,16 +188,15 @@ class SearchingOracle(flight.Policy):
   def _observe(self, drone: Drone, params: scene.SceneParams) -> _Belief:
     if self._belief is None:
       centres = candidates(params)
-      self._belief = _Belief(centres, np.ones(len(centres), bool))
+      self._belief = _Belief(centres, _view(self.camera, params.appearance), np.ones(len(centres), bool))
     b = self._belief
     if not (b.seen or b.exhausted):
-      view = _view(self.camera, params.appearance)
       truth = np.array([[params.platform.x, params.platform.y]])
-      if shows(drone, params, truth, view)[0, 0]:
+      if shows(drone, params, truth, b.view)[0, 0]:
         b.seen = True
       else:
         idx = np.flatnonzero(b.open)
-        b.open[idx[shows(drone, params, b.centres[idx], view)[:, 0]]] = False
+        b.open[idx[shows(drone, params, b.centres[idx], b.view)[:, 0]]] = False
         b.exhausted = not b.open.any()
     return b
 
@@ -215,7 +219,7 @@ class SearchingOracle(flight.Policy):
     if b.looked >= 36:
       return None
     idx = np.flatnonzero(b.open)
-    by_turn = shows(drone, params, b.centres[idx], _view(self.camera, params.appearance))[:, 1:]  # j = 1..35
+    by_turn = shows(drone, params, b.centres[idx], b.view)[:, 1:]  # j = 1..35
     showable = by_turn.any(axis=1)
     if not showable.any():
       return None
@@ -223,18 +227,17 @@ class SearchingOracle(flight.Policy):
       ccw = np.argmax(by_turn[showable], axis=1) + 1  # turns ccw (heading + j) until each shows
       cw = np.argmax(by_turn[showable][:, ::-1], axis=1) + 1  # turns cw (heading - j, j = 35 first)
       b.look = actions.CCW if (ccw.max(), ccw.min()) < (cw.max(), cw.min()) else actions.CW
-    b.looked += 1
-    return b.look if b.looked <= 36 else None  # (at most once round)
+    b.looked += 1  # (at most once round: see the top)
+    return b.look
 
   def _qmdp(self, drone: Drone, params: scene.SceneParams, b: _Belief) -> tuple[int, int] | None:
     problem = planner.make_problem(drone, params, self.radius)
     if b.maps is None:
-      b.yaw0 = round(problem.start_yaw - planner.TURN * problem.key_offset, 9)
+      yaw0 = round(problem.start_yaw - planner.TURN * problem.key_offset, 9)
       z = round(problem.start[2], 6)
       maps = []
-      for x, y in b.centres:
-        goal = dataclasses.replace(params, platform=scene.Pose2D(float(x), float(y), 0.0))
-        m = costmap.cost_to_go.__wrapped__(goal, z, b.yaw0, self.radius)
+      for centre in b.centres:
+        m = costmap.cost_to_go.__wrapped__(_placed(params, centre), z, yaw0, self.radius)
         maps.append(np.where(np.isinf(m), FAR, np.minimum(m, FAR - 1)).astype(np.uint8))
       b.maps = np.stack(maps)
     open_ = np.flatnonzero(b.open)
@@ -258,8 +261,9 @@ class SearchingOracle(flight.Policy):
     if len(open_) > 1:  # landing on one of several open candidates is a guess
       costs.pop(actions.LAND, None)
     turned_back = {actions.CW: actions.CCW, actions.CCW: actions.CW}
-    if b.target is None or not b.open[b.target] or b.target_open != len(open_):
-      b.target = None
+    if b.target is not None and (not b.open[b.target] or b.target_open != len(open_)):
+      b.target = None  # the open set changed: back to the mean
+    if b.target is None:
       score = {a: (float(np.mean(np.minimum(c[reachable], 2.0 * FAR))), float(np.min(c[reachable])))
                for a, c in costs.items()}
       action = min(score, key=lambda a: (score[a], a))
@@ -270,23 +274,13 @@ class SearchingOracle(flight.Policy):
       # the open set changes (a mean of costs can send it round a cycle, and the map's cells can
       # promise a forward that the exact pose cannot fly; an exact search to one candidate cannot).
       b.target_open = len(open_)
-      b.target = -1
-    while True:
-      if b.target < 0:
-        ranked = [int(open_[i]) for i in np.argsort(np.where(reachable, here, FAR), kind="stable")
-                  if int(open_[i]) not in b.skipped]
-        if not ranked:  # no open candidate left to head for: the optimal-path oracle flies
-          b.exhausted = True
-          return None
-        b.target = ranked[0]
-      x, y = b.centres[b.target]
-      path, _ = labeller.search(drone, dataclasses.replace(params, platform=scene.Pose2D(float(x), float(y), 0.0)),
-                                self.radius)
+    nearest = [int(c) for c in open_[np.argsort(np.where(reachable, here, FAR), kind="stable")]]
+    held = [] if b.target is None else [b.target]  # the one headed for, then the nearest not yet given up
+    for target in held + [c for c in nearest if c not in b.skipped and c != b.target]:
+      path, _ = labeller.search(drone, _placed(params, b.centres[target]), self.radius)
       if path and (path[0] != actions.LAND or len(open_) == 1):
-        break
-      b.skipped.add(b.target)  # no way there, or there without it showing: another one
-      b.target = -1
-    action = path[0]
-    b.last, b.last_open = action, len(open_)
-    mask = 1 << action
-    return action, mask
+        b.target, b.last, b.last_open = target, path[0], len(open_)
+        return path[0], 1 << path[0]
+      b.skipped.add(target)  # no way there, or there without it showing: another one
+    b.exhausted = True  # no open candidate left to head for: the optimal-path oracle flies
+    return None
