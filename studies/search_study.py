@@ -111,7 +111,6 @@ def pilot_records(key: str, out: pathlib.Path, flights: int, workers: int) -> li
   """The test flight records of the memory study's row `key` (method@samples), or of `shipped`
   (the shipped model, flown here on `flights` test rooms once and kept in `out`)."""
   if key == "shipped":
-    (out / "shipped").mkdir(parents=True, exist_ok=True)
     return study_common.flight_records(SHIPPED_MODEL, flights, "test", workers, out / "shipped")
   if key == SEARCHER:
     return searcher_records(flights, workers, out / SEARCHER / "records_test.json")
@@ -127,14 +126,8 @@ def pilot_records(key: str, out: pathlib.Path, flights: int, workers: int) -> li
 def searcher_records(flights: int, workers: int, path: pathlib.Path) -> list[dict]:
   """The searching oracle's (tello_mj.pipeline.searching) flights in test rooms 0..flights-1, kept in
   `path` and read from there when present."""
-  if path.exists():
-    return json.loads(path.read_text())
-  records = evaluate.run(evaluate.EvalConfig(flights=flights), SearchingOracle(), workers=workers,
-                         progress=lambda done: len(done) % 100 == 0 and print(f"{SEARCHER}: {len(done)}/{flights}",
-                                                                              flush=True))
-  path.parent.mkdir(parents=True, exist_ok=True)
-  path.write_text(json.dumps(json.loads(json.dumps(records, default=float))))
-  return records
+  shown = lambda done: len(done) % 100 == 0 and print(f"{SEARCHER}: {len(done)}/{flights}", flush=True)  # noqa: E731
+  return study_common.kept_records(path, SearchingOracle, flights, "test", workers, progress=shown)
 
 
 def measure(args) -> dict:

@@ -43,14 +43,21 @@ def flight_records(model_dir: pathlib.Path, flights: int, split: str, workers: i
                    into: pathlib.Path | None = None) -> list[dict]:
   """The flight records of `model_dir` on `flights` rooms of `split`, kept in `into` (default the
   model's folder) as records_{split}.json and read from there when present."""
-  path = (into or model_dir) / f"records_{split}.json"
+  from train_jax.policy import ModelPolicy
+  return kept_records((into or model_dir) / f"records_{split}.json", lambda: ModelPolicy(model_dir, "fisheye"),
+                      flights, split, workers)
+
+
+def kept_records(path: pathlib.Path, policy, flights: int, split: str, workers: int, progress=None) -> list[dict]:
+  """The records of `policy()`'s flights on `flights` rooms of `split`, kept in `path` and read
+  from there when present (then no policy is made)."""
   if path.exists():
     return json.loads(path.read_text())
   from tello_mj.pipeline import evaluate
-  from train_jax.policy import ModelPolicy
-  records = evaluate.run(evaluate.EvalConfig(flights=flights, split=split), ModelPolicy(model_dir, "fisheye"),
-                         workers=workers)
+  records = evaluate.run(evaluate.EvalConfig(flights=flights, split=split), policy(), workers=workers,
+                         progress=progress)
   records = json.loads(json.dumps(records, default=float))
+  path.parent.mkdir(parents=True, exist_ok=True)
   path.write_text(json.dumps(records))
   return records
 
