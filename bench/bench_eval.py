@@ -1,5 +1,6 @@
-"""Evaluation benchmark: wall time of `eval --flights N` with the shipped model, the optimal-path
-oracle and the searching oracle (tello_mj.pipeline.searching), and time per stage.
+"""Evaluation benchmark: wall time of `eval --flights N` with the shipped model (the recurrent
+pilot), the thesis network shipped beside it, the optimal-path oracle and the searching oracle
+(tello_mj.pipeline.searching), and time per stage.
 
     python bench/bench_eval.py --flights 1000 --workers 2 --repeats 3
 
@@ -20,7 +21,7 @@ os.environ.setdefault("LP_NUM_THREADS", "0")
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
 import docs  # noqa: E402
-from tello_mj.cli.common import SHIPPED_MODEL  # noqa: E402
+from tello_mj.cli.common import SHIPPED_MODEL, THESIS_MODEL  # noqa: E402
 from tello_mj.pipeline import evaluate, flight  # noqa: E402
 from tello_mj.pipeline.searching import SearchingOracle  # noqa: E402
 from train_jax.policy import ModelPolicy  # noqa: E402
@@ -45,7 +46,9 @@ def main() -> None:
   parser.add_argument("--repeats", type=int, default=3)
   args = parser.parse_args()
   config = evaluate.EvalConfig(flights=args.flights)
-  policies = {"shipped model": ModelPolicy(SHIPPED_MODEL, "fisheye"), "oracle": flight.OraclePolicy(),
+  policies = {"shipped model": ModelPolicy(SHIPPED_MODEL, "fisheye"),
+              "thesis network (tello-fisheye-thesis)": ModelPolicy(THESIS_MODEL, "fisheye"),
+              "oracle": flight.OraclePolicy(),
               "searching oracle": SearchingOracle()}
   rows = []
   for name, make in policies.items():

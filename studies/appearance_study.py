@@ -3,11 +3,13 @@ under the default look, random looks and held-out looks (tello_mj.sim.appearance
 
     python studies/appearance_study.py --samples 25000 --epochs 8 --workers 2
 
-Models: the shipped one (as it is); the thesis network by behaviour cloning (`bc-*`: target set,
-seed 0, the best epoch by validation set accuracy) on --samples oracle samples collected with
-`--appearance default` and with `--appearance random` (collection seed 0: the same rooms'
-geometry); and the thesis network by DAgger (`dagger-*`: --samples in 4 rounds, half of them the
-oracle's in round 0, --epochs a round, the last round's model) with default and with random looks.
+Models: the shipped ones as they are (`tello-fisheye`, the default: the recurrent pilot;
+`tello-fisheye-thesis`: the thesis network shipped before it, and beside it since); the thesis
+network by behaviour cloning (`bc-*`: target set, seed 0, the best epoch by validation set
+accuracy) on --samples oracle samples collected with `--appearance default` and with `--appearance
+random` (collection seed 0: the same rooms' geometry); and the thesis network by DAgger
+(`dagger-*`: --samples in 4 rounds, half of them the oracle's in round 0, --epochs a round, the
+last round's model) with default and with random looks.
 Each flies --flights test rooms (seed 0) under each look, and --val-flights validation rooms under
 the default look: the one number a choice may look at (ship the randomised model if it lands within
 one point of the shipped model there). A rerun reuses finished collections, trainings and
@@ -37,13 +39,15 @@ import study_common  # noqa: E402  (studies/, beside this script)
 from memory_study import DAGGER_ROUNDS, dagger_run  # noqa: E402
 
 import docs  # noqa: E402
-from tello_mj.cli.common import SHIPPED_MODEL  # noqa: E402
+from tello_mj.cli.common import SHIPPED_MODEL, THESIS_MODEL  # noqa: E402
 from tello_mj.pipeline import collect, evaluate, report  # noqa: E402
 from train_jax import train  # noqa: E402
 from train_jax.policy import ModelPolicy  # noqa: E402
 
 LOOKS = ("default", "random", "heldout")
-ORDER = ("shipped", "bc-default", "bc-random", "dagger-default", "dagger-random", "bc-default-augment",
+SHIPPED = {"tello-fisheye": SHIPPED_MODEL, "tello-fisheye-thesis": THESIS_MODEL}  # flown as they are
+ORDER = ("tello-fisheye", "tello-fisheye-thesis", "bc-default", "bc-random", "dagger-default", "dagger-random",
+         "bc-default-augment",
          "recurrent-default", "recurrent-random", "recurrent-dagger-default", "recurrent-dagger-random",
          "recurrent-dagger-random-augment")
 VERSION = 1  # of the measurement file
@@ -62,7 +66,7 @@ def outcomes(model: pathlib.Path, look: str, flights: int, split: str, workers: 
 
 def key(name: str, samples: int) -> str:
   """A row's key in the measurement file (and its folders' name in --out, `@` as `-`)."""
-  return name if samples == SAMPLES or name == "shipped" else f"{name}@{samples}"
+  return name if samples == SAMPLES or name in SHIPPED else f"{name}@{samples}"
 
 
 def _sized(args, name: str) -> pathlib.Path:
@@ -90,8 +94,11 @@ def daggered(args, look: str, arch: str = "thesis", augment: bool = False) -> tu
 
 
 def load(path: pathlib.Path) -> dict:
-  """The measurement file ({"version", "rows"}), or an empty one where there is none."""
-  return study_common.load(path, VERSION, {"rows": {}}, "measure its rows again into a new file (--measurements)")
+  """The measurement file ({"version", "rows"}), or an empty one where there is none (a row `shipped`,
+  measured before the recurrent pilot shipped, is the thesis network's: `tello-fisheye-thesis`)."""
+  study = study_common.load(path, VERSION, {"rows": {}}, "measure its rows again into a new file (--measurements)")
+  study["rows"] = {"tello-fisheye-thesis" if k == "shipped" else k: row for k, row in study["rows"].items()}
+  return study
 
 
 def main() -> None:
@@ -101,7 +108,8 @@ def main() -> None:
   parser.add_argument("--flights", type=int, default=1000)
   parser.add_argument("--val-flights", type=int, default=500)
   parser.add_argument("--workers", type=int, default=2)
-  parser.add_argument("--models", default="shipped,bc-default,bc-random,dagger-default,dagger-random",
+  parser.add_argument("--models",
+                      default="tello-fisheye,tello-fisheye-thesis,bc-default,bc-random,dagger-default,dagger-random",
                       help=f"comma-separated, of {', '.join(ORDER)}")
   parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/appearance"))
   parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
@@ -118,8 +126,8 @@ def main() -> None:
   if names:
     args.out.mkdir(parents=True, exist_ok=True)
   for name in names:
-    if name == "shipped":
-      model, train_s = SHIPPED_MODEL, None
+    if name in SHIPPED:
+      model, train_s = SHIPPED[name], None
     elif name.startswith("recurrent-dagger-"):
       model, train_s = daggered(args, name.split("-")[2], arch="recurrent", augment=name.endswith("-augment"))
     elif name.startswith(("bc-", "recurrent-")):
@@ -128,7 +136,7 @@ def main() -> None:
                                         arch="thesis" if method == "bc" else "recurrent")
     else:
       model, train_s = daggered(args, name.split("-", 1)[1])
-    samples = study_common.card_samples(model) if name == "shipped" else args.samples  # the shipped model: its card's
+    samples = study_common.card_samples(model) if name in SHIPPED else args.samples  # a shipped model: its card's
     evals = args.out / "evals" / key(name, args.samples).replace("@", "-")
     evals.mkdir(parents=True, exist_ok=True)
     study["rows"][key(name, args.samples)] = {
@@ -153,7 +161,8 @@ def section(study: dict) -> str:
   first = next(iter(rows.values()))
   flights, val_flights = first["flights"], first["val_flights"]
   runs = sorted({(r["measured"], r["command"], r["machine"]) for r in rows.values()})
-  shipped = rows.get("shipped", {}).get("validation", {}).get("landed_on_platform")
+  default = next((k for k in SHIPPED if k in rows), None)  # the default model's row, or the thesis network's
+  shipped = rows[default]["validation"]["landed_on_platform"] if default else None
   lines = [begin, "## Room looks: pilots trained in the grey room and on random looks", "",
            "; ".join(f"{date}, `{command}` on {machine} (CPU only)" for date, command, machine in runs)
            + f". The same {flights} test rooms (seed 0) under each look (landed on the platform / crashed); "
@@ -167,8 +176,11 @@ def section(study: dict) -> str:
               if any(n.startswith("recurrent-") for n in rows)
               else "")
            + f"; `dagger-*`: DAgger with that many labelled samples in {DAGGER_ROUNDS} rounds"
-           + ("" if "shipped" not in rows else "; `shipped`: the model shipped before this study (DAgger, "
-              f"{rows['shipped']['samples']:,} samples, default looks)") + ". Validation: "
+           + ("" if "tello-fisheye" not in rows else "; `tello-fisheye`: the shipped model (the recurrent pilot "
+              f"by DAgger with the searching oracle, {rows['tello-fisheye']['samples']:,} samples, default looks)")
+           + ("" if "tello-fisheye-thesis" not in rows else "; `tello-fisheye-thesis`: the thesis network by DAgger "
+              f"({rows['tello-fisheye-thesis']['samples']:,} samples, default looks), shipped before this study "
+              "and beside the recurrent pilot since") + ". Validation: "
            f"{val_flights} validation rooms, default look."
            + "".join(f" Rows measured on {date} were restored from the table they wrote (to the 0.1% printed)."
                      for date in sorted({r["measured"] for r in rows.values() if r.get("restored")})), "",
@@ -186,7 +198,7 @@ def section(study: dict) -> str:
   landed = {n: {look: r["test"][look]["landed_on_platform"] for look in LOOKS} for n, r in rows.items()}
   lines += study_common.shared_note(rows.values())
   lines.append("")
-  for name in (k for k in rows if model(k) in ("shipped", "bc-default", "dagger-default")):
+  for name in (k for k in rows if model(k) in (*SHIPPED, "bc-default", "dagger-default")):
     if name in landed:
       d = landed[name]
       lines.append(f"- {label(name)} (default looks only) lands {100 * d['default']:.1f}% in the grey rooms, "
@@ -222,7 +234,8 @@ def section(study: dict) -> str:
     within = [n for n, r in rows.items() if ("random" in n or "augment" in n)
               and r["validation"]["landed_on_platform"] >= shipped - 0.01]
     lines.append("- Shipping (validation rooms, default look): models trained for other looks within one point "
-                 f"of the shipped model's {100 * shipped:.1f}%: {', '.join(map(label, within)) if within else 'none'}"
+                 f"of the shipped model's ({label(default)}) {100 * shipped:.1f}%: "
+                 f"{', '.join(map(label, within)) if within else 'none'}"
                  + ("." if within else ", so the shipped model stays the default."))
   lines.append(end)
   return "\n".join(lines)

@@ -8,11 +8,12 @@ every look), the drone flown along the oracle's path to the state where the orac
 platform's pixels in the camera there (tello_mj.sim.rig.Rig.platform_pixels), under the default,
 random and held-out looks, and under random looks with the camera-mount jitter (tilt, field of
 view) set to zero.
-Part 2, per step: the shipped model, and the thesis network by behaviour cloning (target set, seed
-0, the best of --epochs by validation set accuracy) on --train-samples oracle samples of default
-or of random looks (collection seed 0), and on the default looks with `train --augment`
-(photometric augmentation, train_jax.augment), scored on --samples oracle samples of each look (collection
-seed 100, the same rooms under each look): set accuracy and the F1 of `land`.
+Part 2, per step: tello-fisheye-thesis (shipped beside the default model), and the thesis network
+by behaviour cloning (target set, seed 0, the best of --epochs by validation set accuracy) on
+--train-samples oracle samples of default or of random looks (collection seed 0), and on the
+default looks with `train --augment` (photometric augmentation, train_jax.augment), scored on
+--samples oracle samples of each look (collection seed 100, the same rooms under each look): set
+accuracy and the F1 of `land`.
 Figures go to studies/measurements/landing_view.json (in git); section `landing-view` of
 docs/results.md is written from it. A rerun reuses collections and trainings (--out).
 """
@@ -37,7 +38,7 @@ import study_common  # noqa: E402  (studies/, beside this script)
 
 import docs  # noqa: E402
 from tello_mj import actions  # noqa: E402
-from tello_mj.cli.common import SHIPPED_MODEL  # noqa: E402
+from tello_mj.cli.common import THESIS_MODEL  # noqa: E402
 from tello_mj.pipeline import collect, evaluate, flight  # noqa: E402
 from tello_mj.pipeline.dataset import Dataset  # noqa: E402
 from tello_mj.sim.rig import Rig  # noqa: E402
@@ -48,6 +49,7 @@ VIEWS = (*LOOKS, "random, no jitter")
 FEW_PIXELS = 20
 SPLITS = ("train", "val", "test")
 VERSION = 1  # of the measurement file
+THESIS = "tello-fisheye-thesis"  # the per-step row of the thesis network shipped beside the default
 MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "landing_view.json"
 
 
@@ -119,7 +121,7 @@ def measure(args) -> dict:
     tests[look] = args.out / f"test-{look}.h5"
     collect.run(collect.CollectConfig(samples=args.samples, appearance=look, seed=100), tests[look],
                 workers=args.workers)
-  models = {"shipped": SHIPPED_MODEL, **{f"bc-{look}": trained(args, look) for look in ("default", "random")},
+  models = {THESIS: THESIS_MODEL, **{f"bc-{look}": trained(args, look) for look in ("default", "random")},
             "bc-default-augment": trained(args, "default", augment=True),
             "recurrent-random": trained(args, "random", arch="recurrent")}
   steps = {}
@@ -134,7 +136,10 @@ def measure(args) -> dict:
 
 
 def load(path: pathlib.Path) -> dict:
-  return study_common.load(path, VERSION, None, "measure again (run without --write-only)")
+  study = study_common.load(path, VERSION, None, "measure again (run without --write-only)")
+  if "shipped" in study["per_step"]:  # measured before the recurrent pilot shipped: the thesis network
+    study["per_step"] = {THESIS if k == "shipped" else k: v for k, v in study["per_step"].items()}
+  return study
 
 
 def section(study: dict) -> str:
@@ -150,7 +155,8 @@ def section(study: dict) -> str:
            "|---|---:|---:|---:|"]
   lines += [f"| {view} | {pct(v[view]['none'])} | {pct(v[view]['few'])} | {v[view]['median']:.0f} |" for view in VIEWS]
   lines += ["", "Per step, on oracle samples of each look (collection seed 100; set accuracy / F1 of `land`): "
-            f"`shipped` is the shipped model (default looks); `bc-default` and `bc-random` the thesis network "
+            f"`{THESIS}` is the thesis network shipped beside the default model (default looks); `bc-default` and "
+            "`bc-random` the thesis network "
             f"by behaviour cloning on {study['train_samples']:,} samples of default or random looks "
             f"({study['epochs']} epochs)" + ("; `bc-default-augment` the same on default looks with `train "
                                            "--augment` (another exposure, gamma, black and white level and "
@@ -170,8 +176,8 @@ def section(study: dict) -> str:
   worst = max(plain["default"]["f1"], key=lambda c: plain["default"]["f1"][c] - rand["default"]["f1"][c])
   lines += ["",
             f"- Per step, `bc-default` falls from {pct(acc(plain, 'default'))} in grey rooms to "
-            f"{pct(acc(plain, 'heldout'))} under held-out looks (the shipped model: "
-            f"{pct(acc(s['shipped'], 'default'))} to {pct(acc(s['shipped'], 'heldout'))}); `bc-random` spans "
+            f"{pct(acc(plain, 'heldout'))} under held-out looks (`{THESIS}`: "
+            f"{pct(acc(s[THESIS], 'default'))} to {pct(acc(s[THESIS], 'heldout'))}); `bc-random` spans "
             f"{100 * spread:.1f} points across the three looks"
             + (", so random looks in training carry its per-step accuracy to looks it never saw, "
                f"for {100 * (acc(plain, 'default') - acc(rand, 'default')):.1f} points less in grey rooms."

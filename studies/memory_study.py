@@ -12,8 +12,9 @@ validation set accuracy) and `eval` on --val-flights validation rooms and --flig
 finished collections, trainings and evaluations. Each row's numbers (every figure the tables print)
 go to the measurement file studies/measurements/memory.json, kept in git, so later runs add rows
 to the tables without the models and records of earlier ones; section `memory` of docs/results.md
-is written from it. Method `shipped` flies tello_mj/models/tello-fisheye as it is, once per run
-(its row is named by its card's samples; --sizes does not apply to it).
+is written from it. Method `tello-fisheye-thesis` flies tello_mj/models/tello-fisheye-thesis (the
+thesis network by DAgger, the default model until recurrent-64-search-dagger at 25,000 samples took
+its place) as it is, once per run (its row is named by its card's samples; --sizes does not apply).
 """
 
 import argparse
@@ -40,7 +41,7 @@ from tello_mj.pipeline import collect, evaluate, report  # noqa: E402
 from train_jax import train  # noqa: E402
 
 METHODS = {  # name: train.TrainConfig settings (the -dagger ones: dagger.DaggerConfig's)
-    "shipped": {},  # tello_mj/models/tello-fisheye as it is (not trained here; its samples: its card's)
+    "tello-fisheye-thesis": {},  # tello_mj/models/tello-fisheye-thesis as it is (not trained here; its card's samples)
     "thesis": {"arch": "thesis", "batch": 32},
     "history-8": {"arch": "history", "history": 8, "frames": 1, "batch": 32},
     "history-8x3": {"arch": "history", "history": 8, "frames": 3, "batch": 32},
@@ -55,15 +56,25 @@ METHODS = {  # name: train.TrainConfig settings (the -dagger ones: dagger.Dagger
 DAGGER_ROUNDS = 4  # round 0: half the samples from the oracle; then three rounds of a sixth each
 BUCKETS = ((0, 20, "<= 20"), (21, 30, "21-30"), (31, 40, "31-40"), (41, 10_000, "> 40"))  # optimal commands
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-SHIPPED = pathlib.Path("tello_mj") / "models" / "tello-fisheye"  # (from ROOT)
+MODELS = pathlib.Path("tello_mj") / "models"  # (from ROOT)
+THESIS_SHIPPED, SHIPPED = MODELS / "tello-fisheye-thesis", MODELS / "tello-fisheye"
+LEGACY = {"shipped": "tello-fisheye-thesis"}  # method names of rows measured before the recurrent pilot shipped
 MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "memory.json"
 VERSION = 1  # of the measurement file
 
 
 def load(path: pathlib.Path) -> dict:
   """The measurement file ({"version", "runs", "rows", "maps"}), or an empty one where there is none."""
-  return study_common.load(path, VERSION, {"runs": [], "rows": {}, "maps": None},
-                           "measure its rows again into a new file (--measurements)")
+  study = study_common.load(path, VERSION, {"runs": [], "rows": {}, "maps": None},
+                             "measure its rows again into a new file (--measurements)")
+  for row in study["rows"].values():
+    if row["method"] in LEGACY:
+      row.update(method=LEGACY[row["method"]], model=str(THESIS_SHIPPED))
+  study["rows"] = {f"{row['method']}@{row['samples']}": row for row in study["rows"].values()}
+  for run in study["runs"]:
+    for old, new in LEGACY.items():
+      run["command"] = run["command"].replace(f"--methods {old} ", f"--methods {new} ")
+  return study
 
 
 save = study_common.save
@@ -163,9 +174,9 @@ def main() -> None:
   if unknown:
     raise SystemExit(f"unknown method(s) {', '.join(unknown)}: of {', '.join(METHODS)}")
   sizes = [] if args.write_only else [int(s) for s in args.sizes.split(",")]
-  jobs = [(m, size) for size in sizes for m in methods if m != "shipped"]
-  if "shipped" in methods and not args.write_only:
-    jobs.insert(0, ("shipped", None))  # once, whatever the sizes
+  jobs = [(m, size) for size in sizes for m in methods if m != "tello-fisheye-thesis"]
+  if "tello-fisheye-thesis" in methods and not args.write_only:
+    jobs.insert(0, ("tello-fisheye-thesis", None))  # once, whatever the sizes
   for method, size in jobs:
     data = dataset(args.out, size, args.workers) if size and not method.endswith("-dagger") else None
     row = measure(args, data, method, size)
@@ -188,10 +199,10 @@ def machine() -> str:
 
 def measure(args, data: pathlib.Path | None, method: str, size: int | None) -> dict:
   """Train (or reuse) `method` at `size` samples on `data`, fly it (or reuse its records) and
-  summarise (`shipped`: the shipped model, at the samples it was trained on; no data or size)."""
+  summarise (`tello-fisheye-thesis`: that shipped model, at the samples it was trained on; no data or size)."""
   model, into, seconds = args.out / f"{method}-{size}", None, None
-  if method == "shipped":
-    model, into = ROOT / SHIPPED, args.out / "shipped"
+  if method == "tello-fisheye-thesis":
+    model, into = ROOT / THESIS_SHIPPED, args.out / method
     into.mkdir(parents=True, exist_ok=True)
     size = study_common.card_samples(model)
   elif method.endswith("-dagger"):
@@ -206,7 +217,7 @@ def measure(args, data: pathlib.Path | None, method: str, size: int | None) -> d
   return {"method": method, "samples": size, "date": str(datetime.date.today()), "settings": METHODS[method],
           "test_metrics": {k: metrics[k] for k in ("accuracy", "macro_f1", "set_accuracy")},
           "train_seconds": seconds, "epochs": len(history),
-          "model": str(SHIPPED if method == "shipped" else model),
+          "model": str(THESIS_SHIPPED if method == "tello-fisheye-thesis" else model),
           "flights": {"validation": len(val), "test": len(test)},
           "validation": report.summarize(val, {})["outcomes"], "test": report.summarize(test, {})["outcomes"],
           "test_by_length": by_length(test), "test_empty": empty_rooms(test),
@@ -263,17 +274,24 @@ def _hours(seconds) -> str:
 
 def shipping(rows: dict) -> str:
   """Which model the validation rooms choose: the most landings on the platform, then the fewest
-  crashes (the test flights choose nothing)."""
+  crashes (the test flights choose nothing); and whether it is the one shipped as tello-fisheye (the
+  row whose test-split metrics are its card's)."""
   rank = lambda k: (rows[k]["validation"]["landed_on_platform"], -rows[k]["validation"]["crashed"])  # noqa: E731
-  shipped = next(k for k in rows if rows[k]["method"] == "shipped")
-  best = max((k for k in rows if k != shipped), key=rank)
   v = lambda k: f"{_pct(rows[k]['validation']['landed_on_platform'])} / {_pct(rows[k]['validation']['crashed'])}"  # noqa: E731
-  name = f"{rows[best]['method']} at {rows[best]['samples']:,} samples"
-  if rank(best) > rank(shipped):
-    return (f"Shipping, by the validation rooms alone (landed / crashed): {name} ({v(best)}) lands more often "
-            f"than the shipped model ({v(shipped)}): it is the one to ship.")
-  return (f"Shipping, by the validation rooms alone (landed / crashed): no row lands more often than the "
-          f"shipped model ({v(shipped)}), which stays the default; the nearest is {name} ({v(best)}).")
+  name = lambda k: f"{rows[k]['method']} at {rows[k]['samples']:,} samples"  # noqa: E731
+  card = json.loads((ROOT / SHIPPED / "metrics.json").read_text())
+  shipped = next((k for k in rows if all(rows[k]["test_metrics"][m] == card[m] for m in rows[k]["test_metrics"])),
+                 None)
+  if shipped is None:
+    raise SystemExit(f"no row of the study is the model in {SHIPPED} (its metrics.json matches none)")
+  best = max(rows, key=rank)
+  head = "Shipping, by the validation rooms alone (landed / crashed): "
+  if best == shipped:
+    thesis = next(k for k in rows if rows[k]["method"] == "tello-fisheye-thesis")
+    return (f"{head}{name(best)} ({v(best)}) lands most often: it is the shipped model, {SHIPPED} "
+            f"(the thesis network shipped beside it, {THESIS_SHIPPED}: {v(thesis)}).")
+  return (f"{head}{name(best)} ({v(best)}) lands more often than the shipped model, {name(shipped)} "
+          f"({v(shipped)}): it is the one to ship.")
 
 
 def order(rows: dict) -> list[str]:
@@ -300,8 +318,9 @@ def section(study: dict, picture_text: str) -> str:
            "previous commands in its input); `-dagger`: DAgger in 4 rounds, half the samples from the oracle "
            "in round 0, the last round's model (`-search-dagger`: the searching oracle, which knows only what "
            "the flight's camera has shown, labels and flies instead of the optimal-path one; section "
-           "`search`); `shipped`: tello_mj/models/tello-fisheye as shipped (the "
-           "thesis network by DAgger; its card's samples, its set accuracy on its own dataset's test split).",
+           "`search`); `tello-fisheye-thesis`: tello_mj/models/tello-fisheye-thesis as shipped (the "
+           "thesis network by DAgger, the default model until 2026-12-20; its card's samples, its set accuracy "
+           "on its own dataset's test split).",
            "", "| method | samples | measured | validation: landed / crashed | test: landed on platform | crashed | "
            "landed outside | did not land | test set accuracy | epochs | training hours |",
            "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
@@ -314,7 +333,7 @@ def section(study: dict, picture_text: str) -> str:
                  f"{_pct(r['test_metrics'].get('set_accuracy'))} | {r['epochs']} | {_hours(r['train_seconds'])}"
                  f"{study_common.shared_mark(r)} |")
   lines += study_common.shared_note(rows[k] for k in keys)
-  lines += ["", shipping(rows)] if any(rows[k]["method"] == "shipped" for k in keys) else []
+  lines += ["", shipping(rows)] if any(rows[k]["method"] == "tello-fisheye-thesis" for k in keys) else []
   lines += ["", "Test flights landed on the platform (and crashed) by the room's optimal path length, and in "
             "the rooms without obstacles (rows measured before that column: -):", "",
             "| method | samples | " + " | ".join(f"{name} commands" for _, _, name in BUCKETS) + " | empty rooms |",
@@ -349,7 +368,7 @@ COLOURS = {"thesis": (60, 60, 200), "history-8": (40, 160, 230), "history-8x3": 
            "recurrent-64": (60, 160, 60), "recurrent-64-noprev": (120, 200, 120),
            "recurrent-128-noprev": (90, 140, 200), "thesis-dagger": (150, 60, 150),
            "recurrent-64-dagger": (30, 90, 30), "recurrent-64-noprev-dagger": (0, 200, 0),
-           "recurrent-64-search-dagger": (0, 140, 255), "shipped": (0, 0, 0)}  # BGR
+           "recurrent-64-search-dagger": (0, 140, 255), "tello-fisheye-thesis": (0, 0, 0)}  # BGR
 
 
 def _largest(rows: dict) -> dict[str, str]:

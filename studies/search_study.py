@@ -9,7 +9,8 @@ the camera shows the platform (tello_mj.sim.rig.Rig.platform_pixels > 0), or non
 headings shows it; and the oracle's optimal path flown command by command: how many of its
 commands are flown before the platform first shows.
 Part 2, the pilots: rows of the memory study (studies/measurements/memory.json) whose test flight
-records are on this machine, `shipped`, and `searching-oracle` (tello_mj.pipeline.searching, flown
+records are on this machine, `tello-fisheye-thesis` (the thesis network shipped beside the default
+model), and `searching-oracle` (tello_mj.pipeline.searching, flown
 here once), each flight replayed pose by pose (its record's trajectory): whether the platform ever
 showed, and its outcome and commands by the room's kind from part 1.
 Figures go to studies/measurements/search.json (in git); section `search` of docs/results.md is
@@ -34,7 +35,7 @@ import study_common  # noqa: E402  (studies/, beside this script)
 
 import docs  # noqa: E402
 from tello_mj import actions  # noqa: E402
-from tello_mj.cli.common import SHIPPED_MODEL  # noqa: E402
+from tello_mj.cli.common import THESIS_MODEL  # noqa: E402
 from tello_mj.pipeline import evaluate, flight, report  # noqa: E402
 from tello_mj.pipeline.searching import SearchingOracle  # noqa: E402
 from tello_mj.sim.rig import Rig  # noqa: E402
@@ -48,6 +49,7 @@ MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "searc
 MEMORY = MEASUREMENTS.with_name("memory.json")
 MAPS = docs.RESULTS.parent / "img" / "search_hidden_rooms.png"
 SEARCHER = "searching-oracle"  # the pilot key of the oracle that knows only what its camera showed
+THESIS = "tello-fisheye-thesis"  # the pilot key of the thesis network shipped beside the default (flown here)
 
 
 def turns_to_see(rig: Rig) -> int | None:
@@ -108,15 +110,15 @@ def replay(records: list[dict]) -> dict:
 
 
 def pilot_records(key: str, out: pathlib.Path, flights: int, workers: int) -> list[dict]:
-  """The test flight records of the memory study's row `key` (method@samples), or of `shipped`
-  (the shipped model, flown here on `flights` test rooms once and kept in `out`)."""
-  if key == "shipped":
-    return study_common.flight_records(SHIPPED_MODEL, flights, "test", workers, out / "shipped")
+  """The test flight records of the memory study's row `key` (method@samples), or of `THESIS`
+  (that shipped model, flown here on `flights` test rooms once and kept in `out`)."""
+  if key == THESIS:
+    return study_common.flight_records(THESIS_MODEL, flights, "test", workers, out / THESIS)
   if key == SEARCHER:
     return searcher_records(flights, workers, out / SEARCHER / "records_test.json")
   rows = json.loads(MEMORY.read_text())["rows"]
   if key not in rows:
-    raise SystemExit(f"{key}: no such row in {MEMORY} (rows: {', '.join(sorted(rows))}), nor `shipped`")
+    raise SystemExit(f"{key}: no such row in {MEMORY} (rows: {', '.join(sorted(rows))}), nor `{THESIS}`")
   path = pathlib.Path(rows[key].get("model", "")) / "records_test.json"
   if not path.is_file():
     raise SystemExit(f"{key}: its test flight records ({path}) are not on this machine; run its memory study row")
@@ -165,7 +167,13 @@ def draw_hidden(records: list[dict], turns: list, key: str, path: pathlib.Path =
 
 
 def load(path: pathlib.Path) -> dict:
-  return study_common.load(path, VERSION, None, "measure again (run without --write-only)")
+  study = study_common.load(path, VERSION, None, "measure again (run without --write-only)")
+  if "shipped" in study["pilots"]:  # measured before the recurrent pilot shipped: the thesis network
+    study["pilots"] = {THESIS if k == "shipped" else k: v for k, v in study["pilots"].items()}
+    study["command"] = study["command"].replace("--pilots shipped,", f"--pilots {THESIS},")
+    if study["maps"] and study["maps"]["pilot"] == "shipped":
+      study["maps"]["pilot"] = THESIS
+  return study
 
 
 def kind_of(turns: int | None) -> str:
@@ -316,11 +324,11 @@ def searcher_finding(p: dict, rooms: dict, kinds: list[str]) -> str:
 def main() -> None:
   parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   parser.add_argument("--rooms", type=int, default=1000)
-  parser.add_argument("--pilots", default="shipped,thesis-dagger@100000,recurrent-64-dagger@100000,searching-oracle,"
+  parser.add_argument("--pilots", default=f"{THESIS},thesis-dagger@100000,recurrent-64-dagger@100000,searching-oracle,"
                                            "recurrent-64-search-dagger@25000",
                       help="memory study rows (method@samples) whose test flight records are on this machine, "
-                           "and `shipped`")
-  parser.add_argument("--workers", type=int, default=2, help="processes flying the shipped model")
+                           f"and `{THESIS}`")
+  parser.add_argument("--workers", type=int, default=2, help=f"processes flying {THESIS}")
   parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/search"))
   parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
   parser.add_argument("--doc", type=pathlib.Path, default=docs.RESULTS, help="the page section `search` goes to")

@@ -1,5 +1,6 @@
 """Numbers in the docs that are generated from other tables stay in step with them."""
 
+import json
 import pathlib
 import sys
 
@@ -16,7 +17,9 @@ def test_the_results_summary_is_generated_from_the_tables_below_it():
   assert text.index("<!-- summary:begin -->") < text.index("<!-- shipped:begin -->")
   current = results_summary.section(text, "summary") + docs.markers("summary")[1]
   assert current == results_summary.summary(text)
-  assert "| **89.5%** | **3.4%** |" in current  # the shipped model's row, from its section
+  card = (ROOT / "tello_mj" / "models" / "tello-fisheye" / "README.md").read_text()
+  landed, crashed = card.split("| landed on platform | crashed |")[1].splitlines()[2].split("|")[1:3]
+  assert f"| **{landed.strip()}** | **{crashed.strip()}** |" in current  # the shipped model's row, as its card
 
 
 def test_the_memory_section_is_written_from_its_measurement_file(tmp_path):
@@ -58,13 +61,18 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   import appearance_study
 
   study = appearance_study.load(appearance_study.MEASUREMENTS)
-  assert study["rows"]["shipped"]["test"]["heldout"]["landed_on_platform"] == 0.43
+  assert study["rows"]["tello-fisheye-thesis"]["test"]["heldout"]["landed_on_platform"] == 0.43
   begin, end = docs.markers("appearance")
   text = docs.RESULTS.read_text()
   assert text[text.index(begin):text.index(end) + len(end)] == appearance_study.section(study)
   landed = {name: {look: f"{100 * row['test'][look]['landed_on_platform']:.1f}%" for look in ("default", "heldout")}
             for name, row in study["rows"].items()}
   readme = " ".join((ROOT / "README.md").read_text().split())
+  shipped, thesis = landed["tello-fisheye"], landed["tello-fisheye-thesis"]
+  assert (f"({shipped['default']} -> {shipped['heldout']}; the thesis network shipped beside it {thesis['default']} "
+          f"-> {thesis['heldout']})") in readme
+  random = f"{100 * study['rows']['tello-fisheye']['test']['random']['landed_on_platform']:.1f}%"
+  assert f"lands {random} of the same test flights, under held-out looks {shipped['heldout']};" in readme
   augmented, plain = landed["bc-default-augment"], landed["bc-default"]
   assert (f"lands {augmented['heldout']} under held-out looks against {plain['heldout']} without it, and "
           f"{augmented['default']} in the grey room against {plain['default']}") in readme
@@ -84,12 +92,13 @@ def test_the_search_section_and_the_readme_agree_with_its_measurement_file():
   readme = " ".join((ROOT / "README.md").read_text().split())
   assert f"in {hidden} of the test rooms no heading from the start shows the platform" in readme
   landed = {}
-  for pilot in ("shipped", "recurrent-64-dagger@100000"):
+  for pilot in ("tello-fisheye-thesis", "recurrent-64-dagger@100000"):
     for kind in (None, 0):
       flown = [o for o, t in zip(study["pilots"][pilot]["outcome"], turns) if t == kind]
       landed[pilot, kind] = f"{100 * flown.count('landed_on_platform') / len(flown):.1f}%"
-  assert (f"the shipped model lands in {landed['shipped', None]} of its flights and the recurrent pilot by DAgger "
-          f"on 100,000 samples in {landed['recurrent-64-dagger@100000', None]}, against {landed['shipped', 0]} and "
+  thesis = "tello-fisheye-thesis"
+  assert (f"default (`{thesis}`) lands in {landed[thesis, None]} of its flights and the recurrent pilot by DAgger "
+          f"on 100,000 samples in {landed['recurrent-64-dagger@100000', None]}, against {landed[thesis, 0]} and "
           f"{landed['recurrent-64-dagger@100000', 0]} where the platform is in view at takeoff") in readme
 
   def share(pilot: str, hidden_only: bool) -> str:
@@ -98,5 +107,31 @@ def test_the_search_section_and_the_readme_agree_with_its_measurement_file():
 
   assert (f"(`dagger --oracle searching`, which knows only what its camera has shown) lands in "
           f"{share('searching-oracle', False)} of the test rooms and {share('searching-oracle', True)} of the hidden "
-          f"ones; the recurrent pilot it teaches by DAgger on 25,000 samples lands in "
+          f"ones; the recurrent pilot it teaches by DAgger on 25,000 samples (the shipped model) lands in "
           f"{share('recurrent-64-search-dagger@25000', True)} of the hidden rooms") in readme
+  # that memory study row is the model shipped:
+  shipped = json.loads((ROOT / "tello_mj" / "models" / "tello-fisheye" / "metrics.json").read_text())
+  row = json.loads(search_study.MEMORY.read_text())["rows"]["recurrent-64-search-dagger@25000"]
+  assert row["test_metrics"] == {k: shipped[k] for k in row["test_metrics"]}
+
+
+def test_the_readme_quotes_the_shipped_models_cards():
+  """README's "How well it flies": the default model's and the thesis network's closed-loop figures
+  and the default model's short rooms, as their cards (written by tools/ship_model.py) give them."""
+  readme = " ".join((ROOT / "README.md").read_text().split())
+
+  def card(name: str) -> tuple[list[str], dict[str, list[str]]]:
+    text = (ROOT / "tello_mj" / "models" / name / "README.md").read_text()
+    outcomes = text.split("| landed on platform | crashed | landed outside | did not land |")[1].splitlines()[2]
+    fails = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[2:-1]]
+             for line in text.split("## Where it fails")[1].splitlines() if line.startswith("| <= 20")}
+    return [c.strip() for c in outcomes.strip("|").split("|")], fails
+
+  (landed, crashed, outside, not_landed), fails = card("tello-fisheye")
+  assert (f"On 1,000 test flights it lands on the platform in {landed} and crashes in {crashed} (the thesis: "
+          f"85.2% and 14.1% at 100k samples, 87.8% and 1.6% at 1M); {outside} land outside and {not_landed} do "
+          "not land.") in readme
+  flights, short = fails["<= 20"][:2]
+  assert f"and in {short} of the {flights} rooms whose optimal path is at most 20 commands long" in readme
+  (landed, crashed, _, _), _ = card("tello-fisheye-thesis")
+  assert f"{landed} landed and {crashed} crashed on the same test flights" in readme

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from tello_mj import actions
-from tello_mj.cli.common import SHIPPED_MODEL
+from tello_mj.cli.common import THESIS_MODEL
 from tello_mj.pipeline import collect, dagger, evaluate, flight
 from tello_mj.sim.rig import Rig
 from train_jax.policy import ModelPolicy
@@ -68,7 +68,7 @@ def test_outputs_are_byte_for_byte_the_recorded_ones(tmp_path):
     with h5py.File(tmp_path / f"{name}.h5", "r") as f:
       for key in ("images", "sensors", "prev_commands", "labels", "optimal", "flight", "flights"):
         got[f"{name}/{key}"] = _digest(f[key][:].tobytes())
-  model = ModelPolicy(SHIPPED_MODEL, "fisheye")
+  model = ModelPolicy(THESIS_MODEL, "fisheye")
   got["eval/model"] = _records_digest(evaluate.run(evaluate.EvalConfig(flights=50), model))
   got["eval/oracle"] = _records_digest(evaluate.run(evaluate.EvalConfig(flights=8), flight.OraclePolicy()))
   got["eval/random"] = _records_digest(evaluate.run(evaluate.EvalConfig(flights=8, seed=2),
@@ -156,7 +156,7 @@ def test_a_policy_that_gives_up_ends_the_flight_and_the_limit_ends_it_too():
 
 
 def test_policies_pickle_with_their_weights_and_act_the_same():
-  model = ModelPolicy(SHIPPED_MODEL)
+  model = ModelPolicy(THESIS_MODEL)
   copy = pickle.loads(pickle.dumps(model))
   rng = np.random.default_rng(0)
   images = rng.integers(0, 256, (4, 120, 160), np.uint8)

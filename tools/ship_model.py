@@ -4,7 +4,8 @@
         --how "tello-mj collect ... && tello-mj train ..."
 
 The card (README.md) quotes model.json, metrics.json, history.json and the evaluation's
-report.json / timing.json; nothing in it is typed by hand.
+report.json / timing.json; nothing in it is typed by hand. Shipping the default name (tello-fisheye)
+also writes section `shipped` of docs/results.md.
 """
 
 import argparse
@@ -52,11 +53,12 @@ def main() -> None:
       f"- Looks: trained in rooms of the `{card.get('appearance', 'default')}` appearance "
       f"({LOOKS[card.get('appearance', 'default')]}; docs/results.md, \"Room looks\", flies the shipped "
       "models under every look).",
-      f"- Training: seed {tr['seed']}, batch {tr['batch']}, lr {tr['lr']}, class weights "
+      f"- Training: seed {tr['seed']}, batch {tr['batch']}"
+      f"{' whole flights' if card.get('kind') == 'recurrent' else ''}, lr {tr['lr']}, class weights "
       f"{tr['class_weights']}, L2 {tr['l2']}, patience {tr['patience']}; {card['epochs']} epochs run, "
       f"best {score.replace('val_', 'validation ').replace('_', ' ').replace('macro f1', 'macro-F1')} "
       f"{100 * card['best_' + score]:.2f}% at epoch {best['epoch']} of the last training; "
-      f"{sum(h['seconds'] for h in history) / 60:.0f} minutes of training on a 2-core CPU.", "",
+      f"{sum(h['seconds'] for h in history) / 60:.0f} minutes of training on a 2-core CPU{_rounds(args.run)}.", "",
       *([args.note, ""] if args.note else []),
       "## Test split", "",
       f"Accuracy {100 * test['accuracy']:.2f}%, macro-F1 {100 * test['macro_f1']:.2f}%, set accuracy "
@@ -76,9 +78,11 @@ def main() -> None:
             f"{100 * rep['within_20_percent_of_bfs']:.1f}%. That evaluation took {timing['wall_s']:.0f} s "
             f"with {timing['workers']} workers (wall time of that run; docs/benchmarks.md times an idle "
             "machine).", ""]
+  lines += _failures(json.loads((args.eval / "flights.json").read_text()))
   (out / "README.md").write_text("\n".join(lines))
   print(f"shipped {args.run} to {out}")
-  docs.write_section("shipped", _results_section(args, card, test, rep), docs.RESULTS)
+  if args.name == "tello-fisheye":  # the default model's section; a model shipped beside it has its card alone
+    docs.write_section("shipped", _results_section(args, card, test, rep), docs.RESULTS)
 
 
 def _results_section(args, card, test, rep) -> str:
@@ -113,6 +117,34 @@ def _results_section(args, card, test, rep) -> str:
             f"tello-mj eval --model {args.run} --flights {rep['flights']} --seed {rep['seed']} "
             f"--workers 2 --out {args.eval}", "```", end]
   return "\n".join(lines)
+
+
+def _rounds(run: pathlib.Path) -> str:
+  """For a DAgger round's folder: the hours all its run's rounds trained (dagger_timing.json)."""
+  timing = run.parent / "dagger_timing.json"
+  if run.name.startswith("round_") and timing.exists():
+    rounds = json.loads(timing.read_text())
+    return f" (that round's; all {len(rounds)} rounds: {sum(r['train_s'] for r in rounds) / 3600:.2f} h)"
+  return ""
+
+
+BUCKETS = ((0, 20, "<= 20"), (21, 30, "21-30"), (31, 40, "31-40"), (41, 10_000, "> 40"))  # optimal commands
+
+
+def _failures(records: list[dict]) -> list[str]:
+  """The card's "Where it fails": the evaluation's outcomes by the room's optimal path length."""
+  outcomes = ("landed_on_platform", "crashed", "landed_outside", "did_not_land")
+  lines = ["## Where it fails", "", "The same flights by the room's optimal path length (commands); longer "
+           "paths mostly lead round obstacles that hide the platform (docs/results.md, \"Memory: where the "
+           "platform is out of view\").", "",
+           "| optimal path | flights | landed on platform | crashed | landed outside | did not land |",
+           "|---|---:|---:|---:|---:|---:|"]
+  for low, high, name in BUCKETS:
+    group = [r for r in records if r["bfs_length"] is not None and low <= r["bfs_length"] <= high]
+    if group:
+      lines.append(f"| {name} | {len(group)} | " + " | ".join(
+          f"{100 * sum(r['outcome'] == o for r in group) / len(group):.1f}%" for o in outcomes) + " |")
+  return lines + [""]
 
 
 def _network(card: dict) -> str:
