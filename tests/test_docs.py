@@ -17,9 +17,8 @@ def test_the_results_summary_is_generated_from_the_tables_below_it():
   assert text.index("<!-- summary:begin -->") < text.index("<!-- shipped:begin -->")
   current = results_summary.section(text, "summary") + docs.markers("summary")[1]
   assert current == results_summary.summary(text)
-  card = (ROOT / "tello_mj" / "models" / "tello-fisheye" / "README.md").read_text()
-  landed, crashed = card.split("| landed on platform | crashed |")[1].splitlines()[2].split("|")[1:3]
-  assert f"| **{landed.strip()}** | **{crashed.strip()}** |" in current  # the shipped model's row, as its card
+  landed, crashed = results_summary.card_outcomes("tello-fisheye")[:2]
+  assert f"| **{landed}** | **{crashed}** |" in current  # the shipped model's row, as its card
 
 
 def test_the_memory_section_is_written_from_its_measurement_file(tmp_path):
@@ -119,19 +118,13 @@ def test_the_readme_quotes_the_shipped_models_cards():
   """README's "How well it flies": the default model's and the thesis network's closed-loop figures
   and the default model's short rooms, as their cards (written by tools/ship_model.py) give them."""
   readme = " ".join((ROOT / "README.md").read_text().split())
-
-  def card(name: str) -> tuple[list[str], dict[str, list[str]]]:
-    text = (ROOT / "tello_mj" / "models" / name / "README.md").read_text()
-    outcomes = text.split("| landed on platform | crashed | landed outside | did not land |")[1].splitlines()[2]
-    fails = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[2:-1]]
-             for line in text.split("## Where it fails")[1].splitlines() if line.startswith("| <= 20")}
-    return [c.strip() for c in outcomes.strip("|").split("|")], fails
-
-  (landed, crashed, outside, not_landed), fails = card("tello-fisheye")
+  landed, crashed, outside, not_landed = results_summary.card_outcomes("tello-fisheye")
   assert (f"On 1,000 test flights it lands on the platform in {landed} and crashes in {crashed} (the thesis: "
           f"85.2% and 14.1% at 100k samples, 87.8% and 1.6% at 1M); {outside} land outside and {not_landed} do "
           "not land.") in readme
-  flights, short = fails["<= 20"][:2]
-  assert f"and in {short} of the {flights} rooms whose optimal path is at most 20 commands long" in readme
-  (landed, crashed, _, _), _ = card("tello-fisheye-thesis")
+  card = (ROOT / "tello_mj" / "models" / "tello-fisheye" / "README.md").read_text()
+  short = next(line for line in card.split("## Where it fails")[1].splitlines() if line.startswith("| <= 20 |"))
+  flights, landed = [c.strip() for c in short.split("|")[2:4]]
+  assert f"and in {landed} of the {flights} rooms whose optimal path is at most 20 commands long" in readme
+  landed, crashed = results_summary.card_outcomes("tello-fisheye-thesis")[:2]
   assert f"{landed} landed and {crashed} crashed on the same test flights" in readme
