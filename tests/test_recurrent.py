@@ -155,6 +155,19 @@ def test_parameter_count_of_the_default_architecture():
   assert recurrent.count_params(params) == conv + gru + 64 * 5 + 5
 
 
+def test_the_shipped_default_is_this_pilot_and_the_thesis_network_ships_beside_it():
+  import json
+
+  from tello_mj.cli.common import SHIPPED_MODEL, THESIS_MODEL
+  from train_jax.policy import ModelPolicy
+  shipped, thesis = (json.loads((m / "model.json").read_text()) for m in (SHIPPED_MODEL, THESIS_MODEL))
+  assert (shipped["kind"], shipped["parameters"]) == ("recurrent", recurrent.count_params(
+      recurrent.init(jax.random.PRNGKey(0))))
+  assert thesis.get("kind", "thesis") == "thesis" and thesis["parameters"] == 34_061
+  policy = ModelPolicy(SHIPPED_MODEL)
+  assert policy.camera.preset == "fisheye" and policy.model.recurrent
+
+
 def _memory_flights(path, n_flights=20, n=6, seed=0):
   """Flights that need memory: the first image shows the flight's label as a bright square's
   position, the later ones are blank, and every step's label is the first one's."""
