@@ -272,14 +272,13 @@ def _hours(seconds) -> str:
   return "-" if seconds is None else f"{seconds / 3600:.2f}"
 
 
-def shipping(rows: dict) -> str:
+def shipping(rows: dict, card: dict) -> str:
   """Which model the validation rooms choose: the most landings on the platform, then the fewest
   crashes (the test flights choose nothing); and whether it is the one shipped as tello-fisheye (the
-  row whose test-split metrics are its card's)."""
+  row whose test-split metrics are `card`'s, its metrics.json)."""
   rank = lambda k: (rows[k]["validation"]["landed_on_platform"], -rows[k]["validation"]["crashed"])  # noqa: E731
   v = lambda k: f"{_pct(rows[k]['validation']['landed_on_platform'])} / {_pct(rows[k]['validation']['crashed'])}"  # noqa: E731
   name = lambda k: f"{rows[k]['method']} at {rows[k]['samples']:,} samples"  # noqa: E731
-  card = json.loads((ROOT / SHIPPED / "metrics.json").read_text())
   shipped = next((k for k in rows if all(rows[k]["test_metrics"][m] == card[m] for m in rows[k]["test_metrics"])),
                  None)
   if shipped is None:
@@ -333,7 +332,8 @@ def section(study: dict, picture_text: str) -> str:
                  f"{_pct(r['test_metrics'].get('set_accuracy'))} | {r['epochs']} | {_hours(r['train_seconds'])}"
                  f"{study_common.shared_mark(r)} |")
   lines += study_common.shared_note(rows[k] for k in keys)
-  lines += ["", shipping(rows)] if any(rows[k]["method"] == "tello-fisheye-thesis" for k in keys) else []
+  if any(rows[k]["method"] == "tello-fisheye-thesis" for k in keys):
+    lines += ["", shipping(rows, json.loads((ROOT / SHIPPED / "metrics.json").read_text()))]
   lines += ["", "Test flights landed on the platform (and crashed) by the room's optimal path length, and in "
             "the rooms without obstacles (rows measured before that column: -):", "",
             "| method | samples | " + " | ".join(f"{name} commands" for _, _, name in BUCKETS) + " | empty rooms |",

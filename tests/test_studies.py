@@ -3,6 +3,8 @@
 import pathlib
 import sys
 
+import pytest
+
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "studies"))
 sys.path.insert(0, str(ROOT / "tools"))
@@ -45,15 +47,22 @@ def test_buckets_and_view_split():
 
 
 def test_shipping_is_chosen_by_validation_rooms_only():
-  def row(method, landed, crashed, test_landed):
-    return {"method": method, "samples": 50_000, "validation": {"landed_on_platform": landed, "crashed": crashed},
-            "test": {"landed_on_platform": test_landed}}
-  rows = {"shipped@29166": row("shipped", 0.896, 0.03, 0.895), "a@50000": row("recurrent-64", 0.90, 0.05, 0.80),
-          "b@50000": row("thesis", 0.90, 0.02, 0.70), "c@50000": row("history-8", 0.85, 0.0, 0.99)}
-  text = memory_study.shipping(rows)
-  assert "thesis at 50,000 samples (90.0% / 2.0%) lands more often" in text  # a tie on landings: fewer crashes
-  rows["shipped@29166"]["validation"]["landed_on_platform"] = 0.95
-  assert "stays the default; the nearest is thesis at 50,000 samples" in memory_study.shipping(rows)
+  def row(method, landed, crashed, test_landed, samples=50_000):
+    return {"method": method, "samples": samples, "validation": {"landed_on_platform": landed, "crashed": crashed},
+            "test": {"landed_on_platform": test_landed}, "test_metrics": {"set_accuracy": test_landed / 2}}
+  rows = {"tello-fisheye-thesis@29166": row("tello-fisheye-thesis", 0.896, 0.03, 0.895, 29_166),
+          "a@50000": row("recurrent-64", 0.90, 0.05, 0.80), "b@50000": row("thesis", 0.90, 0.02, 0.70),
+          "c@50000": row("history-8", 0.85, 0.0, 0.99)}
+  card = lambda key: {"accuracy": 0.5, **rows[key]["test_metrics"]}  # noqa: E731  (a shipped model's metrics.json)
+  assert memory_study.shipping(rows, card("tello-fisheye-thesis@29166")) == (
+      "Shipping, by the validation rooms alone (landed / crashed): thesis at 50,000 samples (90.0% / 2.0%) lands "
+      "more often than the shipped model, tello-fisheye-thesis at 29,166 samples (89.6% / 3.0%): it is the one to "
+      "ship.")  # a tie on landings: fewer crashes; the test flights (c) choose nothing
+  assert memory_study.shipping(rows, card("b@50000")).endswith(
+      "thesis at 50,000 samples (90.0% / 2.0%) lands most often: it is the shipped model, tello_mj/models/"
+      "tello-fisheye (the thesis network shipped beside it, tello_mj/models/tello-fisheye-thesis: 89.6% / 3.0%).")
+  with pytest.raises(SystemExit, match="matches none"):
+    memory_study.shipping(rows, {"set_accuracy": 0.1})
 
 
 def _per_step(acc, land, other=0.8):
@@ -71,7 +80,7 @@ def test_the_landing_view_section_reports_its_figures_and_concludes_only_what_th
   falling = {"default": _per_step(0.90, 0.9, 0.83), "random": _per_step(0.81, 0.7), "heldout": _per_step(0.79, 0.6)}
   measured = {"measured": "2026-12-18", "command": "python studies/landing_view_study.py", "machine": "x86_64",
               "train_samples": 10000, "epochs": 4, "views": views,
-              "per_step": {"shipped": falling, "bc-default": falling, "bc-random": flat}}
+              "per_step": {"tello-fisheye-thesis": falling, "bc-default": falling, "bc-random": flat}}
   text = study.section(measured)
   assert "| random | 10.5% | 10.0% | 200 |" in text and "| random, no jitter | 4.5% |" in text
   assert "| bc-random | 87.0% / 0.72 | 87.5% / 0.70 | 86.8% / 0.64 |" in text
@@ -110,19 +119,26 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
   import appearance_study as study
 
   rows = {"bc-default-augment": _looks_row(0.80, 0.79, 0.6, 0.55),
-          "shipped": _looks_row(0.896, 0.895, 0.448, 0.43, "2026-12-14", restored=True, samples=29166),
+          "tello-fisheye-thesis": _looks_row(0.896, 0.895, 0.448, 0.43, "2026-12-14", restored=True, samples=29166),
           "bc-default": _looks_row(0.818, 0.798, 0.376, 0.306, "2026-12-14", restored=True)}
   text = study.section({"version": 1, "rows": rows})
-  assert text.index("| shipped |") < text.index("| bc-default |") < text.index("| bc-default-augment |")
+  assert text.index("| tello-fisheye-thesis |") < text.index("| bc-default |") < text.index("| bc-default-augment |")
   assert ("| bc-default-augment | 25,000 | 2026-12-18 | 80.0% | 79.0% / 2.0% | 60.0% / 2.0% | 55.0% / 2.0% | 0.70 "
-          "| 10 |") in text and "| shipped | 29,166 |" in text
-  assert "`shipped`: the model shipped before this study (DAgger, 29,166 samples, default looks)" in text
+          "| 10 |") in text and "| tello-fisheye-thesis | 29,166 |" in text
+  assert ("`tello-fisheye-thesis`: the thesis network by DAgger (29,166 samples, default looks), shipped before this "
+          "study and beside the recurrent pilot since") in text
   assert "`bc-default-augment` against `bc-default`: held-out looks 55.0% vs 30.6%, grey rooms 79.0% vs 79.8%." in text
   assert "2026-12-14, `run of 2026-12-14`" in text and "2026-12-18, `run of 2026-12-18`" in text
   assert "Rows measured on 2026-12-14 were restored" in text
   assert "none, so the shipped model stays the default" in text
   rows["bc-default-augment"]["validation"]["landed_on_platform"] = 0.888  # within a point, whatever the test says
-  assert "of the shipped model's 89.6%: `bc-default-augment`." in study.section({"version": 1, "rows": rows})
+  assert "of the shipped model's (`tello-fisheye-thesis`) 89.6%: `bc-default-augment`." in study.section(
+      {"version": 1, "rows": rows})
+  rows["tello-fisheye"] = _looks_row(0.916, 0.888, 0.487, 0.394)  # the default model, when measured, decides
+  text = study.section({"version": 1, "rows": rows})
+  assert "of the shipped model's (`tello-fisheye`) 91.6%: none, so the shipped model stays the default." in text
+  assert text.index("| tello-fisheye |") < text.index("| tello-fisheye-thesis |")
+  del rows["tello-fisheye"]
   rows["recurrent-random"] = _looks_row(0.65, 0.65, 0.5, 0.43)
   rows["recurrent-random"]["test"]["heldout"].update(landed_outside=0.013, did_not_land=0.353)
   rows["recurrent-random"]["shared_machine"] = True
