@@ -49,6 +49,7 @@ MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "searc
 MEMORY = MEASUREMENTS.with_name("memory.json")
 MAPS = docs.RESULTS.parent / "img" / "search_hidden_rooms.png"
 SEARCHER = "searching-oracle"  # the pilot key of the oracle that knows only what its camera showed
+SHIPPED_ROW = "recurrent-64-search-dagger@25000"  # the memory study's row of tello_mj/models/tello-fisheye
 THESIS = "tello-fisheye-thesis"  # the pilot key of the thesis network shipped beside the default (flown here)
 
 
@@ -138,6 +139,8 @@ def measure(args) -> dict:
     cache.write_text(json.dumps(rooms(args.rooms)))
   room_columns = json.loads(cache.read_text())
   pilots, drawn = {}, None
+  if args.maps not in args.pilots.split(","):
+    raise SystemExit(f"--maps {args.maps}: not one of --pilots")
   for key in args.pilots.split(","):
     records = [r for r in pilot_records(key, args.out, args.rooms, args.workers) if r["flight"] < args.rooms]
     if len(records) != args.rooms:
@@ -148,9 +151,10 @@ def measure(args) -> dict:
       print(f"{key}: {moved} flights' optimal path lengths differ from today's oracle's", flush=True)
     pilots[key] = replay(records)
     print(key, "replayed", flush=True)
-    if drawn is None:
+    if key == args.maps:
       drawn = draw_hidden(records, room_columns["turns"], key, args.doc.parent / "img" / MAPS.name)
-  command = f"python studies/search_study.py --rooms {args.rooms} --pilots {args.pilots} --workers {args.workers}"
+  command = (f"python studies/search_study.py --rooms {args.rooms} --pilots {args.pilots} --maps {args.maps} "
+             f"--workers {args.workers}")
   return {"version": VERSION, "measured": str(datetime.date.today()), "command": command,
           "machine": f"{platform.machine()}, {os.cpu_count()} cores", "rooms": room_columns,
           "pilots": pilots, "maps": drawn}
@@ -325,9 +329,11 @@ def main() -> None:
   parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   parser.add_argument("--rooms", type=int, default=1000)
   parser.add_argument("--pilots", default=f"{THESIS},thesis-dagger@100000,recurrent-64-dagger@100000,searching-oracle,"
-                                           "recurrent-64-search-dagger@25000",
+                                           f"{SHIPPED_ROW},recurrent-64-search-dagger@50000",
                       help="memory study rows (method@samples) whose test flight records are on this machine, "
                            f"and `{THESIS}`")
+  parser.add_argument("--maps", default=SHIPPED_ROW, help="the pilot whose flights in the hidden rooms are drawn "
+                      "(default: the shipped model's row)")
   parser.add_argument("--workers", type=int, default=2, help=f"processes flying {THESIS}")
   parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/search"))
   parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)

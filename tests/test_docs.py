@@ -110,7 +110,7 @@ def test_the_search_section_and_the_readme_agree_with_its_measurement_file():
           f"{share('recurrent-64-search-dagger@25000', True)} of the hidden rooms") in readme
   # that memory study row is the model shipped:
   shipped = json.loads((ROOT / "tello_mj" / "models" / "tello-fisheye" / "metrics.json").read_text())
-  row = json.loads(search_study.MEMORY.read_text())["rows"]["recurrent-64-search-dagger@25000"]
+  row = json.loads(search_study.MEMORY.read_text())["rows"][search_study.SHIPPED_ROW]
   assert row["test_metrics"] == {k: shipped[k] for k in row["test_metrics"]}
 
 
