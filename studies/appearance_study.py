@@ -45,8 +45,8 @@ from train_jax import train  # noqa: E402
 from train_jax.policy import ModelPolicy  # noqa: E402
 
 LOOKS = ("default", "random", "heldout")
-SHIPPED = {"tello-fisheye": SHIPPED_MODEL, "tello-fisheye-thesis": THESIS_MODEL}  # flown as they are
-ORDER = ("tello-fisheye", "tello-fisheye-thesis", "bc-default", "bc-random", "dagger-default", "dagger-random",
+SHIPPED = {"tello-fisheye": SHIPPED_MODEL, study_common.THESIS: THESIS_MODEL}  # flown as they are
+ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagger-default", "dagger-random",
          "bc-default-augment",
          "recurrent-default", "recurrent-random", "recurrent-dagger-default", "recurrent-dagger-random",
          "recurrent-dagger-random-augment")
@@ -97,7 +97,7 @@ def load(path: pathlib.Path) -> dict:
   """The measurement file ({"version", "rows"}), or an empty one where there is none (a row `shipped`,
   measured before the recurrent pilot shipped, is the thesis network's: `tello-fisheye-thesis`)."""
   study = study_common.load(path, VERSION, {"rows": {}}, "measure its rows again into a new file (--measurements)")
-  study["rows"] = {"tello-fisheye-thesis" if k == "shipped" else k: row for k, row in study["rows"].items()}
+  study["rows"] = study_common.legacy_named(study["rows"])
   return study
 
 

@@ -49,7 +49,7 @@ VIEWS = (*LOOKS, "random, no jitter")
 FEW_PIXELS = 20
 SPLITS = ("train", "val", "test")
 VERSION = 1  # of the measurement file
-THESIS = "tello-fisheye-thesis"  # the per-step row of the thesis network shipped beside the default
+THESIS = study_common.THESIS  # the per-step row of the thesis network shipped beside the default
 MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "landing_view.json"
 
 
@@ -137,8 +137,7 @@ def measure(args) -> dict:
 
 def load(path: pathlib.Path) -> dict:
   study = study_common.load(path, VERSION, None, "measure again (run without --write-only)")
-  if "shipped" in study["per_step"]:  # measured before the recurrent pilot shipped: the thesis network
-    study["per_step"] = {THESIS if k == "shipped" else k: v for k, v in study["per_step"].items()}
+  study["per_step"] = study_common.legacy_named(study["per_step"])
   return study
 
 

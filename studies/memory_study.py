@@ -41,7 +41,7 @@ from tello_mj.pipeline import collect, evaluate, report  # noqa: E402
 from train_jax import train  # noqa: E402
 
 METHODS = {  # name: train.TrainConfig settings (the -dagger ones: dagger.DaggerConfig's)
-    "tello-fisheye-thesis": {},  # tello_mj/models/tello-fisheye-thesis as it is (not trained here; its card's samples)
+    study_common.THESIS: {},  # tello_mj/models/tello-fisheye-thesis as it is (not trained here; its card's samples)
     "thesis": {"arch": "thesis", "batch": 32},
     "history-8": {"arch": "history", "history": 8, "frames": 1, "batch": 32},
     "history-8x3": {"arch": "history", "history": 8, "frames": 3, "batch": 32},
@@ -54,11 +54,12 @@ METHODS = {  # name: train.TrainConfig settings (the -dagger ones: dagger.Dagger
     "recurrent-64-search-dagger": {"arch": "recurrent", "hidden": 64, "oracle": "searching"},
 }
 DAGGER_ROUNDS = 4  # round 0: half the samples from the oracle; then three rounds of a sixth each
-BUCKETS = ((0, 20, "<= 20"), (21, 30, "21-30"), (31, 40, "31-40"), (41, 10_000, "> 40"))  # optimal commands
+BUCKETS = report.LENGTH_BUCKETS  # optimal path lengths (commands)
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 MODELS = pathlib.Path("tello_mj") / "models"  # (from ROOT)
-THESIS_SHIPPED, SHIPPED = MODELS / "tello-fisheye-thesis", MODELS / "tello-fisheye"
-LEGACY = {"shipped": "tello-fisheye-thesis"}  # method names of rows measured before the recurrent pilot shipped
+THESIS = study_common.THESIS
+THESIS_SHIPPED, SHIPPED = MODELS / THESIS, MODELS / "tello-fisheye"
+LEGACY = {"shipped": THESIS}  # method names of rows measured before the recurrent pilot shipped
 MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "memory.json"
 VERSION = 1  # of the measurement file
 
@@ -174,9 +175,9 @@ def main() -> None:
   if unknown:
     raise SystemExit(f"unknown method(s) {', '.join(unknown)}: of {', '.join(METHODS)}")
   sizes = [] if args.write_only else [int(s) for s in args.sizes.split(",")]
-  jobs = [(m, size) for size in sizes for m in methods if m != "tello-fisheye-thesis"]
-  if "tello-fisheye-thesis" in methods and not args.write_only:
-    jobs.insert(0, ("tello-fisheye-thesis", None))  # once, whatever the sizes
+  jobs = [(m, size) for size in sizes for m in methods if m != THESIS]
+  if THESIS in methods and not args.write_only:
+    jobs.insert(0, (THESIS, None))  # once, whatever the sizes
   for method, size in jobs:
     data = dataset(args.out, size, args.workers) if size and not method.endswith("-dagger") else None
     row = measure(args, data, method, size)
@@ -201,7 +202,7 @@ def measure(args, data: pathlib.Path | None, method: str, size: int | None) -> d
   """Train (or reuse) `method` at `size` samples on `data`, fly it (or reuse its records) and
   summarise (`tello-fisheye-thesis`: that shipped model, at the samples it was trained on; no data or size)."""
   model, into, seconds = args.out / f"{method}-{size}", None, None
-  if method == "tello-fisheye-thesis":
+  if method == THESIS:
     model, into = ROOT / THESIS_SHIPPED, args.out / method
     into.mkdir(parents=True, exist_ok=True)
     size = study_common.card_samples(model)
@@ -217,7 +218,7 @@ def measure(args, data: pathlib.Path | None, method: str, size: int | None) -> d
   return {"method": method, "samples": size, "date": str(datetime.date.today()), "settings": METHODS[method],
           "test_metrics": {k: metrics[k] for k in ("accuracy", "macro_f1", "set_accuracy")},
           "train_seconds": seconds, "epochs": len(history),
-          "model": str(THESIS_SHIPPED if method == "tello-fisheye-thesis" else model),
+          "model": str(THESIS_SHIPPED if method == THESIS else model),
           "flights": {"validation": len(val), "test": len(test)},
           "validation": report.summarize(val, {})["outcomes"], "test": report.summarize(test, {})["outcomes"],
           "test_by_length": by_length(test), "test_empty": empty_rooms(test),
@@ -286,7 +287,7 @@ def shipping(rows: dict, card: dict) -> str:
   best = max(rows, key=rank)
   head = "Shipping, by the validation rooms alone (landed / crashed): "
   if best == shipped:
-    thesis = next(k for k in rows if rows[k]["method"] == "tello-fisheye-thesis")
+    thesis = next(k for k in rows if rows[k]["method"] == THESIS)
     return (f"{head}{name(best)} ({v(best)}) lands most often: it is the shipped model, {SHIPPED} "
             f"(the thesis network shipped beside it, {THESIS_SHIPPED}: {v(thesis)}).")
   return (f"{head}{name(best)} ({v(best)}) lands more often than the shipped model, {name(shipped)} "
@@ -332,7 +333,7 @@ def section(study: dict, picture_text: str) -> str:
                  f"{_pct(r['test_metrics'].get('set_accuracy'))} | {r['epochs']} | {_hours(r['train_seconds'])}"
                  f"{study_common.shared_mark(r)} |")
   lines += study_common.shared_note(rows[k] for k in keys)
-  if any(rows[k]["method"] == "tello-fisheye-thesis" for k in keys):
+  if any(rows[k]["method"] == THESIS for k in keys):
     lines += ["", shipping(rows, json.loads((ROOT / SHIPPED / "metrics.json").read_text()))]
   lines += ["", "Test flights landed on the platform (and crashed) by the room's optimal path length, and in "
             "the rooms without obstacles (rows measured before that column: -):", "",
@@ -368,7 +369,7 @@ COLOURS = {"thesis": (60, 60, 200), "history-8": (40, 160, 230), "history-8x3": 
            "recurrent-64": (60, 160, 60), "recurrent-64-noprev": (120, 200, 120),
            "recurrent-128-noprev": (90, 140, 200), "thesis-dagger": (150, 60, 150),
            "recurrent-64-dagger": (30, 90, 30), "recurrent-64-noprev-dagger": (0, 200, 0),
-           "recurrent-64-search-dagger": (0, 140, 255), "tello-fisheye-thesis": (0, 0, 0)}  # BGR
+           "recurrent-64-search-dagger": (0, 140, 255), THESIS: (0, 0, 0)}  # BGR
 
 
 def _largest(rows: dict) -> dict[str, str]:

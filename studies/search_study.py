@@ -49,8 +49,8 @@ MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "searc
 MEMORY = MEASUREMENTS.with_name("memory.json")
 MAPS = docs.RESULTS.parent / "img" / "search_hidden_rooms.png"
 SEARCHER = "searching-oracle"  # the pilot key of the oracle that knows only what its camera showed
+THESIS = study_common.THESIS  # the pilot key of the thesis network shipped beside the default (flown here)
 SHIPPED_ROW = "recurrent-64-search-dagger@25000"  # the memory study's row of tello_mj/models/tello-fisheye
-THESIS = "tello-fisheye-thesis"  # the pilot key of the thesis network shipped beside the default (flown here)
 
 
 def turns_to_see(rig: Rig) -> int | None:
@@ -173,7 +173,7 @@ def draw_hidden(records: list[dict], turns: list, key: str, path: pathlib.Path =
 def load(path: pathlib.Path) -> dict:
   study = study_common.load(path, VERSION, None, "measure again (run without --write-only)")
   if "shipped" in study["pilots"]:  # measured before the recurrent pilot shipped: the thesis network
-    study["pilots"] = {THESIS if k == "shipped" else k: v for k, v in study["pilots"].items()}
+    study["pilots"] = study_common.legacy_named(study["pilots"])
     study["command"] = study["command"].replace("--pilots shipped,", f"--pilots {THESIS},")
     if study["maps"] and study["maps"]["pilot"] == "shipped":
       study["maps"]["pilot"] = THESIS

@@ -1,11 +1,19 @@
 """What the study scripts share: their measurement files (studies/measurements/*.json, kept in git;
 read with their version checked, written whole or not at all), training a run once, and the mark
-of rows trained while other jobs shared the machine."""
+of rows trained while other jobs shared the machine, and the name of the thesis network shipped
+beside the default model."""
 
 import json
 import pathlib
 
 SHARED_NOTE = "*: trained while other jobs shared the machine's two cores, so slower than alone."
+THESIS = "tello-fisheye-thesis"  # the studies' row of tello_mj/models/tello-fisheye-thesis (was `shipped`)
+
+
+def legacy_named(rows: dict) -> dict:
+  """`rows` (keyed by model) in order, a key `shipped` (measured while the thesis network was the
+  default model) named THESIS."""
+  return {THESIS if k == "shipped" else k: v for k, v in rows.items()}
 
 
 def load(path: pathlib.Path, version: int, empty: dict | None, redo: str) -> dict:

@@ -14,6 +14,7 @@ import pathlib
 import shutil
 
 import docs
+from tello_mj.pipeline import report
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 LOOKS = {"default": "the grey room", "random": "textures, colours, lights and camera effects drawn per room",
@@ -128,9 +129,6 @@ def _rounds(run: pathlib.Path) -> str:
   return ""
 
 
-BUCKETS = ((0, 20, "<= 20"), (21, 30, "21-30"), (31, 40, "31-40"), (41, 10_000, "> 40"))  # optimal commands
-
-
 def _failures(records: list[dict]) -> list[str]:
   """The card's "Where it fails": the evaluation's outcomes by the room's optimal path length."""
   outcomes = ("landed_on_platform", "crashed", "landed_outside", "did_not_land")
@@ -139,7 +137,7 @@ def _failures(records: list[dict]) -> list[str]:
            "platform is out of view\").", "",
            "| optimal path | flights | landed on platform | crashed | landed outside | did not land |",
            "|---|---:|---:|---:|---:|---:|"]
-  for low, high, name in BUCKETS:
+  for low, high, name in report.LENGTH_BUCKETS:
     group = [r for r in records if r["bfs_length"] is not None and low <= r["bfs_length"] <= high]
     if group:
       lines.append(f"| {name} | {len(group)} | " + " | ".join(

@@ -23,6 +23,7 @@ CSV_FIELDS = ("flight", "seed", "redraws", "n_obstacles", "obstacle_volume", "st
               "end_distance", "flight_length", "bfs_length", "refused", "outcome")
 OLS_TERMS = ("intercept", "n_obstacles", "obstacle_volume", "start_distance")
 EFFICIENT = 1.2  # a successful flight is efficient when its length is within 20% of the BFS length
+LENGTH_BUCKETS = ((0, 20, "<= 20"), (21, 30, "21-30"), (31, 40, "31-40"), (41, 10_000, "> 40"))  # optimal commands
 
 
 def ols(x: np.ndarray, y: np.ndarray, names) -> dict:
