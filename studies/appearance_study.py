@@ -16,7 +16,9 @@ one point of the shipped model there). A rerun reuses finished collections, trai
 evaluations (out/...). `bc-default-augment`: as `bc-default`, trained with `train --augment`;
 `recurrent-default` and `recurrent-random`: the recurrent pilot (hidden size 64, batches of 8
 flights) by behaviour cloning on the same samples; `recurrent-dagger-*`: the recurrent pilot by
-DAgger, as `dagger-*` (`-augment`: its rounds trained with `--augment`, one tone curve a flight).
+DAgger, as `dagger-*` (`-augment`: its rounds trained with `--augment`, one tone curve a flight);
+`recurrent-search-dagger-random-augment`: the shipped model's recipe (DAgger with the searching
+oracle) on random looks with `--augment`.
 Every figure the table prints goes to studies/measurements/appearance.json (in git), so a later
 run adds rows without the models of earlier ones; section `appearance` of docs/results.md is
 written from it (`--write-only`: from the file alone). A row is keyed by its model, and by
@@ -49,7 +51,7 @@ SHIPPED = {"tello-fisheye": SHIPPED_MODEL, study_common.THESIS: THESIS_MODEL}  #
 ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagger-default", "dagger-random",
          "bc-default-augment",
          "recurrent-default", "recurrent-random", "recurrent-dagger-default", "recurrent-dagger-random",
-         "recurrent-dagger-random-augment")
+         "recurrent-dagger-random-augment", "recurrent-search-dagger-random-augment")
 VERSION = 1  # of the measurement file
 SAMPLES = 25_000  # the study's sample budget: rows and folders at it carry no size in their names
 MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "appearance.json"
@@ -84,13 +86,24 @@ def behaviour_cloned(args, look: str, augment: bool = False, arch: str = "thesis
   return run, study_common.train_once(config, data, run)
 
 
-def daggered(args, look: str, arch: str = "thesis", augment: bool = False) -> tuple[pathlib.Path, float]:
-  """A thesis network by DAgger with --samples labelled samples of `look` rooms, as the memory
-  study's `-dagger` rows: the last round's model and the seconds its rounds spent training."""
-  prefix = "dagger" if arch == "thesis" else f"{arch}-dagger"
-  settings = ({} if arch == "thesis" else {"arch": arch}) | ({"augment": True} if augment else {})
+def daggered(args, look: str, arch: str = "thesis", augment: bool = False,
+             oracle: str = "optimal") -> tuple[pathlib.Path, float]:
+  """A thesis network (or the recurrent pilot) by DAgger with --samples labelled samples of `look`
+  rooms, as the memory study's `-dagger` rows (`oracle` "searching": its `-search-dagger` rows): the
+  last round's model and the seconds its rounds spent training."""
+  method = "search-dagger" if oracle == "searching" else "dagger"
+  prefix = method if arch == "thesis" else f"{arch}-{method}"
+  settings = (({} if arch == "thesis" else {"arch": arch}) | ({"augment": True} if augment else {})
+              | ({} if oracle == "optimal" else {"oracle": oracle}))
   return dagger_run(_sized(args, f"{prefix}-{look}{'-augment' if augment else ''}"), args.samples, args.epochs,
                     args.flights, args.workers, appearance=look, **settings)
+
+
+def recurrent_dagger(name: str) -> dict:
+  """`daggered`'s look, augment and oracle for a `recurrent-dagger-*` or `recurrent-search-dagger-*` row."""
+  augment = name.endswith("-augment")
+  return {"look": name.split("-")[-2 if augment else -1], "augment": augment,
+          "oracle": "searching" if name.startswith("recurrent-search-") else "optimal"}
 
 
 def load(path: pathlib.Path) -> dict:
@@ -128,8 +141,8 @@ def main() -> None:
   for name in names:
     if name in SHIPPED:
       model, train_s = SHIPPED[name], None
-    elif name.startswith("recurrent-dagger-"):
-      model, train_s = daggered(args, name.split("-")[2], arch="recurrent", augment=name.endswith("-augment"))
+    elif name.startswith(("recurrent-dagger-", "recurrent-search-dagger-")):
+      model, train_s = daggered(args, arch="recurrent", **recurrent_dagger(name))
     elif name.startswith(("bc-", "recurrent-")):
       method, look = name.split("-")[:2]
       model, train_s = behaviour_cloned(args, look, augment=name.endswith("-augment"),
@@ -172,6 +185,8 @@ def section(study: dict) -> str:
                                         " (`bc-default-augment`: of default looks, with `train --augment`)")
            + ("; `recurrent-*`: the recurrent pilot (`--arch recurrent`, hidden size 64) by behaviour cloning on "
               "the same samples (`recurrent-dagger-*`: by DAgger"
+              + ("; `recurrent-search-dagger-*`: by DAgger with the searching oracle, as the shipped model"
+                 if any(n.startswith("recurrent-search-") for n in rows) else "")
               + ("; `-augment`: with `--augment`)" if any(n.endswith("dagger-random-augment") for n in rows) else ")")
               if any(n.startswith("recurrent-") for n in rows)
               else "")
@@ -207,7 +222,9 @@ def section(study: dict) -> str:
   pairs = (("bc-random", "bc-default"), ("dagger-random", "dagger-default"),
            ("bc-default-augment", "bc-default"), ("recurrent-random", "bc-random"),
            ("recurrent-default", "bc-default"), ("recurrent-dagger-random", "dagger-random"),
-           ("recurrent-dagger-random-augment", "recurrent-dagger-random"))
+           ("recurrent-dagger-random-augment", "recurrent-dagger-random"),
+           ("recurrent-search-dagger-random-augment", "recurrent-dagger-random-augment"),
+           ("recurrent-search-dagger-random-augment", "tello-fisheye"))
   sizes = sorted({r["samples"] for r in rows.values()})
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples
     name, base = key(name, size), key(base, size)

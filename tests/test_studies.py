@@ -157,6 +157,19 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
   assert "`bc-random` at 50,000 samples against `bc-default`:" not in text
   assert ("`bc-default` from 25,000 to 50,000 samples: held-out looks 30.6% -> 35.0%, grey rooms 79.8% -> 84.0%, "
           "held-out / default 0.38x -> 0.42x.") in text
+  # The shipped model's recipe on random looks: its settings from its name, compared with both parents.
+  assert study.recurrent_dagger("recurrent-search-dagger-random-augment") == {
+      "look": "random", "augment": True, "oracle": "searching"}
+  assert study.recurrent_dagger("recurrent-dagger-random") == {"look": "random", "augment": False, "oracle": "optimal"}
+  rows["tello-fisheye"] = _looks_row(0.916, 0.888, 0.487, 0.394)
+  rows["recurrent-dagger-random-augment"] = _looks_row(0.744, 0.725, 0.682, 0.66)
+  rows["recurrent-search-dagger-random-augment"] = _looks_row(0.80, 0.79, 0.75, 0.74)
+  text = study.section({"version": 1, "rows": rows})
+  assert "`recurrent-search-dagger-*`: by DAgger with the searching oracle, as the shipped model" in text
+  assert ("`recurrent-search-dagger-random-augment` against `recurrent-dagger-random-augment`: held-out looks "
+          "74.0% vs 66.0%, grey rooms 79.0% vs 72.5%.") in text
+  assert ("`recurrent-search-dagger-random-augment` against `tello-fisheye`: held-out looks 74.0% vs 39.4%, "
+          "grey rooms 79.0% vs 88.8%.") in text
   monkeypatch.setattr(sys, "argv", ["appearance_study.py", "--models", "bc-nothing", "--no-write"])
   try:
     study.main()
