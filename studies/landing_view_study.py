@@ -13,9 +13,13 @@ by behaviour cloning (target set, seed 0, the best of --epochs by validation set
 --train-samples oracle samples of default or of random looks (collection seed 0), and on the
 default looks with `train --augment` (photometric augmentation, train_jax.augment), scored on
 --samples oracle samples of each look (collection seed 100, the same rooms under each look): set
-accuracy and the F1 of `land`.
+accuracy and the F1 of `land`. `recurrent-random`: the recurrent pilot on the random looks'
+samples; `recurrent-random-wide`: the same with a wider image encoder (`train --filters
+16,32,32,32`), whether the encoder's capacity limits what random looks teach.
 Figures go to studies/measurements/landing_view.json (in git); section `landing-view` of
-docs/results.md is written from it. A rerun reuses collections and trainings (--out).
+docs/results.md is written from it. A rerun reuses collections and trainings (--out). `--models`
+measures only the named per-step rows and adds them to the measurement file (the landing views
+and other rows stay as they were measured; a row measured so names its own date and command).
 """
 
 import argparse
@@ -50,6 +54,12 @@ FEW_PIXELS = 20
 SPLITS = ("train", "val", "test")
 VERSION = 1  # of the measurement file
 THESIS = study_common.THESIS  # the per-step row of the thesis network shipped beside the default
+WIDE = (16, 32, 32, 32)  # `recurrent-random-wide`'s encoder filters (the thesis: 8, 16, 8, 32)
+MODELS = {  # per-step rows: (training look, train --augment, arch, encoder filters); THESIS as shipped
+    "bc-default": ("default", False, "thesis", None), "bc-random": ("random", False, "thesis", None),
+    "bc-default-augment": ("default", True, "thesis", None),
+    "recurrent-random": ("random", False, "recurrent", None),
+    "recurrent-random-wide": ("random", False, "recurrent", WIDE)}
 MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "landing_view.json"
 
 
@@ -98,14 +108,39 @@ def per_step(model_dir: pathlib.Path, data_path: pathlib.Path) -> dict:
           "samples": int(sum(v["support"] for v in s["per_class"].values()))}
 
 
-def trained(args, look: str, augment: bool = False, arch: str = "thesis") -> pathlib.Path:
-  name = {"thesis": "bc", "recurrent": "recurrent"}[arch]
-  data, run = args.out / f"train-{look}.h5", args.out / f"{name}-{look}{'-augment' if augment else ''}"
+def trained(args, name: str) -> pathlib.Path:
+  """Per-step row `name` of MODELS, trained on --train-samples oracle samples of its look."""
+  look, augment, arch, filters = MODELS[name]
+  data, run = args.out / f"train-{look}.h5", args.out / name
   collect.run(collect.CollectConfig(samples=args.train_samples, appearance=look), data, workers=args.workers)
   config = train.TrainConfig(epochs=args.epochs, patience=args.epochs, target="set", augment=augment, arch=arch,
-                             batch=8 if arch == "recurrent" else 32)
+                             batch=8 if arch == "recurrent" else 32, **({"filters": filters} if filters else {}))
   study_common.train_once(config, data, run)
   return run
+
+
+def command(args) -> str:
+  return (f"python studies/landing_view_study.py --rooms {args.rooms} --samples {args.samples} "
+          f"--train-samples {args.train_samples} --epochs {args.epochs} --workers {args.workers}"
+          + (f" --models {args.models}" if args.models else ""))
+
+
+def measure_rows(args, study: dict) -> dict:
+  """`study` (the measurement file) with --models' per-step rows measured again and added."""
+  if (args.train_samples, args.epochs) != (study["train_samples"], study["epochs"]):
+    raise SystemExit(f"--models adds rows to a study of {study['train_samples']:,} samples and {study['epochs']} "
+                     "epochs: use those, or measure the whole study again (without --models)")
+  names = args.models.split(",")
+  tests = {look: args.out / f"test-{look}.h5" for look in LOOKS}
+  for look, path in tests.items():
+    collect.run(collect.CollectConfig(samples=args.samples, appearance=look, seed=100), path, workers=args.workers)
+  added = {"measured": str(datetime.date.today()), "command": command(args)}
+  for name in names:
+    model_dir = THESIS_MODEL if name == THESIS else trained(args, name)
+    study["per_step"][name] = {look: per_step(model_dir, tests[look]) for look in LOOKS}
+    study.setdefault("added", {})[name] = added
+    print(name, json.dumps(study["per_step"][name]), flush=True)
+  return study
 
 
 def measure(args) -> dict:
@@ -121,16 +156,12 @@ def measure(args) -> dict:
     tests[look] = args.out / f"test-{look}.h5"
     collect.run(collect.CollectConfig(samples=args.samples, appearance=look, seed=100), tests[look],
                 workers=args.workers)
-  models = {THESIS: THESIS_MODEL, **{f"bc-{look}": trained(args, look) for look in ("default", "random")},
-            "bc-default-augment": trained(args, "default", augment=True),
-            "recurrent-random": trained(args, "random", arch="recurrent")}
+  models = {THESIS: THESIS_MODEL, **{name: trained(args, name) for name in MODELS}}
   steps = {}
   for name, model_dir in models.items():
     steps[name] = {look: per_step(model_dir, tests[look]) for look in LOOKS}
     print(name, json.dumps(steps[name]), flush=True)
-  command = (f"python studies/landing_view_study.py --rooms {args.rooms} --samples {args.samples} "
-             f"--train-samples {args.train_samples} --epochs {args.epochs} --workers {args.workers}")
-  return {"version": VERSION, "measured": str(datetime.date.today()), "command": command,
+  return {"version": VERSION, "measured": str(datetime.date.today()), "command": command(args),
           "machine": f"{platform.machine()}, {os.cpu_count()} cores", "train_samples": args.train_samples,
           "epochs": args.epochs, "views": views, "per_step": steps}
 
@@ -146,7 +177,9 @@ def section(study: dict) -> str:
   v, s = study["views"], study["per_step"]
   pct = lambda x: f"{100 * x:.1f}%"  # noqa: E731
   lines = [begin, "## Room looks: what they take from a pilot without memory", "",
-           f"{study['measured']}, `{study['command']}` on {study['machine']} (CPU only).", "",
+           f"{study['measured']}, `{study['command']}` on {study['machine']} (CPU only)."
+           + "".join(f" Row `{name}` added {run['measured']} by `{run['command']}`."
+                     for name, run in study.get("added", {}).items()), "",
            f"The platform in the camera at the oracle's landing state ({v['default']['rooms']} test rooms, seed "
            "0, the same rooms under each look; the mount jitter tilts the camera by up to 5 deg and widens or "
            "narrows it by up to 3 deg):", "",
@@ -163,6 +196,9 @@ def section(study: dict) -> str:
                                            "bc-default-augment" in s else "")
             + ("; `recurrent-random` the recurrent pilot (`--arch recurrent`, hidden size 64) on the random "
                "looks' samples, scored stepping through each flight from its start" if "recurrent-random" in s
+               else "")
+            + ("; `recurrent-random-wide` the same with a wider image encoder (filters "
+               f"{', '.join(map(str, WIDE))} for the thesis's 8, 16, 8, 32)" if "recurrent-random-wide" in s
                else "") + ".", "",
             "| model | " + " | ".join(LOOKS) + " |", "|---|" + "---:|" * len(LOOKS)]
   for name, row in s.items():
@@ -189,7 +225,7 @@ def section(study: dict) -> str:
             f"mount jitter puts it out of view in {pct(v['random']['none'])} of the rooms under random looks "
             f"({pct(v['random, no jitter']['none'])} without the jitter, {pct(v['default']['none'])} in the grey "
             "room). From one image such a state looks like one short of the platform.",
-            *augmented(s, acc), *remembered(s, acc), end]
+            *augmented(s, acc), *remembered(s, acc), *widened(s, acc), end]
   return "\n".join(lines)
 
 
@@ -224,6 +260,22 @@ def remembered(s: dict, acc) -> list[str]:
              "at this budget its memory does not give back the landings the image hides.")]
 
 
+def widened(s: dict, acc) -> list[str]:
+  """The bullet on the wider encoder, where it was measured."""
+  if not {"recurrent-random", "recurrent-random-wide"} <= s.keys():
+    return []
+  rec, wide = s["recurrent-random"], s["recurrent-random-wide"]
+  gain = acc(wide, "heldout") - acc(rec, "heldout")
+  accs = lambda row: " / ".join(f"{100 * acc(row, look):.1f}%" for look in LOOKS)  # noqa: E731
+  land = lambda row: " / ".join(f"{row[look]['f1']['land']:.2f}" for look in LOOKS)  # noqa: E731
+  return [f"- A wider encoder (`recurrent-random-wide`): set accuracy {accs(wide)} (default / random / held-out) "
+          f"against {accs(rec)}, `land` F1 {land(wide)} against {land(rec)}: "
+          + (f"{100 * gain:.1f} points more under held-out looks, so at this budget the encoder's capacity limits "
+             "what random looks teach." if gain >= 0.01 else
+             "within a point under held-out looks, so at this budget the encoder's capacity is not what limits "
+             "what random looks teach.")]
+
+
 def main() -> None:
   parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   parser.add_argument("--rooms", type=int, default=500)
@@ -231,13 +283,19 @@ def main() -> None:
   parser.add_argument("--train-samples", type=int, default=10_000)
   parser.add_argument("--epochs", type=int, default=4)
   parser.add_argument("--workers", type=int, default=2)
+  parser.add_argument("--models", default="",
+                      help=f"comma-separated per-step rows to measure and add, of {', '.join((THESIS, *MODELS))} "
+                      "(default: the whole study)")
   parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/landing-view"))
   parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
   parser.add_argument("--write-only", action="store_true", help="write docs/results.md from the measurement file")
   args = parser.parse_args()
+  unknown = [n for n in args.models.split(",") if n and n not in (THESIS, *MODELS)]
+  if unknown:
+    raise SystemExit(f"unknown model {unknown[0]!r}: one of {', '.join((THESIS, *MODELS))}")
   if not args.write_only:
     args.out.mkdir(parents=True, exist_ok=True)
-    study = measure(args)
+    study = measure_rows(args, load(args.measurements)) if args.models else measure(args)
     study_common.save(args.measurements, study)
   docs.write_section("landing-view", section(load(args.measurements)), docs.RESULTS)
 

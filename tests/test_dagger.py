@@ -136,12 +136,17 @@ def test_a_full_disk_in_a_round_stops_with_one_line_and_the_rerun_ends_as_uninte
 
 
 def test_a_recurrent_learner_flies_dagger_with_its_own_state(tmp_path):
-  config = dagger.DaggerConfig(rounds=2, samples_per_round=120, epochs=1, eval_flights=2, arch="recurrent", hidden=8)
+  config = dagger.DaggerConfig(rounds=2, samples_per_round=120, epochs=1, eval_flights=2, arch="recurrent", hidden=8,
+                               filters=(4, 8, 4, 16))
   assert "arch" not in CONFIG.identity() and config.identity()["hidden"] == 8  # thesis runs resume as before
+  assert "filters" not in CONFIG.identity() and config.identity()["filters"] == (4, 8, 4, 16)
+  with pytest.raises(ValueError, match="filters must be"):
+    dagger.DaggerConfig(rounds=1, samples_per_round=10, filters=(8, 16, 8))
   state = dagger.run(config, tmp_path, LEARNER, log=lambda line: None)
   assert [r["samples"] for r in state["rounds"]] == [120, 240]
   card = json.loads((tmp_path / "round_1" / "model.json").read_text())
   assert card["kind"] == "recurrent" and card["architecture"]["hidden"] == 8 and card["train"]["batch"] == 8
+  assert card["architecture"]["filters"] == [4, 8, 4, 16]  # the learner's encoder, as the config names it
   model = ModelPolicy(tmp_path / "round_0")
   with dagger.DaggerFlyer(config, 1, model) as flyer:
     first = flyer(0)

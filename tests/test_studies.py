@@ -1,5 +1,6 @@
 """The study scripts' summaries of flight records (the numbers their tables print)."""
 
+import json
 import pathlib
 import sys
 
@@ -105,6 +106,31 @@ def test_the_landing_view_section_reports_its_figures_and_concludes_only_what_th
   assert "does not give back" in study.section(measured)
   measured["per_step"]["bc-random"] = falling  # no gain: no such conclusion
   assert "carry" not in study.section(measured)
+  assert "wider encoder" not in study.section(measured)
+  measured["per_step"]["recurrent-random-wide"] = {"default": _per_step(0.91, 0.85), "random": _per_step(0.9, 0.8),
+                                                   "heldout": _per_step(0.83, 0.72)}
+  measured["added"] = {"recurrent-random-wide": {"measured": "2026-12-20", "command": "run --models w"}}
+  text = study.section(measured)
+  assert "Row `recurrent-random-wide` added 2026-12-20 by `run --models w`." in text
+  assert "| recurrent-random-wide | 91.0% / 0.85 | 90.0% / 0.80 | 83.0% / 0.72 |" in text
+  assert ("A wider encoder (`recurrent-random-wide`): set accuracy 91.0% / 90.0% / 83.0% (default / random / "
+          "held-out) against 90.0% / 89.0% / 80.0%, `land` F1 0.85 / 0.80 / 0.72 against 0.80 / 0.75 / 0.60: 3.0 "
+          "points more under held-out looks, so at this budget the encoder's capacity limits") in text
+  measured["per_step"]["recurrent-random-wide"]["heldout"] = _per_step(0.805, 0.6)
+  assert "the encoder's capacity is not what limits" in study.section(measured)
+
+
+def test_the_landing_view_study_adds_rows_only_at_its_own_budget(monkeypatch, tmp_path):
+  import landing_view_study as study
+
+  path = tmp_path / "landing_view.json"
+  path.write_text(json.dumps({"version": 1, "train_samples": 10000, "epochs": 4, "views": {}, "per_step": {}}))
+  for argv, message in ((["--models", "bc-nothing"], "unknown model 'bc-nothing'"),
+                        (["--models", "recurrent-random", "--train-samples", "500"], "10,000 samples and 4 epochs")):
+    monkeypatch.setattr(sys, "argv", ["landing_view_study.py", "--measurements", str(path), "--out",
+                                      str(tmp_path / "out"), *argv])
+    with pytest.raises(SystemExit, match=message):
+      study.main()
 
 
 def _looks_row(validation, default, random, heldout, measured="2026-12-18", restored=False, samples=25000):

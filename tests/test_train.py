@@ -271,8 +271,34 @@ def test_train_cli_and_policy(tmp_path, capsys):
     Policy(out, camera="front")
 
 
+def test_wider_encoders_train_and_fly_and_the_thesis_filters_keep_old_identities(tmp_path):
+  data = _fake_data(tmp_path / "d.h5", n_flights=20)
+  out = tmp_path / "wide"
+  assert cli.main(["train", "--data", str(data), "--out", str(out), "--epochs", "1", "--filters", "4,8,12,16"]) == 0
+  card = json.loads((out / "model.json").read_text())
+  wide = model.Architecture(filters=(4, 8, 12, 16))
+  assert card["architecture"]["filters"] == [4, 8, 12, 16] and card["parameters"] == model.count_params(
+      model.init(jax.random.PRNGKey(0), wide)) != 34_061
+  with np.load(out / "model.npz") as f:
+    assert f["conv2_w"].shape == (5, 5, 8, 12)
+  with dataset.Dataset(data) as d:
+    rows = d.read(d.split_indices("test")[:4])
+    assert Policy(out, camera="fisheye").batch(rows["images"], rows["sensors"], rows["prev_commands"]).shape == (4,)
+    for arch in ("thesis", "recurrent"):
+      plain = train._run_identity(train.TrainConfig(arch=arch, filters=[8, 16, 8, 32]), d, model.Architecture())
+      assert "filters" not in plain["settings"]  # runs from before the option resume as they were
+  recurrent = train.TrainConfig(epochs=1, arch="recurrent", hidden=8, batch=4, filters=(4, 4, 4, 8))
+  train.fit(recurrent, data, tmp_path / "rec")
+  rec = json.loads((tmp_path / "rec" / "model.json").read_text())
+  assert rec["kind"] == "recurrent" and rec["architecture"]["filters"] == [4, 4, 4, 8]
+  for bad in ((8, 16, 8), (8, 0, 8, 32)):
+    with pytest.raises(ValueError, match="filters must be"):
+      train.TrainConfig(filters=bad)
+
+
 @pytest.mark.parametrize("problem, message", [("missing", "no such file"), ("corrupt", "not an HDF5"),
-                                              ("empty_split", "split"), ("batch0", "--batch")])
+                                              ("empty_split", "split"), ("batch0", "--batch"),
+                                              ("filters", "four positive counts")])
 def test_train_errors_are_one_line(tmp_path, capsys, problem, message):
   data = tmp_path / "d.h5"
   args = ["train", "--data", str(data), "--out", str(tmp_path / "run")]
@@ -283,6 +309,9 @@ def test_train_errors_are_one_line(tmp_path, capsys, problem, message):
   elif problem == "batch0":
     _fake_data(data)
     args += ["--batch", "0"]
+  elif problem == "filters":
+    _fake_data(data)
+    args += ["--filters", "8,16,x,32"]
   assert cli.main(args) == 2
   err = capsys.readouterr().err
   assert err.count("\n") == 1 and "Traceback" not in err and message in err, err
@@ -293,7 +322,7 @@ def test_policy_refuses_a_missing_or_foreign_model(tmp_path):
     Policy(tmp_path)
   params = model.init(jax.random.PRNGKey(0))
   checkpoint.save_model(tmp_path, params, {"architecture": {**model.Architecture().to_dict(),
-                                                            "filters": [4, 4, 4, 4]}})
+                                                            "kernels": [3, 3, 3, 3]}})
   with pytest.raises(checkpoint.CheckpointError, match="architecture"):
     Policy(tmp_path)
 

@@ -27,16 +27,21 @@ _step = jax.jit(recurrent.step)
 
 def _expected(arch: dict):
   """The architecture a model.json describes: the thesis network (with its command history and
-  frames), or the recurrent one."""
+  frames), or the recurrent one; either with its encoder's filters (`train --filters`)."""
+  filters = arch.get("filters", model.Architecture.filters)
+  if not (isinstance(filters, (list, tuple)) and len(filters) == 4
+          and all(isinstance(f, int) and f > 0 for f in filters)):
+    return model.Architecture(height=0, width=0)  # refused below
+  filters = tuple(filters)
   if "hidden" in arch:
     try:
       return recurrent.RecurrentArchitecture(height=arch.get("height", 0), width=arch.get("width", 0),
-                                             hidden=arch["hidden"], n_prev=arch.get("n_prev", 2))
+                                             hidden=arch["hidden"], n_prev=arch.get("n_prev", 2), filters=filters)
     except (TypeError, ValueError):
       return recurrent.RecurrentArchitecture(height=0, width=0)  # refused below
   try:
     return model.Architecture(height=arch.get("height", 0), width=arch.get("width", 0),
-                              n_prev=arch.get("n_prev", 2), frames=arch.get("frames", 1))
+                              n_prev=arch.get("n_prev", 2), frames=arch.get("frames", 1), filters=filters)
   except (TypeError, ValueError):
     return model.Architecture(height=0, width=0)  # refused below
 

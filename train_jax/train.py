@@ -39,6 +39,7 @@ class TrainConfig:
   history: int = 8  # previous commands in the input (arch "history"; the thesis network has 2)
   frames: int = 1  # stacked frames (arch "history")
   augment: bool = False  # photometric augmentation of training images (train_jax.augment)
+  filters: tuple = model.Architecture.filters  # the encoder's four convolutions (every arch)
 
   def __post_init__(self):
     for name in ("epochs", "batch", "patience", "hidden", "frames"):
@@ -54,6 +55,15 @@ class TrainConfig:
       raise ValueError(f"history must be at least 2 commands, got {self.history}")
     if self.prev_commands not in (0, 2):
       raise ValueError(f"prev_commands must be 0 or 2, got {self.prev_commands}")
+    check_filters(self.filters)
+    object.__setattr__(self, "filters", tuple(self.filters))  # a list compares unequal to the default
+
+
+def check_filters(filters) -> None:
+  """The encoder's filters: one positive count for each of its four convolutions."""
+  n = len(model.Architecture.kernels)
+  if len(filters) != n or not all(isinstance(f, int) and f > 0 for f in filters):
+    raise ValueError(f"filters must be {n} positive counts, one a convolution, got {tuple(filters)}")
 
 
 TARGETS = ("label", "set")
@@ -172,7 +182,8 @@ def _run_identity(config: TrainConfig, data: Dataset, arch) -> dict:
     del settings[name]
   if settings.get("prev_commands") == 2:  # as checkpoints written before `prev_commands` existed
     del settings["prev_commands"]
-  for name, default in (("arch", "thesis"), ("augment", False)):  # as checkpoints written before them
+  defaults = (("arch", "thesis"), ("augment", False), ("filters", model.Architecture.filters))
+  for name, default in defaults:  # as checkpoints written before them
     if settings[name] == default:
       del settings[name]
   identity = {"settings": settings, "dataset": dataset_hash(data), "architecture": arch.to_dict()}
@@ -206,7 +217,7 @@ class _Thesis:
 
   def __init__(self, config: TrainConfig, data: Dataset):
     self.config, self.data = config, data
-    self.arch = model.Architecture(height=data.image_shape[0], width=data.image_shape[1])
+    self.arch = model.Architecture(height=data.image_shape[0], width=data.image_shape[1], filters=config.filters)
     self.train = Batches(data, "train", config.batch, config.seed, config.cache_bytes)
     for split in ("val", "test"):
       if not len(data.split_indices(split)):
@@ -231,7 +242,8 @@ class _Recurrent:
     from train_jax import sequences
     self.config, self.sequences = config, sequences
     self.arch = recurrent.RecurrentArchitecture(height=data.image_shape[0], width=data.image_shape[1],
-                                                hidden=config.hidden, n_prev=config.prev_commands)
+                                                hidden=config.hidden, n_prev=config.prev_commands,
+                                                filters=config.filters)
     self.train = sequences.FlightBatches.read(data, "train", config.batch)
     self.splits = {split: sequences.FlightBatches.read(data, split, config.batch) for split in ("val", "test")}
 
@@ -261,7 +273,7 @@ class _History(_Thesis):
     from train_jax import history
     self.config, self.history = config, history
     self.arch = model.Architecture(height=data.image_shape[0], width=data.image_shape[1],
-                                   n_prev=config.history, frames=config.frames)
+                                   n_prev=config.history, frames=config.frames, filters=config.filters)
     self.splits = {split: history.HistoryBatches(data, split, config.batch if split == "train" else 1,
                                                  self.arch, config.seed) for split in SPLIT_NAMES}
     self.train = self.splits["train"]
@@ -366,7 +378,8 @@ def fit_dagger_round(data_path, run_dir, previous_run, config) -> dict:
   train_config = TrainConfig(epochs=config.epochs, patience=config.patience, seed=config.seed,
                              target=config.target, arch=arch, batch=8 if arch == "recurrent" else 32,
                              hidden=config.hidden, history=config.history, frames=config.frames,
-                             prev_commands=config.prev_commands, augment=config.augment)
+                             prev_commands=config.prev_commands, augment=config.augment,
+                             filters=config.filters)
   return {**fit(train_config, data_path, run_dir, resume=resume.exists(), init=init), "resumed_s": resumed_s}
 
 

@@ -186,6 +186,20 @@ def add_network_options(parser, arch_help: str) -> None:
   parser.add_argument("--augment", action="store_true",
                       help="draw another exposure, gamma, black and white level and sensor noise for every "
                       "training image (one for every flight with --arch recurrent; no rendering cost)")
+  parser.add_argument("--filters", type=filter_counts, default=(8, 16, 8, 32),
+                      help="filters of the image encoder's four convolutions, comma-separated (default 8,16,8,32: "
+                      "the thesis network's); every --arch")
+
+
+def filter_counts(text: str) -> tuple:
+  """--filters: four positive counts, e.g. 16,32,16,32."""
+  try:
+    counts = tuple(int(v) for v in text.split(","))
+  except ValueError:
+    counts = ()
+  if len(counts) != 4 or min(counts) <= 0:
+    raise argparse.ArgumentTypeError(f"expected four positive counts such as 8,16,8,32, got {text!r}")
+  return counts
 
 
 def check_network_options(args: argparse.Namespace) -> None:

@@ -54,6 +54,7 @@ class DaggerConfig:
   history: int = 8  # "history": previous commands seen
   frames: int = 1  # "history": stacked frames
   augment: bool = False  # photometric augmentation of training images (train.TrainConfig.augment)
+  filters: tuple = (8, 16, 8, 32)  # the learner's encoder convolutions (train.TrainConfig.filters)
   appearance: str = "default"  # the rooms' looks (tello_mj.sim.appearance.FAMILIES)
   oracle: str = "optimal"  # the expert: "optimal" (knows the platform) or "searching" (ORACLES)
   eval_flights: int = 200
@@ -75,6 +76,8 @@ class DaggerConfig:
       raise ValueError(f"arch must be one of {', '.join(ARCH_SETTINGS)}, got {self.arch!r}")
     if self.oracle not in ORACLES:
       raise ValueError(f"oracle must be one of {', '.join(ORACLES)}, got {self.oracle!r}")
+    if len(self.filters) != 4 or min(self.filters) <= 0:
+      raise ValueError(f"filters must be 4 positive counts, one a convolution, got {tuple(self.filters)}")
 
   def round_samples(self, round_index: int) -> int:
     if round_index == 0 and self.first_round_samples is not None:
@@ -93,6 +96,8 @@ class DaggerConfig:
       unused.add("prev_commands")
     if self.oracle == "optimal":  # as runs made before the option
       unused.add("oracle")
+    if tuple(self.filters) == (8, 16, 8, 32):  # as runs made before the option
+      unused.add("filters")
     return {k: v for k, v in dataclasses.asdict(self).items() if k != "rounds" and k not in unused}
 
 
