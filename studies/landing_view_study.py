@@ -178,8 +178,8 @@ def section(study: dict) -> str:
   pct = lambda x: f"{100 * x:.1f}%"  # noqa: E731
   lines = [begin, "## Room looks: what they take from a pilot without memory", "",
            f"{study['measured']}, `{study['command']}` on {study['machine']} (CPU only)."
-           + "".join(f" Row `{name}` added {run['measured']} by `{run['command']}`."
-                     for name, run in study.get("added", {}).items()), "",
+           + "".join(f" Per-step rows {', '.join(f'`{n}`' for n in names)} measured (again) on {date} by `{cmd}`."
+                     for (date, cmd), names in later_runs(study).items()), "",
            f"The platform in the camera at the oracle's landing state ({v['default']['rooms']} test rooms, seed "
            "0, the same rooms under each look; the mount jitter tilts the camera by up to 5 deg and widens or "
            "narrows it by up to 3 deg):", "",
@@ -229,6 +229,14 @@ def section(study: dict) -> str:
   return "\n".join(lines)
 
 
+def later_runs(study: dict) -> dict:
+  """{(date, command): [row, ...]} of the per-step rows measured by a later `--models` run."""
+  runs = {}
+  for name, run in study.get("added", {}).items():
+    runs.setdefault((run["measured"], run["command"]), []).append(name)
+  return runs
+
+
 def augmented(s: dict, acc) -> list[str]:
   """The bullet on `train --augment`, where it was measured."""
   if "bc-default-augment" not in s:
@@ -265,13 +273,13 @@ def widened(s: dict, acc) -> list[str]:
   if not {"recurrent-random", "recurrent-random-wide"} <= s.keys():
     return []
   rec, wide = s["recurrent-random"], s["recurrent-random-wide"]
-  gain = acc(wide, "heldout") - acc(rec, "heldout")
+  gain, grey = (acc(wide, look) - acc(rec, look) for look in ("heldout", "default"))
   accs = lambda row: " / ".join(f"{100 * acc(row, look):.1f}%" for look in LOOKS)  # noqa: E731
   land = lambda row: " / ".join(f"{row[look]['f1']['land']:.2f}" for look in LOOKS)  # noqa: E731
   return [f"- A wider encoder (`recurrent-random-wide`): set accuracy {accs(wide)} (default / random / held-out) "
           f"against {accs(rec)}, `land` F1 {land(wide)} against {land(rec)}: "
-          + (f"{100 * gain:.1f} points more under held-out looks, so at this budget the encoder's capacity limits "
-             "what random looks teach." if gain >= 0.01 else
+          + (f"{100 * gain:.1f} points more under held-out looks ({100 * grey:.1f} in grey rooms), so at this budget "
+             "the encoder's capacity is part of what limits what random looks teach." if gain >= 0.01 else
              "within a point under held-out looks, so at this budget the encoder's capacity is not what limits "
              "what random looks teach.")]
 

@@ -111,11 +111,12 @@ def test_the_landing_view_section_reports_its_figures_and_concludes_only_what_th
                                                    "heldout": _per_step(0.83, 0.72)}
   measured["added"] = {"recurrent-random-wide": {"measured": "2026-12-20", "command": "run --models w"}}
   text = study.section(measured)
-  assert "Row `recurrent-random-wide` added 2026-12-20 by `run --models w`." in text
+  assert "Per-step rows `recurrent-random-wide` measured (again) on 2026-12-20 by `run --models w`." in text
   assert "| recurrent-random-wide | 91.0% / 0.85 | 90.0% / 0.80 | 83.0% / 0.72 |" in text
   assert ("A wider encoder (`recurrent-random-wide`): set accuracy 91.0% / 90.0% / 83.0% (default / random / "
           "held-out) against 90.0% / 89.0% / 80.0%, `land` F1 0.85 / 0.80 / 0.72 against 0.80 / 0.75 / 0.60: 3.0 "
-          "points more under held-out looks, so at this budget the encoder's capacity limits") in text
+          "points more under held-out looks (1.0 in grey rooms), so at this budget the encoder's capacity is part of "
+          "what limits") in text
   measured["per_step"]["recurrent-random-wide"]["heldout"] = _per_step(0.805, 0.6)
   assert "the encoder's capacity is not what limits" in study.section(measured)
 
