@@ -72,6 +72,14 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
           f"-> {thesis['heldout']})") in readme
   random = f"{100 * study['rows']['tello-fisheye']['test']['random']['landed_on_platform']:.1f}%"
   assert f"lands {random} of the same test flights, under held-out looks {shipped['heldout']};" in readme
+  searching, flown = study["rows"]["recurrent-search-dagger-random-augment"]["test"], landed[
+      "recurrent-search-dagger-random-augment"]
+  assert (f"with `--augment` does worse at 25,000 samples: {flown['heldout']} and {flown['default']} "
+          f"({searching['heldout']['landed_on_platform'] / searching['default']['landed_on_platform']:.2f}x); "
+          "it runs out of commands in "
+          f"{100 * searching['heldout']['did_not_land']:.1f}% of the held-out rooms") in readme
+  for name in ("recurrent-dagger-random-augment", "recurrent-dagger-random-augment@50000"):
+    assert f"{landed[name]['heldout']} and {landed[name]['default']} (0.9" in readme
   augmented, plain = landed["bc-default-augment"], landed["bc-default"]
   assert (f"lands {augmented['heldout']} under held-out looks against {plain['heldout']} without it, and "
           f"{augmented['default']} in the grey room against {plain['default']}") in readme
