@@ -18,7 +18,8 @@ evaluations (out/...). `bc-default-augment`: as `bc-default`, trained with `trai
 flights) by behaviour cloning on the same samples; `recurrent-dagger-*`: the recurrent pilot by
 DAgger, as `dagger-*` (`-augment`: its rounds trained with `--augment`, one tone curve a flight);
 `recurrent-search-dagger-random-augment`: the shipped model's recipe (DAgger with the searching
-oracle) on random looks with `--augment`.
+oracle) on random looks with `--augment`; `recurrent-wide-dagger-random-augment`: as
+`recurrent-dagger-random-augment` with a wider image encoder (`--filters 16,32,32,32`).
 Every figure the table prints goes to studies/measurements/appearance.json (in git), so a later
 run adds rows without the models of earlier ones; section `appearance` of docs/results.md is
 written from it (`--write-only`: from the file alone). A row is keyed by its model, and by
@@ -51,7 +52,9 @@ SHIPPED = {"tello-fisheye": SHIPPED_MODEL, study_common.THESIS: THESIS_MODEL}  #
 ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagger-default", "dagger-random",
          "bc-default-augment",
          "recurrent-default", "recurrent-random", "recurrent-dagger-default", "recurrent-dagger-random",
-         "recurrent-dagger-random-augment", "recurrent-search-dagger-random-augment")
+         "recurrent-dagger-random-augment", "recurrent-search-dagger-random-augment",
+         "recurrent-wide-dagger-random-augment")
+WIDE = (16, 32, 32, 32)  # `recurrent-wide-*`: the encoder's filters (the thesis network's: 8, 16, 8, 32)
 VERSION = 1  # of the measurement file
 SAMPLES = 25_000  # the study's sample budget: rows and folders at it carry no size in their names
 MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "appearance.json"
@@ -86,24 +89,24 @@ def behaviour_cloned(args, look: str, augment: bool = False, arch: str = "thesis
   return run, study_common.train_once(config, data, run)
 
 
-def daggered(args, look: str, arch: str = "thesis", augment: bool = False,
-             oracle: str = "optimal") -> tuple[pathlib.Path, float]:
-  """A thesis network (or the recurrent pilot) by DAgger with --samples labelled samples of `look`
-  rooms, as the memory study's `-dagger` rows (`oracle` "searching": its `-search-dagger` rows): the
-  last round's model and the seconds its rounds spent training."""
-  method = "search-dagger" if oracle == "searching" else "dagger"
-  prefix = method if arch == "thesis" else f"{arch}-{method}"
+def daggered(args, name: str, look: str, arch: str = "thesis", augment: bool = False, oracle: str = "optimal",
+             filters: tuple | None = None) -> tuple[pathlib.Path, float]:
+  """Row `name`: a thesis network (or the recurrent pilot) by DAgger with --samples labelled samples
+  of `look` rooms, as the memory study's `-dagger` rows (`oracle` "searching": its `-search-dagger`
+  rows): the last round's model and the seconds its rounds spent training."""
   settings = (({} if arch == "thesis" else {"arch": arch}) | ({"augment": True} if augment else {})
-              | ({} if oracle == "optimal" else {"oracle": oracle}))
-  return dagger_run(_sized(args, f"{prefix}-{look}{'-augment' if augment else ''}"), args.samples, args.epochs,
-                    args.flights, args.workers, appearance=look, **settings)
+              | ({} if oracle == "optimal" else {"oracle": oracle}) | ({"filters": filters} if filters else {}))
+  return dagger_run(_sized(args, name), args.samples, args.epochs, args.flights, args.workers, appearance=look,
+                    **settings)
 
 
 def recurrent_dagger(name: str) -> dict:
-  """`daggered`'s look, augment and oracle for a `recurrent-dagger-*` or `recurrent-search-dagger-*` row."""
+  """`daggered`'s settings for a `recurrent-dagger-*`, `recurrent-search-dagger-*` or
+  `recurrent-wide-dagger-*` row."""
   augment = name.endswith("-augment")
   return {"look": name.split("-")[-2 if augment else -1], "augment": augment,
-          "oracle": "searching" if name.startswith("recurrent-search-") else "optimal"}
+          "oracle": "searching" if name.startswith("recurrent-search-") else "optimal",
+          "filters": WIDE if name.startswith("recurrent-wide-") else None}
 
 
 def load(path: pathlib.Path) -> dict:
@@ -141,14 +144,14 @@ def main() -> None:
   for name in names:
     if name in SHIPPED:
       model, train_s = SHIPPED[name], None
-    elif name.startswith(("recurrent-dagger-", "recurrent-search-dagger-")):
-      model, train_s = daggered(args, arch="recurrent", **recurrent_dagger(name))
+    elif name.startswith(("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-")):
+      model, train_s = daggered(args, name, arch="recurrent", **recurrent_dagger(name))
     elif name.startswith(("bc-", "recurrent-")):
       method, look = name.split("-")[:2]
       model, train_s = behaviour_cloned(args, look, augment=name.endswith("-augment"),
                                         arch="thesis" if method == "bc" else "recurrent")
     else:
-      model, train_s = daggered(args, name.split("-", 1)[1])
+      model, train_s = daggered(args, name, name.split("-", 1)[1])
     samples = study_common.card_samples(model) if name in SHIPPED else args.samples  # a shipped model: its card's
     evals = args.out / "evals" / key(name, args.samples).replace("@", "-")
     evals.mkdir(parents=True, exist_ok=True)
@@ -187,6 +190,8 @@ def section(study: dict) -> str:
               "the same samples (`recurrent-dagger-*`: by DAgger"
               + ("; `recurrent-search-dagger-*`: by DAgger with the searching oracle, as the shipped model"
                  if any(n.startswith("recurrent-search-") for n in rows) else "")
+              + (f"; `recurrent-wide-*`: with a wider image encoder (`--filters {','.join(map(str, WIDE))}`)"
+                 if any(n.startswith("recurrent-wide-") for n in rows) else "")
               + ("; `-augment`: with `--augment`)" if any(n.endswith("dagger-random-augment") for n in rows) else ")")
               if any(n.startswith("recurrent-") for n in rows)
               else "")
@@ -224,7 +229,8 @@ def section(study: dict) -> str:
            ("recurrent-default", "bc-default"), ("recurrent-dagger-random", "dagger-random"),
            ("recurrent-dagger-random-augment", "recurrent-dagger-random"),
            ("recurrent-search-dagger-random-augment", "recurrent-dagger-random-augment"),
-           ("recurrent-search-dagger-random-augment", "tello-fisheye"))
+           ("recurrent-search-dagger-random-augment", "tello-fisheye"),
+           ("recurrent-wide-dagger-random-augment", "recurrent-dagger-random-augment"))
   sizes = sorted({r["samples"] for r in rows.values()})
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples
     name, base = key(name, size), key(base, size)
