@@ -63,7 +63,7 @@ def check_filters(filters) -> None:
   """The encoder's filters: one positive count for each of its four convolutions."""
   n = len(model.Architecture.kernels)
   if len(filters) != n or not all(isinstance(f, int) and f > 0 for f in filters):
-    raise ValueError(f"filters must be {n} positive counts, one a convolution, got {tuple(filters)}")
+    raise ValueError(f"filters must be {n} positive counts (one for each convolution), got {tuple(filters)}")
 
 
 TARGETS = ("label", "set")

@@ -77,7 +77,7 @@ class DaggerConfig:
     if self.oracle not in ORACLES:
       raise ValueError(f"oracle must be one of {', '.join(ORACLES)}, got {self.oracle!r}")
     if len(self.filters) != 4 or min(self.filters) <= 0:
-      raise ValueError(f"filters must be 4 positive counts, one a convolution, got {tuple(self.filters)}")
+      raise ValueError(f"filters must be 4 positive counts (one for each convolution), got {tuple(self.filters)}")
 
   def round_samples(self, round_index: int) -> int:
     if round_index == 0 and self.first_round_samples is not None:
