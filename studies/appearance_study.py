@@ -235,7 +235,7 @@ def section(study: dict) -> str:
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples
     name, base = key(name, size), key(base, size)
     plain, other = landed.get(base), landed.get(name)
-    if plain and other:
+    if plain and other and rows[base]["samples"] == rows[name]["samples"]:  # (a shipped row: its card's samples)
       lines.append(f"- {label(name)} against {label(base)}: held-out looks {100 * other['heldout']:.1f}% "
                    f"vs {100 * plain['heldout']:.1f}%, grey rooms {100 * other['default']:.1f}% vs "
                    f"{100 * plain['default']:.1f}%.")

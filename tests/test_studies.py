@@ -200,6 +200,9 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
           "74.0% vs 66.0%, grey rooms 79.0% vs 72.5%.") in text
   assert ("`recurrent-search-dagger-random-augment` against `tello-fisheye`: held-out looks 74.0% vs 39.4%, "
           "grey rooms 79.0% vs 88.8%.") in text
+  rows["recurrent-search-dagger-random-augment@50000"] = _looks_row(0.8, 0.8, 0.8, 0.8, samples=50000)
+  text = study.section({"version": 1, "rows": rows})  # the shipped model's 25,000 samples: no comparison at 50,000
+  assert "at 50,000 samples against `tello-fisheye`" not in text and "against `tello-fisheye`: held-out" in text
   monkeypatch.setattr(sys, "argv", ["appearance_study.py", "--models", "bc-nothing", "--no-write"])
   try:
     study.main()
