@@ -148,12 +148,15 @@ def _failures(records: list[dict]) -> list[str]:
 def _network(card: dict) -> str:
   """What network a model.json describes, in words, with its parameter count."""
   arch, n = card["architecture"], f"{card['parameters']:,} parameters"
+  filters = list(arch.get("filters", [8, 16, 8, 32]))
+  wide = "" if filters == [8, 16, 8, 32] else f" with encoder filters {', '.join(map(str, filters))}"
   if card.get("kind") == "recurrent":
-    return f"The recurrent pilot (the thesis encoder into a GRU of {arch['hidden']} units; {n})"
+    encoder = "the thesis encoder" + wide.replace(" encoder", "")
+    return f"The recurrent pilot ({encoder} into a GRU of {arch['hidden']} units; {n})"
   if card.get("kind") == "history":
-    return (f"The thesis network given the last {arch['n_prev']} commands and {arch.get('frames', 1)} "
+    return (f"The thesis network{wide} given the last {arch['n_prev']} commands and {arch.get('frames', 1)} "
             f"frame(s) ({n})")
-  return f"The thesis network ({n})"
+  return f"The thesis network{wide} ({n})"
 
 
 def _num(value, spec: str) -> str:
