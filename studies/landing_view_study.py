@@ -125,21 +125,32 @@ def command(args) -> str:
           + (f" --models {args.models}" if args.models else ""))
 
 
+def test_sets(args) -> dict[str, pathlib.Path]:
+  """--samples oracle samples of each look to score on (collection seed 100, the same rooms)."""
+  tests = {look: args.out / f"test-{look}.h5" for look in LOOKS}
+  for look, path in tests.items():
+    collect.run(collect.CollectConfig(samples=args.samples, appearance=look, seed=100), path, workers=args.workers)
+  return tests
+
+
+def scored(args, name: str, tests: dict) -> dict:
+  """Per-step row `name` (THESIS as shipped, the others trained here) scored on each look's `tests`."""
+  model_dir = THESIS_MODEL if name == THESIS else trained(args, name)
+  row = {look: per_step(model_dir, tests[look]) for look in LOOKS}
+  print(name, json.dumps(row), flush=True)
+  return row
+
+
 def measure_rows(args, study: dict) -> dict:
   """`study` (the measurement file) with --models' per-step rows measured again and added."""
   if (args.train_samples, args.epochs) != (study["train_samples"], study["epochs"]):
     raise SystemExit(f"--models adds rows to a study of {study['train_samples']:,} samples and {study['epochs']} "
                      "epochs: use those, or measure the whole study again (without --models)")
-  names = args.models.split(",")
-  tests = {look: args.out / f"test-{look}.h5" for look in LOOKS}
-  for look, path in tests.items():
-    collect.run(collect.CollectConfig(samples=args.samples, appearance=look, seed=100), path, workers=args.workers)
+  names, tests = args.models.split(","), test_sets(args)
   added = {"measured": str(datetime.date.today()), "command": command(args)}
   for name in names:
-    model_dir = THESIS_MODEL if name == THESIS else trained(args, name)
-    study["per_step"][name] = {look: per_step(model_dir, tests[look]) for look in LOOKS}
+    study["per_step"][name] = scored(args, name, tests)
     study.setdefault("added", {})[name] = added
-    print(name, json.dumps(study["per_step"][name]), flush=True)
   return study
 
 
@@ -151,16 +162,8 @@ def measure(args) -> dict:
       views[view] = view_row(landing_pixels(args.rooms, view))
       cache.write_text(json.dumps(views))
     print(view, views[view], flush=True)
-  tests = {}
-  for look in LOOKS:
-    tests[look] = args.out / f"test-{look}.h5"
-    collect.run(collect.CollectConfig(samples=args.samples, appearance=look, seed=100), tests[look],
-                workers=args.workers)
-  models = {THESIS: THESIS_MODEL, **{name: trained(args, name) for name in MODELS}}
-  steps = {}
-  for name, model_dir in models.items():
-    steps[name] = {look: per_step(model_dir, tests[look]) for look in LOOKS}
-    print(name, json.dumps(steps[name]), flush=True)
+  tests = test_sets(args)
+  steps = {name: scored(args, name, tests) for name in (THESIS, *MODELS)}
   return {"version": VERSION, "measured": str(datetime.date.today()), "command": command(args),
           "machine": f"{platform.machine()}, {os.cpu_count()} cores", "train_samples": args.train_samples,
           "epochs": args.epochs, "views": views, "per_step": steps}

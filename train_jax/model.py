@@ -31,6 +31,7 @@ class Architecture:
   def __post_init__(self):
     if self.n_prev < 2 or self.frames < 1:
       raise ValueError(f"n_prev must be at least 2 and frames at least 1, got {self.n_prev}, {self.frames}")
+    check_filters(self.filters, self.kernels)
 
   @classmethod
   def from_dict(cls, d: dict) -> "Architecture":
@@ -51,6 +52,13 @@ class Architecture:
     if d["frames"] == 1:  # as model.json files written before stacked frames existed
       del d["frames"]
     return d
+
+
+def check_filters(filters, kernels=Architecture.kernels) -> None:
+  """An encoder's filters: one positive count for each of its convolutions (`train --filters`)."""
+  if len(filters) != len(kernels) or not all(isinstance(f, int) and f > 0 for f in filters):
+    raise ValueError(f"filters must be {len(kernels)} positive counts (one for each convolution), "
+                     f"got {tuple(filters)}")
 
 
 def _glorot(key, shape, fan_in, fan_out):

@@ -29,10 +29,7 @@ def _expected(arch: dict):
   """The architecture a model.json describes: the thesis network (with its command history and
   frames), or the recurrent one; either with its encoder's filters (`train --filters`)."""
   filters = arch.get("filters", model.Architecture.filters)
-  if not (isinstance(filters, (list, tuple)) and len(filters) == 4
-          and all(isinstance(f, int) and f > 0 for f in filters)):
-    return model.Architecture(height=0, width=0)  # refused below
-  filters = tuple(filters)
+  filters = tuple(filters) if isinstance(filters, (list, tuple)) else ()  # () or a bad list: refused below
   if "hidden" in arch:
     try:
       return recurrent.RecurrentArchitecture(height=arch.get("height", 0), width=arch.get("width", 0),

@@ -38,6 +38,7 @@ class RecurrentArchitecture:
   def __post_init__(self):
     if self.n_prev not in (0, 2):
       raise ValueError(f"n_prev must be 0 or 2, got {self.n_prev}")
+    model.check_filters(self.filters, self.kernels)
 
   def encoder(self) -> model.Architecture:
     return model.Architecture(height=self.height, width=self.width, filters=self.filters,

@@ -55,15 +55,8 @@ class TrainConfig:
       raise ValueError(f"history must be at least 2 commands, got {self.history}")
     if self.prev_commands not in (0, 2):
       raise ValueError(f"prev_commands must be 0 or 2, got {self.prev_commands}")
-    check_filters(self.filters)
+    model.check_filters(self.filters)
     object.__setattr__(self, "filters", tuple(self.filters))  # a list compares unequal to the default
-
-
-def check_filters(filters) -> None:
-  """The encoder's filters: one positive count for each of its four convolutions."""
-  n = len(model.Architecture.kernels)
-  if len(filters) != n or not all(isinstance(f, int) and f > 0 for f in filters):
-    raise ValueError(f"filters must be {n} positive counts (one for each convolution), got {tuple(filters)}")
 
 
 TARGETS = ("label", "set")

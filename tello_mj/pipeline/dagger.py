@@ -96,7 +96,7 @@ class DaggerConfig:
       unused.add("prev_commands")
     if self.oracle == "optimal":  # as runs made before the option
       unused.add("oracle")
-    if tuple(self.filters) == (8, 16, 8, 32):  # as runs made before the option
+    if tuple(self.filters) == DaggerConfig.filters:  # the default: as runs made before the option
       unused.add("filters")
     return {k: v for k, v in dataclasses.asdict(self).items() if k != "rounds" and k not in unused}
 
