@@ -19,7 +19,9 @@ flights) by behaviour cloning on the same samples; `recurrent-dagger-*`: the rec
 DAgger, as `dagger-*` (`-augment`: its rounds trained with `--augment`, one tone curve a flight);
 `recurrent-search-dagger-random-augment`: the shipped model's recipe (DAgger with the searching
 oracle) on random looks with `--augment`; `recurrent-wide-dagger-random-augment`: as
-`recurrent-dagger-random-augment` with a wider image encoder (`--filters 16,32,32,32`).
+`recurrent-dagger-random-augment` with a wider image encoder (`--filters 16,32,32,32`);
+`recurrent-tuned-dagger-random-augment`: as `recurrent-dagger-random-augment`, its round 0
+trained from the shipped model's weights (`dagger --init`) rather than fresh ones.
 Every figure the table prints goes to studies/measurements/appearance.json (in git), so a later
 run adds rows without the models of earlier ones; section `appearance` of docs/results.md is
 written from it (`--write-only`: from the file alone). A row is keyed by its model, and by
@@ -53,7 +55,7 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "bc-default-augment",
          "recurrent-default", "recurrent-random", "recurrent-dagger-default", "recurrent-dagger-random",
          "recurrent-dagger-random-augment", "recurrent-search-dagger-random-augment",
-         "recurrent-wide-dagger-random-augment")
+         "recurrent-wide-dagger-random-augment", "recurrent-tuned-dagger-random-augment")
 WIDE = (16, 32, 32, 32)  # `recurrent-wide-*`: the encoder's filters (the thesis network's: 8, 16, 8, 32)
 VERSION = 1  # of the measurement file
 SAMPLES = 25_000  # the study's sample budget: rows and folders at it carry no size in their names
@@ -90,23 +92,26 @@ def behaviour_cloned(args, look: str, augment: bool = False, arch: str = "thesis
 
 
 def daggered(args, name: str, look: str, arch: str = "thesis", augment: bool = False, oracle: str = "optimal",
-             filters: tuple | None = None) -> tuple[pathlib.Path, float]:
+             filters: tuple | None = None, init: pathlib.Path | None = None) -> tuple[pathlib.Path, float]:
   """Row `name`: a thesis network (or the recurrent pilot) by DAgger with --samples labelled samples
   of `look` rooms, as the memory study's `-dagger` rows (`oracle` "searching": its `-search-dagger`
-  rows): the last round's model and the seconds its rounds spent training."""
+  rows; `init`: round 0 trains from that model's weights): the last round's model and the seconds
+  its rounds spent training."""
   settings = (({} if arch == "thesis" else {"arch": arch}) | ({"augment": True} if augment else {})
-              | ({} if oracle == "optimal" else {"oracle": oracle}) | ({"filters": filters} if filters else {}))
+              | ({} if oracle == "optimal" else {"oracle": oracle}) | ({"filters": filters} if filters else {})
+              | ({"init": str(init)} if init else {}))
   return dagger_run(_sized(args, name), args.samples, args.epochs, args.flights, args.workers, appearance=look,
                     **settings)
 
 
 def recurrent_dagger(name: str) -> dict:
-  """`daggered`'s settings for a `recurrent-dagger-*`, `recurrent-search-dagger-*` or
-  `recurrent-wide-dagger-*` row."""
+  """`daggered`'s settings for a `recurrent-dagger-*`, `recurrent-search-dagger-*`,
+  `recurrent-wide-dagger-*` or `recurrent-tuned-dagger-*` (from the shipped model's weights) row."""
   augment = name.endswith("-augment")
   return {"look": name.split("-")[-2 if augment else -1], "augment": augment,
           "oracle": "searching" if name.startswith("recurrent-search-") else "optimal",
-          "filters": WIDE if name.startswith("recurrent-wide-") else None}
+          "filters": WIDE if name.startswith("recurrent-wide-") else None,
+          "init": SHIPPED_MODEL if name.startswith("recurrent-tuned-") else None}
 
 
 def load(path: pathlib.Path) -> dict:
@@ -144,7 +149,8 @@ def main() -> None:
   for name in names:
     if name in SHIPPED:
       model, train_s = SHIPPED[name], None
-    elif name.startswith(("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-")):
+    elif name.startswith(("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
+                          "recurrent-tuned-dagger-")):
       model, train_s = daggered(args, name, arch="recurrent", **recurrent_dagger(name))
     elif name.startswith(("bc-", "recurrent-")):
       method, look = name.split("-")[:2]
@@ -192,6 +198,8 @@ def section(study: dict) -> str:
                  if any(n.startswith("recurrent-search-") for n in rows) else "")
               + (f"; `recurrent-wide-*`: with a wider image encoder (`--filters {','.join(map(str, WIDE))}`)"
                  if any(n.startswith("recurrent-wide-") for n in rows) else "")
+              + ("; `recurrent-tuned-*`: by DAgger whose round 0 trains from the shipped model's weights "
+                 "(`dagger --init`)" if any(n.startswith("recurrent-tuned-") for n in rows) else "")
               + ("; `-augment`: with `--augment`)" if any(n.endswith("dagger-random-augment") for n in rows) else ")")
               if any(n.startswith("recurrent-") for n in rows)
               else "")
@@ -230,7 +238,9 @@ def section(study: dict) -> str:
            ("recurrent-dagger-random-augment", "recurrent-dagger-random"),
            ("recurrent-search-dagger-random-augment", "recurrent-dagger-random-augment"),
            ("recurrent-search-dagger-random-augment", "tello-fisheye"),
-           ("recurrent-wide-dagger-random-augment", "recurrent-dagger-random-augment"))
+           ("recurrent-wide-dagger-random-augment", "recurrent-dagger-random-augment"),
+           ("recurrent-tuned-dagger-random-augment", "recurrent-dagger-random-augment"),
+           ("recurrent-tuned-dagger-random-augment", "tello-fisheye"))
   sizes = sorted({r["samples"] for r in rows.values()})
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples
     name, base = key(name, size), key(base, size)

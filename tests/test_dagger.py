@@ -175,3 +175,56 @@ def test_a_searching_oracle_labels_dagger_with_what_the_camera_showed(tmp_path):
     log = flight_loop.fly(flyer, params, replay, config.max_commands, flight=0, keep_images=False)
   assert made.labels.tolist() == log.actions.tolist()  # its labels are the commands it flew
   assert flight_loop.outcome(drone, params, 0.1) == "landed_on_platform"
+
+
+def test_a_dagger_run_from_a_trained_model_trains_round_0_from_its_weights(straight, tmp_path, capsys):
+  import hashlib
+
+  from train_jax import checkpoint
+  out, _ = straight
+  init = out / "round_1"
+  starts = []
+
+  def recorded(data_path, run_dir, previous, config):
+    starts.append(previous)
+    return LEARNER.fit(data_path, run_dir, previous, config)
+
+  config = dagger.DaggerConfig(rounds=1, samples_per_round=120, epochs=1, eval_flights=2, init=str(init))
+  assert "init" not in CONFIG.identity()  # runs without it resume as before
+  assert config.identity()["init"] == hashlib.sha256((init / "model.npz").read_bytes()).hexdigest()
+  dagger.run(config, tmp_path / "tuned", dagger.Learner(recorded, LEARNER.load), log=lambda line: None)
+  assert [str(p) for p in starts] == [str(init)]
+
+  def distance(a, b):
+    return sum(float(np.sum((np.asarray(x) - np.asarray(y)) ** 2)) for x, y in
+               zip(jax_leaves(a), jax_leaves(b), strict=True))
+
+  start = checkpoint.load_model(init)[0]
+  tuned = checkpoint.load_model(tmp_path / "tuned" / "round_0")[0]
+  fresh = checkpoint.load_model(out / "round_0")[0]  # the same samples' round 0, from fresh weights
+  assert distance(tuned, start) < 0.5 * distance(fresh, start)
+  # Another model to start from is another run; a directory without a model says so.
+  other = dagger.DaggerConfig(rounds=1, samples_per_round=120, epochs=1, eval_flights=2, init=str(out / "round_0"))
+  with pytest.raises(ValueError, match="other settings"):
+    dagger.run(other, tmp_path / "tuned", LEARNER, log=lambda line: None)
+  with pytest.raises(ValueError, match="no trained model there"):
+    dagger.DaggerConfig(rounds=1, samples_per_round=10, init=str(tmp_path)).identity()
+  # A model of another network: the command line says so before any flight, training at the latest.
+  args = ["dagger", "--rounds", "1", "--samples-per-round", "10", "--out", str(tmp_path / "cli")]
+  capsys.readouterr()
+  assert cli.main([*args, "--init", str(init), "--arch", "recurrent"]) == 2
+  assert cli.main([*args, "--init", str(init), "--filters", "4,8,4,16"]) == 2
+  assert cli.main([*args, "--init", str(tmp_path)]) == 2
+  err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error")]
+  assert len(err) == 3 and err[0].endswith("is a model with --arch thesis; give the same --arch"), err
+  assert err[1].endswith("is a model with --filters 8,16,8,32; give the same --filters"), err
+  assert "no trained model there" in err[2] and not (tmp_path / "cli").exists()
+  fresh_recurrent = dagger.DaggerConfig(rounds=1, samples_per_round=120, epochs=1, eval_flights=1, arch="recurrent",
+                                        init=str(init))
+  with pytest.raises(ValueError, match=r"the model to start from is another network: it has \['"):
+    dagger.run(fresh_recurrent, tmp_path / "recurrent", LEARNER, log=lambda line: None)
+
+
+def jax_leaves(tree):
+  import jax
+  return jax.tree_util.tree_leaves(tree)

@@ -306,7 +306,10 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
       best, history = ckpt.unflatten(arrays, "best_"), meta["history"]
       best_score, bad = meta["best_f1"], meta["bad_epochs"]
     else:
-      state = adam.init(recipe.init(jax.random.PRNGKey(config.seed)) if init is None else init)
+      fresh = recipe.init(jax.random.PRNGKey(config.seed))
+      if init is not None:
+        check_init(init, fresh)
+      state = adam.init(fresh if init is None else init)
       best, history, best_score, bad = state.params, [], -1.0, 0
     for epoch in range(len(history), config.epochs):
       if bad >= config.patience:
@@ -354,10 +357,24 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
           "history": history}
 
 
+def check_init(init, fresh) -> None:
+  """ValueError unless parameters `init` (a trained model's) have the shapes of the network being
+  trained (`fresh`: its initial parameters), naming the first that differs."""
+  have = {jax.tree_util.keystr(k): np.shape(v) for k, v in jax.tree_util.tree_leaves_with_path(init)}
+  want = {jax.tree_util.keystr(k): np.shape(v) for k, v in jax.tree_util.tree_leaves_with_path(fresh)}
+  for name in sorted(have.keys() | want.keys()):
+    if have.get(name) != want.get(name):
+      theirs = f"has no {name}" if name not in have else f"has {name} of shape {have[name]}"
+      ours = "none" if name not in want else f"shape {want[name]}"
+      raise ValueError(f"the model to start from is another network: it {theirs}, this training's {ours} (give "
+                       "the same --arch, --hidden, --prev-commands and --filters as the model was trained with)")
+
+
 def fit_dagger_round(data_path, run_dir, previous_run, config) -> dict:
   """A DAgger round's training (tello_mj.pipeline.dagger.Learner.fit): from the previous round's
-  weights when there is one, with the round's epochs, patience, seed, target and network (batches
-  of 8 whole flights for the recurrent one, 32 samples otherwise). A checkpoint in run_dir (a
+  weights when there is one (round 0: the config's `init` model's, if any), with the round's
+  epochs, patience, seed, target and network (batches of 8 whole flights for the recurrent one, 32
+  samples otherwise). A checkpoint in run_dir (a
   stopped run's) is resumed, a damaged one dropped; `resumed_s`: its epochs' training seconds."""
   from train_jax import checkpoint
   resume, resumed_s = pathlib.Path(run_dir) / "checkpoint.npz", 0.0

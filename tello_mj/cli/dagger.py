@@ -1,6 +1,7 @@
 """`tello-mj dagger`: dAgger rounds."""
 
 import argparse
+import json
 import pathlib
 
 from tello_mj.cli.common import (
@@ -47,9 +48,32 @@ def add(commands) -> None:
                   help="the expert: optimal (the optimal-path search, which knows where the platform is) or "
                   "searching (knows only what the flight's camera has shown, and searches; round 0 flies it; "
                   "single-view presets: fisheye, front, diagonal, bottom)")
+  dg.add_argument("--init", type=pathlib.Path, default=None, metavar="MODEL",
+                  help="a trained model's directory (e.g. tello_mj/models/tello-fisheye): round 0 trains from its "
+                  "weights instead of fresh ones (give its --arch, --hidden and --filters)")
   add_workers_options(dg)
   add_appearance(dg)
   dg.set_defaults(run=_dagger)
+
+
+def _check_init(args: argparse.Namespace) -> None:
+  """CliError unless --init holds a model of the network the options ask for (before any flight)."""
+  try:
+    card = json.loads((args.init / "model.json").read_text())
+    arch = card["architecture"]
+  except (OSError, ValueError, KeyError, TypeError):
+    raise CliError(f"--init {args.init}: no trained model there (no readable model.json)") from None
+  if not (args.init / "model.npz").is_file():
+    raise CliError(f"--init {args.init}: no trained model there (no model.npz)")
+  theirs = {"--arch": card.get("kind", "thesis"), "--filters": tuple(arch.get("filters", ()))}
+  ours = {"--arch": args.arch, "--filters": tuple(args.filters)}
+  if args.arch == "recurrent":
+    theirs["--hidden"], ours["--hidden"] = arch.get("hidden"), args.hidden
+    theirs["--prev-commands"], ours["--prev-commands"] = arch.get("n_prev"), args.prev_commands
+  for option, value in theirs.items():
+    if value != ours[option]:
+      shown = ",".join(map(str, value)) if isinstance(value, tuple) else value
+      raise CliError(f"--init {args.init} is a model with {option} {shown}; give the same {option}")
 
 
 def _dagger(args: argparse.Namespace) -> None:
@@ -59,6 +83,8 @@ def _dagger(args: argparse.Namespace) -> None:
   if args.oracle == "searching" and args.camera not in SEARCHING_PRESETS:
     raise CliError(f"--oracle searching sees with a single pinhole view: --camera {' or '.join(SEARCHING_PRESETS)}, "
                    f"not {args.camera}")
+  if args.init is not None:
+    _check_init(args)
   runner = executor(args)
   writable_dir(args.out)
   gl.choose_backend()
@@ -74,6 +100,7 @@ def _dagger(args: argparse.Namespace) -> None:
                                hidden=args.hidden, history=args.history, frames=args.frames,
                                appearance=args.appearance, prev_commands=args.prev_commands,
                                augment=args.augment, filters=args.filters, oracle=args.oracle,
+                               init=None if args.init is None else str(args.init),
                                camera=CameraConfig(preset=args.camera))
   from tello_mj.pipeline.progress import Progress
   bars = {}

@@ -7,6 +7,8 @@ the samples, and retrains from the previous round's weights. After every round t
 same test flights (closed-loop evaluation) and a line goes to dagger.json. With `oracle`
 "searching" the expert is tello_mj.pipeline.searching (it knows only what the flight's camera has
 shown): round 0 flies it instead of collecting optimal paths, and it labels every later state.
+With `init` (a trained model's directory) round 0 trains from that model's weights instead of
+fresh ones: DAgger that fine-tunes a model, e.g. the shipped one on other looks.
 
 Files in --out: data.h5 (every round's samples), round_K/ (that round's training run), dagger.json
 (config and one entry per finished round), dagger_timing.json, dagger.png. A run stopped at any
@@ -18,6 +20,7 @@ goes on from its last epoch's checkpoint.
 
 import dataclasses
 import functools
+import hashlib
 import json
 import pathlib
 import shutil
@@ -57,6 +60,7 @@ class DaggerConfig:
   filters: tuple = (8, 16, 8, 32)  # the learner's encoder convolutions (train.TrainConfig.filters)
   appearance: str = "default"  # the rooms' looks (tello_mj.sim.appearance.FAMILIES)
   oracle: str = "optimal"  # the expert: "optimal" (knows the platform) or "searching" (ORACLES)
+  init: str | None = None  # a trained model's directory: round 0 trains from its weights (same network)
   eval_flights: int = 200
   eval_seed: int = 0
   max_commands: int = 100
@@ -98,7 +102,21 @@ class DaggerConfig:
       unused.add("oracle")
     if tuple(self.filters) == DaggerConfig.filters:  # the default: as runs made before the option
       unused.add("filters")
-    return {k: v for k, v in dataclasses.asdict(self).items() if k != "rounds" and k not in unused}
+    identity = {k: v for k, v in dataclasses.asdict(self).items() if k not in {"rounds", "init"} | unused}
+    if self.init is not None:  # its weights, wherever the directory lies
+      identity["init"] = weights_hash(self.init)
+    return identity
+
+
+def weights_hash(model_dir) -> str:
+  """sha256 of a trained model's weights file (model.npz); ValueError naming the directory when it
+  holds none."""
+  path = pathlib.Path(model_dir) / "model.npz"
+  try:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+  except OSError:
+    raise ValueError(f"init {model_dir}: no trained model there (no model.npz); give a directory that "
+                     "'tello-mj train' or 'tello-mj dagger' wrote a model into") from None
 
 
 ARCH_SETTINGS = {"thesis": (), "recurrent": ("arch", "hidden", "prev_commands"),
@@ -115,10 +133,10 @@ class Learner:
   (`train_jax.train.dagger_learner()`), so this package never imports a learning library.
 
   fit(data_path, run_dir, previous_run_dir or None, DaggerConfig) trains a round's model into
-  run_dir (from the previous round's weights; from run_dir's own checkpoint where a stopped run
-  left one) and returns {"epochs", "test": {"accuracy", "macro_f1", "set_accuracy"}, "resumed_s"
-  (training seconds spent before a resume, else 0)}; load(run_dir, camera_preset) returns it as a
-  picklable policy.
+  run_dir (from the previous round's weights, round 0 from config.init's or fresh ones; from
+  run_dir's own checkpoint where a stopped run left one) and returns {"epochs", "test":
+  {"accuracy", "macro_f1", "set_accuracy"}, "resumed_s" (training seconds spent before a resume,
+  else 0)}; load(run_dir, camera_preset) returns it as a picklable policy.
   """
 
   fit: Callable
@@ -251,7 +269,7 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
   for r in range(len(done), config.rounds):
     t0 = time.perf_counter()
     run_dir = out / f"round_{r}"
-    previous = None if r == 0 else out / f"round_{r - 1}"
+    previous = (None if config.init is None else pathlib.Path(config.init)) if r == 0 else out / f"round_{r - 1}"
     if collected is None:
       shutil.rmtree(run_dir, ignore_errors=True)  # an unfinished round starts over
       model = None if r == 0 else learner.load(previous, config.camera.preset)
