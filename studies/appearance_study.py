@@ -21,7 +21,9 @@ DAgger, as `dagger-*` (`-augment`: its rounds trained with `--augment`, one tone
 oracle) on random looks with `--augment`; `recurrent-wide-dagger-random-augment`: as
 `recurrent-dagger-random-augment` with a wider image encoder (`--filters 16,32,32,32`);
 `recurrent-tuned-dagger-random-augment`: as `recurrent-dagger-random-augment`, its round 0
-trained from the shipped model's weights (`dagger --init`) rather than fresh ones.
+trained from the shipped model's weights (`dagger --init`) rather than fresh ones;
+`recurrent-tuned-dagger-mixed-augment`: the same in rooms half grey, half random
+(`--appearance mixed`).
 Every figure the table prints goes to studies/measurements/appearance.json (in git), so a later
 run adds rows without the models of earlier ones; section `appearance` of docs/results.md is
 written from it (`--write-only`: from the file alone). A row is keyed by its model, and by
@@ -55,7 +57,8 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "bc-default-augment",
          "recurrent-default", "recurrent-random", "recurrent-dagger-default", "recurrent-dagger-random",
          "recurrent-dagger-random-augment", "recurrent-search-dagger-random-augment",
-         "recurrent-wide-dagger-random-augment", "recurrent-tuned-dagger-random-augment")
+         "recurrent-wide-dagger-random-augment", "recurrent-tuned-dagger-random-augment",
+         "recurrent-tuned-dagger-mixed-augment")
 WIDE = (16, 32, 32, 32)  # `recurrent-wide-*`: the encoder's filters (the thesis network's: 8, 16, 8, 32)
 VERSION = 1  # of the measurement file
 SAMPLES = 25_000  # the study's sample budget: rows and folders at it carry no size in their names
@@ -200,6 +203,8 @@ def section(study: dict) -> str:
                  if any(n.startswith("recurrent-wide-") for n in rows) else "")
               + ("; `recurrent-tuned-*`: by DAgger whose round 0 trains from the shipped model's weights "
                  "(`dagger --init`)" if any(n.startswith("recurrent-tuned-") for n in rows) else "")
+              + ("; `-mixed-`: in rooms half grey, half of random looks (`--appearance mixed`)"
+                 if any("-mixed-" in n for n in rows) else "")
               + ("; `-augment`: with `--augment`)" if any(n.endswith("dagger-random-augment") for n in rows) else ")")
               if any(n.startswith("recurrent-") for n in rows)
               else "")
@@ -240,7 +245,9 @@ def section(study: dict) -> str:
            ("recurrent-search-dagger-random-augment", "tello-fisheye"),
            ("recurrent-wide-dagger-random-augment", "recurrent-dagger-random-augment"),
            ("recurrent-tuned-dagger-random-augment", "recurrent-dagger-random-augment"),
-           ("recurrent-tuned-dagger-random-augment", "tello-fisheye"))
+           ("recurrent-tuned-dagger-random-augment", "tello-fisheye"),
+           ("recurrent-tuned-dagger-mixed-augment", "recurrent-tuned-dagger-random-augment"),
+           ("recurrent-tuned-dagger-mixed-augment", "tello-fisheye"))
   sizes = sorted({r["samples"] for r in rows.values()})
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples
     name, base = key(name, size), key(base, size)
@@ -264,7 +271,7 @@ def section(study: dict) -> str:
                    f"{100 * held['landed_outside']:.1f}%, crashed {100 * held['crashed']:.1f}%, "
                    f"did not land {100 * held['did_not_land']:.1f}%.")
   if shipped is not None:
-    within = [n for n, r in rows.items() if ("random" in n or "augment" in n)
+    within = [n for n, r in rows.items() if ("random" in n or "mixed" in n or "augment" in n)
               and r["validation"]["landed_on_platform"] >= shipped - 0.01]
     lines.append("- Shipping (validation rooms, default look): models trained for other looks within one point "
                  f"of the shipped model's ({label(default)}) {100 * shipped:.1f}%: "

@@ -54,6 +54,17 @@ def test_bank_textures_are_fixed_patterns_with_contrast(texture_id):
   assert t.std() > 5 and t.min() >= 0.4 * 255  # a visible pattern, never black
 
 
+def test_mixed_rooms_are_grey_or_random_half_each_and_never_held_out():
+  looks = _draws("mixed")
+  grey = [a for a in looks if a.is_default]
+  assert 0.4 < len(grey) / len(looks) < 0.6 and all(a.family in ("default", "random") for a in looks)
+  held_out = set(appearance.bank_ids(appearance.HELDOUT_GENERATORS))
+  assert not {s.texture for a in looks for _, s in a.surfaces} & held_out
+  assert looks == _draws("mixed")  # a seed gives the same rooms' looks
+  drawn = [a for a in looks if not a.is_default]
+  assert len({a.noise_seed for a in drawn}) == len(drawn)  # each random room its own look
+
+
 def test_an_unknown_family_is_refused():
   with pytest.raises(ValueError, match="appearance must be one of"):
     appearance.draw("sepia", np.random.default_rng(0))

@@ -18,7 +18,7 @@ from tello_mj.pipeline import report
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 LOOKS = {"default": "the grey room", "random": "textures, colours, lights and camera effects drawn per room",
-         "heldout": "the held-out family"}
+         "heldout": "the held-out family", "mixed": "half the rooms grey, half drawn as `random`"}
 
 
 def main() -> None:

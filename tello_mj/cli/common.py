@@ -17,13 +17,14 @@ POLICIES = ("model", "oracle", "random")
 MAX_SEED = 2**63 - 1  # every command: seeds are 0..2**63-1 (they are stored as int64)
 MAX_SAMPLES = 100_000_000  # ~800 GB of images: far past any study, short of a typo
 MAX_FPS = 240
-APPEARANCES = ("default", "random", "heldout")  # tello_mj.sim.appearance.FAMILIES, without MuJoCo
+APPEARANCES = ("default", "random", "heldout", "mixed")  # tello_mj.sim.appearance.MODES, without MuJoCo
 
 
 def add_appearance(parser, what: str = "the rooms") -> None:
   parser.add_argument("--appearance", choices=APPEARANCES, default="default",
                       help=f"how {what} look: default (the grey room), random (textures, colours, lights and "
-                      "camera effects drawn per room, for training) or held-out (looks random never draws)")
+                      "camera effects drawn per room, for training), heldout (looks random never draws) or "
+                      "mixed (each room default or random, half each)")
 
 
 class CliError(Exception):

@@ -23,7 +23,7 @@ from tello_mj.oracle.planner import GOAL_RADIUS
 from tello_mj.pipeline import flight, parallel
 from tello_mj.pipeline.dataset import single_label_mask
 from tello_mj.sim import scene
-from tello_mj.sim.appearance import FAMILIES
+from tello_mj.sim.appearance import check_mode
 from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
 from tello_mj.sim.rig import Rig
 
@@ -43,7 +43,7 @@ class CollectConfig:
   max_redraws: int = 1000  # scenes drawn per flight before giving up
   optimal_sets: bool = True  # label every optimal first command too (dataset `optimal` masks)
   goal_radius: float = GOAL_RADIUS  # the oracle lands within this of the platform centre (m)
-  appearance: str = "default"  # the rooms' looks (tello_mj.sim.appearance.FAMILIES)
+  appearance: str = "default"  # the rooms' looks (tello_mj.sim.appearance.MODES)
 
   def __post_init__(self):
     if self.samples <= 0:
@@ -52,8 +52,7 @@ class CollectConfig:
       raise ValueError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
     if self.seed < 0:
       raise ValueError(f"seed must be >= 0, got {self.seed}")
-    if self.appearance not in FAMILIES:
-      raise ValueError(f"appearance must be one of {', '.join(FAMILIES)}, got {self.appearance!r}")
+    check_mode(self.appearance)
     if not 0 < self.goal_radius <= self.room.platform_size / 2:
       raise ValueError(f"goal radius must be in (0, {self.room.platform_size / 2}] m (the platform's "
                        f"half-width), got {self.goal_radius}")

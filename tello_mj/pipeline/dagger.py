@@ -34,6 +34,7 @@ from tello_mj.pipeline import evaluate, files, flight, parallel, report
 from tello_mj.pipeline.collect import CollectConfig, Collector, Flight
 from tello_mj.pipeline.dataset import DatasetWriter
 from tello_mj.pipeline.searching import SearchingOracle
+from tello_mj.sim.appearance import check_mode
 from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
 from tello_mj.sim.rig import Rig
 
@@ -58,7 +59,7 @@ class DaggerConfig:
   frames: int = 1  # "history": stacked frames
   augment: bool = False  # photometric augmentation of training images (train.TrainConfig.augment)
   filters: tuple = (8, 16, 8, 32)  # the learner's encoder convolutions (train.TrainConfig.filters)
-  appearance: str = "default"  # the rooms' looks (tello_mj.sim.appearance.FAMILIES)
+  appearance: str = "default"  # the rooms' looks (tello_mj.sim.appearance.MODES)
   oracle: str = "optimal"  # the expert: "optimal" (knows the platform) or "searching" (ORACLES)
   init: str | None = None  # a trained model's directory: round 0 trains from its weights (same network)
   eval_flights: int = 200
@@ -80,6 +81,7 @@ class DaggerConfig:
       raise ValueError(f"arch must be one of {', '.join(ARCH_SETTINGS)}, got {self.arch!r}")
     if self.oracle not in ORACLES:
       raise ValueError(f"oracle must be one of {', '.join(ORACLES)}, got {self.oracle!r}")
+    check_mode(self.appearance)
     if len(self.filters) != 4 or min(self.filters) <= 0:
       raise ValueError(f"filters must be 4 positive counts (one for each convolution), got {tuple(self.filters)}")
 

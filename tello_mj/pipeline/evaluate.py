@@ -16,7 +16,7 @@ import time
 from tello_mj.pipeline import flight, parallel
 from tello_mj.pipeline.flight import OUTCOMES, OraclePolicy, RandomPolicy  # noqa: F401 (public here)
 from tello_mj.sim import scene
-from tello_mj.sim.appearance import FAMILIES
+from tello_mj.sim.appearance import check_mode
 from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
 from tello_mj.sim.rig import Rig
 
@@ -35,7 +35,7 @@ class EvalConfig:
   max_redraws: int = flight.MAX_REDRAWS
   split: str = "test"  # which room stream: "test" (reported) or "validation" (model choice)
   scenes: tuple = ()  # scene.json files to fly instead, one flight each (flights = their count)
-  appearance: str = "default"  # the random rooms' looks (tello_mj.sim.appearance.FAMILIES)
+  appearance: str = "default"  # the random rooms' looks (tello_mj.sim.appearance.MODES)
 
   def __post_init__(self):
     if self.flights <= 0:
@@ -46,8 +46,7 @@ class EvalConfig:
       raise ValueError(f"max_commands must be positive, got {self.max_commands}")
     if self.split not in flight.ROOM_STREAMS:
       raise ValueError(f"split must be one of {', '.join(flight.ROOM_STREAMS)}, got {self.split!r}")
-    if self.appearance not in FAMILIES:
-      raise ValueError(f"appearance must be one of {', '.join(FAMILIES)}, got {self.appearance!r}")
+    check_mode(self.appearance)
     if self.scenes and self.flights != len(self.scenes):
       raise ValueError(f"flights must be the number of scenes ({len(self.scenes)}), got {self.flights}")
 

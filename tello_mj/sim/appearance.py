@@ -2,7 +2,8 @@
 and a small camera-mount jitter, drawn from the room's own generator.
 
 Three families: `default` (today's grey room: nothing is drawn), `random` (for training) and
-`heldout` (for testing what training never saw). The two drawn families share no texture
+`heldout` (for testing what training never saw); the mode `mixed` (for training too) draws each
+room's look from `default` or `random`, half each. The two drawn families share no texture
 generator, no colour and no light layout: textures come from a fixed bank whose ids are split by
 generator (`RANDOM_GENERATORS` / `HELDOUT_GENERATORS`), hues from alternating 30 deg bins, lights
 from the upper (random) or lower (heldout) part of the room. Textures are grey patterns made with
@@ -18,6 +19,8 @@ import numpy as np
 from tello_mj.sim.effects import CameraEffects
 
 FAMILIES = ("default", "random", "heldout")
+MODES = FAMILIES + ("mixed",)  # what rooms may ask for; "mixed": each room default or random, half each
+MIXED_RANDOM = 0.5  # "mixed": the share of rooms drawn from `random`
 SURFACES = ("floor", "ceiling", "walls", "obstacles", "platform")  # the platform: a tint of its marker
 RANDOM_GENERATORS = ("noise", "stripes", "checks")
 HELDOUT_GENERATORS = ("grain", "tiles")
@@ -139,11 +142,12 @@ def _effects(rng: np.random.Generator, family: str) -> CameraEffects:
                        if rng.random() < 0.5 else 0)  # half the rooms compressed (its cost: docs/benchmarks.md)
 
 
-def draw(family: str, rng: np.random.Generator, room_size=(3.3, 3.3, 2.5)) -> Appearance:
-  """A room's look from its own generator; `default` draws nothing (the room's other draws and
-  its pixels stay as they were)."""
-  if family not in FAMILIES:
-    raise ValueError(f"appearance must be one of {', '.join(FAMILIES)}, got {family!r}")
+def draw(mode: str, rng: np.random.Generator, room_size=(3.3, 3.3, 2.5)) -> Appearance:
+  """A room's look from its own generator (`mode`: one of MODES); `default` draws nothing (the
+  room's other draws and its pixels stay as they were), `mixed` one number, then a `random` look or
+  the default one."""
+  check_mode(mode)
+  family = mode if mode != "mixed" else "random" if rng.random() < MIXED_RANDOM else "default"
   if family == "default":
     return Appearance()
   ids = bank_ids(RANDOM_GENERATORS if family == "random" else HELDOUT_GENERATORS)
@@ -154,6 +158,12 @@ def draw(family: str, rng: np.random.Generator, room_size=(3.3, 3.3, 2.5)) -> Ap
   return Appearance(family=family, surfaces=surfaces, lights=lights, effects=_effects(rng, family),
                     tilt_deg=float(rng.uniform(-5.0, 5.0)), fov_deg=float(rng.uniform(-3.0, 3.0)),
                     noise_seed=int(rng.integers(0, 2**31)))
+
+
+def check_mode(mode: str) -> None:
+  """ValueError unless `mode` is one of MODES."""
+  if mode not in MODES:
+    raise ValueError(f"appearance must be one of {', '.join(MODES)}, got {mode!r}")
 
 
 def to_dict(appearance: Appearance) -> dict:
