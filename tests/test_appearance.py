@@ -120,6 +120,10 @@ def test_collect_eval_and_gen_scene_take_the_appearance_and_a_seed_gives_the_sam
   records = json.loads((tmp_path / "eval" / "flights.json").read_text())
   assert [r["appearance"] for r in records] == ["heldout"] * 2
   assert [r["outcome"] for r in records] == ["landed_on_platform"] * 2  # the oracle flies any look
+  assert cli.main(["eval", "--policy", "oracle", "--flights", "2", "--appearance", "mixed",
+                   "--out", str(tmp_path / "mixed")]) == 0
+  records = json.loads((tmp_path / "mixed" / "flights.json").read_text())
+  assert [r["appearance"] for r in records] == ["mixed"] * 2  # a report redraws the rooms from it
   for family in ("default", "heldout"):
     assert cli.main(["gen-scene", "--seed", "3", "--appearance", family, "--out", str(tmp_path / family)]) == 0
   saved = json.loads((tmp_path / "heldout" / "scene.json").read_text())
