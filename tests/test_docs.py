@@ -78,7 +78,8 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
           f"({searching['heldout']['landed_on_platform'] / searching['default']['landed_on_platform']:.2f}x); "
           "it runs out of commands in "
           f"{100 * searching['heldout']['did_not_land']:.1f}% of the held-out rooms") in readme
-  for name in ("recurrent-dagger-random-augment", "recurrent-dagger-random-augment@50000"):
+  for name in ("recurrent-dagger-random-augment", "recurrent-dagger-random-augment@50000",
+               "recurrent-tuned-dagger-random-augment"):
     assert f"{landed[name]['heldout']} and {landed[name]['default']} (0.9" in readme
   augmented, plain = landed["bc-default-augment"], landed["bc-default"]
   assert (f"lands {augmented['heldout']} under held-out looks against {plain['heldout']} without it, and "
