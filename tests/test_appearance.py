@@ -1,6 +1,7 @@
 """Room looks (tello_mj.sim.appearance): the default draws nothing, a seed gives one look, and the
 held-out family shares no texture generator, colour or light layout with the random one."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -98,6 +99,36 @@ def test_a_look_renders_the_same_pixels_twice_and_another_seed_other_ones():
   assert rooms[("random", 5)].appearance != rooms[("random", 6)].appearance
 
 
+def test_a_look_without_a_part_renders_as_with_it_less_that_part_and_without_all_as_the_grey_room():
+  from tello_mj.sim import scene
+  from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
+  from tello_mj.sim.rig import Rig
+
+  room = RoomConfig()
+  full = scene.sample_scene(room, np.random.default_rng(5), appearance="random")
+  less = {parts: scene.sample_scene(room, np.random.default_rng(5), appearance="random", without=parts)
+          for parts in (("jitter",), ("lights",), ("surfaces",), appearance.PARTS)}
+  grey = scene.sample_scene(room, np.random.default_rng(5))
+  for params in less.values():  # the same room: only the look changes
+    assert (params.platform, params.start, params.obstacles) == (full.platform, full.start, full.obstacles)
+  look = full.appearance
+  assert less[("jitter",)].appearance == dataclasses.replace(look, tilt_deg=0.0, fov_deg=0.0)
+  assert less[("lights",)].appearance.lights == () and less[("lights",)].appearance.surfaces == look.surfaces
+  assert appearance.without(Appearance(), appearance.PARTS) == Appearance()
+  with pytest.raises(ValueError, match="a look's parts are"):
+    appearance.without(look, ("sky",))
+  with Rig(room, DroneConfig(), CameraConfig()) as rig:
+    def frame(params):
+      rig.load(params)
+      return rig.camera.render(rig.stage.data).astype(int)
+    shots = {parts: frame(params) for parts, params in less.items()}
+    full_shot, grey_shot = frame(full), frame(grey)
+  np.testing.assert_array_equal(shots[appearance.PARTS], grey_shot)
+  for parts in (("jitter",), ("lights",), ("surfaces",)):
+    assert np.abs(shots[parts] - full_shot).mean() > 2, parts  # each part shows
+    assert np.abs(shots[parts] - grey_shot).mean() > 2, parts  # and the rest of the look stays
+
+
 def test_collect_eval_and_gen_scene_take_the_appearance_and_a_seed_gives_the_same_data_on_any_workers(tmp_path):
   import h5py
 
@@ -124,6 +155,14 @@ def test_collect_eval_and_gen_scene_take_the_appearance_and_a_seed_gives_the_sam
                    "--out", str(tmp_path / "mixed")]) == 0
   records = json.loads((tmp_path / "mixed" / "flights.json").read_text())
   assert [r["appearance"] for r in records] == ["mixed"] * 2  # a report redraws the rooms from it
+  assert cli.main(["eval", "--policy", "oracle", "--flights", "2", "--appearance", "heldout", "--without",
+                   "jitter,effects", "--out", str(tmp_path / "less")]) == 0
+  records = json.loads((tmp_path / "less" / "flights.json").read_text())
+  assert [r["without"] for r in records] == [["jitter", "effects"]] * 2
+  report = json.loads((tmp_path / "less" / "report.json").read_text())
+  assert report["config"]["without"] == ["jitter", "effects"]
+  assert cli.main(["eval", "--flights", "2", "--without", "sky", "--out", str(tmp_path / "bad")]) == 2
+  assert not (tmp_path / "bad").exists()
   for family in ("default", "heldout"):
     assert cli.main(["gen-scene", "--seed", "3", "--appearance", family, "--out", str(tmp_path / family)]) == 0
   saved = json.loads((tmp_path / "heldout" / "scene.json").read_text())

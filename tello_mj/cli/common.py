@@ -27,6 +27,18 @@ def add_appearance(parser, what: str = "the rooms") -> None:
                       "mixed (each room default or random, half each)")
 
 
+LOOK_PARTS = ("surfaces", "lights", "effects", "jitter")  # tello_mj.sim.appearance.PARTS, without MuJoCo
+
+
+def look_parts(text: str) -> tuple:
+  """--without: a comma-separated list of a look's parts, e.g. jitter,effects."""
+  parts = tuple(p for p in text.split(",") if p)
+  unknown = [p for p in parts if p not in LOOK_PARTS]
+  if unknown or not parts:
+    raise argparse.ArgumentTypeError(f"expected some of {','.join(LOOK_PARTS)}, got {text!r}")
+  return parts
+
+
 class CliError(Exception):
   """A problem the user can fix; printed as one line."""
 

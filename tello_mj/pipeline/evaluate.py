@@ -15,8 +15,9 @@ import time
 
 from tello_mj.pipeline import flight, parallel
 from tello_mj.pipeline.flight import OUTCOMES, OraclePolicy, RandomPolicy  # noqa: F401 (public here)
+from tello_mj.sim import appearance as looks
 from tello_mj.sim import scene
-from tello_mj.sim.appearance import check_mode
+from tello_mj.sim.appearance import PARTS, check_mode
 from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
 from tello_mj.sim.rig import Rig
 
@@ -36,6 +37,7 @@ class EvalConfig:
   split: str = "test"  # which room stream: "test" (reported) or "validation" (model choice)
   scenes: tuple = ()  # scene.json files to fly instead, one flight each (flights = their count)
   appearance: str = "default"  # the random rooms' looks (tello_mj.sim.appearance.MODES)
+  without: tuple = ()  # parts taken from each look (tello_mj.sim.appearance.without)
 
   def __post_init__(self):
     if self.flights <= 0:
@@ -47,6 +49,10 @@ class EvalConfig:
     if self.split not in flight.ROOM_STREAMS:
       raise ValueError(f"split must be one of {', '.join(flight.ROOM_STREAMS)}, got {self.split!r}")
     check_mode(self.appearance)
+    unknown = [p for p in self.without if p not in PARTS]
+    if unknown:
+      raise ValueError(f"without: a look's parts are {', '.join(PARTS)}; got {unknown[0]!r}")
+    object.__setattr__(self, "without", tuple(self.without))
     if self.scenes and self.flights != len(self.scenes):
       raise ValueError(f"flights must be the number of scenes ({len(self.scenes)}), got {self.flights}")
 
@@ -55,6 +61,8 @@ class EvalConfig:
     d = dataclasses.asdict(self)
     if d["appearance"] == "default":
       del d["appearance"]
+    if not d["without"]:
+      del d["without"]
     return d
 
 
@@ -79,11 +87,12 @@ class Evaluator(Rig):
     finds no path the exact one decides, and the path is None when no path exists."""
     if self.config.scenes:
       params = scene.load_scene(self.config.scenes[index])
+      params = dataclasses.replace(params, appearance=looks.without(params.appearance, self.config.without))
       self.load(params)
       return params, flight.shortest_path(self.drone, params), 0
     rng = flight.evaluation_rng(self.config.seed, index, self.config.split)
     return flight.solvable_scene(rng, self, f"{self.config.split} flight {index}", self.config.max_redraws,
-                                 appearance=self.config.appearance)
+                                 appearance=self.config.appearance, without=self.config.without)
 
   def flight(self, index: int, on_start=None, on_command=None) -> dict:
     """Flies evaluation flight `index`; returns its record.
@@ -118,7 +127,8 @@ class Evaluator(Rig):
 
   def _room_columns(self, index: int, redraws: int, params, start) -> dict:
     p = params.platform
-    look = {} if self.config.appearance == "default" else {"appearance": self.config.appearance}
+    look = ({} if self.config.appearance == "default" else {"appearance": self.config.appearance}) | (
+        {"without": list(self.config.without)} if self.config.without else {})
     return {"flight": index, "seed": self.config.seed, "redraws": redraws, **look,
             "n_obstacles": len(params.obstacles), "obstacle_volume": round(params.total_obstacle_volume, 6),
             "start_distance": round(math.hypot(start[0] - p.x, start[1] - p.y), 4)}

@@ -30,6 +30,7 @@ BANK_SEED = 20261214
 TEXTURE_SIZE = 64  # (px)
 HUE_BIN = 30.0  # deg: random draws hues from even bins, heldout from odd ones
 MAX_LIGHTS = 3
+PARTS = ("surfaces", "lights", "effects", "jitter")  # what `without` can take from a look
 
 
 @dataclasses.dataclass(frozen=True)
@@ -158,6 +159,22 @@ def draw(mode: str, rng: np.random.Generator, room_size=(3.3, 3.3, 2.5)) -> Appe
   return Appearance(family=family, surfaces=surfaces, lights=lights, effects=_effects(rng, family),
                     tilt_deg=float(rng.uniform(-5.0, 5.0)), fov_deg=float(rng.uniform(-3.0, 3.0)),
                     noise_seed=int(rng.integers(0, 2**31)))
+
+
+def without(look: Appearance, parts) -> Appearance:
+  """`look` less some of its PARTS, each back to the grey room's: "surfaces" (textures and colours,
+  the platform's tint too), "lights", "effects" (camera effects) or "jitter" (the camera mount's);
+  to measure what each costs a pilot. A look without all four renders the grey room's pixels."""
+  parts = tuple(parts)
+  unknown = [p for p in parts if p not in PARTS]
+  if unknown:
+    raise ValueError(f"a look's parts are {', '.join(PARTS)}; got {unknown[0]!r}")
+  if look.is_default or not parts:
+    return look
+  return dataclasses.replace(
+      look, surfaces=() if "surfaces" in parts else look.surfaces, lights=() if "lights" in parts else look.lights,
+      effects=CameraEffects() if "effects" in parts else look.effects,
+      tilt_deg=0.0 if "jitter" in parts else look.tilt_deg, fov_deg=0.0 if "jitter" in parts else look.fov_deg)
 
 
 def check_mode(mode: str) -> None:

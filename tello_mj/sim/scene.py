@@ -116,7 +116,7 @@ def _sample_inside(rng: np.random.Generator, room: RoomConfig, half: tuple[float
 
 
 def sample_scene(room: RoomConfig, rng: np.random.Generator, n_obstacles: int | None = None,
-                 appearance: str = "default") -> SceneParams:
+                 appearance: str = "default", without: tuple = ()) -> SceneParams:
   """Draws a random scene.
 
   Args:
@@ -125,6 +125,7 @@ def sample_scene(room: RoomConfig, rng: np.random.Generator, n_obstacles: int | 
     n_obstacles: fixed obstacle count; None draws it from U{0..room.max_obstacles}.
     appearance: the look's family (tello_mj.sim.appearance), drawn after the geometry, so the
       geometry of a seed is the same in every family; "default" draws nothing.
+    without: parts taken from the drawn look (tello_mj.sim.appearance.without); the draws stay the same.
   Returns:
     SceneParams with obstacles that overlap neither the platform nor the drone start footprint.
   """
@@ -164,7 +165,7 @@ def sample_scene(room: RoomConfig, rng: np.random.Generator, n_obstacles: int | 
     else:
       raise RuntimeError("could not place an obstacle clear of the platform and the start")
   return SceneParams(room=room, platform=platform, start=start, obstacles=tuple(obstacles),
-                     appearance=looks.draw(appearance, rng, room.size))
+                     appearance=looks.without(looks.draw(appearance, rng, room.size), without))
 
 
 # ----------------------------------------------------------------------------------------------

@@ -74,15 +74,22 @@ class _LookArrays:
     m.vis.headlight.ambient[:], m.vis.headlight.diffuse[:], m.vis.headlight.active = self.default_headlight
     if look.is_default:
       return
+    drawn = dict(look.surfaces)  # (none: a look without its surfaces, appearance.without)
     for name, ids in self.surfaces.items():
-      surface, mat = look.surface(name), self.materials[name]
+      if name not in drawn:
+        continue
+      surface, mat = drawn[name], self.materials[name]
       m.mat_texid[mat, mujoco.mjtTextureRole.mjTEXROLE_RGB] = self.textures[surface.texture]
       m.mat_rgba[mat] = (*surface.rgb, 1.0)
       used = ids if name != "obstacles" else ids[:len(params.obstacles)]
       m.geom_matid[used] = mat
-    for o, gid in zip(params.obstacles, self.surfaces["obstacles"]):  # each keeps its own shade
-      m.geom_rgba[gid] = (*np.clip(np.array(look.surface("obstacles").rgb) * (0.55 + o.grey), 0, 1), 1.0)
-    m.mat_rgba[self.marker] = (*look.surface("platform").rgb, 1.0)
+    if "obstacles" in drawn:
+      for o, gid in zip(params.obstacles, self.surfaces["obstacles"]):  # each keeps its own shade
+        m.geom_rgba[gid] = (*np.clip(np.array(drawn["obstacles"].rgb) * (0.55 + o.grey), 0, 1), 1.0)
+    if "platform" in drawn:
+      m.mat_rgba[self.marker] = (*drawn["platform"].rgb, 1.0)
+    if not look.lights:  # (a look without its lights keeps the grey room's)
+      return
     m.light_active[self.top] = False
     for light, lid in zip(look.lights, self.lights):
       m.light_active[lid] = True
