@@ -117,6 +117,21 @@ def recurrent_dagger(name: str) -> dict:
           "init": SHIPPED_MODEL if name.startswith("recurrent-tuned-") else None}
 
 
+def trained(args, name: str) -> tuple[pathlib.Path, float | None]:
+  """Row `name`'s model (trained into args.out where no finished run is there) and its training
+  seconds (None for a shipped model). args: samples, epochs, flights, workers, out."""
+  if name in SHIPPED:
+    return SHIPPED[name], None
+  if name.startswith(("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
+                      "recurrent-tuned-dagger-")):
+    return daggered(args, name, arch="recurrent", **recurrent_dagger(name))
+  if name.startswith(("bc-", "recurrent-")):
+    method, look = name.split("-")[:2]
+    return behaviour_cloned(args, look, augment=name.endswith("-augment"),
+                            arch="thesis" if method == "bc" else "recurrent")
+  return daggered(args, name, name.split("-", 1)[1])
+
+
 def load(path: pathlib.Path) -> dict:
   """The measurement file ({"version", "rows"}), or an empty one where there is none (a row `shipped`,
   measured before the recurrent pilot shipped, is the thesis network's: `tello-fisheye-thesis`)."""
@@ -150,17 +165,7 @@ def main() -> None:
   if names:
     args.out.mkdir(parents=True, exist_ok=True)
   for name in names:
-    if name in SHIPPED:
-      model, train_s = SHIPPED[name], None
-    elif name.startswith(("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
-                          "recurrent-tuned-dagger-")):
-      model, train_s = daggered(args, name, arch="recurrent", **recurrent_dagger(name))
-    elif name.startswith(("bc-", "recurrent-")):
-      method, look = name.split("-")[:2]
-      model, train_s = behaviour_cloned(args, look, augment=name.endswith("-augment"),
-                                        arch="thesis" if method == "bc" else "recurrent")
-    else:
-      model, train_s = daggered(args, name, name.split("-", 1)[1])
+    model, train_s = trained(args, name)
     samples = study_common.card_samples(model) if name in SHIPPED else args.samples  # a shipped model: its card's
     evals = args.out / "evals" / key(name, args.samples).replace("@", "-")
     evals.mkdir(parents=True, exist_ok=True)

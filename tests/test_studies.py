@@ -214,6 +214,26 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
     raise AssertionError("an unknown model was accepted")
 
 
+def test_the_look_parts_section_ranks_what_each_part_gives_back_from_both_studies_rows():
+  import look_parts_study
+
+  looks = {"version": 1, "rows": {"tello-fisheye": _looks_row(0.916, 0.888, 0.487, 0.394),
+                                  "bc-random": _looks_row(0.71, 0.704, 0.594, 0.535)}}
+  without = {p: {"landed_on_platform": v, "crashed": 0.05} for p, v in
+             zip(("surfaces", "lights", "effects", "jitter"), (0.70, 0.45, 0.40, 0.52))}
+  study = {"version": 1, "rows": {"tello-fisheye": {"without": without, "flights": 1000, "measured": "2026-12-20",
+                                                    "command": "run", "machine": "x86_64"},
+                                  "bc-nothing": {"without": without, "flights": 1000, "measured": "2026-12-20",
+                                                 "command": "run", "machine": "x86_64"}}}
+  text = look_parts_study.section(study, looks)
+  assert ("| tello-fisheye | 39.4% / 2.0% | 70.0% / 5.0% | 45.0% / 5.0% | 40.0% / 5.0% | 52.0% / 5.0% "
+          "| 88.8% / 2.0% |") in text
+  assert ("- `tello-fisheye`: of the 49.4 points between held-out looks and the grey room, taking away the surfaces "
+          "gives back +30.6, taking away the jitter gives back +12.6, taking away the lights gives back +5.6, taking "
+          "away the effects gives back +0.6.") in text
+  assert "bc-nothing" not in text  # a row the appearance study does not have: nothing to compare it with
+
+
 def test_measurement_files_round_trip_and_say_what_to_do_when_missing_or_old(tmp_path):
   import study_common
 

@@ -1,0 +1,122 @@
+"""What each part of a room's look costs a pilot: the test flights under held-out looks, less one
+part at a time.
+
+    python studies/look_parts_study.py --models tello-fisheye,recurrent-tuned-dagger-random-augment --workers 2
+
+Each model is a row of studies/appearance_study.py (found in --out, or trained there as that study
+trains it). It flies the appearance study's test rooms (seed 0) under `heldout` looks without their
+surfaces (textures and colours), their lights, their camera effects or their camera-mount jitter,
+one part at a time (`tello-mj eval --appearance heldout --without PART`); a look without all four
+renders the grey room's pixels, so the full look's and the grey room's columns are the appearance
+study's own figures for the same rooms. Every figure goes to studies/measurements/look_parts.json
+(in git); section `look-parts` of docs/results.md is written from it and the appearance study's
+file (`--write-only`: from the files alone).
+"""
+
+import argparse
+import datetime
+import json
+import os
+import pathlib
+import platform
+import sys
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("LP_NUM_THREADS", "0")
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
+import appearance_study  # noqa: E402  (studies/, beside this script)
+import study_common  # noqa: E402
+
+import docs  # noqa: E402
+from tello_mj.pipeline import evaluate, report  # noqa: E402
+from tello_mj.sim.appearance import PARTS  # noqa: E402
+from train_jax.policy import ModelPolicy  # noqa: E402
+
+MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "look_parts.json"
+VERSION = 1  # of the measurement file
+LOOK = "heldout"  # the look the parts are taken from
+
+
+def outcomes_without(model: pathlib.Path, part: str, flights: int, workers: int, out: pathlib.Path) -> dict:
+  """The outcome shares of `model` on `flights` test flights under LOOK looks less `part` (kept in
+  `out`, so a rerun flies nothing again)."""
+  path = out / f"eval-test-{LOOK}-without-{part}.json"
+  if not path.exists():
+    config = evaluate.EvalConfig(flights=flights, split="test", appearance=LOOK, without=(part,))
+    records = evaluate.run(config, ModelPolicy(model, "fisheye"), workers=workers)
+    path.write_text(json.dumps(report.summarize(records, {})["outcomes"]))
+  return json.loads(path.read_text())
+
+
+def main() -> None:
+  parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+  parser.add_argument("--models", default="tello-fisheye,recurrent-tuned-dagger-random-augment",
+                      help="comma-separated rows of studies/appearance_study.py")
+  parser.add_argument("--samples", type=int, default=appearance_study.SAMPLES, help="the rows' samples")
+  parser.add_argument("--epochs", type=int, default=8, help="as the appearance study (a row it must train)")
+  parser.add_argument("--flights", type=int, default=1000)
+  parser.add_argument("--workers", type=int, default=2)
+  parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/appearance"))
+  parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
+  parser.add_argument("--write-only", action="store_true", help="write docs/results.md from the measurement files")
+  args = parser.parse_args()
+  study = study_common.load(args.measurements, VERSION, {"rows": {}}, "measure its rows again (--measurements)")
+  names = [] if args.write_only else args.models.split(",")
+  unknown = [n for n in names if n not in appearance_study.ORDER]
+  if unknown:
+    raise SystemExit(f"unknown model {unknown[0]!r}: one of {', '.join(appearance_study.ORDER)}")
+  command = (f"python studies/look_parts_study.py --models {args.models} --samples {args.samples} "
+             f"--flights {args.flights} --workers {args.workers}")
+  for name in names:
+    model, _ = appearance_study.trained(args, name)
+    row_key = appearance_study.key(name, args.samples)
+    evals = args.out / "evals" / row_key.replace("@", "-")
+    evals.mkdir(parents=True, exist_ok=True)
+    study["rows"][row_key] = {
+        "without": {part: outcomes_without(model, part, args.flights, args.workers, evals) for part in PARTS},
+        "flights": args.flights, "measured": str(datetime.date.today()), "command": command,
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores"}
+    study_common.save(args.measurements, study)
+    print(row_key, json.dumps(study["rows"][row_key]), flush=True)
+  looks = appearance_study.load(appearance_study.MEASUREMENTS)
+  docs.write_section("look-parts", section(study, looks), docs.RESULTS)
+
+
+def _cell(o: dict) -> str:
+  return f"{100 * o['landed_on_platform']:.1f}% / {100 * o['crashed']:.1f}%"
+
+
+def section(study: dict, looks: dict) -> str:
+  """Section `look-parts` of docs/results.md from this study's rows and the appearance study's
+  (`looks`: its measurement file), whose full-look and grey-room figures fly the same rooms."""
+  begin, end = docs.markers("look-parts")
+  rows = {k: r for k, r in study["rows"].items() if k in looks["rows"]}
+  runs = sorted({(r["measured"], r["command"], r["machine"]) for r in rows.values()})
+  lines = [begin, "## Which part of a held-out look costs a pilot its landings", "",
+           "; ".join(f"{date}, `{command}` on {machine} (CPU only)" for date, command, machine in runs)
+           + ". The appearance study's test rooms (seed 0) under held-out looks, less one part at a time "
+           "(`tello-mj eval --appearance heldout --without PART`): surfaces (textures and colours), lights, camera "
+           "effects (exposure, gamma, blur, noise, JPEG blocks) or the camera mount's jitter (tilt and field of "
+           "view). A look without all four renders the grey room's pixels, so the first and last columns are the "
+           "appearance study's figures for the same rooms. Landed on the platform / crashed.", "",
+           "| model | held-out look | " + " | ".join(f"without {p}" for p in PARTS) + " | grey room |",
+           "|---|" + "---:|" * (len(PARTS) + 2)]
+  for k, row in rows.items():
+    test = looks["rows"][k]["test"]
+    lines.append(f"| {k} | {_cell(test[LOOK])} | " + " | ".join(_cell(row["without"][p]) for p in PARTS)
+                 + f" | {_cell(test['default'])} |")
+  lines.append("")
+  for k, row in rows.items():
+    test = looks["rows"][k]["test"]
+    full, grey = test[LOOK]["landed_on_platform"], test["default"]["landed_on_platform"]
+    gains = {p: row["without"][p]["landed_on_platform"] - full for p in PARTS}
+    ranked = sorted(PARTS, key=lambda p: -gains[p])
+    lines.append(f"- `{k}`: of the {100 * (grey - full):.1f} points between held-out looks and the grey room, "
+                 + ", ".join(f"taking away the {p} gives back {100 * gains[p]:+.1f}" for p in ranked) + ".")
+  lines.append(end)
+  return "\n".join(lines)
+
+
+if __name__ == "__main__":
+  main()
