@@ -81,6 +81,8 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   for name in ("recurrent-dagger-random-augment", "recurrent-dagger-random-augment@50000",
                "recurrent-tuned-dagger-random-augment"):
     assert f"{landed[name]['heldout']} and {landed[name]['default']} (0.9" in readme
+  mixed = landed["recurrent-tuned-dagger-mixed-augment"]
+  assert f"keeps more of the grey room ({mixed['default']}) but lands {mixed['heldout']} under held-out" in readme
   augmented, plain = landed["bc-default-augment"], landed["bc-default"]
   assert (f"lands {augmented['heldout']} under held-out looks against {plain['heldout']} without it, and "
           f"{augmented['default']} in the grey room against {plain['default']}") in readme
