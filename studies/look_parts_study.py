@@ -99,7 +99,8 @@ def section(study: dict, looks: dict) -> str:
            "(`tello-mj eval --appearance heldout --without PART`): surfaces (textures and colours), lights, camera "
            "effects (exposure, gamma, blur, noise, JPEG blocks) or the camera mount's jitter (tilt and field of "
            "view). A look without all four renders the grey room's pixels, so the first and last columns are the "
-           "appearance study's figures for the same rooms. Landed on the platform / crashed.", "",
+           "appearance study's figures for the same rooms; the parts act together, so what each gives back need not "
+           "add up to the gap. Landed on the platform / crashed.", "",
            "| model | held-out look | " + " | ".join(f"without {p}" for p in PARTS) + " | grey room |",
            "|---|" + "---:|" * (len(PARTS) + 2)]
   for k, row in rows.items():
@@ -112,8 +113,9 @@ def section(study: dict, looks: dict) -> str:
     full, grey = test[LOOK]["landed_on_platform"], test["default"]["landed_on_platform"]
     gains = {p: row["without"][p]["landed_on_platform"] - full for p in PARTS}
     ranked = sorted(PARTS, key=lambda p: -gains[p])
-    lines.append(f"- `{k}`: of the {100 * (grey - full):.1f} points between held-out looks and the grey room, "
-                 + ", ".join(f"taking away the {p} gives back {100 * gains[p]:+.1f}" for p in ranked) + ".")
+    lines.append(f"- `{k}` lands {100 * (grey - full):.1f} points less under held-out looks than in the grey room; "
+                 "taking one part away changes that by " + ", ".join(f"{100 * gains[p]:+.1f} ({p})" for p in ranked)
+                 + ".")
   lines.append(end)
   return "\n".join(lines)
 

@@ -88,6 +88,25 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
           f"{augmented['default']} in the grey room against {plain['default']}") in readme
 
 
+def test_the_look_parts_section_and_the_readme_agree_with_its_measurement_files():
+  sys.path.insert(0, str(ROOT / "studies"))
+  import appearance_study
+  import look_parts_study
+  import study_common
+
+  study = study_common.load(look_parts_study.MEASUREMENTS, look_parts_study.VERSION, None, "run the study")
+  looks = appearance_study.load(appearance_study.MEASUREMENTS)
+  begin, end = docs.markers("look-parts")
+  text = docs.RESULTS.read_text()
+  assert text[text.index(begin):text.index(end) + len(end)] == look_parts_study.section(study, looks)
+  name = "recurrent-tuned-dagger-random-augment"
+  pct = lambda o: f"{100 * o['landed_on_platform']:.1f}%"  # noqa: E731
+  test = looks["rows"][name]["test"]
+  readme = " ".join((ROOT / "README.md").read_text().split())
+  assert (f"lands {pct(study['rows'][name]['without']['effects'])} under held-out looks without their camera "
+          f"effects against {pct(test['heldout'])} with them ({pct(test['default'])} in the grey room)") in readme
+
+
 def test_the_search_section_and_the_readme_agree_with_its_measurement_file():
   sys.path.insert(0, str(ROOT / "studies"))
   import search_study

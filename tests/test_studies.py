@@ -228,9 +228,8 @@ def test_the_look_parts_section_ranks_what_each_part_gives_back_from_both_studie
   text = look_parts_study.section(study, looks)
   assert ("| tello-fisheye | 39.4% / 2.0% | 70.0% / 5.0% | 45.0% / 5.0% | 40.0% / 5.0% | 52.0% / 5.0% "
           "| 88.8% / 2.0% |") in text
-  assert ("- `tello-fisheye`: of the 49.4 points between held-out looks and the grey room, taking away the surfaces "
-          "gives back +30.6, taking away the jitter gives back +12.6, taking away the lights gives back +5.6, taking "
-          "away the effects gives back +0.6.") in text
+  assert ("- `tello-fisheye` lands 49.4 points less under held-out looks than in the grey room; taking one part away "
+          "changes that by +30.6 (surfaces), +12.6 (jitter), +5.6 (lights), +0.6 (effects).") in text
   assert "bc-nothing" not in text  # a row the appearance study does not have: nothing to compare it with
 
 
