@@ -180,6 +180,8 @@ def test_a_searching_oracle_labels_dagger_with_what_the_camera_showed(tmp_path):
 def test_a_dagger_run_from_a_trained_model_trains_round_0_from_its_weights(straight, tmp_path, capsys):
   import hashlib
 
+  import jax
+
   from train_jax import checkpoint
   out, _ = straight
   init = out / "round_1"
@@ -197,7 +199,7 @@ def test_a_dagger_run_from_a_trained_model_trains_round_0_from_its_weights(strai
 
   def distance(a, b):
     return sum(float(np.sum((np.asarray(x) - np.asarray(y)) ** 2)) for x, y in
-               zip(jax_leaves(a), jax_leaves(b), strict=True))
+               zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b), strict=True))
 
   start = checkpoint.load_model(init)[0]
   tuned = checkpoint.load_model(tmp_path / "tuned" / "round_0")[0]
@@ -223,8 +225,3 @@ def test_a_dagger_run_from_a_trained_model_trains_round_0_from_its_weights(strai
                                         init=str(init))
   with pytest.raises(ValueError, match=r"the model to start from is another network: it has \['"):
     dagger.run(fresh_recurrent, tmp_path / "recurrent", LEARNER, log=lambda line: None)
-
-
-def jax_leaves(tree):
-  import jax
-  return jax.tree_util.tree_leaves(tree)

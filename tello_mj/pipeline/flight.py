@@ -54,10 +54,9 @@ def dagger_rng(seed: int, round_index: int, index: int) -> np.random.Generator:
 def solvable_scene(rng: np.random.Generator, rig: Rig, what: str, max_redraws: int = MAX_REDRAWS,
                    place=None, radius: float = GOAL_RADIUS, appearance: str = "default", without: tuple = ()):
   """Draws rooms from `rng` into the rig (looks of the `appearance` mode, less the parts
-  `without`), the drone placed by
-  `place(params)` (default: landed at the start), until the oracle finds a path to a landing within
-  `radius` of the platform centre: (params, optimal path, redraws). `what` names the flight in the
-  error."""
+  `without`), the drone placed by `place(params)` (default: landed at the start), until the oracle
+  finds a path to a landing within `radius` of the platform centre: (params, optimal path,
+  redraws). `what` names the flight in the error."""
   for redraws in range(max_redraws):
     params = scene.sample_scene(rig.stage.room, rng, appearance=appearance, without=without)
     rig.load(params, landed=place is None)

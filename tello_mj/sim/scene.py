@@ -123,8 +123,8 @@ def sample_scene(room: RoomConfig, rng: np.random.Generator, n_obstacles: int | 
     room: room, platform and obstacle constants.
     rng: the only source of randomness.
     n_obstacles: fixed obstacle count; None draws it from U{0..room.max_obstacles}.
-    appearance: the look's family (tello_mj.sim.appearance), drawn after the geometry, so the
-      geometry of a seed is the same in every family; "default" draws nothing.
+    appearance: the look's mode (tello_mj.sim.appearance.MODES), drawn after the geometry, so the
+      geometry of a seed is the same in every one; "default" draws nothing.
     without: parts taken from the drawn look (tello_mj.sim.appearance.without); the draws stay the same.
   Returns:
     SceneParams with obstacles that overlap neither the platform nor the drone start footprint.
