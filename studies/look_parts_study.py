@@ -6,7 +6,8 @@ part at a time.
 Each model is a row of studies/appearance_study.py (found in --out, or trained there as that study
 trains it). It flies the appearance study's test rooms (seed 0) under `heldout` looks without their
 surfaces (textures and colours), their lights, their camera effects or their camera-mount jitter,
-one part at a time (`tello-mj eval --appearance heldout --without PART`); a look without all four
+one part at a time (`tello-mj eval --appearance heldout --without PART`), and without one camera
+effect at a time (tone, blur, noise, jpeg); a look without surfaces, lights, effects and jitter
 renders the grey room's pixels, so the full look's and the grey room's columns are the appearance
 study's own figures for the same rooms. Every figure goes to studies/measurements/look_parts.json
 (in git); section `look-parts` of docs/results.md is written from it and the appearance study's
@@ -83,8 +84,8 @@ def main() -> None:
   docs.write_section("look-parts", section(study, looks), docs.RESULTS)
 
 
-def _cell(o: dict) -> str:
-  return f"{100 * o['landed_on_platform']:.1f}% / {100 * o['crashed']:.1f}%"
+def _cell(o: dict | None) -> str:
+  return "-" if o is None else f"{100 * o['landed_on_platform']:.1f}% / {100 * o['crashed']:.1f}%"
 
 
 def section(study: dict, looks: dict) -> str:
@@ -93,26 +94,28 @@ def section(study: dict, looks: dict) -> str:
   begin, end = docs.markers("look-parts")
   rows = {k: r for k, r in study["rows"].items() if k in looks["rows"]}
   runs = sorted({(r["measured"], r["command"], r["machine"]) for r in rows.values()})
+  parts = [p for p in PARTS if any(p in r["without"] for r in rows.values())]
   lines = [begin, "## Which part of a held-out look costs a pilot its landings", "",
            "; ".join(f"{date}, `{command}` on {machine} (CPU only)" for date, command, machine in runs)
            + ". The appearance study's test rooms (seed 0) under held-out looks, less one part at a time "
            "(`tello-mj eval --appearance heldout --without PART`): surfaces (textures and colours), lights, camera "
-           "effects (exposure, gamma, blur, noise, JPEG blocks) or the camera mount's jitter (tilt and field of "
-           "view). A look without all four renders the grey room's pixels, so the first and last columns are the "
+           "effects (all of them; or one: tone for exposure and gamma, blur, noise, jpeg for its blocks) or the "
+           "camera mount's jitter (tilt and field of view). A look without surfaces, lights, effects and jitter "
+           "renders the grey room's pixels, so the first and last columns are the "
            "appearance study's figures for the same rooms; the parts act together, so what each gives back need not "
            "add up to the gap. Landed on the platform / crashed.", "",
-           "| model | held-out look | " + " | ".join(f"without {p}" for p in PARTS) + " | grey room |",
-           "|---|" + "---:|" * (len(PARTS) + 2)]
+           "| model | held-out look | " + " | ".join(f"without {p}" for p in parts) + " | grey room |",
+           "|---|" + "---:|" * (len(parts) + 2)]
   for k, row in rows.items():
     test = looks["rows"][k]["test"]
-    lines.append(f"| {k} | {_cell(test[LOOK])} | " + " | ".join(_cell(row["without"][p]) for p in PARTS)
+    lines.append(f"| {k} | {_cell(test[LOOK])} | " + " | ".join(_cell(row["without"].get(p)) for p in parts)
                  + f" | {_cell(test['default'])} |")
   lines.append("")
   for k, row in rows.items():
     test = looks["rows"][k]["test"]
     full, grey = test[LOOK]["landed_on_platform"], test["default"]["landed_on_platform"]
-    gains = {p: row["without"][p]["landed_on_platform"] - full for p in PARTS}
-    ranked = sorted(PARTS, key=lambda p: -gains[p])
+    gains = {p: o["landed_on_platform"] - full for p, o in row["without"].items()}
+    ranked = sorted((p for p in PARTS if p in gains), key=lambda p: -gains[p])
     lines.append(f"- `{k}` lands {100 * (grey - full):.1f} points less under held-out looks than in the grey room; "
                  "taking one part away changes that by " + ", ".join(f"{100 * gains[p]:+.1f} ({p})" for p in ranked)
                  + ".")

@@ -107,7 +107,7 @@ def test_a_look_without_a_part_renders_as_with_it_less_that_part_and_without_all
   room = RoomConfig()
   full = scene.sample_scene(room, np.random.default_rng(5), appearance="random")
   less = {parts: scene.sample_scene(room, np.random.default_rng(5), appearance="random", without=parts)
-          for parts in (("jitter",), ("lights",), ("surfaces",), appearance.PARTS)}
+          for parts in (("jitter",), ("lights",), ("surfaces",), ("surfaces", "lights", "effects", "jitter"))}
   grey = scene.sample_scene(room, np.random.default_rng(5))
   for params in less.values():  # the same room: only the look changes
     assert (params.platform, params.start, params.obstacles) == (full.platform, full.start, full.obstacles)
@@ -115,6 +115,12 @@ def test_a_look_without_a_part_renders_as_with_it_less_that_part_and_without_all
   assert less[("jitter",)].appearance == dataclasses.replace(look, tilt_deg=0.0, fov_deg=0.0)
   assert less[("lights",)].appearance.lights == () and less[("lights",)].appearance.surfaces == look.surfaces
   assert appearance.without(Appearance(), appearance.PARTS) == Appearance()
+  blurred = dataclasses.replace(look, effects=dataclasses.replace(look.effects, blur=1.0, jpeg_quality=30))
+  sharp = appearance.without(blurred, ("blur", "tone"))
+  assert sharp.effects == dataclasses.replace(blurred.effects, blur=0.0, exposure=1.0, gamma=1.0)
+  assert sharp.surfaces == look.surfaces and appearance.without(blurred, ("effects",)).effects.identity
+  from tello_mj.cli.common import LOOK_PARTS
+  assert LOOK_PARTS == appearance.PARTS  # the command line offers every part
   with pytest.raises(ValueError, match="a look's parts are"):
     appearance.without(look, ("sky",))
   with Rig(room, DroneConfig(), CameraConfig()) as rig:
@@ -123,7 +129,7 @@ def test_a_look_without_a_part_renders_as_with_it_less_that_part_and_without_all
       return rig.camera.render(rig.stage.data).astype(int)
     shots = {parts: frame(params) for parts, params in less.items()}
     full_shot, grey_shot = frame(full), frame(grey)
-  np.testing.assert_array_equal(shots[appearance.PARTS], grey_shot)
+  np.testing.assert_array_equal(shots[("surfaces", "lights", "effects", "jitter")], grey_shot)
   for parts in (("jitter",), ("lights",), ("surfaces",)):
     assert np.abs(shots[parts] - full_shot).mean() > 2, parts  # each part shows
     assert np.abs(shots[parts] - grey_shot).mean() > 2, parts  # and the rest of the look stays

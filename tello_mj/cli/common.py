@@ -27,7 +27,7 @@ def add_appearance(parser, what: str = "the rooms") -> None:
                       "mixed (each room default or random, half each)")
 
 
-LOOK_PARTS = ("surfaces", "lights", "effects", "jitter")  # tello_mj.sim.appearance.PARTS, without MuJoCo
+LOOK_PARTS = ("surfaces", "lights", "effects", "jitter", "tone", "blur", "noise", "jpeg")  # appearance.PARTS
 
 
 def look_parts(text: str) -> tuple:

@@ -37,7 +37,7 @@ def add(commands) -> None:
   add_appearance(ev, "the random rooms (not --scenes files, which carry their own)")
   ev.add_argument("--without", type=look_parts, default=(), metavar="PARTS",
                   help="fly each room's look less some of its parts, back to the grey room's: comma-separated, of "
-                  f"{', '.join(LOOK_PARTS)} (what each costs a pilot)")
+                  f"{', '.join(LOOK_PARTS)} (effects: all camera effects; tone, blur, noise, jpeg: one of them)")
   ev.set_defaults(run=_eval)
 
 

@@ -30,7 +30,9 @@ BANK_SEED = 20261214
 TEXTURE_SIZE = 64  # (px)
 HUE_BIN = 30.0  # deg: random draws hues from even bins, heldout from odd ones
 MAX_LIGHTS = 3
-PARTS = ("surfaces", "lights", "effects", "jitter")  # what `without` can take from a look
+EFFECT_PARTS = {"tone": {"exposure": 1.0, "gamma": 1.0}, "blur": {"blur": 0.0}, "noise": {"noise": 0.0},
+                "jpeg": {"jpeg_quality": 0}}  # one camera effect each, as the grey room has it
+PARTS = ("surfaces", "lights", "effects", "jitter", *EFFECT_PARTS)  # what `without` can take from a look
 
 
 @dataclasses.dataclass(frozen=True)
@@ -163,8 +165,9 @@ def draw(mode: str, rng: np.random.Generator, room_size=(3.3, 3.3, 2.5)) -> Appe
 
 def without(look: Appearance, parts) -> Appearance:
   """`look` less some of its PARTS, each back to the grey room's: "surfaces" (textures and colours,
-  the platform's tint too), "lights", "effects" (camera effects) or "jitter" (the camera mount's);
-  to measure what each costs a pilot. A look without all four renders the grey room's pixels."""
+  the platform's tint too), "lights", "effects" (every camera effect; one of them: "tone" for
+  exposure and gamma, "blur", "noise", "jpeg") or "jitter" (the camera mount's); to measure what each
+  costs a pilot. A look without surfaces, lights, effects and jitter renders the grey room's pixels."""
   parts = tuple(parts)
   unknown = [p for p in parts if p not in PARTS]
   if unknown:
@@ -173,7 +176,8 @@ def without(look: Appearance, parts) -> Appearance:
     return look
   return dataclasses.replace(
       look, surfaces=() if "surfaces" in parts else look.surfaces, lights=() if "lights" in parts else look.lights,
-      effects=CameraEffects() if "effects" in parts else look.effects,
+      effects=CameraEffects() if "effects" in parts else dataclasses.replace(
+          look.effects, **{k: v for p in parts for k, v in EFFECT_PARTS.get(p, {}).items()}),
       tilt_deg=0.0 if "jitter" in parts else look.tilt_deg, fov_deg=0.0 if "jitter" in parts else look.fov_deg)
 
 
