@@ -103,8 +103,10 @@ def test_the_look_parts_section_and_the_readme_agree_with_its_measurement_files(
   pct = lambda o: f"{100 * o['landed_on_platform']:.1f}%"  # noqa: E731
   test = looks["rows"][name]["test"]
   readme = " ".join((ROOT / "README.md").read_text().split())
-  assert (f"lands {pct(study['rows'][name]['without']['effects'])} under held-out looks without their camera "
-          f"effects against {pct(test['heldout'])} with them ({pct(test['default'])} in the grey room)") in readme
+  without = study["rows"][name]["without"]
+  assert (f"lands {pct(without['effects'])} under held-out looks without their camera effects "
+          f"({pct(without['blur'])} without their blur alone, which held-out looks draw stronger than random ones) "
+          f"against {pct(test['heldout'])} with them ({pct(test['default'])} in the grey room)") in readme
 
 
 def test_the_search_section_and_the_readme_agree_with_its_measurement_file():
