@@ -50,7 +50,8 @@ def add(commands) -> None:
                   "single-view presets: fisheye, front, diagonal, bottom)")
   dg.add_argument("--init", type=pathlib.Path, default=None, metavar="MODEL",
                   help="a trained model's directory (e.g. tello_mj/models/tello-fisheye): round 0 trains from its "
-                  "weights instead of fresh ones (give its --arch, --hidden and --filters)")
+                  "weights instead of fresh ones (give the network options it was trained with: --arch, --hidden, "
+                  "--prev-commands, --filters)")
   add_workers_options(dg)
   add_appearance(dg)
   dg.set_defaults(run=_dagger)
