@@ -65,10 +65,13 @@ SAMPLES = 25_000  # the study's sample budget: rows and folders at it carry no s
 MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "appearance.json"
 
 
-def outcomes(model: pathlib.Path, look: str, flights: int, split: str, workers: int, out: pathlib.Path) -> dict:
-  path = out / f"eval-{split}-{look}.json"
+def outcomes(model: pathlib.Path, look: str, flights: int, split: str, workers: int, out: pathlib.Path,
+             without: tuple = ()) -> dict:
+  """The outcome shares of `model` on `flights` flights of `split` under `look` looks (less the
+  parts `without`), kept in `out` so a rerun flies nothing again."""
+  path = out / f"eval-{split}-{look}{''.join(f'-without-{p}' for p in without)}.json"
   if not path.exists():
-    config = evaluate.EvalConfig(flights=flights, split=split, appearance=look)
+    config = evaluate.EvalConfig(flights=flights, split=split, appearance=look, without=without)
     records = evaluate.run(config, ModelPolicy(model, "fisheye"), workers=workers)
     path.write_text(json.dumps(report.summarize(records, {})["outcomes"]))
   return json.loads(path.read_text())

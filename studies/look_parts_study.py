@@ -30,24 +30,11 @@ import appearance_study  # noqa: E402  (studies/, beside this script)
 import study_common  # noqa: E402
 
 import docs  # noqa: E402
-from tello_mj.pipeline import evaluate, report  # noqa: E402
 from tello_mj.sim.appearance import PARTS  # noqa: E402
-from train_jax.policy import ModelPolicy  # noqa: E402
 
 MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "look_parts.json"
 VERSION = 1  # of the measurement file
 LOOK = "heldout"  # the look the parts are taken from
-
-
-def outcomes_without(model: pathlib.Path, part: str, flights: int, workers: int, out: pathlib.Path) -> dict:
-  """The outcome shares of `model` on `flights` test flights under LOOK looks less `part` (kept in
-  `out`, so a rerun flies nothing again)."""
-  path = out / f"eval-test-{LOOK}-without-{part}.json"
-  if not path.exists():
-    config = evaluate.EvalConfig(flights=flights, split="test", appearance=LOOK, without=(part,))
-    records = evaluate.run(config, ModelPolicy(model, "fisheye"), workers=workers)
-    path.write_text(json.dumps(report.summarize(records, {})["outcomes"]))
-  return json.loads(path.read_text())
 
 
 def main() -> None:
@@ -75,7 +62,8 @@ def main() -> None:
     evals = args.out / "evals" / row_key.replace("@", "-")
     evals.mkdir(parents=True, exist_ok=True)
     study["rows"][row_key] = {
-        "without": {part: outcomes_without(model, part, args.flights, args.workers, evals) for part in PARTS},
+        "without": {part: appearance_study.outcomes(model, LOOK, args.flights, "test", args.workers, evals, (part,))
+                    for part in PARTS},
         "flights": args.flights, "measured": str(datetime.date.today()), "command": command,
         "machine": f"{platform.machine()}, {os.cpu_count()} cores"}
     study_common.save(args.measurements, study)

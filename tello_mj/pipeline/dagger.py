@@ -252,11 +252,12 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
   out = pathlib.Path(out)
   out.mkdir(parents=True, exist_ok=True)
   state_path, timing_path = out / "dagger.json", out / "dagger_timing.json"
-  state = {"config": config.identity(), "rounds": []}
+  identity = config.identity()
+  state = {"config": identity, "rounds": []}
   timing = []
   if state_path.exists():
     state = _read_state(state_path)
-    if state["config"] != json.loads(json.dumps(config.identity())):
+    if state["config"] != json.loads(json.dumps(identity)):
       raise ValueError(f"{out} holds a DAgger run with other settings; use the same options "
                        "(--rounds may grow), or another --out")
     try:
@@ -264,7 +265,7 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
     except (json.JSONDecodeError, UnicodeDecodeError):
       timing = []  # timings only: a damaged file is started again
   done = state["rounds"]
-  file_config = {"camera": dataclasses.asdict(config.camera), "dagger": config.identity()}
+  file_config = {"camera": dataclasses.asdict(config.camera), "dagger": identity}
   shape = (config.camera.height, config.camera.width)
   with DatasetWriter(out / "data.h5", file_config, shape) as writer:
     collected = _collected(out / f"round_{len(done)}", writer, done[-1]["flights"] if done else 0)

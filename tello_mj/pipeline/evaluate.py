@@ -15,9 +15,8 @@ import time
 
 from tello_mj.pipeline import flight, parallel
 from tello_mj.pipeline.flight import OUTCOMES, OraclePolicy, RandomPolicy  # noqa: F401 (public here)
-from tello_mj.sim import appearance as looks
 from tello_mj.sim import scene
-from tello_mj.sim.appearance import PARTS, check_mode
+from tello_mj.sim.appearance import check_mode, check_parts
 from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
 from tello_mj.sim.rig import Rig
 
@@ -49,9 +48,7 @@ class EvalConfig:
     if self.split not in flight.ROOM_STREAMS:
       raise ValueError(f"split must be one of {', '.join(flight.ROOM_STREAMS)}, got {self.split!r}")
     check_mode(self.appearance)
-    unknown = [p for p in self.without if p not in PARTS]
-    if unknown:
-      raise ValueError(f"without: a look's parts are {', '.join(PARTS)}; got {unknown[0]!r}")
+    check_parts(self.without)
     object.__setattr__(self, "without", tuple(self.without))
     if self.scenes and self.flights != len(self.scenes):
       raise ValueError(f"flights must be the number of scenes ({len(self.scenes)}), got {self.flights}")
@@ -86,8 +83,7 @@ class Evaluator(Rig):
     optimal path, redraws). A room from `config.scenes` is never redrawn: where the fast search
     finds no path the exact one decides, and the path is None when no path exists."""
     if self.config.scenes:
-      params = scene.load_scene(self.config.scenes[index])
-      params = dataclasses.replace(params, appearance=looks.without(params.appearance, self.config.without))
+      params = scene.load_scene(self.config.scenes[index], without=self.config.without)
       self.load(params)
       return params, flight.shortest_path(self.drone, params), 0
     rng = flight.evaluation_rng(self.config.seed, index, self.config.split)

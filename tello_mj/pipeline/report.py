@@ -5,7 +5,6 @@ give byte-identical reports. Timings are kept out of report.json (they go to tim
 """
 
 import csv
-import dataclasses
 import io
 import math
 import pathlib
@@ -15,7 +14,6 @@ import numpy as np
 
 from tello_mj.pipeline import files, plots
 from tello_mj.pipeline.flight import OUTCOMES, evaluation_rng
-from tello_mj.sim import appearance as looks
 from tello_mj.sim import scene, topdown
 
 COLOURS = {"landed_on_platform": (60, 160, 60), "crashed": (40, 40, 210),
@@ -90,8 +88,7 @@ def scene_of(record: dict, room, split: str = "test") -> scene.SceneParams:
   """The scene a record of `split` flew: its scene file, or redrawn from its seed words."""
   without = tuple(record.get("without", ()))
   if "scene_file" in record:
-    params = scene.load_scene(record["scene_file"])
-    return dataclasses.replace(params, appearance=looks.without(params.appearance, without))
+    return scene.load_scene(record["scene_file"], without=without)
   rng = evaluation_rng(record["seed"], record["flight"], split)
   for _ in range(record["redraws"] + 1):
     params = scene.sample_scene(room, rng, appearance=record.get("appearance", "default"),

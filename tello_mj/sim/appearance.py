@@ -169,9 +169,7 @@ def without(look: Appearance, parts) -> Appearance:
   exposure and gamma, "blur", "noise", "jpeg") or "jitter" (the camera mount's); to measure what each
   costs a pilot. A look without surfaces, lights, effects and jitter renders the grey room's pixels."""
   parts = tuple(parts)
-  unknown = [p for p in parts if p not in PARTS]
-  if unknown:
-    raise ValueError(f"a look's parts are {', '.join(PARTS)}; got {unknown[0]!r}")
+  check_parts(parts)
   if look.is_default or not parts:
     return look
   return dataclasses.replace(
@@ -179,6 +177,13 @@ def without(look: Appearance, parts) -> Appearance:
       effects=CameraEffects() if "effects" in parts else dataclasses.replace(
           look.effects, **{k: v for p in parts for k, v in EFFECT_PARTS.get(p, {}).items()}),
       tilt_deg=0.0 if "jitter" in parts else look.tilt_deg, fov_deg=0.0 if "jitter" in parts else look.fov_deg)
+
+
+def check_parts(parts) -> None:
+  """ValueError unless every one of `parts` is one of PARTS."""
+  unknown = [p for p in parts if p not in PARTS]
+  if unknown:
+    raise ValueError(f"a look's parts are {', '.join(PARTS)}; got {unknown[0]!r}")
 
 
 def check_mode(mode: str) -> None:

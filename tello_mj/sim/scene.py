@@ -366,12 +366,14 @@ def save_scene(params: SceneParams, path: pathlib.Path) -> None:
   pathlib.Path(path).write_text(json.dumps(scene_to_dict(params), indent=2) + "\n")
 
 
-def load_scene(path: pathlib.Path) -> SceneParams:
+def load_scene(path: pathlib.Path, without: tuple = ()) -> SceneParams:
+  """The scene of a scene.json; `without`: parts taken from its look (tello_mj.sim.appearance.without)."""
   try:
     raw = json.loads(pathlib.Path(path).read_text())
   except json.JSONDecodeError as e:
     raise SceneFileError(f"{path} is not valid JSON ({e}); regenerate it") from e
-  return scene_from_dict(raw)
+  params = scene_from_dict(raw)
+  return dataclasses.replace(params, appearance=looks.without(params.appearance, without)) if without else params
 
 
 def write_mjcf(spec: mujoco.MjSpec, out_dir: pathlib.Path) -> pathlib.Path:
