@@ -23,7 +23,9 @@ oracle) on random looks with `--augment`; `recurrent-wide-dagger-random-augment`
 `recurrent-tuned-dagger-random-augment`: as `recurrent-dagger-random-augment`, its round 0
 trained from the shipped model's weights (`dagger --init`) rather than fresh ones;
 `recurrent-tuned-dagger-mixed-augment`: the same in rooms half grey, half random
-(`--appearance mixed`).
+(`--appearance mixed`); `recurrent-tuned-dagger-random-augment-blur`: as
+`recurrent-tuned-dagger-random-augment`, its augmentation blurring too (`--augment-blur`
+BLUR: up to the random looks' 0.8 px).
 Every figure the table prints goes to studies/measurements/appearance.json (in git), so a later
 run adds rows without the models of earlier ones; section `appearance` of docs/results.md is
 written from it (`--write-only`: from the file alone). A row is keyed by its model, and by
@@ -58,7 +60,8 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "recurrent-default", "recurrent-random", "recurrent-dagger-default", "recurrent-dagger-random",
          "recurrent-dagger-random-augment", "recurrent-search-dagger-random-augment",
          "recurrent-wide-dagger-random-augment", "recurrent-tuned-dagger-random-augment",
-         "recurrent-tuned-dagger-mixed-augment")
+         "recurrent-tuned-dagger-mixed-augment", "recurrent-tuned-dagger-random-augment-blur")
+BLUR = 0.8  # `*-augment-blur`: the augmentation's largest blur sigma (px), the random looks' (appearance._effects)
 WIDE = (16, 32, 32, 32)  # `recurrent-wide-*`: the encoder's filters (the thesis network's: 8, 16, 8, 32)
 VERSION = 1  # of the measurement file
 SAMPLES = 25_000  # the study's sample budget: rows and folders at it carry no size in their names
@@ -98,23 +101,27 @@ def behaviour_cloned(args, look: str, augment: bool = False, arch: str = "thesis
 
 
 def daggered(args, name: str, look: str, arch: str = "thesis", augment: bool = False, oracle: str = "optimal",
-             filters: tuple | None = None, init: pathlib.Path | None = None) -> tuple[pathlib.Path, float]:
+             filters: tuple | None = None, init: pathlib.Path | None = None,
+             augment_blur: float = 0.0) -> tuple[pathlib.Path, float]:
   """Row `name`: a thesis network (or the recurrent pilot) by DAgger with --samples labelled samples
   of `look` rooms, as the memory study's `-dagger` rows (`oracle` "searching": its `-search-dagger`
   rows; `init`: round 0 trains from that model's weights): the last round's model and the seconds
   its rounds spent training."""
   settings = (({} if arch == "thesis" else {"arch": arch}) | ({"augment": True} if augment else {})
               | ({} if oracle == "optimal" else {"oracle": oracle}) | ({"filters": filters} if filters else {})
-              | ({"init": str(init)} if init else {}))
+              | ({"init": str(init)} if init else {}) | ({"augment_blur": augment_blur} if augment_blur else {}))
   return dagger_run(_sized(args, name), args.samples, args.epochs, args.flights, args.workers, appearance=look,
                     **settings)
 
 
 def recurrent_dagger(name: str) -> dict:
   """`daggered`'s settings for a `recurrent-dagger-*`, `recurrent-search-dagger-*`,
-  `recurrent-wide-dagger-*` or `recurrent-tuned-dagger-*` (from the shipped model's weights) row."""
-  augment = name.endswith("-augment")
-  return {"look": name.split("-")[-2 if augment else -1], "augment": augment,
+  `recurrent-wide-dagger-*` or `recurrent-tuned-dagger-*` (from the shipped model's weights) row
+  (`-augment`: with `--augment`; `-augment-blur`: blurring too)."""
+  blur = name.endswith("-augment-blur")
+  augment = blur or name.endswith("-augment")
+  return {"look": name.removesuffix("-blur").split("-")[-2 if augment else -1], "augment": augment,
+          "augment_blur": BLUR if blur else 0.0,
           "oracle": "searching" if name.startswith("recurrent-search-") else "optimal",
           "filters": WIDE if name.startswith("recurrent-wide-") else None,
           "init": SHIPPED_MODEL if name.startswith("recurrent-tuned-") else None}
@@ -213,7 +220,9 @@ def section(study: dict) -> str:
                  "(`dagger --init`)" if any(n.startswith("recurrent-tuned-") for n in rows) else "")
               + ("; `-mixed-`: in rooms half grey, half of random looks (`--appearance mixed`)"
                  if any("-mixed-" in n for n in rows) else "")
-              + ("; `-augment`: with `--augment`)" if any(n.endswith("dagger-random-augment") for n in rows) else ")")
+              + ("; `-augment`: with `--augment`" if any(n.endswith("dagger-random-augment") for n in rows) else "")
+              + (f"; `-augment-blur`: with `--augment --augment-blur {BLUR}` (blur as the random looks draw it, "
+                 "added to theirs)" if any(n.endswith("-augment-blur") for n in rows) else "") + ")"
               if any(n.startswith("recurrent-") for n in rows)
               else "")
            + f"; `dagger-*`: DAgger with that many labelled samples in {DAGGER_ROUNDS} rounds"
@@ -255,7 +264,9 @@ def section(study: dict) -> str:
            ("recurrent-tuned-dagger-random-augment", "recurrent-dagger-random-augment"),
            ("recurrent-tuned-dagger-random-augment", "tello-fisheye"),
            ("recurrent-tuned-dagger-mixed-augment", "recurrent-tuned-dagger-random-augment"),
-           ("recurrent-tuned-dagger-mixed-augment", "tello-fisheye"))
+           ("recurrent-tuned-dagger-mixed-augment", "tello-fisheye"),
+           ("recurrent-tuned-dagger-random-augment-blur", "recurrent-tuned-dagger-random-augment"),
+           ("recurrent-tuned-dagger-random-augment-blur", "tello-fisheye"))
   sizes = sorted({r["samples"] for r in rows.values()})
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples
     name, base = key(name, size), key(base, size)

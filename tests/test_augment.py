@@ -1,5 +1,6 @@
 """Photometric augmentation of training images (train_jax.augment) and `train --augment`."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -106,3 +107,51 @@ def test_the_history_network_trains_with_augment(tmp_path):
   train.fit(train.TrainConfig(epochs=1, arch="history", frames=2, augment=True), data, tmp_path / "h")
   card = json.loads((tmp_path / "h" / "model.json").read_text())
   assert card["train"]["augment"] is True and card["architecture"]["frames"] == 2
+
+
+def test_blur_smooths_each_frame_on_its_own_and_a_flight_shares_its_sigma():
+  p = augment.Photometric.none()
+  blurred = dataclasses.replace(p, blur=1.5)
+  assert augment.Photometric().blur == 0.0  # `--augment` alone draws no blur: its runs see the images of before
+  images = _images((6, 24, 32))
+  out = augment.apply(images, np.random.default_rng(4), blurred)
+  assert out.shape == images.shape and out.dtype == np.uint8
+  roughness = lambda x: np.abs(np.diff(x.astype(int), axis=-1)).mean()  # noqa: E731
+  assert roughness(out) < 0.7 * roughness(images)  # random pixels: blur takes out most of their steps
+  assert abs(out.astype(float).mean() - images.mean()) < 2.0  # and keeps the mean grey level
+  stacked = np.stack([np.zeros((12, 16), np.uint8), np.full((12, 16), 255, np.uint8)])[None]  # black over white
+  np.testing.assert_array_equal(augment.apply(stacked, np.random.default_rng(5), blurred), stacked)  # no bleed
+  from train_jax import sequences
+
+  frame = _images((1, 12, 16))
+  flights = [{"images": np.repeat(frame, n, axis=0), "sensors": np.zeros((n, 3), np.float32),
+              "prev_commands": np.zeros((n, 2), np.int8), "labels": np.zeros(n, np.int64),
+              "optimal": np.ones(n, np.uint8)} for n in (3, 4)]
+  out = next(augment.flight_batches([sequences.pad(flights, 4)], 7, 0, blurred))["images"]
+  per_flight = np.split(out[:7], [3])
+  assert all(np.array_equal(f[0], f[k]) for f in per_flight for k in range(len(f)))  # one sigma a flight
+  assert not np.array_equal(per_flight[0][0], per_flight[1][0]) and not np.array_equal(out[0], frame[0])
+  with pytest.raises(ValueError, match="blur"):
+    augment.Photometric(blur=-1.0)
+
+
+def test_augment_blur_is_part_of_the_run_and_needs_augment(tmp_path, capsys):
+  from tello_mj.pipeline.dagger import DaggerConfig
+
+  data = _fake_data(tmp_path / "d.h5")
+  with dataset.Dataset(data) as d:
+    plain = train._run_identity(train.TrainConfig(augment=True), d, model.Architecture())["settings"]
+    blurred = train._run_identity(train.TrainConfig(augment=True, augment_blur=0.8), d, model.Architecture())
+  assert "augment_blur" not in plain and blurred["settings"]["augment_blur"] == 0.8
+  assert "augment_blur" not in DaggerConfig(rounds=1, samples_per_round=10, augment=True).identity()
+  assert DaggerConfig(rounds=1, samples_per_round=10, augment=True, augment_blur=0.8).identity()["augment_blur"] == 0.8
+  for make in (lambda: train.TrainConfig(augment_blur=0.8), lambda: DaggerConfig(rounds=1, samples_per_round=10,
+                                                                                 augment_blur=0.8)):
+    with pytest.raises(ValueError, match="needs augment"):
+      make()
+  assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "n"), "--augment-blur", "0.8"]) == 2
+  assert "--augment-blur needs --augment" in capsys.readouterr().err
+  assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "b"), "--epochs", "1", "--arch",
+                   "recurrent", "--augment", "--augment-blur", "0.8"]) == 0
+  card = json.loads((tmp_path / "b" / "model.json").read_text())
+  assert card["train"]["augment"] is True and card["train"]["augment_blur"] == 0.8

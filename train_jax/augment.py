@@ -1,12 +1,14 @@
 """Photometric augmentation of training images, drawn per sample: the same grey room seen through
-another exposure, gamma, black and white level, and sensor noise. It costs no rendering (the
-images are already collected) and changes no geometry, so labels stay right.
+another exposure, gamma, black and white level, and sensor noise (and, where asked, lens blur). It
+costs no rendering (the images are already collected) and changes no geometry, so labels stay right.
 
 A sample's tone curve maps grey level v in [0, 1] to black + (white - black) * min(1, gain v) ** (1 /
 gamma); its frames (the history network's stacked images) share it, and so do a flight's steps for
-the recurrent pilot (`groups`: one camera through a flight). Gaussian noise of a per-sample (per
-flight) sd in [0, noise] grey levels follows, drawn afresh for every image. `Photometric.none()` is
-the identity.
+the recurrent pilot (`groups`: one camera through a flight). A Gaussian blur of a per-sample (per
+flight) sigma in [0, blur] pixels follows where blur > 0 (the default draws none: runs made before
+the option see the same images), then Gaussian noise of a per-sample (per flight) sd in [0, noise]
+grey levels, drawn afresh for every image: the order of a camera (tello_mj.sim.effects).
+`Photometric.none()` is the identity.
 """
 
 import dataclasses
@@ -24,14 +26,15 @@ class Photometric:
   black: tuple = (0.0, 0.25)  # range of the level black maps to
   white: tuple = (0.75, 1.0)  # range of the level white maps to
   noise: float = 6.0  # largest noise sd (grey levels of 255)
+  blur: float = 0.0  # largest Gaussian blur sigma (pixels; 0: none)
 
   def __post_init__(self):
     for name in ("gain", "gamma", "black", "white"):
       lo, hi = getattr(self, name)
       if not 0 <= lo <= hi or (name in ("gain", "gamma") and lo <= 0):
         raise ValueError(f"{name} must be a range lo <= hi, positive for gain and gamma, got {(lo, hi)}")
-    if self.black[1] >= self.white[0] or self.white[1] > 1 or self.noise < 0:
-      raise ValueError("black levels must stay below white ones, white at most 1, noise non-negative")
+    if self.black[1] >= self.white[0] or self.white[1] > 1 or self.noise < 0 or self.blur < 0:
+      raise ValueError("black levels must stay below white ones, white at most 1, noise and blur non-negative")
 
   @classmethod
   def none(cls) -> "Photometric":
@@ -64,12 +67,16 @@ def apply(images: np.ndarray, rng: np.random.Generator, p: Photometric = Photome
   k = int(groups.max()) + 1 if n else 0
   tables = tone_tables(k, rng, p)[groups]
   sd = (rng.uniform(0.0, p.noise, k) if p.noise > 0 else np.zeros(k))[groups]
+  sigma = (rng.uniform(0.0, p.blur, k) if p.blur > 0 else np.zeros(k))[groups]
   cv2.setRNGSeed(int(rng.integers(0, 2**31)))
   out = np.empty_like(images)
   planes = images.reshape(n, -1, images.shape[-1])  # a sample's frames as one 2D image
   noise = np.empty(planes.shape[1:], np.int16)
   for i in range(n):
     toned = cv2.LUT(planes[i], tables[i])
+    if sigma[i] > 0:  # frame by frame: a sample's frames are (H, W) images one above the other
+      frames = toned.reshape(-1, images.shape[-2], images.shape[-1])
+      toned = np.concatenate([cv2.GaussianBlur(f, (0, 0), float(sigma[i])) for f in frames])
     if sd[i] > 0:
       cv2.randn(noise, 0.0, float(sd[i]))  # rounded to whole grey levels
       toned = cv2.add(toned, noise, dtype=cv2.CV_8U)

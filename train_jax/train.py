@@ -39,6 +39,7 @@ class TrainConfig:
   history: int = 8  # previous commands in the input (arch "history"; the thesis network has 2)
   frames: int = 1  # stacked frames (arch "history")
   augment: bool = False  # photometric augmentation of training images (train_jax.augment)
+  augment_blur: float = 0.0  # with augment: the largest lens blur it draws (sigma, pixels; 0: none)
   filters: tuple = model.Architecture.filters  # the encoder's four convolutions (every arch)
 
   def __post_init__(self):
@@ -55,6 +56,8 @@ class TrainConfig:
       raise ValueError(f"history must be at least 2 commands, got {self.history}")
     if self.prev_commands not in (0, 2):
       raise ValueError(f"prev_commands must be 0 or 2, got {self.prev_commands}")
+    if self.augment_blur < 0 or (self.augment_blur and not self.augment):
+      raise ValueError(f"augment_blur must be non-negative and needs augment, got {self.augment_blur}")
     model.check_filters(self.filters)
     object.__setattr__(self, "filters", tuple(self.filters))  # a list compares unequal to the default
 
@@ -175,7 +178,7 @@ def _run_identity(config: TrainConfig, data: Dataset, arch) -> dict:
     del settings[name]
   if settings.get("prev_commands") == 2:  # as checkpoints written before `prev_commands` existed
     del settings["prev_commands"]
-  defaults = (("arch", "thesis"), ("augment", False), ("filters", model.Architecture.filters))
+  defaults = (("arch", "thesis"), ("augment", False), ("augment_blur", 0.0), ("filters", model.Architecture.filters))
   for name, default in defaults:  # as checkpoints written before them
     if settings[name] == default:
       del settings[name]
@@ -205,6 +208,11 @@ def run_epoch(state: adam.AdamState, batches, weights, config: TrainConfig, on_s
   return state, losses
 
 
+def photometric(config: TrainConfig) -> augment.Photometric:
+  """The augmentation `config` trains with (config.augment)."""
+  return augment.Photometric(blur=config.augment_blur)
+
+
 class _Thesis:
   """What `fit` needs of the thesis network: samples shuffled across flights."""
 
@@ -221,7 +229,8 @@ class _Thesis:
 
   def epoch(self, state, e: int, weights, show):
     rows = self.train.epoch(e)
-    rows = augment.batches(rows, self.config.seed, e) if self.config.augment else rows
+    c = self.config
+    rows = augment.batches(rows, c.seed, e, photometric(c)) if c.augment else rows
     return run_epoch(state, rows, weights, self.config, on_step=show)
 
   def evaluate(self, params, split: str) -> dict:
@@ -246,7 +255,7 @@ class _Recurrent:
   def epoch(self, state, e: int, weights, show):
     c, losses = self.config, []
     batches = self.train.epoch(e, c.seed)
-    batches = augment.flight_batches(batches, c.seed, e) if c.augment else batches
+    batches = augment.flight_batches(batches, c.seed, e, photometric(c)) if c.augment else batches
     for step, batch in enumerate(batches):
       state, loss = self.sequences.train_step(state, batch, weights, c.l2, c.lr, c.target)
       losses.append(loss)
@@ -389,7 +398,7 @@ def fit_dagger_round(data_path, run_dir, previous_run, config) -> dict:
                              target=config.target, arch=arch, batch=8 if arch == "recurrent" else 32,
                              hidden=config.hidden, history=config.history, frames=config.frames,
                              prev_commands=config.prev_commands, augment=config.augment,
-                             filters=config.filters)
+                             augment_blur=config.augment_blur, filters=config.filters)
   return {**fit(train_config, data_path, run_dir, resume=resume.exists(), init=init), "resumed_s": resumed_s}
 
 

@@ -199,6 +199,10 @@ def add_network_options(parser, arch_help: str) -> None:
   parser.add_argument("--augment", action="store_true",
                       help="draw another exposure, gamma, black and white level and sensor noise for every "
                       "training image (one for every flight with --arch recurrent; no rendering cost)")
+  parser.add_argument("--augment-blur", type=non_negative_float, default=0.0, metavar="SIGMA",
+                      help="with --augment: also blur every training image (every flight with --arch recurrent) "
+                      "by a Gaussian of sigma drawn in [0, SIGMA] pixels (default 0: no blur; random looks "
+                      "draw up to 0.8 px)")
   parser.add_argument("--filters", type=filter_counts, default=(8, 16, 8, 32),
                       help="filters of the image encoder's four convolutions, comma-separated (default 8,16,8,32: "
                       "the thesis network's); every --arch")
@@ -216,5 +220,7 @@ def filter_counts(text: str) -> tuple:
 
 
 def check_network_options(args: argparse.Namespace) -> None:
+  if args.augment_blur and not args.augment:
+    raise CliError("--augment-blur needs --augment")
   if args.history < 2:
     raise CliError(f"--history must be at least 2 commands, got {args.history}")

@@ -100,7 +100,8 @@ def _dagger(args: argparse.Namespace) -> None:
                                patience=args.patience, eval_flights=args.eval_flights, arch=args.arch,
                                hidden=args.hidden, history=args.history, frames=args.frames,
                                appearance=args.appearance, prev_commands=args.prev_commands,
-                               augment=args.augment, filters=args.filters, oracle=args.oracle,
+                               augment=args.augment, augment_blur=args.augment_blur, filters=args.filters,
+                               oracle=args.oracle,
                                init=None if args.init is None else str(args.init),
                                camera=CameraConfig(preset=args.camera))
   from tello_mj.pipeline.progress import Progress

@@ -62,7 +62,7 @@ def _train(args: argparse.Namespace) -> None:
                              seed=args.seed, bf16=args.bf16, cache_bytes=round(args.cache_gb * 2**30),
                              target=args.target, arch=args.arch, hidden=args.hidden,
                              history=args.history, frames=args.frames, prev_commands=args.prev_commands,
-                             augment=args.augment, filters=args.filters)
+                             augment=args.augment, augment_blur=args.augment_blur, filters=args.filters)
   try:
     result = train.fit(config, args.data, args.out, resume=args.resume)
   except checkpoint.CheckpointError as e:

@@ -58,6 +58,7 @@ class DaggerConfig:
   history: int = 8  # "history": previous commands seen
   frames: int = 1  # "history": stacked frames
   augment: bool = False  # photometric augmentation of training images (train.TrainConfig.augment)
+  augment_blur: float = 0.0  # with augment: its largest lens blur (train.TrainConfig.augment_blur)
   filters: tuple = (8, 16, 8, 32)  # the learner's encoder convolutions (train.TrainConfig.filters)
   appearance: str = "default"  # the rooms' looks (tello_mj.sim.appearance.MODES)
   oracle: str = "optimal"  # the expert: "optimal" (knows the platform) or "searching" (ORACLES)
@@ -82,6 +83,8 @@ class DaggerConfig:
     if self.oracle not in ORACLES:
       raise ValueError(f"oracle must be one of {', '.join(ORACLES)}, got {self.oracle!r}")
     check_mode(self.appearance)
+    if self.augment_blur < 0 or (self.augment_blur and not self.augment):
+      raise ValueError(f"augment_blur must be non-negative and needs augment, got {self.augment_blur}")
     if len(self.filters) != 4 or min(self.filters) <= 0:
       raise ValueError(f"filters must be 4 positive counts (one for each convolution), got {tuple(self.filters)}")
 
@@ -98,6 +101,8 @@ class DaggerConfig:
       unused.add("appearance")
     if not self.augment:  # as runs made before the option
       unused.add("augment")
+    if not self.augment_blur:  # as runs made before the option
+      unused.add("augment_blur")
     if self.prev_commands == 2:  # as runs made before the option
       unused.add("prev_commands")
     if self.oracle == "optimal":  # as runs made before the option
