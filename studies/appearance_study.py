@@ -63,6 +63,7 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "recurrent-tuned-dagger-mixed-augment", "recurrent-tuned-dagger-random-augment-blur")
 BLUR = 0.8  # `*-augment-blur`: the augmentation's largest blur sigma (px), the random looks' (appearance._effects)
 WIDE = (16, 32, 32, 32)  # `recurrent-wide-*`: the encoder's filters (the thesis network's: 8, 16, 8, 32)
+TARGET = 0.95  # the issue's held-out / default landings
 VERSION = 1  # of the measurement file
 SAMPLES = 25_000  # the study's sample budget: rows and folders at it carry no size in their names
 MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "appearance.json"
@@ -253,7 +254,7 @@ def section(study: dict) -> str:
       d = landed[name]
       lines.append(f"- {label(name)} (default looks only) lands {100 * d['default']:.1f}% in the grey rooms, "
                    f"{100 * d['random']:.1f}% under random looks and {100 * d['heldout']:.1f}% under held-out "
-                   f"ones ({d['heldout'] / d['default']:.2f}x; the target is 0.95x).")
+                   f"ones ({d['heldout'] / d['default']:.2f}x; the target is {TARGET:.2f}x).")
   pairs = (("bc-random", "bc-default"), ("dagger-random", "dagger-default"),
            ("bc-default-augment", "bc-default"), ("recurrent-random", "bc-random"),
            ("recurrent-default", "bc-default"), ("recurrent-dagger-random", "dagger-random"),
@@ -289,6 +290,12 @@ def section(study: dict) -> str:
       lines.append(f"- {label(name)} under held-out looks: landed outside the platform "
                    f"{100 * held['landed_outside']:.1f}%, crashed {100 * held['crashed']:.1f}%, "
                    f"did not land {100 * held['did_not_land']:.1f}%.")
+  target = {n: r for n, r in landed.items() if model(n) not in (*SHIPPED, "bc-default", "dagger-default")
+            and r["heldout"] >= TARGET * r["default"]}
+  if target:
+    lines.append(f"- At or past the {TARGET:.2f}x target: " + "; ".join(
+        f"{label(n)} ({r['heldout'] / r['default']:.2f}x: {100 * r['default']:.1f}% in the grey rooms, "
+        f"{100 * r['heldout']:.1f}% under held-out looks)" for n, r in target.items()) + ".")
   if shipped is not None:
     within = [n for n, r in rows.items() if ("random" in n or "mixed" in n or "augment" in n)
               and r["validation"]["landed_on_platform"] >= shipped - 0.01]

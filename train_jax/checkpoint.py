@@ -1,10 +1,12 @@
-"""Files of a training run: model.npz + model.json (the trained model), checkpoint.npz (resume)."""
+"""Files of a training run: model.npz + model.json (the trained model), checkpoint.npz (resume); and
+whether a trained model's weights fit a network that is to start from them (`check_init`)."""
 
 import json
 import pathlib
 import zipfile
 import zlib
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -110,3 +112,16 @@ def load_resume(path: pathlib.Path) -> tuple[dict, dict]:
     raise CheckpointError(f"{path}: checkpoint version {version!r} is not "
                           f"{RESUME_VERSION}; start without --resume")
   return arrays, meta
+
+
+def check_init(init, fresh) -> None:
+  """ValueError unless parameters `init` (a trained model's) have the shapes of the network being
+  trained (`fresh`: its initial parameters), naming the first that differs."""
+  have = {jax.tree_util.keystr(k): np.shape(v) for k, v in jax.tree_util.tree_leaves_with_path(init)}
+  want = {jax.tree_util.keystr(k): np.shape(v) for k, v in jax.tree_util.tree_leaves_with_path(fresh)}
+  for name in sorted(have.keys() | want.keys()):
+    if have.get(name) != want.get(name):
+      theirs = f"has no {name}" if name not in have else f"has {name} of shape {have[name]}"
+      ours = "none" if name not in want else f"shape {want[name]}"
+      raise ValueError(f"the model to start from is another network: it {theirs}, this training's {ours} (give "
+                       "the same --arch, --hidden, --prev-commands and --filters as the model was trained with)")

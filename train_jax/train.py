@@ -208,9 +208,13 @@ def run_epoch(state: adam.AdamState, batches, weights, config: TrainConfig, on_s
   return state, losses
 
 
-def photometric(config: TrainConfig) -> augment.Photometric:
-  """The augmentation `config` trains with (config.augment)."""
-  return augment.Photometric(blur=config.augment_blur)
+def _augmented(c: TrainConfig, batches, e: int, flights: bool = False):
+  """`batches` of epoch `e` through train_jax.augment where `c.augment` (`flights`: the recurrent
+  pilot's batches of whole flights, one draw a flight)."""
+  if not c.augment:
+    return batches
+  return (augment.flight_batches if flights else augment.batches)(batches, c.seed, e,
+                                                                  augment.Photometric(blur=c.augment_blur))
 
 
 class _Thesis:
@@ -228,9 +232,7 @@ class _Thesis:
     return model.init(key, self.arch)
 
   def epoch(self, state, e: int, weights, show):
-    rows = self.train.epoch(e)
-    c = self.config
-    rows = augment.batches(rows, c.seed, e, photometric(c)) if c.augment else rows
+    rows = _augmented(self.config, self.train.epoch(e), e)
     return run_epoch(state, rows, weights, self.config, on_step=show)
 
   def evaluate(self, params, split: str) -> dict:
@@ -254,8 +256,7 @@ class _Recurrent:
 
   def epoch(self, state, e: int, weights, show):
     c, losses = self.config, []
-    batches = self.train.epoch(e, c.seed)
-    batches = augment.flight_batches(batches, c.seed, e, photometric(c)) if c.augment else batches
+    batches = _augmented(c, self.train.epoch(e, c.seed), e, flights=True)
     for step, batch in enumerate(batches):
       state, loss = self.sequences.train_step(state, batch, weights, c.l2, c.lr, c.target)
       losses.append(loss)
@@ -317,7 +318,7 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
     else:
       fresh = recipe.init(jax.random.PRNGKey(config.seed))
       if init is not None:
-        check_init(init, fresh)
+        ckpt.check_init(init, fresh)
       state = adam.init(fresh if init is None else init)
       best, history, best_score, bad = state.params, [], -1.0, 0
     for epoch in range(len(history), config.epochs):
@@ -364,19 +365,6 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
         f"macro-F1 {100 * test['macro_f1']:.1f}%"))
   return {"test": test, f"best_val_{SELECT_BY[config.target]}": best_score, "epochs": len(history),
           "history": history}
-
-
-def check_init(init, fresh) -> None:
-  """ValueError unless parameters `init` (a trained model's) have the shapes of the network being
-  trained (`fresh`: its initial parameters), naming the first that differs."""
-  have = {jax.tree_util.keystr(k): np.shape(v) for k, v in jax.tree_util.tree_leaves_with_path(init)}
-  want = {jax.tree_util.keystr(k): np.shape(v) for k, v in jax.tree_util.tree_leaves_with_path(fresh)}
-  for name in sorted(have.keys() | want.keys()):
-    if have.get(name) != want.get(name):
-      theirs = f"has no {name}" if name not in have else f"has {name} of shape {have[name]}"
-      ours = "none" if name not in want else f"shape {want[name]}"
-      raise ValueError(f"the model to start from is another network: it {theirs}, this training's {ours} (give "
-                       "the same --arch, --hidden, --prev-commands and --filters as the model was trained with)")
 
 
 def fit_dagger_round(data_path, run_dir, previous_run, config) -> dict:
