@@ -29,7 +29,9 @@ BLUR: up to the random looks' 0.8 px).
 Every figure the table prints goes to studies/measurements/appearance.json (in git), so a later
 run adds rows without the models of earlier ones; section `appearance` of docs/results.md is
 written from it (`--write-only`: from the file alone). A row is keyed by its model, and by
-`model@samples` where --samples is not the study's 25,000 (its folders in --out end in `-samples`).
+`model@samples` where --samples is not the study's 25,000 (its folders in --out end in `-samples`);
+`--seed S` (DAgger rows only) repeats a row from another DAgger seed (other round-0 rooms and
+flights, other initial weights or batches; the same test and validation rooms), keyed `model+seedS`.
 """
 
 import argparse
@@ -81,13 +83,17 @@ def outcomes(model: pathlib.Path, look: str, flights: int, split: str, workers: 
   return json.loads(path.read_text())
 
 
-def key(name: str, samples: int) -> str:
-  """A row's key in the measurement file (and its folders' name in --out, `@` as `-`)."""
-  return name if samples == SAMPLES or name in SHIPPED else f"{name}@{samples}"
+def key(name: str, samples: int, seed: int = 0) -> str:
+  """A row's key in the measurement file (and its folders' name in --out, `@` and `+` as `-`)."""
+  return (name if samples == SAMPLES or name in SHIPPED else f"{name}@{samples}") + (f"+seed{seed}" if seed else "")
+
+
+def folder(row_key: str) -> str:
+  return row_key.replace("@", "-").replace("+", "-")
 
 
 def _sized(args, name: str) -> pathlib.Path:
-  return args.out / key(name, args.samples).replace("@", "-")
+  return args.out / folder(key(name, args.samples, getattr(args, "seed", 0)))
 
 
 def behaviour_cloned(args, look: str, augment: bool = False, arch: str = "thesis") -> tuple[pathlib.Path, float]:
@@ -111,8 +117,9 @@ def daggered(args, name: str, look: str, arch: str = "thesis", augment: bool = F
   settings = (({} if arch == "thesis" else {"arch": arch}) | ({"augment": True} if augment else {})
               | ({} if oracle == "optimal" else {"oracle": oracle}) | ({"filters": filters} if filters else {})
               | ({"init": str(init)} if init else {}) | ({"augment_blur": augment_blur} if augment_blur else {}))
+  seed = getattr(args, "seed", 0)
   return dagger_run(_sized(args, name), args.samples, args.epochs, args.flights, args.workers, appearance=look,
-                    **settings)
+                    **settings, **({"seed": seed} if seed else {}))
 
 
 def recurrent_dagger(name: str) -> dict:
@@ -161,6 +168,7 @@ def main() -> None:
   parser.add_argument("--models",
                       default="tello-fisheye,tello-fisheye-thesis,bc-default,bc-random,dagger-default,dagger-random",
                       help=f"comma-separated, of {', '.join(ORDER)}")
+  parser.add_argument("--seed", type=int, default=0, help="DAgger's seed, for DAgger rows (default 0)")
   parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/appearance"))
   parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
   parser.add_argument("--write-only", action="store_true", help="write docs/results.md from the measurement file")
@@ -171,23 +179,28 @@ def main() -> None:
   unknown = [n for n in names if n not in ORDER]
   if unknown:
     raise SystemExit(f"unknown model {unknown[0]!r}: one of {', '.join(ORDER)}")
+  if args.seed and any(n in SHIPPED or not n.startswith(("dagger-", "recurrent-dagger-", "recurrent-search-",
+                                                          "recurrent-wide-", "recurrent-tuned-")) for n in names):
+    raise SystemExit("--seed is for DAgger rows (dagger-*, recurrent-*dagger-*) only")
   command = (f"python studies/appearance_study.py --samples {args.samples} --epochs {args.epochs} --flights "
-             f"{args.flights} --val-flights {args.val_flights} --workers {args.workers} --models {args.models}")
+             f"{args.flights} --val-flights {args.val_flights} --workers {args.workers} --models {args.models}"
+             + (f" --seed {args.seed}" if args.seed else ""))
   if names:
     args.out.mkdir(parents=True, exist_ok=True)
   for name in names:
     model, train_s = trained(args, name)
     samples = study_common.card_samples(model) if name in SHIPPED else args.samples  # a shipped model: its card's
-    evals = args.out / "evals" / key(name, args.samples).replace("@", "-")
+    row_key = key(name, args.samples, args.seed)
+    evals = args.out / "evals" / folder(row_key)
     evals.mkdir(parents=True, exist_ok=True)
-    study["rows"][key(name, args.samples)] = {
+    study["rows"][row_key] = {
         "test": {look: outcomes(model, look, args.flights, "test", args.workers, evals) for look in LOOKS},
         "validation": outcomes(model, "default", args.val_flights, "validation", args.workers, evals),
         "train_s": train_s, "samples": samples, "flights": args.flights, "val_flights": args.val_flights,
         "measured": str(datetime.date.today()), "command": command,
-        "machine": f"{platform.machine()}, {os.cpu_count()} cores"}
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores", **({"seed": args.seed} if args.seed else {})}
     study_common.save(args.measurements, study)
-    print(key(name, args.samples), json.dumps(study["rows"][key(name, args.samples)]), flush=True)
+    print(row_key, json.dumps(study["rows"][row_key]), flush=True)
   if not args.no_write:
     docs.write_section("appearance", section(study), docs.RESULTS)
 
@@ -195,10 +208,16 @@ def main() -> None:
 def section(study: dict) -> str:
   """Section `appearance` of docs/results.md from the measurement file's rows."""
   begin, end = docs.markers("appearance")
-  model = lambda k: k.split("@")[0]  # noqa: E731
-  label = lambda k: f"`{model(k)}`" + ("" if k == model(k) else f" at {study['rows'][k]['samples']:,} samples")  # noqa: E731
+  model = lambda k: k.split("@")[0].split("+")[0]  # noqa: E731
+  seed = lambda k: study["rows"][k].get("seed", 0)  # noqa: E731
+  shown = lambda k: model(k) + (f" (seed {seed(k)})" if seed(k) else "")  # noqa: E731
+
+  def label(k: str) -> str:
+    sized = "" if k.split("+")[0] == model(k) else f" at {study['rows'][k]['samples']:,} samples"
+    return f"`{model(k)}`{sized}" + (f" (DAgger seed {seed(k)})" if seed(k) else "")
+
   rows = {k: study["rows"][k] for k in sorted(study["rows"], key=lambda k: (ORDER.index(model(k)),
-                                                                            study["rows"][k]["samples"]))}
+                                                                            study["rows"][k]["samples"], seed(k)))}
   first = next(iter(rows.values()))
   flights, val_flights = first["flights"], first["val_flights"]
   runs = sorted({(r["measured"], r["command"], r["machine"]) for r in rows.values()})
@@ -243,7 +262,7 @@ def section(study: dict) -> str:
     cells = [f"{100 * test[look]['landed_on_platform']:.1f}% / {100 * test[look]['crashed']:.1f}%" for look in LOOKS]
     ratio = test["heldout"]["landed_on_platform"] / max(test["default"]["landed_on_platform"], 1e-9)
     minutes = "-" if row["train_s"] is None else f"{row['train_s'] / 60:.0f}{study_common.shared_mark(row)}"
-    lines.append(f"| {model(name)} | {row['samples']:,} | {row['measured']} | "
+    lines.append(f"| {shown(name)} | {row['samples']:,} | {row['measured']} | "
                  f"{100 * row['validation']['landed_on_platform']:.1f}% | " + " | ".join(cells)
                  + f" | {ratio:.2f} | {minutes} |")
   landed = {n: {look: r["test"][look]["landed_on_platform"] for look in LOOKS} for n, r in rows.items()}
@@ -277,13 +296,19 @@ def section(study: dict) -> str:
                    f"vs {100 * plain['heldout']:.1f}%, grey rooms {100 * other['default']:.1f}% vs "
                    f"{100 * plain['default']:.1f}%.")
   for m in dict.fromkeys(model(k) for k in rows):  # a model measured at several budgets: what more samples bought
-    sized = [k for k in rows if model(k) == m]
+    sized = [k for k in rows if model(k) == m and not seed(k)]
     for small, large in zip(sized, sized[1:]):
       a, b = landed[small], landed[large]
       lines.append(f"- `{m}` from {rows[small]['samples']:,} to {rows[large]['samples']:,} samples: held-out looks "
                    f"{100 * a['heldout']:.1f}% -> {100 * b['heldout']:.1f}%, grey rooms {100 * a['default']:.1f}% -> "
                    f"{100 * b['default']:.1f}%, held-out / default {a['heldout'] / a['default']:.2f}x -> "
                    f"{b['heldout'] / b['default']:.2f}x.")
+  for name in (k for k in rows if seed(k)):  # a row again from another seed: how far one run is from another
+    seed0, again = landed.get(key(model(name), rows[name]["samples"])), landed[name]
+    if seed0:
+      lines.append(f"- {label(name)} against DAgger seed 0: held-out looks {100 * again['heldout']:.1f}% vs "
+                   f"{100 * seed0['heldout']:.1f}%, grey rooms {100 * again['default']:.1f}% vs "
+                   f"{100 * seed0['default']:.1f}%.")
   for name, row in rows.items():
     held = row["test"]["heldout"]
     if name.startswith("recurrent-") and "landed_outside" in held:
