@@ -140,6 +140,12 @@ def test_the_look_parts_section_and_the_readme_agree_with_its_measurement_files(
   assert (f"lands {pct(without['effects'])} under held-out looks without their camera effects "
           f"({pct(without['blur'])} without their blur alone, which held-out looks draw stronger than random ones) "
           f"against {pct(test['heldout'])} with them ({pct(test['default'])} in the grey room)") in readme
+  blurred = "recurrent-tuned-dagger-random-augment-blur"
+  full = looks["rows"][blurred]["test"]["heldout"]["landed_on_platform"]
+  gain = {part: 100 * (study["rows"][blurred]["without"][part]["landed_on_platform"] - full)
+          for part in ("blur", "surfaces")}
+  assert (f"it still lands {gain['blur']:.1f} points more under held-out looks without their blur and "
+          f"{-gain['surfaces']:.1f} fewer without their textures") in readme
 
 
 def test_the_search_section_and_the_readme_agree_with_its_measurement_file():
