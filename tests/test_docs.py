@@ -98,29 +98,6 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
           f"{augmented['default']} in the grey room against {plain['default']}") in readme
 
 
-def test_appearance_study_rows_name_their_recipe_and_seed():
-  sys.path.insert(0, str(ROOT / "studies"))
-  import copy
-
-  import appearance_study
-
-  blur = appearance_study.recurrent_dagger("recurrent-tuned-dagger-random-augment-blur")
-  assert (blur["look"], blur["augment"], blur["augment_blur"]) == ("random", True, appearance_study.BLUR)
-  assert appearance_study.recurrent_dagger("recurrent-tuned-dagger-mixed-augment")["augment_blur"] == 0.0
-  assert appearance_study.key("dagger-random", 50_000, 1) == "dagger-random@50000+seed1"
-  assert appearance_study.folder("dagger-random@50000+seed1") == "dagger-random-50000-seed1"
-  study = appearance_study.load(appearance_study.MEASUREMENTS)
-  name = "recurrent-tuned-dagger-random-augment"
-  again = copy.deepcopy(study["rows"][name]) | {"seed": 1}
-  again["test"]["heldout"]["landed_on_platform"] = 0.5
-  study["rows"][appearance_study.key(name, appearance_study.SAMPLES, 1)] = again
-  text = appearance_study.section(study)
-  assert f"| {name} (seed 1) | 25,000 |" in text and f"| {name} | 25,000 |" in text
-  seed0 = study["rows"][name]["test"]
-  assert (f"- `{name}` (DAgger seed 1) against DAgger seed 0: held-out looks 50.0% vs "
-          f"{100 * seed0['heldout']['landed_on_platform']:.1f}%") in text
-
-
 def test_the_look_parts_section_and_the_readme_agree_with_its_measurement_files():
   sys.path.insert(0, str(ROOT / "studies"))
   import appearance_study

@@ -186,13 +186,15 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
           "held-out / default 0.38x -> 0.42x.") in text
   # The shipped model's recipe on random looks: its settings from its name, compared with both parents.
   assert study.recurrent_dagger("recurrent-search-dagger-random-augment") == {
-      "look": "random", "augment": True, "oracle": "searching", "filters": None, "init": None}
+      "look": "random", "augment": True, "oracle": "searching", "filters": None, "init": None, "augment_blur": 0.0}
   assert study.recurrent_dagger("recurrent-dagger-random") == {
-      "look": "random", "augment": False, "oracle": "optimal", "filters": None, "init": None}
+      "look": "random", "augment": False, "oracle": "optimal", "filters": None, "init": None, "augment_blur": 0.0}
   assert study.recurrent_dagger("recurrent-wide-dagger-random-augment") == {
-      "look": "random", "augment": True, "oracle": "optimal", "filters": (16, 32, 32, 32), "init": None}
+      "look": "random", "augment": True, "oracle": "optimal", "filters": (16, 32, 32, 32), "init": None,
+      "augment_blur": 0.0}
   assert study.recurrent_dagger("recurrent-tuned-dagger-random-augment") == {
-      "look": "random", "augment": True, "oracle": "optimal", "filters": None, "init": study.SHIPPED_MODEL}
+      "look": "random", "augment": True, "oracle": "optimal", "filters": None, "init": study.SHIPPED_MODEL,
+      "augment_blur": 0.0}
   rows["tello-fisheye"] = _looks_row(0.916, 0.888, 0.487, 0.394)
   rows["recurrent-dagger-random-augment"] = _looks_row(0.744, 0.725, 0.682, 0.66)
   rows["recurrent-search-dagger-random-augment"] = _looks_row(0.80, 0.79, 0.75, 0.74)
@@ -323,3 +325,25 @@ def test_the_search_section_counts_rooms_and_flights_by_what_the_camera_showed()
   assert ("`a@100`: where a turn in place shows the platform, it sees it in 1 of 2 flights, a median -1 commands "
           "after the fewest turns that show it, and lands in 100.0% of those. In the rooms that hide it from the "
           "start it sees it in 1 of 2 flights and lands in 0.0% of those, in 0 of the 1 where it never saw it.") in text
+
+
+def test_appearance_study_rows_name_their_recipe_and_seed():
+  import copy
+
+  import appearance_study
+
+  blur = appearance_study.recurrent_dagger("recurrent-tuned-dagger-random-augment-blur")
+  assert (blur["look"], blur["augment"], blur["augment_blur"]) == ("random", True, appearance_study.BLUR)
+  assert appearance_study.recurrent_dagger("recurrent-tuned-dagger-mixed-augment")["augment_blur"] == 0.0
+  assert appearance_study.key("dagger-random", 50_000, 1) == "dagger-random@50000+seed1"
+  assert appearance_study.folder("dagger-random@50000+seed1") == "dagger-random-50000-seed1"
+  study = appearance_study.load(appearance_study.MEASUREMENTS)
+  name = "recurrent-tuned-dagger-random-augment"
+  again = copy.deepcopy(study["rows"][name]) | {"seed": 1}
+  again["test"]["heldout"]["landed_on_platform"] = 0.5
+  study["rows"][appearance_study.key(name, appearance_study.SAMPLES, 1)] = again
+  text = appearance_study.section(study)
+  assert f"| {name} (seed 1) | 25,000 |" in text and f"| {name} | 25,000 |" in text
+  seed0 = study["rows"][name]["test"]
+  assert (f"- `{name}` (DAgger seed 1) against DAgger seed 0: held-out looks 50.0% vs "
+          f"{100 * seed0['heldout']['landed_on_platform']:.1f}%") in text
