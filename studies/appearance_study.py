@@ -252,6 +252,9 @@ def section(study: dict) -> str:
               f"({rows['tello-fisheye-thesis']['samples']:,} samples, default looks), shipped before this study "
               "and beside the recurrent pilot since") + ". Validation: "
            f"{val_flights} validation rooms, default look."
+           + (" `(seed S)`: the row's recipe again from DAgger seed S (other round-0 rooms, DAgger flights, initial "
+              "weights and batches; the same test and validation rooms); rows without one are seed 0."
+              if any(seed(k) for k in rows) else "")
            + "".join(f" Rows measured on {date} were restored from the table they wrote (to the 0.1% printed)."
                      for date in sorted({r["measured"] for r in rows.values() if r.get("restored")})), "",
            "| model | samples | measured | validation landed | " + " | ".join(f"test, {look}" for look in LOOKS)

@@ -89,10 +89,16 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   assert ratio >= appearance_study.TARGET > sharp["heldout"]["landed_on_platform"] / sharp["default"][
       "landed_on_platform"] and all(blurred[k]["landed_on_platform"] < sharp[k]["landed_on_platform"] for k in sharp)
   flown = landed["recurrent-tuned-dagger-random-augment-blur"]
-  assert (f"takes it past the 0.95x target, {flown['heldout']} and {flown['default']} ({ratio:.2f}x), but only by "
+  assert (f"takes it past the 0.95x target once, {flown['heldout']} and {flown['default']} ({ratio:.2f}x), but only by "
           f"landing less everywhere than without the blur (it runs out of commands in "
           f"{100 * blurred['heldout']['did_not_land']:.1f}% of the held-out rooms against "
           f"{100 * sharp['heldout']['did_not_land']:.1f}%)") in readme
+  again = study["rows"]["recurrent-tuned-dagger-random-augment-blur+seed1"]["test"]
+  ratio = again["heldout"]["landed_on_platform"] / again["default"]["landed_on_platform"]
+  assert ratio < appearance_study.TARGET
+  seed1 = landed["recurrent-tuned-dagger-random-augment-blur+seed1"]
+  assert (f"from another DAgger seed lands {seed1['heldout']} and {seed1['default']} ({ratio:.2f}x): one run's "
+          "ratio is not its recipe's") in readme
   augmented, plain = landed["bc-default-augment"], landed["bc-default"]
   assert (f"lands {augmented['heldout']} under held-out looks against {plain['heldout']} without it, and "
           f"{augmented['default']} in the grey room against {plain['default']}") in readme
