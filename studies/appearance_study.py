@@ -30,8 +30,9 @@ Every figure the table prints goes to studies/measurements/appearance.json (in g
 run adds rows without the models of earlier ones; section `appearance` of docs/results.md is
 written from it (`--write-only`: from the file alone). A row is keyed by its model, and by
 `model@samples` where --samples is not the study's 25,000 (its folders in --out end in `-samples`);
-`--seed S` (DAgger rows only) repeats a row from another DAgger seed (other round-0 rooms and
-flights, other initial weights or batches; the same test and validation rooms), keyed `model+seedS`.
+`--seed S` (DAgger rows only) repeats a row from another DAgger seed (other round-0 rooms, flights,
+batches and augmentation, and initial weights where they are fresh; the same test and validation
+rooms), keyed `model+seedS`.
 """
 
 import argparse
@@ -252,9 +253,9 @@ def section(study: dict) -> str:
               f"({rows['tello-fisheye-thesis']['samples']:,} samples, default looks), shipped before this study "
               "and beside the recurrent pilot since") + ". Validation: "
            f"{val_flights} validation rooms, default look."
-           + (" `(seed S)`: the row's recipe again from DAgger seed S (other round-0 rooms, DAgger flights, initial "
-              "weights and batches; the same test and validation rooms); rows without one are seed 0."
-              if any(seed(k) for k in rows) else "")
+           + (" `(seed S)`: the row's recipe again from DAgger seed S (other round-0 rooms, DAgger flights, batches "
+              "and augmentation, and initial weights where they are fresh; the same test and validation rooms); "
+              "rows without one are seed 0." if any(seed(k) for k in rows) else "")
            + "".join(f" Rows measured on {date} were restored from the table they wrote (to the 0.1% printed)."
                      for date in sorted({r["measured"] for r in rows.values() if r.get("restored")})), "",
            "| model | samples | measured | validation landed | " + " | ".join(f"test, {look}" for look in LOOKS)
