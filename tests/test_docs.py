@@ -99,6 +99,10 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   seed1 = landed["recurrent-tuned-dagger-random-augment-blur+seed1"]
   assert (f"from another DAgger seed lands {seed1['heldout']} and {seed1['default']} ({ratio:.2f}x): one run's "
           "ratio is not its recipe's") in readme
+  sharp1 = study["rows"]["recurrent-tuned-dagger-random-augment+seed1"]["test"]
+  flown1 = landed["recurrent-tuned-dagger-random-augment+seed1"]
+  assert (f"(without the blur, seed 1 lands {flown1['heldout']} and {flown1['default']}, "
+          f"{sharp1['heldout']['landed_on_platform'] / sharp1['default']['landed_on_platform']:.2f}x)") in readme
   augmented, plain = landed["bc-default-augment"], landed["bc-default"]
   assert (f"lands {augmented['heldout']} under held-out looks against {plain['heldout']} without it, and "
           f"{augmented['default']} in the grey room against {plain['default']}") in readme
