@@ -65,6 +65,8 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "recurrent-wide-dagger-random-augment", "recurrent-tuned-dagger-random-augment",
          "recurrent-tuned-dagger-mixed-augment", "recurrent-tuned-dagger-random-augment-blur")
 BLUR = 0.8  # `*-augment-blur`: the augmentation's largest blur sigma (px), the random looks' (appearance._effects)
+RECURRENT_DAGGER = ("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
+                    "recurrent-tuned-dagger-")  # the recurrent pilot's DAgger rows (`recurrent_dagger`)
 WIDE = (16, 32, 32, 32)  # `recurrent-wide-*`: the encoder's filters (the thesis network's: 8, 16, 8, 32)
 TARGET = 0.95  # the issue's held-out / default landings
 VERSION = 1  # of the measurement file
@@ -141,8 +143,7 @@ def trained(args, name: str) -> tuple[pathlib.Path, float | None]:
   seconds (None for a shipped model). args: samples, epochs, flights, workers, out."""
   if name in SHIPPED:
     return SHIPPED[name], None
-  if name.startswith(("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
-                      "recurrent-tuned-dagger-")):
+  if name.startswith(RECURRENT_DAGGER):
     return daggered(args, name, arch="recurrent", **recurrent_dagger(name))
   if name.startswith(("bc-", "recurrent-")):
     method, look = name.split("-")[:2]
@@ -180,8 +181,7 @@ def main() -> None:
   unknown = [n for n in names if n not in ORDER]
   if unknown:
     raise SystemExit(f"unknown model {unknown[0]!r}: one of {', '.join(ORDER)}")
-  if args.seed and any(n in SHIPPED or not n.startswith(("dagger-", "recurrent-dagger-", "recurrent-search-",
-                                                          "recurrent-wide-", "recurrent-tuned-")) for n in names):
+  if args.seed and not all(n.startswith(("dagger-", *RECURRENT_DAGGER)) for n in names):
     raise SystemExit("--seed is for DAgger rows (dagger-*, recurrent-*dagger-*) only")
   command = (f"python studies/appearance_study.py --samples {args.samples} --epochs {args.epochs} --flights "
              f"{args.flights} --val-flights {args.val_flights} --workers {args.workers} --models {args.models}"
