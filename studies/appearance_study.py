@@ -25,7 +25,9 @@ trained from the shipped model's weights (`dagger --init`) rather than fresh one
 `recurrent-tuned-dagger-mixed-augment`: the same in rooms half grey, half random
 (`--appearance mixed`); `recurrent-tuned-dagger-random-augment-blur`: as
 `recurrent-tuned-dagger-random-augment`, its augmentation blurring too (`--augment-blur`
-BLUR: up to the random looks' 0.8 px).
+BLUR: up to the random looks' 0.8 px); `recurrent-continued-dagger-random-augment`: DAgger
+continued from the shipped model (`dagger --init --init-flies --lr CONTINUED_LR`): it flies round 0
+itself, and every round trains from the last weights with a tenth of the usual step size.
 Every figure the table prints goes to studies/measurements/appearance.json (in git), so a later
 run adds rows without the models of earlier ones; section `appearance` of docs/results.md is
 written from it (`--write-only`: from the file alone). A row is keyed by its model, and by
@@ -63,10 +65,12 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "recurrent-default", "recurrent-random", "recurrent-dagger-default", "recurrent-dagger-random",
          "recurrent-dagger-random-augment", "recurrent-search-dagger-random-augment",
          "recurrent-wide-dagger-random-augment", "recurrent-tuned-dagger-random-augment",
-         "recurrent-tuned-dagger-mixed-augment", "recurrent-tuned-dagger-random-augment-blur")
+         "recurrent-tuned-dagger-mixed-augment", "recurrent-tuned-dagger-random-augment-blur",
+         "recurrent-continued-dagger-random-augment")
 BLUR = 0.8  # `*-augment-blur`: the augmentation's largest blur sigma (px), the random looks' (appearance._effects)
 RECURRENT_DAGGER = ("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
-                    "recurrent-tuned-dagger-")  # the recurrent pilot's DAgger rows (`recurrent_dagger`)
+                    "recurrent-tuned-dagger-", "recurrent-continued-dagger-")  # the recurrent pilot's DAgger rows
+CONTINUED_LR = 1e-4  # `recurrent-continued-*`: Adam's step size (train's default: 1e-3)
 WIDE = (16, 32, 32, 32)  # `recurrent-wide-*`: the encoder's filters (the thesis network's: 8, 16, 8, 32)
 TARGET = 0.95  # the issue's held-out / default landings
 VERSION = 1  # of the measurement file
@@ -112,14 +116,16 @@ def behaviour_cloned(args, look: str, augment: bool = False, arch: str = "thesis
 
 def daggered(args, name: str, look: str, arch: str = "thesis", augment: bool = False, oracle: str = "optimal",
              filters: tuple | None = None, init: pathlib.Path | None = None,
-             augment_blur: float = 0.0) -> tuple[pathlib.Path, float]:
+             augment_blur: float = 0.0, init_flies: bool = False, lr: float = 1e-3) -> tuple[pathlib.Path, float]:
   """Row `name`: a thesis network (or the recurrent pilot) by DAgger with --samples labelled samples
   of `look` rooms, as the memory study's `-dagger` rows (`oracle` "searching": its `-search-dagger`
-  rows; `init`: round 0 trains from that model's weights): the last round's model and the seconds
+  rows; `init`: round 0 trains from that model's weights, `init_flies`: which flies it; `lr`: the
+  step size): the last round's model and the seconds
   its rounds spent training."""
   settings = (({} if arch == "thesis" else {"arch": arch}) | ({"augment": True} if augment else {})
               | ({} if oracle == "optimal" else {"oracle": oracle}) | ({"filters": filters} if filters else {})
-              | ({"init": str(init)} if init else {}) | ({"augment_blur": augment_blur} if augment_blur else {}))
+              | ({"init": str(init)} if init else {}) | ({"augment_blur": augment_blur} if augment_blur else {})
+              | ({"init_flies": True} if init_flies else {}) | ({"lr": lr} if lr != 1e-3 else {}))
   seed = getattr(args, "seed", 0)
   return dagger_run(_sized(args, name), args.samples, args.epochs, args.flights, args.workers, appearance=look,
                     **settings, **({"seed": seed} if seed else {}))
@@ -127,15 +133,18 @@ def daggered(args, name: str, look: str, arch: str = "thesis", augment: bool = F
 
 def recurrent_dagger(name: str) -> dict:
   """`daggered`'s settings for a `recurrent-dagger-*`, `recurrent-search-dagger-*`,
-  `recurrent-wide-dagger-*` or `recurrent-tuned-dagger-*` (from the shipped model's weights) row
-  (`-augment`: with `--augment`; `-augment-blur`: blurring too)."""
+  `recurrent-wide-dagger-*`, `recurrent-tuned-dagger-*` (from the shipped model's weights) or
+  `recurrent-continued-dagger-*` (continued from the shipped model) row (`-augment`: with `--augment`;
+  `-augment-blur`: blurring too)."""
   blur = name.endswith("-augment-blur")
   augment = blur or name.endswith("-augment")
   return {"look": name.removesuffix("-blur").split("-")[-2 if augment else -1], "augment": augment,
           "augment_blur": BLUR if blur else 0.0,
           "oracle": "searching" if name.startswith("recurrent-search-") else "optimal",
           "filters": WIDE if name.startswith("recurrent-wide-") else None,
-          "init": SHIPPED_MODEL if name.startswith("recurrent-tuned-") else None}
+          "init": SHIPPED_MODEL if name.startswith(("recurrent-tuned-", "recurrent-continued-")) else None,
+          "init_flies": name.startswith("recurrent-continued-"),
+          "lr": CONTINUED_LR if name.startswith("recurrent-continued-") else 1e-3}
 
 
 def trained(args, name: str) -> tuple[pathlib.Path, float | None]:
@@ -239,6 +248,9 @@ def section(study: dict) -> str:
                  if any(n.startswith("recurrent-wide-") for n in rows) else "")
               + ("; `recurrent-tuned-*`: by DAgger whose round 0 trains from the shipped model's weights "
                  "(`dagger --init`)" if any(n.startswith("recurrent-tuned-") for n in rows) else "")
+              + ("; `recurrent-continued-*`: DAgger continued from the shipped model, which flies its round 0 "
+                 f"(`dagger --init --init-flies --lr {CONTINUED_LR:g}`)"
+                 if any(n.startswith("recurrent-continued-") for n in rows) else "")
               + ("; `-mixed-`: in rooms half grey, half of random looks (`--appearance mixed`)"
                  if any("-mixed-" in n for n in rows) else "")
               + ("; `-augment`: with `--augment`" if any(n.endswith("dagger-random-augment") for n in rows) else "")
@@ -290,7 +302,9 @@ def section(study: dict) -> str:
            ("recurrent-tuned-dagger-mixed-augment", "recurrent-tuned-dagger-random-augment"),
            ("recurrent-tuned-dagger-mixed-augment", "tello-fisheye"),
            ("recurrent-tuned-dagger-random-augment-blur", "recurrent-tuned-dagger-random-augment"),
-           ("recurrent-tuned-dagger-random-augment-blur", "tello-fisheye"))
+           ("recurrent-tuned-dagger-random-augment-blur", "tello-fisheye"),
+           ("recurrent-continued-dagger-random-augment", "recurrent-tuned-dagger-random-augment"),
+           ("recurrent-continued-dagger-random-augment", "tello-fisheye"))
   sizes = sorted({r["samples"] for r in rows.values()})
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples
     name, base = key(name, size), key(base, size)

@@ -185,16 +185,18 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
   assert ("`bc-default` from 25,000 to 50,000 samples: held-out looks 30.6% -> 35.0%, grey rooms 79.8% -> 84.0%, "
           "held-out / default 0.38x -> 0.42x.") in text
   # The shipped model's recipe on random looks: its settings from its name, compared with both parents.
+  plain = {"init_flies": False, "lr": 1e-3, "augment_blur": 0.0}  # settings these rows leave as they are
   assert study.recurrent_dagger("recurrent-search-dagger-random-augment") == {
-      "look": "random", "augment": True, "oracle": "searching", "filters": None, "init": None, "augment_blur": 0.0}
+      "look": "random", "augment": True, "oracle": "searching", "filters": None, "init": None, **plain}
   assert study.recurrent_dagger("recurrent-dagger-random") == {
-      "look": "random", "augment": False, "oracle": "optimal", "filters": None, "init": None, "augment_blur": 0.0}
+      "look": "random", "augment": False, "oracle": "optimal", "filters": None, "init": None, **plain}
   assert study.recurrent_dagger("recurrent-wide-dagger-random-augment") == {
-      "look": "random", "augment": True, "oracle": "optimal", "filters": (16, 32, 32, 32), "init": None,
-      "augment_blur": 0.0}
+      "look": "random", "augment": True, "oracle": "optimal", "filters": (16, 32, 32, 32), "init": None, **plain}
   assert study.recurrent_dagger("recurrent-tuned-dagger-random-augment") == {
+      "look": "random", "augment": True, "oracle": "optimal", "filters": None, "init": study.SHIPPED_MODEL, **plain}
+  assert study.recurrent_dagger("recurrent-continued-dagger-random-augment") == {
       "look": "random", "augment": True, "oracle": "optimal", "filters": None, "init": study.SHIPPED_MODEL,
-      "augment_blur": 0.0}
+      **plain, "init_flies": True, "lr": study.CONTINUED_LR}
   rows["tello-fisheye"] = _looks_row(0.916, 0.888, 0.487, 0.394)
   rows["recurrent-dagger-random-augment"] = _looks_row(0.744, 0.725, 0.682, 0.66)
   rows["recurrent-search-dagger-random-augment"] = _looks_row(0.80, 0.79, 0.75, 0.74)

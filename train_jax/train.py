@@ -58,6 +58,8 @@ class TrainConfig:
       raise ValueError(f"prev_commands must be 0 or 2, got {self.prev_commands}")
     if self.augment_blur < 0 or (self.augment_blur and not self.augment):
       raise ValueError(f"augment_blur must be non-negative and needs augment, got {self.augment_blur}")
+    if not self.lr > 0:
+      raise ValueError(f"lr must be positive, got {self.lr}")
     model.check_filters(self.filters)
     object.__setattr__(self, "filters", tuple(self.filters))  # a list compares unequal to the default
 
@@ -370,7 +372,7 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
 def fit_dagger_round(data_path, run_dir, previous_run, config) -> dict:
   """A DAgger round's training (tello_mj.pipeline.dagger.Learner.fit): from the previous round's
   weights when there is one (round 0: the config's `init` model's, if any), with the round's
-  epochs, patience, seed, target and network (batches of 8 whole flights for the recurrent one, 32
+  epochs, patience, seed, target, step size and network (batches of 8 whole flights for the recurrent one, 32
   samples otherwise). A checkpoint in run_dir (a stopped run's) is resumed, a damaged one dropped;
   `resumed_s`: its epochs' training seconds."""
   from train_jax import checkpoint
@@ -386,7 +388,7 @@ def fit_dagger_round(data_path, run_dir, previous_run, config) -> dict:
                              target=config.target, arch=arch, batch=8 if arch == "recurrent" else 32,
                              hidden=config.hidden, history=config.history, frames=config.frames,
                              prev_commands=config.prev_commands, augment=config.augment,
-                             augment_blur=config.augment_blur, filters=config.filters)
+                             augment_blur=config.augment_blur, filters=config.filters, lr=config.lr)
   return {**fit(train_config, data_path, run_dir, resume=resume.exists(), init=init), "resumed_s": resumed_s}
 
 

@@ -94,6 +94,20 @@ def non_negative_float(text: str) -> float:
   return value
 
 
+def positive_float(text: str) -> float:
+  value = non_negative_float(text)
+  if value == 0:
+    raise argparse.ArgumentTypeError("must be above 0, got 0")
+  return value
+
+
+def add_lr(parser) -> None:
+  """--lr: Adam's step size (train, dagger)."""
+  parser.add_argument("--lr", type=positive_float, default=1e-3,
+                      help="Adam's step size (default 0.001; smaller, e.g. 0.0001, keeps more of a model that "
+                      "training starts from)")
+
+
 def goal_radius(text: str) -> float:
   """--goal-radius (m): above 0, at most the platform's half-width (0.30)."""
   value = non_negative_float(text)

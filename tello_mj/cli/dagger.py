@@ -8,6 +8,7 @@ from tello_mj.cli.common import (
   PRESET_NAMES,
   CliError,
   add_appearance,
+  add_lr,
   add_network_options,
   add_workers_options,
   check_network_options,
@@ -52,6 +53,10 @@ def add(commands) -> None:
                   help="a trained model's directory (e.g. tello_mj/models/tello-fisheye): round 0 trains from its "
                   "weights instead of fresh ones (give the network options it was trained with: --arch, --hidden, "
                   "--prev-commands, --filters)")
+  dg.add_argument("--init-flies", action="store_true",
+                  help="with --init: round 0 flies that model (the oracle acting with probability --beta, round r's "
+                  "flights beta^(r+1)) instead of collecting oracle flights: DAgger continued from it")
+  add_lr(dg)
   add_workers_options(dg)
   add_appearance(dg)
   dg.set_defaults(run=_dagger)
@@ -84,6 +89,8 @@ def _dagger(args: argparse.Namespace) -> None:
   if args.oracle == "searching" and args.camera not in SEARCHING_PRESETS:
     raise CliError(f"--oracle searching sees with a single pinhole view: --camera {' or '.join(SEARCHING_PRESETS)}, "
                    f"not {args.camera}")
+  if args.init_flies and args.init is None:
+    raise CliError("--init-flies needs --init (the model that flies round 0)")
   if args.init is not None:
     _check_init(args)
   runner = executor(args)
@@ -102,7 +109,8 @@ def _dagger(args: argparse.Namespace) -> None:
                                appearance=args.appearance, prev_commands=args.prev_commands,
                                augment=args.augment, augment_blur=args.augment_blur, filters=args.filters,
                                oracle=args.oracle,
-                               init=None if args.init is None else str(args.init),
+                               init=None if args.init is None else str(args.init), init_flies=args.init_flies,
+                               lr=args.lr,
                                camera=CameraConfig(preset=args.camera))
   from tello_mj.pipeline.progress import Progress
   bars = {}

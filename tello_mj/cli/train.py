@@ -5,6 +5,7 @@ import pathlib
 
 from tello_mj.cli.common import (
   CliError,
+  add_lr,
   add_network_options,
   check_network_options,
   non_negative_float,
@@ -35,6 +36,7 @@ def add(commands) -> None:
   add_network_options(tr, "thesis: the thesis CNN on one step (default); recurrent: its encoder and a GRU "
                       "over whole flights, a pilot with memory; history: the thesis CNN given the last "
                       "--history commands and --frames images (recurrent and history hold the dataset in memory)")
+  add_lr(tr)
   tr.add_argument("--cache-gb", type=non_negative_float, default=4.0,
                   help="hold the training split in memory when it fits (default 4 GB)")
   tr.set_defaults(run=_train)
@@ -62,7 +64,7 @@ def _train(args: argparse.Namespace) -> None:
                              seed=args.seed, bf16=args.bf16, cache_bytes=round(args.cache_gb * 2**30),
                              target=args.target, arch=args.arch, hidden=args.hidden,
                              history=args.history, frames=args.frames, prev_commands=args.prev_commands,
-                             augment=args.augment, augment_blur=args.augment_blur, filters=args.filters)
+                             augment=args.augment, augment_blur=args.augment_blur, filters=args.filters, lr=args.lr)
   try:
     result = train.fit(config, args.data, args.out, resume=args.resume)
   except checkpoint.CheckpointError as e:

@@ -8,7 +8,10 @@ same test flights (closed-loop evaluation) and a line goes to dagger.json. With 
 "searching" the expert is tello_mj.pipeline.searching (it knows only what the flight's camera has
 shown): round 0 flies it instead of collecting optimal paths, and it labels every later state.
 With `init` (a trained model's directory) round 0 trains from that model's weights instead of
-fresh ones: DAgger that fine-tunes a model, e.g. the shipped one on other looks.
+fresh ones: DAgger that fine-tunes a model, e.g. the shipped one on other looks; with `init_flies`
+as well, round 0 flies that model (oracle share beta) rather than collecting oracle flights, as if
+it were round 0's predecessor (round i: beta ** (i + 1)): DAgger continued from it. `lr`: Adam's
+step size (smaller keeps more of a model to start from).
 
 Files in --out: data.h5 (every round's samples), round_K/ (that round's training run), dagger.json
 (config and one entry per finished round), dagger_timing.json, dagger.png. A run stopped at any
@@ -63,6 +66,8 @@ class DaggerConfig:
   appearance: str = "default"  # the rooms' looks (tello_mj.sim.appearance.MODES)
   oracle: str = "optimal"  # the expert: "optimal" (knows the platform) or "searching" (ORACLES)
   init: str | None = None  # a trained model's directory: round 0 trains from its weights (same network)
+  init_flies: bool = False  # with init: round 0 flies that model as a later round would (DAgger continued)
+  lr: float = 1e-3  # Adam's step size in every round (train.TrainConfig.lr)
   eval_flights: int = 200
   eval_seed: int = 0
   max_commands: int = 100
@@ -87,6 +92,15 @@ class DaggerConfig:
       raise ValueError(f"augment_blur must be non-negative and needs augment, got {self.augment_blur}")
     if len(self.filters) != 4 or min(self.filters) <= 0:
       raise ValueError(f"filters must be 4 positive counts (one for each convolution), got {tuple(self.filters)}")
+    if self.init_flies and self.init is None:
+      raise ValueError("init_flies needs init (the model that flies round 0)")
+    if not self.lr > 0:
+      raise ValueError(f"lr must be positive, got {self.lr}")
+
+  def oracle_share(self, round_index: int) -> float:
+    """How often the oracle acts in round `round_index`'s flights: beta ** round (round 0: 1, its
+    flights the oracle's alone), or beta ** (round + 1) where the init model flies round 0."""
+    return self.beta ** (round_index + 1 if self.init_flies else round_index)
 
   def round_samples(self, round_index: int) -> int:
     if round_index == 0 and self.first_round_samples is not None:
@@ -109,6 +123,10 @@ class DaggerConfig:
       unused.add("oracle")
     if tuple(self.filters) == DaggerConfig.filters:  # the default: as runs made before the option
       unused.add("filters")
+    if not self.init_flies:  # as runs made before the option
+      unused.add("init_flies")
+    if self.lr == DaggerConfig.lr:  # as runs made before the option
+      unused.add("lr")
     identity = {k: v for k, v in dataclasses.asdict(self).items() if k not in {"rounds", "init"} | unused}
     if self.init is not None:  # its weights, wherever the directory lies
       identity["init"] = weights_hash(self.init)
@@ -193,7 +211,7 @@ class DaggerFlyer(Rig):
   def __init__(self, config: DaggerConfig, round_index: int, policy):
     super().__init__(config.room, config.drone, config.camera)
     self.config, self.round = config, round_index
-    self.beta = config.beta ** round_index
+    self.beta = config.oracle_share(round_index)
     self.policy = policy
 
   def __call__(self, k: int) -> Flight:
@@ -213,7 +231,7 @@ class DaggerFlyer(Rig):
 
 
 def _round_flights(config: DaggerConfig, round_index: int, policy, workers: int, executor: parallel.Executor):
-  if round_index == 0 and config.oracle == "optimal":
+  if round_index == 0 and config.oracle == "optimal" and not config.init_flies:
     collect_config = CollectConfig(samples=config.round_samples(0), seed=config.seed, camera=config.camera,
                                    room=config.room, drone=config.drone, appearance=config.appearance)
     make = functools.partial(Collector, collect_config)
@@ -280,7 +298,7 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
     previous = (None if config.init is None else pathlib.Path(config.init)) if r == 0 else out / f"round_{r - 1}"
     if collected is None:
       shutil.rmtree(run_dir, ignore_errors=True)  # an unfinished round starts over
-      model = None if r == 0 else learner.load(previous, config.camera.preset)
+      model = None if r == 0 and not config.init_flies else learner.load(previous, config.camera.preset)
       with DatasetWriter(out / "data.h5", file_config, shape) as writer:
         new_flights = _write_round(config, r, model, writer, workers, progress, executor)
         collected = {"samples": writer.n_samples, "flights": writer.n_flights, "new_flights": new_flights,
@@ -304,7 +322,7 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
     summary = report.summarize(records, {})
     t3 = time.perf_counter()
     test = result["test"]
-    done.append({"round": r, "beta": config.beta ** r if r else 1.0, "samples": samples,
+    done.append({"round": r, "beta": config.oracle_share(r), "samples": samples,
                  "flights": flights, "new_flights": new_flights, "epochs": result["epochs"],
                  "test_accuracy": test["accuracy"], "test_macro_f1": test["macro_f1"],
                  "test_set_accuracy": test["set_accuracy"], "outcomes": summary["outcomes"],
