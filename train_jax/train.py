@@ -16,7 +16,7 @@ import numpy as np
 
 from tello_mj.pipeline import files
 from tello_mj.pipeline.dataset import Dataset, DatasetError, single_label_mask
-from train_jax import adam, augment, metrics, model, recurrent
+from train_jax import adam, augment, compiled, metrics, model, recurrent
 from train_jax.batches import Batches
 
 
@@ -335,6 +335,7 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
         seen += n_rows
         if step % 50 == 0 or seen == len(train):
           bar.update(seen, f"loss {float(loss):.4f}")
+          compiled.free_if_near_limit()  # a process out of memory maps dies (train_jax.compiled)
 
       state, losses = recipe.epoch(state, epoch, weights, show)
       bar.close()
