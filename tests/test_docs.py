@@ -103,6 +103,11 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   flown1 = landed["recurrent-tuned-dagger-random-augment+seed1"]
   assert (f"(without the blur, seed 1 lands {flown1['heldout']} and {flown1['default']}, "
           f"{sharp1['heldout']['landed_on_platform'] / sharp1['default']['landed_on_platform']:.2f}x)") in readme
+  continued = study["rows"]["recurrent-continued-dagger-random-augment"]["test"]
+  flown = landed["recurrent-continued-dagger-random-augment"]
+  assert (f"does worse, {flown['heldout']} and {flown['default']} "
+          f"({continued['heldout']['landed_on_platform'] / continued['default']['landed_on_platform']:.2f}x), "
+          f"running out of commands in {100 * continued['heldout']['did_not_land']:.1f}% of the held-out rooms") in readme
   augmented, plain = landed["bc-default-augment"], landed["bc-default"]
   assert (f"lands {augmented['heldout']} under held-out looks against {plain['heldout']} without it, and "
           f"{augmented['default']} in the grey room against {plain['default']}") in readme
