@@ -27,8 +27,7 @@ trained from the shipped model's weights (`dagger --init`) rather than fresh one
 `recurrent-tuned-dagger-random-augment`, its augmentation blurring too (`--augment-blur`
 BLUR: up to the random looks' 0.8 px); `recurrent-continued-dagger-random-augment`: DAgger
 continued from the shipped model (`dagger --init --init-flies --lr CONTINUED_LR`): it flies round 0
-itself, and every round trains from the last weights with a tenth of the usual step size;
-`recurrent-continued-dagger-mixed-augment`: the same in rooms half grey, half random.
+itself, and every round trains from the last weights with a tenth of the usual step size.
 Every figure the table prints goes to studies/measurements/appearance.json (in git), so a later
 run adds rows without the models of earlier ones; section `appearance` of docs/results.md is
 written from it (`--write-only`: from the file alone). A row is keyed by its model, and by
@@ -67,7 +66,7 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "recurrent-dagger-random-augment", "recurrent-search-dagger-random-augment",
          "recurrent-wide-dagger-random-augment", "recurrent-tuned-dagger-random-augment",
          "recurrent-tuned-dagger-mixed-augment", "recurrent-tuned-dagger-random-augment-blur",
-         "recurrent-continued-dagger-random-augment", "recurrent-continued-dagger-mixed-augment")
+         "recurrent-continued-dagger-random-augment")
 BLUR = 0.8  # `*-augment-blur`: the augmentation's largest blur sigma (px), the random looks' (appearance._effects)
 RECURRENT_DAGGER = ("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
                     "recurrent-tuned-dagger-", "recurrent-continued-dagger-")  # the recurrent pilot's DAgger rows
@@ -121,8 +120,7 @@ def daggered(args, name: str, look: str, arch: str = "thesis", augment: bool = F
   """Row `name`: a thesis network (or the recurrent pilot) by DAgger with --samples labelled samples
   of `look` rooms, as the memory study's `-dagger` rows (`oracle` "searching": its `-search-dagger`
   rows; `init`: round 0 trains from that model's weights, `init_flies`: which flies it; `lr`: the
-  step size): the last round's model and the seconds
-  its rounds spent training."""
+  step size): the last round's model and the seconds its rounds spent training."""
   settings = (({} if arch == "thesis" else {"arch": arch}) | ({"augment": True} if augment else {})
               | ({} if oracle == "optimal" else {"oracle": oracle}) | ({"filters": filters} if filters else {})
               | ({"init": str(init)} if init else {}) | ({"augment_blur": augment_blur} if augment_blur else {})
@@ -305,9 +303,7 @@ def section(study: dict) -> str:
            ("recurrent-tuned-dagger-random-augment-blur", "recurrent-tuned-dagger-random-augment"),
            ("recurrent-tuned-dagger-random-augment-blur", "tello-fisheye"),
            ("recurrent-continued-dagger-random-augment", "recurrent-tuned-dagger-random-augment"),
-           ("recurrent-continued-dagger-random-augment", "tello-fisheye"),
-           ("recurrent-continued-dagger-mixed-augment", "recurrent-continued-dagger-random-augment"),
-           ("recurrent-continued-dagger-mixed-augment", "tello-fisheye"))
+           ("recurrent-continued-dagger-random-augment", "tello-fisheye"))
   sizes = sorted({r["samples"] for r in rows.values()})
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples
     name, base = key(name, size), key(base, size)
