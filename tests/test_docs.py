@@ -107,7 +107,8 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   flown = landed["recurrent-continued-dagger-random-augment"]
   assert (f"does worse, {flown['heldout']} and {flown['default']} "
           f"({continued['heldout']['landed_on_platform'] / continued['default']['landed_on_platform']:.2f}x), "
-          f"running out of commands in {100 * continued['heldout']['did_not_land']:.1f}% of the held-out rooms") in readme
+          f"running out of commands in {100 * continued['heldout']['did_not_land']:.1f}% of the held-out "
+          "rooms") in readme
   augmented, plain = landed["bc-default-augment"], landed["bc-default"]
   assert (f"lands {augmented['heldout']} under held-out looks against {plain['heldout']} without it, and "
           f"{augmented['default']} in the grey room against {plain['default']}") in readme
