@@ -116,7 +116,8 @@ def behaviour_cloned(args, look: str, augment: bool = False, arch: str = "thesis
 
 def daggered(args, name: str, look: str, arch: str = "thesis", augment: bool = False, oracle: str = "optimal",
              filters: tuple | None = None, init: pathlib.Path | None = None,
-             augment_blur: float = 0.0, init_flies: bool = False, lr: float = 1e-3) -> tuple[pathlib.Path, float]:
+             augment_blur: float = 0.0, init_flies: bool = False,
+             lr: float = train.TrainConfig.lr) -> tuple[pathlib.Path, float]:
   """Row `name`: a thesis network (or the recurrent pilot) by DAgger with --samples labelled samples
   of `look` rooms, as the memory study's `-dagger` rows (`oracle` "searching": its `-search-dagger`
   rows; `init`: round 0 trains from that model's weights, `init_flies`: which flies it; `lr`: the
@@ -124,7 +125,7 @@ def daggered(args, name: str, look: str, arch: str = "thesis", augment: bool = F
   settings = (({} if arch == "thesis" else {"arch": arch}) | ({"augment": True} if augment else {})
               | ({} if oracle == "optimal" else {"oracle": oracle}) | ({"filters": filters} if filters else {})
               | ({"init": str(init)} if init else {}) | ({"augment_blur": augment_blur} if augment_blur else {})
-              | ({"init_flies": True} if init_flies else {}) | ({"lr": lr} if lr != 1e-3 else {}))
+              | {"init_flies": init_flies, "lr": lr})  # (the run's identity leaves out their defaults)
   seed = getattr(args, "seed", 0)
   return dagger_run(_sized(args, name), args.samples, args.epochs, args.flights, args.workers, appearance=look,
                     **settings, **({"seed": seed} if seed else {}))
@@ -143,7 +144,7 @@ def recurrent_dagger(name: str) -> dict:
           "filters": WIDE if name.startswith("recurrent-wide-") else None,
           "init": SHIPPED_MODEL if name.startswith(("recurrent-tuned-", "recurrent-continued-")) else None,
           "init_flies": name.startswith("recurrent-continued-"),
-          "lr": CONTINUED_LR if name.startswith("recurrent-continued-") else 1e-3}
+          "lr": CONTINUED_LR if name.startswith("recurrent-continued-") else train.TrainConfig.lr}
 
 
 def trained(args, name: str) -> tuple[pathlib.Path, float | None]:

@@ -373,9 +373,9 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
 def fit_dagger_round(data_path, run_dir, previous_run, config) -> dict:
   """A DAgger round's training (tello_mj.pipeline.dagger.Learner.fit): from the previous round's
   weights when there is one (round 0: the config's `init` model's, if any), with the round's
-  epochs, patience, seed, target, step size and network (batches of 8 whole flights for the recurrent one, 32
-  samples otherwise). A checkpoint in run_dir (a stopped run's) is resumed, a damaged one dropped;
-  `resumed_s`: its epochs' training seconds."""
+  epochs, patience, seed, target, step size and network (batches of 8 whole flights for the
+  recurrent one, 32 samples otherwise). A checkpoint in run_dir (a stopped run's) is resumed, a
+  damaged one dropped; `resumed_s`: its epochs' training seconds."""
   from train_jax import checkpoint
   resume, resumed_s = pathlib.Path(run_dir) / "checkpoint.npz", 0.0
   if resume.exists():
