@@ -97,6 +97,10 @@ class DaggerConfig:
     if not self.lr > 0:
       raise ValueError(f"lr must be positive, got {self.lr}")
 
+  def model_flies(self, round_index: int) -> bool:
+    """Whether a model flies round `round_index` (every round after 0; round 0 where init_flies)."""
+    return round_index > 0 or self.init_flies
+
   def oracle_share(self, round_index: int) -> float:
     """How often the oracle acts in round `round_index`'s flights: beta ** round (round 0: 1, its
     flights the oracle's alone), or beta ** (round + 1) where the init model flies round 0."""
@@ -231,7 +235,7 @@ class DaggerFlyer(Rig):
 
 
 def _round_flights(config: DaggerConfig, round_index: int, policy, workers: int, executor: parallel.Executor):
-  if round_index == 0 and config.oracle == "optimal" and not config.init_flies:
+  if not config.model_flies(round_index) and config.oracle == "optimal":
     collect_config = CollectConfig(samples=config.round_samples(0), seed=config.seed, camera=config.camera,
                                    room=config.room, drone=config.drone, appearance=config.appearance)
     make = functools.partial(Collector, collect_config)
@@ -298,7 +302,7 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
     previous = (None if config.init is None else pathlib.Path(config.init)) if r == 0 else out / f"round_{r - 1}"
     if collected is None:
       shutil.rmtree(run_dir, ignore_errors=True)  # an unfinished round starts over
-      model = None if r == 0 and not config.init_flies else learner.load(previous, config.camera.preset)
+      model = learner.load(previous, config.camera.preset) if config.model_flies(r) else None
       with DatasetWriter(out / "data.h5", file_config, shape) as writer:
         new_flights = _write_round(config, r, model, writer, workers, progress, executor)
         collected = {"samples": writer.n_samples, "flights": writer.n_flights, "new_flights": new_flights,
