@@ -22,6 +22,8 @@ oracle) on random looks with `--augment`; `recurrent-wide-dagger-random-augment`
 `recurrent-dagger-random-augment` with a wider image encoder (`--filters 16,32,32,32`);
 `recurrent-tuned-dagger-random-augment`: as `recurrent-dagger-random-augment`, its round 0
 trained from the shipped model's weights (`dagger --init`) rather than fresh ones;
+`recurrent-tuned-search-dagger-random-augment`: the same with the searching oracle, the shipped
+model's own (its round 0 clones the paths the shipped model learnt from, not the optimal ones);
 `recurrent-tuned-dagger-mixed-augment`: the same in rooms half grey, half random
 (`--appearance mixed`); `recurrent-tuned-dagger-random-augment-blur`: as
 `recurrent-tuned-dagger-random-augment`, its augmentation blurring too (`--augment-blur`
@@ -66,10 +68,11 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "recurrent-dagger-random-augment", "recurrent-search-dagger-random-augment",
          "recurrent-wide-dagger-random-augment", "recurrent-tuned-dagger-random-augment",
          "recurrent-tuned-dagger-mixed-augment", "recurrent-tuned-dagger-random-augment-blur",
-         "recurrent-continued-dagger-random-augment")
+         "recurrent-continued-dagger-random-augment", "recurrent-tuned-search-dagger-random-augment")
 BLUR = 0.8  # `*-augment-blur`: the augmentation's largest blur sigma (px), the random looks' (appearance._effects)
 RECURRENT_DAGGER = ("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
-                    "recurrent-tuned-dagger-", "recurrent-continued-dagger-")  # the recurrent pilot's DAgger rows
+                    "recurrent-tuned-dagger-", "recurrent-continued-dagger-",
+                    "recurrent-tuned-search-dagger-")  # the recurrent pilot's DAgger rows
 CONTINUED_LR = 1e-4  # `recurrent-continued-*`: Adam's step size (train's default: 1e-3)
 WIDE = (16, 32, 32, 32)  # `recurrent-wide-*`: the encoder's filters (the thesis network's: 8, 16, 8, 32)
 TARGET = 0.95  # the issue's held-out / default landings
@@ -133,14 +136,15 @@ def daggered(args, name: str, look: str, arch: str = "thesis", augment: bool = F
 
 def recurrent_dagger(name: str) -> dict:
   """`daggered`'s settings for a `recurrent-dagger-*`, `recurrent-search-dagger-*`,
-  `recurrent-wide-dagger-*`, `recurrent-tuned-dagger-*` (from the shipped model's weights) or
+  `recurrent-wide-dagger-*`, `recurrent-tuned-dagger-*` (from the shipped model's weights;
+  `recurrent-tuned-search-dagger-*`: with the searching oracle too) or
   `recurrent-continued-dagger-*` (continued from the shipped model) row (`-augment`: with `--augment`;
   `-augment-blur`: blurring too)."""
   blur = name.endswith("-augment-blur")
   augment = blur or name.endswith("-augment")
   return {"look": name.removesuffix("-blur").split("-")[-2 if augment else -1], "augment": augment,
           "augment_blur": BLUR if blur else 0.0,
-          "oracle": "searching" if name.startswith("recurrent-search-") else "optimal",
+          "oracle": "searching" if "-search-" in name else "optimal",
           "filters": WIDE if name.startswith("recurrent-wide-") else None,
           "init": SHIPPED_MODEL if name.startswith(("recurrent-tuned-", "recurrent-continued-")) else None,
           "init_flies": name.startswith("recurrent-continued-"),
@@ -247,7 +251,9 @@ def section(study: dict) -> str:
               + (f"; `recurrent-wide-*`: with a wider image encoder (`--filters {','.join(map(str, WIDE))}`)"
                  if any(n.startswith("recurrent-wide-") for n in rows) else "")
               + ("; `recurrent-tuned-*`: by DAgger whose round 0 trains from the shipped model's weights "
-                 "(`dagger --init`)" if any(n.startswith("recurrent-tuned-") for n in rows) else "")
+                 "(`dagger --init`)" + ("; `recurrent-tuned-search-*`: the same with the searching oracle"
+                                        if any(n.startswith("recurrent-tuned-search-") for n in rows) else "")
+                 if any(n.startswith("recurrent-tuned-") for n in rows) else "")
               + ("; `recurrent-continued-*`: DAgger continued from the shipped model, which flies its round 0 "
                  f"(`dagger --init --init-flies --lr {CONTINUED_LR:g}`)"
                  if any(n.startswith("recurrent-continued-") for n in rows) else "")
@@ -304,7 +310,9 @@ def section(study: dict) -> str:
            ("recurrent-tuned-dagger-random-augment-blur", "recurrent-tuned-dagger-random-augment"),
            ("recurrent-tuned-dagger-random-augment-blur", "tello-fisheye"),
            ("recurrent-continued-dagger-random-augment", "recurrent-tuned-dagger-random-augment"),
-           ("recurrent-continued-dagger-random-augment", "tello-fisheye"))
+           ("recurrent-continued-dagger-random-augment", "tello-fisheye"),
+           ("recurrent-tuned-search-dagger-random-augment", "recurrent-tuned-dagger-random-augment"),
+           ("recurrent-tuned-search-dagger-random-augment", "tello-fisheye"))
   sizes = sorted({r["samples"] for r in rows.values()})
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples
     name, base = key(name, size), key(base, size)

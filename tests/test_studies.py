@@ -197,6 +197,8 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
   assert study.recurrent_dagger("recurrent-continued-dagger-random-augment") == {
       "look": "random", "augment": True, "oracle": "optimal", "filters": None, "init": study.SHIPPED_MODEL,
       **plain, "init_flies": True, "lr": study.CONTINUED_LR}
+  assert study.recurrent_dagger("recurrent-tuned-search-dagger-random-augment") == {
+      "look": "random", "augment": True, "oracle": "searching", "filters": None, "init": study.SHIPPED_MODEL, **plain}
   rows["tello-fisheye"] = _looks_row(0.916, 0.888, 0.487, 0.394)
   rows["recurrent-dagger-random-augment"] = _looks_row(0.744, 0.725, 0.682, 0.66)
   rows["recurrent-search-dagger-random-augment"] = _looks_row(0.80, 0.79, 0.75, 0.74)
