@@ -81,6 +81,12 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   for name in ("recurrent-dagger-random-augment", "recurrent-dagger-random-augment@50000",
                "recurrent-tuned-dagger-random-augment"):
     assert f"{landed[name]['heldout']} and {landed[name]['default']} (0.9" in readme
+  tuned, more = (study["rows"][f"recurrent-tuned-dagger-random-augment{size}"] for size in ("", "@50000"))
+  flown = landed["recurrent-tuned-dagger-random-augment@50000"]
+  assert (f"on 50,000 it lands no more, {flown['heldout']} and {flown['default']} "
+          f"({more['test']['heldout']['landed_on_platform'] / more['test']['default']['landed_on_platform']:.2f}x; "
+          f"validation {100 * more['validation']['landed_on_platform']:.1f}% against "
+          f"{100 * tuned['validation']['landed_on_platform']:.1f}%)") in readme
   mixed = landed["recurrent-tuned-dagger-mixed-augment"]
   assert f"keeps more of the grey room ({mixed['default']}) but lands {mixed['heldout']} under held-out" in readme
   blurred, sharp = study["rows"]["recurrent-tuned-dagger-random-augment-blur"]["test"], study["rows"][
