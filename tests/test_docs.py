@@ -87,6 +87,12 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
           f"({more['test']['heldout']['landed_on_platform'] / more['test']['default']['landed_on_platform']:.2f}x; "
           f"validation {100 * more['validation']['landed_on_platform']:.1f}% against "
           f"{100 * tuned['validation']['landed_on_platform']:.1f}%)") in readme
+  searched, flown = (study["rows"]["recurrent-tuned-search-dagger-random-augment"]["test"],
+                     landed["recurrent-tuned-search-dagger-random-augment"])
+  assert (f"searching oracle as well, it flies the grey room a little better ({flown['default']}) but lands "
+          f"{flown['heldout']} under held-out looks "
+          f"({searched['heldout']['landed_on_platform'] / searched['default']['landed_on_platform']:.2f}x), "
+          f"running out of commands in {100 * searched['heldout']['did_not_land']:.1f}% of them") in readme
   mixed = landed["recurrent-tuned-dagger-mixed-augment"]
   assert f"keeps more of the grey room ({mixed['default']}) but lands {mixed['heldout']} under held-out" in readme
   blurred, sharp = study["rows"]["recurrent-tuned-dagger-random-augment-blur"]["test"], study["rows"][
