@@ -60,6 +60,7 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   import appearance_study
 
   study = appearance_study.load(appearance_study.MEASUREMENTS)
+  share = lambda test: test["heldout"]["landed_on_platform"] / test["default"]["landed_on_platform"]  # noqa: E731
   assert study["rows"]["tello-fisheye-thesis"]["test"]["heldout"]["landed_on_platform"] == 0.43
   begin, end = docs.markers("appearance")
   text = docs.RESULTS.read_text()
@@ -75,8 +76,7 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   searching, flown = study["rows"]["recurrent-search-dagger-random-augment"]["test"], landed[
       "recurrent-search-dagger-random-augment"]
   assert (f"with `--augment` does worse at 25,000 samples: {flown['heldout']} and {flown['default']} "
-          f"({searching['heldout']['landed_on_platform'] / searching['default']['landed_on_platform']:.2f}x); "
-          "it runs out of commands in "
+          f"({share(searching):.2f}x); it runs out of commands in "
           f"{100 * searching['heldout']['did_not_land']:.1f}% of the held-out rooms") in readme
   for name in ("recurrent-dagger-random-augment", "recurrent-dagger-random-augment@50000",
                "recurrent-tuned-dagger-random-augment"):
@@ -84,29 +84,27 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   tuned, more = (study["rows"][f"recurrent-tuned-dagger-random-augment{size}"] for size in ("", "@50000"))
   flown = landed["recurrent-tuned-dagger-random-augment@50000"]
   assert (f"on 50,000 it lands no more, {flown['heldout']} and {flown['default']} "
-          f"({more['test']['heldout']['landed_on_platform'] / more['test']['default']['landed_on_platform']:.2f}x; "
-          f"validation {100 * more['validation']['landed_on_platform']:.1f}% against "
+          f"({share(more['test']):.2f}x; validation {100 * more['validation']['landed_on_platform']:.1f}% against "
           f"{100 * tuned['validation']['landed_on_platform']:.1f}%)") in readme
   searched, flown = (study["rows"]["recurrent-tuned-search-dagger-random-augment"]["test"],
                      landed["recurrent-tuned-search-dagger-random-augment"])
   assert (f"searching oracle as well, it flies the grey room a little better ({flown['default']}) but lands "
-          f"{flown['heldout']} under held-out looks "
-          f"({searched['heldout']['landed_on_platform'] / searched['default']['landed_on_platform']:.2f}x), "
-          f"running out of commands in {100 * searched['heldout']['did_not_land']:.1f}% of them") in readme
+          f"{flown['heldout']} under held-out looks ({share(searched):.2f}x), running out of commands in "
+          f"{100 * searched['heldout']['did_not_land']:.1f}% of them") in readme
   mixed = landed["recurrent-tuned-dagger-mixed-augment"]
   assert f"keeps more of the grey room ({mixed['default']}) but lands {mixed['heldout']} under held-out" in readme
   blurred, sharp = study["rows"]["recurrent-tuned-dagger-random-augment-blur"]["test"], study["rows"][
       "recurrent-tuned-dagger-random-augment"]["test"]
-  ratio = blurred["heldout"]["landed_on_platform"] / blurred["default"]["landed_on_platform"]
-  assert ratio >= appearance_study.TARGET > sharp["heldout"]["landed_on_platform"] / sharp["default"][
-      "landed_on_platform"] and all(blurred[k]["landed_on_platform"] < sharp[k]["landed_on_platform"] for k in sharp)
+  ratio = share(blurred)
+  assert ratio >= appearance_study.TARGET > share(sharp)
+  assert all(blurred[k]["landed_on_platform"] < sharp[k]["landed_on_platform"] for k in sharp)
   flown = landed["recurrent-tuned-dagger-random-augment-blur"]
   assert (f"takes it past the 0.95x target once, {flown['heldout']} and {flown['default']} ({ratio:.2f}x), but only by "
           f"landing less everywhere than without the blur (it runs out of commands in "
           f"{100 * blurred['heldout']['did_not_land']:.1f}% of the held-out rooms against "
           f"{100 * sharp['heldout']['did_not_land']:.1f}%)") in readme
   again = study["rows"]["recurrent-tuned-dagger-random-augment-blur+seed1"]["test"]
-  ratio = again["heldout"]["landed_on_platform"] / again["default"]["landed_on_platform"]
+  ratio = share(again)
   assert ratio < appearance_study.TARGET
   seed1 = landed["recurrent-tuned-dagger-random-augment-blur+seed1"]
   assert (f"from another DAgger seed lands {seed1['heldout']} and {seed1['default']} ({ratio:.2f}x): one run's "
@@ -114,11 +112,11 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   sharp1 = study["rows"]["recurrent-tuned-dagger-random-augment+seed1"]["test"]
   flown1 = landed["recurrent-tuned-dagger-random-augment+seed1"]
   assert (f"(without the blur, seed 1 lands {flown1['heldout']} and {flown1['default']}, "
-          f"{sharp1['heldout']['landed_on_platform'] / sharp1['default']['landed_on_platform']:.2f}x)") in readme
+          f"{share(sharp1):.2f}x)") in readme
   continued = study["rows"]["recurrent-continued-dagger-random-augment"]["test"]
   flown = landed["recurrent-continued-dagger-random-augment"]
   assert (f"does worse, {flown['heldout']} and {flown['default']} "
-          f"({continued['heldout']['landed_on_platform'] / continued['default']['landed_on_platform']:.2f}x), "
+          f"({share(continued):.2f}x), "
           f"running out of commands in {100 * continued['heldout']['did_not_land']:.1f}% of the held-out "
           "rooms") in readme
   augmented, plain = landed["bc-default-augment"], landed["bc-default"]
