@@ -24,7 +24,10 @@ oracle) on random looks with `--augment`; `recurrent-wide-dagger-random-augment`
 trained from the shipped model's weights (`dagger --init`) rather than fresh ones;
 `recurrent-tuned-search-dagger-random-augment`: the same with the searching oracle, the shipped
 model's own (its round 0 clones the paths the shipped model learnt from, not the optimal ones);
-`recurrent-tuned-dagger-mixed-augment`: the same in rooms half grey, half random
+`recurrent-tuned-teacher-dagger-random-augment`: as `recurrent-tuned-dagger-random-augment` with
+the shipped model as the expert (`dagger --oracle teacher`: it labels each state with its own
+command for the room's grey twin, and flies round 0); `recurrent-tuned-dagger-mixed-augment`: as
+`recurrent-tuned-dagger-random-augment` in rooms half grey, half random
 (`--appearance mixed`); `recurrent-tuned-dagger-random-augment-blur`: as
 `recurrent-tuned-dagger-random-augment`, its augmentation blurring too (`--augment-blur`
 BLUR: up to the random looks' 0.8 px); `recurrent-continued-dagger-random-augment`: DAgger
@@ -68,11 +71,12 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "recurrent-dagger-random-augment", "recurrent-search-dagger-random-augment",
          "recurrent-wide-dagger-random-augment", "recurrent-tuned-dagger-random-augment",
          "recurrent-tuned-dagger-mixed-augment", "recurrent-tuned-dagger-random-augment-blur",
-         "recurrent-continued-dagger-random-augment", "recurrent-tuned-search-dagger-random-augment")
+         "recurrent-continued-dagger-random-augment", "recurrent-tuned-search-dagger-random-augment",
+         "recurrent-tuned-teacher-dagger-random-augment")
 BLUR = 0.8  # `*-augment-blur`: the augmentation's largest blur sigma (px), the random looks' (appearance._effects)
 RECURRENT_DAGGER = ("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
-                    "recurrent-tuned-dagger-", "recurrent-continued-dagger-",
-                    "recurrent-tuned-search-dagger-")  # the recurrent pilot's DAgger rows
+                    "recurrent-tuned-dagger-", "recurrent-continued-dagger-", "recurrent-tuned-search-dagger-",
+                    "recurrent-tuned-teacher-dagger-")  # the recurrent pilot's DAgger rows
 CONTINUED_LR = 1e-4  # `recurrent-continued-*`: Adam's step size (train's default: 1e-3)
 WIDE = (16, 32, 32, 32)  # `recurrent-wide-*`: the encoder's filters (the thesis network's: 8, 16, 8, 32)
 TARGET = 0.95  # the issue's held-out / default landings
@@ -127,6 +131,7 @@ def daggered(args, name: str, look: str, arch: str = "thesis", augment: bool = F
   step size): the last round's model and the seconds its rounds spent training."""
   settings = (({} if arch == "thesis" else {"arch": arch}) | ({"augment": True} if augment else {})
               | ({} if oracle == "optimal" else {"oracle": oracle}) | ({"filters": filters} if filters else {})
+              | ({"teacher": str(SHIPPED_MODEL)} if oracle == "teacher" else {})
               | ({"init": str(init)} if init else {}) | ({"augment_blur": augment_blur} if augment_blur else {})
               | {"init_flies": init_flies, "lr": lr})  # (the run's identity leaves out their defaults)
   seed = getattr(args, "seed", 0)
@@ -144,7 +149,7 @@ def recurrent_dagger(name: str) -> dict:
   augment = blur or name.endswith("-augment")
   return {"look": name.removesuffix("-blur").split("-")[-2 if augment else -1], "augment": augment,
           "augment_blur": BLUR if blur else 0.0,
-          "oracle": "searching" if "-search-" in name else "optimal",
+          "oracle": "searching" if "-search-" in name else "teacher" if "-teacher-" in name else "optimal",
           "filters": WIDE if name.startswith("recurrent-wide-") else None,
           "init": SHIPPED_MODEL if name.startswith(("recurrent-tuned-", "recurrent-continued-")) else None,
           "init_flies": name.startswith("recurrent-continued-"),
@@ -253,6 +258,9 @@ def section(study: dict) -> str:
               + ("; `recurrent-tuned-*`: by DAgger whose round 0 trains from the shipped model's weights "
                  "(`dagger --init`)" + ("; `recurrent-tuned-search-*`: the same with the searching oracle"
                                         if any(n.startswith("recurrent-tuned-search-") for n in rows) else "")
+                 + ("; `recurrent-tuned-teacher-*`: the same with the shipped model as the expert, which labels "
+                    "each state by its grey twin (`dagger --oracle teacher`)"
+                    if any(n.startswith("recurrent-tuned-teacher-") for n in rows) else "")
                  if any(n.startswith("recurrent-tuned-") for n in rows) else "")
               + ("; `recurrent-continued-*`: DAgger continued from the shipped model, which flies its round 0 "
                  f"(`dagger --init --init-flies --lr {CONTINUED_LR:g}`)"
@@ -312,7 +320,9 @@ def section(study: dict) -> str:
            ("recurrent-continued-dagger-random-augment", "recurrent-tuned-dagger-random-augment"),
            ("recurrent-continued-dagger-random-augment", "tello-fisheye"),
            ("recurrent-tuned-search-dagger-random-augment", "recurrent-tuned-dagger-random-augment"),
-           ("recurrent-tuned-search-dagger-random-augment", "tello-fisheye"))
+           ("recurrent-tuned-search-dagger-random-augment", "tello-fisheye"),
+           ("recurrent-tuned-teacher-dagger-random-augment", "recurrent-tuned-dagger-random-augment"),
+           ("recurrent-tuned-teacher-dagger-random-augment", "tello-fisheye"))
   sizes = sorted({r["samples"] for r in rows.values()})
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples
     name, base = key(name, size), key(base, size)

@@ -135,6 +135,40 @@ def test_a_look_without_a_part_renders_as_with_it_less_that_part_and_without_all
     assert np.abs(shots[parts] - grey_shot).mean() > 2, parts  # and the rest of the look stays
 
 
+@pytest.mark.parametrize("preset", ["fisheye", "fisheye-true"])
+def test_a_rooms_grey_twin_renders_as_the_grey_room_and_leaves_the_rooms_own_look_as_it_was(preset):
+  from tello_mj import actions
+  from tello_mj.sim import scene
+  from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
+  from tello_mj.sim.rig import Rig
+
+  room = RoomConfig()
+  looks = {f: scene.sample_scene(room, np.random.default_rng(5), appearance=f) for f in ("default", "heldout")}
+  assert looks["heldout"].appearance.lights and looks["heldout"].appearance.tilt_deg != 0.0
+
+  def flown(rig, params):
+    rig.load(params)
+    rig.drone.execute(actions.TAKEOFF)
+    rig.drone.execute(actions.CW)
+
+  with Rig(room, DroneConfig(), CameraConfig(preset=preset)) as rig:
+    flown(rig, looks["default"])
+    grey = rig.camera.render(rig.stage.data)
+    np.testing.assert_array_equal(rig.render_grey(), grey)  # a grey room is its own twin
+    flown(rig, looks["heldout"])
+    own, own_lit = rig.camera.render(rig.stage.data), rig.camera.render(rig.stage.data, effects=False)
+    twin = rig.render_grey()
+    after, after_lit = rig.camera.render(rig.stage.data), rig.camera.render(rig.stage.data, effects=False)
+    flown(rig, looks["heldout"])  # the same room again: its noise stream from the start
+    own_again, _ = rig.camera.render(rig.stage.data), rig.render_grey()
+    after_again = rig.camera.render(rig.stage.data)
+  np.testing.assert_array_equal(twin, grey)  # the same state as the grey room shows it
+  assert np.abs(own.astype(int) - grey).mean() > 10  # (the room's own look is far from it)
+  np.testing.assert_array_equal(own_again, own)
+  np.testing.assert_array_equal(after_again, after)  # a twin between frames draws none of their noise
+  np.testing.assert_array_equal(after_lit, own_lit)  # the look's surfaces, lights and jitter are back
+
+
 def test_collect_eval_and_gen_scene_take_the_appearance_and_a_seed_gives_the_same_data_on_any_workers(tmp_path):
   import h5py
 

@@ -136,7 +136,7 @@ def test_dagger_flights_on_ray_are_the_local_ones():
   policy = ModelPolicy(SHIPPED_MODEL)
 
   def flights(executor):
-    made = dagger._round_flights(config, 1, policy, 2, executor)
+    made = dagger._round_flights(config, 1, policy, None, 2, executor)
     try:
       return [next(made) for _ in range(4)]
     finally:

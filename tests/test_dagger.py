@@ -263,3 +263,61 @@ def test_dagger_continued_from_a_model_flies_it_in_round_0(straight, tmp_path, c
   assert capsys.readouterr().err.strip().endswith("--init-flies needs --init (the model that flies round 0)")
   assert cli.main([*args, "--lr", "0"]) == 2
   assert "must be above 0" in capsys.readouterr().err and not (tmp_path / "cli").exists()
+
+
+def test_a_teacher_labels_each_state_with_its_command_for_the_rooms_grey_twin(tmp_path, capsys):
+  import dataclasses
+
+  from tello_mj.sim.appearance import Appearance
+  teacher = "tello_mj/models/tello-fisheye"
+  config = dagger.DaggerConfig(rounds=2, samples_per_round=120, epochs=1, eval_flights=1, appearance="random",
+                               oracle="teacher", teacher=teacher)
+  assert "teacher" not in CONFIG.identity() and config.identity()["teacher"] == dagger.weights_hash(teacher)
+  with pytest.raises(ValueError, match="oracle 'teacher' needs teacher"):
+    dagger.DaggerConfig(rounds=1, samples_per_round=10, oracle="teacher")
+  with pytest.raises(ValueError, match="oracle 'teacher' needs teacher"):
+    dagger.DaggerConfig(rounds=1, samples_per_round=10, teacher=teacher)
+  state = dagger.run(config, tmp_path / "run", LEARNER, log=lambda line: None)
+  assert [r["samples"] for r in state["rounds"]] == [120, 240]
+  pilot = ModelPolicy(teacher)
+  with dagger.DaggerFlyer(config, 0, None, pilot) as flyer:  # round 0: the teacher flies alone
+    made = flyer(0)
+    params = flyer.stage.params
+    assert params.appearance.family == "random"
+    twins = []
+    flyer.load(params)
+    own = flight_loop.fly(flyer, params, _Twins(pilot, flyer, twins), config.max_commands, flight=0)
+    grey = dataclasses.replace(params, appearance=Appearance())
+    flyer.load(grey)  # the same room in the grey look: the teacher flies it as it labelled the other
+    log = flight_loop.fly(flyer, grey, pilot, config.max_commands, flight=0)
+  assert len(made) >= 3 and made.labels.tolist() == log.actions.tolist() == own.actions.tolist()
+  assert set(made.optimal.tolist()) <= {1 << a for a in range(5)}  # one command a state
+  np.testing.assert_array_equal(made.images, own.images)  # the learner's images: the room's own look
+  np.testing.assert_array_equal(np.array(twins), log.images)  # the teacher's: the grey room's
+  assert np.abs(made.images.astype(int) - log.images).mean() > 10
+  with dataset.Dataset(tmp_path / "run" / "data.h5") as data:
+    assert data.labels()[:len(made)].tolist() == made.labels.tolist()
+  args = ["dagger", "--rounds", "1", "--samples-per-round", "10", "--out", str(tmp_path / "cli")]
+  capsys.readouterr()
+  assert cli.main([*args, "--oracle", "teacher"]) == 2
+  assert cli.main([*args, "--teacher", teacher]) == 2
+  assert cli.main([*args, "--oracle", "teacher", "--teacher", str(tmp_path)]) == 2
+  assert cli.main([*args, "--oracle", "teacher", "--teacher", teacher, "--camera", "front"]) == 2
+  err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error")]
+  assert len(err) == 4 and "needs --teacher MODEL" in err[0] and "needs --teacher MODEL" in err[1], err
+  assert "no trained model there" in err[2] and "trained on the 'fisheye' camera" in err[3], err
+  assert not (tmp_path / "cli").exists()
+
+
+class _Twins(flight_loop.Policy):
+  """`model` flying a room on its grey twins (rendered by `rig`), which it keeps in `twins`."""
+
+  def __init__(self, model, rig, twins):
+    self.model, self.rig, self.twins = model, rig, twins
+
+  def reset(self) -> None:
+    self.model.reset()
+
+  def __call__(self, obs):
+    self.twins.append(self.rig.render_grey())
+    return self.model(obs._replace(image=self.twins[-1]))

@@ -1,5 +1,6 @@
 """The study scripts' summaries of flight records (the numbers their tables print)."""
 
+import argparse
 import json
 import pathlib
 import sys
@@ -199,6 +200,14 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
       **plain, "init_flies": True, "lr": study.CONTINUED_LR}
   assert study.recurrent_dagger("recurrent-tuned-search-dagger-random-augment") == {
       "look": "random", "augment": True, "oracle": "searching", "filters": None, "init": study.SHIPPED_MODEL, **plain}
+  teacher = study.recurrent_dagger("recurrent-tuned-teacher-dagger-random-augment")
+  assert teacher == {"look": "random", "augment": True, "oracle": "teacher", "filters": None,
+                     "init": study.SHIPPED_MODEL, **plain}
+  runs = []
+  monkeypatch.setattr(study, "dagger_run", lambda run_dir, *a, **settings: runs.append(settings) or (run_dir, 0.0))
+  study.daggered(argparse.Namespace(samples=25000, epochs=1, flights=1, workers=1, out=pathlib.Path("x")),
+                 "recurrent-tuned-teacher-dagger-random-augment", arch="recurrent", **teacher)
+  assert runs[0]["oracle"] == "teacher" and runs[0]["teacher"] == str(study.SHIPPED_MODEL) == runs[0]["init"]
   rows["tello-fisheye"] = _looks_row(0.916, 0.888, 0.487, 0.394)
   rows["recurrent-dagger-random-augment"] = _looks_row(0.744, 0.725, 0.682, 0.66)
   rows["recurrent-search-dagger-random-augment"] = _looks_row(0.80, 0.79, 0.75, 0.74)

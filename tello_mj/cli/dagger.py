@@ -20,7 +20,7 @@ from tello_mj.cli.common import (
 )
 from tello_mj.sim import gl
 
-ORACLES = ("optimal", "searching")  # tello_mj.pipeline.dagger.ORACLES (imported only to run)
+ORACLES = ("optimal", "searching", "teacher")  # tello_mj.pipeline.dagger.ORACLES (imported only to run)
 SEARCHING_PRESETS = ("fisheye", "front", "diagonal", "bottom")  # the single pinhole views it sees with
 
 
@@ -48,7 +48,12 @@ def add(commands) -> None:
   dg.add_argument("--oracle", choices=ORACLES, default="optimal",
                   help="the expert: optimal (the optimal-path search, which knows where the platform is) or "
                   "searching (knows only what the flight's camera has shown, and searches; round 0 flies it; "
-                  "single-view presets: fisheye, front, diagonal, bottom)")
+                  "single-view presets: fisheye, front, diagonal, bottom) or teacher (a trained pilot, --teacher, "
+                  "that sees each state as the grey room would show it and labels it with its command: for learning "
+                  "other looks, --appearance; round 0 flies it)")
+  dg.add_argument("--teacher", type=pathlib.Path, default=None, metavar="MODEL",
+                  help="with --oracle teacher: the trained model that labels (e.g. tello_mj/models/tello-fisheye, "
+                  "trained on --camera)")
   dg.add_argument("--init", type=pathlib.Path, default=None, metavar="MODEL",
                   help="a trained model's directory (e.g. tello_mj/models/tello-fisheye): round 0 trains from its "
                   "weights instead of fresh ones (give the network options it was trained with: --arch, --hidden, "
@@ -82,6 +87,24 @@ def _check_init(args: argparse.Namespace) -> None:
       raise CliError(f"--init {args.init} is a model with {option} {shown}; give the same {option}")
 
 
+def _check_teacher(args: argparse.Namespace) -> None:
+  """CliError unless --oracle teacher comes with --teacher, a trained model of the camera asked for."""
+  if (args.oracle == "teacher") != (args.teacher is not None):
+    raise CliError("--oracle teacher needs --teacher MODEL (the trained model that labels), and --teacher needs it")
+  if args.teacher is None:
+    return
+  try:
+    card = json.loads((args.teacher / "model.json").read_text())
+    preset = card.get("camera", {}).get("preset")
+  except (OSError, ValueError, AttributeError):
+    raise CliError(f"--teacher {args.teacher}: no trained model there (no readable model.json)") from None
+  if not (args.teacher / "model.npz").is_file():
+    raise CliError(f"--teacher {args.teacher}: no trained model there (no model.npz)")
+  if preset != args.camera:
+    raise CliError(f"--teacher {args.teacher} was trained on the {preset!r} camera; give --camera {preset} "
+                   "or another teacher")
+
+
 def _dagger(args: argparse.Namespace) -> None:
   if not 0.0 <= args.beta <= 1.0:
     raise CliError(f"--beta must be in [0, 1], got {args.beta}")
@@ -93,6 +116,7 @@ def _dagger(args: argparse.Namespace) -> None:
     raise CliError("--init-flies needs --init (the model that flies round 0)")
   if args.init is not None:
     _check_init(args)
+  _check_teacher(args)
   runner = executor(args)
   writable_dir(args.out)
   gl.choose_backend()
@@ -108,7 +132,7 @@ def _dagger(args: argparse.Namespace) -> None:
                                hidden=args.hidden, history=args.history, frames=args.frames,
                                appearance=args.appearance, prev_commands=args.prev_commands,
                                augment=args.augment, augment_blur=args.augment_blur, filters=args.filters,
-                               oracle=args.oracle,
+                               oracle=args.oracle, teacher=None if args.teacher is None else str(args.teacher),
                                init=None if args.init is None else str(args.init), init_flies=args.init_flies,
                                lr=args.lr,
                                camera=CameraConfig(preset=args.camera))

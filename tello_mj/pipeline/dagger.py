@@ -7,7 +7,9 @@ the samples, and retrains from the previous round's weights. After every round t
 same test flights (closed-loop evaluation) and a line goes to dagger.json. With `oracle`
 "searching" the expert is tello_mj.pipeline.searching (it knows only what the flight's camera has
 shown): round 0 flies it instead of collecting optimal paths, and it labels every later state.
-With `init` (a trained model's directory) round 0 trains from that model's weights instead of
+With `oracle` "teacher" the expert is a trained pilot, `teacher` (tello_mj.pipeline.teacher: it sees
+each state as the grey room would show it): round 0 flies it, and it labels every later state with
+its own command. With `init` (a trained model's directory) round 0 trains from that model's weights instead of
 fresh ones: DAgger that fine-tunes a model, e.g. the shipped one on other looks; with `init_flies`
 as well, round 0 flies that model (oracle share beta) rather than collecting oracle flights, as if
 it were round 0's predecessor (round i: beta ** (i + 1)): DAgger continued from it. `lr`: Adam's
@@ -37,6 +39,7 @@ from tello_mj.pipeline import evaluate, files, flight, parallel, report
 from tello_mj.pipeline.collect import CollectConfig, Collector, Flight
 from tello_mj.pipeline.dataset import DatasetWriter
 from tello_mj.pipeline.searching import SearchingOracle
+from tello_mj.pipeline.teacher import Teacher
 from tello_mj.sim.appearance import check_mode
 from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
 from tello_mj.sim.rig import Rig
@@ -64,7 +67,8 @@ class DaggerConfig:
   augment_blur: float = 0.0  # with augment: its largest lens blur (train.TrainConfig.augment_blur)
   filters: tuple = (8, 16, 8, 32)  # the learner's encoder convolutions (train.TrainConfig.filters)
   appearance: str = "default"  # the rooms' looks (tello_mj.sim.appearance.MODES)
-  oracle: str = "optimal"  # the expert: "optimal" (knows the platform) or "searching" (ORACLES)
+  oracle: str = "optimal"  # the expert: "optimal" (knows the platform), "searching" or "teacher" (ORACLES)
+  teacher: str | None = None  # oracle "teacher": the trained model's directory that labels
   init: str | None = None  # a trained model's directory: round 0 trains from its weights (same network)
   init_flies: bool = False  # with init: round 0 flies that model as a later round would (DAgger continued)
   lr: float = 1e-3  # Adam's step size in every round (train.TrainConfig.lr)
@@ -92,6 +96,8 @@ class DaggerConfig:
       raise ValueError(f"augment_blur must be non-negative and needs augment, got {self.augment_blur}")
     if len(self.filters) != 4 or min(self.filters) <= 0:
       raise ValueError(f"filters must be 4 positive counts (one for each convolution), got {tuple(self.filters)}")
+    if (self.oracle == "teacher") != (self.teacher is not None):
+      raise ValueError("oracle 'teacher' needs teacher (a trained model's directory), and teacher needs it")
     if self.init_flies and self.init is None:
       raise ValueError("init_flies needs init (the model that flies round 0)")
     if not self.lr > 0:
@@ -131,9 +137,12 @@ class DaggerConfig:
       unused.add("init_flies")
     if self.lr == DaggerConfig.lr:  # as runs made before the option
       unused.add("lr")
-    identity = {k: v for k, v in dataclasses.asdict(self).items() if k not in {"rounds", "init"} | unused}
+    identity = {k: v for k, v in dataclasses.asdict(self).items()
+                if k not in {"rounds", "init", "teacher"} | unused}
     if self.init is not None:  # its weights, wherever the directory lies
       identity["init"] = weights_hash(self.init)
+    if self.teacher is not None:  # (as runs made before the option where there is none)
+      identity["teacher"] = weights_hash(self.teacher)
     return identity
 
 
@@ -152,8 +161,9 @@ ARCH_SETTINGS = {"thesis": (), "recurrent": ("arch", "hidden", "prev_commands"),
                  "history": ("arch", "history", "frames")}
 # "optimal": the optimal-path search, which knows where the platform is (round 0 collects its
 # paths); "searching": tello_mj.pipeline.searching, which knows only what the flight's camera has
-# shown (round 0 flies it, as later rounds' flights with beta 1).
-ORACLES = ("optimal", "searching")
+# shown (round 0 flies it, as later rounds' flights with beta 1); "teacher": a trained pilot that sees
+# each state as the grey room (tello_mj.pipeline.teacher; round 0 flies it, as "searching").
+ORACLES = ("optimal", "searching", "teacher")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -210,13 +220,14 @@ class _DaggerPilot(flight.Policy):
 class DaggerFlyer(Rig):
   """Makes round `r` flights by index: `policy` (the previous round's model) flies, the oracle
   sometimes acts, every visited state gets the oracle's label and optimal set. Flight k of round r
-  draws its room from `flight.dagger_rng(seed, r, k)`."""
+  draws its room from `flight.dagger_rng(seed, r, k)`. `teacher`: the expert's model where the
+  oracle is "teacher"."""
 
-  def __init__(self, config: DaggerConfig, round_index: int, policy):
+  def __init__(self, config: DaggerConfig, round_index: int, policy, teacher=None):
     super().__init__(config.room, config.drone, config.camera)
     self.config, self.round = config, round_index
     self.beta = config.oracle_share(round_index)
-    self.policy = policy
+    self.policy, self.teacher = policy, teacher
 
   def __call__(self, k: int) -> Flight:
     return self.flight(k)
@@ -227,29 +238,31 @@ class DaggerFlyer(Rig):
     params, path, redraws = flight.solvable_scene(rng, self, f"DAgger flight {k}", appearance=c.appearance)
     record = {"index": self.round * ROUND_STRIDE + k, "seed": c.seed, "redraws": redraws,
               **self.scene_columns(params, path)}
-    searcher = SearchingOracle(c.camera) if c.oracle == "searching" else None
+    searcher = {"searching": lambda: SearchingOracle(c.camera), "teacher": lambda: Teacher(self.teacher, self),
+                "optimal": lambda: None}[c.oracle]()
     pilot = _DaggerPilot(self.policy, self.beta, rng, path, searcher)
     log = flight.fly(self, params, pilot, c.max_commands, flight=k)
     return Flight(record, log.images, log.sensors, log.prev_commands, np.array(pilot.labels, np.int8),
                   np.array(pilot.masks, np.uint8), seconds=log.seconds, poses=log.poses[:len(log)])
 
 
-def _round_flights(config: DaggerConfig, round_index: int, policy, workers: int, executor: parallel.Executor):
+def _round_flights(config: DaggerConfig, round_index: int, policy, teacher, workers: int,
+                   executor: parallel.Executor):
   if not config.model_flies(round_index) and config.oracle == "optimal":
     collect_config = CollectConfig(samples=config.round_samples(0), seed=config.seed, camera=config.camera,
                                    room=config.room, drone=config.drone, appearance=config.appearance)
     make = functools.partial(Collector, collect_config)
   else:
-    make = functools.partial(DaggerFlyer, config, round_index, policy)
+    make = functools.partial(DaggerFlyer, config, round_index, policy, teacher)
   return parallel.ordered(make, 0, workers=workers, name="DAgger worker", executor=executor)
 
 
-def _write_round(config, round_index, policy, writer, workers, progress, executor) -> int:
+def _write_round(config, round_index, policy, teacher, writer, workers, progress, executor) -> int:
   """Appends the round's flights until it holds its new samples; returns their flight count."""
   target = writer.n_samples + config.round_samples(round_index)
   if progress is not None:
     progress(round_index, writer.n_samples)  # the round starts
-  flights = _round_flights(config, round_index, policy, workers, executor)
+  flights = _round_flights(config, round_index, policy, teacher, workers, executor)
   n = 0
   try:
     for made in flights:
@@ -296,6 +309,7 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
   shape = (config.camera.height, config.camera.width)
   with DatasetWriter(out / "data.h5", file_config, shape) as writer:
     collected = _collected(out / f"round_{len(done)}", writer, done[-1]["flights"] if done else 0)
+  teacher = None if config.teacher is None else learner.load(pathlib.Path(config.teacher), config.camera.preset)
   for r in range(len(done), config.rounds):
     t0 = time.perf_counter()
     run_dir = out / f"round_{r}"
@@ -304,7 +318,7 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
       shutil.rmtree(run_dir, ignore_errors=True)  # an unfinished round starts over
       model = learner.load(previous, config.camera.preset) if config.model_flies(r) else None
       with DatasetWriter(out / "data.h5", file_config, shape) as writer:
-        new_flights = _write_round(config, r, model, writer, workers, progress, executor)
+        new_flights = _write_round(config, r, model, teacher, writer, workers, progress, executor)
         collected = {"samples": writer.n_samples, "flights": writer.n_flights, "new_flights": new_flights,
                      "data_s": time.perf_counter() - t0}
       run_dir.mkdir(parents=True, exist_ok=True)

@@ -8,6 +8,7 @@ fisheye (image radius = f * angle off the axis) of the same 150 deg diagonal, ma
 faces of 90 deg rendered side by side and remapped (`cv2.remap`) through tables computed once.
 """
 
+import contextlib
 import dataclasses
 import math
 
@@ -136,6 +137,7 @@ class Camera:
     self._cam_id = model.camera("fpv").id
     self._body_id = model.cam_bodyid[self._cam_id]
     self._bands = self._band_views(0.0, 0.0)
+    self._plain = self._bands, getattr(self, "_maps", None)  # the preset's own view (`plain`)
     self._effects, self._noise, self._field = CameraEffects(), None, None
     try:
       self._gl = mujoco.GLContext(w, h)
@@ -177,6 +179,17 @@ class Camera:
     h, w = self.config.height, self.config.width
     noise = look.effects.noise
     self._field = effect.noise_field((h + h // 4, w + w // 4), self._noise, noise) if noise > 0 else None
+
+  @contextlib.contextmanager
+  def plain(self):
+    """Renders without the look's camera effects and mount jitter while inside (the preset's own
+    view, as the grey room has it); the look's noise stream is not drawn from."""
+    kept = self._bands, self._effects, getattr(self, "_maps", None)
+    (self._bands, self._maps), self._effects = self._plain, CameraEffects()
+    try:
+      yield
+    finally:
+      self._bands, self._effects, self._maps = kept
 
   def render_rgb(self, data: mujoco.MjData, effects: bool = True) -> np.ndarray:
     """(H, W, 3) uint8 image of the drone camera; `data` needs current body poses (mj_kinematics).

@@ -36,6 +36,13 @@ class Rig:
     return {"n_obstacles": len(params.obstacles), "obstacle_volume": params.total_obstacle_volume,
             "start_distance": math.hypot(d[0] - p.x, d[1] - p.y), "bfs_length": len(path)}
 
+  def render_grey(self) -> np.ndarray:
+    """The camera's frame of the drone's current state as the grey room would show it (the default
+    look: no textures, colours, lights, effects or mount jitter of the room's own): the room's grey
+    twin. The room's look is back afterwards, its camera noise undrawn."""
+    with self.stage.grey_look(), self.camera.plain():
+      return self.camera.render(self.stage.data)
+
   def platform_pixels(self) -> int:
     """Pixels of the drone camera's image that show the platform, at the drone's current pose:
     those that change when the platform is moved out of the room (two renders)."""

@@ -7,6 +7,9 @@ a scene's geom poses, sizes and colours, and its look (materials, tints, lights)
 Tests hold a loaded Stage equal, array for array, to a fresh compile.
 """
 
+import contextlib
+import dataclasses
+
 import mujoco
 import numpy as np
 
@@ -45,6 +48,9 @@ def add_looks_bank(spec: mujoco.MjSpec) -> None:
 
 class _LookArrays:
   """The model arrays a look changes, their default values, and how a look sets them."""
+
+  FIELDS = ("geom_matid", "geom_rgba", "mat_rgba", "mat_texid", "light_active", "light_pos", "light_dir",
+            "light_diffuse", "light_ambient")  # every model array `apply` writes (and the headlight)
 
   def __init__(self, model: mujoco.MjModel, room: RoomConfig):
     geom = lambda name: model.geom(name).id  # noqa: E731
@@ -141,3 +147,22 @@ class Stage:
     mujoco.mj_resetData(m, self.data)  # mocap poses start from body_pos and body_quat
     mujoco.mj_forward(m, self.data)
     self.params = params
+
+  @contextlib.contextmanager
+  def grey_look(self):
+    """The loaded room in the grey room's look (the default one) while inside, the drone's state
+    untouched: its twin for a model trained there (tello_mj.pipeline.teacher). The room's own look
+    is back, array for array, afterwards."""
+    m, headlight = self.model, self.model.vis.headlight
+    saved = {name: getattr(m, name).copy() for name in _LookArrays.FIELDS}
+    saved_headlight = (headlight.ambient.copy(), headlight.diffuse.copy(), int(headlight.active))
+    grey = dataclasses.replace(self.params, appearance=looks.Appearance())
+    m.geom_rgba[self._rgba_ids] = [g.rgba for g in scene.scene_geoms(grey, slots=self.room.max_obstacles)
+                                   if not g.material]
+    self._look.apply(m, grey)
+    try:
+      yield
+    finally:
+      for name, value in saved.items():
+        getattr(m, name)[:] = value
+      headlight.ambient[:], headlight.diffuse[:], headlight.active = saved_headlight
