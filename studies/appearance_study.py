@@ -72,11 +72,12 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "recurrent-wide-dagger-random-augment", "recurrent-tuned-dagger-random-augment",
          "recurrent-tuned-dagger-mixed-augment", "recurrent-tuned-dagger-random-augment-blur",
          "recurrent-continued-dagger-random-augment", "recurrent-tuned-search-dagger-random-augment",
-         "recurrent-tuned-teacher-dagger-random-augment")
+         "recurrent-tuned-teacher-dagger-random-augment", "recurrent-tuned-teacher-bc-random-augment")
 BLUR = 0.8  # `*-augment-blur`: the augmentation's largest blur sigma (px), the random looks' (appearance._effects)
 RECURRENT_DAGGER = ("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
                     "recurrent-tuned-dagger-", "recurrent-continued-dagger-", "recurrent-tuned-search-dagger-",
                     "recurrent-tuned-teacher-dagger-")  # the recurrent pilot's DAgger rows
+TEACHER_BC = "recurrent-tuned-teacher-bc-"  # the teacher's flights alone: DAgger's round 0 with all the samples
 CONTINUED_LR = 1e-4  # `recurrent-continued-*`: Adam's step size (train's default: 1e-3)
 WIDE = (16, 32, 32, 32)  # `recurrent-wide-*`: the encoder's filters (the thesis network's: 8, 16, 8, 32)
 TARGET = 0.95  # the issue's held-out / default landings
@@ -124,18 +125,19 @@ def behaviour_cloned(args, look: str, augment: bool = False, arch: str = "thesis
 def daggered(args, name: str, look: str, arch: str = "thesis", augment: bool = False, oracle: str = "optimal",
              filters: tuple | None = None, init: pathlib.Path | None = None,
              augment_blur: float = 0.0, init_flies: bool = False,
-             lr: float = train.TrainConfig.lr) -> tuple[pathlib.Path, float]:
+             lr: float = train.TrainConfig.lr, rounds: int = DAGGER_ROUNDS) -> tuple[pathlib.Path, float]:
   """Row `name`: a thesis network (or the recurrent pilot) by DAgger with --samples labelled samples
   of `look` rooms, as the memory study's `-dagger` rows (`oracle` "searching": its `-search-dagger`
   rows; `init`: round 0 trains from that model's weights, `init_flies`: which flies it; `lr`: the
-  step size): the last round's model and the seconds its rounds spent training."""
+  step size; `rounds` 1: round 0 alone, all the samples its): the last round's model and the
+  seconds its rounds spent training."""
   settings = (({} if arch == "thesis" else {"arch": arch}) | ({"augment": True} if augment else {})
               | ({} if oracle == "optimal" else {"oracle": oracle}) | ({"filters": filters} if filters else {})
               | ({"teacher": str(SHIPPED_MODEL)} if oracle == "teacher" else {})
               | ({"init": str(init)} if init else {}) | ({"augment_blur": augment_blur} if augment_blur else {})
               | {"init_flies": init_flies, "lr": lr})  # (the run's identity leaves out their defaults)
   seed = getattr(args, "seed", 0)
-  return dagger_run(_sized(args, name), args.samples, args.epochs, args.flights, args.workers, appearance=look,
+  return dagger_run(_sized(args, name), args.samples, args.epochs, args.flights, args.workers, rounds, appearance=look,
                     **settings, **({"seed": seed} if seed else {}))
 
 
@@ -163,6 +165,8 @@ def trained(args, name: str) -> tuple[pathlib.Path, float | None]:
     return SHIPPED[name], None
   if name.startswith(RECURRENT_DAGGER):
     return daggered(args, name, arch="recurrent", **recurrent_dagger(name))
+  if name.startswith(TEACHER_BC):  # the teacher's own flights, no later rounds
+    return daggered(args, name, arch="recurrent", rounds=1, **recurrent_dagger(name))
   if name.startswith(("bc-", "recurrent-")):
     method, look = name.split("-")[:2]
     return behaviour_cloned(args, look, augment=name.endswith("-augment"),

@@ -241,15 +241,16 @@ def overturns(records: list[dict]) -> dict:
 
 
 def dagger_run(run_dir: pathlib.Path, samples: int, epochs: int, flights: int, workers: int,
-               **settings) -> tuple[pathlib.Path, float]:
-  """`dagger` with `samples` labelled samples in DAGGER_ROUNDS rounds (target set, `epochs` a round,
-  min(100, `flights`) test flights a round for its curve; nothing is chosen by them), with
-  dagger.DaggerConfig `settings`: the last round's model and the seconds all rounds spent
-  training. studies/appearance_study.py runs its DAgger models through it too."""
+               rounds: int = DAGGER_ROUNDS, **settings) -> tuple[pathlib.Path, float]:
+  """`dagger` with `samples` labelled samples in `rounds` rounds, half of them round 0's (all of
+  them where `rounds` is 1; target set, `epochs` a round, min(100, `flights`) test flights a round
+  for its curve; nothing is chosen by them), with dagger.DaggerConfig `settings`: the last round's
+  model and the seconds all rounds spent training. studies/appearance_study.py runs its DAgger
+  models through it too."""
   from tello_mj.pipeline import dagger
-  per_round = samples // 2 // (DAGGER_ROUNDS - 1)
-  config = dagger.DaggerConfig(rounds=DAGGER_ROUNDS, samples_per_round=per_round,
-                               first_round_samples=samples - per_round * (DAGGER_ROUNDS - 1), epochs=epochs,
+  per_round = samples // 2 // (rounds - 1) if rounds > 1 else samples
+  config = dagger.DaggerConfig(rounds=rounds, samples_per_round=per_round,
+                               first_round_samples=samples - per_round * (rounds - 1), epochs=epochs,
                                patience=epochs, eval_flights=min(100, flights), **settings)
   state = dagger.run(config, run_dir, train.dagger_learner(), workers=workers)
   timing = json.loads((run_dir / "dagger_timing.json").read_text())
