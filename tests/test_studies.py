@@ -204,10 +204,15 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
   assert teacher == {"look": "random", "augment": True, "oracle": "teacher", "filters": None,
                      "init": study.SHIPPED_MODEL, **plain}
   runs = []
-  monkeypatch.setattr(study, "dagger_run", lambda run_dir, *a, **settings: runs.append(settings) or (run_dir, 0.0))
-  study.daggered(argparse.Namespace(samples=25000, epochs=1, flights=1, workers=1, out=pathlib.Path("x")),
-                 "recurrent-tuned-teacher-dagger-random-augment", arch="recurrent", **teacher)
-  assert runs[0]["oracle"] == "teacher" and runs[0]["teacher"] == str(study.SHIPPED_MODEL) == runs[0]["init"]
+  monkeypatch.setattr(study, "dagger_run", lambda run_dir, samples, epochs, flights, workers, rounds, **settings:
+                      runs.append((rounds, settings)) or (run_dir, 0.0))
+  args = argparse.Namespace(samples=25000, epochs=1, flights=1, workers=1, out=pathlib.Path("x"))
+  study.trained(args, "recurrent-tuned-teacher-dagger-random-augment")
+  study.trained(args, "recurrent-tuned-teacher-bc-random-augment")
+  for rounds, settings in runs:
+    assert settings["oracle"] == "teacher" and settings["teacher"] == str(study.SHIPPED_MODEL) == settings["init"]
+    assert settings["appearance"] == "random" and settings["augment"] and settings["arch"] == "recurrent"
+  assert [rounds for rounds, _ in runs] == [study.DAGGER_ROUNDS, 1]  # -bc-: the teacher's flights alone
   rows["tello-fisheye"] = _looks_row(0.916, 0.888, 0.487, 0.394)
   rows["recurrent-dagger-random-augment"] = _looks_row(0.744, 0.725, 0.682, 0.66)
   rows["recurrent-search-dagger-random-augment"] = _looks_row(0.80, 0.79, 0.75, 0.74)
