@@ -297,15 +297,39 @@ def test_a_teacher_labels_each_state_with_its_command_for_the_rooms_grey_twin(tm
   assert np.abs(made.images.astype(int) - log.images).mean() > 10
   with dataset.Dataset(tmp_path / "run" / "data.h5") as data:
     assert data.labels()[:len(made)].tolist() == made.labels.tolist()
+  # Twins: each flight again with the teacher's grey frames, as its own flight of the file.
+  twins = dataclasses.replace(config, rounds=1, twins=True)
+  assert "twins" not in config.identity() and twins.identity()["twins"] is True
+  with dagger.DaggerFlyer(twins, 0, None, pilot) as flyer:
+    paired = flyer(0)
+  np.testing.assert_array_equal(paired.images, made.images)
+  np.testing.assert_array_equal(paired.twin.images, log.images)
+  assert paired.twin.labels.tolist() == made.labels.tolist() and paired.size == 2 * len(made)
+  assert paired.twin.record["index"] == made.record["index"] + dagger.TWIN_OFFSET
+  dagger.run(twins, tmp_path / "twins", LEARNER, log=lambda line: None)
+  with dataset.Dataset(tmp_path / "twins" / "data.h5") as data:
+    flights, rows = data.flights, data.read(np.arange(data.n_samples))
+    assert 120 <= data.n_samples <= 121 and len(flights) % 2 == 0
+    assert (flights["index"][1::2] == flights["index"][::2] + dagger.TWIN_OFFSET).all()
+    assert (flights["n_samples"][1::2] == flights["n_samples"][::2]).all()
+    first, second = (slice(int(f["first_sample"]), int(f["first_sample"] + f["n_samples"])) for f in flights[:2])
+    for column in ("labels", "sensors", "prev_commands", "optimal"):
+      np.testing.assert_array_equal(rows[column][first], rows[column][second])
+    np.testing.assert_array_equal(rows["images"][first], made.images)
+    np.testing.assert_array_equal(rows["images"][second], log.images)
+  with pytest.raises(ValueError, match="twins needs oracle 'teacher'"):
+    dagger.DaggerConfig(rounds=1, samples_per_round=10, twins=True)
   args = ["dagger", "--rounds", "1", "--samples-per-round", "10", "--out", str(tmp_path / "cli")]
   capsys.readouterr()
   assert cli.main([*args, "--oracle", "teacher"]) == 2
   assert cli.main([*args, "--teacher", teacher]) == 2
   assert cli.main([*args, "--oracle", "teacher", "--teacher", str(tmp_path)]) == 2
   assert cli.main([*args, "--oracle", "teacher", "--teacher", teacher, "--camera", "front"]) == 2
+  assert cli.main([*args, "--twins"]) == 2
   err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error")]
-  assert len(err) == 4 and "needs --teacher MODEL" in err[0] and "needs --teacher MODEL" in err[1], err
+  assert len(err) == 5 and "needs --teacher MODEL" in err[0] and "needs --teacher MODEL" in err[1], err
   assert "no trained model there" in err[2] and "trained on the 'fisheye' camera" in err[3], err
+  assert "--twins needs --oracle teacher" in err[4], err
   assert not (tmp_path / "cli").exists()
 
 

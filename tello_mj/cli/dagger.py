@@ -54,6 +54,10 @@ def add(commands) -> None:
   dg.add_argument("--teacher", type=pathlib.Path, default=None, metavar="MODEL",
                   help="with --oracle teacher: the trained model that labels (e.g. tello_mj/models/tello-fisheye, "
                   "trained on --camera)")
+  dg.add_argument("--twins", action="store_true",
+                  help="with --oracle teacher: write every flight twice, the second time with the teacher's "
+                  "grey-room frames of the same states (same labels), so the learner keeps flying the grey room "
+                  "as the teacher does; they count in the sample budget")
   dg.add_argument("--init", type=pathlib.Path, default=None, metavar="MODEL",
                   help="a trained model's directory (e.g. tello_mj/models/tello-fisheye): round 0 trains from its "
                   "weights instead of fresh ones (give the network options it was trained with: --arch, --hidden, "
@@ -91,6 +95,8 @@ def _check_teacher(args: argparse.Namespace) -> None:
   """CliError unless --oracle teacher comes with --teacher, a trained model of the camera asked for."""
   if (args.oracle == "teacher") != (args.teacher is not None):
     raise CliError("--oracle teacher needs --teacher MODEL (the trained model that labels), and --teacher needs it")
+  if args.twins and args.teacher is None:
+    raise CliError("--twins needs --oracle teacher (its grey-room frames)")
   if args.teacher is None:
     return
   try:
@@ -133,6 +139,7 @@ def _dagger(args: argparse.Namespace) -> None:
                                appearance=args.appearance, prev_commands=args.prev_commands,
                                augment=args.augment, augment_blur=args.augment_blur, filters=args.filters,
                                oracle=args.oracle, teacher=None if args.teacher is None else str(args.teacher),
+                               twins=args.twins,
                                init=None if args.init is None else str(args.init), init_flies=args.init_flies,
                                lr=args.lr,
                                camera=CameraConfig(preset=args.camera))

@@ -77,14 +77,22 @@ class Flight:
   optimal: np.ndarray | None = None  # (n,) uint8 masks of all optimal commands
   seconds: dict = dataclasses.field(default_factory=dict)  # time per stage spent making it
   poses: np.ndarray | None = None  # (n, 5) x, y, z, yaw, flying of each sample (not stored)
+  twin: "Flight | None" = None  # the same states in the grey room's look, written after it (dagger twins)
 
   def __len__(self) -> int:
     return len(self.labels)
 
+  @property
+  def size(self) -> int:
+    """Its samples in a file: its own, and as many again for a twin."""
+    return len(self) * (1 if self.twin is None else 2)
+
   def head(self, n: int) -> "Flight":
+    """Its first `n` states (and its twin's)."""
     cut = lambda a: None if a is None else a[:n]  # noqa: E731
     return Flight({**self.record}, self.images[:n], self.sensors[:n], self.prev_commands[:n],
-                  self.labels[:n], cut(self.optimal), self.seconds, cut(self.poses))
+                  self.labels[:n], cut(self.optimal), self.seconds, cut(self.poses),
+                  None if self.twin is None else self.twin.head(n))
 
 
 class _OraclePath(flight.PathPolicy):

@@ -3,17 +3,19 @@
 Round 0 collects oracle flights (as `collect`) and trains. Each later round i flies the current
 model in fresh rooms, with the oracle acting instead at each command with probability
 beta_i = beta ** i, labels every visited state with the oracle's command and optimal set, appends
-the samples, and retrains from the previous round's weights. After every round the model flies the
-same test flights (closed-loop evaluation) and a line goes to dagger.json. With `oracle`
-"searching" the expert is tello_mj.pipeline.searching (it knows only what the flight's camera has
-shown): round 0 flies it instead of collecting optimal paths, and it labels every later state.
-With `oracle` "teacher" the expert is a trained pilot, `teacher` (tello_mj.pipeline.teacher: it sees
-each state as the grey room would show it): round 0 flies it, and it labels every later state with
-its own command. With `init` (a trained model's directory) round 0 trains from that model's weights instead of
-fresh ones: DAgger that fine-tunes a model, e.g. the shipped one on other looks; with `init_flies`
-as well, round 0 flies that model (oracle share beta) rather than collecting oracle flights, as if
-it were round 0's predecessor (round i: beta ** (i + 1)): DAgger continued from it. `lr`: Adam's
-step size (smaller keeps more of a model to start from).
+the samples, and retrains from the previous round's weights. After every round the model flies the same test flights
+(closed-loop evaluation) and a line goes to dagger.json. With `oracle` "searching" the expert is
+tello_mj.pipeline.searching (it knows only what the flight's camera has shown): round 0 flies it
+instead of collecting optimal paths, and it labels every later state. With `oracle` "teacher" the
+expert is a trained pilot, `teacher` (tello_mj.pipeline.teacher: it sees each state as the grey room
+would show it): round 0 flies it, and it labels every later state with its own command; with `twins`
+as well, each flight is written twice, the second time with the teacher's grey-twin frames (the same
+states, sensors and labels), so that the learner keeps acting in the grey room as the teacher does.
+With `init` (a trained model's directory) round 0 trains from that model's weights instead of fresh
+ones: DAgger that fine-tunes a model, e.g. the shipped one on other looks; with `init_flies` as
+well, round 0 flies that model (oracle share beta) rather than collecting oracle flights, as if it
+were round 0's predecessor (round i: beta ** (i + 1)): DAgger continued from it. `lr`: Adam's step
+size (smaller keeps more of a model to start from).
 
 Files in --out: data.h5 (every round's samples), round_K/ (that round's training run), dagger.json
 (config and one entry per finished round), dagger_timing.json, dagger.png. A run stopped at any
@@ -46,6 +48,7 @@ from tello_mj.sim.rig import Rig
 
 RESUME = "free space and rerun the same command to resume at the last finished round"
 ROUND_STRIDE = 10_000_000  # flight index of round r, flight k: r * ROUND_STRIDE + k (int32 in the file)
+TWIN_OFFSET = ROUND_STRIDE // 2  # a flight's grey twin (`twins`): its index + TWIN_OFFSET
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,6 +72,7 @@ class DaggerConfig:
   appearance: str = "default"  # the rooms' looks (tello_mj.sim.appearance.MODES)
   oracle: str = "optimal"  # the expert: "optimal" (knows the platform), "searching" or "teacher" (ORACLES)
   teacher: str | None = None  # oracle "teacher": the trained model's directory that labels
+  twins: bool = False  # oracle "teacher": write each flight again with the teacher's grey-twin frames
   init: str | None = None  # a trained model's directory: round 0 trains from its weights (same network)
   init_flies: bool = False  # with init: round 0 flies that model as a later round would (DAgger continued)
   lr: float = 1e-3  # Adam's step size in every round (train.TrainConfig.lr)
@@ -98,6 +102,8 @@ class DaggerConfig:
       raise ValueError(f"filters must be 4 positive counts (one for each convolution), got {tuple(self.filters)}")
     if (self.oracle == "teacher") != (self.teacher is not None):
       raise ValueError("oracle 'teacher' needs teacher (a trained model's directory), and teacher needs it")
+    if self.twins and self.teacher is None:
+      raise ValueError("twins needs oracle 'teacher' (its grey-twin frames)")
     if self.init_flies and self.init is None:
       raise ValueError("init_flies needs init (the model that flies round 0)")
     if not self.lr > 0:
@@ -137,6 +143,8 @@ class DaggerConfig:
       unused.add("init_flies")
     if self.lr == DaggerConfig.lr:  # as runs made before the option
       unused.add("lr")
+    if not self.twins:  # as runs made before the option
+      unused.add("twins")
     identity = {k: v for k, v in dataclasses.asdict(self).items()
                 if k not in {"rounds", "init", "teacher"} | unused}
     if self.init is not None:  # its weights, wherever the directory lies
@@ -242,8 +250,13 @@ class DaggerFlyer(Rig):
                 "optimal": lambda: None}[c.oracle]()
     pilot = _DaggerPilot(self.policy, self.beta, rng, path, searcher)
     log = flight.fly(self, params, pilot, c.max_commands, flight=k)
-    return Flight(record, log.images, log.sensors, log.prev_commands, np.array(pilot.labels, np.int8),
-                  np.array(pilot.masks, np.uint8), seconds=log.seconds, poses=log.poses[:len(log)])
+    labels, masks = np.array(pilot.labels, np.int8), np.array(pilot.masks, np.uint8)
+    twin = None
+    if c.twins:
+      twin = Flight({**record, "index": record["index"] + TWIN_OFFSET}, np.array(searcher.frames, np.uint8),
+                    log.sensors, log.prev_commands, labels, masks)
+    return Flight(record, log.images, log.sensors, log.prev_commands, labels, masks, seconds=log.seconds,
+                  poses=log.poses[:len(log)], twin=twin)
 
 
 def _round_flights(config: DaggerConfig, round_index: int, policy, teacher, workers: int,
@@ -268,10 +281,10 @@ def _write_round(config, round_index, policy, teacher, writer, workers, progress
     for made in flights:
       if len(made) == 0:
         continue
-      if len(made) > target - writer.n_samples:
-        made = made.head(target - writer.n_samples)
-      writer.append_flight(made.record, made.images, made.sensors, made.prev_commands,
-                           made.labels, made.optimal)
+      if made.size > target - writer.n_samples:  # (with a twin: one sample past the target at most)
+        made = made.head(-(-(target - writer.n_samples) * len(made) // made.size))
+      for one in (made,) if made.twin is None else (made, made.twin):
+        writer.append_flight(one.record, one.images, one.sensors, one.prev_commands, one.labels, one.optimal)
       n += 1
       if progress is not None:
         progress(round_index, writer.n_samples)

@@ -15,16 +15,20 @@ class Teacher:
   """Labels a flight's states with `model`'s command for their grey twins, rendered by `rig`.
 
   `model`: a flight policy (e.g. train_jax.policy.ModelPolicy); `reset()` starts a flight.
+  `frames`: the grey twins it saw this flight, in order.
   """
 
   def __init__(self, model, rig):
     self.model, self.rig = model, rig
+    self.frames = []
 
   def reset(self) -> None:
+    self.frames = []
     if hasattr(self.model, "reset"):
       self.model.reset()
 
   def label(self, obs: flight.Observation) -> tuple[int, int]:
     """(command, its one-command mask) for the state of `obs`, seen in the grey room."""
-    command = int(self.model(obs._replace(image=self.rig.render_grey())))
+    self.frames.append(self.rig.render_grey())
+    command = int(self.model(obs._replace(image=self.frames[-1])))
     return command, 1 << command
