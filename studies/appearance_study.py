@@ -72,7 +72,8 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "recurrent-wide-dagger-random-augment", "recurrent-tuned-dagger-random-augment",
          "recurrent-tuned-dagger-mixed-augment", "recurrent-tuned-dagger-random-augment-blur",
          "recurrent-continued-dagger-random-augment", "recurrent-tuned-search-dagger-random-augment",
-         "recurrent-tuned-teacher-dagger-random-augment", "recurrent-tuned-teacher-bc-random-augment")
+         "recurrent-tuned-teacher-dagger-random-augment", "recurrent-tuned-teacher-bc-random-augment",
+         "recurrent-tuned-teacher-bc-twins-random-augment")
 BLUR = 0.8  # `*-augment-blur`: the augmentation's largest blur sigma (px), the random looks' (appearance._effects)
 RECURRENT_DAGGER = ("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
                     "recurrent-tuned-dagger-", "recurrent-continued-dagger-", "recurrent-tuned-search-dagger-",
@@ -125,15 +126,16 @@ def behaviour_cloned(args, look: str, augment: bool = False, arch: str = "thesis
 def daggered(args, name: str, look: str, arch: str = "thesis", augment: bool = False, oracle: str = "optimal",
              filters: tuple | None = None, init: pathlib.Path | None = None,
              augment_blur: float = 0.0, init_flies: bool = False,
-             lr: float = train.TrainConfig.lr, rounds: int = DAGGER_ROUNDS) -> tuple[pathlib.Path, float]:
+             lr: float = train.TrainConfig.lr, rounds: int = DAGGER_ROUNDS,
+             twins: bool = False) -> tuple[pathlib.Path, float]:
   """Row `name`: a thesis network (or the recurrent pilot) by DAgger with --samples labelled samples
   of `look` rooms, as the memory study's `-dagger` rows (`oracle` "searching": its `-search-dagger`
   rows; `init`: round 0 trains from that model's weights, `init_flies`: which flies it; `lr`: the
-  step size; `rounds` 1: round 0 alone, all the samples its): the last round's model and the
-  seconds its rounds spent training."""
+  step size; `rounds` 1: round 0 alone, all the samples its; `twins`: the teacher's flights again
+  with its grey-twin frames): the last round's model and the seconds its rounds spent training."""
   settings = (({} if arch == "thesis" else {"arch": arch}) | ({"augment": True} if augment else {})
               | ({} if oracle == "optimal" else {"oracle": oracle}) | ({"filters": filters} if filters else {})
-              | ({"teacher": str(SHIPPED_MODEL)} if oracle == "teacher" else {})
+              | ({"teacher": str(SHIPPED_MODEL)} if oracle == "teacher" else {}) | ({"twins": True} if twins else {})
               | ({"init": str(init)} if init else {}) | ({"augment_blur": augment_blur} if augment_blur else {})
               | {"init_flies": init_flies, "lr": lr})  # (the run's identity leaves out their defaults)
   seed = getattr(args, "seed", 0)
@@ -154,7 +156,7 @@ def recurrent_dagger(name: str) -> dict:
           "oracle": "searching" if "-search-" in name else "teacher" if "-teacher-" in name else "optimal",
           "filters": WIDE if name.startswith("recurrent-wide-") else None,
           "init": SHIPPED_MODEL if name.startswith(("recurrent-tuned-", "recurrent-continued-")) else None,
-          "init_flies": name.startswith("recurrent-continued-"),
+          "init_flies": name.startswith("recurrent-continued-"), "twins": "-twins-" in name,
           "lr": CONTINUED_LR if name.startswith("recurrent-continued-") else train.TrainConfig.lr}
 
 

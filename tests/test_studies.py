@@ -186,7 +186,7 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
   assert ("`bc-default` from 25,000 to 50,000 samples: held-out looks 30.6% -> 35.0%, grey rooms 79.8% -> 84.0%, "
           "held-out / default 0.38x -> 0.42x.") in text
   # The shipped model's recipe on random looks: its settings from its name, compared with both parents.
-  plain = {"init_flies": False, "lr": 1e-3, "augment_blur": 0.0}  # settings these rows leave as they are
+  plain = {"init_flies": False, "lr": 1e-3, "augment_blur": 0.0, "twins": False}  # settings these rows leave as they are
   assert study.recurrent_dagger("recurrent-search-dagger-random-augment") == {
       "look": "random", "augment": True, "oracle": "searching", "filters": None, "init": None, **plain}
   assert study.recurrent_dagger("recurrent-dagger-random") == {
@@ -209,10 +209,12 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
   args = argparse.Namespace(samples=25000, epochs=1, flights=1, workers=1, out=pathlib.Path("x"))
   study.trained(args, "recurrent-tuned-teacher-dagger-random-augment")
   study.trained(args, "recurrent-tuned-teacher-bc-random-augment")
+  study.trained(args, "recurrent-tuned-teacher-bc-twins-random-augment")
   for rounds, settings in runs:
     assert settings["oracle"] == "teacher" and settings["teacher"] == str(study.SHIPPED_MODEL) == settings["init"]
     assert settings["appearance"] == "random" and settings["augment"] and settings["arch"] == "recurrent"
-  assert [rounds for rounds, _ in runs] == [study.DAGGER_ROUNDS, 1]  # -bc-: the teacher's flights alone
+  assert [rounds for rounds, _ in runs] == [study.DAGGER_ROUNDS, 1, 1]  # -bc-: the teacher's flights alone
+  assert [settings.get("twins", False) for _, settings in runs] == [False, False, True]
   rows["tello-fisheye"] = _looks_row(0.916, 0.888, 0.487, 0.394)
   rows["recurrent-dagger-random-augment"] = _looks_row(0.744, 0.725, 0.682, 0.66)
   rows["recurrent-search-dagger-random-augment"] = _looks_row(0.80, 0.79, 0.75, 0.74)
