@@ -361,7 +361,7 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
     timing.append({"round": r, "data_s": data_s, "train_s": train_s, "eval_s": t3 - t2})
     files.write_json(state_path, state, then=RESUME)
     files.write_json(timing_path, timing, then=RESUME)
-    _plot(done, out / "dagger.png")
+    files.write_png(out / "dagger.png", report.dagger_curve(done))
     o = summary["outcomes"]
     log(f"round {r}: {samples:,} samples; landed {100 * o['landed_on_platform']:.1f}%, crashed "
         f"{100 * o['crashed']:.1f}% of {config.eval_flights} test flights; set accuracy "
@@ -396,14 +396,3 @@ def _read_state(path: pathlib.Path) -> dict:
                      "use another --out")
   return state
 
-
-def _plot(rounds: list[dict], path: pathlib.Path) -> None:
-
-  from tello_mj.pipeline import plots
-  series = [("landed on platform %", [(r["samples"], 100 * r["outcomes"]["landed_on_platform"]) for r in rounds],
-             report.COLOURS["landed_on_platform"]),
-            ("crashed %", [(r["samples"], 100 * r["outcomes"]["crashed"]) for r in rounds],
-             report.COLOURS["crashed"])]
-  files.write_png(path, plots.scatter(series, "DAgger: test flights by labelled samples",
-                                       "labelled samples", "% of test flights", connect=True,
-                                       y_max=100.0))

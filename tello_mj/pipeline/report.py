@@ -26,6 +26,14 @@ EFFICIENT = 1.2  # a successful flight is efficient when its length is within 20
 LENGTH_BUCKETS = ((0, 20, "<= 20"), (21, 30, "21-30"), (31, 40, "31-40"), (41, 10_000, "> 40"))  # optimal commands
 
 
+def dagger_curve(rounds: list[dict]) -> np.ndarray:
+  """dagger.png: landed on the platform and crashed on each DAgger round's test flights, by labelled samples."""
+  series = [(f"{name} %", [(r["samples"], 100 * r["outcomes"][outcome]) for r in rounds], COLOURS[outcome])
+            for name, outcome in (("landed on platform", "landed_on_platform"), ("crashed", "crashed"))]
+  return plots.scatter(series, "DAgger: test flights by labelled samples", "labelled samples", "% of test flights",
+                       connect=True, y_max=100.0)
+
+
 def ols(x: np.ndarray, y: np.ndarray, names) -> dict:
   """Least squares of y on the columns of x (include a column of ones for an intercept).
 
