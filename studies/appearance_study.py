@@ -267,6 +267,10 @@ def section(study: dict) -> str:
                  + ("; `recurrent-tuned-teacher-*`: the same with the shipped model as the expert, which labels "
                     "each state by its grey twin (`dagger --oracle teacher`)"
                     if any(n.startswith("recurrent-tuned-teacher-") for n in rows) else "")
+                 + ("; `-teacher-bc-`: the teacher's own flights alone (one round of all the samples)"
+                    + ("; `-twins-`: each written again with the teacher's grey-twin frames (`dagger --twins`: half "
+                       "the samples are twins)" if any("-twins-" in n for n in rows) else "")
+                    if any(n.startswith(TEACHER_BC) for n in rows) else "")
                  if any(n.startswith("recurrent-tuned-") for n in rows) else "")
               + ("; `recurrent-continued-*`: DAgger continued from the shipped model, which flies its round 0 "
                  f"(`dagger --init --init-flies --lr {CONTINUED_LR:g}`)"
@@ -328,7 +332,8 @@ def section(study: dict) -> str:
            ("recurrent-tuned-search-dagger-random-augment", "recurrent-tuned-dagger-random-augment"),
            ("recurrent-tuned-search-dagger-random-augment", "tello-fisheye"),
            ("recurrent-tuned-teacher-dagger-random-augment", "recurrent-tuned-dagger-random-augment"),
-           ("recurrent-tuned-teacher-dagger-random-augment", "tello-fisheye"))
+           ("recurrent-tuned-teacher-dagger-random-augment", "tello-fisheye"),
+           ("recurrent-tuned-teacher-bc-random-augment", "recurrent-tuned-teacher-dagger-random-augment"))
   sizes = sorted({r["samples"] for r in rows.values()})
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples
     name, base = key(name, size), key(base, size)
@@ -345,6 +350,14 @@ def section(study: dict) -> str:
                    f"{100 * a['heldout']:.1f}% -> {100 * b['heldout']:.1f}%, grey rooms {100 * a['default']:.1f}% -> "
                    f"{100 * b['default']:.1f}%, held-out / default {a['heldout'] / a['default']:.2f}x -> "
                    f"{b['heldout'] / b['default']:.2f}x.")
+  for name in (k for k in rows if model(k) == f"{TEACHER_BC}twins-random-augment"):  # against its flights alone
+    alone = key(f"{TEACHER_BC}random-augment", rows[name]["samples"] // 2)
+    if alone in landed:
+      a, b = landed[name], landed[alone]
+      lines.append(f"- {label(name)} against {label(alone)}, the same flights without their twins: held-out looks "
+                   f"{100 * a['heldout']:.1f}% vs {100 * b['heldout']:.1f}%, grey rooms {100 * a['default']:.1f}% vs "
+                   f"{100 * b['default']:.1f}%, validation {100 * rows[name]['validation']['landed_on_platform']:.1f}% "
+                   f"vs {100 * rows[alone]['validation']['landed_on_platform']:.1f}%.")
   for name in (k for k in rows if seed(k)):  # a row again from another seed: how far one run is from another
     seed0, again = landed.get(key(model(name), rows[name]["samples"])), landed[name]
     if seed0:

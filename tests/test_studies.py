@@ -186,7 +186,7 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
   assert ("`bc-default` from 25,000 to 50,000 samples: held-out looks 30.6% -> 35.0%, grey rooms 79.8% -> 84.0%, "
           "held-out / default 0.38x -> 0.42x.") in text
   # The shipped model's recipe on random looks: its settings from its name, compared with both parents.
-  plain = {"init_flies": False, "lr": 1e-3, "augment_blur": 0.0, "twins": False}  # settings these rows leave as they are
+  plain = {"init_flies": False, "lr": 1e-3, "augment_blur": 0.0, "twins": False}  # what these rows leave as it is
   assert study.recurrent_dagger("recurrent-search-dagger-random-augment") == {
       "look": "random", "augment": True, "oracle": "searching", "filters": None, "init": None, **plain}
   assert study.recurrent_dagger("recurrent-dagger-random") == {
@@ -215,6 +215,14 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
     assert settings["appearance"] == "random" and settings["augment"] and settings["arch"] == "recurrent"
   assert [rounds for rounds, _ in runs] == [study.DAGGER_ROUNDS, 1, 1]  # -bc-: the teacher's flights alone
   assert [settings.get("twins", False) for _, settings in runs] == [False, False, True]
+  twins = {"recurrent-tuned-teacher-bc-twins-random-augment@50000": _looks_row(0.844, 0.812, 0.674, 0.609,
+                                                                               samples=50000),
+           "recurrent-tuned-teacher-bc-random-augment": _looks_row(0.80, 0.77, 0.7, 0.66)}
+  text = study.section({"version": 1, "rows": {**rows, **twins}})
+  assert ("- `recurrent-tuned-teacher-bc-twins-random-augment` at 50,000 samples against "
+          "`recurrent-tuned-teacher-bc-random-augment`, the same flights without their twins: held-out looks 60.9% "
+          "vs 66.0%, grey rooms 81.2% vs 77.0%, validation 84.4% vs 80.0%.") in text
+  assert "`-twins-`: each written again with the teacher's grey-twin frames (`dagger --twins`" in text
   rows["tello-fisheye"] = _looks_row(0.916, 0.888, 0.487, 0.394)
   rows["recurrent-dagger-random-augment"] = _looks_row(0.744, 0.725, 0.682, 0.66)
   rows["recurrent-search-dagger-random-augment"] = _looks_row(0.80, 0.79, 0.75, 0.74)
