@@ -26,7 +26,11 @@ trained from the shipped model's weights (`dagger --init`) rather than fresh one
 model's own (its round 0 clones the paths the shipped model learnt from, not the optimal ones);
 `recurrent-tuned-teacher-dagger-random-augment`: as `recurrent-tuned-dagger-random-augment` with
 the shipped model as the expert (`dagger --oracle teacher`: it labels each state with its own
-command for the room's grey twin, and flies round 0); `recurrent-tuned-dagger-mixed-augment`: as
+command for the room's grey twin, and flies round 0); `recurrent-tuned-teacher-bc-random-augment`:
+the teacher's own flights alone (one round of all the samples), and
+`recurrent-tuned-teacher-bc-twins-random-augment` the same flights each written again with the
+teacher's grey-twin frames (`dagger --twins`; at twice the samples, the same flights as the row
+without twins at half of them); `recurrent-tuned-dagger-mixed-augment`: as
 `recurrent-tuned-dagger-random-augment` in rooms half grey, half random
 (`--appearance mixed`); `recurrent-tuned-dagger-random-augment-blur`: as
 `recurrent-tuned-dagger-random-augment`, its augmentation blurring too (`--augment-blur`

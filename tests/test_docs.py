@@ -119,6 +119,25 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
           f"({share(continued):.2f}x), "
           f"running out of commands in {100 * continued['heldout']['did_not_land']:.1f}% of the held-out "
           "rooms") in readme
+  rows = study["rows"]
+  teacher, alone, twins = (rows[f"recurrent-tuned-teacher-{k}"] for k in
+                           ("dagger-random-augment", "bc-random-augment", "bc-twins-random-augment@50000"))
+  oracle = rows["recurrent-tuned-dagger-random-augment"]
+  pct = lambda row, look, what="landed_on_platform": f"{100 * row['test'][look][what]:.1f}%"  # noqa: E731
+  assert (f"(random looks, `--augment`, 25,000 samples) lands {pct(teacher, 'heldout')} and {pct(teacher, 'default')} "
+          f"({share(teacher['test']):.2f}x; with the optimal-path oracle {pct(oracle, 'heldout')} and "
+          f"{pct(oracle, 'default')}) and crashes less ({pct(teacher, 'heldout', 'crashed')} under held-out looks "
+          f"against {pct(oracle, 'heldout', 'crashed')})") in readme
+  assert (f"the teacher's own flights alone (25,000 samples, one round) land {pct(alone, 'heldout')} and "
+          f"{pct(alone, 'default')} ({share(alone['test']):.2f}x)") in readme
+  val = lambda row: row["validation"]["landed_on_platform"]  # noqa: E731
+  grey = lambda row: row["test"]["default"]["landed_on_platform"]  # noqa: E731
+  others = [r for k, r in rows.items() if not k.startswith("tello-fisheye") and "twins" not in k and "default" not in k]
+  assert val(twins) > max(map(val, others)) and grey(twins) > max(map(grey, others))  # (of random looks, or half)
+  assert (f"({100 * val(twins):.1f}% of the validation rooms against {100 * val(alone):.1f}% without the twins, "
+          f"{pct(twins, 'default')} of the test rooms against {pct(alone, 'default')}) for about the same under "
+          f"held-out looks ({pct(twins, 'heldout')} against {pct(alone, 'heldout')}; {share(twins['test']):.2f}x), "
+          f"still {100 * (val(rows['tello-fisheye']) - val(twins)):.1f} points short") in readme
   augmented, plain = landed["bc-default-augment"], landed["bc-default"]
   assert (f"lands {augmented['heldout']} under held-out looks against {plain['heldout']} without it, and "
           f"{augmented['default']} in the grey room against {plain['default']}") in readme
