@@ -3,19 +3,19 @@
 Round 0 collects oracle flights (as `collect`) and trains. Each later round i flies the current
 model in fresh rooms, with the oracle acting instead at each command with probability
 beta_i = beta ** i, labels every visited state with the oracle's command and optimal set, appends
-the samples, and retrains from the previous round's weights. After every round the model flies the same test flights
-(closed-loop evaluation) and a line goes to dagger.json. With `oracle` "searching" the expert is
-tello_mj.pipeline.searching (it knows only what the flight's camera has shown): round 0 flies it
-instead of collecting optimal paths, and it labels every later state. With `oracle` "teacher" the
-expert is a trained pilot, `teacher` (tello_mj.pipeline.teacher: it sees each state as the grey room
-would show it): round 0 flies it, and it labels every later state with its own command; with `twins`
-as well, each flight is written twice, the second time with the teacher's grey-twin frames (the same
-states, sensors and labels), so that the learner keeps acting in the grey room as the teacher does.
-With `init` (a trained model's directory) round 0 trains from that model's weights instead of fresh
-ones: DAgger that fine-tunes a model, e.g. the shipped one on other looks; with `init_flies` as
-well, round 0 flies that model (oracle share beta) rather than collecting oracle flights, as if it
-were round 0's predecessor (round i: beta ** (i + 1)): DAgger continued from it. `lr`: Adam's step
-size (smaller keeps more of a model to start from).
+the samples, and retrains from the previous round's weights. After every round the model flies the
+same test flights (closed-loop evaluation) and a line goes to dagger.json. With `oracle` "searching"
+the expert is tello_mj.pipeline.searching (it knows only what the flight's camera has shown): round
+0 flies it instead of collecting optimal paths, and it labels every later state. With `oracle`
+"teacher" the expert is a trained pilot, `teacher` (tello_mj.pipeline.teacher: it sees each state as
+the grey room would show it): round 0 flies it, and it labels every later state with its own
+command; with `twins` as well, each flight is written twice, the second time with the teacher's
+grey-twin frames (the same states, sensors and labels), so that the learner keeps acting in the grey
+room as the teacher does. With `init` (a trained model's directory) round 0 trains from that model's
+weights instead of fresh ones: DAgger that fine-tunes a model, e.g. the shipped one on other looks;
+with `init_flies` as well, round 0 flies that model (oracle share beta) rather than collecting
+oracle flights, as if it were round 0's predecessor (round i: beta ** (i + 1)): DAgger continued
+from it. `lr`: Adam's step size (smaller keeps more of a model to start from).
 
 Files in --out: data.h5 (every round's samples), round_K/ (that round's training run), dagger.json
 (config and one entry per finished round), dagger_timing.json, dagger.png. A run stopped at any
