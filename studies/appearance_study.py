@@ -135,7 +135,7 @@ def daggered(args, name: str, look: str, arch: str = "thesis", augment: bool = F
   """Row `name`: a thesis network (or the recurrent pilot) by DAgger with --samples labelled samples
   of `look` rooms, as the memory study's `-dagger` rows (`oracle` "searching": its `-search-dagger`
   rows; `init`: round 0 trains from that model's weights, `init_flies`: which flies it; `lr`: the
-  step size; `rounds` 1: round 0 alone, all the samples its; `twins`: the teacher's flights again
+  step size; `rounds` 1: round 0 alone, with all the samples; `twins`: the teacher's flights again
   with its grey-twin frames): the last round's model and the seconds its rounds spent training."""
   settings = (({} if arch == "thesis" else {"arch": arch}) | ({"augment": True} if augment else {})
               | ({} if oracle == "optimal" else {"oracle": oracle}) | ({"filters": filters} if filters else {})
