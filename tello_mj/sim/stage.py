@@ -137,7 +137,8 @@ class Stage:
     m.geom_quat[self._ids] = [g.quat for g in geoms]
     m.geom_size[self._ids] = sizes
     m.geom_rbound[self._ids], m.geom_aabb[self._ids] = _bounds(self._types, sizes)
-    m.geom_rgba[self._rgba_ids] = [g.rgba for g in geoms if not g.material]
+    self._grey_rgba = np.array([g.rgba for g in geoms if not g.material])  # (a look tints the obstacles')
+    m.geom_rgba[self._rgba_ids] = self._grey_rgba
     # The compiler flags geoms whose frame matches their body's, and kinematics then skips their
     # own quaternion; loaded geoms may turn, so they always use it (same result when they don't).
     m.geom_sameframe[self._ids] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE
@@ -156,10 +157,8 @@ class Stage:
     m, headlight = self.model, self.model.vis.headlight
     saved = {name: getattr(m, name).copy() for name in _LookArrays.FIELDS}
     saved_headlight = (headlight.ambient.copy(), headlight.diffuse.copy(), int(headlight.active))
-    grey = dataclasses.replace(self.params, appearance=looks.Appearance())
-    m.geom_rgba[self._rgba_ids] = [g.rgba for g in scene.scene_geoms(grey, slots=self.room.max_obstacles)
-                                   if not g.material]
-    self._look.apply(m, grey)
+    m.geom_rgba[self._rgba_ids] = self._grey_rgba
+    self._look.apply(m, dataclasses.replace(self.params, appearance=looks.Appearance()))
     try:
       yield
     finally:
