@@ -71,15 +71,24 @@ def add(commands) -> None:
   dg.set_defaults(run=_dagger)
 
 
+def _trained_card(option: str, directory: pathlib.Path, part: str) -> tuple[dict, dict]:
+  """(model.json, its `part` object) of the trained model that `option` names; CliError where there
+  is none there (no readable model.json with that object, or no model.npz)."""
+  try:
+    card = json.loads((directory / "model.json").read_text())
+    inner = card[part] if isinstance(card, dict) else None
+  except (OSError, ValueError, KeyError):
+    inner = None
+  if not isinstance(inner, dict):
+    raise CliError(f"{option} {directory}: no trained model there (no readable model.json)")
+  if not (directory / "model.npz").is_file():
+    raise CliError(f"{option} {directory}: no trained model there (no model.npz)")
+  return card, inner
+
+
 def _check_init(args: argparse.Namespace) -> None:
   """CliError unless --init holds a model of the network the options ask for (before any flight)."""
-  try:
-    card = json.loads((args.init / "model.json").read_text())
-    arch = card["architecture"]
-  except (OSError, ValueError, KeyError, TypeError):
-    raise CliError(f"--init {args.init}: no trained model there (no readable model.json)") from None
-  if not (args.init / "model.npz").is_file():
-    raise CliError(f"--init {args.init}: no trained model there (no model.npz)")
+  card, arch = _trained_card("--init", args.init, "architecture")
   theirs = {"--arch": card.get("kind", "thesis"), "--filters": tuple(arch.get("filters", ()))}
   ours = {"--arch": args.arch, "--filters": tuple(args.filters)}
   if args.arch == "recurrent":
@@ -99,13 +108,7 @@ def _check_teacher(args: argparse.Namespace) -> None:
     raise CliError("--twins needs --oracle teacher (its grey-room frames)")
   if args.teacher is None:
     return
-  try:
-    card = json.loads((args.teacher / "model.json").read_text())
-    preset = card.get("camera", {}).get("preset")
-  except (OSError, ValueError, AttributeError):
-    raise CliError(f"--teacher {args.teacher}: no trained model there (no readable model.json)") from None
-  if not (args.teacher / "model.npz").is_file():
-    raise CliError(f"--teacher {args.teacher}: no trained model there (no model.npz)")
+  preset = _trained_card("--teacher", args.teacher, "camera")[1].get("preset")
   if preset != args.camera:
     raise CliError(f"--teacher {args.teacher} was trained on the {preset!r} camera; give --camera {preset} "
                    "or another teacher")
