@@ -246,8 +246,8 @@ class DaggerFlyer(Rig):
     params, path, redraws = flight.solvable_scene(rng, self, f"DAgger flight {k}", appearance=c.appearance)
     record = {"index": self.round * ROUND_STRIDE + k, "seed": c.seed, "redraws": redraws,
               **self.scene_columns(params, path)}
-    searcher = {"searching": lambda: SearchingOracle(c.camera), "teacher": lambda: Teacher(self.teacher, self),
-                "optimal": lambda: None}[c.oracle]()
+    searcher = (SearchingOracle(c.camera) if c.oracle == "searching" else Teacher(self.teacher, self)
+                if c.oracle == "teacher" else None)  # (None: the pilot asks the optimal-path search)
     pilot = _DaggerPilot(self.policy, self.beta, rng, path, searcher)
     log = flight.fly(self, params, pilot, c.max_commands, flight=k)
     labels, masks = np.array(pilot.labels, np.int8), np.array(pilot.masks, np.uint8)
