@@ -30,7 +30,11 @@ command for the room's grey twin, and flies round 0); `recurrent-tuned-teacher-b
 the teacher's own flights alone (one round of all the samples), and
 `recurrent-tuned-teacher-bc-twins-random-augment` the same flights each written again with the
 teacher's grey-twin frames (`dagger --twins`; at twice the samples, the same flights as the row
-without twins at half of them); `recurrent-tuned-dagger-mixed-augment`: as
+without twins at half of them); `recurrent-tuned-teacher-dagger-twins-random-augment`: the
+teacher's DAgger with every round's flights written again so;
+`recurrent-tuned-teacher-bc-twins-consistency-random-augment`: `-bc-twins-` trained with
+`--consistency CONSISTENCY` (a KL term tying each flight's commands to its twin's);
+`recurrent-tuned-dagger-mixed-augment`: as
 `recurrent-tuned-dagger-random-augment` in rooms half grey, half random
 (`--appearance mixed`); `recurrent-tuned-dagger-random-augment-blur`: as
 `recurrent-tuned-dagger-random-augment`, its augmentation blurring too (`--augment-blur`
@@ -77,12 +81,14 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "recurrent-tuned-dagger-mixed-augment", "recurrent-tuned-dagger-random-augment-blur",
          "recurrent-continued-dagger-random-augment", "recurrent-tuned-search-dagger-random-augment",
          "recurrent-tuned-teacher-dagger-random-augment", "recurrent-tuned-teacher-bc-random-augment",
-         "recurrent-tuned-teacher-bc-twins-random-augment")
+         "recurrent-tuned-teacher-bc-twins-random-augment", "recurrent-tuned-teacher-dagger-twins-random-augment",
+         "recurrent-tuned-teacher-bc-twins-consistency-random-augment")
 BLUR = 0.8  # `*-augment-blur`: the augmentation's largest blur sigma (px), the random looks' (appearance._effects)
 RECURRENT_DAGGER = ("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
                     "recurrent-tuned-dagger-", "recurrent-continued-dagger-", "recurrent-tuned-search-dagger-",
                     "recurrent-tuned-teacher-dagger-")  # the recurrent pilot's DAgger rows
 TEACHER_BC = "recurrent-tuned-teacher-bc-"  # the teacher's flights alone: DAgger's round 0 with all the samples
+CONSISTENCY = 1.0  # `-consistency-`: the weight of the KL to each flight's grey twin (train --consistency)
 CONTINUED_LR = 1e-4  # `recurrent-continued-*`: Adam's step size (train's default: 1e-3)
 WIDE = (16, 32, 32, 32)  # `recurrent-wide-*`: the encoder's filters (the thesis network's: 8, 16, 8, 32)
 TARGET = 0.95  # the issue's held-out / default landings
@@ -131,15 +137,17 @@ def daggered(args, name: str, look: str, arch: str = "thesis", augment: bool = F
              filters: tuple | None = None, init: pathlib.Path | None = None,
              augment_blur: float = 0.0, init_flies: bool = False,
              lr: float = train.TrainConfig.lr, rounds: int = DAGGER_ROUNDS,
-             twins: bool = False) -> tuple[pathlib.Path, float]:
+             twins: bool = False, consistency: float = 0.0) -> tuple[pathlib.Path, float]:
   """Row `name`: a thesis network (or the recurrent pilot) by DAgger with --samples labelled samples
   of `look` rooms, as the memory study's `-dagger` rows (`oracle` "searching": its `-search-dagger`
   rows; `init`: round 0 trains from that model's weights, `init_flies`: which flies it; `lr`: the
   step size; `rounds` 1: round 0 alone, with all the samples; `twins`: the teacher's flights again
-  with its grey-twin frames): the last round's model and the seconds its rounds spent training."""
+  with its grey-twin frames, `consistency` the weight of a loss tying each flight to its twin): the
+  last round's model and the seconds its rounds spent training."""
   settings = (({} if arch == "thesis" else {"arch": arch}) | ({"augment": True} if augment else {})
               | ({} if oracle == "optimal" else {"oracle": oracle}) | ({"filters": filters} if filters else {})
               | ({"teacher": str(SHIPPED_MODEL)} if oracle == "teacher" else {}) | ({"twins": True} if twins else {})
+              | ({"consistency": consistency} if consistency else {})
               | ({"init": str(init)} if init else {}) | ({"augment_blur": augment_blur} if augment_blur else {})
               | {"init_flies": init_flies, "lr": lr})  # (the run's identity leaves out their defaults)
   seed = getattr(args, "seed", 0)
@@ -161,6 +169,7 @@ def recurrent_dagger(name: str) -> dict:
           "filters": WIDE if name.startswith("recurrent-wide-") else None,
           "init": SHIPPED_MODEL if name.startswith(("recurrent-tuned-", "recurrent-continued-")) else None,
           "init_flies": name.startswith("recurrent-continued-"), "twins": "-twins-" in name,
+          "consistency": CONSISTENCY if "-consistency-" in name else 0.0,
           "lr": CONTINUED_LR if name.startswith("recurrent-continued-") else train.TrainConfig.lr}
 
 
@@ -274,6 +283,8 @@ def section(study: dict) -> str:
                  + ("; `-teacher-bc-`: the teacher's own flights alone (one round of all the samples)"
                     + ("; `-twins-`: each written again with the teacher's grey-twin frames (`dagger --twins`: half "
                        "the samples are twins)" if any("-twins-" in n for n in rows) else "")
+                    + (f"; `-consistency-`: trained with `--consistency {CONSISTENCY:g}` (a KL term that ties each "
+                       "flight's commands to its twin's)" if any("-consistency-" in n for n in rows) else "")
                     if any(n.startswith(TEACHER_BC) for n in rows) else "")
                  if any(n.startswith("recurrent-tuned-") for n in rows) else "")
               + ("; `recurrent-continued-*`: DAgger continued from the shipped model, which flies its round 0 "
@@ -337,7 +348,10 @@ def section(study: dict) -> str:
            ("recurrent-tuned-search-dagger-random-augment", "tello-fisheye"),
            ("recurrent-tuned-teacher-dagger-random-augment", "recurrent-tuned-dagger-random-augment"),
            ("recurrent-tuned-teacher-dagger-random-augment", "tello-fisheye"),
-           ("recurrent-tuned-teacher-bc-random-augment", "recurrent-tuned-teacher-dagger-random-augment"))
+           ("recurrent-tuned-teacher-bc-random-augment", "recurrent-tuned-teacher-dagger-random-augment"),
+           ("recurrent-tuned-teacher-dagger-twins-random-augment", "recurrent-tuned-teacher-bc-twins-random-augment"),
+           ("recurrent-tuned-teacher-bc-twins-consistency-random-augment",
+            "recurrent-tuned-teacher-bc-twins-random-augment"))
   sizes = sorted({r["samples"] for r in rows.values()})
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples
     name, base = key(name, size), key(base, size)
@@ -354,8 +368,8 @@ def section(study: dict) -> str:
                    f"{100 * a['heldout']:.1f}% -> {100 * b['heldout']:.1f}%, grey rooms {100 * a['default']:.1f}% -> "
                    f"{100 * b['default']:.1f}%, held-out / default {a['heldout'] / a['default']:.2f}x -> "
                    f"{b['heldout'] / b['default']:.2f}x.")
-  for name in (k for k in rows if model(k) == f"{TEACHER_BC}twins-random-augment"):  # against its flights alone
-    alone = key(f"{TEACHER_BC}random-augment", rows[name]["samples"] // 2)
+  for name in (k for k in rows if model(k).endswith("-twins-random-augment")):  # against its flights alone
+    alone = key(model(name).replace("-twins-", "-"), rows[name]["samples"] // 2)
     if alone in landed:
       a, b = landed[name], landed[alone]
       lines.append(f"- {label(name)} against {label(alone)}, the same flights without their twins: held-out looks "

@@ -26,22 +26,33 @@ class FlightBatches:
   """The flights of one split, in memory, as padded batches of `batch` flights.
 
   Epoch e is shuffled by `default_rng([seed, e])` (None: file order), so a resumed run sees the same
-  batches; flights of similar length share a batch (`epoch`). Each batch is `pad`'s.
+  batches; flights of similar length share a batch (`epoch`). Each batch is `pad`'s. `twins`: for
+  each flight, the row of its grey twin in `flights` (-1: none; dagger --twins writes them), which a
+  shuffled epoch then puts in the same batch, B/2 rows below it (`twin_kl`); a flight without one
+  (or a twin without its flight in the split) has an empty row there.
   """
 
-  def __init__(self, flights: list[dict], batch: int):
-    self.flights, self.batch = flights, batch
+  def __init__(self, flights: list[dict], batch: int, twins: np.ndarray | None = None):
+    if twins is not None and batch % 2:
+      raise ValueError(f"batches of flights and their twins need an even batch size, got {batch}")
+    self.flights, self.batch, self.twins = flights, batch, twins
     self.n_samples = sum(len(f["labels"]) for f in flights)
 
   @classmethod
-  def read(cls, data: Dataset, split: str, batch: int) -> "FlightBatches":
-    """The flights of `split` of `data`."""
+  def read(cls, data: Dataset, split: str, batch: int, twins: bool = False) -> "FlightBatches":
+    """The flights of `split` of `data` (`twins`: each paired with its grey twin where the split
+    holds both; DatasetError where it holds no pair)."""
     flights = data.flights[data.split_flights(split)]
     if not len(flights):
       raise DatasetError(f"the {split} split of {data.path} is empty; collect more flights")
     rows = data.read(data.split_indices(split))  # (with the label's bit as the optimal set of a version 1 file)
     starts = np.concatenate([[0], np.cumsum(flights["n_samples"])[:-1]])
-    return cls([{k: v[s:s + n] for k, v in rows.items()} for s, n in zip(starts, flights["n_samples"])], batch)
+    pairs = twin_rows(flights["index"]) if twins else None
+    if pairs is not None and not (pairs >= 0).any():
+      raise DatasetError(f"the {split} split of {data.path} holds no flight with its grey twin; "
+                         "collect it with dagger --oracle teacher --twins")
+    return cls([{k: v[s:s + n] for k, v in rows.items()} for s, n in zip(starts, flights["n_samples"])], batch,
+               pairs)
 
   def __len__(self) -> int:
     return self.n_samples
@@ -49,7 +60,7 @@ class FlightBatches:
   def epoch(self, e: int | None, seed: int = 0):
     """Padded batches (`pad`) in file order (e None), or shuffled (`_order`)."""
     for rows in self._order(e, seed):
-      yield pad([self.flights[j] for j in rows], self.batch)
+      yield self._batch(rows)
 
   def _order(self, e: int | None, seed: int = 0) -> list[np.ndarray]:
     """Each batch's flights: in file order (e None), or pools of POOL batches' flights drawn at
@@ -57,13 +68,30 @@ class FlightBatches:
     if e is None:
       return [np.arange(i, min(i + self.batch, len(self.flights))) for i in range(0, len(self.flights), self.batch)]
     rng = np.random.default_rng([seed, e])
-    order, lengths = rng.permutation(len(self.flights)), np.array([len(f["labels"]) for f in self.flights])
+    units, size = self._units(), self.batch if self.twins is None else self.batch // 2
+    order, lengths = rng.permutation(len(units)), np.array([len(self.flights[u[0]]["labels"]) for u in units])
     batches = []
-    for i in range(0, len(order), self.batch * POOL):
-      pool = order[i:i + self.batch * POOL]
+    for i in range(0, len(order), size * POOL):
+      pool = order[i:i + size * POOL]
       pool = pool[np.argsort(lengths[pool], kind="stable")]
-      batches += [pool[j:j + self.batch] for j in range(0, len(pool), self.batch)]
+      for j in range(0, len(pool), size):
+        chunk = units[pool[j:j + size]]  # a short last one (with twins: filled with empty rows, -1)
+        batches.append((chunk if self.twins is None else np.pad(chunk, ((0, size - len(chunk)), (0, 0)),
+                                                                 constant_values=-1)).T.ravel())
     return [batches[k] for k in rng.permutation(len(batches))]
+
+  def _units(self) -> np.ndarray:
+    """(U, 1) flight rows, or (U, 2) rows of a flight and its twin (-1: none) where `twins`."""
+    if self.twins is None:
+      return np.arange(len(self.flights))[:, None]
+    paired = self.twins[self.twins >= 0]
+    alone = np.setdiff1d(np.flatnonzero(self.twins < 0), paired)  # neither a flight with a twin nor one's twin
+    return np.concatenate([np.stack([np.flatnonzero(self.twins >= 0), paired], 1),
+                           np.stack([alone, np.full(len(alone), -1)], 1)]).astype(np.int64)
+
+  def _batch(self, rows: np.ndarray) -> dict:
+    empty = {k: v[:0] for k, v in self.flights[0].items()}
+    return pad([self.flights[j] if j >= 0 else empty for j in rows], self.batch)
 
 
 def pad(flights: list[dict], batch: int) -> dict:
@@ -92,24 +120,49 @@ def pad(flights: list[dict], batch: int) -> dict:
   return train.with_targets(out)
 
 
+def twin_rows(index: np.ndarray) -> np.ndarray:
+  """For each flight (its `index` column), the position of its grey twin in `index` (-1: none): the
+  flight whose index is its own + dagger.TWIN_OFFSET."""
+  from tello_mj.pipeline.dagger import TWIN_OFFSET
+  where = {int(k): i for i, k in enumerate(index)}
+  return np.array([where.get(int(k) + TWIN_OFFSET, -1) for k in index], np.int64)
+
+
+def twin_kl(logits: jax.Array, mask: jax.Array) -> jax.Array:
+  """Mean over the steps a flight shares with its grey twin of KL(twin's policy || flight's): rows
+  [:B/2] of the (B, T, 5) logits the flights, [B/2:] their twins (FlightBatches with twins), which
+  the gradient leaves as they are, so each room's look learns to act as its grey twin does."""
+  half = logits.shape[0] // 2
+  log_q = jax.nn.log_softmax(logits[:half])
+  log_p = jax.lax.stop_gradient(jax.nn.log_softmax(logits[half:]))
+  both = mask[:half] * mask[half:]
+  kl = jnp.sum(jnp.exp(log_p) * (log_p - log_q), axis=-1)
+  return jnp.sum(both * kl) / jnp.maximum(jnp.sum(both), 1.0)
+
+
 def _logits(params, batch: dict) -> jax.Array:
   return recurrent.apply_packed(params, batch["images"], batch["sensors"], batch["prev_commands"],
                                 batch["where"], batch["mask"] > 0)
 
 
-def loss_fn(params, batch: dict, weights: jax.Array, l2: float, target: str = "label") -> jax.Array:
+def loss_fn(params, batch: dict, weights: jax.Array, l2: float, target: str = "label",
+            consistency: float = 0.0) -> jax.Array:
   """Mean over the batch's real steps of class-weighted cross-entropy (of the label, or of the
   optimal set for target "set", as train.loss_fn), plus l2 * sum of squared input and output
-  kernels (biases and recurrent kernels excluded)."""
+  kernels (biases and recurrent kernels excluded), plus consistency * `twin_kl` (batches of
+  flights and their twins)."""
   logits = _logits(params, batch)
   data = train.weighted_nll(jax.nn.log_softmax(logits), batch, weights, target)
+  if consistency:
+    data = data + consistency * twin_kl(logits, batch["mask"])
   kernels = [w for w, _ in params["conv"]] + [params["gru"][f"W_{g}"] for g in recurrent.GATES] + [params["out"][0][0]]
   return data + l2 * sum(jnp.sum(k * k) for k in kernels)
 
 
-@functools.partial(jax.jit, static_argnames=("l2", "lr", "target"))
-def train_step(state: adam.AdamState, batch: dict, weights, l2: float, lr: float, target: str = "label"):
-  loss, grads = jax.value_and_grad(loss_fn)(state.params, batch, weights, l2, target)
+@functools.partial(jax.jit, static_argnames=("l2", "lr", "target", "consistency"))
+def train_step(state: adam.AdamState, batch: dict, weights, l2: float, lr: float, target: str = "label",
+               consistency: float = 0.0):
+  loss, grads = jax.value_and_grad(loss_fn)(state.params, batch, weights, l2, target, consistency)
   return adam.update(grads, state, lr=lr), loss
 
 

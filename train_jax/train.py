@@ -41,6 +41,8 @@ class TrainConfig:
   augment: bool = False  # photometric augmentation of training images (train_jax.augment)
   augment_blur: float = 0.0  # with augment: the largest lens blur it draws (sigma, pixels; 0: none)
   filters: tuple = model.Architecture.filters  # the encoder's four convolutions (every arch)
+  consistency: float = 0.0  # "recurrent": weight of the KL from each flight's grey twin's policy to its
+  # own (sequences.twin_kl; a dataset of dagger --twins); 0: none
 
   def __post_init__(self):
     for name in ("epochs", "batch", "patience", "hidden", "frames"):
@@ -60,6 +62,8 @@ class TrainConfig:
       raise ValueError(f"augment_blur must be non-negative and needs augment, got {self.augment_blur}")
     if not self.lr > 0:
       raise ValueError(f"lr must be positive, got {self.lr}")
+    if self.consistency < 0 or (self.consistency and self.arch != "recurrent"):
+      raise ValueError(f"consistency must be non-negative and is for arch 'recurrent', got {self.consistency}")
     model.check_filters(self.filters)
     object.__setattr__(self, "filters", tuple(self.filters))  # a list compares unequal to the default
 
@@ -180,7 +184,8 @@ def _run_identity(config: TrainConfig, data: Dataset, arch) -> dict:
     del settings[name]
   if settings.get("prev_commands") == 2:  # as checkpoints written before `prev_commands` existed
     del settings["prev_commands"]
-  defaults = (("arch", "thesis"), ("augment", False), ("augment_blur", 0.0), ("filters", model.Architecture.filters))
+  defaults = (("arch", "thesis"), ("augment", False), ("augment_blur", 0.0), ("filters", model.Architecture.filters),
+              ("consistency", 0.0))
   for name, default in defaults:  # as checkpoints written before them
     if settings[name] == default:
       del settings[name]
@@ -250,7 +255,7 @@ class _Recurrent:
     self.arch = recurrent.RecurrentArchitecture(height=data.image_shape[0], width=data.image_shape[1],
                                                 hidden=config.hidden, n_prev=config.prev_commands,
                                                 filters=config.filters)
-    self.train = sequences.FlightBatches.read(data, "train", config.batch)
+    self.train = sequences.FlightBatches.read(data, "train", config.batch, twins=config.consistency > 0)
     self.splits = {split: sequences.FlightBatches.read(data, split, config.batch) for split in ("val", "test")}
 
   def init(self, key):
@@ -260,7 +265,7 @@ class _Recurrent:
     c, losses = self.config, []
     batches = _augmented(c, self.train.epoch(e, c.seed), e, flights=True)
     for step, batch in enumerate(batches):
-      state, loss = self.sequences.train_step(state, batch, weights, c.l2, c.lr, c.target)
+      state, loss = self.sequences.train_step(state, batch, weights, c.l2, c.lr, c.target, c.consistency)
       losses.append(loss)
       show(step, state, loss, int(batch["mask"].sum()))
     return state, losses
@@ -372,10 +377,9 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
 
 def fit_dagger_round(data_path, run_dir, previous_run, config) -> dict:
   """A DAgger round's training (tello_mj.pipeline.dagger.Learner.fit): from the previous round's
-  weights when there is one (round 0: the config's `init` model's, if any), with the round's
-  epochs, patience, seed, target, step size and network (batches of 8 whole flights for the
-  recurrent one, 32 samples otherwise). A checkpoint in run_dir (a stopped run's) is resumed, a
-  damaged one dropped; `resumed_s`: its epochs' training seconds."""
+  weights when there is one (round 0: the config's `init` model's, if any), with every setting the
+  DaggerConfig shares with TrainConfig (batches of 8 whole flights for the recurrent network, 32
+  samples otherwise). A stopped run's checkpoint in run_dir is resumed, a damaged one dropped."""
   from train_jax import checkpoint
   resume, resumed_s = pathlib.Path(run_dir) / "checkpoint.npz", 0.0
   if resume.exists():
@@ -384,12 +388,8 @@ def fit_dagger_round(data_path, run_dir, previous_run, config) -> dict:
     except checkpoint.CheckpointError:
       resume.unlink()  # the round's training starts over
   init = None if previous_run is None else checkpoint.load_model(previous_run)[0]
-  arch = config.arch
-  train_config = TrainConfig(epochs=config.epochs, patience=config.patience, seed=config.seed,
-                             target=config.target, arch=arch, batch=8 if arch == "recurrent" else 32,
-                             hidden=config.hidden, history=config.history, frames=config.frames,
-                             prev_commands=config.prev_commands, augment=config.augment,
-                             augment_blur=config.augment_blur, filters=config.filters, lr=config.lr)
+  shared = {f.name: getattr(config, f.name) for f in dataclasses.fields(TrainConfig) if hasattr(config, f.name)}
+  train_config = TrainConfig(**shared, batch=8 if config.arch == "recurrent" else 32)
   return {**fit(train_config, data_path, run_dir, resume=resume.exists(), init=init), "resumed_s": resumed_s}
 
 

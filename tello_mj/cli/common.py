@@ -220,6 +220,10 @@ def add_network_options(parser, arch_help: str) -> None:
   parser.add_argument("--filters", type=filter_counts, default=(8, 16, 8, 32),
                       help="filters of the image encoder's four convolutions, comma-separated (default 8,16,8,32: "
                       "the thesis network's); every --arch")
+  parser.add_argument("--consistency", type=non_negative_float, default=0.0, metavar="WEIGHT",
+                      help="--arch recurrent on flights with their grey twins (dagger --twins): add WEIGHT times "
+                      "the KL divergence from each twin's commands to its flight's, so every look learns to act "
+                      "as the grey room does (default 0: none)")
 
 
 def filter_counts(text: str) -> tuple:
@@ -236,5 +240,7 @@ def filter_counts(text: str) -> tuple:
 def check_network_options(args: argparse.Namespace) -> None:
   if args.augment_blur and not args.augment:
     raise CliError("--augment-blur needs --augment")
+  if args.consistency and args.arch != "recurrent":
+    raise CliError("--consistency needs --arch recurrent")
   if args.history < 2:
     raise CliError(f"--history must be at least 2 commands, got {args.history}")

@@ -106,6 +106,8 @@ def _check_teacher(args: argparse.Namespace) -> None:
     raise CliError("--oracle teacher needs --teacher MODEL (the trained model that labels), and --teacher needs it")
   if args.twins and args.teacher is None:
     raise CliError("--twins needs --oracle teacher (its grey-room frames)")
+  if args.consistency and not args.twins:
+    raise CliError("--consistency needs --twins (the flights' grey twins it compares them with)")
   if args.teacher is None:
     return
   preset = _trained_card("--teacher", args.teacher, "camera")[1].get("preset")
@@ -142,7 +144,7 @@ def _dagger(args: argparse.Namespace) -> None:
                                appearance=args.appearance, prev_commands=args.prev_commands,
                                augment=args.augment, augment_blur=args.augment_blur, filters=args.filters,
                                oracle=args.oracle, teacher=None if args.teacher is None else str(args.teacher),
-                               twins=args.twins,
+                               twins=args.twins, consistency=args.consistency,
                                init=None if args.init is None else str(args.init), init_flies=args.init_flies,
                                lr=args.lr,
                                camera=CameraConfig(preset=args.camera))

@@ -58,13 +58,16 @@ def _train(args: argparse.Namespace) -> None:
   if n_train and args.batch > n_train:
     raise CliError(f"--batch {args.batch:,} is larger than the train split ({n_train:,} {unit} of "
                    f"{args.data}); use --batch {n_train:,} or less")
+  if args.consistency and args.batch % 2:
+    raise CliError(f"--consistency puts each flight and its twin in one batch: give an even --batch, not {args.batch}")
   writable_dir(args.out)
   from train_jax import checkpoint, train
   config = train.TrainConfig(epochs=args.epochs, batch=args.batch, patience=args.patience,
                              seed=args.seed, bf16=args.bf16, cache_bytes=round(args.cache_gb * 2**30),
                              target=args.target, arch=args.arch, hidden=args.hidden,
                              history=args.history, frames=args.frames, prev_commands=args.prev_commands,
-                             augment=args.augment, augment_blur=args.augment_blur, filters=args.filters, lr=args.lr)
+                             augment=args.augment, augment_blur=args.augment_blur, filters=args.filters, lr=args.lr,
+                             consistency=args.consistency)
   try:
     result = train.fit(config, args.data, args.out, resume=args.resume)
   except checkpoint.CheckpointError as e:

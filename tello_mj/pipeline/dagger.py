@@ -73,6 +73,7 @@ class DaggerConfig:
   oracle: str = "optimal"  # the expert: "optimal" (knows the platform), "searching" or "teacher" (ORACLES)
   teacher: str | None = None  # oracle "teacher": the trained model's directory that labels
   twins: bool = False  # oracle "teacher": write each flight again with the teacher's grey-twin frames
+  consistency: float = 0.0  # with twins: weight of the loss tying a flight to its twin (train.TrainConfig)
   init: str | None = None  # a trained model's directory: round 0 trains from its weights (same network)
   init_flies: bool = False  # with init: round 0 flies that model as a later round would (DAgger continued)
   lr: float = 1e-3  # Adam's step size in every round (train.TrainConfig.lr)
@@ -100,10 +101,13 @@ class DaggerConfig:
       raise ValueError(f"augment_blur must be non-negative and needs augment, got {self.augment_blur}")
     if len(self.filters) != 4 or min(self.filters) <= 0:
       raise ValueError(f"filters must be 4 positive counts (one for each convolution), got {tuple(self.filters)}")
+    object.__setattr__(self, "filters", tuple(self.filters))  # a list compares unequal to the default
     if (self.oracle == "teacher") != (self.teacher is not None):
       raise ValueError("oracle 'teacher' needs teacher (a trained model's directory), and teacher needs it")
     if self.twins and self.teacher is None:
       raise ValueError("twins needs oracle 'teacher' (its grey-twin frames)")
+    if self.consistency < 0 or (self.consistency and not (self.twins and self.arch == "recurrent")):
+      raise ValueError(f"consistency must be non-negative and needs twins and arch 'recurrent', got {self.consistency}")
     if self.init_flies and self.init is None:
       raise ValueError("init_flies needs init (the model that flies round 0)")
     if not self.lr > 0:
@@ -127,24 +131,8 @@ class DaggerConfig:
     """What a resumed run must share with the stopped one: everything but the round budget (and
     the settings of networks it does not train; a thesis network's run as before `arch` existed)."""
     unused = {"arch", "hidden", "prev_commands", "history", "frames"} - set(ARCH_SETTINGS[self.arch])
-    if self.appearance == "default":
-      unused.add("appearance")
-    if not self.augment:  # as runs made before the option
-      unused.add("augment")
-    if not self.augment_blur:  # as runs made before the option
-      unused.add("augment_blur")
-    if self.prev_commands == 2:  # as runs made before the option
-      unused.add("prev_commands")
-    if self.oracle == "optimal":  # as runs made before the option
-      unused.add("oracle")
-    if tuple(self.filters) == DaggerConfig.filters:  # the default: as runs made before the option
-      unused.add("filters")
-    if not self.init_flies:  # as runs made before the option
-      unused.add("init_flies")
-    if self.lr == DaggerConfig.lr:  # as runs made before the option
-      unused.add("lr")
-    if not self.twins:  # as runs made before the option
-      unused.add("twins")
+    unused |= {f.name for f in dataclasses.fields(self)  # at their defaults: as runs made before the options
+               if f.name in LATER_OPTIONS and getattr(self, f.name) == f.default}
     identity = {k: v for k, v in dataclasses.asdict(self).items()
                 if k not in {"rounds", "init", "teacher"} | unused}
     if self.init is not None:  # its weights, wherever the directory lies
@@ -172,6 +160,8 @@ ARCH_SETTINGS = {"thesis": (), "recurrent": ("arch", "hidden", "prev_commands"),
 # shown (round 0 flies it, as later rounds' flights with beta 1); "teacher": a trained pilot that sees
 # each state as the grey room (tello_mj.pipeline.teacher; round 0 flies it, as "searching").
 ORACLES = ("optimal", "searching", "teacher")
+LATER_OPTIONS = ("appearance", "augment", "augment_blur", "prev_commands", "oracle", "filters", "init_flies", "lr",
+                 "twins", "consistency")  # a run's identity leaves them out at their defaults
 
 
 @dataclasses.dataclass(frozen=True)
