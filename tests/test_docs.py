@@ -138,6 +138,13 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
           f"{pct(twins, 'default')} of the test rooms against {pct(alone, 'default')}) for about the same under "
           f"held-out looks ({pct(twins, 'heldout')} against {pct(alone, 'heldout')}; {share(twins['test']):.2f}x), "
           f"still {100 * (val(rows['tello-fisheye']) - val(twins)):.1f} points short") in readme
+  tied = rows["recurrent-tuned-teacher-bc-twins-consistency-random-augment@50000"]
+  assert val(tied) < val(twins) and all(tied["test"][k]["landed_on_platform"] < twins["test"][k]["landed_on_platform"]
+                                        for k in twins["test"])  # "worse on every count"
+  assert tied["test"]["heldout"]["crashed"] > twins["test"]["heldout"]["crashed"]
+  assert (f"does worse on every count: {100 * val(tied):.1f}% of the validation rooms, {pct(tied, 'heldout')} and "
+          f"{pct(tied, 'default')} ({share(tied['test']):.2f}x), crashing {pct(tied, 'heldout', 'crashed')} under "
+          "held-out looks") in readme
   augmented, plain = landed["bc-default-augment"], landed["bc-default"]
   assert (f"lands {augmented['heldout']} under held-out looks against {plain['heldout']} without it, and "
           f"{augmented['default']} in the grey room against {plain['default']}") in readme
