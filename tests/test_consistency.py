@@ -16,18 +16,13 @@ from train_jax import checkpoint, sequences, train
 
 
 def _twins_file(path, n_flights=20, seed=0):
-  """`n_flights` flights of noisy frames, each with a grey twin (index + TWIN_OFFSET) whose frames
-  show the flight's label as a bright square's position; every step's label is the flight's."""
-  rng = np.random.default_rng(seed)
+  """`_pairs`'s flights and twins (index + TWIN_OFFSET) at the camera's 160x120, in a file."""
+  flights, _ = _pairs(np.random.default_rng(seed), n_flights, 120, 160)
   with dataset.DatasetWriter(path, {"fake": True, "camera": {"preset": "fisheye"}}, (120, 160)) as w:
-    for i in range(n_flights):
-      label, n = int(rng.integers(0, 5)), int(rng.integers(3, 7))
-      grey = np.zeros((n, 120, 160), np.uint8)
-      grey[:, 20:50, 10 + 28 * label:38 + 28 * label] = 255
-      noisy = np.clip(grey // 2 + rng.integers(0, 128, grey.shape), 0, 255).astype(np.uint8)
-      sensors, prev, labels = np.zeros((n, 3), np.float32), np.full((n, 2), -1, np.int8), np.full(n, label, np.int8)
-      for index, images in ((i, noisy), (i + dagger.TWIN_OFFSET, grey)):
-        w.append_flight({"index": index, "bfs_length": n}, images, sensors, prev, labels)
+    for k, f in enumerate(flights):
+      index = k if k < n_flights else k - n_flights + dagger.TWIN_OFFSET
+      w.append_flight({"index": index, "bfs_length": len(f["labels"])}, f["images"], f["sensors"],
+                      f["prev_commands"], f["labels"])
   return path
 
 
@@ -85,7 +80,9 @@ def lengths_of(flights, rows):
 
 
 def _pairs(rng, n_pairs=8, height=48, width=64):
-  """In-memory flights of noisy frames and their grey twins (rows n_pairs + i), as `_twins_file`."""
+  """In-memory flights of noisy frames and their grey twins (rows n_pairs + i, same labels), whose
+  frames show the flight's label as a bright square's position; every step's label is the
+  flight's. Returns (flights, each flight's twin row or -1)."""
   flights = [None] * (2 * n_pairs)
   for i in range(n_pairs):
     label, n = int(rng.integers(0, 5)), int(rng.integers(3, 7))
