@@ -219,7 +219,8 @@ def test_a_dagger_run_from_a_trained_model_trains_round_0_from_its_weights(strai
   assert cli.main([*args, "--init", str(tmp_path)]) == 2
   err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error")]
   assert len(err) == 3 and err[0].endswith("is a model with --arch thesis; give the same --arch"), err
-  assert err[1].endswith("is a model with --filters 8,16,8,32; give the same --filters"), err
+  assert err[1].endswith("is a model with --filters 8,16,8,32; give the same --filters (or, each, more: the model "
+                         "widened)"), err
   assert "no trained model there" in err[2] and not (tmp_path / "cli").exists()
   fresh_recurrent = dagger.DaggerConfig(rounds=1, samples_per_round=120, epochs=1, eval_flights=1, arch="recurrent",
                                         init=str(init))

@@ -1,5 +1,6 @@
 """Files of a training run: model.npz + model.json (the trained model), checkpoint.npz (resume); and
-whether a trained model's weights fit a network that is to start from them (`check_init`)."""
+whether a trained model's weights fit a network that is to start from them (`check_init`), or
+do once widened to its wider encoder (`widen`)."""
 
 import json
 import pathlib
@@ -125,3 +126,48 @@ def check_init(init, fresh) -> None:
       ours = "none" if name not in want else f"shape {want[name]}"
       raise ValueError(f"the model to start from is another network: it {theirs}, this training's {ours} (give "
                        "the same --arch, --hidden, --prev-commands and --filters as the model was trained with)")
+
+
+def widen(init: dict, fresh: dict) -> dict | None:
+  """`init` (a trained model's parameters) in the shapes of `fresh` (the initial parameters of the
+  same network with as many or more filters in each convolution), computing the same function:
+  each convolution keeps its kernels, its new filters take `fresh`'s kernels over every input, and
+  the weights from a new channel into an old one (the next convolution's, or the first layer's
+  after the encoder) are zero, so the new channels start silent and learn from the first step.
+  None where `fresh` is another network (other layers, kernel sizes, fewer filters, other widths
+  elsewhere); `check_init` then names the difference."""
+  have, want = flatten(init), flatten(fresh)
+  if have.keys() != want.keys():
+    return None
+  n_conv = sum(1 for k in want if k.startswith("conv") and k.endswith("_w"))
+  old_c, new_c = have[f"conv{n_conv - 1}_w"].shape[-1], want[f"conv{n_conv - 1}_w"].shape[-1]
+  out = {}
+  for name, new in want.items():
+    old = have[name]
+    if old.shape == new.shape:
+      out[name] = old
+    elif old.ndim != new.ndim or any(a > b for a, b in zip(old.shape, new.shape)):
+      return None
+    elif name.startswith("conv") and old.ndim == 4 and old.shape[:2] == new.shape[:2]:
+      c_in, c_out = old.shape[2:]
+      out[name] = np.concatenate([np.pad(old, ((0, 0), (0, 0), (0, new.shape[2] - c_in), (0, 0))),
+                                  new[..., c_out:]], axis=-1)
+    elif name.startswith("conv") and old.ndim == 1:
+      out[name] = np.concatenate([old, new[len(old):]])
+    elif old.ndim == 2 and old.shape[1] == new.shape[1] and new_c > old_c and \
+        (new.shape[0] - old.shape[0]) % (new_c - old_c) == 0:  # the encoder's flattened (h, w, c) features
+      cells = (new.shape[0] - old.shape[0]) // (new_c - old_c)
+      features = np.pad(old[:cells * old_c].reshape(cells, old_c, -1), ((0, 0), (0, new_c - old_c), (0, 0)))
+      out[name] = np.concatenate([features.reshape(cells * new_c, -1), old[cells * old_c:]])
+    else:
+      return None
+  return unflatten(out)
+
+
+def starting_point(init: dict, fresh: dict) -> dict:
+  """`init` as the parameters of the network `fresh` initialises: as they are, or widened to its
+  wider encoder (`widen`); ValueError naming the difference where it is another network."""
+  wide = widen(init, fresh)
+  if wide is None:
+    check_init(init, fresh)
+  return wide

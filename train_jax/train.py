@@ -301,7 +301,8 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
 
   Files: checkpoint.npz (every epoch; `resume=True` continues from it), history.json, and at the end
   model.npz + model.json (the best epoch by validation macro-F1, or set accuracy for target "set"),
-  metrics.json, confusion.png. `init`: parameters to start from (default: Glorot by the seed).
+  metrics.json, confusion.png. `init`: parameters to start from (default: Glorot by the seed), of
+  this network or of one with fewer filters (checkpoint.starting_point).
   """
 
   from tello_mj.pipeline.progress import Progress
@@ -324,9 +325,7 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
       best_score, bad = meta["best_f1"], meta["bad_epochs"]
     else:
       fresh = recipe.init(jax.random.PRNGKey(config.seed))
-      if init is not None:
-        ckpt.check_init(init, fresh)
-      state = adam.init(fresh if init is None else init)
+      state = adam.init(fresh if init is None else ckpt.starting_point(init, fresh))
       best, history, best_score, bad = state.params, [], -1.0, 0
     for epoch in range(len(history), config.epochs):
       if bad >= config.patience:

@@ -61,7 +61,8 @@ def add(commands) -> None:
   dg.add_argument("--init", type=pathlib.Path, default=None, metavar="MODEL",
                   help="a trained model's directory (e.g. tello_mj/models/tello-fisheye): round 0 trains from its "
                   "weights instead of fresh ones (give the network options it was trained with: --arch, --hidden, "
-                  "--prev-commands, --filters)")
+                  "--prev-commands, --filters; or more --filters: the model widened, its new channels starting "
+                  "silent, so round 0 starts from the same commands)")
   dg.add_argument("--init-flies", action="store_true",
                   help="with --init: round 0 flies that model (the oracle acting with probability --beta, round r's "
                   "flights beta^(r+1)) instead of collecting oracle flights: DAgger continued from it")
@@ -94,10 +95,13 @@ def _check_init(args: argparse.Namespace) -> None:
   if args.arch == "recurrent":
     theirs["--hidden"], ours["--hidden"] = arch.get("hidden"), args.hidden
     theirs["--prev-commands"], ours["--prev-commands"] = arch.get("n_prev"), args.prev_commands
+  wider = len(ours["--filters"]) == len(theirs["--filters"]) and all(
+      a >= b for a, b in zip(ours["--filters"], theirs["--filters"]))
   for option, value in theirs.items():
-    if value != ours[option]:
+    if value != ours[option] and not (option == "--filters" and wider):
       shown = ",".join(map(str, value)) if isinstance(value, tuple) else value
-      raise CliError(f"--init {args.init} is a model with {option} {shown}; give the same {option}")
+      more = " (or, each, more: the model widened)" if option == "--filters" else ""
+      raise CliError(f"--init {args.init} is a model with {option} {shown}; give the same {option}{more}")
 
 
 def _check_teacher(args: argparse.Namespace) -> None:
