@@ -32,9 +32,9 @@ the teacher's own flights alone (one round of all the samples), and
 teacher's grey-twin frames (`dagger --twins`; at twice the samples, the same flights as the row
 without twins at half of them); `recurrent-tuned-teacher-dagger-twins-random-augment`: the
 teacher's DAgger with every round's flights written again so;
-`recurrent-tuned-wide-dagger-random-augment`: as `recurrent-tuned-dagger-random-augment` with the
-wider encoder, the shipped model's weights widened to it (checkpoint.widen: the same commands at
-first, new channels that start silent);
+`recurrent-tuned-widened-dagger-random-augment`: as `recurrent-tuned-dagger-random-augment` with
+wider last convolutions (`--filters WIDENED`), the shipped model's weights widened to them
+(checkpoint.widen: the same commands at first, new channels that start silent);
 `recurrent-tuned-teacher-bc-twins-consistency-random-augment`: `-bc-twins-` trained with
 `--consistency CONSISTENCY` (a KL term tying each flight's commands to its twin's);
 `recurrent-tuned-dagger-mixed-augment`: as
@@ -85,15 +85,17 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "recurrent-continued-dagger-random-augment", "recurrent-tuned-search-dagger-random-augment",
          "recurrent-tuned-teacher-dagger-random-augment", "recurrent-tuned-teacher-bc-random-augment",
          "recurrent-tuned-teacher-bc-twins-random-augment", "recurrent-tuned-teacher-dagger-twins-random-augment",
-         "recurrent-tuned-teacher-bc-twins-consistency-random-augment", "recurrent-tuned-wide-dagger-random-augment")
+         "recurrent-tuned-teacher-bc-twins-consistency-random-augment", "recurrent-tuned-widened-dagger-random-augment")
 BLUR = 0.8  # `*-augment-blur`: the augmentation's largest blur sigma (px), the random looks' (appearance._effects)
 RECURRENT_DAGGER = ("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
                     "recurrent-tuned-dagger-", "recurrent-continued-dagger-", "recurrent-tuned-search-dagger-",
-                    "recurrent-tuned-teacher-dagger-", "recurrent-tuned-wide-dagger-")  # recurrent DAgger rows
+                    "recurrent-tuned-teacher-dagger-", "recurrent-tuned-widened-dagger-")  # recurrent DAgger rows
 TEACHER_BC = "recurrent-tuned-teacher-bc-"  # the teacher's flights alone: DAgger's round 0 with all the samples
 CONSISTENCY = 1.0  # `-consistency-`: the weight of the KL to each flight's grey twin (train --consistency)
 CONTINUED_LR = 1e-4  # `recurrent-continued-*`: Adam's step size (train's default: 1e-3)
-WIDE = (16, 32, 32, 32)  # `-wide-`: the encoder's filters (the thesis network's: 8, 16, 8, 32)
+WIDE = (16, 32, 32, 32)  # `recurrent-wide-*`: the encoder's filters (the thesis network's: 8, 16, 8, 32)
+WIDENED = (8, 16, 32, 32)  # `-widened-`: the shipped model's encoder, its last two convolutions wider (4x their
+# weights for ~1.9x a training step's time; 16, 32, 32, 32 takes ~4.7x)
 TARGET = 0.95  # the issue's held-out / default landings
 VERSION = 1  # of the measurement file
 SAMPLES = 25_000  # the study's sample budget: rows and folders at it carry no size in their names
@@ -161,8 +163,8 @@ def daggered(args, name: str, look: str, arch: str = "thesis", augment: bool = F
 def recurrent_dagger(name: str) -> dict:
   """`daggered`'s settings for a `recurrent-dagger-*`, `recurrent-search-dagger-*`,
   `recurrent-wide-dagger-*`, `recurrent-tuned-dagger-*` (from the shipped model's weights;
-  `recurrent-tuned-search-dagger-*`: with the searching oracle too, `recurrent-tuned-wide-dagger-*`:
-  widened to the wider encoder) or
+  `recurrent-tuned-search-dagger-*`: with the searching oracle too, `recurrent-tuned-widened-dagger-*`:
+  widened to --filters WIDENED) or
   `recurrent-continued-dagger-*` (continued from the shipped model) row (`-augment`: with `--augment`;
   `-augment-blur`: blurring too)."""
   blur = name.endswith("-augment-blur")
@@ -170,7 +172,7 @@ def recurrent_dagger(name: str) -> dict:
   return {"look": name.removesuffix("-blur").split("-")[-2 if augment else -1], "augment": augment,
           "augment_blur": BLUR if blur else 0.0,
           "oracle": "searching" if "-search-" in name else "teacher" if "-teacher-" in name else "optimal",
-          "filters": WIDE if name.startswith(("recurrent-wide-", "recurrent-tuned-wide-")) else None,
+          "filters": WIDE if name.startswith("recurrent-wide-") else WIDENED if "-widened-" in name else None,
           "init": SHIPPED_MODEL if name.startswith(("recurrent-tuned-", "recurrent-continued-")) else None,
           "init_flies": name.startswith("recurrent-continued-"), "twins": "-twins-" in name,
           "consistency": CONSISTENCY if "-consistency-" in name else 0.0,
@@ -281,9 +283,9 @@ def section(study: dict) -> str:
               + ("; `recurrent-tuned-*`: by DAgger whose round 0 trains from the shipped model's weights "
                  "(`dagger --init`)" + ("; `recurrent-tuned-search-*`: the same with the searching oracle"
                                         if any(n.startswith("recurrent-tuned-search-") for n in rows) else "")
-                 + ("; `recurrent-tuned-wide-*`: the same with the wider encoder, the shipped model's weights "
-                    "widened to it (its new channels start silent: the same commands at first)"
-                    if any(n.startswith("recurrent-tuned-wide-") for n in rows) else "")
+                 + (f"; `recurrent-tuned-widened-*`: the same with `--filters {','.join(map(str, WIDENED))}`, the "
+                    "shipped model's weights widened to them (its new channels start silent: the same commands at "
+                    "first)" if any(n.startswith("recurrent-tuned-widened-") for n in rows) else "")
                  + ("; `recurrent-tuned-teacher-*`: the same with the shipped model as the expert, which labels "
                     "each state by its grey twin (`dagger --oracle teacher`)"
                     if any(n.startswith("recurrent-tuned-teacher-") for n in rows) else "")
@@ -359,8 +361,8 @@ def section(study: dict) -> str:
            ("recurrent-tuned-teacher-dagger-twins-random-augment", "recurrent-tuned-teacher-bc-twins-random-augment"),
            ("recurrent-tuned-teacher-bc-twins-consistency-random-augment",
             "recurrent-tuned-teacher-bc-twins-random-augment"),
-           ("recurrent-tuned-wide-dagger-random-augment", "recurrent-tuned-dagger-random-augment"),
-           ("recurrent-tuned-wide-dagger-random-augment", "tello-fisheye"))
+           ("recurrent-tuned-widened-dagger-random-augment", "recurrent-tuned-dagger-random-augment"),
+           ("recurrent-tuned-widened-dagger-random-augment", "tello-fisheye"))
   sizes = sorted({r["samples"] for r in rows.values()})
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples
     name, base = key(name, size), key(base, size)

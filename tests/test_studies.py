@@ -196,8 +196,8 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
       "look": "random", "augment": True, "oracle": "optimal", "filters": (16, 32, 32, 32), "init": None, **plain}
   assert study.recurrent_dagger("recurrent-tuned-dagger-random-augment") == {
       "look": "random", "augment": True, "oracle": "optimal", "filters": None, "init": study.SHIPPED_MODEL, **plain}
-  assert study.recurrent_dagger("recurrent-tuned-wide-dagger-random-augment") == {
-      "look": "random", "augment": True, "oracle": "optimal", "filters": (16, 32, 32, 32),
+  assert study.recurrent_dagger("recurrent-tuned-widened-dagger-random-augment") == {
+      "look": "random", "augment": True, "oracle": "optimal", "filters": (8, 16, 32, 32),
       "init": study.SHIPPED_MODEL, **plain}
   assert study.recurrent_dagger("recurrent-continued-dagger-random-augment") == {
       "look": "random", "augment": True, "oracle": "optimal", "filters": None, "init": study.SHIPPED_MODEL,
