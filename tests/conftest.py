@@ -6,6 +6,7 @@ import socket
 import threading
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("TELLO_MJ_COMPILE_CACHE", "off")  # training's compiled code stays out of ~/.cache
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402

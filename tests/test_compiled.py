@@ -23,3 +23,59 @@ def test_compiled_code_is_dropped_only_near_the_map_limit(tmp_path):
   assert compiled.free_if_near_limit(limit=str(limit)) and double._cache_size() == 0
   assert float(double(jnp.ones(2))[1]) == 2.0  # compiled again when needed
   assert not compiled.free_if_near_limit(limit=str(tmp_path / "absent"))  # not Linux: nothing to do
+
+
+def test_compiled_code_kept_on_disk_is_loaded_again_with_the_same_results(tmp_path):
+  from jax.experimental.compilation_cache import compilation_cache
+  saved = {k: getattr(jax.config, k) for k in ("jax_compilation_cache_dir",
+                                                "jax_persistent_cache_min_compile_time_secs")}
+  hits = []
+
+  def listen(event, **kwargs):
+    hits.append(event)
+
+  jax.config.update("jax_compilation_cache_dir", None)
+  compilation_cache.reset_cache()
+  jax.monitoring.register_event_listener(listen)
+  try:
+    directory = tmp_path / "compiled"
+    assert compiled.use_disk_cache(directory) == directory and directory.is_dir()
+    assert compiled.use_disk_cache(tmp_path / "other") == directory  # a directory chosen is kept
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)  # (this function compiles in ms)
+
+    @jax.jit
+    def f(x):
+      return jnp.tanh(x @ x.T) * 3.0
+
+    x = jnp.linspace(-1.0, 1.0, 64).reshape(8, 8)
+    want = f(x)
+    assert len(list(directory.glob("jit_f-*-cache"))) == 1 and "/jax/compilation_cache/cache_hits" not in hits
+    jax.clear_caches()
+    hits.clear()
+    got = f(x)
+    assert hits.count("/jax/compilation_cache/cache_hits") == 1  # loaded, not compiled
+    assert jnp.array_equal(got, want) and float(jnp.abs(want).max()) > 0.5
+  finally:
+    jax.monitoring.unregister_event_listener(listen)
+    for k, v in saved.items():
+      jax.config.update(k, v)
+    compilation_cache.reset_cache()
+
+
+def test_the_cache_directory_comes_from_the_environment(tmp_path):
+  assert compiled.cache_dir({compiled.CACHE_ENV: "off"}) is None
+  assert compiled.cache_dir({compiled.CACHE_ENV: "OFF"}) is None
+  assert compiled.cache_dir({compiled.CACHE_ENV: str(tmp_path)}) == tmp_path
+  assert compiled.cache_dir({"XDG_CACHE_HOME": str(tmp_path)}) == tmp_path / "tello-mj" / "jax"
+  assert compiled.cache_dir({}).parts[-3:] == (".cache", "tello-mj", "jax")
+
+
+def test_a_full_cache_drops_its_oldest_files_down_to_half(tmp_path):
+  import os
+  for i in range(10):  # 10 files of 100 bytes, file 0 the oldest
+    path = tmp_path / f"k{i}-cache"
+    path.write_bytes(bytes(100))
+    os.utime(path, (1000 + i, 1000 + i))
+  assert compiled.prune(tmp_path, most=1000) == 0  # at the limit: nothing goes
+  assert compiled.prune(tmp_path, most=900) == 6  # down to 450 bytes: the 6 oldest go
+  assert sorted(p.name for p in tmp_path.iterdir()) == [f"k{i}-cache" for i in range(6, 10)]

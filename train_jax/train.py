@@ -309,6 +309,7 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
   from train_jax import checkpoint as ckpt
   out = pathlib.Path(out)
   out.mkdir(parents=True, exist_ok=True)
+  compiled.use_disk_cache()  # the training step's shapes, compiled once for every run (train_jax.compiled)
   with Dataset(data_path) as data:
     recipe = RECIPES[config.arch](config, data)
     arch, train = recipe.arch, recipe.train
