@@ -2,7 +2,7 @@
 `tello-mj train --arch recurrent` run with the cache off, into an empty cache (cold) and from the
 cache that run filled (warm), and whether the three write the same model bit for bit.
 
-    python bench/bench_compile_cache.py --samples 3000 --repeats 3
+    python bench/bench_compile_cache.py --samples 2000 --repeats 3
 
 Writes its section into docs/benchmarks.md between `compile-cache` markers. Each repeat runs the
 three in turn (off, cold, warm) on one collected file (collection seed 0), each in a fresh process
@@ -44,7 +44,7 @@ def train_once(data: pathlib.Path, out: pathlib.Path, cache: str, epochs: int) -
 
 def main():
   parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-  parser.add_argument("--samples", type=int, default=3000)
+  parser.add_argument("--samples", type=int, default=2000)
   parser.add_argument("--epochs", type=int, default=1)
   parser.add_argument("--repeats", type=int, default=3)
   parser.add_argument("--workers", type=int, default=2)
