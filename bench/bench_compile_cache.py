@@ -48,7 +48,7 @@ def main():
   parser.add_argument("--epochs", type=int, default=1)
   parser.add_argument("--repeats", type=int, default=3)
   parser.add_argument("--workers", type=int, default=2)
-  parser.add_argument("--shared", action="store_true", help="say that another job shared the machine")
+  parser.add_argument("--note", default="", help="a sentence on the conditions (e.g. a shared machine)")
   parser.add_argument("--no-write", action="store_true")
   args = parser.parse_args()
   seconds, hashes = {m: [] for m in MODES}, set()
@@ -68,14 +68,13 @@ def main():
   median = {m: statistics.median(v) for m, v in seconds.items()}
   lines = [docs.markers("compile-cache")[0], "## Training: compiled code kept on disk", "",
            f"{datetime.date.today()}, `python bench/bench_compile_cache.py --samples {args.samples} --epochs "
-           f"{args.epochs} --repeats {args.repeats}{' --shared' if args.shared else ''}` on "
+           f"{args.epochs} --repeats {args.repeats}` on "
            f"{platform.machine()}, {os.cpu_count()} cores (CPU). "
            f"`tello-mj train --arch recurrent --epochs {args.epochs}` on {args.samples:,} oracle samples "
            "(collection seed 0), a fresh process each, wall time with `TELLO_MJ_COMPILE_CACHE=off`, into an "
            "empty cache (cold) and from the one that filled (warm); medians of "
            f"{args.repeats} repeats, the three in turn."
-           + (" Another training job shared the machine's cores throughout (all three modes under it)."
-              if args.shared else ""), "",
+           + (f" {args.note}" if args.note else ""), "",
            "| cache | seconds | vs off |", "|---|---:|---:|"]
   lines += [f"| {m} | {median[m]:.1f} | {median[m] / median['off']:.2f}x |" for m in MODES]
   lines += ["", f"The warm runs load {len(files)} files ({size / 1e6:.1f} MB) instead of compiling. "
