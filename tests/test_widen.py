@@ -16,7 +16,7 @@ SMALL = dict(height=32, width=32, kernels=(3, 3, 3, 1))  # (32x32 -> 1x1 feature
 APPLY = jax.jit(recurrent.apply)
 
 
-def INIT(seed: int, arch, init=recurrent.init) -> dict:
+def _params(seed: int, arch, init=recurrent.init) -> dict:
   """Random parameters of `init`'s shapes for `arch` (numpy-drawn: JAX's initialisers compile for
   every new shape, seconds each here), biases included."""
   rng = np.random.default_rng(seed)
@@ -34,8 +34,8 @@ def _inputs(rng, b, t, arch):
 
 
 def test_a_widened_recurrent_pilot_gives_the_narrow_ones_logits():
-  narrow = INIT(0, NARROW)
-  fresh = INIT(1, WIDE)
+  narrow = _params(0, NARROW)
+  fresh = _params(1, WIDE)
   wide = checkpoint.widen(narrow, fresh)
   assert recurrent.count_params(wide) == recurrent.count_params(fresh) > recurrent.count_params(narrow)
   args = _inputs(np.random.default_rng(2), 3, 6, NARROW)
@@ -75,8 +75,8 @@ def test_the_new_channels_learn():
 
 def test_a_widened_thesis_network_gives_the_narrow_ones_logits():
   narrow_arch = model.Architecture(filters=(2, 4, 2, 4), **SMALL)
-  narrow = INIT(0, narrow_arch, model.init)
-  wide = checkpoint.widen(narrow, INIT(1, model.Architecture(filters=(3, 4, 5, 6), **SMALL), model.init))
+  narrow = _params(0, narrow_arch, model.init)
+  wide = checkpoint.widen(narrow, _params(1, model.Architecture(filters=(3, 4, 5, 6), **SMALL), model.init))
   rng = np.random.default_rng(5)
   images = rng.integers(0, 256, (4, 32, 32), dtype=np.uint8)
   sensors, prev = rng.normal(0, 1, (4, 3)).astype(np.float32), rng.integers(-1, 5, (4, 2))
@@ -85,22 +85,22 @@ def test_a_widened_thesis_network_gives_the_narrow_ones_logits():
 
 
 def test_another_network_is_refused_by_name():
-  narrow = INIT(0, NARROW)
-  same = checkpoint.starting_point(narrow, INIT(1, NARROW))
+  narrow = _params(0, NARROW)
+  same = checkpoint.starting_point(narrow, _params(1, NARROW))
   assert all(np.array_equal(a, b) for a, b in zip(jax.tree_util.tree_leaves(same), jax.tree_util.tree_leaves(narrow)))
   others = {"fewer filters": recurrent.RecurrentArchitecture(filters=(2, 2, 2, 4), hidden=8, **SMALL),
             "another hidden size": recurrent.RecurrentArchitecture(filters=(4, 8, 6, 8), hidden=16, **SMALL),
             "other kernels": recurrent.RecurrentArchitecture(filters=(4, 8, 6, 8), hidden=8, height=32, width=32,
                                                              kernels=(1, 3, 3, 1))}
   for why, arch in others.items():
-    fresh = INIT(1, arch)
+    fresh = _params(1, arch)
     assert checkpoint.widen(narrow, fresh) is None, why
     with pytest.raises(ValueError, match="the model to start from is another network"):
       checkpoint.starting_point(narrow, fresh)
 
 
 def test_dagger_init_takes_a_narrower_model_with_more_filters(tmp_path):
-  checkpoint.save_model(tmp_path, INIT(0, NARROW),
+  checkpoint.save_model(tmp_path, _params(0, NARROW),
                         {"architecture": NARROW.to_dict(), "kind": "recurrent"})
   args = argparse.Namespace(init=tmp_path, arch="recurrent", hidden=8, prev_commands=2, filters=(4, 8, 6, 8))
   dagger_cli._check_init(args)  # wider: accepted
@@ -117,7 +117,7 @@ def test_training_from_a_narrower_model_starts_from_its_commands(tmp_path):
 
   from train_jax import train
   data = _memory_flights(tmp_path / "m.h5", n_flights=8)
-  narrow = INIT(0, recurrent.RecurrentArchitecture(hidden=8))
+  narrow = _params(0, recurrent.RecurrentArchitecture(hidden=8))
   config = train.TrainConfig(epochs=1, patience=1, arch="recurrent", hidden=8, batch=4, filters=(8, 16, 16, 32),
                              lr=1e-12)
   train.fit(config, data, tmp_path / "wide", init=narrow)
