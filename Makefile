@@ -4,6 +4,8 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 GL_PACKAGES := libegl1 libgl1-mesa-dri libosmesa6
 DEMO_OUT ?= demo
+# Test processes (pytest-xdist, each test file in one of them); 1: a single process, as plain pytest.
+TEST_WORKERS ?= 2
 
 .PHONY: setup system-deps demo test bench clean
 
@@ -43,7 +45,7 @@ demo: setup
 	@echo "      one of them as a video: $(DEMO_OUT)/flight.mp4 (command log $(DEMO_OUT)/flight.log)"
 
 test: setup
-	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q $(if $(filter 1,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile)
 
 bench: setup
 	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_foundation.py --repeats 3
