@@ -233,6 +233,37 @@ def test_a_model_card_names_a_wider_encoder():
       "The thesis network with encoder filters 4, 4, 4, 4 (10 parameters)")
 
 
+def test_the_randomised_model_ships_beside_the_default_as_its_validation_rooms_chose():
+  """tello_mj/models/tello-fisheye-random: of the appearance study's pilots trained on random looks
+  (or half of them), the one that lands most on the validation rooms, too far short of the default
+  model there to replace it; its card's table under every look is that row's, and its own
+  evaluation (the card's closed loop) is the row's grey-room one."""
+  import re
+
+  sys.path.insert(0, str(ROOT / "studies"))
+  import appearance_study
+  import ship_model
+
+  folder = ROOT / "tello_mj" / "models" / "tello-fisheye-random"
+  card, text = json.loads((folder / "model.json").read_text()), (folder / "README.md").read_text()
+  assert card["appearance"] == "random" and card["kind"] == "recurrent"
+  row = re.search(r"The appearance study's row `([^`]+)`", text).group(1)
+  assert "## Under every look\n" + text.split("## Under every look\n")[1].split("## Where it fails")[0] == (
+      "\n".join(ship_model._looks(row)) + "\n")
+  rows = appearance_study.load(appearance_study.MEASUREMENTS)["rows"]
+  val = lambda k: rows[k]["validation"]["landed_on_platform"]  # noqa: E731
+  assert max((k for k in rows if "-random" in k or "-mixed" in k), key=val) == row
+  assert val(row) < val("tello-fisheye") - 0.01  # not within a point: beside the default, not as it
+  flown = rows[row]["test"]["default"]
+  assert (f"| {100 * flown['landed_on_platform']:.1f}% | {100 * flown['crashed']:.1f}% | "
+          f"{100 * flown['landed_outside']:.1f}% | {100 * flown['did_not_land']:.1f}% |") in text.split(
+              "## Closed loop")[1].split("##")[0]
+  readme = " ".join((ROOT / "README.md").read_text().split())
+  landed = {look: f"{100 * rows[row]['test'][look]['landed_on_platform']:.1f}%" for look in ("default", "heldout")}
+  assert (f"the teacher's DAgger with twins: {landed['default']} landed in the grey room, {landed['heldout']} under "
+          "held-out looks, on the same test flights") in readme
+
+
 def test_the_readme_quotes_the_shipped_models_cards():
   """README's "How well it flies": the default model's and the thesis network's closed-loop figures
   and the default model's short rooms, as their cards (written by tools/ship_model.py) give them."""

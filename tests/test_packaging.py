@@ -21,7 +21,7 @@ def test_a_wheel_installed_elsewhere_generates_a_scene_from_another_directory(tm
   names = zipfile.ZipFile(wheel).namelist()
   for name in ("tello_mj/mjcf/tello/tello.xml", "tello_mj/mjcf/platform/assets/marker.png",
                "tello_mj/mjcf/tello/README.md", "tello_mj/models/tello-fisheye/model.npz",
-               "tello_mj/models/tello-fisheye-thesis/model.npz",
+               "tello_mj/models/tello-fisheye-thesis/model.npz", "tello_mj/models/tello-fisheye-random/model.npz",
                "tello_mj/cli/__main__.py", "train_jax/policy.py"):
     assert name in names, name
   subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target",

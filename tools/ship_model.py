@@ -1,11 +1,12 @@
 """Copies a trained run into tello_mj/models/NAME/ with a model card built from its files.
 
     python tools/ship_model.py --run runs/ship/model --eval reports/shipped --name tello-fisheye \
-        --how "tello-mj collect ... && tello-mj train ..."
+        --how "tello-mj collect ... && tello-mj train ..." [--looks ROW]
 
 The card (README.md) quotes model.json, metrics.json, history.json and the evaluation's
-report.json / timing.json; nothing in it is typed by hand. Shipping the default name (tello-fisheye)
-also writes section `shipped` of docs/results.md.
+report.json / timing.json (and, with `--looks`, a row of the appearance study's measurements);
+nothing in it is typed by hand. Shipping the default name (tello-fisheye) also writes section
+`shipped` of docs/results.md.
 """
 
 import argparse
@@ -28,6 +29,8 @@ def main() -> None:
   parser.add_argument("--name", default="tello-fisheye")
   parser.add_argument("--how", required=True, help="the commands that made the run")
   parser.add_argument("--note", default="", help="a paragraph for the card (how it was stopped, ...)")
+  parser.add_argument("--looks", metavar="ROW", help="a row of studies/measurements/appearance.json: the card "
+                      "gives its landings under every look")
   args = parser.parse_args()
   card = json.loads((args.run / "model.json").read_text())
   test = json.loads((args.run / "metrics.json").read_text())
@@ -79,6 +82,8 @@ def main() -> None:
             f"{100 * rep['within_20_percent_of_bfs']:.1f}%. That evaluation took {timing['wall_s']:.0f} s "
             f"with {timing['workers']} workers (wall time of that run; docs/benchmarks.md times an idle "
             "machine).", ""]
+  if args.looks:
+    lines += _looks(args.looks)
   lines += _failures(json.loads((args.eval / "flights.json").read_text()))
   (out / "README.md").write_text("\n".join(lines))
   print(f"shipped {args.run} to {out}")
@@ -127,6 +132,24 @@ def _rounds(run: pathlib.Path) -> str:
     rounds = json.loads(timing.read_text())
     return f" (that round's; all {len(rounds)} rounds: {sum(r['train_s'] for r in rounds) / 3600:.2f} h)"
   return ""
+
+
+def _looks(name: str, path: pathlib.Path = ROOT / "studies" / "measurements" / "appearance.json") -> list[str]:
+  """The card's "Under every look": row `name` of the appearance study's measurements."""
+  rows = json.loads(path.read_text())["rows"]
+  if name not in rows:
+    raise SystemExit(f"{path.relative_to(ROOT)} has no row {name!r}; measure it with studies/appearance_study.py")
+  row = rows[name]
+  lines = ["## Under every look", "",
+           f"The appearance study's row `{name}` (docs/results.md, \"Room looks\"; measured {row['measured']}): "
+           f"{row['flights']:,} test rooms (seed 0) under each look, the same rooms; `heldout` looks are never "
+           f"drawn in training. On the study's {row['val_flights']:,} validation rooms (grey look) it landed "
+           f"{100 * row['validation']['landed_on_platform']:.1f}%.", "",
+           "| look | landed on platform | crashed | landed outside | did not land |", "|---|---:|---:|---:|---:|"]
+  for look, o in row["test"].items():
+    lines.append(f"| {look} | {100 * o['landed_on_platform']:.1f}% | {100 * o['crashed']:.1f}% | "
+                 f"{100 * o['landed_outside']:.1f}% | {100 * o['did_not_land']:.1f}% |")
+  return lines + [""]
 
 
 def _failures(records: list[dict]) -> list[str]:
