@@ -409,10 +409,15 @@ def section(study: dict) -> str:
   if shipped is not None:
     within = [n for n, r in rows.items() if ("random" in n or "mixed" in n or "augment" in n)
               and r["validation"]["landed_on_platform"] >= shipped - 0.01]
+    randomised = [n for n in rows if "-random" in n or "-mixed" in n]
+    best = max(randomised, key=lambda n: rows[n]["validation"]["landed_on_platform"], default=None)
     lines.append("- Shipping (validation rooms, default look): models trained for other looks within one point "
                  f"of the shipped model's ({label(default)}) {100 * shipped:.1f}%: "
                  f"{', '.join(map(label, within)) if within else 'none'}"
-                 + ("." if within else ", so the shipped model stays the default."))
+                 + ("." if within else ", so the shipped model stays the default.")
+                 + ("" if best is None else f" Of those trained on random looks (or half of them), {label(best)} "
+                    f"lands most there ({100 * rows[best]['validation']['landed_on_platform']:.1f}%): it ships "
+                    "beside the default as tello_mj/models/tello-fisheye-random."))
   lines.append(end)
   return "\n".join(lines)
 
