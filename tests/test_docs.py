@@ -137,13 +137,13 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
           f"{pct(twins, 'default')} of the test rooms against {pct(alone, 'default')}) for about the same under "
           f"held-out looks ({pct(twins, 'heldout')} against {pct(alone, 'heldout')}; {share(twins['test']):.2f}x), "
           f"still {100 * (val(rows['tello-fisheye']) - val(twins)):.1f} points short") in readme
-  rounds = rows["recurrent-tuned-teacher-dagger-twins-random-augment"]
-  others = [r for k, r in rows.items() if not k.startswith("tello-fisheye") and r is not rounds and "default" not in k]
-  assert val(rounds) > max(map(val, others)) and grey(rounds) > max(map(grey, others))  # (of random looks, or half)
-  assert (f"{100 * val(rounds):.1f}% of the validation rooms, {100 * (val(rows['tello-fisheye']) - val(rounds)):.1f} "
-          f"points short of the shipped model's, and {pct(rounds, 'default')} of the test rooms against "
-          f"{pct(teacher, 'default')} without the twins, for {pct(rounds, 'heldout')} under held-out looks against "
-          f"{pct(teacher, 'heldout')} ({share(rounds['test']):.2f}x)") in readme
+  paired = rows["recurrent-tuned-teacher-dagger-twins-random-augment"]
+  others = [r for k, r in rows.items() if not k.startswith("tello-fisheye") and r is not paired and "default" not in k]
+  assert val(paired) > max(map(val, others)) and grey(paired) > max(map(grey, others))  # (of random looks, or half)
+  assert (f"{100 * val(paired):.1f}% of the validation rooms, {100 * (val(rows['tello-fisheye']) - val(paired)):.1f} "
+          f"points short of the shipped model's, and {pct(paired, 'default')} of the test rooms against "
+          f"{pct(teacher, 'default')} without the twins, for {pct(paired, 'heldout')} under held-out looks against "
+          f"{pct(teacher, 'heldout')} ({share(paired['test']):.2f}x)") in readme
   tied = rows["recurrent-tuned-teacher-bc-twins-consistency-random-augment@50000"]
   assert val(tied) < val(twins) and all(tied["test"][k]["landed_on_platform"] < twins["test"][k]["landed_on_platform"]
                                         for k in twins["test"])  # "worse on every count"
