@@ -144,6 +144,9 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
           f"points short of the shipped model's, and {pct(paired, 'default')} of the test rooms against "
           f"{pct(teacher, 'default')} without the twins, for {pct(paired, 'heldout')} under held-out looks against "
           f"{pct(teacher, 'heldout')} ({share(paired['test']):.2f}x)") in readme
+  again = rows["recurrent-tuned-teacher-dagger-twins-random-augment+seed1"]
+  assert (f"from another DAgger seed, {100 * val(again):.1f}% of the validation rooms, {pct(again, 'heldout')} and "
+          f"{pct(again, 'default')} ({share(again['test']):.2f}x)") in readme
   tied = rows["recurrent-tuned-teacher-bc-twins-consistency-random-augment@50000"]
   assert val(tied) < val(twins) and all(tied["test"][k]["landed_on_platform"] < twins["test"][k]["landed_on_platform"]
                                         for k in twins["test"])  # "worse on every count"
