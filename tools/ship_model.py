@@ -13,11 +13,13 @@ import argparse
 import json
 import pathlib
 import shutil
+import sys
 
 import docs
 from tello_mj.pipeline import report
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
+OUTCOMES = ("landed_on_platform", "crashed", "landed_outside", "did_not_land")  # a card's table columns
 LOOKS = {"default": "the grey room", "random": "textures, colours, lights and camera effects drawn per room",
          "heldout": "the held-out family", "mixed": "half the rooms grey, half drawn as `random`"}
 
@@ -75,8 +77,7 @@ def main() -> None:
   o = rep["outcomes"]
   lines += ["", f"## Closed loop: `tello-mj eval --flights {rep['flights']} --seed {rep['seed']}`", "",
             "| landed on platform | crashed | landed outside | did not land |", "|---:|---:|---:|---:|",
-            f"| {100 * o['landed_on_platform']:.1f}% | {100 * o['crashed']:.1f}% | "
-            f"{100 * o['landed_outside']:.1f}% | {100 * o['did_not_land']:.1f}% |", "",
+            _outcome_cells(o), "",
             f"Thesis with 100k samples: 85.2% landed, 14.1% crashed. Rooms without obstacles: "
             f"{_share(rep['by_obstacles'][0])}. Successful flights within 20% of the optimal length: "
             f"{100 * rep['within_20_percent_of_bfs']:.1f}%. That evaluation took {timing['wall_s']:.0f} s "
@@ -134,11 +135,16 @@ def _rounds(run: pathlib.Path) -> str:
   return ""
 
 
-def _looks(name: str, path: pathlib.Path = ROOT / "studies" / "measurements" / "appearance.json") -> list[str]:
-  """The card's "Under every look": row `name` of the appearance study's measurements."""
-  rows = json.loads(path.read_text())["rows"]
+def _looks(name: str) -> list[str]:
+  """The card's "Under every look": row `name` of the appearance study's measurements, read by the
+  study's own loader (its version check and older row names; imported here, as only --looks needs it)."""
+  sys.path.insert(0, str(ROOT / "studies"))
+  import appearance_study
+
+  rows = appearance_study.load(appearance_study.MEASUREMENTS)["rows"]
   if name not in rows:
-    raise SystemExit(f"{path.relative_to(ROOT)} has no row {name!r}; measure it with studies/appearance_study.py")
+    raise SystemExit(f"{appearance_study.MEASUREMENTS.relative_to(ROOT)} has no row {name!r}; measure it with "
+                     "studies/appearance_study.py")
   row = rows[name]
   lines = ["## Under every look", "",
            f"The appearance study's row `{name}` (docs/results.md, \"Room looks\"; measured {row['measured']}): "
@@ -146,15 +152,18 @@ def _looks(name: str, path: pathlib.Path = ROOT / "studies" / "measurements" / "
            f"drawn in training. On the study's {row['val_flights']:,} validation rooms (grey look) it landed "
            f"{100 * row['validation']['landed_on_platform']:.1f}%.", "",
            "| look | landed on platform | crashed | landed outside | did not land |", "|---|---:|---:|---:|---:|"]
-  for look, o in row["test"].items():
-    lines.append(f"| {look} | {100 * o['landed_on_platform']:.1f}% | {100 * o['crashed']:.1f}% | "
-                 f"{100 * o['landed_outside']:.1f}% | {100 * o['did_not_land']:.1f}% |")
+  lines += [f"| {look} {_outcome_cells(o)}" for look, o in row["test"].items()]
   return lines + [""]
+
+
+def _outcome_cells(o: dict) -> str:
+  """A table row's cells of an evaluation's outcome shares: landed on platform, crashed, landed outside,
+  did not land."""
+  return "| " + " | ".join(f"{100 * o[k]:.1f}%" for k in OUTCOMES) + " |"
 
 
 def _failures(records: list[dict]) -> list[str]:
   """The card's "Where it fails": the evaluation's outcomes by the room's optimal path length."""
-  outcomes = ("landed_on_platform", "crashed", "landed_outside", "did_not_land")
   lines = ["## Where it fails", "", "The same flights by the room's optimal path length (commands); longer "
            "paths mostly lead round obstacles that hide the platform (docs/results.md, \"Memory: where the "
            "platform is out of view\").", "",
@@ -164,7 +173,7 @@ def _failures(records: list[dict]) -> list[str]:
     group = [r for r in records if r["bfs_length"] is not None and low <= r["bfs_length"] <= high]
     if group:
       lines.append(f"| {name} | {len(group)} | " + " | ".join(
-          f"{100 * sum(r['outcome'] == o for r in group) / len(group):.1f}%" for o in outcomes) + " |")
+          f"{100 * sum(r['outcome'] == o for r in group) / len(group):.1f}%" for o in OUTCOMES) + " |")
   return lines + [""]
 
 
