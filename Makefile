@@ -50,6 +50,7 @@ test: setup
 bench: setup
 	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_foundation.py --repeats 3
 	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_collect.py
+	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_compression.py
 	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_train.py
 	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_eval.py
 	LP_NUM_THREADS=0 $(BIN)/python bench/bench_recurrent.py

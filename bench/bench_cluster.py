@@ -28,6 +28,7 @@ os.environ.setdefault("LP_NUM_THREADS", "0")
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
 import docs  # noqa: E402
 from tello_mj.pipeline import cluster, collect, evaluate, parallel  # noqa: E402
+from tello_mj.pipeline.dataset import compression_name  # noqa: E402
 from tello_mj.pipeline.flight import OraclePolicy  # noqa: E402
 
 EXECUTORS = {"local": parallel.LOCAL, "ray": parallel.Executor("ray")}
@@ -100,7 +101,7 @@ def main() -> None:
                f"{statistics.median(fps_ratio):.2f}x ({fps_ratio[0]:.2f}-{fps_ratio[-1]:.2f}) |")
   per_flight = sum(len(f) for f in made) / len(made)
   lines += ["", f"One driver writes streamed flights at {driver:,.0f} samples/s (100 flights of {per_flight:.1f} "
-            f"samples on average, lzf-compressed images, two flushes a flight): the ceiling of one "
+            f"samples on average, images compressed by {compression_name()}, two flushes a flight): the ceiling of one "
             f"collection, {driver / (sps['ray'] / args.workers):.1f} actors' worth at the rate per actor above.", end]
   section = "\n".join(lines)
   print(section)

@@ -27,6 +27,7 @@ import docs  # noqa: E402
 from tello_mj.oracle import costmap, labeller  # noqa: E402
 from tello_mj.oracle.exact import exact_search  # noqa: E402
 from tello_mj.pipeline import collect  # noqa: E402
+from tello_mj.pipeline.dataset import compression_name  # noqa: E402
 from tello_mj.sim import scene  # noqa: E402
 from tello_mj.sim.config import RoomConfig  # noqa: E402
 from tello_mj.sim.drone import Drone  # noqa: E402
@@ -157,7 +158,7 @@ def main():
       rows.append(f"| {labels} | {workers} | {rate:,.0f} | {hours * 60:,.0f} min | {share} |")
       print(rows[-1], flush=True)
       rates[optimal_sets, workers] = rate
-  lines += ["### End-to-end collection (sophisticated, fisheye 160x120, lzf)", "",
+  lines += [f"### End-to-end collection (sophisticated, fisheye 160x120, {compression_name()})", "",
             f"`collect.run` of {args.samples:,} samples into a new file, median of {args.repeats} runs; "
             "the stage shares are of the time spent making and writing flights (first run; with 2 "
             "workers they add the two workers' time). The optimal sets cost up to three more searches "

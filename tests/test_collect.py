@@ -95,14 +95,18 @@ def test_sigkill_leaves_whole_flights_and_the_same_command_resumes(tmp_path):
   line = proc.stderr.readline()  # the first progress line: about 10% written
   assert "collect" in line, line
   time.sleep(0.3)
-  workers = _children(proc.pid)
-  assert len(workers) >= 2  # the two collection workers (and multiprocessing's helper)
+  children = _children(proc.pid)
+  # Python's resource tracker leaves on its own when its pipe closes: under load, seconds later.
+  tracker = [pid for pid in children if b"resource_tracker" in pathlib.Path(f"/proc/{pid}/cmdline").read_bytes()]
+  workers = [pid for pid in children if pid not in tracker]
+  assert len(workers) == 2 and len(tracker) <= 1  # the two collection workers
   os.kill(proc.pid, signal.SIGKILL)
   proc.wait()
-  deadline = time.monotonic() + 1.0  # workers leave with their parent, not seconds later
-  while any(_alive(pid) for pid in workers) and time.monotonic() < deadline:
-    time.sleep(0.02)
-  assert not any(_alive(pid) for pid in workers)
+  for pids, seconds in ((workers, 1.0), (tracker, 30.0)):  # workers with their parent, not later
+    deadline = time.monotonic() + seconds
+    while any(_alive(pid) for pid in pids) and time.monotonic() < deadline:
+      time.sleep(0.02)
+    assert not any(_alive(pid) for pid in pids), pids
   with dataset.Dataset(path) as data:
     flights, n = data.flights, data.n_samples
     assert 0 < n < 1500

@@ -1,5 +1,7 @@
-"""The HDF5 reader: splits by flight, streaming batches, shuffling with an injected rng."""
+"""The HDF5 dataset: splits by flight, streaming batches, shuffling with an injected rng, and the
+same bytes for the same flights."""
 
+import h5py
 import numpy as np
 import pytest
 
@@ -57,7 +59,6 @@ def test_missing_file_is_a_dataset_error(tmp_path):
 
 
 def test_optimal_masks_default_to_the_label_and_version_1_files_still_read(tmp_path):
-  import h5py
   path = _fake(tmp_path / "f.h5")
   with dataset.Dataset(path) as data:
     assert data.schema_version == dataset.SCHEMA_VERSION == 2
@@ -77,3 +78,32 @@ def test_optimal_masks_default_to_the_label_and_version_1_files_still_read(tmp_p
     f.attrs["schema_version"] = 7
   with pytest.raises(dataset.DatasetError, match="schema version 7"):
     dataset.Dataset(path)
+
+
+def _write(path, flights, **options):
+  with dataset.DatasetWriter(path, {"t": 1}, flights[0].images.shape[1:], **options) as w:
+    for f in flights:
+      w.append_flight(f.record, f.images, f.sensors, f.prev_commands, f.labels, f.optimal)
+  return path.read_bytes()
+
+
+def test_the_same_flights_write_the_same_bytes_every_time(tmp_path):
+  # Camera frames, not synthetic ones: lzf (the filter before) wrote these flights' first file in a
+  # process differently from the next ones, as its hash table starts from leftover memory.
+  from tello_mj.pipeline import collect
+  with collect.Collector(collect.CollectConfig(samples=100, seed=3, optimal_sets=False)) as maker:
+    flights = [maker(i) for i in range(8)]
+  files = [_write(tmp_path / f"{k}.h5", flights) for k in range(3)]
+  assert files[0] == files[1] == files[2]
+  images = np.concatenate([f.images for f in flights])
+  with dataset.Dataset(tmp_path / "0.h5") as data:
+    np.testing.assert_array_equal(data.read(np.arange(data.n_samples))["images"], images)
+  # A file written with lzf before grows with lzf and reads the same pixels.
+  _write(tmp_path / "lzf.h5", flights[:5], compression=("lzf", None))
+  _write(tmp_path / "lzf.h5", flights[5:])
+  with dataset.Dataset(tmp_path / "lzf.h5") as data:
+    assert len(data.flights) == 8
+    np.testing.assert_array_equal(data.read(np.arange(data.n_samples))["images"], images)
+  with h5py.File(tmp_path / "0.h5", "r") as new, h5py.File(tmp_path / "lzf.h5", "r") as old:
+    assert (new["images"].compression, new["images"].compression_opts) == dataset.IMAGE_COMPRESSION == ("gzip", 1)
+    assert old["images"].compression == "lzf"

@@ -170,7 +170,7 @@ def _flights_in_order(config: CollectConfig, start: int, workers: int, executor:
 
 
 def run(config: CollectConfig, path, workers: int = 1, progress=None,
-        executor: parallel.Executor = parallel.LOCAL) -> dict:
+        executor: parallel.Executor = parallel.LOCAL, compression: tuple | None = None) -> dict:
   """Collects `config.samples` samples into `path`, resuming a partly written file.
 
   Args:
@@ -179,15 +179,17 @@ def run(config: CollectConfig, path, workers: int = 1, progress=None,
     workers: processes that make flights (the file is the same for any count).
     executor: local processes or Ray actors (the file is the same for either).
     progress: called as progress(n_samples, n_flights) after each flight written.
+    compression: the images' filter in a new file (default `dataset.IMAGE_COMPRESSION`).
   Returns:
     {"samples", "flights", "resumed_from", "seconds": time per stage summed over the flights
     written in this run ("scene", "plan", "render", "fly" in the workers, "write" here)}.
   """
-  from tello_mj.pipeline.dataset import DatasetWriter
+  from tello_mj.pipeline.dataset import IMAGE_COMPRESSION, DatasetWriter
   if workers < 1:
     raise ValueError(f"workers must be >= 1, got {workers}")
   shape = (config.camera.height, config.camera.width)
-  with DatasetWriter(path, config.to_dict(), shape, target="samples") as writer:
+  with DatasetWriter(path, config.to_dict(), shape, compression=compression or IMAGE_COMPRESSION,
+                     target="samples") as writer:
     if 0 < writer.n_samples < config.samples:
       # The last flight may have been cut to an earlier, smaller --samples (or be the one a kill
       # interrupted): it is made again, so a resumed or grown file equals one made in one go.

@@ -28,6 +28,15 @@ FLIGHT_FIELDS = [("index", "<i8"), ("seed", "<i8"), ("redraws", "<i4"), ("n_obst
                  ("first_sample", "<i8"), ("n_samples", "<i4")]
 FLIGHT_DTYPE = np.dtype(FLIGHT_FIELDS)
 TABLE_CHUNK = 1024  # rows per chunk of the small uncompressed columns
+# Images: deflate at level 1. Deterministic (h5py's lzf leaves its hash table uninitialised, so the
+# same pixels could compress to other bytes), smaller than lzf and about as fast (docs/decisions.md).
+IMAGE_COMPRESSION = ("gzip", 1)
+
+
+def compression_name(compression: tuple = IMAGE_COMPRESSION) -> str:
+  """A filter as prose: "lzf", "gzip level 1"."""
+  name, level = compression
+  return name if level is None else f"{name} level {level}"
 SPLITS = {"train": 0.70, "val": 0.15, "test": 0.15}
 SPLIT_SEED = 20200901  # fixed: the same file always splits the same way
 
@@ -116,13 +125,14 @@ class DatasetWriter:
       last whole flight (rows past `n_samples` from an interrupted write are cut off).
     config: JSON-able description of how the data was made, stored in attrs["config"].
     image_shape: (H, W).
-    compression: an h5py filter name; "lzf" is fast, "gzip" smaller.
+    compression: the images' h5py filter and its options, e.g. ("gzip", 1) or ("lzf", None); a
+      resumed file keeps the filter it was written with.
     target: a config key that may differ from the file's (the sample budget): the file grows, and
       a larger value replaces the stored one.
   """
 
   def __init__(self, path: pathlib.Path, config: dict, image_shape: tuple[int, int],
-               compression: str = "lzf", target: str | None = None):
+               compression: tuple = IMAGE_COMPRESSION, target: str | None = None):
     self.path = pathlib.Path(path)
     text = json.dumps(config, sort_keys=True)
     if self.path.exists():
@@ -158,7 +168,8 @@ class DatasetWriter:
         image = name == "images"
         self._file.create_dataset(name, shape=(0, *shape), maxshape=(None, *shape), dtype=dtype,
                                   chunks=(1 if image else TABLE_CHUNK, *shape),
-                                  compression=compression if image else None)
+                                  compression=compression[0] if image else None,
+                                  compression_opts=compression[1] if image else None)
       self._file.create_dataset("flights", shape=(0,), maxshape=(None,), dtype=FLIGHT_DTYPE,
                                 chunks=(256,))
       self._file.attrs["schema_version"] = SCHEMA_VERSION
