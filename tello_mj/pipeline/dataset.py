@@ -31,12 +31,6 @@ TABLE_CHUNK = 1024  # rows per chunk of the small uncompressed columns
 # Images: deflate at level 1. Deterministic (h5py's lzf leaves its hash table uninitialised, so the
 # same pixels could compress to other bytes), smaller than lzf and about as fast (docs/decisions.md).
 IMAGE_COMPRESSION = ("gzip", 1)
-
-
-def compression_name(compression: tuple = IMAGE_COMPRESSION) -> str:
-  """A filter as prose: "lzf", "gzip level 1"."""
-  name, level = compression
-  return name if level is None else f"{name} level {level}"
 SPLITS = {"train": 0.70, "val": 0.15, "test": 0.15}
 SPLIT_SEED = 20200901  # fixed: the same file always splits the same way
 
@@ -60,6 +54,12 @@ def _columns(height: int, width: int, version: int = SCHEMA_VERSION) -> dict:
   if version >= 2:
     columns["optimal"] = ((), np.uint8)
   return columns
+
+
+def compression_name(compression: tuple = IMAGE_COMPRESSION) -> str:
+  """A filter as prose: "lzf", "gzip level 1"."""
+  name, level = compression
+  return name if level is None else f"{name} level {level}"
 
 
 def single_label_mask(labels) -> np.ndarray:
