@@ -384,7 +384,9 @@ def section(study: dict) -> str:
     alone = key(model(name).replace("-twins-", "-"), rows[name]["samples"] // 2)
     if alone in landed:
       a, b = landed[name], landed[alone]
-      lines.append(f"- {label(name)} against {label(alone)}, the same flights without their twins: held-out looks "
+      what = ("the same flights without their twins" if "-bc-" in name  # one round: the very flights
+              else "as many flown samples, without twins (its later rounds flown by other models)")
+      lines.append(f"- {label(name)} against {label(alone)}, {what}: held-out looks "
                    f"{100 * a['heldout']:.1f}% vs {100 * b['heldout']:.1f}%, grey rooms {100 * a['default']:.1f}% vs "
                    f"{100 * b['default']:.1f}%, validation {100 * rows[name]['validation']['landed_on_platform']:.1f}% "
                    f"vs {100 * rows[alone]['validation']['landed_on_platform']:.1f}%.")

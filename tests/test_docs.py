@@ -139,7 +139,8 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
           f"still {100 * (val(rows['tello-fisheye']) - val(twins)):.1f} points short") in readme
   paired = rows["recurrent-tuned-teacher-dagger-twins-random-augment"]
   others = [r for k, r in rows.items() if not k.startswith("tello-fisheye") and r is not paired and "default" not in k]
-  assert val(paired) > max(map(val, others)) and grey(paired) > max(map(grey, others))  # (of random looks, or half)
+  assert val(paired) > max(map(val, others))  # (of random looks, or half)
+  assert grey(paired) > max(grey(r) for r in others if r["samples"] == paired["samples"])  # "at that budget"
   assert (f"{100 * val(paired):.1f}% of the validation rooms, {100 * (val(rows['tello-fisheye']) - val(paired)):.1f} "
           f"points short of the shipped model's, and {pct(paired, 'default')} of the test rooms against "
           f"{pct(teacher, 'default')} without the twins, for {pct(paired, 'heldout')} under held-out looks against "
@@ -147,6 +148,12 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   again = rows["recurrent-tuned-teacher-dagger-twins-random-augment+seed1"]
   assert (f"from another DAgger seed, {100 * val(again):.1f}% of the validation rooms, {pct(again, 'heldout')} and "
           f"{pct(again, 'default')} ({share(again['test']):.2f}x)") in readme
+  doubled = rows["recurrent-tuned-teacher-dagger-twins-random-augment@50000"]
+  assert grey(doubled) - grey(paired) < 0.01 < doubled["test"]["heldout"]["landed_on_platform"] - paired["test"][
+      "heldout"]["landed_on_platform"]  # "buys held-out looks, not the grey room"
+  assert (f"On 50,000 samples (twice the flights) it lands {pct(doubled, 'heldout')} under held-out looks and "
+          f"{pct(doubled, 'default')} in the grey room ({share(doubled['test']):.2f}x), but {100 * val(doubled):.1f}% "
+          "of the validation rooms") in readme
   tied = rows["recurrent-tuned-teacher-bc-twins-consistency-random-augment@50000"]
   assert val(tied) < val(twins) and all(tied["test"][k]["landed_on_platform"] < twins["test"][k]["landed_on_platform"]
                                         for k in twins["test"])  # "worse on every count"
