@@ -85,7 +85,8 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "recurrent-continued-dagger-random-augment", "recurrent-tuned-search-dagger-random-augment",
          "recurrent-tuned-teacher-dagger-random-augment", "recurrent-tuned-teacher-bc-random-augment",
          "recurrent-tuned-teacher-bc-twins-random-augment", "recurrent-tuned-teacher-dagger-twins-random-augment",
-         "recurrent-tuned-teacher-bc-twins-consistency-random-augment", "recurrent-tuned-widened-dagger-random-augment")
+         "recurrent-tuned-teacher-bc-twins-consistency-random-augment", "recurrent-tuned-widened-dagger-random-augment",
+         "recurrent-tuned-teacher-dagger-twins-random-augment-blur")
 BLUR = 0.8  # `*-augment-blur`: the augmentation's largest blur sigma (px), the random looks' (appearance._effects)
 RECURRENT_DAGGER = ("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
                     "recurrent-tuned-dagger-", "recurrent-continued-dagger-", "recurrent-tuned-search-dagger-",
@@ -363,7 +364,9 @@ def section(study: dict) -> str:
            ("recurrent-tuned-teacher-bc-twins-consistency-random-augment",
             "recurrent-tuned-teacher-bc-twins-random-augment"),
            ("recurrent-tuned-widened-dagger-random-augment", "recurrent-tuned-dagger-random-augment"),
-           ("recurrent-tuned-widened-dagger-random-augment", "tello-fisheye"))
+           ("recurrent-tuned-widened-dagger-random-augment", "tello-fisheye"),
+           ("recurrent-tuned-teacher-dagger-twins-random-augment-blur",
+            "recurrent-tuned-teacher-dagger-twins-random-augment"))
   sizes = sorted({r["samples"] for r in rows.values()})
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples
     name, base = key(name, size), key(base, size)

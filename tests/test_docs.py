@@ -154,6 +154,12 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   assert (f"On 50,000 samples (twice the flights) it lands {pct(doubled, 'heldout')} under held-out looks and "
           f"{pct(doubled, 'default')} in the grey room ({share(doubled['test']):.2f}x), but {100 * val(doubled):.1f}% "
           "of the validation rooms") in readme
+  blurred = rows["recurrent-tuned-teacher-dagger-twins-random-augment-blur"]
+  assert grey(blurred) < grey(paired) and blurred["test"]["heldout"]["landed_on_platform"] > paired["test"][
+      "heldout"]["landed_on_platform"]  # "the other way"
+  assert (f"(`--augment-blur 0.8`, 25,000 samples) trades the other way once more: {pct(blurred, 'heldout')} and "
+          f"{pct(blurred, 'default')} ({share(blurred['test']):.2f}x), {100 * val(blurred):.1f}% of the validation "
+          "rooms") in readme
   tied = rows["recurrent-tuned-teacher-bc-twins-consistency-random-augment@50000"]
   assert val(tied) < val(twins) and all(tied["test"][k]["landed_on_platform"] < twins["test"][k]["landed_on_platform"]
                                         for k in twins["test"])  # "worse on every count"
