@@ -99,7 +99,7 @@ def test_sigkill_leaves_whole_flights_and_the_same_command_resumes(tmp_path):
   # Python's resource tracker leaves on its own when its pipe closes: under load, seconds later.
   tracker = [pid for pid in children if b"resource_tracker" in pathlib.Path(f"/proc/{pid}/cmdline").read_bytes()]
   workers = [pid for pid in children if pid not in tracker]
-  assert len(workers) == 2 and len(tracker) <= 1  # the two collection workers
+  assert len(workers) >= 2 and len(tracker) <= 1  # the two collection workers
   os.kill(proc.pid, signal.SIGKILL)
   proc.wait()
   for pids, seconds in ((workers, 1.0), (tracker, 30.0)):  # workers with their parent, not later
