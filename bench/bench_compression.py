@@ -58,9 +58,9 @@ def read_s(path: pathlib.Path) -> float:
   return time.perf_counter() - t0
 
 
-def writer_rows(looks: dict, repeats: int) -> tuple[list[str], dict]:
-  """Table rows per look and filter, and {(look, filter): write samples/s}."""
-  rows, rates = [], {}
+def writer_rows(looks: dict, repeats: int) -> list[str]:
+  """Table rows per look and filter."""
+  rows = []
   with tempfile.TemporaryDirectory() as tmp:
     for look, flights in looks.items():
       n = sum(len(f) for f in flights)
@@ -78,12 +78,11 @@ def writer_rows(looks: dict, repeats: int) -> tuple[list[str], dict]:
           sizes[name] = len(data)
           path.unlink()
       for name in FILTERS:
-        rates[look, name] = n / statistics.median(seconds[name])
-        rows.append(f"| {look} | {name} | {sizes[name] / n:,.0f} | {rates[look, name]:,.0f} | "
+        rows.append(f"| {look} | {name} | {sizes[name] / n:,.0f} | {n / statistics.median(seconds[name]):,.0f} | "
                     f"{n / statistics.median(reads[name]):,.0f} | "
                     f"{'yes' if len(digests[name]) == 1 else f'no ({len(digests[name])} different files)'} |")
         print(rows[-1], flush=True)
-  return rows, rates
+  return rows
 
 
 def collection_rates(samples: int, repeats: int) -> dict:
@@ -107,7 +106,7 @@ def main() -> None:
   parser.add_argument("--no-write", action="store_true")
   args = parser.parse_args()
   looks = {look: made_flights(look, args.flights) for look in ("default", "random")}
-  rows, _ = writer_rows(looks, args.repeats)
+  rows = writer_rows(looks, args.repeats)
   collected = collection_rates(args.samples, args.repeats)
   lzf, gzip = collected["lzf"], collected["gzip level 1"]
   lines = [

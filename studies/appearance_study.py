@@ -120,6 +120,11 @@ def key(name: str, samples: int, seed: int = 0) -> str:
   return (name if samples == SAMPLES or name in SHIPPED else f"{name}@{samples}") + (f"+seed{seed}" if seed else "")
 
 
+def trained_on_random_looks(row_key: str) -> bool:
+  """A row trained on random looks (or half of them): the candidates to ship beside the default."""
+  return "-random" in row_key or "-mixed" in row_key
+
+
 def folder(row_key: str) -> str:
   return row_key.replace("@", "-").replace("+", "-")
 
@@ -414,7 +419,7 @@ def section(study: dict) -> str:
   if shipped is not None:
     within = [n for n, r in rows.items() if ("random" in n or "mixed" in n or "augment" in n)
               and r["validation"]["landed_on_platform"] >= shipped - 0.01]
-    randomised = [n for n in rows if "-random" in n or "-mixed" in n]
+    randomised = [n for n in rows if trained_on_random_looks(n)]
     best = max(randomised, key=lambda n: rows[n]["validation"]["landed_on_platform"], default=None)
     lines.append("- Shipping (validation rooms, default look): models trained for other looks within one point "
                  f"of the shipped model's ({label(default)}) {100 * shipped:.1f}%: "

@@ -268,7 +268,7 @@ def test_the_randomised_model_ships_beside_the_default_as_its_validation_rooms_c
       "\n".join(ship_model._looks(row)) + "\n")
   rows = appearance_study.load(appearance_study.MEASUREMENTS)["rows"]
   val = lambda k: rows[k]["validation"]["landed_on_platform"]  # noqa: E731
-  assert max((k for k in rows if "-random" in k or "-mixed" in k), key=val) == row
+  assert max(filter(appearance_study.trained_on_random_looks, rows), key=val) == row
   assert val(row) < val("tello-fisheye") - 0.01  # not within a point: beside the default, not as it
   flown = rows[row]["test"]["default"]
   assert (f"| {100 * flown['landed_on_platform']:.1f}% | {100 * flown['crashed']:.1f}% | "
