@@ -56,7 +56,7 @@ def driver_samples_per_s(flights: list) -> float:
     with DatasetWriter(pathlib.Path(tmp) / "d.h5", {"bench": 1}, flights[0].images.shape[1:]) as writer:
       t0 = time.perf_counter()
       for f in flights:
-        writer.append_flight(f.record, f.images, f.sensors, f.prev_commands, f.labels, f.optimal)
+        writer.append(f)
       return sum(len(f) for f in flights) / (time.perf_counter() - t0)
 
 

@@ -47,7 +47,7 @@ def write(flights: list, compression: tuple, path: pathlib.Path) -> float:
   t0 = time.perf_counter()
   with DatasetWriter(path, {"bench": 1}, flights[0].images.shape[1:], compression=compression) as writer:
     for f in flights:
-      writer.append_flight(f.record, f.images, f.sensors, f.prev_commands, f.labels, f.optimal)
+      writer.append(f)
   return time.perf_counter() - t0
 
 

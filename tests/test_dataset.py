@@ -83,7 +83,7 @@ def test_optimal_masks_default_to_the_label_and_version_1_files_still_read(tmp_p
 def _write(path, flights, **options):
   with dataset.DatasetWriter(path, {"t": 1}, flights[0].images.shape[1:], **options) as w:
     for f in flights:
-      w.append_flight(f.record, f.images, f.sensors, f.prev_commands, f.labels, f.optimal)
+      w.append(f)
   return path.read_bytes()
 
 
@@ -107,3 +107,17 @@ def test_the_same_flights_write_the_same_bytes_every_time(tmp_path):
   with h5py.File(tmp_path / "0.h5", "r") as new, h5py.File(tmp_path / "lzf.h5", "r") as old:
     assert (new["images"].compression, new["images"].compression_opts) == dataset.IMAGE_COMPRESSION == ("gzip", 1)
     assert old["images"].compression == "lzf"
+
+
+def test_append_writes_a_flight_then_its_twin(tmp_path):
+  from tello_mj.pipeline import collect
+  n = 4
+  def made(index, value):
+    return collect.Flight({"index": index, "bfs_length": n}, np.full((n, 4, 5), value, np.uint8),
+                          np.zeros((n, 3), np.float32), np.full((n, 2), -1, np.int8), np.arange(n, dtype=np.int8))
+  twinned = made(0, 10)
+  twinned.twin = made(1, 20)
+  _write(tmp_path / "t.h5", [twinned, made(2, 30)])
+  with dataset.Dataset(tmp_path / "t.h5") as data:
+    assert data.flights["index"].tolist() == [0, 1, 2]
+    assert data.read(np.arange(data.n_samples))["images"][:, 0, 0].tolist() == [10] * n + [20] * n + [30] * n

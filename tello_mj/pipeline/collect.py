@@ -204,8 +204,7 @@ def run(config: CollectConfig, path, workers: int = 1, progress=None,
           if len(made) > remaining:
             made = made.head(remaining)
           t0 = time.perf_counter()
-          writer.append_flight(made.record, made.images, made.sensors, made.prev_commands,
-                               made.labels, made.optimal)
+          writer.append(made)
           seconds["write"] += time.perf_counter() - t0
           seconds.update(made.seconds)
           if progress is not None:

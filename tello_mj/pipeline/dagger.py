@@ -273,8 +273,7 @@ def _write_round(config, round_index, policy, teacher, writer, workers, progress
         continue
       if made.size > target - writer.n_samples:  # (with a twin: one sample past the target at most)
         made = made.head(-(-(target - writer.n_samples) * len(made) // made.size))
-      for one in (made,) if made.twin is None else (made, made.twin):
-        writer.append_flight(one.record, one.images, one.sensors, one.prev_commands, one.labels, one.optimal)
+      writer.append(made)  # and its twin
       n += 1
       if progress is not None:
         progress(round_index, writer.n_samples)

@@ -184,6 +184,12 @@ class DatasetWriter:
     self._file.flush()
     self.n_samples, self.n_flights = n_samples, n_flights
 
+  def append(self, flight) -> None:
+    """Writes a made flight (tello_mj.pipeline.collect.Flight: its record, images, sensors,
+    prev_commands, labels and optimal masks), then its twin where it has one, as `append_flight`."""
+    for one in (flight,) if getattr(flight, "twin", None) is None else (flight, flight.twin):
+      self.append_flight(one.record, one.images, one.sensors, one.prev_commands, one.labels, one.optimal)
+
   def append_flight(self, record: dict, images, sensors, prev_commands, labels, optimal=None) -> None:
     """Writes one flight (its rows and its table entry) and flushes; then commits the new sample
     count and flushes again. `optimal` (5-bit masks) defaults to each label alone.
