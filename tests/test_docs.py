@@ -197,6 +197,11 @@ def test_the_look_parts_section_and_the_readme_agree_with_its_measurement_files(
           for part in ("blur", "surfaces")}
   assert (f"it still lands {gain['blur']:.1f} points more under held-out looks without their blur and "
           f"{-gain['surfaces']:.1f} fewer without their textures") in readme
+  twins = "recurrent-tuned-teacher-dagger-twins-random-augment"
+  without = study["rows"][twins]["without"]
+  assert max(without, key=lambda part: without[part]["landed_on_platform"]) == "effects"  # "mostly"
+  assert (f"it lands {pct(without['effects'])} of the held-out rooms without them and {pct(without['blur'])} "
+          f"without their blur alone, against {pct(looks['rows'][twins]['test']['heldout'])} with them") in readme
 
 
 def test_the_search_section_and_the_readme_agree_with_its_measurement_file():
