@@ -160,6 +160,12 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   assert (f"(`--augment-blur 0.8`, 25,000 samples) trades the other way once more: {pct(blurred, 'heldout')} and "
           f"{pct(blurred, 'default')} ({share(blurred['test']):.2f}x), {100 * val(blurred):.1f}% of the validation "
           "rooms") in readme
+  blurred2 = rows["recurrent-tuned-teacher-dagger-twins-random-augment-blur@50000"]
+  assert grey(blurred2) > grey(blurred) and blurred2["test"]["heldout"]["landed_on_platform"] <= doubled["test"][
+      "heldout"]["landed_on_platform"]  # "gets back some of the grey room", "no more than without the blur"
+  assert (f"on 50,000 samples the blurred recipe gets back some of the grey room, {pct(blurred2, 'default')} "
+          f"({100 * val(blurred2):.1f}% of the validation rooms), but lands {pct(blurred2, 'heldout')} under held-out "
+          f"looks ({share(blurred2['test']):.2f}x), no more than without the blur at that budget") in readme
   tied = rows["recurrent-tuned-teacher-bc-twins-consistency-random-augment@50000"]
   assert val(tied) < val(twins) and all(tied["test"][k]["landed_on_platform"] < twins["test"][k]["landed_on_platform"]
                                         for k in twins["test"])  # "worse on every count"
