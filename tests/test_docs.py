@@ -208,6 +208,9 @@ def test_the_look_parts_section_and_the_readme_agree_with_its_measurement_files(
   assert max(without, key=lambda part: without[part]["landed_on_platform"]) == "effects"  # "mostly"
   assert (f"it lands {pct(without['effects'])} of the held-out rooms without them and {pct(without['blur'])} "
           f"without their blur alone, against {pct(looks['rows'][twins]['test']['heldout'])} with them") in readme
+  doubled = study["rows"][f"{twins}@50000"]["without"]["blur"]
+  assert (f"on 50,000 samples, {pct(doubled)} without their blur against "
+          f"{pct(looks['rows'][twins + '@50000']['test']['heldout'])}") in readme
 
 
 def test_the_search_section_and_the_readme_agree_with_its_measurement_file():
