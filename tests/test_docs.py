@@ -132,6 +132,7 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
           f"{pct(alone, 'default')} ({share(alone['test']):.2f}x)") in readme
   val = lambda row: row["validation"]["landed_on_platform"]  # noqa: E731
   grey = lambda row: row["test"]["default"]["landed_on_platform"]  # noqa: E731
+  held = lambda row: row["test"]["heldout"]["landed_on_platform"]  # noqa: E731
   assert val(twins) > val(alone) and grey(twins) > grey(alone)
   assert (f"({100 * val(twins):.1f}% of the validation rooms against {100 * val(alone):.1f}% without the twins, "
           f"{pct(twins, 'default')} of the test rooms against {pct(alone, 'default')}) for about the same under "
@@ -149,20 +150,18 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   assert (f"from another DAgger seed, {100 * val(again):.1f}% of the validation rooms, {pct(again, 'heldout')} and "
           f"{pct(again, 'default')} ({share(again['test']):.2f}x)") in readme
   doubled = rows["recurrent-tuned-teacher-dagger-twins-random-augment@50000"]
-  assert grey(doubled) - grey(paired) < 0.01 < doubled["test"]["heldout"]["landed_on_platform"] - paired["test"][
-      "heldout"]["landed_on_platform"]  # "buys held-out looks, not the grey room"
+  assert grey(doubled) - grey(paired) < 0.01 < held(doubled) - held(paired)  # "buys held-out looks, not the grey room"
   assert (f"On 50,000 samples (twice the flights) it lands {pct(doubled, 'heldout')} under held-out looks and "
           f"{pct(doubled, 'default')} in the grey room ({share(doubled['test']):.2f}x), but {100 * val(doubled):.1f}% "
           "of the validation rooms") in readme
   blurred = rows["recurrent-tuned-teacher-dagger-twins-random-augment-blur"]
-  assert grey(blurred) < grey(paired) and blurred["test"]["heldout"]["landed_on_platform"] > paired["test"][
-      "heldout"]["landed_on_platform"]  # "the other way"
+  assert grey(blurred) < grey(paired) and held(blurred) > held(paired)  # "the other way"
   assert (f"(`--augment-blur 0.8`, 25,000 samples) trades the other way once more: {pct(blurred, 'heldout')} and "
           f"{pct(blurred, 'default')} ({share(blurred['test']):.2f}x), {100 * val(blurred):.1f}% of the validation "
           "rooms") in readme
   blurred2 = rows["recurrent-tuned-teacher-dagger-twins-random-augment-blur@50000"]
-  assert grey(blurred2) > grey(blurred) and blurred2["test"]["heldout"]["landed_on_platform"] <= doubled["test"][
-      "heldout"]["landed_on_platform"]  # "gets back some of the grey room", "no more than without the blur"
+  # "gets back some of the grey room", "no more than without the blur"
+  assert grey(blurred2) > grey(blurred) and held(blurred2) <= held(doubled)
   assert (f"on 50,000 samples the blurred recipe gets back some of the grey room, {pct(blurred2, 'default')} "
           f"({100 * val(blurred2):.1f}% of the validation rooms), but lands {pct(blurred2, 'heldout')} under held-out "
           f"looks ({share(blurred2['test']):.2f}x), no more than without the blur at that budget") in readme

@@ -187,7 +187,7 @@ class DatasetWriter:
   def append(self, flight) -> None:
     """Writes a made flight (tello_mj.pipeline.collect.Flight: its record, images, sensors,
     prev_commands, labels and optimal masks), then its twin where it has one, as `append_flight`."""
-    for one in (flight,) if getattr(flight, "twin", None) is None else (flight, flight.twin):
+    for one in (flight,) if flight.twin is None else (flight, flight.twin):
       self.append_flight(one.record, one.images, one.sensors, one.prev_commands, one.labels, one.optimal)
 
   def append_flight(self, record: dict, images, sensors, prev_commands, labels, optimal=None) -> None:
