@@ -92,6 +92,7 @@ CASES = [  # (name, set-up, arguments ({d}: the folder), what the line must say)
     ("cache negative", _fake_data, "train --data {d}/d.h5 --out {d}/run --cache-gb -1", "--cache-gb"),
     ("step size zero", _fake_data, "train --data {d}/d.h5 --out {d}/run --lr 0", "--lr: must be above 0"),
     ("step size not a number", _fake_data, "train --data {d}/d.h5 --out {d}/run --lr fast", "--lr"),
+    ("weight decay negative", _fake_data, "train --data {d}/d.h5 --out {d}/run --l2 -1", "--l2: must be a finite"),
     ("batch larger than the split", _fake_data, "train --data {d}/d.h5 --out {d}/run --batch 1000000000",
      "is larger than the train split"),
     ("local port too large", _nothing,

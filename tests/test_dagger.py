@@ -238,11 +238,12 @@ def test_dagger_continued_from_a_model_flies_it_in_round_0(straight, tmp_path, c
     return LEARNER.load(run_dir, preset)
 
   config = dagger.DaggerConfig(rounds=1, samples_per_round=120, epochs=1, eval_flights=2, init=str(init),
-                               init_flies=True, lr=1e-4)
+                               init_flies=True, lr=1e-4, l2=5e-4)
   assert [config.oracle_share(r) for r in range(3)] == [0.5, 0.25, 0.125]
   assert [CONFIG.oracle_share(r) for r in range(3)] == [1.0, 0.5, 0.25]
-  assert not {"init_flies", "lr"} & set(CONFIG.identity())  # runs without them resume as before
+  assert not {"init_flies", "lr", "l2"} & set(CONFIG.identity())  # runs without them resume as before
   assert config.identity()["init_flies"] is True and config.identity()["lr"] == 1e-4
+  assert config.identity()["l2"] == 5e-4
   state = dagger.run(config, tmp_path / "continued", dagger.Learner(LEARNER.fit, recorded_load),
                      log=lambda line: None)
   assert loaded[0] == str(init) and state["rounds"][0]["beta"] == 0.5  # the model flew round 0
@@ -251,19 +252,25 @@ def test_dagger_continued_from_a_model_flies_it_in_round_0(straight, tmp_path, c
   with dataset.Dataset(tmp_path / "continued" / "data.h5") as data:
     assert data.labels()[:len(first.labels)].tolist() == first.labels.tolist()
   card = json.loads((tmp_path / "continued" / "round_0" / "model.json").read_text())
-  assert card["train"]["lr"] == 1e-4
+  assert card["train"]["lr"] == 1e-4 and card["train"]["l2"] == 5e-4  # every round trains with them
   with pytest.raises(ValueError, match="init_flies needs init"):
     dagger.DaggerConfig(rounds=1, samples_per_round=10, init_flies=True)
   with pytest.raises(ValueError, match="lr must be positive"):
     dagger.DaggerConfig(rounds=1, samples_per_round=10, lr=0.0)
   with pytest.raises(ValueError, match="lr must be positive"):
     train.TrainConfig(lr=-1e-3)
+  with pytest.raises(ValueError, match="l2 must be non-negative"):
+    dagger.DaggerConfig(rounds=1, samples_per_round=10, l2=-1.0)
+  with pytest.raises(ValueError, match="l2 must be non-negative"):
+    train.TrainConfig(l2=float("nan"))
   args = ["dagger", "--rounds", "1", "--samples-per-round", "10", "--out", str(tmp_path / "cli")]
   capsys.readouterr()
   assert cli.main([*args, "--init-flies"]) == 2
   assert capsys.readouterr().err.strip().endswith("--init-flies needs --init (the model that flies round 0)")
   assert cli.main([*args, "--lr", "0"]) == 2
   assert "must be above 0" in capsys.readouterr().err and not (tmp_path / "cli").exists()
+  assert cli.main([*args, "--l2", "-0.1"]) == 2
+  assert "--l2" in capsys.readouterr().err and not (tmp_path / "cli").exists()
 
 
 def test_a_teacher_labels_each_state_with_its_command_for_the_rooms_grey_twin(tmp_path, capsys):

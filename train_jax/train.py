@@ -62,6 +62,8 @@ class TrainConfig:
       raise ValueError(f"augment_blur must be non-negative and needs augment, got {self.augment_blur}")
     if not self.lr > 0:
       raise ValueError(f"lr must be positive, got {self.lr}")
+    if not self.l2 >= 0:
+      raise ValueError(f"l2 must be non-negative, got {self.l2}")
     if self.consistency < 0 or (self.consistency and self.arch != "recurrent"):
       raise ValueError(f"consistency must be non-negative and is for arch 'recurrent', got {self.consistency}")
     model.check_filters(self.filters)

@@ -108,6 +108,13 @@ def add_lr(parser) -> None:
                       "training starts from)")
 
 
+def add_l2(parser) -> None:
+  """--l2: the weight of the kernels' squared sum in the loss (train, dagger)."""
+  parser.add_argument("--l2", type=non_negative_float, default=0.005,
+                      help="weight of the convolution, input and output kernels' squared sum in the loss "
+                      "(default 0.005, the thesis's; smaller lets the network fit more)")
+
+
 def goal_radius(text: str) -> float:
   """--goal-radius (m): above 0, at most the platform's half-width (0.30)."""
   value = non_negative_float(text)

@@ -8,6 +8,7 @@ from tello_mj.cli.common import (
   PRESET_NAMES,
   CliError,
   add_appearance,
+  add_l2,
   add_lr,
   add_network_options,
   add_workers_options,
@@ -67,6 +68,7 @@ def add(commands) -> None:
                   help="with --init: round 0 flies that model (the oracle acting with probability --beta, round r's "
                   "flights beta^(r+1)) instead of collecting oracle flights: DAgger continued from it")
   add_lr(dg)
+  add_l2(dg)
   add_workers_options(dg)
   add_appearance(dg)
   dg.set_defaults(run=_dagger)
@@ -150,7 +152,7 @@ def _dagger(args: argparse.Namespace) -> None:
                                oracle=args.oracle, teacher=None if args.teacher is None else str(args.teacher),
                                twins=args.twins, consistency=args.consistency,
                                init=None if args.init is None else str(args.init), init_flies=args.init_flies,
-                               lr=args.lr,
+                               lr=args.lr, l2=args.l2,
                                camera=CameraConfig(preset=args.camera))
   from tello_mj.pipeline.progress import Progress
   bars = {}

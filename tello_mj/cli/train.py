@@ -5,6 +5,7 @@ import pathlib
 
 from tello_mj.cli.common import (
   CliError,
+  add_l2,
   add_lr,
   add_network_options,
   check_network_options,
@@ -37,6 +38,7 @@ def add(commands) -> None:
                       "over whole flights, a pilot with memory; history: the thesis CNN given the last "
                       "--history commands and --frames images (recurrent and history hold the dataset in memory)")
   add_lr(tr)
+  add_l2(tr)
   tr.add_argument("--cache-gb", type=non_negative_float, default=4.0,
                   help="hold the training split in memory when it fits (default 4 GB)")
   tr.set_defaults(run=_train)
@@ -67,7 +69,7 @@ def _train(args: argparse.Namespace) -> None:
                              target=args.target, arch=args.arch, hidden=args.hidden,
                              history=args.history, frames=args.frames, prev_commands=args.prev_commands,
                              augment=args.augment, augment_blur=args.augment_blur, filters=args.filters, lr=args.lr,
-                             consistency=args.consistency)
+                             l2=args.l2, consistency=args.consistency)
   try:
     result = train.fit(config, args.data, args.out, resume=args.resume)
   except checkpoint.CheckpointError as e:

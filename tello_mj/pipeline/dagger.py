@@ -15,7 +15,8 @@ room as the teacher does. With `init` (a trained model's directory) round 0 trai
 weights instead of fresh ones: DAgger that fine-tunes a model, e.g. the shipped one on other looks;
 with `init_flies` as well, round 0 flies that model (oracle share beta) rather than collecting
 oracle flights, as if it were round 0's predecessor (round i: beta ** (i + 1)): DAgger continued
-from it. `lr`: Adam's step size (smaller keeps more of a model to start from).
+from it. `lr`: Adam's step size (smaller keeps more of a model to start from); `l2`: the weight
+decay's weight (train.TrainConfig.l2).
 
 Files in --out: data.h5 (every round's samples), round_K/ (that round's training run), dagger.json
 (config and one entry per finished round), dagger_timing.json, dagger.png. A run stopped at any
@@ -77,6 +78,7 @@ class DaggerConfig:
   init: str | None = None  # a trained model's directory: round 0 trains from its weights (same network)
   init_flies: bool = False  # with init: round 0 flies that model as a later round would (DAgger continued)
   lr: float = 1e-3  # Adam's step size in every round (train.TrainConfig.lr)
+  l2: float = 0.005  # weight of the kernels' squared sum in the loss in every round (train.TrainConfig.l2)
   eval_flights: int = 200
   eval_seed: int = 0
   max_commands: int = 100
@@ -112,6 +114,8 @@ class DaggerConfig:
       raise ValueError("init_flies needs init (the model that flies round 0)")
     if not self.lr > 0:
       raise ValueError(f"lr must be positive, got {self.lr}")
+    if not self.l2 >= 0:
+      raise ValueError(f"l2 must be non-negative, got {self.l2}")
 
   def model_flies(self, round_index: int) -> bool:
     """Whether a model flies round `round_index` (every round after 0; round 0 where init_flies)."""
@@ -161,7 +165,7 @@ ARCH_SETTINGS = {"thesis": (), "recurrent": ("arch", "hidden", "prev_commands"),
 # each state as the grey room (tello_mj.pipeline.teacher; round 0 flies it, as "searching").
 ORACLES = ("optimal", "searching", "teacher")
 LATER_OPTIONS = ("appearance", "augment", "augment_blur", "prev_commands", "oracle", "filters", "init_flies", "lr",
-                 "twins", "consistency")  # a run's identity leaves them out at their defaults
+                 "twins", "consistency", "l2")  # a run's identity leaves them out at their defaults
 
 
 @dataclasses.dataclass(frozen=True)
