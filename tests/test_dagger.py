@@ -261,7 +261,7 @@ def test_dagger_continued_from_a_model_flies_it_in_round_0(straight, tmp_path, c
     train.TrainConfig(lr=-1e-3)
   with pytest.raises(ValueError, match="l2 must be non-negative"):
     dagger.DaggerConfig(rounds=1, samples_per_round=10, l2=-1.0)
-  with pytest.raises(ValueError, match="l2 must be non-negative"):
+  with pytest.raises(ValueError, match="l2 non-negative, got lr 0.001, l2 nan"):
     train.TrainConfig(l2=float("nan"))
   args = ["dagger", "--rounds", "1", "--samples-per-round", "10", "--out", str(tmp_path / "cli")]
   capsys.readouterr()

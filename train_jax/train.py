@@ -60,10 +60,8 @@ class TrainConfig:
       raise ValueError(f"prev_commands must be 0 or 2, got {self.prev_commands}")
     if self.augment_blur < 0 or (self.augment_blur and not self.augment):
       raise ValueError(f"augment_blur must be non-negative and needs augment, got {self.augment_blur}")
-    if not self.lr > 0:
-      raise ValueError(f"lr must be positive, got {self.lr}")
-    if not self.l2 >= 0:
-      raise ValueError(f"l2 must be non-negative, got {self.l2}")
+    if not (self.lr > 0 and self.l2 >= 0):
+      raise ValueError(f"lr must be positive and l2 non-negative, got lr {self.lr}, l2 {self.l2}")
     if self.consistency < 0 or (self.consistency and self.arch != "recurrent"):
       raise ValueError(f"consistency must be non-negative and is for arch 'recurrent', got {self.consistency}")
     model.check_filters(self.filters)
