@@ -37,6 +37,8 @@ wider last convolutions (`--filters WIDENED`), the shipped model's weights widen
 (checkpoint.widen: the same commands at first, new channels that start silent);
 `recurrent-tuned-teacher-bc-twins-consistency-random-augment`: `-bc-twins-` trained with
 `--consistency CONSISTENCY` (a KL term tying each flight's commands to its twin's);
+`recurrent-tuned-teacher-dagger-twins-lcn-random-augment`: `-dagger-twins-` with the pilot's frames
+through local contrast normalisation (`--input-norm local`, train_jax/contrast.py);
 `recurrent-tuned-dagger-mixed-augment`: as
 `recurrent-tuned-dagger-random-augment` in rooms half grey, half random
 (`--appearance mixed`); `recurrent-tuned-dagger-random-augment-blur`: as
@@ -86,7 +88,8 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "recurrent-tuned-teacher-dagger-random-augment", "recurrent-tuned-teacher-bc-random-augment",
          "recurrent-tuned-teacher-bc-twins-random-augment", "recurrent-tuned-teacher-dagger-twins-random-augment",
          "recurrent-tuned-teacher-bc-twins-consistency-random-augment", "recurrent-tuned-widened-dagger-random-augment",
-         "recurrent-tuned-teacher-dagger-twins-random-augment-blur")
+         "recurrent-tuned-teacher-dagger-twins-random-augment-blur",
+         "recurrent-tuned-teacher-dagger-twins-lcn-random-augment")
 BLUR = 0.8  # `*-augment-blur`: the augmentation's largest blur sigma (px), the random looks' (appearance._effects)
 RECURRENT_DAGGER = ("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
                     "recurrent-tuned-dagger-", "recurrent-continued-dagger-", "recurrent-tuned-search-dagger-",
@@ -148,17 +151,19 @@ def daggered(args, name: str, look: str, arch: str = "thesis", augment: bool = F
              filters: tuple | None = None, init: pathlib.Path | None = None,
              augment_blur: float = 0.0, init_flies: bool = False,
              lr: float = train.TrainConfig.lr, rounds: int = DAGGER_ROUNDS,
-             twins: bool = False, consistency: float = 0.0) -> tuple[pathlib.Path, float]:
+             twins: bool = False, consistency: float = 0.0, input_norm: str = "none") -> tuple[pathlib.Path, float]:
   """Row `name`: a thesis network (or the recurrent pilot) by DAgger with --samples labelled samples
   of `look` rooms, as the memory study's `-dagger` rows (`oracle` "searching": its `-search-dagger`
   rows; `init`: round 0 trains from that model's weights, `init_flies`: which flies it; `lr`: the
   step size; `rounds` 1: round 0 alone, with all the samples; `twins`: the teacher's flights again
-  with its grey-twin frames, `consistency` the weight of a loss tying each flight to its twin): the
+  with its grey-twin frames, `consistency` the weight of a loss tying each flight to its twin;
+  `input_norm`: the pilot's input normalisation, train_jax.contrast): the
   last round's model and the seconds its rounds spent training."""
   settings = (({} if arch == "thesis" else {"arch": arch}) | ({"augment": True} if augment else {})
               | ({} if oracle == "optimal" else {"oracle": oracle}) | ({"filters": filters} if filters else {})
               | ({"teacher": str(SHIPPED_MODEL)} if oracle == "teacher" else {}) | ({"twins": True} if twins else {})
               | ({"consistency": consistency} if consistency else {})
+              | ({} if input_norm == "none" else {"input_norm": input_norm})
               | ({"init": str(init)} if init else {}) | ({"augment_blur": augment_blur} if augment_blur else {})
               | {"init_flies": init_flies, "lr": lr})  # (the run's identity leaves out their defaults)
   seed = getattr(args, "seed", 0)
@@ -170,7 +175,7 @@ def recurrent_dagger(name: str) -> dict:
   """`daggered`'s settings for a `recurrent-dagger-*`, `recurrent-search-dagger-*`,
   `recurrent-wide-dagger-*`, `recurrent-tuned-dagger-*` (from the shipped model's weights;
   `recurrent-tuned-search-dagger-*`: with the searching oracle too, `recurrent-tuned-widened-dagger-*`:
-  widened to --filters WIDENED) or
+  widened to --filters WIDENED; `-lcn-`: with `--input-norm local`) or
   `recurrent-continued-dagger-*` (continued from the shipped model) row (`-augment`: with `--augment`;
   `-augment-blur`: blurring too)."""
   blur = name.endswith("-augment-blur")
@@ -182,6 +187,7 @@ def recurrent_dagger(name: str) -> dict:
           "init": SHIPPED_MODEL if name.startswith(("recurrent-tuned-", "recurrent-continued-")) else None,
           "init_flies": name.startswith("recurrent-continued-"), "twins": "-twins-" in name,
           "consistency": CONSISTENCY if "-consistency-" in name else 0.0,
+          "input_norm": "local" if "-lcn-" in name else "none",
           "lr": CONTINUED_LR if name.startswith("recurrent-continued-") else train.TrainConfig.lr}
 
 
@@ -307,6 +313,8 @@ def section(study: dict) -> str:
                  if any(n.startswith("recurrent-continued-") for n in rows) else "")
               + ("; `-mixed-`: in rooms half grey, half of random looks (`--appearance mixed`)"
                  if any("-mixed-" in n for n in rows) else "")
+              + ("; `-lcn-`: its frames through local contrast normalisation (`--input-norm local`)"
+                 if any("-lcn-" in n for n in rows) else "")
               + ("; `-augment`: with `--augment`" if any(n.endswith("dagger-random-augment") for n in rows) else "")
               + (f"; `-augment-blur`: with `--augment --augment-blur {BLUR}` (blur as the random looks draw it, "
                  "added to theirs)" if any(n.endswith("-augment-blur") for n in rows) else "") + ")"
@@ -371,7 +379,10 @@ def section(study: dict) -> str:
            ("recurrent-tuned-widened-dagger-random-augment", "recurrent-tuned-dagger-random-augment"),
            ("recurrent-tuned-widened-dagger-random-augment", "tello-fisheye"),
            ("recurrent-tuned-teacher-dagger-twins-random-augment-blur",
-            "recurrent-tuned-teacher-dagger-twins-random-augment"))
+            "recurrent-tuned-teacher-dagger-twins-random-augment"),
+           ("recurrent-tuned-teacher-dagger-twins-lcn-random-augment",
+            "recurrent-tuned-teacher-dagger-twins-random-augment"),
+           ("recurrent-tuned-teacher-dagger-twins-lcn-random-augment", "tello-fisheye"))
   sizes = sorted({r["samples"] for r in rows.values()})
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples
     name, base = key(name, size), key(base, size)

@@ -93,6 +93,12 @@ def load_model(directory: pathlib.Path) -> tuple[dict, dict]:
   return params, card
 
 
+def resume_arrays(state, best) -> dict:
+  """What save_resume keeps of a training state (adam.AdamState) and its best weights, by prefix."""
+  return {**flatten(state.params, "p_"), **flatten(state.m, "m_"), **flatten(state.v, "v_"),
+          **flatten(best, "best_")}
+
+
 def save_resume(path: pathlib.Path, arrays: dict, meta: dict) -> None:
   """Writes the resume checkpoint atomically: a kill leaves the previous epoch's one intact."""
   _atomic_savez(path, {**arrays, "meta": np.frombuffer(json.dumps(

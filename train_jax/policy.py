@@ -14,7 +14,7 @@ import numpy as np
 
 from tello_mj.pipeline import flight
 from tello_mj.sim.config import CameraConfig
-from train_jax import checkpoint, history, model, recurrent
+from train_jax import checkpoint, contrast, history, model, recurrent
 
 
 @jax.jit
@@ -27,13 +27,15 @@ _step = jax.jit(recurrent.step)
 
 def _expected(arch: dict):
   """The architecture a model.json describes: the thesis network (with its command history and
-  frames), or the recurrent one; either with its encoder's filters (`train --filters`)."""
+  frames), or the recurrent one (with its input normalisation); either with its encoder's filters
+  (`train --filters`)."""
   filters = arch.get("filters", model.Architecture.filters)
   filters = tuple(filters) if isinstance(filters, (list, tuple)) else ()  # () or a bad list: refused below
   if "hidden" in arch:
     try:
       return recurrent.RecurrentArchitecture(height=arch.get("height", 0), width=arch.get("width", 0),
-                                             hidden=arch["hidden"], n_prev=arch.get("n_prev", 2), filters=filters)
+                                             hidden=arch["hidden"], n_prev=arch.get("n_prev", 2), filters=filters,
+                                             input_norm=arch.get("input_norm", "none"))
     except (TypeError, ValueError):
       return recurrent.RecurrentArchitecture(height=0, width=0)  # refused below
   try:
@@ -70,6 +72,7 @@ class Policy:
       raise checkpoint.CheckpointError(f"{directory} was trained on the {trained_on!r} camera, not "
                                        f"{camera!r}; use that camera or another model")
     self.image_shape = (expected.height, expected.width)
+    self.input_norm = getattr(expected, "input_norm", "none")  # (train_jax.contrast; the thesis network: none)
     self.history = (None if self.recurrent or (expected.n_prev, expected.frames) == (2, 1)
                     else (expected.n_prev, expected.frames))
     self.state = None  # the flights in progress: the GRU's (B, hidden) or a HistoryState; None at a start
@@ -93,6 +96,7 @@ class Policy:
       return np.asarray(_logits(self.params, images, sensors, prev_commands))
     if self.state is None or self.state.shape[0] != len(images):
       self.state = recurrent.initial_state(self.params, len(images))
+    images = contrast.apply(images, self.input_norm)
     logits, self.state = _step(self.params, self.state, images, sensors, prev_commands)
     return np.asarray(logits)
 

@@ -11,6 +11,8 @@ sensors (3) and the one-hot previous two commands (10), are the GRU's input x_t;
 
 from h_0 = 0 at the flight's start; logits_t = h_t W_o + b_o. Batches are flights padded to one
 length with a mask: a masked step leaves h as it was, and its logits are not used.
+Its frames may first pass a fixed filter (`input_norm`, train_jax.contrast), applied by whoever
+feeds these functions (training's batches, the policy), never inside them.
 """
 
 import dataclasses
@@ -20,7 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from tello_mj.actions import N_ACTIONS
-from train_jax import model
+from train_jax import contrast, model
 
 GATES = ("z", "r", "n")
 
@@ -34,11 +36,13 @@ class RecurrentArchitecture:
   hidden: int = 64
   n_sensors: int = 3
   n_prev: int = 2  # previous commands in the input: 2 (as the thesis network) or 0 (memory only)
+  input_norm: str = "none"  # the fixed filter its frames pass first (train_jax.contrast.NORMS)
 
   def __post_init__(self):
     if self.n_prev not in (0, 2):
       raise ValueError(f"n_prev must be 0 or 2, got {self.n_prev}")
     model.check_filters(self.filters, self.kernels)
+    contrast.check(self.input_norm)
 
   def encoder(self) -> model.Architecture:
     return model.Architecture(height=self.height, width=self.width, filters=self.filters,
@@ -49,7 +53,10 @@ class RecurrentArchitecture:
     return h * w * c + self.n_sensors + self.n_prev * N_ACTIONS
 
   def to_dict(self) -> dict:
-    return dataclasses.asdict(self)
+    d = dataclasses.asdict(self)
+    if d["input_norm"] == "none":  # as model.json files written before the option
+      del d["input_norm"]
+    return d
 
 
 def init(key: jax.Array, arch: RecurrentArchitecture = RecurrentArchitecture()) -> dict:

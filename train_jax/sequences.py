@@ -12,7 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from tello_mj.pipeline.dataset import Dataset, DatasetError
-from train_jax import adam, recurrent, train
+from train_jax import adam, contrast, recurrent, train
 
 PAD_TO = 8  # flights are padded to a multiple of this many steps (fewer shapes to compile)
 PACK = 32  # the encoder's inputs: the batch's real steps, padded to a multiple of this many (of
@@ -39,13 +39,14 @@ class FlightBatches:
     self.n_samples = sum(len(f["labels"]) for f in flights)
 
   @classmethod
-  def read(cls, data: Dataset, split: str, batch: int, twins: bool = False) -> "FlightBatches":
+  def read(cls, data: Dataset, split: str, batch: int, twins: bool = False, norm: str = "none") -> "FlightBatches":
     """The flights of `split` of `data` (`twins`: each paired with its grey twin where the split
-    holds both; DatasetError where it holds no pair)."""
+    holds both; DatasetError where it holds no pair), their frames through `contrast.apply(norm)`."""
     flights = data.flights[data.split_flights(split)]
     if not len(flights):
       raise DatasetError(f"the {split} split of {data.path} is empty; collect more flights")
     rows = data.read(data.split_indices(split))  # (with the label's bit as the optimal set of a version 1 file)
+    rows["images"] = contrast.apply(rows["images"], norm)
     starts = np.concatenate([[0], np.cumsum(flights["n_samples"])[:-1]])
     pairs = twin_rows(flights["index"]) if twins else None
     if pairs is not None and not (pairs >= 0).any():
@@ -118,6 +119,12 @@ def pad(flights: list[dict], batch: int) -> dict:
     out["where"][start:start + steps] = i * t + np.arange(steps)
     start += steps
   return train.with_targets(out)
+
+
+def normalised(batches, norm: str):
+  """`batches` (`pad`'s) with their frames through `contrast.apply(norm)` (after any augmentation)."""
+  for batch in batches:
+    yield batch if norm == "none" else {**batch, "images": contrast.apply(batch["images"], norm)}
 
 
 def twin_rows(index: np.ndarray) -> np.ndarray:

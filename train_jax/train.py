@@ -16,7 +16,7 @@ import numpy as np
 
 from tello_mj.pipeline import files
 from tello_mj.pipeline.dataset import Dataset, DatasetError, single_label_mask
-from train_jax import adam, augment, compiled, metrics, model, recurrent
+from train_jax import adam, augment, compiled, contrast, metrics, model, recurrent
 from train_jax.batches import Batches
 
 
@@ -43,6 +43,7 @@ class TrainConfig:
   filters: tuple = model.Architecture.filters  # the encoder's four convolutions (every arch)
   consistency: float = 0.0  # "recurrent": weight of the KL from each flight's grey twin's policy to its
   # own (sequences.twin_kl; a dataset of dagger --twins); 0: none
+  input_norm: str = "none"  # "recurrent": the fixed filter before its encoder (train_jax.contrast.NORMS)
 
   def __post_init__(self):
     for name in ("epochs", "batch", "patience", "hidden", "frames"):
@@ -64,6 +65,9 @@ class TrainConfig:
       raise ValueError(f"lr must be positive and l2 non-negative, got lr {self.lr}, l2 {self.l2}")
     if self.consistency < 0 or (self.consistency and self.arch != "recurrent"):
       raise ValueError(f"consistency must be non-negative and is for arch 'recurrent', got {self.consistency}")
+    if self.input_norm not in contrast.NORMS or (self.input_norm != "none" and self.arch != "recurrent"):
+      raise ValueError(f"input_norm must be one of {', '.join(contrast.NORMS)} (other than none for arch 'recurrent' "
+                       f"only), got {self.input_norm!r} for arch {self.arch!r}")
     model.check_filters(self.filters)
     object.__setattr__(self, "filters", tuple(self.filters))  # a list compares unequal to the default
 
@@ -185,18 +189,12 @@ def _run_identity(config: TrainConfig, data: Dataset, arch) -> dict:
   if settings.get("prev_commands") == 2:  # as checkpoints written before `prev_commands` existed
     del settings["prev_commands"]
   defaults = (("arch", "thesis"), ("augment", False), ("augment_blur", 0.0), ("filters", model.Architecture.filters),
-              ("consistency", 0.0))
+              ("consistency", 0.0), ("input_norm", "none"))
   for name, default in defaults:  # as checkpoints written before them
     if settings[name] == default:
       del settings[name]
   identity = {"settings": settings, "dataset": dataset_hash(data), "architecture": arch.to_dict()}
   return json.loads(json.dumps(identity))  # as the checkpoint stores it (lists, not tuples)
-
-
-def _resume_arrays(state: adam.AdamState, best) -> dict:
-  from train_jax.checkpoint import flatten
-  return {**flatten(state.params, "p_"), **flatten(state.m, "m_"), **flatten(state.v, "v_"),
-          **flatten(best, "best_")}
 
 
 def run_epoch(state: adam.AdamState, batches, weights, config: TrainConfig, on_step=None):
@@ -254,16 +252,17 @@ class _Recurrent:
     self.config, self.sequences = config, sequences
     self.arch = recurrent.RecurrentArchitecture(height=data.image_shape[0], width=data.image_shape[1],
                                                 hidden=config.hidden, n_prev=config.prev_commands,
-                                                filters=config.filters)
+                                                filters=config.filters, input_norm=config.input_norm)
     self.train = sequences.FlightBatches.read(data, "train", config.batch, twins=config.consistency > 0)
-    self.splits = {split: sequences.FlightBatches.read(data, split, config.batch) for split in ("val", "test")}
+    self.splits = {split: sequences.FlightBatches.read(data, split, config.batch, norm=config.input_norm)
+                   for split in ("val", "test")}
 
   def init(self, key):
     return recurrent.init(key, self.arch)
 
   def epoch(self, state, e: int, weights, show):
     c, losses = self.config, []
-    batches = _augmented(c, self.train.epoch(e, c.seed), e, flights=True)
+    batches = self.sequences.normalised(_augmented(c, self.train.epoch(e, c.seed), e, flights=True), c.input_norm)
     for step, batch in enumerate(batches):
       state, loss = self.sequences.train_step(state, batch, weights, c.l2, c.lr, c.target, c.consistency)
       losses.append(loss)
@@ -354,7 +353,7 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
                       "val_accuracy": val["accuracy"], "val_macro_f1": val["macro_f1"],
                       "val_set_accuracy": val["set_accuracy"],
                       "seconds": seconds, "samples_per_s": seen / seconds})
-      ckpt.save_resume(out / "checkpoint.npz", _resume_arrays(state, best),
+      ckpt.save_resume(out / "checkpoint.npz", ckpt.resume_arrays(state, best),
                        {"identity": identity, "step": int(state.step), "history": history,
                         "best_f1": best_score, "bad_epochs": bad})  # key kept: older checkpoints
       files.write_json(out / "history.json", history, then=ckpt.RESUME)

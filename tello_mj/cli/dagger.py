@@ -152,7 +152,7 @@ def _dagger(args: argparse.Namespace) -> None:
                                oracle=args.oracle, teacher=None if args.teacher is None else str(args.teacher),
                                twins=args.twins, consistency=args.consistency,
                                init=None if args.init is None else str(args.init), init_flies=args.init_flies,
-                               lr=args.lr, l2=args.l2,
+                               lr=args.lr, l2=args.l2, input_norm=args.input_norm,
                                camera=CameraConfig(preset=args.camera))
   from tello_mj.pipeline.progress import Progress
   bars = {}

@@ -69,7 +69,7 @@ def _train(args: argparse.Namespace) -> None:
                              target=args.target, arch=args.arch, hidden=args.hidden,
                              history=args.history, frames=args.frames, prev_commands=args.prev_commands,
                              augment=args.augment, augment_blur=args.augment_blur, filters=args.filters, lr=args.lr,
-                             l2=args.l2, consistency=args.consistency)
+                             l2=args.l2, consistency=args.consistency, input_norm=args.input_norm)
   try:
     result = train.fit(config, args.data, args.out, resume=args.resume)
   except checkpoint.CheckpointError as e:

@@ -79,6 +79,7 @@ class DaggerConfig:
   init_flies: bool = False  # with init: round 0 flies that model as a later round would (DAgger continued)
   lr: float = 1e-3  # Adam's step size in every round (train.TrainConfig.lr)
   l2: float = 0.005  # weight of the kernels' squared sum in the loss in every round (train.TrainConfig.l2)
+  input_norm: str = "none"  # "recurrent": the fixed filter before its encoder (INPUT_NORMS; train.TrainConfig)
   eval_flights: int = 200
   eval_seed: int = 0
   max_commands: int = 100
@@ -116,6 +117,9 @@ class DaggerConfig:
       raise ValueError(f"lr must be positive, got {self.lr}")
     if not self.l2 >= 0:
       raise ValueError(f"l2 must be non-negative, got {self.l2}")
+    if self.input_norm not in INPUT_NORMS or (self.input_norm != "none" and self.arch != "recurrent"):
+      raise ValueError(f"input_norm must be one of {', '.join(INPUT_NORMS)} (other than none for arch 'recurrent' "
+                       f"only), got {self.input_norm!r} for arch {self.arch!r}")
 
   def model_flies(self, round_index: int) -> bool:
     """Whether a model flies round `round_index` (every round after 0; round 0 where init_flies)."""
@@ -165,7 +169,8 @@ ARCH_SETTINGS = {"thesis": (), "recurrent": ("arch", "hidden", "prev_commands"),
 # each state as the grey room (tello_mj.pipeline.teacher; round 0 flies it, as "searching").
 ORACLES = ("optimal", "searching", "teacher")
 LATER_OPTIONS = ("appearance", "augment", "augment_blur", "prev_commands", "oracle", "filters", "init_flies", "lr",
-                 "twins", "consistency", "l2")  # a run's identity leaves them out at their defaults
+                 "twins", "consistency", "l2", "input_norm")  # a run's identity leaves them out at their defaults
+INPUT_NORMS = ("none", "local")  # train_jax.contrast.NORMS (this package imports no learning code)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,0 +1,87 @@
+"""The input normalisation of the recurrent pilot (train_jax/contrast.py): what it takes out of a frame,
+and that training, its model card and the policy all see frames through it."""
+
+import jax
+import numpy as np
+import pytest
+
+from train_jax import contrast, recurrent
+
+
+def _textured(seed: int = 0) -> np.ndarray:
+  """A 120x160 frame of stripes and checks with a brightness ramp across it (a light from the left)."""
+  rng = np.random.default_rng(seed)
+  y, x = np.mgrid[0:120, 0:160]
+  pattern = 0.5 + 0.25 * np.sin(x / 3.0) * np.cos(y / 5.0) + 0.05 * rng.standard_normal((120, 160))
+  ramp = 0.6 + 0.4 * x / 160
+  return np.clip(255 * pattern * ramp * 0.8, 0, 255).astype(np.uint8)
+
+
+def test_local_contrast_takes_out_gain_offset_and_slow_light_and_keeps_the_pattern():
+  frame = _textured()
+  y = contrast.local(frame)
+  assert y.dtype == np.uint8 and y.shape == frame.shape
+  assert abs(float(y.mean()) - 128) < 3 and 20 < float(y.std()) < 45  # centred, about SCALE per unit spread
+  brighter = np.clip(0.6 * frame.astype(np.float32) + 60, 0, 255).astype(np.uint8)  # other exposure and black level
+  assert np.abs(contrast.local(brighter).astype(int) - y).mean() < 4.0  # (EPS damps the dimmer frame a little)
+  assert np.abs(brighter.astype(int) - frame).mean() > 20  # while the frames themselves differ
+  flat = np.full((120, 160), 90, np.uint8)
+  assert (contrast.local(flat) == 128).all()  # nothing to see in a flat wall
+  assert np.corrcoef(y.ravel().astype(float), frame.ravel().astype(float))[0, 1] > 0.5  # the pattern stays
+  stack = np.stack([frame, flat, brighter])[None]  # (B, T, H, W): frame by frame
+  np.testing.assert_array_equal(contrast.local(stack)[0], [y, contrast.local(flat), contrast.local(brighter)])
+  assert contrast.apply(frame, "none") is frame
+  with pytest.raises(ValueError, match="input_norm must be one of none, local"):
+    recurrent.RecurrentArchitecture(input_norm="global")
+
+
+def test_a_normalising_pilot_trains_on_normalised_frames_and_flies_on_them(tmp_path):
+  from tello_mj.pipeline import dataset
+  from train_jax import checkpoint, sequences, train
+  from train_jax.policy import Policy
+  path = tmp_path / "d.h5"
+  rng = np.random.default_rng(1)
+  with dataset.DatasetWriter(path, {"fake": True, "camera": {"preset": "fisheye"}}, (120, 160)) as w:
+    for i in range(10):
+      n = 4
+      w.append_flight({"index": i, "bfs_length": n}, rng.integers(0, 256, (n, 120, 160), dtype=np.uint8),
+                      np.zeros((n, 3), np.float32), np.full((n, 2), -1, np.int8), rng.integers(0, 5, n, dtype=np.int8))
+  config = train.TrainConfig(epochs=1, patience=1, arch="recurrent", hidden=8, batch=4, input_norm="local")
+  train.fit(config, path, tmp_path / "m")
+  params, card = checkpoint.load_model(tmp_path / "m")
+  assert card["architecture"]["input_norm"] == "local" and card["train"]["input_norm"] == "local"
+  with dataset.Dataset(path) as data:  # the card's test scores are the network's on normalised frames
+    raw = sequences.FlightBatches.read(data, "test", 4)
+    seen = sequences.FlightBatches.read(data, "test", 4, norm="local")
+  assert card["test"]["set_accuracy"] == pytest.approx(sequences.evaluate(params, seen)["set_accuracy"])
+  np.testing.assert_array_equal(seen.flights[0]["images"], contrast.local(raw.flights[0]["images"]))
+  policy = Policy(tmp_path / "m", "fisheye")
+  frame, sensors, prev = raw.flights[0]["images"][:1], np.zeros((1, 3), np.float32), np.full((1, 2), -1)
+  got = policy.logits(frame, sensors, prev)
+  h = recurrent.initial_state(params, 1)
+  want, _ = recurrent.step(params, h, contrast.local(frame), sensors, prev)
+  np.testing.assert_allclose(got, np.asarray(want), atol=1e-5)
+  unfiltered, _ = recurrent.step(params, h, frame, sensors, prev)
+  assert np.abs(np.asarray(unfiltered) - got).max() > 1e-4  # (the filter changes what it sees)
+  plain = recurrent.RecurrentArchitecture(hidden=8)
+  assert "input_norm" not in plain.to_dict()  # model.json files written before the option read the same
+  with pytest.raises(ValueError, match="for arch 'thesis'"):
+    train.TrainConfig(input_norm="local")
+  assert jax.tree_util.tree_structure(params) == jax.tree_util.tree_structure(recurrent.init(jax.random.PRNGKey(0),
+                                                                                              plain))
+
+
+def test_dagger_and_the_command_line_pass_the_option_on_and_refuse_it_for_other_networks(tmp_path, capsys):
+  from tello_mj import cli
+  from tello_mj.pipeline import dagger
+  assert dagger.INPUT_NORMS == contrast.NORMS  # (the pipeline names them without importing train_jax)
+  config = dagger.DaggerConfig(rounds=1, samples_per_round=10, arch="recurrent", input_norm="local")
+  assert config.identity()["input_norm"] == "local"
+  assert "input_norm" not in dagger.DaggerConfig(rounds=1, samples_per_round=10).identity()  # older runs resume
+  with pytest.raises(ValueError, match="for arch 'thesis'"):
+    dagger.DaggerConfig(rounds=1, samples_per_round=10, input_norm="local")
+  (tmp_path / "d.h5").touch()  # (train looks for its data first)
+  for command in (["train", "--data", str(tmp_path / "d.h5")], ["dagger", "--rounds", "1", "--samples-per-round", "9"]):
+    capsys.readouterr()
+    assert cli.main([*command, "--out", str(tmp_path / "out"), "--input-norm", "local"]) == 2
+    assert "--input-norm needs --arch recurrent" in capsys.readouterr().err and not (tmp_path / "out").exists()

@@ -1,0 +1,42 @@
+"""A fixed filter in front of the recurrent pilot's encoder (`train --input-norm local`): local
+contrast normalisation. Each pixel becomes its difference from a Gaussian-weighted mean of its
+neighbourhood, divided by the same neighbourhood's spread:
+
+    d = x - G(x),    y = d / sqrt(G(d * d) + EPS),    G: Gaussian blur of sigma SIGMA px
+
+stored back as grey levels, 128 + SCALE * y (clipped to 0..255), so the network's input stays
+uint8 and the encoder reads it as it reads a camera frame. What a room's lights and tints change
+slowly across the image (brightness, contrast) falls out; edges and textures stay. It is applied
+after the training augmentation (which plays the camera) and to every frame a policy flies on,
+never to what a dataset stores.
+"""
+
+import cv2
+import numpy as np
+
+NORMS = ("none", "local")  # "none": the frame as the camera gives it (every model made before the option)
+SIGMA = 4.0  # px at 160x120: the neighbourhood (not tuned: the value of the first measurement, docs/decisions.md)
+SCALE = 32.0  # grey levels a unit of normalised contrast (+-4 spreads fit in 0..255)
+EPS = 1e-3  # (of [0, 1] grey squared) keeps flat regions from being amplified into noise
+
+
+def check(norm: str) -> None:
+  if norm not in NORMS:
+    raise ValueError(f"input_norm must be one of {', '.join(NORMS)}, got {norm!r}")
+
+
+def local(images: np.ndarray) -> np.ndarray:
+  """uint8 frames (..., H, W) -> their local contrast normalisation, uint8 of the same shape."""
+  flat = np.asarray(images).reshape(-1, *np.shape(images)[-2:])
+  out = np.empty(flat.shape, np.uint8)
+  for i, frame in enumerate(flat):
+    x = frame.astype(np.float32) / 255.0
+    d = x - cv2.GaussianBlur(x, (0, 0), SIGMA, borderType=cv2.BORDER_REPLICATE)
+    spread = np.sqrt(cv2.GaussianBlur(d * d, (0, 0), SIGMA, borderType=cv2.BORDER_REPLICATE) + EPS)
+    out[i] = np.clip(np.rint(128.0 + SCALE * d / spread), 0, 255)
+  return out.reshape(np.shape(images))
+
+
+def apply(images: np.ndarray, norm: str) -> np.ndarray:
+  """`images` as a network of input normalisation `norm` sees them (NORMS; "none": as they are)."""
+  return images if norm == "none" else local(images)
