@@ -249,7 +249,7 @@ def test_the_search_section_and_the_readme_agree_with_its_measurement_file():
   assert row["test_metrics"] == {k: shipped[k] for k in row["test_metrics"]}
 
 
-def test_a_model_card_names_a_wider_encoder():
+def test_a_model_card_names_a_wider_encoder_and_an_input_normalisation():
   import ship_model
 
   card = json.loads((ROOT / "tello_mj" / "models" / "tello-fisheye" / "model.json").read_text())
@@ -258,6 +258,10 @@ def test_a_model_card_names_a_wider_encoder():
   card["architecture"]["filters"], card["parameters"] = [16, 32, 32, 32], 188101
   assert ship_model._network(card) == ("The recurrent pilot (the thesis encoder with filters 16, 32, 32, 32 "
                                        "into a GRU of 64 units; 188,101 parameters)")
+  card["architecture"]["input_norm"] = "local"
+  assert ship_model._network(card) == ("The recurrent pilot (the thesis encoder with filters 16, 32, 32, 32 "
+                                       "into a GRU of 64 units, its frames through local contrast normalisation; "
+                                       "188,101 parameters)")
   assert ship_model._network({"architecture": {"filters": [4, 4, 4, 4]}, "parameters": 10}) == (
       "The thesis network with encoder filters 4, 4, 4, 4 (10 parameters)")
 
