@@ -165,6 +165,12 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   assert (f"on 50,000 samples the blurred recipe gets back some of the grey room, {pct(blurred2, 'default')} "
           f"({100 * val(blurred2):.1f}% of the validation rooms), but lands {pct(blurred2, 'heldout')} under held-out "
           f"looks ({share(blurred2['test']):.2f}x), no more than without the blur at that budget") in readme
+  normalised = rows["recurrent-tuned-teacher-dagger-twins-lcn-random-augment"]
+  assert all(normalised["test"][k]["landed_on_platform"] < paired["test"][k]["landed_on_platform"]
+             for k in paired["test"]) and val(normalised) < val(paired)  # "worse on every look"
+  assert (f"(`--input-norm local`, 25,000 samples) does worse on every look, {pct(normalised, 'heldout')} under "
+          f"held-out looks and {pct(normalised, 'default')} in the grey room ({share(normalised['test']):.2f}x; "
+          f"{100 * val(normalised):.1f}% of the validation rooms)") in readme
   tied = rows["recurrent-tuned-teacher-bc-twins-consistency-random-augment@50000"]
   assert val(tied) < val(twins) and all(tied["test"][k]["landed_on_platform"] < twins["test"][k]["landed_on_platform"]
                                         for k in twins["test"])  # "worse on every count"
