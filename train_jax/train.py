@@ -65,9 +65,9 @@ class TrainConfig:
       raise ValueError(f"lr must be positive and l2 non-negative, got lr {self.lr}, l2 {self.l2}")
     if self.consistency < 0 or (self.consistency and self.arch != "recurrent"):
       raise ValueError(f"consistency must be non-negative and is for arch 'recurrent', got {self.consistency}")
-    if self.input_norm not in contrast.NORMS or (self.input_norm != "none" and self.arch != "recurrent"):
-      raise ValueError(f"input_norm must be one of {', '.join(contrast.NORMS)} (other than none for arch 'recurrent' "
-                       f"only), got {self.input_norm!r} for arch {self.arch!r}")
+    contrast.check(self.input_norm)
+    if self.input_norm != "none" and self.arch != "recurrent":
+      raise ValueError(f"input_norm {self.input_norm!r} is for arch 'recurrent' only, not for arch {self.arch!r}")
     model.check_filters(self.filters)
     object.__setattr__(self, "filters", tuple(self.filters))  # a list compares unequal to the default
 
