@@ -39,6 +39,8 @@ wider last convolutions (`--filters WIDENED`), the shipped model's weights widen
 `--consistency CONSISTENCY` (a KL term tying each flight's commands to its twin's);
 `recurrent-tuned-teacher-dagger-twins-lcn-random-augment`: `-dagger-twins-` with the pilot's frames
 through local contrast normalisation (`--input-norm local`, train_jax/contrast.py);
+`recurrent-tuned-teacher-dagger-twins-lowpass-random-augment`: the same through a fixed Gaussian
+low-pass (`--input-norm lowpass`);
 `recurrent-tuned-dagger-mixed-augment`: as
 `recurrent-tuned-dagger-random-augment` in rooms half grey, half random
 (`--appearance mixed`); `recurrent-tuned-dagger-random-augment-blur`: as
@@ -73,7 +75,7 @@ from memory_study import DAGGER_ROUNDS, dagger_run  # noqa: E402
 import docs  # noqa: E402
 from tello_mj.cli.common import SHIPPED_MODEL, THESIS_MODEL  # noqa: E402
 from tello_mj.pipeline import collect, evaluate, report  # noqa: E402
-from train_jax import train  # noqa: E402
+from train_jax import contrast, train  # noqa: E402
 from train_jax.policy import ModelPolicy  # noqa: E402
 
 LOOKS = ("default", "random", "heldout")
@@ -89,7 +91,8 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "recurrent-tuned-teacher-bc-twins-random-augment", "recurrent-tuned-teacher-dagger-twins-random-augment",
          "recurrent-tuned-teacher-bc-twins-consistency-random-augment", "recurrent-tuned-widened-dagger-random-augment",
          "recurrent-tuned-teacher-dagger-twins-random-augment-blur",
-         "recurrent-tuned-teacher-dagger-twins-lcn-random-augment")
+         "recurrent-tuned-teacher-dagger-twins-lcn-random-augment",
+         "recurrent-tuned-teacher-dagger-twins-lowpass-random-augment")
 BLUR = 0.8  # `*-augment-blur`: the augmentation's largest blur sigma (px), the random looks' (appearance._effects)
 RECURRENT_DAGGER = ("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
                     "recurrent-tuned-dagger-", "recurrent-continued-dagger-", "recurrent-tuned-search-dagger-",
@@ -175,7 +178,7 @@ def recurrent_dagger(name: str) -> dict:
   """`daggered`'s settings for a `recurrent-dagger-*`, `recurrent-search-dagger-*`,
   `recurrent-wide-dagger-*`, `recurrent-tuned-dagger-*` (from the shipped model's weights;
   `recurrent-tuned-search-dagger-*`: with the searching oracle too, `recurrent-tuned-widened-dagger-*`:
-  widened to --filters WIDENED; `-lcn-`: with `--input-norm local`) or
+  widened to --filters WIDENED; `-lcn-`: with `--input-norm local`, `-lowpass-`: `--input-norm lowpass`) or
   `recurrent-continued-dagger-*` (continued from the shipped model) row (`-augment`: with `--augment`;
   `-augment-blur`: blurring too)."""
   blur = name.endswith("-augment-blur")
@@ -187,7 +190,7 @@ def recurrent_dagger(name: str) -> dict:
           "init": SHIPPED_MODEL if name.startswith(("recurrent-tuned-", "recurrent-continued-")) else None,
           "init_flies": name.startswith("recurrent-continued-"), "twins": "-twins-" in name,
           "consistency": CONSISTENCY if "-consistency-" in name else 0.0,
-          "input_norm": "local" if "-lcn-" in name else "none",
+          "input_norm": "local" if "-lcn-" in name else "lowpass" if "-lowpass-" in name else "none",
           "lr": CONTINUED_LR if name.startswith("recurrent-continued-") else train.TrainConfig.lr}
 
 
@@ -315,6 +318,8 @@ def section(study: dict) -> str:
                  if any("-mixed-" in n for n in rows) else "")
               + ("; `-lcn-`: its frames through local contrast normalisation (`--input-norm local`)"
                  if any("-lcn-" in n for n in rows) else "")
+              + (f"; `-lowpass-`: its frames through a fixed Gaussian blur of sigma {contrast.LOWPASS_SIGMA} px "
+                 "(`--input-norm lowpass`)" if any("-lowpass-" in n for n in rows) else "")
               + ("; `-augment`: with `--augment`" if any(n.endswith("dagger-random-augment") for n in rows) else "")
               + (f"; `-augment-blur`: with `--augment --augment-blur {BLUR}` (blur as the random looks draw it, "
                  "added to theirs)" if any(n.endswith("-augment-blur") for n in rows) else "") + ")"
@@ -382,7 +387,10 @@ def section(study: dict) -> str:
             "recurrent-tuned-teacher-dagger-twins-random-augment"),
            ("recurrent-tuned-teacher-dagger-twins-lcn-random-augment",
             "recurrent-tuned-teacher-dagger-twins-random-augment"),
-           ("recurrent-tuned-teacher-dagger-twins-lcn-random-augment", "tello-fisheye"))
+           ("recurrent-tuned-teacher-dagger-twins-lcn-random-augment", "tello-fisheye"),
+           ("recurrent-tuned-teacher-dagger-twins-lowpass-random-augment",
+            "recurrent-tuned-teacher-dagger-twins-random-augment"),
+           ("recurrent-tuned-teacher-dagger-twins-lowpass-random-augment", "tello-fisheye"))
   sizes = sorted({r["samples"] for r in rows.values()})
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples
     name, base = key(name, size), key(base, size)

@@ -31,8 +31,33 @@ def test_local_contrast_takes_out_gain_offset_and_slow_light_and_keeps_the_patte
   stack = np.stack([frame, flat, brighter])[None]  # (B, T, H, W): frame by frame
   np.testing.assert_array_equal(contrast.local(stack)[0], [y, contrast.local(flat), contrast.local(brighter)])
   assert contrast.apply(frame, "none") is frame
-  with pytest.raises(ValueError, match="input_norm must be one of none, local"):
+  with pytest.raises(ValueError, match="input_norm must be one of none, local, lowpass"):
     recurrent.RecurrentArchitecture(input_norm="global")
+
+
+def test_a_low_pass_hides_what_camera_blur_noise_and_blocks_change():
+  import cv2
+
+  from tello_mj.sim import effects
+  frame = _textured()
+  y = contrast.lowpass(frame)
+  assert y.dtype == np.uint8 and y.shape == frame.shape
+  assert abs(float(y.mean()) - float(frame.mean())) < 1.0  # the same grey levels on average
+  assert float(y.std()) < float(frame.std())  # less detail
+  flat = np.full((120, 160), 90, np.uint8)
+  assert (contrast.lowpass(flat) == 90).all()
+  # A Tello-like camera at the held-out looks' strongest: blur 1.2 px, noise 8, JPEG quality 20.
+  camera = effects.CameraEffects(blur=1.2, noise=8.0, jpeg_quality=20)
+  seen = effects.apply(frame, camera, np.random.default_rng(0))
+  raw_change = np.abs(seen.astype(int) - frame).mean()
+  low_change = np.abs(contrast.lowpass(seen).astype(int) - y).mean()
+  assert raw_change > 5 and low_change < 0.5 * raw_change  # what the camera changes, the filter hides
+  assert np.abs(cv2.GaussianBlur(y, (0, 0), 1.2).astype(int) - y).mean() < 0.6 * np.abs(
+      cv2.GaussianBlur(frame, (0, 0), 1.2).astype(int) - frame).mean()  # one more blur changes it less
+  stack = np.stack([frame, flat])[None, None]  # (1, 1, 2, H, W): frame by frame
+  np.testing.assert_array_equal(contrast.apply(stack, "lowpass")[0, 0], [y, flat])
+  with pytest.raises(ValueError, match="got 'global'"):
+    contrast.apply(frame, "global")
 
 
 def test_a_normalising_pilot_trains_on_normalised_frames_and_flies_on_them(tmp_path):

@@ -268,6 +268,8 @@ def test_a_model_card_names_a_wider_encoder_and_an_input_normalisation():
   assert ship_model._network(card) == ("The recurrent pilot (the thesis encoder with filters 16, 32, 32, 32 "
                                        "into a GRU of 64 units, its frames through local contrast normalisation; "
                                        "188,101 parameters)")
+  card["architecture"]["input_norm"] = "lowpass"
+  assert "GRU of 64 units, its frames through a fixed Gaussian low-pass; 188,101" in ship_model._network(card)
   assert ship_model._network({"architecture": {"filters": [4, 4, 4, 4]}, "parameters": 10}) == (
       "The thesis network with encoder filters 4, 4, 4, 4 (10 parameters)")
 

@@ -184,7 +184,8 @@ def _network(card: dict) -> str:
   wide = "" if filters == [8, 16, 8, 32] else f" with encoder filters {', '.join(map(str, filters))}"
   if card.get("kind") == "recurrent":
     encoder = "the thesis encoder" + wide.replace(" encoder", "")
-    seen = "" if arch.get("input_norm", "none") == "none" else ", its frames through local contrast normalisation"
+    seen = {"none": "", "local": ", its frames through local contrast normalisation",
+            "lowpass": ", its frames through a fixed Gaussian low-pass"}[arch.get("input_norm", "none")]
     return f"The recurrent pilot ({encoder} into a GRU of {arch['hidden']} units{seen}; {n})"
   if card.get("kind") == "history":
     return (f"The thesis network{wide} given the last {arch['n_prev']} commands and {arch.get('frames', 1)} "

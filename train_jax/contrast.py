@@ -1,23 +1,30 @@
-"""A fixed filter in front of the recurrent pilot's encoder (`train --input-norm local`): local
-contrast normalisation. Each pixel becomes its difference from a Gaussian-weighted mean of its
-neighbourhood, divided by the same neighbourhood's spread:
+"""Fixed filters in front of the recurrent pilot's encoder (`train --input-norm local|lowpass`).
+
+`local`: local contrast normalisation. Each pixel becomes its difference from a Gaussian-weighted
+mean of its neighbourhood, divided by the same neighbourhood's spread:
 
     d = x - G(x),    y = d / sqrt(G(d * d) + EPS),    G: Gaussian blur of sigma SIGMA px
 
 stored back as grey levels, 128 + SCALE * y (clipped to 0..255), so the network's input stays
 uint8 and the encoder reads it as it reads a camera frame. What a room's lights and tints change
-slowly across the image (brightness, contrast) falls out; edges and textures stay. It is applied
-after the training augmentation (which plays the camera) and to every frame a policy flies on,
-never to what a dataset stores.
+slowly across the image (brightness, contrast) falls out; edges and textures stay.
+
+`lowpass`: a Gaussian blur of sigma LOWPASS_SIGMA px. What a camera adds at the finest scales (lens
+blur, sensor noise, compression blocks) matters less to a network that never sees those scales: a
+blur of sigma b on top of it leaves sqrt(LOWPASS_SIGMA^2 + b^2), little more than LOWPASS_SIGMA.
+
+Either is applied after the training augmentation (which plays the camera) and to every frame a
+policy flies on, never to what a dataset stores.
 """
 
 import cv2
 import numpy as np
 
-NORMS = ("none", "local")  # "none": the frame as the camera gives it (every model made before the option)
+NORMS = ("none", "local", "lowpass")  # "none": the frame as the camera gives it (every model made before the option)
 SIGMA = 4.0  # px at 160x120: the neighbourhood (not tuned: the value of the first measurement, docs/decisions.md)
 SCALE = 32.0  # grey levels a unit of normalised contrast (+-4 spreads fit in 0..255)
 EPS = 1e-3  # (of [0, 1] grey squared) keeps flat regions from being amplified into noise
+LOWPASS_SIGMA = 1.0  # px at 160x120 (docs/decisions.md, "Low-pass input": 1.0 kept more than 1.5 per step)
 
 
 def check(norm: str) -> None:
@@ -37,6 +44,16 @@ def local(images: np.ndarray) -> np.ndarray:
   return out.reshape(np.shape(images))
 
 
+def lowpass(images: np.ndarray) -> np.ndarray:
+  """uint8 frames (..., H, W) -> the same through a Gaussian blur of sigma LOWPASS_SIGMA, uint8."""
+  flat = np.asarray(images).reshape(-1, *np.shape(images)[-2:])
+  out = np.empty(flat.shape, np.uint8)
+  for i, frame in enumerate(flat):
+    out[i] = cv2.GaussianBlur(frame, (0, 0), LOWPASS_SIGMA, borderType=cv2.BORDER_REPLICATE)
+  return out.reshape(np.shape(images))
+
+
 def apply(images: np.ndarray, norm: str) -> np.ndarray:
   """`images` as a network of input normalisation `norm` sees them (NORMS; "none": as they are)."""
-  return images if norm == "none" else local(images)
+  check(norm)
+  return images if norm == "none" else local(images) if norm == "local" else lowpass(images)
