@@ -32,25 +32,31 @@ def check(norm: str) -> None:
     raise ValueError(f"input_norm must be one of {', '.join(NORMS)}, got {norm!r}")
 
 
-def local(images: np.ndarray) -> np.ndarray:
-  """uint8 frames (..., H, W) -> their local contrast normalisation, uint8 of the same shape."""
+def _frame_by_frame(images: np.ndarray, filter_frame) -> np.ndarray:
+  """uint8 frames (..., H, W) -> `filter_frame` of each (H, W) one, uint8 of the same shape."""
   flat = np.asarray(images).reshape(-1, *np.shape(images)[-2:])
   out = np.empty(flat.shape, np.uint8)
   for i, frame in enumerate(flat):
-    x = frame.astype(np.float32) / 255.0
-    d = x - cv2.GaussianBlur(x, (0, 0), SIGMA, borderType=cv2.BORDER_REPLICATE)
-    spread = np.sqrt(cv2.GaussianBlur(d * d, (0, 0), SIGMA, borderType=cv2.BORDER_REPLICATE) + EPS)
-    out[i] = np.clip(np.rint(128.0 + SCALE * d / spread), 0, 255)
+    out[i] = filter_frame(frame)
   return out.reshape(np.shape(images))
+
+
+def _local_frame(frame: np.ndarray) -> np.ndarray:
+  x = frame.astype(np.float32) / 255.0
+  d = x - cv2.GaussianBlur(x, (0, 0), SIGMA, borderType=cv2.BORDER_REPLICATE)
+  spread = np.sqrt(cv2.GaussianBlur(d * d, (0, 0), SIGMA, borderType=cv2.BORDER_REPLICATE) + EPS)
+  return np.clip(np.rint(128.0 + SCALE * d / spread), 0, 255)
+
+
+def local(images: np.ndarray) -> np.ndarray:
+  """uint8 frames (..., H, W) -> their local contrast normalisation, uint8 of the same shape."""
+  return _frame_by_frame(images, _local_frame)
 
 
 def lowpass(images: np.ndarray) -> np.ndarray:
   """uint8 frames (..., H, W) -> the same through a Gaussian blur of sigma LOWPASS_SIGMA, uint8."""
-  flat = np.asarray(images).reshape(-1, *np.shape(images)[-2:])
-  out = np.empty(flat.shape, np.uint8)
-  for i, frame in enumerate(flat):
-    out[i] = cv2.GaussianBlur(frame, (0, 0), LOWPASS_SIGMA, borderType=cv2.BORDER_REPLICATE)
-  return out.reshape(np.shape(images))
+  return _frame_by_frame(images, lambda frame: cv2.GaussianBlur(frame, (0, 0), LOWPASS_SIGMA,
+                                                                borderType=cv2.BORDER_REPLICATE))
 
 
 def apply(images: np.ndarray, norm: str) -> np.ndarray:
