@@ -59,6 +59,8 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   sys.path.insert(0, str(ROOT / "studies"))
   import appearance_study
 
+  from train_jax import contrast
+
   study = appearance_study.load(appearance_study.MEASUREMENTS)
   share = lambda test: test["heldout"]["landed_on_platform"] / test["default"]["landed_on_platform"]  # noqa: E731
   assert study["rows"]["tello-fisheye-thesis"]["test"]["heldout"]["landed_on_platform"] == 0.43
@@ -171,6 +173,15 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   assert (f"(`--input-norm local`, 25,000 samples) does worse on every look, {pct(normalised, 'heldout')} under "
           f"held-out looks and {pct(normalised, 'default')} in the grey room ({share(normalised['test']):.2f}x; "
           f"{100 * val(normalised):.1f}% of the validation rooms)") in readme
+  low = rows["recurrent-tuned-teacher-dagger-twins-lowpass-random-augment"]
+  assert abs(held(low) - held(paired)) < 0.01 and grey(low) < grey(paired)  # "as without it"
+  assert held(low) >= low["test"]["random"]["landed_on_platform"]  # "no more than random ones"
+  assert (f"through a fixed Gaussian blur of {contrast.LOWPASS_SIGMA:g} px (`--input-norm lowpass`, 25,000 samples) "
+          f"the twins recipe lands {pct(low, 'heldout')} under held-out looks, as without it, and "
+          f"{pct(low, 'default')} in the grey room ({share(low['test']):.2f}x; {100 * val(low):.1f}% of the "
+          f"validation rooms), though held-out looks then cost it no more than random ones "
+          f"({pct(low, 'random')})") in readme
+  assert f"Gaussian blur (sigma {contrast.LOWPASS_SIGMA:g} px, which hides the finest scales" in readme
   tied = rows["recurrent-tuned-teacher-bc-twins-consistency-random-augment@50000"]
   assert val(tied) < val(twins) and all(tied["test"][k]["landed_on_platform"] < twins["test"][k]["landed_on_platform"]
                                         for k in twins["test"])  # "worse on every count"
