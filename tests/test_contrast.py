@@ -60,7 +60,8 @@ def test_a_low_pass_hides_what_camera_blur_noise_and_blocks_change():
     contrast.apply(frame, "global")
 
 
-def test_a_normalising_pilot_trains_on_normalised_frames_and_flies_on_them(tmp_path):
+@pytest.mark.parametrize("norm", ["local", "lowpass"])
+def test_a_normalising_pilot_trains_on_normalised_frames_and_flies_on_them(tmp_path, norm):
   from tello_mj.pipeline import dataset
   from train_jax import checkpoint, sequences, train
   from train_jax.policy import Policy
@@ -71,27 +72,27 @@ def test_a_normalising_pilot_trains_on_normalised_frames_and_flies_on_them(tmp_p
       n = 4
       w.append_flight({"index": i, "bfs_length": n}, rng.integers(0, 256, (n, 120, 160), dtype=np.uint8),
                       np.zeros((n, 3), np.float32), np.full((n, 2), -1, np.int8), rng.integers(0, 5, n, dtype=np.int8))
-  config = train.TrainConfig(epochs=1, patience=1, arch="recurrent", hidden=8, batch=4, input_norm="local")
+  config = train.TrainConfig(epochs=1, patience=1, arch="recurrent", hidden=8, batch=4, input_norm=norm)
   train.fit(config, path, tmp_path / "m")
   params, card = checkpoint.load_model(tmp_path / "m")
-  assert card["architecture"]["input_norm"] == "local" and card["train"]["input_norm"] == "local"
+  assert card["architecture"]["input_norm"] == norm and card["train"]["input_norm"] == norm
   with dataset.Dataset(path) as data:  # the card's test scores are the network's on normalised frames
     raw = sequences.FlightBatches.read(data, "test", 4)
-    seen = sequences.FlightBatches.read(data, "test", 4, norm="local")
+    seen = sequences.FlightBatches.read(data, "test", 4, norm=norm)
   assert card["test"]["set_accuracy"] == pytest.approx(sequences.evaluate(params, seen)["set_accuracy"])
-  np.testing.assert_array_equal(seen.flights[0]["images"], contrast.local(raw.flights[0]["images"]))
+  np.testing.assert_array_equal(seen.flights[0]["images"], contrast.apply(raw.flights[0]["images"], norm))
   policy = Policy(tmp_path / "m", "fisheye")
   frame, sensors, prev = raw.flights[0]["images"][:1], np.zeros((1, 3), np.float32), np.full((1, 2), -1)
   got = policy.logits(frame, sensors, prev)
   h = recurrent.initial_state(params, 1)
-  want, _ = recurrent.step(params, h, contrast.local(frame), sensors, prev)
+  want, _ = recurrent.step(params, h, contrast.apply(frame, norm), sensors, prev)
   np.testing.assert_allclose(got, np.asarray(want), atol=1e-5)
   unfiltered, _ = recurrent.step(params, h, frame, sensors, prev)
   assert np.abs(np.asarray(unfiltered) - got).max() > 1e-4  # (the filter changes what it sees)
   plain = recurrent.RecurrentArchitecture(hidden=8)
   assert "input_norm" not in plain.to_dict()  # model.json files written before the option read the same
   with pytest.raises(ValueError, match="for arch 'thesis'"):
-    train.TrainConfig(input_norm="local")
+    train.TrainConfig(input_norm=norm)
   assert jax.tree_util.tree_structure(params) == jax.tree_util.tree_structure(recurrent.init(jax.random.PRNGKey(0),
                                                                                               plain))
 
