@@ -174,13 +174,16 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
           f"held-out looks and {pct(normalised, 'default')} in the grey room ({share(normalised['test']):.2f}x; "
           f"{100 * val(normalised):.1f}% of the validation rooms)") in readme
   low = rows["recurrent-tuned-teacher-dagger-twins-lowpass-random-augment"]
+  low_again = rows["recurrent-tuned-teacher-dagger-twins-lowpass-random-augment+seed1"]
   assert abs(held(low) - held(paired)) < 0.01 and grey(low) < grey(paired)  # "as without it"
   assert held(low) >= low["test"]["random"]["landed_on_platform"]  # "no more than random ones"
   assert (f"through a fixed Gaussian blur of {contrast.LOWPASS_SIGMA:g} px (`--input-norm lowpass`, 25,000 samples) "
           f"the twins recipe lands {pct(low, 'heldout')} under held-out looks, as without it, and "
           f"{pct(low, 'default')} in the grey room ({share(low['test']):.2f}x; {100 * val(low):.1f}% of the "
-          f"validation rooms), though held-out looks then cost it no more than random ones "
-          f"({pct(low, 'random')})") in readme
+          f"validation rooms; from another DAgger seed {pct(low_again, 'heldout')} and {pct(low_again, 'default')}, "
+          f"against {pct(again, 'heldout')} and {pct(again, 'default')} without the filter), though held-out looks "
+          f"then cost it no more than random ones ({pct(low, 'random')})") in readme
+  assert held(low_again) < held(again) and grey(low_again) < grey(again)
   assert f"Gaussian blur (sigma {contrast.LOWPASS_SIGMA:g} px, which hides the finest scales" in readme
   tied = rows["recurrent-tuned-teacher-bc-twins-consistency-random-augment@50000"]
   assert val(tied) < val(twins) and all(tied["test"][k]["landed_on_platform"] < twins["test"][k]["landed_on_platform"]
