@@ -40,7 +40,8 @@ wider last convolutions (`--filters WIDENED`), the shipped model's weights widen
 `recurrent-tuned-teacher-dagger-twins-lcn-random-augment`: `-dagger-twins-` with the pilot's frames
 through local contrast normalisation (`--input-norm local`, train_jax/contrast.py);
 `recurrent-tuned-teacher-dagger-twins-lowpass-random-augment`: the same through a fixed Gaussian
-low-pass (`--input-norm lowpass`);
+low-pass (`--input-norm lowpass`), `recurrent-tuned-teacher-dagger-twins-exposure-random-augment`
+through a fixed auto-exposure (`--input-norm exposure`);
 `recurrent-tuned-dagger-mixed-augment`: as
 `recurrent-tuned-dagger-random-augment` in rooms half grey, half random
 (`--appearance mixed`); `recurrent-tuned-dagger-random-augment-blur`: as
@@ -92,11 +93,13 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "recurrent-tuned-teacher-bc-twins-consistency-random-augment", "recurrent-tuned-widened-dagger-random-augment",
          "recurrent-tuned-teacher-dagger-twins-random-augment-blur",
          "recurrent-tuned-teacher-dagger-twins-lcn-random-augment",
-         "recurrent-tuned-teacher-dagger-twins-lowpass-random-augment")
+         "recurrent-tuned-teacher-dagger-twins-lowpass-random-augment",
+         "recurrent-tuned-teacher-dagger-twins-exposure-random-augment")
 BLUR = 0.8  # `*-augment-blur`: the augmentation's largest blur sigma (px), the random looks' (appearance._effects)
 RECURRENT_DAGGER = ("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
                     "recurrent-tuned-dagger-", "recurrent-continued-dagger-", "recurrent-tuned-search-dagger-",
                     "recurrent-tuned-teacher-dagger-", "recurrent-tuned-widened-dagger-")  # recurrent DAgger rows
+INPUT_NORM_TOKENS = {"-lcn-": "local", "-lowpass-": "lowpass", "-exposure-": "exposure"}  # row name -> --input-norm
 TEACHER_BC = "recurrent-tuned-teacher-bc-"  # the teacher's flights alone: DAgger's round 0 with all the samples
 CONSISTENCY = 1.0  # `-consistency-`: the weight of the KL to each flight's grey twin (train --consistency)
 CONTINUED_LR = 1e-4  # `recurrent-continued-*`: Adam's step size (train's default: 1e-3)
@@ -178,7 +181,8 @@ def recurrent_dagger(name: str) -> dict:
   """`daggered`'s settings for a `recurrent-dagger-*`, `recurrent-search-dagger-*`,
   `recurrent-wide-dagger-*`, `recurrent-tuned-dagger-*` (from the shipped model's weights;
   `recurrent-tuned-search-dagger-*`: with the searching oracle too, `recurrent-tuned-widened-dagger-*`:
-  widened to --filters WIDENED; `-lcn-`: with `--input-norm local`, `-lowpass-`: `--input-norm lowpass`) or
+  widened to --filters WIDENED; `-lcn-`: with `--input-norm local`, `-lowpass-`: `--input-norm lowpass`, `-exposure-`:
+  `--input-norm exposure`) or
   `recurrent-continued-dagger-*` (continued from the shipped model) row (`-augment`: with `--augment`;
   `-augment-blur`: blurring too)."""
   blur = name.endswith("-augment-blur")
@@ -190,7 +194,7 @@ def recurrent_dagger(name: str) -> dict:
           "init": SHIPPED_MODEL if name.startswith(("recurrent-tuned-", "recurrent-continued-")) else None,
           "init_flies": name.startswith("recurrent-continued-"), "twins": "-twins-" in name,
           "consistency": CONSISTENCY if "-consistency-" in name else 0.0,
-          "input_norm": "local" if "-lcn-" in name else "lowpass" if "-lowpass-" in name else "none",
+          "input_norm": next((norm for token, norm in INPUT_NORM_TOKENS.items() if token in name), "none"),
           "lr": CONTINUED_LR if name.startswith("recurrent-continued-") else train.TrainConfig.lr}
 
 
@@ -320,6 +324,8 @@ def section(study: dict) -> str:
                  if any("-lcn-" in n for n in rows) else "")
               + (f"; `-lowpass-`: its frames through a fixed Gaussian blur of sigma {contrast.LOWPASS_SIGMA} px "
                  "(`--input-norm lowpass`)" if any("-lowpass-" in n for n in rows) else "")
+              + (f"; `-exposure-`: its frames through a fixed auto-exposure to a mean of {contrast.EXPOSURE_MEAN:g} "
+                 "grey levels (`--input-norm exposure`)" if any("-exposure-" in n for n in rows) else "")
               + ("; `-augment`: with `--augment`" if any(n.endswith("dagger-random-augment") for n in rows) else "")
               + (f"; `-augment-blur`: with `--augment --augment-blur {BLUR}` (blur as the random looks draw it, "
                  "added to theirs)" if any(n.endswith("-augment-blur") for n in rows) else "") + ")"
@@ -390,7 +396,10 @@ def section(study: dict) -> str:
            ("recurrent-tuned-teacher-dagger-twins-lcn-random-augment", "tello-fisheye"),
            ("recurrent-tuned-teacher-dagger-twins-lowpass-random-augment",
             "recurrent-tuned-teacher-dagger-twins-random-augment"),
-           ("recurrent-tuned-teacher-dagger-twins-lowpass-random-augment", "tello-fisheye"))
+           ("recurrent-tuned-teacher-dagger-twins-lowpass-random-augment", "tello-fisheye"),
+           ("recurrent-tuned-teacher-dagger-twins-exposure-random-augment",
+            "recurrent-tuned-teacher-dagger-twins-random-augment"),
+           ("recurrent-tuned-teacher-dagger-twins-exposure-random-augment", "tello-fisheye"))
   sizes = sorted({r["samples"] for r in rows.values()})
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples
     name, base = key(name, size), key(base, size)

@@ -185,7 +185,8 @@ def _network(card: dict) -> str:
   if card.get("kind") == "recurrent":
     encoder = "the thesis encoder" + wide.replace(" encoder", "")
     seen = {"none": "", "local": ", its frames through local contrast normalisation",
-            "lowpass": ", its frames through a fixed Gaussian low-pass"}[arch.get("input_norm", "none")]
+            "lowpass": ", its frames through a fixed Gaussian low-pass",
+            "exposure": ", its frames through a fixed auto-exposure"}[arch.get("input_norm", "none")]
     return f"The recurrent pilot ({encoder} into a GRU of {arch['hidden']} units{seen}; {n})"
   if card.get("kind") == "history":
     return (f"The thesis network{wide} given the last {arch['n_prev']} commands and {arch.get('frames', 1)} "

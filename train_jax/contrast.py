@@ -1,4 +1,4 @@
-"""Fixed filters in front of the recurrent pilot's encoder (`train --input-norm local|lowpass`).
+"""Fixed filters in front of the recurrent pilot's encoder (`train --input-norm local|lowpass|exposure`).
 
 `local`: local contrast normalisation. Each pixel becomes its difference from a Gaussian-weighted
 mean of its neighbourhood, divided by the same neighbourhood's spread:
@@ -13,18 +13,24 @@ slowly across the image (brightness, contrast) falls out; edges and textures sta
 blur, sensor noise, compression blocks) matters less to a network that never sees those scales: a
 blur of sigma b on top of it leaves sqrt(LOWPASS_SIGMA^2 + b^2), little more than LOWPASS_SIGMA.
 
-Either is applied after the training augmentation (which plays the camera) and to every frame a
+`exposure`: a fixed auto-exposure. Each frame is scaled by one gain so that its mean is
+EXPOSURE_MEAN grey levels (clipped to 0..255), as a camera's automatic exposure would: a room lit
+dimly or painted dark reaches the encoder as bright as the grey room; its shapes, edges and the
+differences between its surfaces stay.
+
+Each is applied after the training augmentation (which plays the camera) and to every frame a
 policy flies on, never to what a dataset stores.
 """
 
 import cv2
 import numpy as np
 
-NORMS = ("none", "local", "lowpass")  # "none": the frame as the camera gives it (every model made before the option)
+NORMS = ("none", "local", "lowpass", "exposure")  # "none": the frame as the camera gives it (every model made before the option)
 SIGMA = 4.0  # px at 160x120: the neighbourhood (not tuned: the value of the first measurement, docs/decisions.md)
 SCALE = 32.0  # grey levels a unit of normalised contrast (+-4 spreads fit in 0..255)
 EPS = 1e-3  # (of [0, 1] grey squared) keeps flat regions from being amplified into noise
 LOWPASS_SIGMA = 1.0  # px at 160x120 (docs/decisions.md, "Low-pass input": 1.0 kept more than 1.5 per step)
+EXPOSURE_MEAN = 128.0  # grey levels: mid-grey (the grey room's frames: median mean 130, docs/decisions.md)
 
 
 def check(norm: str) -> None:
@@ -59,7 +65,20 @@ def lowpass(images: np.ndarray) -> np.ndarray:
                                                                 borderType=cv2.BORDER_REPLICATE))
 
 
+def _exposure_frame(frame: np.ndarray) -> np.ndarray:
+  x = frame.astype(np.float32)
+  return np.clip(np.rint(x * (EXPOSURE_MEAN / max(float(x.mean()), 1.0))), 0, 255)
+
+
+def exposure(images: np.ndarray) -> np.ndarray:
+  """uint8 frames (..., H, W) -> each scaled to a mean of EXPOSURE_MEAN grey levels, uint8."""
+  return _frame_by_frame(images, _exposure_frame)
+
+
+FILTERS = {"local": local, "lowpass": lowpass, "exposure": exposure}
+
+
 def apply(images: np.ndarray, norm: str) -> np.ndarray:
   """`images` as a network of input normalisation `norm` sees them (NORMS; "none": as they are)."""
   check(norm)
-  return images if norm == "none" else local(images) if norm == "local" else lowpass(images)
+  return images if norm == "none" else FILTERS[norm](images)

@@ -227,12 +227,12 @@ def add_network_options(parser, arch_help: str) -> None:
   parser.add_argument("--filters", type=filter_counts, default=(8, 16, 8, 32),
                       help="filters of the image encoder's four convolutions, comma-separated (default 8,16,8,32: "
                       "the thesis network's); every --arch")
-  parser.add_argument("--input-norm", choices=("none", "local", "lowpass"), default="none",
+  parser.add_argument("--input-norm", choices=("none", "local", "lowpass", "exposure"), default="none",
                       help="--arch recurrent: none (default: the frames as the camera gives them), local (each "
                       "pixel against its neighbourhood's mean and spread: it takes out what lights and tints "
-                      "change slowly across the image) or lowpass (a fixed Gaussian blur: it hides the finest "
-                      "scales, where camera blur, noise and compression act), train_jax/contrast.py, before "
-                      "the encoder")
+                      "change slowly across the image), lowpass (a fixed Gaussian blur: it hides the finest "
+                      "scales, where camera blur, noise and compression act) or exposure (a fixed auto-exposure: "
+                      "each frame scaled to a mean of mid-grey), train_jax/contrast.py, before the encoder")
   parser.add_argument("--consistency", type=non_negative_float, default=0.0, metavar="WEIGHT",
                       help="--arch recurrent on flights with their grey twins (dagger --twins): add WEIGHT times "
                       "the KL divergence from each twin's commands to its flight's, so every look learns to act "
