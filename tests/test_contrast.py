@@ -60,7 +60,24 @@ def test_a_low_pass_hides_what_camera_blur_noise_and_blocks_change():
     contrast.apply(frame, "global")
 
 
-@pytest.mark.parametrize("norm", ["local", "lowpass"])
+def test_auto_exposure_brings_a_dim_room_to_mid_grey_and_keeps_its_shapes():
+  frame = _textured()
+  y = contrast.exposure(frame)
+  assert y.dtype == np.uint8 and y.shape == frame.shape
+  assert abs(float(y.mean()) - contrast.EXPOSURE_MEAN) < 1.0
+  dim = (0.4 * frame.astype(np.float32)).astype(np.uint8)  # the same room under a weaker light
+  assert abs(float(dim.mean()) - float(frame.mean())) > 30  # a camera without exposure control: darker
+  assert np.abs(contrast.exposure(dim).astype(int) - y).mean() < 2.0  # through the filter: the same frame
+  assert np.corrcoef(y.ravel().astype(float), frame.ravel().astype(float))[0, 1] > 0.99  # one gain: shapes stay
+  black = np.zeros((120, 160), np.uint8)
+  assert (contrast.exposure(black) == 0).all()  # nothing to amplify in a black frame
+  bright = np.full((120, 160), 250, np.uint8)
+  assert (contrast.exposure(bright) == 128).all()  # a flat frame comes out mid-grey
+  stack = np.stack([frame, dim])[None]  # (B, T, H, W): frame by frame, each its own gain
+  np.testing.assert_array_equal(contrast.apply(stack, "exposure")[0], [y, contrast.exposure(dim)])
+
+
+@pytest.mark.parametrize("norm", ["local", "lowpass", "exposure"])
 def test_a_normalising_pilot_trains_on_normalised_frames_and_flies_on_them(tmp_path, norm):
   from tello_mj.pipeline import dataset
   from train_jax import checkpoint, sequences, train

@@ -284,6 +284,8 @@ def test_a_model_card_names_a_wider_encoder_and_an_input_normalisation():
                                        "188,101 parameters)")
   card["architecture"]["input_norm"] = "lowpass"
   assert "GRU of 64 units, its frames through a fixed Gaussian low-pass; 188,101" in ship_model._network(card)
+  card["architecture"]["input_norm"] = "exposure"
+  assert "GRU of 64 units, its frames through a fixed auto-exposure; 188,101" in ship_model._network(card)
   assert ship_model._network({"architecture": {"filters": [4, 4, 4, 4]}, "parameters": 10}) == (
       "The thesis network with encoder filters 4, 4, 4, 4 (10 parameters)")
 

@@ -218,14 +218,16 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
   study.trained(args, "recurrent-tuned-teacher-bc-twins-consistency-random-augment")
   study.trained(args, "recurrent-tuned-teacher-dagger-twins-lcn-random-augment")
   study.trained(args, "recurrent-tuned-teacher-dagger-twins-lowpass-random-augment")
+  study.trained(args, "recurrent-tuned-teacher-dagger-twins-exposure-random-augment")
   for rounds, settings in runs:
     assert settings["oracle"] == "teacher" and settings["teacher"] == str(study.SHIPPED_MODEL) == settings["init"]
     assert settings["appearance"] == "random" and settings["augment"] and settings["arch"] == "recurrent"
   assert [rounds for rounds, _ in runs] == [study.DAGGER_ROUNDS, 1, 1, study.DAGGER_ROUNDS, 1,
-                                           study.DAGGER_ROUNDS, study.DAGGER_ROUNDS]  # -bc-: its flights
-  assert [settings.get("twins", False) for _, settings in runs] == [False, False, True, True, True, True, True]
-  assert [settings.get("consistency", 0.0) for _, settings in runs] == [0.0] * 4 + [study.CONSISTENCY, 0.0, 0.0]
-  assert [settings.get("input_norm", "none") for _, settings in runs] == ["none"] * 5 + ["local", "lowpass"]
+                                           *[study.DAGGER_ROUNDS] * 3]  # -bc-: its flights
+  assert [settings.get("twins", False) for _, settings in runs] == [False, False] + [True] * 6
+  assert [settings.get("consistency", 0.0) for _, settings in runs] == [0.0] * 4 + [study.CONSISTENCY] + [0.0] * 3
+  assert [settings.get("input_norm", "none") for _, settings in runs] == ["none"] * 5 + ["local", "lowpass",
+                                                                                         "exposure"]
   twins = {"recurrent-tuned-teacher-bc-twins-random-augment@50000": _looks_row(0.844, 0.812, 0.674, 0.609,
                                                                                samples=50000),
            "recurrent-tuned-teacher-bc-random-augment": _looks_row(0.80, 0.77, 0.7, 0.66)}

@@ -25,7 +25,8 @@ policy flies on, never to what a dataset stores.
 import cv2
 import numpy as np
 
-NORMS = ("none", "local", "lowpass", "exposure")  # "none": the frame as the camera gives it (every model made before the option)
+# "none": the frame as the camera gives it (every model made before the option)
+NORMS = ("none", "local", "lowpass", "exposure")
 SIGMA = 4.0  # px at 160x120: the neighbourhood (not tuned: the value of the first measurement, docs/decisions.md)
 SCALE = 32.0  # grey levels a unit of normalised contrast (+-4 spreads fit in 0..255)
 EPS = 1e-3  # (of [0, 1] grey squared) keeps flat regions from being amplified into noise

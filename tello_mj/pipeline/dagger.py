@@ -170,7 +170,8 @@ ARCH_SETTINGS = {"thesis": (), "recurrent": ("arch", "hidden", "prev_commands"),
 ORACLES = ("optimal", "searching", "teacher")
 LATER_OPTIONS = ("appearance", "augment", "augment_blur", "prev_commands", "oracle", "filters", "init_flies", "lr",
                  "twins", "consistency", "l2", "input_norm")  # a run's identity leaves them out at their defaults
-INPUT_NORMS = ("none", "local", "lowpass", "exposure")  # train_jax.contrast.NORMS (this package imports no learning code)
+# train_jax.contrast.NORMS (this package imports no learning code)
+INPUT_NORMS = ("none", "local", "lowpass", "exposure")
 
 
 @dataclasses.dataclass(frozen=True)
