@@ -1,0 +1,152 @@
+"""How bright a room's look is, and how often a pilot lands in it: validation rooms under random
+looks, by quarters of their first view's mean grey level.
+
+    python studies/brightness_study.py --workers 2 \
+        --models tello-fisheye-random,recurrent-tuned-teacher-dagger-twins-exposure-random-augment
+
+Each model is a row of studies/appearance_study.py (found in --out, or trained there as that study
+trains it). It flies --flights validation rooms (seed 0, never the test rooms) under --look looks;
+each room's first view is the camera frame at the drone's start pose raised to its takeoff height,
+with the look's camera effects, the same frame for every model. The rooms are split into four
+quarters of that frame's mean grey level (the same edges for every model) and each quarter's
+landings on the platform are counted. A pilot that reads a dim room as well as a bright one lands
+as often in each quarter. Every figure goes to studies/measurements/brightness.json (in git);
+section `brightness` of docs/results.md is written from it (`--write-only`: from the file alone).
+"""
+
+import argparse
+import datetime
+import json
+import os
+import pathlib
+import platform
+import sys
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("LP_NUM_THREADS", "0")
+
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
+import appearance_study  # noqa: E402  (studies/, beside this script)
+import study_common  # noqa: E402
+
+import docs  # noqa: E402
+from tello_mj.cli.common import SHIPPED_MODEL  # noqa: E402
+from tello_mj.pipeline import evaluate, flight  # noqa: E402
+from tello_mj.sim import scene  # noqa: E402
+from tello_mj.sim.rig import Rig  # noqa: E402
+from train_jax.policy import ModelPolicy  # noqa: E402
+
+MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "brightness.json"
+VERSION = 1  # of the measurement file
+QUARTERS = 4
+SPLIT = "validation"
+RANDOM_MODEL = "tello-fisheye-random"  # shipped beside the default (the appearance study's twins row)
+
+
+def room(config: evaluate.EvalConfig, record: dict) -> scene.SceneParams:
+  """The room evaluation flight `record` flew (its index and redraws), drawn again as the
+  evaluator drew it: the same generator, the rooms it redrew drawn and dropped."""
+  rng = flight.evaluation_rng(config.seed, record["flight"], config.split)
+  for _ in range(record["redraws"] + 1):
+    params = scene.sample_scene(config.room, rng, appearance=config.appearance)
+  return params
+
+
+def first_views(config: evaluate.EvalConfig, records: list[dict]) -> tuple[list[float], list[float]]:
+  """Each record's room's first view (the camera at the start, at takeoff height, with the look's
+  effects) and its grey twin's (the same pose in the grey room): their mean grey levels."""
+  means, grey = [], []
+  with Rig(config.room, config.drone, config.camera) as rig:
+    for record in records:
+      params = room(config, record)
+      rig.load(params)
+      rig.drone.reset(scene.start_position(params) + (0.0, 0.0, config.drone.takeoff_height), params.start.yaw)
+      means.append(round(float(rig.camera.render(rig.stage.data).mean()), 2))
+      grey.append(round(float(rig.render_grey().mean()), 2))
+  return means, grey
+
+
+def by_quarter(means: list[float], landed: list[bool], edges: list[float]) -> list[dict]:
+  """Landed share and room count of each quarter [edges[i], edges[i + 1]] of the first views' means
+  (a room on an inner edge counts in the lower quarter)."""
+  means, landed = np.asarray(means), np.asarray(landed, bool)
+  which = np.clip(np.searchsorted(edges, means, side="left") - 1, 0, len(edges) - 2)
+  return [{"rooms": int((which == q).sum()), "landed_on_platform": round(float(landed[which == q].mean()), 4)}
+          for q in range(len(edges) - 1)]
+
+
+def main() -> None:
+  parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+  parser.add_argument("--models", default=RANDOM_MODEL,
+                      help=f"comma-separated rows of studies/appearance_study.py, or {RANDOM_MODEL}")
+  parser.add_argument("--look", choices=("random", "heldout"), default="random")
+  parser.add_argument("--samples", type=int, default=appearance_study.SAMPLES, help="the rows' samples")
+  parser.add_argument("--epochs", type=int, default=8, help="as the appearance study (a row it must train)")
+  parser.add_argument("--flights", type=int, default=500, help="validation rooms (default 500)")
+  parser.add_argument("--workers", type=int, default=2)
+  parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/appearance"))
+  parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
+  parser.add_argument("--write-only", action="store_true", help="write docs/results.md from the measurement file")
+  args = parser.parse_args()
+  study = study_common.load(args.measurements, VERSION, {"rooms": {}, "rows": {}}, "measure its rows again")
+  names = [] if args.write_only else args.models.split(",")
+  known = (*appearance_study.ORDER, RANDOM_MODEL)
+  unknown = [n for n in names if n not in known]
+  if unknown:
+    raise SystemExit(f"unknown model {unknown[0]!r}: one of {', '.join(known)}")
+  command = (f"python studies/brightness_study.py --models {args.models} --look {args.look} --flights {args.flights} "
+             f"--workers {args.workers}")
+  config = evaluate.EvalConfig(flights=args.flights, split=SPLIT, appearance=args.look)
+  for name in names:
+    model = SHIPPED_MODEL.parent / RANDOM_MODEL if name == RANDOM_MODEL else appearance_study.trained(args, name)[0]
+    records = evaluate.run(config, ModelPolicy(model, "fisheye"), workers=args.workers)
+    rooms = study["rooms"].get(args.look)
+    if rooms is None or rooms["flights"] != args.flights:  # the rooms' first views: once per look
+      means, grey = first_views(config, records)
+      rooms = study["rooms"][args.look] = {"flights": args.flights, "first_view_mean": means, "grey_twin_mean": grey,
+                                           "edges": [round(float(e), 2) for e in
+                                                     np.quantile(means, np.linspace(0, 1, QUARTERS + 1))]}
+    landed = [r["outcome"] == "landed_on_platform" for r in records]
+    study["rows"][f"{name}/{args.look}"] = {
+        "model": name, "look": args.look, "flights": args.flights,
+        "landed_on_platform": round(float(np.mean(landed)), 4),
+        "quarters": by_quarter(rooms["first_view_mean"], landed, rooms["edges"]),
+        "measured": str(datetime.date.today()), "command": command,
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores"}
+    study_common.save(args.measurements, study)
+    print(name, json.dumps(study["rows"][f"{name}/{args.look}"]), flush=True)
+  docs.write_section("brightness", section(study), docs.RESULTS)
+
+
+def section(study: dict) -> str:
+  """Section `brightness` of docs/results.md from the measurement file."""
+  begin, end = docs.markers("brightness")
+  rows = study["rows"]
+  runs = sorted({(r["measured"], r["command"], r["machine"]) for r in rows.values()})
+  lines = [begin, "## Dim rooms: landings by how bright a look is", "",
+           "; ".join(f"{date}, `{command}` on {machine} (CPU only)" for date, command, machine in runs)
+           + f". The {SPLIT} rooms (seed 0; never the test rooms) under drawn looks, split into quarters by the "
+           "mean grey level of each room's first view (the camera at the start, at takeoff height, with the look's "
+           "camera effects; the same frames for every model). Landed on the platform in each quarter (its rooms).",
+           ""]
+  for look, rooms in study["rooms"].items():
+    edges = rooms["edges"]
+    quarters = [f"{edges[q]:.0f}-{edges[q + 1]:.0f}" for q in range(len(edges) - 1)]
+    lines += [f"{look.capitalize()} looks, {rooms['flights']} rooms: their first views' median mean grey level "
+              f"{np.median(rooms['first_view_mean']):.0f}, the same views' in the grey room "
+              f"{np.median(rooms['grey_twin_mean']):.0f}.", "",
+              "| model | all rooms | " + " | ".join(f"grey levels {q}" for q in quarters) + " |",
+              "|---|---:|" + "---:|" * len(quarters)]
+    for row in (r for r in rows.values() if r["look"] == look):
+      lines.append(f"| {row['model']} | {100 * row['landed_on_platform']:.1f}% | "
+                   + " | ".join(f"{100 * q['landed_on_platform']:.1f}% ({q['rooms']})" for q in row["quarters"])
+                   + " |")
+    lines.append("")
+  lines.append(end)
+  return "\n".join(lines)
+
+
+if __name__ == "__main__":
+  main()
