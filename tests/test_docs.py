@@ -185,6 +185,7 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
           f"then cost it no more than random ones ({pct(low, 'random')})") in readme
   assert held(low_again) < held(again) and grey(low_again) < grey(again)
   assert f"Gaussian blur (sigma {contrast.LOWPASS_SIGMA:g} px, which hides the finest scales" in readme
+  assert f"gain to a mean of {contrast.EXPOSURE_MEAN:g} grey levels, so a dim room" in readme
   tied = rows["recurrent-tuned-teacher-bc-twins-consistency-random-augment@50000"]
   assert val(tied) < val(twins) and all(tied["test"][k]["landed_on_platform"] < twins["test"][k]["landed_on_platform"]
                                         for k in twins["test"])  # "worse on every count"
