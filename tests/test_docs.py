@@ -141,7 +141,8 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
           f"held-out looks ({pct(twins, 'heldout')} against {pct(alone, 'heldout')}; {share(twins['test']):.2f}x), "
           f"still {100 * (val(rows['tello-fisheye']) - val(twins)):.1f} points short") in readme
   paired = rows["recurrent-tuned-teacher-dagger-twins-random-augment"]
-  others = [r for k, r in rows.items() if not k.startswith("tello-fisheye") and r is not paired and "default" not in k]
+  others = [r for k, r in rows.items() if not k.startswith("tello-fisheye") and r is not paired and "default" not in k
+            and r["measured"] <= paired["measured"]]  # ("before it")
   assert val(paired) > max(map(val, others))  # (of random looks, or half)
   assert grey(paired) > max(grey(r) for r in others if r["samples"] == paired["samples"])  # "at that budget"
   assert (f"{100 * val(paired):.1f}% of the validation rooms, {100 * (val(rows['tello-fisheye']) - val(paired)):.1f} "
@@ -196,6 +197,22 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   augmented, plain = landed["bc-default-augment"], landed["bc-default"]
   assert (f"lands {augmented['heldout']} under held-out looks against {plain['heldout']} without it, and "
           f"{augmented['default']} in the grey room against {plain['default']}") in readme
+
+
+def test_the_brightness_section_agrees_with_its_measurement_file():
+  sys.path.insert(0, str(ROOT / "studies"))
+  import brightness_study
+  import study_common
+
+  study = study_common.load(brightness_study.MEASUREMENTS, brightness_study.VERSION, None, "run the study")
+  begin, end = docs.markers("brightness")
+  text = docs.RESULTS.read_text()
+  assert text[text.index(begin):text.index(end) + len(end)] == brightness_study.section(study)
+  for row in study["rows"].values():  # each quarter's rooms add up to the row's landings
+    quarters = row["quarters"]
+    assert sum(q["rooms"] for q in quarters) == row["flights"]
+    assert abs(sum(q["rooms"] * q["landed_on_platform"] for q in quarters)
+               - row["flights"] * row["landed_on_platform"]) < 0.01
 
 
 def test_the_look_parts_section_and_the_readme_agree_with_its_measurement_files():
@@ -318,8 +335,9 @@ def test_the_randomised_model_ships_beside_the_default_as_its_validation_rooms_c
               "## Closed loop")[1].split("##")[0]
   readme = " ".join((ROOT / "README.md").read_text().split())
   landed = {look: f"{100 * rows[row]['test'][look]['landed_on_platform']:.1f}%" for look in ("default", "heldout")}
-  assert (f"the teacher's DAgger with twins: {landed['default']} landed in the grey room, {landed['heldout']} under "
-          "held-out looks, on the same test flights") in readme
+  assert (f"the teacher's DAgger with twins, its frames through a fixed auto-exposure: {landed['default']} landed "
+          f"in the grey room, {landed['heldout']} under held-out looks, on the same test flights") in readme
+  assert card["architecture"]["input_norm"] == "exposure" and "-exposure-" in row
 
 
 def test_the_readme_quotes_the_shipped_models_cards():
