@@ -1,17 +1,17 @@
-"""How bright a room's look is, and how often a pilot lands in it: validation rooms under random
+"""How bright a room's look is, and how often a pilot lands in it: validation rooms under drawn
 looks, by quarters of their first view's mean grey level.
 
-    python studies/brightness_study.py --workers 2 \
-        --models tello-fisheye-random,recurrent-tuned-teacher-dagger-twins-exposure-random-augment
+    python studies/brightness_study.py --look random --workers 2
 
 Each model is a row of studies/appearance_study.py (found in --out, or trained there as that study
-trains it). It flies --flights validation rooms (seed 0, never the test rooms) under --look looks;
-each room's first view is the camera frame at the drone's start pose raised to its takeoff height,
-with the look's camera effects, the same frame for every model. The rooms are split into four
-quarters of that frame's mean grey level (the same edges for every model) and each quarter's
-landings on the platform are counted. A pilot that reads a dim room as well as a bright one lands
-as often in each quarter. Every figure goes to studies/measurements/brightness.json (in git);
-section `brightness` of docs/results.md is written from it (`--write-only`: from the file alone).
+trains it; by default the twins recipe without and with the auto-exposure, MODELS). It flies
+--flights validation rooms (seed 0, never the test rooms) under --look looks; each room's first
+view is the camera frame at the drone's start pose raised to its takeoff height, with the look's
+camera effects, the same frame for every model. The rooms are split into four quarters of that
+frame's mean grey level (the same edges for every model) and each quarter's landings on the
+platform are counted. A pilot that reads a dim room as well as a bright one lands as often in each
+quarter. Every figure goes to studies/measurements/brightness.json (in git); section `brightness`
+of docs/results.md is written from it (`--write-only`: from the file alone).
 """
 
 import argparse
@@ -32,7 +32,6 @@ import appearance_study  # noqa: E402  (studies/, beside this script)
 import study_common  # noqa: E402
 
 import docs  # noqa: E402
-from tello_mj.cli.common import SHIPPED_MODEL  # noqa: E402
 from tello_mj.pipeline import evaluate, flight  # noqa: E402
 from tello_mj.sim import scene  # noqa: E402
 from tello_mj.sim.rig import Rig  # noqa: E402
@@ -42,7 +41,9 @@ MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "brigh
 VERSION = 1  # of the measurement file
 QUARTERS = 4
 SPLIT = "validation"
-RANDOM_MODEL = "tello-fisheye-random"  # shipped beside the default (the appearance study's twins row)
+LOOK_NAMES = {"random": "Random", "heldout": "Held-out"}
+MODELS = ("recurrent-tuned-teacher-dagger-twins-random-augment",  # shipped as tello-fisheye-random until 2026-12-24
+          "recurrent-tuned-teacher-dagger-twins-exposure-random-augment")  # and since
 
 
 def room(config: evaluate.EvalConfig, record: dict) -> scene.SceneParams:
@@ -79,8 +80,7 @@ def by_quarter(means: list[float], landed: list[bool], edges: list[float]) -> li
 
 def main() -> None:
   parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-  parser.add_argument("--models", default=RANDOM_MODEL,
-                      help=f"comma-separated rows of studies/appearance_study.py, or {RANDOM_MODEL}")
+  parser.add_argument("--models", default=",".join(MODELS), help="comma-separated rows of studies/appearance_study.py")
   parser.add_argument("--look", choices=("random", "heldout"), default="random")
   parser.add_argument("--samples", type=int, default=appearance_study.SAMPLES, help="the rows' samples")
   parser.add_argument("--epochs", type=int, default=8, help="as the appearance study (a row it must train)")
@@ -92,15 +92,14 @@ def main() -> None:
   args = parser.parse_args()
   study = study_common.load(args.measurements, VERSION, {"rooms": {}, "rows": {}}, "measure its rows again")
   names = [] if args.write_only else args.models.split(",")
-  known = (*appearance_study.ORDER, RANDOM_MODEL)
-  unknown = [n for n in names if n not in known]
+  unknown = [n for n in names if n not in appearance_study.ORDER]
   if unknown:
-    raise SystemExit(f"unknown model {unknown[0]!r}: one of {', '.join(known)}")
+    raise SystemExit(f"unknown model {unknown[0]!r}: one of {', '.join(appearance_study.ORDER)}")
   command = (f"python studies/brightness_study.py --models {args.models} --look {args.look} --flights {args.flights} "
              f"--workers {args.workers}")
   config = evaluate.EvalConfig(flights=args.flights, split=SPLIT, appearance=args.look)
   for name in names:
-    model = SHIPPED_MODEL.parent / RANDOM_MODEL if name == RANDOM_MODEL else appearance_study.trained(args, name)[0]
+    model, _ = appearance_study.trained(args, name)
     records = evaluate.run(config, ModelPolicy(model, "fisheye"), workers=args.workers)
     rooms = study["rooms"].get(args.look)
     if rooms is None or rooms["flights"] != args.flights:  # the rooms' first views: once per look
@@ -134,7 +133,7 @@ def section(study: dict) -> str:
   for look, rooms in study["rooms"].items():
     edges = rooms["edges"]
     quarters = [f"{edges[q]:.0f}-{edges[q + 1]:.0f}" for q in range(len(edges) - 1)]
-    lines += [f"{look.capitalize()} looks, {rooms['flights']} rooms: their first views' median mean grey level "
+    lines += [f"{LOOK_NAMES[look]} looks, {rooms['flights']} rooms: their first views' median mean grey level "
               f"{np.median(rooms['first_view_mean']):.0f}, the same views' in the grey room "
               f"{np.median(rooms['grey_twin_mean']):.0f}.", "",
               "| model | all rooms | " + " | ".join(f"grey levels {q}" for q in quarters) + " |",
