@@ -187,6 +187,28 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   assert held(low_again) < held(again) and grey(low_again) < grey(again)
   assert f"Gaussian blur (sigma {contrast.LOWPASS_SIGMA:g} px, which hides the finest scales" in readme
   assert f"gain to a mean of {contrast.EXPOSURE_MEAN:g} grey levels, so a dim room" in readme
+  plain_name = "recurrent-tuned-teacher-dagger-twins-random-augment"
+  lit_name = "recurrent-tuned-teacher-dagger-twins-exposure-random-augment"
+  lit, lit_again, plain = rows[lit_name], rows[lit_name + "+seed1"], rows[plain_name]
+  import brightness_study
+  import study_common
+  dim = study_common.load(brightness_study.MEASUREMENTS, brightness_study.VERSION, None, "run the study")["rows"]
+  quarter = lambda row, q: f"{100 * dim[row + '/heldout']['quarters'][q]['landed_on_platform']:.1f}%"  # noqa: E731
+  assert (f"under held-out looks it lands {quarter(plain_name, 0)} of the darkest quarter of the validation rooms "
+          f"and {quarter(plain_name, -1)} of the brightest") in readme
+  assert (f"the twins recipe lands {pct(lit, 'heldout')} under held-out looks, {pct(lit, 'random')} under random "
+          f"ones and {pct(lit, 'default')} in the grey room ({share(lit['test']):.2f}x; without it "
+          f"{pct(plain, 'heldout')}, {pct(plain, 'random')} and {pct(plain, 'default')}), and {100 * val(lit):.1f}% of "
+          f"the validation rooms, the most of any pilot trained on random looks; from another DAgger seed "
+          f"{pct(lit_again, 'heldout')}, {pct(lit_again, 'random')} and {pct(lit_again, 'default')} "
+          f"({100 * val(lit_again):.1f}% of the validation rooms)") in readme
+  assert val(lit) == max(val(r) for k, r in rows.items() if appearance_study.trained_on_random_looks(k))
+  again = rows["recurrent-tuned-teacher-dagger-twins-random-augment+seed1"]
+  runs = ((lit, plain), (lit_again, again))  # (with the filter, without), seeds 0 and 1
+  gain = lambda look: " and ".join(  # noqa: E731
+      f"{100 * (r['test'][look]['landed_on_platform'] - b['test'][look]['landed_on_platform']):.1f}" for r, b in runs)
+  assert (f"random looks gain {gain('random')} points in the two runs, held-out looks {gain('heldout')}.") in readme
+  assert f"nothing ({quarter(lit_name, 0)} of the darkest quarter under held-out looks)" in readme
   tied = rows["recurrent-tuned-teacher-bc-twins-consistency-random-augment@50000"]
   assert val(tied) < val(twins) and all(tied["test"][k]["landed_on_platform"] < twins["test"][k]["landed_on_platform"]
                                         for k in twins["test"])  # "worse on every count"
