@@ -103,6 +103,7 @@ def main() -> None:
     records = evaluate.run(config, ModelPolicy(model, "fisheye"), workers=args.workers)
     rooms = study["rooms"].get(args.look)
     if rooms is None or rooms["flights"] != args.flights:  # the rooms' first views: once per look
+      study["rows"] = {k: r for k, r in study["rows"].items() if r["look"] != args.look}  # (other rooms' rows)
       means, grey = first_views(config, records)
       rooms = study["rooms"][args.look] = {"flights": args.flights, "first_view_mean": means, "grey_twin_mean": grey,
                                            "edges": [round(float(e), 2) for e in
