@@ -214,6 +214,16 @@ def trained(args, name: str) -> tuple[pathlib.Path, float | None]:
   return daggered(args, name, name.split("-", 1)[1])
 
 
+def rows_named(models: str, write_only: bool = False) -> list[str]:
+  """The rows a study's comma-separated --models names (none with --write-only); SystemExit naming
+  the first that is not a row of this study (ORDER)."""
+  names = [] if write_only else models.split(",")
+  unknown = [n for n in names if n not in ORDER]
+  if unknown:
+    raise SystemExit(f"unknown model {unknown[0]!r}: one of {', '.join(ORDER)}")
+  return names
+
+
 def load(path: pathlib.Path) -> dict:
   """The measurement file ({"version", "rows"}), or an empty one where there is none (a row `shipped`,
   measured before the recurrent pilot shipped, is the thesis network's: `tello-fisheye-thesis`)."""
@@ -239,10 +249,7 @@ def main() -> None:
   parser.add_argument("--no-write", action="store_true", help="do not write docs/results.md")
   args = parser.parse_args()
   study = load(args.measurements)
-  names = [] if args.write_only else args.models.split(",")
-  unknown = [n for n in names if n not in ORDER]
-  if unknown:
-    raise SystemExit(f"unknown model {unknown[0]!r}: one of {', '.join(ORDER)}")
+  names = rows_named(args.models, args.write_only)
   if args.seed and not all(n.startswith(("dagger-", *RECURRENT_DAGGER)) for n in names):
     raise SystemExit("--seed is for DAgger rows (dagger-*, recurrent-*dagger-*) only")
   command = (f"python studies/appearance_study.py --samples {args.samples} --epochs {args.epochs} --flights "

@@ -91,10 +91,7 @@ def main() -> None:
   parser.add_argument("--write-only", action="store_true", help="write docs/results.md from the measurement file")
   args = parser.parse_args()
   study = study_common.load(args.measurements, VERSION, {"rooms": {}, "rows": {}}, "measure its rows again")
-  names = [] if args.write_only else args.models.split(",")
-  unknown = [n for n in names if n not in appearance_study.ORDER]
-  if unknown:
-    raise SystemExit(f"unknown model {unknown[0]!r}: one of {', '.join(appearance_study.ORDER)}")
+  names = appearance_study.rows_named(args.models, args.write_only)
   command = (f"python studies/brightness_study.py --models {args.models} --look {args.look} --flights {args.flights} "
              f"--workers {args.workers}")
   config = evaluate.EvalConfig(flights=args.flights, split=SPLIT, appearance=args.look)

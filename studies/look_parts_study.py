@@ -50,10 +50,7 @@ def main() -> None:
   parser.add_argument("--write-only", action="store_true", help="write docs/results.md from the measurement files")
   args = parser.parse_args()
   study = study_common.load(args.measurements, VERSION, {"rows": {}}, "measure its rows again (--measurements)")
-  names = [] if args.write_only else args.models.split(",")
-  unknown = [n for n in names if n not in appearance_study.ORDER]
-  if unknown:
-    raise SystemExit(f"unknown model {unknown[0]!r}: one of {', '.join(appearance_study.ORDER)}")
+  names = appearance_study.rows_named(args.models, args.write_only)
   command = (f"python studies/look_parts_study.py --models {args.models} --samples {args.samples} "
              f"--flights {args.flights} --workers {args.workers}")
   for name in names:

@@ -255,6 +255,12 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
     assert "unknown model 'bc-nothing'" in str(e)
   else:
     raise AssertionError("an unknown model was accepted")
+  import brightness_study
+  import look_parts_study
+  for other in (look_parts_study, brightness_study):  # (the same rows, the same check)
+    monkeypatch.setattr(sys, "argv", ["x.py", "--models", "tello-fisheye,bc-nothing"])
+    with pytest.raises(SystemExit, match="unknown model 'bc-nothing'"):
+      other.main()
 
 
 def test_the_look_parts_section_ranks_what_each_part_gives_back_from_both_studies_rows():
