@@ -116,8 +116,9 @@ def test_a_normalising_pilot_trains_on_normalised_frames_and_flies_on_them(tmp_p
 
 def test_dagger_and_the_command_line_pass_the_option_on_and_refuse_it_for_other_networks(tmp_path, capsys):
   from tello_mj import cli
+  from tello_mj.cli import common
   from tello_mj.pipeline import dagger
-  assert dagger.INPUT_NORMS == contrast.NORMS  # (the pipeline names them without importing train_jax)
+  assert dagger.INPUT_NORMS == contrast.NORMS == common.INPUT_NORMS  # (named again where train_jax is not imported)
   config = dagger.DaggerConfig(rounds=1, samples_per_round=10, arch="recurrent", input_norm="local")
   assert config.identity()["input_norm"] == "local"
   assert "input_norm" not in dagger.DaggerConfig(rounds=1, samples_per_round=10).identity()  # older runs resume

@@ -25,18 +25,11 @@ policy flies on, never to what a dataset stores.
 import cv2
 import numpy as np
 
-# "none": the frame as the camera gives it (every model made before the option)
-NORMS = ("none", "local", "lowpass", "exposure")
 SIGMA = 4.0  # px at 160x120: the neighbourhood (not tuned: the value of the first measurement, docs/decisions.md)
 SCALE = 32.0  # grey levels a unit of normalised contrast (+-4 spreads fit in 0..255)
 EPS = 1e-3  # (of [0, 1] grey squared) keeps flat regions from being amplified into noise
 LOWPASS_SIGMA = 1.0  # px at 160x120 (docs/decisions.md, "Low-pass input": 1.0 kept more than 1.5 per step)
 EXPOSURE_MEAN = 128.0  # grey levels: mid-grey (the grey room's frames: median mean 130, docs/decisions.md)
-
-
-def check(norm: str) -> None:
-  if norm not in NORMS:
-    raise ValueError(f"input_norm must be one of {', '.join(NORMS)}, got {norm!r}")
 
 
 def _frame_by_frame(images: np.ndarray, filter_frame) -> np.ndarray:
@@ -77,6 +70,12 @@ def exposure(images: np.ndarray) -> np.ndarray:
 
 
 FILTERS = {"local": local, "lowpass": lowpass, "exposure": exposure}
+NORMS = ("none", *FILTERS)  # "none": the frame as the camera gives it (every model made before the option)
+
+
+def check(norm: str) -> None:
+  if norm not in NORMS:
+    raise ValueError(f"input_norm must be one of {', '.join(NORMS)}, got {norm!r}")
 
 
 def apply(images: np.ndarray, norm: str) -> np.ndarray:

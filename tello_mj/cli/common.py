@@ -18,6 +18,7 @@ MAX_SEED = 2**63 - 1  # every command: seeds are 0..2**63-1 (they are stored as 
 MAX_SAMPLES = 100_000_000  # ~800 GB of images: far past any study, short of a typo
 MAX_FPS = 240
 APPEARANCES = ("default", "random", "heldout", "mixed")  # tello_mj.sim.appearance.MODES, without MuJoCo
+INPUT_NORMS = ("none", "local", "lowpass", "exposure")  # train_jax.contrast.NORMS, without JAX or MuJoCo
 
 
 def add_appearance(parser, what: str = "the rooms") -> None:
@@ -227,7 +228,7 @@ def add_network_options(parser, arch_help: str) -> None:
   parser.add_argument("--filters", type=filter_counts, default=(8, 16, 8, 32),
                       help="filters of the image encoder's four convolutions, comma-separated (default 8,16,8,32: "
                       "the thesis network's); every --arch")
-  parser.add_argument("--input-norm", choices=("none", "local", "lowpass", "exposure"), default="none",
+  parser.add_argument("--input-norm", choices=INPUT_NORMS, default="none",
                       help="--arch recurrent: none (default: the frames as the camera gives them), local (each "
                       "pixel against its neighbourhood's mean and spread: it takes out what lights and tints "
                       "change slowly across the image), lowpass (a fixed Gaussian blur: it hides the finest "
