@@ -76,6 +76,7 @@ from memory_study import DAGGER_ROUNDS, dagger_run  # noqa: E402
 import docs  # noqa: E402
 from tello_mj.cli.common import SHIPPED_MODEL, THESIS_MODEL  # noqa: E402
 from tello_mj.pipeline import collect, evaluate, report  # noqa: E402
+from tello_mj.sim import appearance  # noqa: E402
 from train_jax import contrast, train  # noqa: E402
 from train_jax.policy import ModelPolicy  # noqa: E402
 
@@ -94,8 +95,9 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "recurrent-tuned-teacher-dagger-twins-random-augment-blur",
          "recurrent-tuned-teacher-dagger-twins-lcn-random-augment",
          "recurrent-tuned-teacher-dagger-twins-lowpass-random-augment",
-         "recurrent-tuned-teacher-dagger-twins-exposure-random-augment")
-BLUR = 0.8  # `*-augment-blur`: the augmentation's largest blur sigma (px), the random looks' (appearance._effects)
+         "recurrent-tuned-teacher-dagger-twins-exposure-random-augment",
+         "recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur")
+BLUR = appearance.MAX_BLUR["random"]  # `*-augment-blur`: the augmentation's largest blur sigma (px)
 RECURRENT_DAGGER = ("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
                     "recurrent-tuned-dagger-", "recurrent-continued-dagger-", "recurrent-tuned-search-dagger-",
                     "recurrent-tuned-teacher-dagger-", "recurrent-tuned-widened-dagger-")  # recurrent DAgger rows

@@ -1,5 +1,5 @@
-"""How bright a room's look is, and how often a pilot lands in it: validation rooms under drawn
-looks, by quarters of their first view's mean grey level.
+"""How bright and how sharp a room's look is, and how often a pilot lands in it: validation rooms
+under drawn looks, by quarters of their first view's mean grey level and by their lens blur.
 
     python studies/brightness_study.py --look random --workers 2
 
@@ -10,8 +10,11 @@ view is the camera frame at the drone's start pose raised to its takeoff height,
 camera effects, the same frame for every model. The rooms are split into four quarters of that
 frame's mean grey level (the same edges for every model) and each quarter's landings on the
 platform are counted. A pilot that reads a dim room as well as a bright one lands as often in each
-quarter. Every figure goes to studies/measurements/brightness.json (in git); section `brightness`
-of docs/results.md is written from it (`--write-only`: from the file alone).
+quarter. The same rooms are also grouped by the sigma of their look's lens blur (BLUR_BINS: none,
+then bins of 0.4 px; appearance.MAX_BLUR: random looks blur up to 0.8 px, held-out ones up to 1.2,
+half the rooms not at all), with each bin's landings and its flights that never landed. Every
+figure goes to studies/measurements/brightness.json (in git); section `brightness` of
+docs/results.md is written from it (`--write-only`: from the file alone).
 """
 
 import argparse
@@ -33,15 +36,16 @@ import study_common  # noqa: E402
 
 import docs  # noqa: E402
 from tello_mj.pipeline import evaluate, flight  # noqa: E402
-from tello_mj.sim import scene  # noqa: E402
+from tello_mj.sim import appearance, scene  # noqa: E402
 from tello_mj.sim.rig import Rig  # noqa: E402
 from train_jax.policy import ModelPolicy  # noqa: E402
 
 MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "brightness.json"
-VERSION = 1  # of the measurement file
+VERSION = 2  # of the measurement file (2: the rooms' lens blur, the rows' landings by it)
 QUARTERS = 4
 SPLIT = "validation"
 LOOK_NAMES = {"random": "Random", "heldout": "Held-out"}
+BLUR_BINS = ((0.0, 0.0), (0.0, 0.4), (0.4, 0.8), (0.8, 1.2))  # px: none, then (lo, hi] (appearance.MAX_BLUR)
 MODELS = ("recurrent-tuned-teacher-dagger-twins-random-augment",  # shipped as tello-fisheye-random until 2026-12-24
           "recurrent-tuned-teacher-dagger-twins-exposure-random-augment")  # and since
 
@@ -55,10 +59,11 @@ def room(config: evaluate.EvalConfig, record: dict) -> scene.SceneParams:
   return params
 
 
-def first_views(config: evaluate.EvalConfig, records: list[dict]) -> tuple[list[float], list[float]]:
+def first_views(config: evaluate.EvalConfig, records: list[dict]) -> tuple[list[float], list[float], list[float]]:
   """Each record's room's first view (the camera at the start, at takeoff height, with the look's
-  effects) and its grey twin's (the same pose in the grey room): their mean grey levels."""
-  means, grey = [], []
+  effects) and its grey twin's (the same pose in the grey room): their mean grey levels; and the
+  sigma (px) of the room's lens blur."""
+  means, grey, blur = [], [], []
   with Rig(config.room, config.drone, config.camera) as rig:
     for record in records:
       params = room(config, record)
@@ -66,7 +71,8 @@ def first_views(config: evaluate.EvalConfig, records: list[dict]) -> tuple[list[
       rig.drone.reset(scene.start_position(params) + (0.0, 0.0, config.drone.takeoff_height), params.start.yaw)
       means.append(round(float(rig.camera.render(rig.stage.data).mean()), 2))
       grey.append(round(float(rig.render_grey().mean()), 2))
-  return means, grey
+      blur.append(round(params.appearance.effects.blur, 4))
+  return means, grey, blur
 
 
 def by_quarter(means: list[float], landed: list[bool], edges: list[float]) -> list[dict]:
@@ -76,6 +82,19 @@ def by_quarter(means: list[float], landed: list[bool], edges: list[float]) -> li
   which = np.clip(np.searchsorted(edges, means, side="left") - 1, 0, len(edges) - 2)
   return [{"rooms": int((which == q).sum()), "landed_on_platform": round(float(landed[which == q].mean()), 4)}
           for q in range(len(edges) - 1)]
+
+
+def by_blur(blur: list[float], outcomes: list[str]) -> list[dict]:
+  """Room count, landed share and share that did not land (None for an empty bin) of each of
+  BLUR_BINS: no blur, then (lo, hi] px."""
+  blur, outcomes = np.asarray(blur), np.asarray(outcomes)
+  bins = []
+  for lo, hi in BLUR_BINS:
+    rooms = blur == 0 if hi == 0 else (blur > lo) & (blur <= hi)
+    share = lambda outcome: round(float((outcomes[rooms] == outcome).mean()), 4) if rooms.any() else None  # noqa: E731
+    bins.append({"rooms": int(rooms.sum()), "landed_on_platform": share("landed_on_platform"),
+                 "did_not_land": share("did_not_land")})
+  return bins
 
 
 def main() -> None:
@@ -101,8 +120,9 @@ def main() -> None:
     rooms = study["rooms"].get(args.look)
     if rooms is None or rooms["flights"] != args.flights:  # the rooms' first views: once per look
       study["rows"] = {k: r for k, r in study["rows"].items() if r["look"] != args.look}  # (other rooms' rows)
-      means, grey = first_views(config, records)
+      means, grey, blur = first_views(config, records)
       rooms = study["rooms"][args.look] = {"flights": args.flights, "first_view_mean": means, "grey_twin_mean": grey,
+                                           "blur": blur,
                                            "edges": [round(float(e), 2) for e in
                                                      np.quantile(means, np.linspace(0, 1, QUARTERS + 1))]}
     landed = [r["outcome"] == "landed_on_platform" for r in records]
@@ -110,6 +130,7 @@ def main() -> None:
         "model": name, "look": args.look, "flights": args.flights,
         "landed_on_platform": round(float(np.mean(landed)), 4),
         "quarters": by_quarter(rooms["first_view_mean"], landed, rooms["edges"]),
+        "blur": by_blur(rooms["blur"], [r["outcome"] for r in records]),
         "measured": str(datetime.date.today()), "command": command,
         "machine": f"{platform.machine()}, {os.cpu_count()} cores"}
     study_common.save(args.measurements, study)
@@ -122,11 +143,14 @@ def section(study: dict) -> str:
   begin, end = docs.markers("brightness")
   rows = study["rows"]
   runs = sorted({(r["measured"], r["command"], r["machine"]) for r in rows.values()})
-  lines = [begin, "## Dim rooms: landings by how bright a look is", "",
+  lines = [begin, "## Dim and blurred rooms: landings by how bright and how sharp a look is", "",
            "; ".join(f"{date}, `{command}` on {machine} (CPU only)" for date, command, machine in runs)
            + f". The {SPLIT} rooms (seed 0; never the test rooms) under drawn looks, split into quarters by the "
            "mean grey level of each room's first view (the camera at the start, at takeoff height, with the look's "
-           "camera effects; the same frames for every model). Landed on the platform in each quarter (its rooms).",
+           "camera effects; the same frames for every model). Landed on the platform in each quarter (its rooms); "
+           "then the same rooms by the sigma of their look's lens blur: landed on the platform / did not land (its "
+           f"rooms). Random looks blur half their rooms by up to {appearance.MAX_BLUR['random']:g} px, held-out looks "
+           f"by up to {appearance.MAX_BLUR['heldout']:g} px.",
            ""]
   for look, rooms in study["rooms"].items():
     edges = rooms["edges"]
@@ -140,6 +164,12 @@ def section(study: dict) -> str:
       lines.append(f"| {row['model']} | {100 * row['landed_on_platform']:.1f}% | "
                    + " | ".join(f"{100 * q['landed_on_platform']:.1f}% ({q['rooms']})" for q in row["quarters"])
                    + " |")
+    bins = [f"blur {lo:g}-{hi:g} px" if hi else "no blur" for lo, hi in BLUR_BINS]
+    lines += ["", "| model | " + " | ".join(bins) + " |", "|---|" + "---:|" * len(bins)]
+    for row in (r for r in rows.values() if r["look"] == look):
+      lines.append(f"| {row['model']} | " + " | ".join(
+          f"{100 * b['landed_on_platform']:.1f}% / {100 * b['did_not_land']:.1f}% ({b['rooms']})" if b["rooms"] else "-"
+          for b in row["blur"]) + " |")
     lines.append("")
   lines.append(end)
   return "\n".join(lines)

@@ -45,6 +45,9 @@ def test_held_out_looks_share_no_texture_colour_or_light_layout_with_random_ones
   assert counts == {1, 2, 3}
   for a in looks["random"] + looks["heldout"]:
     assert abs(a.tilt_deg) <= 5 and abs(a.fov_deg) <= 3 and not a.effects.identity
+  blur = {f: [a.effects.blur for a in looks[f]] for f in looks}  # half the rooms sharp, the others up to MAX_BLUR
+  assert max(blur["random"]) <= appearance.MAX_BLUR["random"] < max(blur["heldout"]) <= appearance.MAX_BLUR["heldout"]
+  assert 0.3 < sum(b == 0 for b in blur["random"]) / len(blur["random"]) < 0.7
 
 
 @pytest.mark.parametrize("texture_id", range(len(appearance.GENERATORS) * appearance.PER_GENERATOR))

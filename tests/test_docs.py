@@ -209,6 +209,14 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
       f"{100 * (r['test'][look]['landed_on_platform'] - b['test'][look]['landed_on_platform']):.1f}" for r, b in runs)
   assert (f"random looks gain {gain('random')} points in the two runs, held-out looks {gain('heldout')}.") in readme
   assert f"nothing ({quarter(lit_name, 0)} of the darkest quarter under held-out looks)" in readme
+  from tello_mj.sim import appearance
+  blurred = lambda row, b, k="landed_on_platform": f"{100 * dim[row + '/heldout']['blur'][b][k]:.1f}%"  # noqa: E731
+  assert brightness_study.BLUR_BINS[-1][0] == appearance.MAX_BLUR["random"]  # "blurred by more than 0.8 px"
+  assert (f"held-out looks blur half their rooms by up to {appearance.MAX_BLUR['heldout']:g} px where random ones "
+          f"stop at {appearance.MAX_BLUR['random']:g} px, and of the validation rooms blurred by more than "
+          f"{appearance.MAX_BLUR['random']:g} px it lands {blurred(lit_name, -1)} (the twins model "
+          f"{blurred(plain_name, -1)}), against {blurred(lit_name, 0)} of the sharp ones; "
+          f"{blurred(lit_name, -1, 'did_not_land')} of those flights never land.") in readme
   tied = rows["recurrent-tuned-teacher-bc-twins-consistency-random-augment@50000"]
   assert val(tied) < val(twins) and all(tied["test"][k]["landed_on_platform"] < twins["test"][k]["landed_on_platform"]
                                         for k in twins["test"])  # "worse on every count"

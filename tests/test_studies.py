@@ -282,7 +282,7 @@ def test_the_look_parts_section_ranks_what_each_part_gives_back_from_both_studie
   assert "bc-nothing" not in text  # a row the appearance study does not have: nothing to compare it with
 
 
-def test_the_brightness_study_draws_the_evaluators_rooms_again_and_counts_each_quarter():
+def test_the_brightness_study_draws_the_evaluators_rooms_again_and_counts_each_quarter_and_blur():
   import brightness_study as study
 
   from tello_mj.pipeline import evaluate, flight
@@ -293,22 +293,36 @@ def test_the_brightness_study_draws_the_evaluators_rooms_again_and_counts_each_q
     assert len(params.obstacles) == record["n_obstacles"] and params.appearance.family == "random"
     assert record["start_distance"] == pytest.approx(
         ((params.start.x - params.platform.x) ** 2 + (params.start.y - params.platform.y) ** 2) ** 0.5, abs=1e-4)
-  means, grey = study.first_views(config, records)
+  means, grey, blur = study.first_views(config, records)
   assert len(means) == len(grey) == 3 and all(0 < m < 255 for m in means + grey)
   assert means != grey  # a drawn look is not the grey room
-  assert study.first_views(config, records) == (means, grey)  # the same frames again
+  assert blur == [round(study.room(config, r).appearance.effects.blur, 4) for r in records]
+  assert all(0 <= b <= 0.8 for b in blur)  # (random looks' largest)
+  assert study.first_views(config, records) == (means, grey, blur)  # the same frames again
+  bins = study.by_blur([0.0, 0.0, 0.3, 0.4, 0.5, 1.1],
+                       ["landed_on_platform", "did_not_land", "landed_on_platform", "crashed", "did_not_land",
+                        "landed_on_platform"])
+  assert bins == [{"rooms": 2, "landed_on_platform": 0.5, "did_not_land": 0.5},
+                  {"rooms": 2, "landed_on_platform": 0.5, "did_not_land": 0.0},  # 0.4 in (0, 0.4]
+                  {"rooms": 1, "landed_on_platform": 0.0, "did_not_land": 1.0},
+                  {"rooms": 1, "landed_on_platform": 1.0, "did_not_land": 0.0}]
+  assert study.by_blur([0.2], ["crashed"])[3] == {"rooms": 0, "landed_on_platform": None, "did_not_land": None}
   quarters = study.by_quarter([10.0, 20.0, 30.0, 40.0, 15.0], [True, False, True, True, False], [10, 15, 25, 35, 40])
   assert quarters == [{"rooms": 2, "landed_on_platform": 0.5}, {"rooms": 1, "landed_on_platform": 0.0},
                       {"rooms": 1, "landed_on_platform": 1.0}, {"rooms": 1, "landed_on_platform": 1.0}]
-  measured = {"version": 1, "rooms": {"random": {"flights": 5, "first_view_mean": [10.0, 20.0, 30.0, 40.0, 15.0],
-                                                 "grey_twin_mean": [130.0] * 5, "edges": [10, 15, 25, 35, 40]}},
+  measured = {"version": 2, "rooms": {"random": {"flights": 5, "first_view_mean": [10.0, 20.0, 30.0, 40.0, 15.0],
+                                                 "grey_twin_mean": [130.0] * 5, "edges": [10, 15, 25, 35, 40],
+                                                 "blur": [0.0, 0.0, 0.3, 0.4, 0.5]}},
               "rows": {"m/random": {"model": "m", "look": "random", "flights": 5, "landed_on_platform": 0.6,
-                                    "quarters": quarters, "measured": "2026-12-24", "command": "run",
+                                    "quarters": quarters, "blur": bins, "measured": "2026-12-24", "command": "run",
                                     "machine": "x86_64"}}}
   text = study.section(measured)
   assert "median mean grey level 20, the same views' in the grey room 130" in text
   assert "| m | 60.0% | 50.0% (2) | 0.0% (1) | 100.0% (1) | 100.0% (1) |" in text
   assert "| grey levels 10-15 | grey levels 15-25 | grey levels 25-35 | grey levels 35-40 |" in text
+  assert "| model | no blur | blur 0-0.4 px | blur 0.4-0.8 px | blur 0.8-1.2 px |" in text
+  assert "| m | 50.0% / 50.0% (2) | 50.0% / 0.0% (2) | 0.0% / 100.0% (1) | 100.0% / 0.0% (1) |" in text
+  assert "held-out looks by up to 1.2 px" in text
 
 
 def test_measurement_files_round_trip_and_say_what_to_do_when_missing_or_old(tmp_path):

@@ -30,6 +30,7 @@ BANK_SEED = 20261214
 TEXTURE_SIZE = 64  # (px)
 HUE_BIN = 30.0  # deg: random draws hues from even bins, heldout from odd ones
 MAX_LIGHTS = 3
+MAX_BLUR = {"random": 0.8, "heldout": 1.2}  # px: the largest lens blur sigma each family draws (half its rooms)
 EFFECT_PARTS = {"tone": {"exposure": 1.0, "gamma": 1.0}, "blur": {"blur": 0.0}, "noise": {"noise": 0.0},
                 "jpeg": {"jpeg_quality": 0}}  # one camera effect each, as the grey room has it
 PARTS = ("surfaces", "lights", "effects", "jitter", *EFFECT_PARTS)  # what `without` can take from a look
@@ -139,7 +140,7 @@ def _light(rng: np.random.Generator, family: str, room_size, n_lights: int) -> L
 def _effects(rng: np.random.Generator, family: str) -> CameraEffects:
   strong = family == "heldout"
   return CameraEffects(exposure=float(rng.uniform(0.7, 1.3)), gamma=float(rng.uniform(0.8, 1.25)),
-                       blur=float(rng.uniform(0.0, 1.2 if strong else 0.8)) if rng.random() < 0.5 else 0.0,
+                       blur=float(rng.uniform(0.0, MAX_BLUR[family])) if rng.random() < 0.5 else 0.0,
                        noise=float(rng.uniform(0.0, 8.0 if strong else 5.0)),
                        jpeg_quality=int(rng.integers(15, 50) if strong else rng.integers(40, 96))
                        if rng.random() < 0.5 else 0)  # half the rooms compressed (its cost: docs/benchmarks.md)
