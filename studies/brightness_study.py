@@ -11,10 +11,11 @@ camera effects, the same frame for every model. The rooms are split into four qu
 frame's mean grey level (the same edges for every model) and each quarter's landings on the
 platform are counted. A pilot that reads a dim room as well as a bright one lands as often in each
 quarter. The same rooms are also grouped by the sigma of their look's lens blur (BLUR_BINS: none,
-then bins of 0.4 px; appearance.MAX_BLUR: random looks blur up to 0.8 px, held-out ones up to 1.2,
-half the rooms not at all), with each bin's landings and its flights that never landed. Every
-figure goes to studies/measurements/brightness.json (in git); section `brightness` of
-docs/results.md is written from it (`--write-only`: from the file alone).
+the random looks' range in halves, then what held-out looks add beyond it; appearance.MAX_BLUR:
+random looks blur up to 0.8 px, held-out ones up to 1.2, half the rooms not at all), with each
+bin's landings and its flights that never landed. Every figure goes to
+studies/measurements/brightness.json (in git); section `brightness` of docs/results.md is written
+from it (`--write-only`: from the file alone).
 """
 
 import argparse
@@ -45,7 +46,9 @@ VERSION = 2  # of the measurement file (2: the rooms' lens blur, the rows' landi
 QUARTERS = 4
 SPLIT = "validation"
 LOOK_NAMES = {"random": "Random", "heldout": "Held-out"}
-BLUR_BINS = ((0.0, 0.0), (0.0, 0.4), (0.4, 0.8), (0.8, 1.2))  # px: none, then (lo, hi] (appearance.MAX_BLUR)
+_RANDOM_BLUR, _HELDOUT_BLUR = appearance.MAX_BLUR["random"], appearance.MAX_BLUR["heldout"]
+BLUR_BINS = ((0.0, 0.0), (0.0, _RANDOM_BLUR / 2), (_RANDOM_BLUR / 2, _RANDOM_BLUR),  # px: none, then (lo, hi]:
+             (_RANDOM_BLUR, _HELDOUT_BLUR))  # the random looks' blur in halves, then what held-out looks add
 MODELS = ("recurrent-tuned-teacher-dagger-twins-random-augment",  # shipped as tello-fisheye-random until 2026-12-24
           "recurrent-tuned-teacher-dagger-twins-exposure-random-augment")  # and since
 
@@ -149,8 +152,8 @@ def section(study: dict) -> str:
            "mean grey level of each room's first view (the camera at the start, at takeoff height, with the look's "
            "camera effects; the same frames for every model). Landed on the platform in each quarter (its rooms); "
            "then the same rooms by the sigma of their look's lens blur: landed on the platform / did not land (its "
-           f"rooms). Random looks blur half their rooms by up to {appearance.MAX_BLUR['random']:g} px, held-out looks "
-           f"by up to {appearance.MAX_BLUR['heldout']:g} px.",
+           f"rooms). Random looks blur half their rooms by up to {_RANDOM_BLUR:g} px, held-out looks by up to "
+           f"{_HELDOUT_BLUR:g} px.",
            ""]
   for look, rooms in study["rooms"].items():
     edges = rooms["edges"]
