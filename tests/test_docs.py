@@ -208,6 +208,11 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   gain = lambda look: " and ".join(  # noqa: E731
       f"{100 * (r['test'][look]['landed_on_platform'] - b['test'][look]['landed_on_platform']):.1f}" for r, b in runs)
   assert (f"random looks gain {gain('random')} points in the two runs, held-out looks {gain('heldout')}.") in readme
+  lit_more = rows[lit_name + "@50000"]
+  assert val(lit_more) < val(lit)  # "but only"
+  assert (f"On 50,000 samples it lands {pct(lit_more, 'heldout')} under held-out looks, {pct(lit_more, 'random')} "
+          f"under random ones and {pct(lit_more, 'default')} in the grey room ({share(lit_more['test']):.2f}x), but "
+          f"only {100 * val(lit_more):.1f}% of the validation rooms.") in readme
   assert f"nothing ({quarter(lit_name, 0)} of the darkest quarter under held-out looks)" in readme
   from tello_mj.sim import appearance
   blurred = lambda row, b, k="landed_on_platform": f"{100 * dim[row + '/heldout']['blur'][b][k]:.1f}%"  # noqa: E731
