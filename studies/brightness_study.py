@@ -50,7 +50,8 @@ _RANDOM_BLUR, _HELDOUT_BLUR = appearance.MAX_BLUR["random"], appearance.MAX_BLUR
 BLUR_BINS = ((0.0, 0.0), (0.0, _RANDOM_BLUR / 2), (_RANDOM_BLUR / 2, _RANDOM_BLUR),  # px: none, then (lo, hi]:
              (_RANDOM_BLUR, _HELDOUT_BLUR))  # the random looks' blur in halves, then what held-out looks add
 MODELS = ("recurrent-tuned-teacher-dagger-twins-random-augment",  # shipped as tello-fisheye-random until 2026-12-24
-          "recurrent-tuned-teacher-dagger-twins-exposure-random-augment")  # and since
+          "recurrent-tuned-teacher-dagger-twins-exposure-random-augment",  # and since
+          "recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur")
 
 
 def room(config: evaluate.EvalConfig, record: dict) -> scene.SceneParams:

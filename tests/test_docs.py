@@ -222,6 +222,12 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
           f"{appearance.MAX_BLUR['random']:g} px it lands {blurred(lit_name, -1)} (the twins model "
           f"{blurred(plain_name, -1)}), against {blurred(lit_name, 0)} of the sharp ones; "
           f"{blurred(lit_name, -1, 'did_not_land')} of those flights never land.") in readme
+  sharpened = rows[lit_name + "-blur"]
+  assert val(sharpened) < val(lit) and grey(sharpened) < grey(lit)  # "it costs the grey room"
+  assert (f"(`--augment-blur {appearance_study.BLUR:g}` with the filter, 25,000 samples) buys little of that back: "
+          f"{blurred(lit_name + '-blur', -1)} of those rooms, {pct(sharpened, 'heldout')} under held-out looks in all, "
+          f"and it costs the grey room, {pct(sharpened, 'default')} ({share(sharpened['test']):.2f}x; "
+          f"{100 * val(sharpened):.1f}% of the validation rooms).") in readme
   tied = rows["recurrent-tuned-teacher-bc-twins-consistency-random-augment@50000"]
   assert val(tied) < val(twins) and all(tied["test"][k]["landed_on_platform"] < twins["test"][k]["landed_on_platform"]
                                         for k in twins["test"])  # "worse on every count"
