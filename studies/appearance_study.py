@@ -408,7 +408,9 @@ def section(study: dict) -> str:
            ("recurrent-tuned-teacher-dagger-twins-lowpass-random-augment", "tello-fisheye"),
            ("recurrent-tuned-teacher-dagger-twins-exposure-random-augment",
             "recurrent-tuned-teacher-dagger-twins-random-augment"),
-           ("recurrent-tuned-teacher-dagger-twins-exposure-random-augment", "tello-fisheye"))
+           ("recurrent-tuned-teacher-dagger-twins-exposure-random-augment", "tello-fisheye"),
+           ("recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur",
+            "recurrent-tuned-teacher-dagger-twins-exposure-random-augment"))
   sizes = sorted({r["samples"] for r in rows.values()})
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples
     name, base = key(name, size), key(base, size)
