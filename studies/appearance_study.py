@@ -96,7 +96,8 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "recurrent-tuned-teacher-dagger-twins-lcn-random-augment",
          "recurrent-tuned-teacher-dagger-twins-lowpass-random-augment",
          "recurrent-tuned-teacher-dagger-twins-exposure-random-augment",
-         "recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur")
+         "recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur",
+         "recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur-looks")
 BLUR = appearance.MAX_BLUR["random"]  # `*-augment-blur`: the augmentation's largest blur sigma (px)
 RECURRENT_DAGGER = ("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
                     "recurrent-tuned-dagger-", "recurrent-continued-dagger-", "recurrent-tuned-search-dagger-",
@@ -157,7 +158,7 @@ def behaviour_cloned(args, look: str, augment: bool = False, arch: str = "thesis
 
 def daggered(args, name: str, look: str, arch: str = "thesis", augment: bool = False, oracle: str = "optimal",
              filters: tuple | None = None, init: pathlib.Path | None = None,
-             augment_blur: float = 0.0, init_flies: bool = False,
+             augment_blur: float = 0.0, augment_blur_on: str = "all", init_flies: bool = False,
              lr: float = train.TrainConfig.lr, rounds: int = DAGGER_ROUNDS,
              twins: bool = False, consistency: float = 0.0, input_norm: str = "none") -> tuple[pathlib.Path, float]:
   """Row `name`: a thesis network (or the recurrent pilot) by DAgger with --samples labelled samples
@@ -165,7 +166,8 @@ def daggered(args, name: str, look: str, arch: str = "thesis", augment: bool = F
   rows; `init`: round 0 trains from that model's weights, `init_flies`: which flies it; `lr`: the
   step size; `rounds` 1: round 0 alone, with all the samples; `twins`: the teacher's flights again
   with its grey-twin frames, `consistency` the weight of a loss tying each flight to its twin;
-  `input_norm`: the pilot's input normalisation, train_jax.contrast): the
+  `input_norm`: the pilot's input normalisation, train_jax.contrast; `augment_blur_on` "looks": the
+  grey twins unblurred): the
   last round's model and the seconds its rounds spent training."""
   settings = (({} if arch == "thesis" else {"arch": arch}) | ({"augment": True} if augment else {})
               | ({} if oracle == "optimal" else {"oracle": oracle}) | ({"filters": filters} if filters else {})
@@ -173,6 +175,7 @@ def daggered(args, name: str, look: str, arch: str = "thesis", augment: bool = F
               | ({"consistency": consistency} if consistency else {})
               | ({} if input_norm == "none" else {"input_norm": input_norm})
               | ({"init": str(init)} if init else {}) | ({"augment_blur": augment_blur} if augment_blur else {})
+              | ({} if augment_blur_on == "all" else {"augment_blur_on": augment_blur_on})
               | {"init_flies": init_flies, "lr": lr})  # (the run's identity leaves out their defaults)
   seed = getattr(args, "seed", 0)
   return dagger_run(_sized(args, name), args.samples, args.epochs, args.flights, args.workers, rounds, appearance=look,
@@ -186,11 +189,13 @@ def recurrent_dagger(name: str) -> dict:
   widened to --filters WIDENED; `-lcn-`: with `--input-norm local`, `-lowpass-`: `--input-norm lowpass`, `-exposure-`:
   `--input-norm exposure`) or
   `recurrent-continued-dagger-*` (continued from the shipped model) row (`-augment`: with `--augment`;
-  `-augment-blur`: blurring too)."""
-  blur = name.endswith("-augment-blur")
+  `-augment-blur`: blurring too; `-augment-blur-looks`: blurring the drawn looks' flights, not their
+  grey twins)."""
+  looks_only = name.endswith("-augment-blur-looks")
+  blur = looks_only or name.endswith("-augment-blur")
   augment = blur or name.endswith("-augment")
-  return {"look": name.removesuffix("-blur").split("-")[-2 if augment else -1], "augment": augment,
-          "augment_blur": BLUR if blur else 0.0,
+  return {"look": name.removesuffix("-looks").removesuffix("-blur").split("-")[-2 if augment else -1],
+          "augment": augment, "augment_blur": BLUR if blur else 0.0, "augment_blur_on": "looks" if looks_only else "all",
           "oracle": "searching" if "-search-" in name else "teacher" if "-teacher-" in name else "optimal",
           "filters": WIDE if name.startswith("recurrent-wide-") else WIDENED if "-widened-" in name else None,
           "init": SHIPPED_MODEL if name.startswith(("recurrent-tuned-", "recurrent-continued-")) else None,

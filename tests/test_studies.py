@@ -186,7 +186,7 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
   assert ("`bc-default` from 25,000 to 50,000 samples: held-out looks 30.6% -> 35.0%, grey rooms 79.8% -> 84.0%, "
           "held-out / default 0.38x -> 0.42x.") in text
   # The shipped model's recipe on random looks: its settings from its name, compared with both parents.
-  plain = {"init_flies": False, "lr": 1e-3, "augment_blur": 0.0, "twins": False,
+  plain = {"init_flies": False, "lr": 1e-3, "augment_blur": 0.0, "augment_blur_on": "all", "twins": False,
            "consistency": 0.0, "input_norm": "none"}  # what these rows leave as it is
   assert study.recurrent_dagger("recurrent-search-dagger-random-augment") == {
       "look": "random", "augment": True, "oracle": "searching", "filters": None, "init": None, **plain}
@@ -219,15 +219,19 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
   study.trained(args, "recurrent-tuned-teacher-dagger-twins-lcn-random-augment")
   study.trained(args, "recurrent-tuned-teacher-dagger-twins-lowpass-random-augment")
   study.trained(args, "recurrent-tuned-teacher-dagger-twins-exposure-random-augment")
+  study.trained(args, "recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur")
+  study.trained(args, "recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur-looks")
   for rounds, settings in runs:
     assert settings["oracle"] == "teacher" and settings["teacher"] == str(study.SHIPPED_MODEL) == settings["init"]
     assert settings["appearance"] == "random" and settings["augment"] and settings["arch"] == "recurrent"
   assert [rounds for rounds, _ in runs] == [study.DAGGER_ROUNDS, 1, 1, study.DAGGER_ROUNDS, 1,
-                                           *[study.DAGGER_ROUNDS] * 3]  # -bc-: its flights
-  assert [settings.get("twins", False) for _, settings in runs] == [False, False] + [True] * 6
-  assert [settings.get("consistency", 0.0) for _, settings in runs] == [0.0] * 4 + [study.CONSISTENCY] + [0.0] * 3
+                                           *[study.DAGGER_ROUNDS] * 5]  # -bc-: its flights
+  assert [settings.get("twins", False) for _, settings in runs] == [False, False] + [True] * 8
+  assert [settings.get("consistency", 0.0) for _, settings in runs] == [0.0] * 4 + [study.CONSISTENCY] + [0.0] * 5
   assert [settings.get("input_norm", "none") for _, settings in runs] == ["none"] * 5 + ["local", "lowpass",
-                                                                                         "exposure"]
+                                                                                         *["exposure"] * 3]
+  assert [settings.get("augment_blur", 0.0) for _, settings in runs] == [0.0] * 8 + [study.BLUR] * 2
+  assert [settings.get("augment_blur_on", "all") for _, settings in runs] == ["all"] * 9 + ["looks"]
   twins = {"recurrent-tuned-teacher-bc-twins-random-augment@50000": _looks_row(0.844, 0.812, 0.674, 0.609,
                                                                                samples=50000),
            "recurrent-tuned-teacher-bc-random-augment": _looks_row(0.80, 0.77, 0.7, 0.66)}

@@ -7,8 +7,9 @@ gamma); its frames (the history network's stacked images) share it, and so do a 
 the recurrent pilot (`groups`: one camera through a flight). A Gaussian blur of a per-sample (per
 flight) sigma in [0, blur] pixels follows where blur > 0 (the default draws none: runs made before
 the option see the same images), then Gaussian noise of a per-sample (per flight) sd in [0, noise]
-grey levels, drawn afresh for every image: the order of a camera (tello_mj.sim.effects).
-`Photometric.none()` is the identity.
+grey levels, drawn afresh for every image: the order of a camera (tello_mj.sim.effects). Samples
+marked `sharp` skip the blur alone (their draws unchanged): the recurrent pilot's grey twins
+(dagger --twins), where only the drawn looks are to blur. `Photometric.none()` is the identity.
 """
 
 import dataclasses
@@ -17,6 +18,7 @@ import cv2
 import numpy as np
 
 STREAM = 0xA06  # keeps the augmentation's draws apart from the batches' shuffling
+GREY_TWIN = "grey_twin"  # a packed column of flight batches: the step belongs to a grey twin (`flight_batches`)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,12 +54,12 @@ def tone_tables(n: int, rng: np.random.Generator, p: Photometric = Photometric()
 
 
 def apply(images: np.ndarray, rng: np.random.Generator, p: Photometric = Photometric(),
-          groups: np.ndarray | None = None) -> np.ndarray:
+          groups: np.ndarray | None = None, sharp: np.ndarray | None = None) -> np.ndarray:
   """(B, ...) uint8 images, each sample through its own tone curve and noise; same shape and dtype.
   groups: (B,) non-negative ints; samples of one group share the tone curve and noise sd (default:
-  each sample its own group). OpenCV does the per-pixel work (a lookup table and saturating addition
-  of rounded noise: ~5x faster than numpy at 32 x 120 x 160); its noise generator, thread-local, is
-  seeded from `rng`."""
+  each sample its own group). sharp: (B,) bools, samples left unblurred (default: none). OpenCV
+  does the per-pixel work (a lookup table and saturating addition of rounded noise: ~5x faster than
+  numpy at 32 x 120 x 160); its noise generator, thread-local, is seeded from `rng`."""
   if images.dtype != np.uint8:
     raise ValueError(f"images must be uint8, got {images.dtype}")
   n = len(images)
@@ -68,6 +70,10 @@ def apply(images: np.ndarray, rng: np.random.Generator, p: Photometric = Photome
   tables = tone_tables(k, rng, p)[groups]
   sd = (rng.uniform(0.0, p.noise, k) if p.noise > 0 else np.zeros(k))[groups]
   sigma = (rng.uniform(0.0, p.blur, k) if p.blur > 0 else np.zeros(k))[groups]
+  if sharp is not None:
+    if np.shape(sharp) != (n,):
+      raise ValueError(f"sharp must be {n} bools, one a sample")
+    sigma = np.where(sharp, 0.0, sigma)
   cv2.setRNGSeed(int(rng.integers(0, 2**31)))
   out = np.empty_like(images)
   planes = images.reshape(n, -1, images.shape[-1])  # a sample's frames as one 2D image
@@ -84,16 +90,22 @@ def apply(images: np.ndarray, rng: np.random.Generator, p: Photometric = Photome
   return out
 
 
-def batches(rows_iter, seed: int, epoch: int, p: Photometric = Photometric(), groups=None):
+def batches(rows_iter, seed: int, epoch: int, p: Photometric = Photometric(), groups=None, sharp=None):
   """The training batches `rows_iter` with their images augmented; batch k of epoch e draws from
-  default_rng([seed, e, k, STREAM]), so a resumed run sees the same images. groups: None, or a
-  function of a batch giving its samples' groups (`apply`)."""
+  default_rng([seed, e, k, STREAM]), so a resumed run sees the same images. groups, sharp: None, or
+  functions of a batch giving its samples' groups and those left unblurred (`apply`)."""
   for step, rows in enumerate(rows_iter):
     rng = np.random.default_rng([seed, epoch, step, STREAM])
-    yield {**rows, "images": apply(rows["images"], rng, p, None if groups is None else groups(rows))}
+    yield {**rows, "images": apply(rows["images"], rng, p, None if groups is None else groups(rows),
+                                   None if sharp is None else sharp(rows))}
 
 
 def flight_batches(batches_iter, seed: int, epoch: int, p: Photometric = Photometric()):
   """The recurrent pilot's padded flight batches (train_jax.sequences.pad) through `batches`, one
-  tone curve a flight (its packed steps' `where` // steps)."""
-  return batches(batches_iter, seed, epoch, p, groups=lambda batch: batch["where"] // batch["mask"].shape[1])
+  tone curve a flight (its packed steps' `where` // steps). A batch's GREY_TWIN column, where it has
+  one (train_jax.sequences.FlightBatches.read with `mark_twins`), marks the packed steps of grey
+  twins: they stay sharp, and the column leaves the batch."""
+  for batch in batches(batches_iter, seed, epoch, p, groups=lambda batch: batch["where"] // batch["mask"].shape[1],
+                       sharp=lambda batch: batch.get(GREY_TWIN)):
+    batch.pop(GREY_TWIN, None)
+    yield batch

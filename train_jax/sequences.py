@@ -12,7 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from tello_mj.pipeline.dataset import Dataset, DatasetError
-from train_jax import adam, contrast, recurrent, train
+from train_jax import adam, augment, contrast, recurrent, train
 
 PAD_TO = 8  # flights are padded to a multiple of this many steps (fewer shapes to compile)
 PACK = 32  # the encoder's inputs: the batch's real steps, padded to a multiple of this many (of
@@ -39,15 +39,24 @@ class FlightBatches:
     self.n_samples = sum(len(f["labels"]) for f in flights)
 
   @classmethod
-  def read(cls, data: Dataset, split: str, batch: int, twins: bool = False, norm: str = "none") -> "FlightBatches":
+  def read(cls, data: Dataset, split: str, batch: int, twins: bool = False, norm: str = "none",
+           mark_twins: bool = False) -> "FlightBatches":
     """The flights of `split` of `data` (`twins`: each paired with its grey twin where the split
-    holds both; DatasetError where it holds no pair), their frames through `contrast.apply(norm)`."""
+    holds both; DatasetError where it holds no pair), their frames through `contrast.apply(norm)`;
+    `mark_twins`: each step with a column augment.GREY_TWIN, true in grey twins (dagger --twins)."""
     flights = data.flights[data.split_flights(split)]
     if not len(flights):
       raise DatasetError(f"the {split} split of {data.path} is empty; collect more flights")
     rows = data.read(data.split_indices(split))  # (with the label's bit as the optimal set of a version 1 file)
     rows["images"] = contrast.apply(rows["images"], norm)
     starts = np.concatenate([[0], np.cumsum(flights["n_samples"])[:-1]])
+    if mark_twins:
+      from tello_mj.pipeline.dagger import ROUND_STRIDE, TWIN_OFFSET
+      grey = flights["index"] % ROUND_STRIDE >= TWIN_OFFSET
+      if not grey.any():
+        raise DatasetError(f"the {split} split of {data.path} holds no grey twin to keep sharp; "
+                           "collect it with dagger --oracle teacher --twins")
+      rows[augment.GREY_TWIN] = np.repeat(grey, flights["n_samples"])
     pairs = twin_rows(flights["index"]) if twins else None
     if pairs is not None and not (pairs >= 0).any():
       raise DatasetError(f"the {split} split of {data.path} holds no flight with its grey twin; "
@@ -98,16 +107,17 @@ class FlightBatches:
 def pad(flights: list[dict], batch: int) -> dict:
   """`flights` (dicts of per-step columns) as one batch of `batch` rows padded to a multiple of
   PAD_TO steps: labels, optimal and mask (B, T) (missing rows and steps: zeros, mask 0); the
-  encoder's inputs (images, sensors, prev_commands) packed, real steps only, to a multiple of
-  PACK rows (or of about an eighth of B * T, whichever is more), with `where` their flat index in
-  (B, T) (recurrent.apply_packed)."""
+  encoder's inputs (images, sensors, prev_commands; augment.GREY_TWIN where the flights have it)
+  packed, real steps only, to a multiple of PACK rows (or of about an eighth of B * T, whichever is
+  more), with `where` their flat index in (B, T) (recurrent.apply_packed)."""
   t = -(-max(len(f["labels"]) for f in flights) // PAD_TO) * PAD_TO
   out = {k: np.zeros((batch, t), flights[0][k].dtype) for k in ("labels", "optimal")}
   out["mask"] = np.zeros((batch, t), np.float32)
   n = sum(len(f["labels"]) for f in flights)
   step = PACK * max(1, round(batch * t / 8 / PACK))  # at most ~8 packed sizes per step count
   size = -(-n // step) * step
-  for k in ("images", "sensors", "prev_commands"):
+  packed = ("images", "sensors", "prev_commands") + ((augment.GREY_TWIN,) if augment.GREY_TWIN in flights[0] else ())
+  for k in packed:
     v = np.concatenate([f[k] for f in flights])
     out[k] = np.concatenate([v, np.zeros((size - n, *v.shape[1:]), v.dtype)])
   out["where"] = np.full(size, batch * t, np.int32)

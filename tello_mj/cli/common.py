@@ -225,6 +225,9 @@ def add_network_options(parser, arch_help: str) -> None:
                       help="with --augment: also blur every training image (every flight with --arch recurrent) "
                       "by a Gaussian of sigma drawn in [0, SIGMA] pixels (default 0: no blur; random looks "
                       "draw up to 0.8 px)")
+  parser.add_argument("--augment-blur-on", choices=("all", "looks"), default="all",
+                      help="with --augment-blur and --arch recurrent: blur all flights (default), or only the "
+                      "drawn looks' flights, their grey twins (dagger --twins) staying sharp as the grey room is")
   parser.add_argument("--filters", type=filter_counts, default=(8, 16, 8, 32),
                       help="filters of the image encoder's four convolutions, comma-separated (default 8,16,8,32: "
                       "the thesis network's); every --arch")
@@ -254,6 +257,8 @@ def filter_counts(text: str) -> tuple:
 def check_network_options(args: argparse.Namespace) -> None:
   if args.augment_blur and not args.augment:
     raise CliError("--augment-blur needs --augment")
+  if args.augment_blur_on == "looks" and not (args.augment_blur and args.arch == "recurrent"):
+    raise CliError("--augment-blur-on looks needs --augment-blur and --arch recurrent")
   if args.consistency and args.arch != "recurrent":
     raise CliError("--consistency needs --arch recurrent")
   if args.input_norm != "none" and args.arch != "recurrent":

@@ -114,6 +114,8 @@ def _check_teacher(args: argparse.Namespace) -> None:
     raise CliError("--twins needs --oracle teacher (its grey-room frames)")
   if args.consistency and not args.twins:
     raise CliError("--consistency needs --twins (the flights' grey twins it compares them with)")
+  if args.augment_blur_on == "looks" and not args.twins:
+    raise CliError("--augment-blur-on looks needs --twins (the grey twins it keeps sharp)")
   if args.teacher is None:
     return
   preset = _trained_card("--teacher", args.teacher, "camera")[1].get("preset")
@@ -148,7 +150,8 @@ def _dagger(args: argparse.Namespace) -> None:
                                patience=args.patience, eval_flights=args.eval_flights, arch=args.arch,
                                hidden=args.hidden, history=args.history, frames=args.frames,
                                appearance=args.appearance, prev_commands=args.prev_commands,
-                               augment=args.augment, augment_blur=args.augment_blur, filters=args.filters,
+                               augment=args.augment, augment_blur=args.augment_blur,
+                               augment_blur_on=args.augment_blur_on, filters=args.filters,
                                oracle=args.oracle, teacher=None if args.teacher is None else str(args.teacher),
                                twins=args.twins, consistency=args.consistency,
                                init=None if args.init is None else str(args.init), init_flies=args.init_flies,

@@ -68,8 +68,9 @@ def _train(args: argparse.Namespace) -> None:
                              seed=args.seed, bf16=args.bf16, cache_bytes=round(args.cache_gb * 2**30),
                              target=args.target, arch=args.arch, hidden=args.hidden,
                              history=args.history, frames=args.frames, prev_commands=args.prev_commands,
-                             augment=args.augment, augment_blur=args.augment_blur, filters=args.filters, lr=args.lr,
-                             l2=args.l2, consistency=args.consistency, input_norm=args.input_norm)
+                             augment=args.augment, augment_blur=args.augment_blur,
+                             augment_blur_on=args.augment_blur_on, filters=args.filters, lr=args.lr, l2=args.l2,
+                             consistency=args.consistency, input_norm=args.input_norm)
   try:
     result = train.fit(config, args.data, args.out, resume=args.resume)
   except checkpoint.CheckpointError as e:

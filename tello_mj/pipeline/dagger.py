@@ -69,6 +69,7 @@ class DaggerConfig:
   frames: int = 1  # "history": stacked frames
   augment: bool = False  # photometric augmentation of training images (train.TrainConfig.augment)
   augment_blur: float = 0.0  # with augment: its largest lens blur (train.TrainConfig.augment_blur)
+  augment_blur_on: str = "all"  # "all" flights, or "looks": with twins, the grey twins stay sharp (BLUR_ON)
   filters: tuple = (8, 16, 8, 32)  # the learner's encoder convolutions (train.TrainConfig.filters)
   appearance: str = "default"  # the rooms' looks (tello_mj.sim.appearance.MODES)
   oracle: str = "optimal"  # the expert: "optimal" (knows the platform), "searching" or "teacher" (ORACLES)
@@ -102,6 +103,10 @@ class DaggerConfig:
     check_mode(self.appearance)
     if self.augment_blur < 0 or (self.augment_blur and not self.augment):
       raise ValueError(f"augment_blur must be non-negative and needs augment, got {self.augment_blur}")
+    if self.augment_blur_on not in BLUR_ON:
+      raise ValueError(f"augment_blur_on must be one of {', '.join(BLUR_ON)}, got {self.augment_blur_on!r}")
+    if self.augment_blur_on == "looks" and not (self.augment_blur and self.twins and self.arch == "recurrent"):
+      raise ValueError("augment_blur_on 'looks' needs augment_blur, twins and arch 'recurrent'")
     if len(self.filters) != 4 or min(self.filters) <= 0:
       raise ValueError(f"filters must be 4 positive counts (one for each convolution), got {tuple(self.filters)}")
     object.__setattr__(self, "filters", tuple(self.filters))  # a list compares unequal to the default
@@ -168,10 +173,12 @@ ARCH_SETTINGS = {"thesis": (), "recurrent": ("arch", "hidden", "prev_commands"),
 # shown (round 0 flies it, as later rounds' flights with beta 1); "teacher": a trained pilot that sees
 # each state as the grey room (tello_mj.pipeline.teacher; round 0 flies it, as "searching").
 ORACLES = ("optimal", "searching", "teacher")
-LATER_OPTIONS = ("appearance", "augment", "augment_blur", "prev_commands", "oracle", "filters", "init_flies", "lr",
-                 "twins", "consistency", "l2", "input_norm")  # a run's identity leaves them out at their defaults
-# train_jax.contrast.NORMS (this package imports no learning code)
+LATER_OPTIONS = ("appearance", "augment", "augment_blur", "augment_blur_on", "prev_commands", "oracle", "filters",
+                 "init_flies", "lr", "twins", "consistency", "l2", "input_norm")  # left out of a run's identity at
+# their defaults
+# train_jax.contrast.NORMS and train_jax.train.BLUR_ON (this package imports no learning code)
 INPUT_NORMS = ("none", "local", "lowpass", "exposure")
+BLUR_ON = ("all", "looks")
 
 
 @dataclasses.dataclass(frozen=True)
