@@ -195,7 +195,8 @@ def recurrent_dagger(name: str) -> dict:
   blur = looks_only or name.endswith("-augment-blur")
   augment = blur or name.endswith("-augment")
   return {"look": name.removesuffix("-looks").removesuffix("-blur").split("-")[-2 if augment else -1],
-          "augment": augment, "augment_blur": BLUR if blur else 0.0, "augment_blur_on": "looks" if looks_only else "all",
+          "augment": augment, "augment_blur": BLUR if blur else 0.0,
+          "augment_blur_on": "looks" if looks_only else "all",
           "oracle": "searching" if "-search-" in name else "teacher" if "-teacher-" in name else "optimal",
           "filters": WIDE if name.startswith("recurrent-wide-") else WIDENED if "-widened-" in name else None,
           "init": SHIPPED_MODEL if name.startswith(("recurrent-tuned-", "recurrent-continued-")) else None,
