@@ -46,7 +46,8 @@ through a fixed auto-exposure (`--input-norm exposure`);
 `recurrent-tuned-dagger-random-augment` in rooms half grey, half random
 (`--appearance mixed`); `recurrent-tuned-dagger-random-augment-blur`: as
 `recurrent-tuned-dagger-random-augment`, its augmentation blurring too (`--augment-blur`
-BLUR: up to the random looks' 0.8 px); `recurrent-continued-dagger-random-augment`: DAgger
+BLUR: up to the random looks' 0.8 px; `-augment-blur-looks`: on the drawn looks' flights alone, their
+grey twins sharp, `--augment-blur-on looks`); `recurrent-continued-dagger-random-augment`: DAgger
 continued from the shipped model (`dagger --init --init-flies --lr CONTINUED_LR`): it flies round 0
 itself, and every round trains from the last weights with a tenth of the usual step size.
 Every figure the table prints goes to studies/measurements/appearance.json (in git), so a later
@@ -343,7 +344,10 @@ def section(study: dict) -> str:
                  "grey levels (`--input-norm exposure`)" if any("-exposure-" in n for n in rows) else "")
               + ("; `-augment`: with `--augment`" if any(n.endswith("dagger-random-augment") for n in rows) else "")
               + (f"; `-augment-blur`: with `--augment --augment-blur {BLUR}` (blur as the random looks draw it, "
-                 "added to theirs)" if any(n.endswith("-augment-blur") for n in rows) else "") + ")"
+                 "added to theirs)" if any(n.endswith("-augment-blur") for n in rows) else "")
+              + ("; `-augment-blur-looks`: the same blur on the drawn looks' flights alone, their grey twins left "
+                 "sharp (`--augment-blur-on looks`)" if any(n.endswith("-augment-blur-looks") for n in rows) else "")
+              + ")"
               if any(n.startswith("recurrent-") for n in rows)
               else "")
            + f"; `dagger-*`: DAgger with that many labelled samples in {DAGGER_ROUNDS} rounds"
@@ -416,7 +420,11 @@ def section(study: dict) -> str:
             "recurrent-tuned-teacher-dagger-twins-random-augment"),
            ("recurrent-tuned-teacher-dagger-twins-exposure-random-augment", "tello-fisheye"),
            ("recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur",
-            "recurrent-tuned-teacher-dagger-twins-exposure-random-augment"))
+            "recurrent-tuned-teacher-dagger-twins-exposure-random-augment"),
+           ("recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur-looks",
+            "recurrent-tuned-teacher-dagger-twins-exposure-random-augment"),
+           ("recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur-looks",
+            "recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur"))
   sizes = sorted({r["samples"] for r in rows.values()})
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples
     name, base = key(name, size), key(base, size)

@@ -51,7 +51,8 @@ BLUR_BINS = ((0.0, 0.0), (0.0, _RANDOM_BLUR / 2), (_RANDOM_BLUR / 2, _RANDOM_BLU
              (_RANDOM_BLUR, _HELDOUT_BLUR))  # the random looks' blur in halves, then what held-out looks add
 MODELS = ("recurrent-tuned-teacher-dagger-twins-random-augment",  # shipped as tello-fisheye-random until 2026-12-24
           "recurrent-tuned-teacher-dagger-twins-exposure-random-augment",  # and since
-          "recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur")
+          "recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur",
+          "recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur-looks")
 
 
 def room(config: evaluate.EvalConfig, record: dict) -> scene.SceneParams:

@@ -429,6 +429,9 @@ def test_appearance_study_rows_name_their_recipe_and_seed():
   blur = appearance_study.recurrent_dagger("recurrent-tuned-dagger-random-augment-blur")
   assert (blur["look"], blur["augment"], blur["augment_blur"]) == ("random", True, appearance_study.BLUR)
   assert appearance_study.recurrent_dagger("recurrent-tuned-dagger-mixed-augment")["augment_blur"] == 0.0
+  looks = appearance_study.recurrent_dagger("recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur-looks")
+  assert (looks["look"], looks["augment_blur"], looks["augment_blur_on"]) == ("random", appearance_study.BLUR, "looks")
+  assert (looks["twins"], looks["input_norm"]) == (True, "exposure") and blur["augment_blur_on"] == "all"
   assert appearance_study.key("dagger-random", 50_000, 1) == "dagger-random@50000+seed1"
   assert appearance_study.folder("dagger-random@50000+seed1") == "dagger-random-50000-seed1"
   study = appearance_study.load(appearance_study.MEASUREMENTS)
@@ -436,7 +439,13 @@ def test_appearance_study_rows_name_their_recipe_and_seed():
   again = copy.deepcopy(study["rows"][name]) | {"seed": 1}
   again["test"]["heldout"]["landed_on_platform"] = 0.5
   study["rows"][appearance_study.key(name, appearance_study.SAMPLES, 1)] = again
+  looks_row = "recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur-looks"
+  measured = study["rows"].pop(looks_row, again)
+  assert "`-augment-blur-looks`" not in appearance_study.section(study)  # a legend only for the rows there
+  study["rows"][looks_row] = measured
   text = appearance_study.section(study)
+  assert ("`-augment-blur-looks`: the same blur on the drawn looks' flights alone, their grey twins left sharp "
+          "(`--augment-blur-on looks`)") in text
   assert f"| {name} (seed 1) | 25,000 |" in text and f"| {name} | 25,000 |" in text
   seed0 = study["rows"][name]["test"]
   assert (f"- `{name}` (DAgger seed 1) against DAgger seed 0: held-out looks 50.0% vs "
