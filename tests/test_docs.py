@@ -234,8 +234,8 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   parts = study_common.load(look_parts_study.MEASUREMENTS, look_parts_study.VERSION, None, "run the study")["rows"]
   unblurred = lambda name: 100 * (parts[name]["without"]["blur"]["landed_on_platform"]  # noqa: E731
                                   - rows[name]["test"]["heldout"]["landed_on_platform"])
-  assert (f"(`--augment-blur-on looks`, the grey twins sharp) keeps more of the grey room, {pct(looks_only, 'default')}, "
-          f"and lands {blurred(lit_name + '-blur-looks', -1)} of those rooms, yet {pct(looks_only, 'heldout')} under "
+  assert (f"(`--augment-blur-on looks`, the grey twins sharp) keeps more of the grey room, "
+          f"{pct(looks_only, 'default')}, and lands {blurred(lit_name + '-blur-looks', -1)} of those rooms, yet {pct(looks_only, 'heldout')} under "
           f"held-out looks in all and {pct(looks_only, 'random')} under random ones ({share(looks_only['test']):.2f}x; "
           f"{100 * val(looks_only):.1f}% of the validation rooms); taking the held-out looks' blur away still gains it "
           f"{unblurred(lit_name + '-blur-looks'):.1f} points (the shipped model {unblurred(lit_name):.1f}).") in readme
