@@ -235,10 +235,11 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   unblurred = lambda name: 100 * (parts[name]["without"]["blur"]["landed_on_platform"]  # noqa: E731
                                   - rows[name]["test"]["heldout"]["landed_on_platform"])
   assert (f"(`--augment-blur-on looks`, the grey twins sharp) keeps more of the grey room, "
-          f"{pct(looks_only, 'default')}, and lands {blurred(lit_name + '-blur-looks', -1)} of those rooms, yet {pct(looks_only, 'heldout')} under "
-          f"held-out looks in all and {pct(looks_only, 'random')} under random ones ({share(looks_only['test']):.2f}x; "
-          f"{100 * val(looks_only):.1f}% of the validation rooms); taking the held-out looks' blur away still gains it "
-          f"{unblurred(lit_name + '-blur-looks'):.1f} points (the shipped model {unblurred(lit_name):.1f}).") in readme
+          f"{pct(looks_only, 'default')}, and lands {blurred(lit_name + '-blur-looks', -1)} of those rooms, yet "
+          f"{pct(looks_only, 'heldout')} under held-out looks in all and {pct(looks_only, 'random')} under random ones "
+          f"({share(looks_only['test']):.2f}x; {100 * val(looks_only):.1f}% of the validation rooms); taking the "
+          f"held-out looks' blur away still gains it {unblurred(lit_name + '-blur-looks'):.1f} points (the shipped "
+          f"model {unblurred(lit_name):.1f}).") in readme
   tied = rows["recurrent-tuned-teacher-bc-twins-consistency-random-augment@50000"]
   assert val(tied) < val(twins) and all(tied["test"][k]["landed_on_platform"] < twins["test"][k]["landed_on_platform"]
                                         for k in twins["test"])  # "worse on every count"
