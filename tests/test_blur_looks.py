@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from test_consistency import _twins_file
+from test_consistency import _twins_file, _without_twins
 
 from tello_mj import cli
 from tello_mj.cli.common import SHIPPED_MODEL
@@ -63,15 +63,8 @@ def test_a_file_without_twins_is_refused_and_training_keeps_the_option_on_its_ca
     assert "augment_blur_on" not in train._run_identity(dataclasses.replace(config, augment_blur_on="all"), d,
                                                         arch)["settings"]  # as runs made before the option
     assert train._run_identity(config, d, arch)["settings"]["augment_blur_on"] == "looks"
-    alone = tmp_path / "alone.h5"
-    with dataset.DatasetWriter(alone, d.config, d.image_shape) as w:
-      rows = d.read(np.arange(d.n_samples))
-      for f in d.flights[d.flights["index"] < dagger.TWIN_OFFSET]:
-        part = slice(int(f["first_sample"]), int(f["first_sample"] + f["n_samples"]))
-        w.append_flight({"index": int(f["index"]), "bfs_length": 3}, rows["images"][part], rows["sensors"][part],
-                        rows["prev_commands"][part], rows["labels"][part])
   with pytest.raises(dataset.DatasetError, match="holds no grey twin to keep sharp"):
-    train.fit(config, alone, tmp_path / "none")
+    train.fit(config, _without_twins(data, tmp_path / "alone.h5"), tmp_path / "none")
 
 
 def test_blur_on_looks_needs_a_blur_the_recurrent_pilot_and_twins_and_a_dagger_round_passes_it_on(monkeypatch,

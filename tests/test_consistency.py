@@ -26,6 +26,17 @@ def _twins_file(path, n_flights=20, seed=0):
   return path
 
 
+def _without_twins(data, path):
+  """`data`'s flights without their grey twins, in a file at `path`."""
+  with dataset.Dataset(data) as d, dataset.DatasetWriter(path, d.config, d.image_shape) as w:
+    rows = d.read(np.arange(d.n_samples))
+    for f in d.flights[d.flights["index"] < dagger.TWIN_OFFSET]:
+      part = slice(int(f["first_sample"]), int(f["first_sample"] + f["n_samples"]))
+      w.append_flight({"index": int(f["index"]), "bfs_length": 3}, rows["images"][part], rows["sensors"][part],
+                      rows["prev_commands"][part], rows["labels"][part])
+  return path
+
+
 def test_twin_rows_pair_each_flight_with_its_grey_twin():
   index = np.array([3, 7, 3 + dagger.TWIN_OFFSET, 9, 7 + dagger.TWIN_OFFSET])
   assert sequences.twin_rows(index).tolist() == [2, 4, -1, -1, -1]
@@ -116,13 +127,7 @@ def test_a_trained_card_names_its_consistency_and_a_file_without_twins_is_refuse
   config = train.TrainConfig(epochs=1, patience=1, arch="recurrent", hidden=8, batch=4, consistency=1.5)
   train.fit(config, data, tmp_path / "run")
   assert checkpoint.load_model(tmp_path / "run")[1]["train"]["consistency"] == 1.5
-  plain = tmp_path / "plain.h5"
-  with dataset.Dataset(data) as d, dataset.DatasetWriter(plain, d.config, d.image_shape) as w:
-    rows = d.read(np.arange(d.n_samples))
-    for f in d.flights[d.flights["index"] < dagger.TWIN_OFFSET]:
-      part = slice(int(f["first_sample"]), int(f["first_sample"] + f["n_samples"]))
-      w.append_flight({"index": int(f["index"]), "bfs_length": 3}, rows["images"][part], rows["sensors"][part],
-                      rows["prev_commands"][part], rows["labels"][part])
+  plain = _without_twins(data, tmp_path / "plain.h5")
   with pytest.raises(dataset.DatasetError, match="holds no flight with its grey twin"):
     train.fit(dataclasses.replace(config, epochs=1), plain, tmp_path / "none")
 
