@@ -77,6 +77,9 @@ class TrainConfig:
 
 TARGETS = ("label", "set")
 BLUR_ON = ("all", "looks")  # TrainConfig.augment_blur_on
+ARCHS = ("thesis", "recurrent", "history")
+KIND_SETTINGS = {"thesis": (), "recurrent": ("hidden", "prev_commands"), "history": ("history", "frames")}
+SELECT_BY = {"label": "macro_f1", "set": "set_accuracy"}  # validation score that picks the best epoch
 
 
 def check_blur_on(blur_on: str, augment_blur: float, arch: str) -> None:
@@ -86,9 +89,6 @@ def check_blur_on(blur_on: str, augment_blur: float, arch: str) -> None:
     raise ValueError(f"augment_blur_on must be one of {', '.join(BLUR_ON)}, got {blur_on!r}")
   if blur_on == "looks" and not (augment_blur > 0 and arch == "recurrent"):
     raise ValueError("augment_blur_on 'looks' needs augment_blur and arch 'recurrent'")
-ARCHS = ("thesis", "recurrent", "history")
-KIND_SETTINGS = {"thesis": (), "recurrent": ("hidden", "prev_commands"), "history": ("history", "frames")}
-SELECT_BY = {"label": "macro_f1", "set": "set_accuracy"}  # validation score that picks the best epoch
 
 
 def loss_fn(params, batch: dict, weights: jax.Array, l2: float, dtype=jnp.float32,
