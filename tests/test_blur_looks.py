@@ -69,7 +69,7 @@ def test_a_file_without_twins_is_refused_and_training_keeps_the_option_on_its_ca
 
 def test_blur_on_looks_needs_a_blur_the_recurrent_pilot_and_twins_and_a_dagger_round_passes_it_on(monkeypatch,
                                                                                                   tmp_path):
-  assert dagger.BLUR_ON == train.BLUR_ON
+  assert dagger.BLUR_ON == augment.BLUR_ON
   with pytest.raises(ValueError, match="augment_blur_on must be one of all, looks"):
     train.TrainConfig(augment_blur_on="twins")
   for settings in ({"arch": "recurrent", "augment": True}, {"augment": True, "augment_blur": 0.8}):
@@ -77,11 +77,13 @@ def test_blur_on_looks_needs_a_blur_the_recurrent_pilot_and_twins_and_a_dagger_r
       train.TrainConfig(augment_blur_on="looks", **settings)
   shared = {"rounds": 1, "samples_per_round": 10, "arch": "recurrent", "augment": True, "augment_blur": 0.8,
             "oracle": "teacher", "teacher": str(SHIPPED_MODEL)}
-  with pytest.raises(ValueError, match="needs augment_blur, twins and arch 'recurrent'"):
+  with pytest.raises(ValueError, match="'looks' needs augment_blur, twins and arch 'recurrent'"):
     dagger.DaggerConfig(**shared, augment_blur_on="looks")
   config = dagger.DaggerConfig(**shared, twins=True, augment_blur_on="looks")
   assert config.identity()["augment_blur_on"] == "looks"
   assert "augment_blur_on" not in dagger.DaggerConfig(**shared, twins=True).identity()
+  with pytest.raises(ValueError, match="augment_blur_on must be one of all, looks"):
+    dagger.DaggerConfig(**shared, twins=True, augment_blur_on="twins")
   seen = []
   monkeypatch.setattr(train, "fit", lambda c, *args, **kwargs: seen.append(c) or {})
   train.fit_dagger_round(tmp_path / "data.h5", tmp_path / "round_0", None, config)

@@ -259,7 +259,7 @@ def test_dagger_continued_from_a_model_flies_it_in_round_0(straight, tmp_path, c
     dagger.DaggerConfig(rounds=1, samples_per_round=10, lr=0.0)
   with pytest.raises(ValueError, match="lr must be positive"):
     train.TrainConfig(lr=-1e-3)
-  with pytest.raises(ValueError, match="l2 must be non-negative"):
+  with pytest.raises(ValueError, match="l2 non-negative, got lr 0.001, l2 -1.0"):
     dagger.DaggerConfig(rounds=1, samples_per_round=10, l2=-1.0)
   with pytest.raises(ValueError, match="l2 non-negative, got lr 0.001, l2 nan"):
     train.TrainConfig(l2=float("nan"))

@@ -40,8 +40,7 @@ class TrainConfig:
   frames: int = 1  # stacked frames (arch "history")
   augment: bool = False  # photometric augmentation of training images (train_jax.augment)
   augment_blur: float = 0.0  # with augment: the largest lens blur it draws (sigma, pixels; 0: none)
-  augment_blur_on: str = "all"  # with augment_blur: "all" flights, or "looks" (arch "recurrent": the
-  # grey twins of dagger --twins stay sharp, the drawn looks' flights blur; BLUR_ON)
+  augment_blur_on: str = "all"  # or "looks": the grey twins of dagger --twins stay sharp (augment.BLUR_ON)
   filters: tuple = model.Architecture.filters  # the encoder's four convolutions (every arch)
   consistency: float = 0.0  # "recurrent": weight of the KL from each flight's grey twin's policy to its
   # own (sequences.twin_kl; a dataset of dagger --twins); 0: none
@@ -61,9 +60,7 @@ class TrainConfig:
       raise ValueError(f"history must be at least 2 commands, got {self.history}")
     if self.prev_commands not in (0, 2):
       raise ValueError(f"prev_commands must be 0 or 2, got {self.prev_commands}")
-    if self.augment_blur < 0 or (self.augment_blur and not self.augment):
-      raise ValueError(f"augment_blur must be non-negative and needs augment, got {self.augment_blur}")
-    check_blur_on(self.augment_blur_on, self.augment_blur, self.arch)
+    augment.check_options(self.augment, self.augment_blur, self.augment_blur_on, self.arch)
     if not (self.lr > 0 and self.l2 >= 0):
       raise ValueError(f"lr must be positive and l2 non-negative, got lr {self.lr}, l2 {self.l2}")
     if self.consistency < 0 or (self.consistency and self.arch != "recurrent"):
@@ -76,19 +73,9 @@ class TrainConfig:
 
 
 TARGETS = ("label", "set")
-BLUR_ON = ("all", "looks")  # TrainConfig.augment_blur_on
 ARCHS = ("thesis", "recurrent", "history")
 KIND_SETTINGS = {"thesis": (), "recurrent": ("hidden", "prev_commands"), "history": ("history", "frames")}
 SELECT_BY = {"label": "macro_f1", "set": "set_accuracy"}  # validation score that picks the best epoch
-
-
-def check_blur_on(blur_on: str, augment_blur: float, arch: str) -> None:
-  """ValueError unless `blur_on` is one of BLUR_ON, and "looks" comes with a blur and the recurrent
-  pilot (whose flights know their grey twins)."""
-  if blur_on not in BLUR_ON:
-    raise ValueError(f"augment_blur_on must be one of {', '.join(BLUR_ON)}, got {blur_on!r}")
-  if blur_on == "looks" and not (augment_blur > 0 and arch == "recurrent"):
-    raise ValueError("augment_blur_on 'looks' needs augment_blur and arch 'recurrent'")
 
 
 def loss_fn(params, batch: dict, weights: jax.Array, l2: float, dtype=jnp.float32,
@@ -202,8 +189,7 @@ def _run_identity(config: TrainConfig, data: Dataset, arch) -> dict:
   if settings.get("prev_commands") == 2:  # as checkpoints written before `prev_commands` existed
     del settings["prev_commands"]
   defaults = (("arch", "thesis"), ("augment", False), ("augment_blur", 0.0), ("augment_blur_on", "all"),
-              ("filters", model.Architecture.filters),
-              ("consistency", 0.0), ("input_norm", "none"))
+              ("filters", model.Architecture.filters), ("consistency", 0.0), ("input_norm", "none"))
   for name, default in defaults:  # as checkpoints written before them
     if settings[name] == default:
       del settings[name]

@@ -103,10 +103,10 @@ class DaggerConfig:
     check_mode(self.appearance)
     if self.augment_blur < 0 or (self.augment_blur and not self.augment):
       raise ValueError(f"augment_blur must be non-negative and needs augment, got {self.augment_blur}")
-    if self.augment_blur_on not in BLUR_ON:
-      raise ValueError(f"augment_blur_on must be one of {', '.join(BLUR_ON)}, got {self.augment_blur_on!r}")
-    if self.augment_blur_on == "looks" and not (self.augment_blur and self.twins and self.arch == "recurrent"):
-      raise ValueError("augment_blur_on 'looks' needs augment_blur, twins and arch 'recurrent'")
+    if self.augment_blur_on not in BLUR_ON or (self.augment_blur_on == "looks" and not (
+        self.augment_blur and self.twins and self.arch == "recurrent")):
+      raise ValueError(f"augment_blur_on must be one of {', '.join(BLUR_ON)}, and 'looks' needs augment_blur, twins "
+                       f"and arch 'recurrent'; got {self.augment_blur_on!r}")
     if len(self.filters) != 4 or min(self.filters) <= 0:
       raise ValueError(f"filters must be 4 positive counts (one for each convolution), got {tuple(self.filters)}")
     object.__setattr__(self, "filters", tuple(self.filters))  # a list compares unequal to the default
@@ -118,10 +118,8 @@ class DaggerConfig:
       raise ValueError(f"consistency must be non-negative and needs twins and arch 'recurrent', got {self.consistency}")
     if self.init_flies and self.init is None:
       raise ValueError("init_flies needs init (the model that flies round 0)")
-    if not self.lr > 0:
-      raise ValueError(f"lr must be positive, got {self.lr}")
-    if not self.l2 >= 0:
-      raise ValueError(f"l2 must be non-negative, got {self.l2}")
+    if not (self.lr > 0 and self.l2 >= 0):
+      raise ValueError(f"lr must be positive and l2 non-negative, got lr {self.lr}, l2 {self.l2}")
     if self.input_norm not in INPUT_NORMS or (self.input_norm != "none" and self.arch != "recurrent"):
       raise ValueError(f"input_norm must be one of {', '.join(INPUT_NORMS)} (other than none for arch 'recurrent' "
                        f"only), got {self.input_norm!r} for arch {self.arch!r}")
@@ -174,11 +172,9 @@ ARCH_SETTINGS = {"thesis": (), "recurrent": ("arch", "hidden", "prev_commands"),
 # each state as the grey room (tello_mj.pipeline.teacher; round 0 flies it, as "searching").
 ORACLES = ("optimal", "searching", "teacher")
 LATER_OPTIONS = ("appearance", "augment", "augment_blur", "augment_blur_on", "prev_commands", "oracle", "filters",
-                 "init_flies", "lr", "twins", "consistency", "l2", "input_norm")  # left out of a run's identity at
-# their defaults
-# train_jax.contrast.NORMS and train_jax.train.BLUR_ON (this package imports no learning code)
-INPUT_NORMS = ("none", "local", "lowpass", "exposure")
-BLUR_ON = ("all", "looks")
+                 "init_flies", "lr", "twins", "consistency", "l2", "input_norm")  # (identity: left out at defaults)
+# train_jax.contrast.NORMS and train_jax.augment.BLUR_ON (this package imports no learning code)
+INPUT_NORMS, BLUR_ON = ("none", "local", "lowpass", "exposure"), ("all", "looks")
 
 
 @dataclasses.dataclass(frozen=True)
