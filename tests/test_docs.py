@@ -240,6 +240,17 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
           f"({share(looks_only['test']):.2f}x; {100 * val(looks_only):.1f}% of the validation rooms); taking the "
           f"held-out looks' blur away still gains it {unblurred(lit_name + '-blur-looks'):.1f} points (the shipped "
           f"model {unblurred(lit_name):.1f}).") in readme
+  looks_again = rows[lit_name + "-blur-looks+seed1"]
+  runs = ((looks_only, lit), (looks_again, lit_again))  # (blurring the looks, not), seeds 0 and 1
+  gain = lambda look, sign=1: " and ".join(  # noqa: E731
+      f"{sign * 100 * (r['test'][look]['landed_on_platform'] - b['test'][look]['landed_on_platform']):.1f}"
+      for r, b in runs)
+  assert all(held(r) > held(b) and grey(r) < grey(b) for r, b in runs)  # "gain", "loses"
+  assert (f"From another DAgger seed it lands {pct(looks_again, 'heldout')}, {pct(looks_again, 'random')} and "
+          f"{pct(looks_again, 'default')} ({share(looks_again['test']):.2f}x; {100 * val(looks_again):.1f}% of the "
+          f"validation rooms) against the unblurred recipe's {pct(lit_again, 'heldout')}, {pct(lit_again, 'random')} "
+          f"and {pct(lit_again, 'default')} from that seed: held-out looks gain {gain('heldout')} points in the two "
+          f"runs, the grey room loses {gain('default', -1)}.") in readme
   tied = rows["recurrent-tuned-teacher-bc-twins-consistency-random-augment@50000"]
   assert val(tied) < val(twins) and all(tied["test"][k]["landed_on_platform"] < twins["test"][k]["landed_on_platform"]
                                         for k in twins["test"])  # "worse on every count"
