@@ -204,10 +204,12 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
           f"({100 * val(lit_again):.1f}% of the validation rooms)") in readme
   assert val(lit) == max(val(r) for k, r in rows.items() if appearance_study.trained_on_random_looks(k))
   again = rows["recurrent-tuned-teacher-dagger-twins-random-augment+seed1"]
+  gain = lambda runs, look, sign=1: " and ".join(  # noqa: E731  (each run's points over its baseline)
+      f"{sign * 100 * (r['test'][look]['landed_on_platform'] - b['test'][look]['landed_on_platform']):.1f}"
+      for r, b in runs)
   runs = ((lit, plain), (lit_again, again))  # (with the filter, without), seeds 0 and 1
-  gain = lambda look: " and ".join(  # noqa: E731
-      f"{100 * (r['test'][look]['landed_on_platform'] - b['test'][look]['landed_on_platform']):.1f}" for r, b in runs)
-  assert (f"random looks gain {gain('random')} points in the two runs, held-out looks {gain('heldout')}.") in readme
+  assert (f"random looks gain {gain(runs, 'random')} points in the two runs, held-out looks "
+          f"{gain(runs, 'heldout')}.") in readme
   lit_more = rows[lit_name + "@50000"]
   assert val(lit_more) < val(lit)  # "but only"
   assert (f"On 50,000 samples it lands {pct(lit_more, 'heldout')} under held-out looks, {pct(lit_more, 'random')} "
@@ -242,15 +244,12 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
           f"model {unblurred(lit_name):.1f}).") in readme
   looks_again = rows[lit_name + "-blur-looks+seed1"]
   runs = ((looks_only, lit), (looks_again, lit_again))  # (blurring the looks, not), seeds 0 and 1
-  gain = lambda look, sign=1: " and ".join(  # noqa: E731
-      f"{sign * 100 * (r['test'][look]['landed_on_platform'] - b['test'][look]['landed_on_platform']):.1f}"
-      for r, b in runs)
   assert all(held(r) > held(b) and grey(r) < grey(b) for r, b in runs)  # "gain", "loses"
   assert (f"From another DAgger seed it lands {pct(looks_again, 'heldout')}, {pct(looks_again, 'random')} and "
           f"{pct(looks_again, 'default')} ({share(looks_again['test']):.2f}x; {100 * val(looks_again):.1f}% of the "
           f"validation rooms) against the unblurred recipe's {pct(lit_again, 'heldout')}, {pct(lit_again, 'random')} "
-          f"and {pct(lit_again, 'default')} from that seed: held-out looks gain {gain('heldout')} points in the two "
-          f"runs, the grey room loses {gain('default', -1)}.") in readme
+          f"and {pct(lit_again, 'default')} from that seed: held-out looks gain {gain(runs, 'heldout')} points in the "
+          f"two runs, the grey room loses {gain(runs, 'default', -1)}.") in readme
   tied = rows["recurrent-tuned-teacher-bc-twins-consistency-random-augment@50000"]
   assert val(tied) < val(twins) and all(tied["test"][k]["landed_on_platform"] < twins["test"][k]["landed_on_platform"]
                                         for k in twins["test"])  # "worse on every count"
