@@ -9,6 +9,7 @@ import pytest
 from test_consistency import _twins_file, _without_twins
 
 from tello_mj import cli
+from tello_mj.cli import common
 from tello_mj.cli.common import SHIPPED_MODEL
 from tello_mj.pipeline import dagger, dataset
 from train_jax import augment, checkpoint, model, sequences, train
@@ -69,7 +70,7 @@ def test_a_file_without_twins_is_refused_and_training_keeps_the_option_on_its_ca
 
 def test_blur_on_looks_needs_a_blur_the_recurrent_pilot_and_twins_and_a_dagger_round_passes_it_on(monkeypatch,
                                                                                                   tmp_path):
-  assert dagger.BLUR_ON == augment.BLUR_ON
+  assert dagger.BLUR_ON == augment.BLUR_ON == common.BLUR_ON  # (named again where train_jax is not imported)
   with pytest.raises(ValueError, match="augment_blur_on must be one of all, looks"):
     train.TrainConfig(augment_blur_on="twins")
   for settings in ({"arch": "recurrent", "augment": True}, {"augment": True, "augment_blur": 0.8}):

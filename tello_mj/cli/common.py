@@ -19,6 +19,7 @@ MAX_SAMPLES = 100_000_000  # ~800 GB of images: far past any study, short of a t
 MAX_FPS = 240
 APPEARANCES = ("default", "random", "heldout", "mixed")  # tello_mj.sim.appearance.MODES, without MuJoCo
 INPUT_NORMS = ("none", "local", "lowpass", "exposure")  # train_jax.contrast.NORMS, without JAX or MuJoCo
+BLUR_ON = ("all", "looks")  # train_jax.augment.BLUR_ON, likewise
 
 
 def add_appearance(parser, what: str = "the rooms") -> None:
@@ -225,7 +226,7 @@ def add_network_options(parser, arch_help: str) -> None:
                       help="with --augment: also blur every training image (every flight with --arch recurrent) "
                       "by a Gaussian of sigma drawn in [0, SIGMA] pixels (default 0: no blur; random looks "
                       "draw up to 0.8 px)")
-  parser.add_argument("--augment-blur-on", choices=("all", "looks"), default="all",
+  parser.add_argument("--augment-blur-on", choices=BLUR_ON, default="all",
                       help="with --augment-blur and --arch recurrent: blur all flights (default), or only the "
                       "drawn looks' flights, their grey twins (dagger --twins) staying sharp as the grey room is")
   parser.add_argument("--filters", type=filter_counts, default=(8, 16, 8, 32),
