@@ -98,11 +98,13 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "recurrent-tuned-teacher-dagger-twins-lowpass-random-augment",
          "recurrent-tuned-teacher-dagger-twins-exposure-random-augment",
          "recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur",
-         "recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur-looks")
+         "recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur-looks",
+         "recurrent-tuned-widened-teacher-dagger-twins-exposure-random-augment")
 BLUR = appearance.MAX_BLUR["random"]  # `*-augment-blur`: the augmentation's largest blur sigma (px)
 RECURRENT_DAGGER = ("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
                     "recurrent-tuned-dagger-", "recurrent-continued-dagger-", "recurrent-tuned-search-dagger-",
-                    "recurrent-tuned-teacher-dagger-", "recurrent-tuned-widened-dagger-")  # recurrent DAgger rows
+                    "recurrent-tuned-teacher-dagger-", "recurrent-tuned-widened-dagger-",
+                    "recurrent-tuned-widened-teacher-dagger-")  # recurrent DAgger rows
 INPUT_NORM_TOKENS = {"-lcn-": "local", "-lowpass-": "lowpass", "-exposure-": "exposure"}  # row name -> --input-norm
 TEACHER_BC = "recurrent-tuned-teacher-bc-"  # the teacher's flights alone: DAgger's round 0 with all the samples
 CONSISTENCY = 1.0  # `-consistency-`: the weight of the KL to each flight's grey twin (train --consistency)
