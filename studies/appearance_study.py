@@ -41,7 +41,10 @@ wider last convolutions (`--filters WIDENED`), the shipped model's weights widen
 through local contrast normalisation (`--input-norm local`, train_jax/contrast.py);
 `recurrent-tuned-teacher-dagger-twins-lowpass-random-augment`: the same through a fixed Gaussian
 low-pass (`--input-norm lowpass`), `recurrent-tuned-teacher-dagger-twins-exposure-random-augment`
-through a fixed auto-exposure (`--input-norm exposure`);
+through a fixed auto-exposure (`--input-norm exposure`), and
+`recurrent-tuned-widened-teacher-dagger-twins-exposure-random-augment` the last with the encoder
+widened as `-widened-` (more room for the looks: the pilot fits them less well than the grey twins
+on its own training flights);
 `recurrent-tuned-dagger-mixed-augment`: as
 `recurrent-tuned-dagger-random-augment` in rooms half grey, half random
 (`--appearance mixed`); `recurrent-tuned-dagger-random-augment-blur`: as
@@ -426,7 +429,9 @@ def section(study: dict) -> str:
            ("recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur-looks",
             "recurrent-tuned-teacher-dagger-twins-exposure-random-augment"),
            ("recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur-looks",
-            "recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur"))
+            "recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur"),
+           ("recurrent-tuned-widened-teacher-dagger-twins-exposure-random-augment",
+            "recurrent-tuned-teacher-dagger-twins-exposure-random-augment"))
   sizes = sorted({r["samples"] for r in rows.values()})
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples
     name, base = key(name, size), key(base, size)

@@ -204,6 +204,9 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
       **plain, "init_flies": True, "lr": study.CONTINUED_LR}
   assert study.recurrent_dagger("recurrent-tuned-search-dagger-random-augment") == {
       "look": "random", "augment": True, "oracle": "searching", "filters": None, "init": study.SHIPPED_MODEL, **plain}
+  assert study.recurrent_dagger("recurrent-tuned-widened-teacher-dagger-twins-exposure-random-augment") == {
+      "look": "random", "augment": True, "oracle": "teacher", "filters": (8, 16, 32, 32),
+      "init": study.SHIPPED_MODEL, **plain, "twins": True, "input_norm": "exposure"}
   teacher = study.recurrent_dagger("recurrent-tuned-teacher-dagger-random-augment")
   assert teacher == {"look": "random", "augment": True, "oracle": "teacher", "filters": None,
                      "init": study.SHIPPED_MODEL, **plain}
