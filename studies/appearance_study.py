@@ -43,8 +43,7 @@ through local contrast normalisation (`--input-norm local`, train_jax/contrast.p
 low-pass (`--input-norm lowpass`), `recurrent-tuned-teacher-dagger-twins-exposure-random-augment`
 through a fixed auto-exposure (`--input-norm exposure`), and
 `recurrent-tuned-widened-teacher-dagger-twins-exposure-random-augment` the last with the encoder
-widened as `-widened-` (more room for the looks: the pilot fits them less well than the grey twins
-on its own training flights);
+widened as `-widened-` (more room for the looks);
 `recurrent-tuned-dagger-mixed-augment`: as
 `recurrent-tuned-dagger-random-augment` in rooms half grey, half random
 (`--appearance mixed`); `recurrent-tuned-dagger-random-augment-blur`: as
