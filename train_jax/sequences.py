@@ -12,7 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from tello_mj.pipeline.dataset import Dataset, DatasetError
-from train_jax import adam, augment, contrast, recurrent, train
+from train_jax import adam, augment, contrast, metrics, recurrent, train
 
 PAD_TO = 8  # flights are padded to a multiple of this many steps (fewer shapes to compile)
 PACK = 32  # the encoder's inputs: the batch's real steps, padded to a multiple of this many (of
@@ -29,13 +29,17 @@ class FlightBatches:
   batches; flights of similar length share a batch (`epoch`). Each batch is `pad`'s. `twins`: for
   each flight, the row of its grey twin in `flights` (-1: none; dagger --twins writes them), which a
   shuffled epoch then puts in the same batch, B/2 rows below it (`twin_kl`); a flight without one
-  (or a twin without its flight in the split) has an empty row there.
+  (or a twin without its flight in the split) has an empty row there. `grey`: for each flight,
+  whether it is a grey twin (None: unknown), which `evaluate` scores apart from the drawn looks.
   """
 
-  def __init__(self, flights: list[dict], batch: int, twins: np.ndarray | None = None):
+  def __init__(self, flights: list[dict], batch: int, twins: np.ndarray | None = None,
+               grey: np.ndarray | None = None):
     if twins is not None and batch % 2:
       raise ValueError(f"batches of flights and their twins need an even batch size, got {batch}")
-    self.flights, self.batch, self.twins = flights, batch, twins
+    if grey is not None and np.shape(grey) != (len(flights),):
+      raise ValueError(f"grey must be {len(flights)} bools, one a flight")
+    self.flights, self.batch, self.twins, self.grey = flights, batch, twins, grey
     self.n_samples = sum(len(f["labels"]) for f in flights)
 
   @classmethod
@@ -50,9 +54,8 @@ class FlightBatches:
     rows = data.read(data.split_indices(split))  # (with the label's bit as the optimal set of a version 1 file)
     rows["images"] = contrast.apply(rows["images"], norm)
     starts = np.concatenate([[0], np.cumsum(flights["n_samples"])[:-1]])
+    grey = grey_twins(flights["index"])
     if mark_twins:
-      from tello_mj.pipeline.dagger import ROUND_STRIDE, TWIN_OFFSET
-      grey = flights["index"] % ROUND_STRIDE >= TWIN_OFFSET
       if not grey.any():
         raise DatasetError(f"the {split} split of {data.path} holds no grey twin to keep sharp; "
                            "collect it with dagger --oracle teacher --twins")
@@ -62,7 +65,7 @@ class FlightBatches:
       raise DatasetError(f"the {split} split of {data.path} holds no flight with its grey twin; "
                          "collect it with dagger --oracle teacher --twins")
     return cls([{k: v[s:s + n] for k, v in rows.items()} for s, n in zip(starts, flights["n_samples"])], batch,
-               pairs)
+               pairs, grey)
 
   def __len__(self) -> int:
     return self.n_samples
@@ -137,6 +140,12 @@ def normalised(batches, norm: str):
     yield batch if norm == "none" else {**batch, "images": contrast.apply(batch["images"], norm)}
 
 
+def grey_twins(index: np.ndarray) -> np.ndarray:
+  """For each flight (its `index` column), whether it is a grey twin of dagger --twins."""
+  from tello_mj.pipeline.dagger import ROUND_STRIDE, TWIN_OFFSET
+  return np.asarray(index) % ROUND_STRIDE >= TWIN_OFFSET
+
+
 def twin_rows(index: np.ndarray) -> np.ndarray:
   """For each flight (its `index` column), the position of its grey twin in `index` (-1: none): the
   flight whose index is its own + dagger.TWIN_OFFSET."""
@@ -189,11 +198,24 @@ def predict(params, batch: dict) -> jax.Array:
 
 
 def evaluate(params, flights: FlightBatches) -> dict:
-  """Metrics (metrics.summary) of the model on every real step of `flights`, plus `set_accuracy`."""
-  labels, predictions, optimal = [], [], []
-  for batch in flights.epoch(None):
+  """Metrics (metrics.summary) of the model on every real step of `flights`, plus `set_accuracy`;
+  where they hold both grey twins and drawn looks (`flights.grey`), `set_accuracy_looks` and
+  `set_accuracy_grey_twins`: the same on the steps of either kind alone."""
+  labels, predictions, optimal, grey = [], [], [], []
+  for k, batch in enumerate(flights.epoch(None)):  # file order: batch k holds flights k B, k B + 1, ...
     real = batch["mask"] > 0
     predictions.append(np.asarray(predict(params, batch))[real])
     labels.append(batch["labels"][real].astype(np.int64))
     optimal.append(batch["optimal"][real].astype(np.int64))
-  return train.scores(labels, predictions, optimal)
+    if flights.grey is not None:
+      rows = np.zeros(len(real), bool)
+      part = flights.grey[k * flights.batch:(k + 1) * flights.batch]
+      rows[:len(part)] = part
+      grey.append(np.broadcast_to(rows[:, None], real.shape)[real])
+  out = train.scores(labels, predictions, optimal)
+  grey = np.concatenate(grey) if grey else np.zeros(0, bool)
+  if grey.any() and not grey.all():
+    optimal, predictions = np.concatenate(optimal), np.concatenate(predictions)
+    out["set_accuracy_looks"] = metrics.set_accuracy(optimal[~grey], predictions[~grey])
+    out["set_accuracy_grey_twins"] = metrics.set_accuracy(optimal[grey], predictions[grey])
+  return out

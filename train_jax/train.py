@@ -352,8 +352,8 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
         bad += 1
       history.append({"epoch": epoch + 1, "loss": float(np.mean(np.asarray(jnp.stack(losses)))),
                       "val_accuracy": val["accuracy"], "val_macro_f1": val["macro_f1"],
-                      "val_set_accuracy": val["set_accuracy"],
-                      "seconds": seconds, "samples_per_s": seen / seconds})
+                      "val_set_accuracy": val["set_accuracy"], "seconds": seconds, "samples_per_s": seen / seconds,
+                      **{f"val_{k}": v for k, v in val.items() if k.startswith("set_accuracy_")}})  # by look
       ckpt.save_resume(out / "checkpoint.npz", ckpt.resume_arrays(state, best),
                        {"identity": identity, "step": int(state.step), "history": history,
                         "best_f1": best_score, "bad_epochs": bad})  # key kept: older checkpoints

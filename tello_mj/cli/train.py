@@ -45,7 +45,7 @@ def add(commands) -> None:
 
 
 def _train(args: argparse.Namespace) -> None:
-  from tello_mj.pipeline import dataset
+  from tello_mj.pipeline import dataset, report
   if not args.data.exists():
     raise CliError(f"--data {args.data}: no such file")
   recurrent = args.arch == "recurrent"
@@ -80,7 +80,8 @@ def _train(args: argparse.Namespace) -> None:
   print(f"trained {result['epochs']} epochs; best validation {score.replace('_', ' ').replace('macro f1', 'macro-F1')} "
         f"{100 * result['best_val_' + score]:.2f}%")
   print(f"test: accuracy {100 * test['accuracy']:.2f}%, macro-F1 {100 * test['macro_f1']:.2f}%, "
-        f"set accuracy {100 * test['set_accuracy']:.2f}% (prediction among the optimal commands)")
+        f"set accuracy {100 * test['set_accuracy']:.2f}% (prediction among the optimal commands)"
+        f"{report.by_look(test)}")
   for name, row in test["per_class"].items():
     print(f"  {name:8s} precision {100 * row['precision']:5.1f}%  recall {100 * row['recall']:5.1f}%"
           f"  F1 {100 * row['f1']:5.1f}%  ({row['support']:,} samples)")

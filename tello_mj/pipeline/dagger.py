@@ -367,7 +367,7 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
     o = summary["outcomes"]
     log(f"round {r}: {samples:,} samples; landed {100 * o['landed_on_platform']:.1f}%, crashed "
         f"{100 * o['crashed']:.1f}% of {config.eval_flights} test flights; set accuracy "
-        f"{100 * test['set_accuracy']:.1f}%")
+        f"{100 * test['set_accuracy']:.1f}%{report.by_look(test)}")
   return state
 
 

@@ -26,6 +26,15 @@ EFFICIENT = 1.2  # a successful flight is efficient when its length is within 20
 LENGTH_BUCKETS = ((0, 20, "<= 20"), (21, 30, "21-30"), (31, 40, "31-40"), (41, 10_000, "> 40"))  # optimal commands
 
 
+def by_look(scores: dict) -> str:
+  """" (drawn looks X%, grey twins Y%)": a recurrent pilot's set accuracy on either kind of flight of a
+  dagger --twins dataset (train_jax.sequences.evaluate), or "" where its scores have none."""
+  if "set_accuracy_looks" not in scores:
+    return ""
+  return (f" (drawn looks {100 * scores['set_accuracy_looks']:.1f}%, "
+          f"grey twins {100 * scores['set_accuracy_grey_twins']:.1f}%)")
+
+
 def dagger_curve(rounds: list[dict]) -> np.ndarray:
   """dagger.png: landed on the platform and crashed on each DAgger round's test flights, by labelled samples."""
   series = [(f"{name} %", [(r["samples"], 100 * r["outcomes"][outcome]) for r in rounds], COLOURS[outcome])

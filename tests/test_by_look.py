@@ -1,0 +1,67 @@
+"""The recurrent pilot's set accuracy on the drawn looks and on the grey twins of a dagger --twins
+dataset, apart: train_jax.sequences.evaluate, training's history and metrics, the CLI's summary."""
+
+import json
+
+import jax
+import numpy as np
+import pytest
+from test_consistency import _twins_file, _without_twins
+
+from tello_mj import cli
+from tello_mj.pipeline import dagger, dataset, report
+from train_jax import metrics, recurrent, sequences, train
+
+
+def _set_accuracy(params, flights: list[dict]) -> tuple[float, int]:
+  """Set accuracy of `params` over `flights` stepped one flight at a time, and their steps."""
+  hits, steps = 0.0, 0
+  for f in flights:
+    batch = sequences.pad([f], 1)
+    real = batch["mask"] > 0
+    predictions = np.asarray(sequences.predict(params, batch))[real]
+    hits += metrics.set_accuracy(batch["optimal"][real], predictions) * real.sum()
+    steps += int(real.sum())
+  return hits / steps, steps
+
+
+def test_evaluate_scores_drawn_looks_and_grey_twins_apart(tmp_path):
+  data = _twins_file(tmp_path / "twins.h5", n_flights=10)
+  params = recurrent.init(jax.random.PRNGKey(1), recurrent.RecurrentArchitecture(hidden=8))
+  with dataset.Dataset(data) as d:
+    flights = sequences.FlightBatches.read(d, "train", 3)  # a short last batch too
+    index = d.flights["index"][d.split_flights("train")]
+  np.testing.assert_array_equal(flights.grey, index >= dagger.TWIN_OFFSET)
+  scores = sequences.evaluate(params, flights)
+  looks, n_looks = _set_accuracy(params, [f for f, g in zip(flights.flights, flights.grey) if not g])
+  grey, n_grey = _set_accuracy(params, [f for f, g in zip(flights.flights, flights.grey) if g])
+  assert n_looks and n_grey
+  assert scores["set_accuracy_looks"] == pytest.approx(looks)
+  assert scores["set_accuracy_grey_twins"] == pytest.approx(grey)
+  assert scores["set_accuracy"] == pytest.approx((looks * n_looks + grey * n_grey) / (n_looks + n_grey))
+  assert report.by_look(scores) == f" (drawn looks {100 * looks:.1f}%, grey twins {100 * grey:.1f}%)"
+  # Flights of one kind, or of none known, score as one.
+  for alone in (sequences.FlightBatches(flights.flights, 3),
+                sequences.FlightBatches(flights.flights, 3, grey=np.zeros(len(flights.flights), bool))):
+    assert not {"set_accuracy_looks", "set_accuracy_grey_twins"} & set(sequences.evaluate(params, alone))
+  assert report.by_look({"set_accuracy": 0.5}) == ""
+  with pytest.raises(ValueError, match="grey must be 14 bools, one a flight"):
+    sequences.FlightBatches(flights.flights, 3, grey=flights.grey[:3])
+
+
+def test_training_on_twins_records_both_and_the_cli_prints_them(tmp_path, capsys):
+  data = _twins_file(tmp_path / "twins.h5", n_flights=10)
+  config = train.TrainConfig(epochs=1, patience=1, arch="recurrent", hidden=8, batch=4)
+  train.fit(config, data, tmp_path / "run")
+  (epoch,) = json.loads((tmp_path / "run" / "history.json").read_text())
+  test = json.loads((tmp_path / "run" / "metrics.json").read_text())
+  for scores in ({k.removeprefix("val_"): v for k, v in epoch.items()}, test):
+    assert 0 <= scores["set_accuracy_looks"] <= 1 and 0 <= scores["set_accuracy_grey_twins"] <= 1
+  alone = _without_twins(data, tmp_path / "alone.h5")
+  train.fit(config, alone, tmp_path / "alone")
+  assert "set_accuracy_looks" not in json.loads((tmp_path / "alone" / "metrics.json").read_text())
+  capsys.readouterr()
+  assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "cli"), "--arch", "recurrent",
+                   "--hidden", "8", "--epochs", "1"]) == 0
+  printed = json.loads((tmp_path / "cli" / "metrics.json").read_text())
+  assert report.by_look(printed) in capsys.readouterr().out
