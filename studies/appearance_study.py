@@ -324,7 +324,9 @@ def section(study: dict) -> str:
                                         if any(n.startswith("recurrent-tuned-search-") for n in rows) else "")
                  + (f"; `recurrent-tuned-widened-*`: the same with `--filters {','.join(map(str, WIDENED))}`, the "
                     "shipped model's weights widened to them (its new channels start silent: the same commands at "
-                    "first)" if any(n.startswith("recurrent-tuned-widened-") for n in rows) else "")
+                    "first" + ("; `-widened-teacher-`: the teacher's recipe below, so widened"
+                               if any("-widened-teacher-" in n for n in rows) else "") + ")"
+                    if any(n.startswith("recurrent-tuned-widened-") for n in rows) else "")
                  + ("; `recurrent-tuned-teacher-*`: the same with the shipped model as the expert, which labels "
                     "each state by its grey twin (`dagger --oracle teacher`)"
                     if any(n.startswith("recurrent-tuned-teacher-") for n in rows) else "")

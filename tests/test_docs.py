@@ -250,6 +250,12 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
           f"validation rooms) against the unblurred recipe's {pct(lit_again, 'heldout')}, {pct(lit_again, 'random')} "
           f"and {pct(lit_again, 'default')} from that seed: held-out looks gain {gain(runs, 'heldout')} points in the "
           f"two runs, the grey room loses {gain(runs, 'default', -1)}.") in readme
+  wider = rows[lit_name.replace("-tuned-", "-tuned-widened-")]
+  assert appearance_study.WIDENED == (8, 16, 32, 32) and val(wider) < val(lit)
+  assert pct(wider, 'heldout') == pct(lit, 'heldout')  # "as without"
+  assert (f"the recipe lands {pct(wider, 'heldout')} under held-out looks, as without, {pct(wider, 'random')} under "
+          f"random ones and {pct(wider, 'default')} in the grey room ({share(wider['test']):.2f}x), and "
+          f"{100 * val(wider):.1f}% of the validation rooms against {100 * val(lit):.1f}%") in readme
   tied = rows["recurrent-tuned-teacher-bc-twins-consistency-random-augment@50000"]
   assert val(tied) < val(twins) and all(tied["test"][k]["landed_on_platform"] < twins["test"][k]["landed_on_platform"]
                                         for k in twins["test"])  # "worse on every count"

@@ -449,6 +449,11 @@ def test_appearance_study_rows_name_their_recipe_and_seed():
   text = appearance_study.section(study)
   assert ("`-augment-blur-looks`: the same blur on the drawn looks' flights alone, their grey twins left sharp "
           "(`--augment-blur-on looks`)") in text
+  widened = "recurrent-tuned-widened-teacher-dagger-twins-exposure-random-augment"
+  assert "`-widened-teacher-`: the teacher's recipe below, so widened" in text and f"| {widened} | 25,000 |" in text
+  assert f"- `{widened}` against `recurrent-tuned-teacher-dagger-twins-exposure-random-augment`:" in text
+  del study["rows"][widened]
+  assert "`-widened-teacher-`" not in appearance_study.section(study)
   assert f"| {name} (seed 1) | 25,000 |" in text and f"| {name} | 25,000 |" in text
   seed0 = study["rows"][name]["test"]
   assert (f"- `{name}` (DAgger seed 1) against DAgger seed 0: held-out looks 50.0% vs "
