@@ -10,19 +10,13 @@ from test_consistency import _twins_file, _without_twins
 
 from tello_mj import cli
 from tello_mj.pipeline import dagger, dataset, report
-from train_jax import metrics, recurrent, sequences, train
+from train_jax import recurrent, sequences, train
 
 
 def _set_accuracy(params, flights: list[dict]) -> tuple[float, int]:
-  """Set accuracy of `params` over `flights` stepped one flight at a time, and their steps."""
-  hits, steps = 0.0, 0
-  for f in flights:
-    batch = sequences.pad([f], 1)
-    real = batch["mask"] > 0
-    predictions = np.asarray(sequences.predict(params, batch))[real]
-    hits += metrics.set_accuracy(batch["optimal"][real], predictions) * real.sum()
-    steps += int(real.sum())
-  return hits / steps, steps
+  """Set accuracy of `params` over `flights` scored on their own, and their steps."""
+  return (sequences.evaluate(params, sequences.FlightBatches(flights, 3))["set_accuracy"],
+          sum(len(f["labels"]) for f in flights))
 
 
 def test_evaluate_scores_drawn_looks_and_grey_twins_apart(tmp_path):

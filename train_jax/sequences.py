@@ -202,16 +202,16 @@ def evaluate(params, flights: FlightBatches) -> dict:
   where they hold both grey twins and drawn looks (`flights.grey`), `set_accuracy_looks` and
   `set_accuracy_grey_twins`: the same on the steps of either kind alone."""
   labels, predictions, optimal, grey = [], [], [], []
-  for k, batch in enumerate(flights.epoch(None)):  # file order: batch k holds flights k B, k B + 1, ...
+  for rows in flights._order(None):  # (`epoch(None)`'s batches, with the flights in each)
+    batch = flights._batch(rows)
     real = batch["mask"] > 0
     predictions.append(np.asarray(predict(params, batch))[real])
     labels.append(batch["labels"][real].astype(np.int64))
     optimal.append(batch["optimal"][real].astype(np.int64))
     if flights.grey is not None:
-      rows = np.zeros(len(real), bool)
-      part = flights.grey[k * flights.batch:(k + 1) * flights.batch]
-      rows[:len(part)] = part
-      grey.append(np.broadcast_to(rows[:, None], real.shape)[real])
+      kind = np.zeros(len(real), bool)
+      kind[:len(rows)] = flights.grey[rows]
+      grey.append(np.broadcast_to(kind[:, None], real.shape)[real])
   out = train.scores(labels, predictions, optimal)
   grey = np.concatenate(grey) if grey else np.zeros(0, bool)
   if grey.any() and not grey.all():
