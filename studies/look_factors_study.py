@@ -1,0 +1,211 @@
+"""Which of a look's draws cost a pilot its landings: validation rooms under drawn looks, grouped by
+each quantity the look draws (its lights, camera effects, mount jitter, textures and tints).
+
+    python studies/look_factors_study.py --look heldout --workers 2
+
+Each model is a shipped one (a folder of tello_mj/models, flown as it is: nothing to train). It
+flies --flights validation rooms (seed 0, never the test rooms) under --look looks, the same rooms
+for every model. Each room is drawn again from its flight record (brightness_study.room) and every
+quantity of FACTORS is read from its look. A factor's rooms are then grouped: by the values it takes
+(a count, a texture generator), or by quarters of its values over the rooms (the same edges for every
+model), with its rooms that draw none apart (no blur, no compression, no obstacle); each group's
+landings on the platform are counted. Since a look's draws are independent of the room's geometry
+and of each other, a quantity that costs nothing lands as often in each of its groups, up to the
+binomial spread of a group's rooms (about 3 points at 250 rooms and 80%). Each room's outcome and
+quantities go to studies/measurements/look_factors.json (in git), so other groupings need no flight
+again; section `look-factors` of docs/results.md is written from it (`--write-only`: from the file
+alone).
+"""
+
+import argparse
+import datetime
+import json
+import os
+import pathlib
+import platform
+import sys
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("LP_NUM_THREADS", "0")
+
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
+import brightness_study  # noqa: E402  (studies/, beside this script)
+import study_common  # noqa: E402
+
+import docs  # noqa: E402
+from tello_mj.pipeline import evaluate  # noqa: E402
+from tello_mj.sim import appearance, scene  # noqa: E402
+from train_jax.policy import ModelPolicy  # noqa: E402
+
+MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "look_factors.json"
+MODELS_DIR = pathlib.Path(__file__).resolve().parents[1] / "tello_mj" / "models"
+VERSION = 1  # of the measurement file
+SPLIT = "validation"
+MODELS = ("tello-fisheye", "tello-fisheye-random")
+LOOK_NAMES = {"random": "Random", "heldout": "Held-out"}
+LUMA = np.array([0.299, 0.587, 0.114])  # the grey the camera makes of RGB (OpenCV's RGB2GRAY)
+QUARTERS = 4
+
+
+def _luma(rgb) -> float:
+  return float(LUMA @ np.asarray(rgb))
+
+
+def _generator(look: appearance.Appearance, surface: str) -> str | None:
+  texture = look.surface(surface).texture
+  return appearance.GENERATORS[texture // appearance.PER_GENERATOR] if texture >= 0 else None
+
+
+def _obstacle_contrast(params: scene.SceneParams) -> float | None:
+  """The smallest difference of grey between an obstacle's tint (its shade times the obstacles'
+  colour) and the walls' tint; None in a room without obstacles."""
+  look = params.appearance
+  walls, tint = _luma(look.surface("walls").rgb), np.asarray(look.surface("obstacles").rgb)
+  return min((abs(_luma(np.clip(tint * (0.55 + o.grey), 0, 1)) - walls) for o in params.obstacles), default=None)
+
+
+# name -> (how its rooms are grouped, what it reads from a room): "values" groups by the values it
+# takes, "quarters" by quarters of them; "quarters+none" keeps the rooms where it is 0 (drawn off) apart.
+FACTORS = {
+    "lights": ("values", lambda p: len(p.appearance.lights)),
+    "light diffuse (sum)": ("quarters", lambda p: sum(light.diffuse for light in p.appearance.lights)),
+    "ambient (sum)": ("quarters", lambda p: sum(light.ambient for light in p.appearance.lights)),
+    "exposure": ("quarters", lambda p: p.appearance.effects.exposure),
+    "gamma": ("quarters", lambda p: p.appearance.effects.gamma),
+    "blur sigma (px)": ("quarters+none", lambda p: p.appearance.effects.blur),
+    "noise sd (grey levels)": ("quarters", lambda p: p.appearance.effects.noise),
+    "JPEG quality": ("quarters+none", lambda p: p.appearance.effects.jpeg_quality),
+    "mount tilt, absolute (deg)": ("quarters", lambda p: abs(p.appearance.tilt_deg)),
+    "mount field of view (deg)": ("quarters", lambda p: p.appearance.fov_deg),
+    "walls' texture": ("values", lambda p: _generator(p.appearance, "walls")),
+    "floor's texture": ("values", lambda p: _generator(p.appearance, "floor")),
+    "obstacles' texture": ("values", lambda p: _generator(p.appearance, "obstacles") if p.obstacles else None),
+    "floor's tint, grey": ("quarters", lambda p: _luma(p.appearance.surface("floor").rgb)),
+    "marker's tint, grey": ("quarters", lambda p: _luma(p.appearance.surface("platform").rgb)),
+    "obstacles against walls, grey": ("quarters", _obstacle_contrast),
+}
+
+
+def factors(params: scene.SceneParams) -> dict:
+  """Every FACTORS quantity of the room `params` (None where the room has none of it), rounded."""
+  values = {}
+  for name, (_, read) in FACTORS.items():
+    value = read(params)
+    values[name] = round(float(value), 4) if isinstance(value, (int, float)) else value
+  return values
+
+
+def groups(kind: str, values: list, landed: list[bool]) -> list[dict]:
+  """The groups of rooms of one factor (`kind` as in FACTORS; rooms whose value is None left out):
+  each with its label, its room count and its share that landed on the platform. Quarters are
+  closed below, the last one closed above too (a value on an inner edge counts in the upper one)."""
+  known = [(v, ok) for v, ok in zip(values, landed) if v is not None]
+  out = []
+  if kind == "values":
+    for value in sorted({v for v, _ in known}, key=str):
+      hits = [ok for v, ok in known if v == value]
+      out.append({"group": str(value), "rooms": len(hits), "landed_on_platform": round(float(np.mean(hits)), 4)})
+    return out
+  if kind == "quarters+none":
+    off = [ok for v, ok in known if v == 0]
+    if off:
+      out.append({"group": "none", "rooms": len(off), "landed_on_platform": round(float(np.mean(off)), 4)})
+    known = [(v, ok) for v, ok in known if v != 0]
+  v = np.array([v for v, _ in known], float)
+  ok = np.array([ok for _, ok in known], bool)
+  edges = np.quantile(v, np.linspace(0, 1, QUARTERS + 1))
+  which = np.clip(np.searchsorted(edges, v, side="right") - 1, 0, QUARTERS - 1)
+  for q in range(QUARTERS):
+    if (which == q).any():
+      out.append({"group": f"{edges[q]:.3g}-{edges[q + 1]:.3g}", "rooms": int((which == q).sum()),
+                  "landed_on_platform": round(float(ok[which == q].mean()), 4)})
+  return out
+
+
+def spread(group_list: list[dict]) -> float:
+  """The largest minus the smallest landed share over a factor's groups (points)."""
+  shares = [g["landed_on_platform"] for g in group_list]
+  return 100 * (max(shares) - min(shares))
+
+
+def model_dir(name: str) -> pathlib.Path:
+  path = MODELS_DIR / name
+  if not (path / "model.json").exists():
+    known = sorted(p.name for p in MODELS_DIR.iterdir() if (p / "model.json").exists())
+    raise SystemExit(f"unknown model {name!r}: one of {', '.join(known)} (tello_mj/models)")
+  return path
+
+
+def main() -> None:
+  parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+  parser.add_argument("--models", default=",".join(MODELS), help="comma-separated folders of tello_mj/models")
+  parser.add_argument("--look", choices=("random", "heldout"), default="heldout")
+  parser.add_argument("--flights", type=int, default=1000, help="validation rooms (default 1000)")
+  parser.add_argument("--workers", type=int, default=2)
+  parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
+  parser.add_argument("--write-only", action="store_true", help="write docs/results.md from the measurement file")
+  args = parser.parse_args()
+  study = study_common.load(args.measurements, VERSION, {"rooms": {}, "rows": {}}, "measure its rows again")
+  names = [] if args.write_only else [n for n in args.models.split(",") if n]
+  command = (f"python studies/look_factors_study.py --models {args.models} --look {args.look} "
+             f"--flights {args.flights} --workers {args.workers}")
+  config = evaluate.EvalConfig(flights=args.flights, split=SPLIT, appearance=args.look)
+  for name in names:
+    records = evaluate.run(config, ModelPolicy(model_dir(name), "fisheye"), workers=args.workers,
+                           progress=lambda done: print(f"\r{name}: {len(done)}/{args.flights} flights", end="",
+                                                       file=sys.stderr, flush=True))
+    print(file=sys.stderr)
+    rooms = study["rooms"].get(args.look)
+    if rooms is None or rooms["flights"] != args.flights:  # the rooms' quantities: once per look
+      study["rows"] = {k: r for k, r in study["rows"].items() if r["look"] != args.look}  # (other rooms' rows)
+      drawn = [factors(brightness_study.room(config, r)) for r in records]
+      rooms = study["rooms"][args.look] = {"flights": args.flights,
+                                           "factors": {f: [d[f] for d in drawn] for f in FACTORS}}
+    outcomes = [r["outcome"] for r in records]
+    study["rows"][f"{name}/{args.look}"] = {
+        "model": name, "look": args.look, "flights": args.flights, "outcomes": outcomes,
+        "landed_on_platform": round(float(np.mean([o == "landed_on_platform" for o in outcomes])), 4),
+        "measured": str(datetime.date.today()), "command": command,
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores"}
+    study_common.save(args.measurements, study, indent=None)  # (long columns: one line)
+    print(name, args.look, study["rows"][f"{name}/{args.look}"]["landed_on_platform"], flush=True)
+  docs.write_section("look-factors", section(study), docs.RESULTS)
+
+
+def section(study: dict) -> str:
+  """Section `look-factors` of docs/results.md from the measurement file."""
+  begin, end = docs.markers("look-factors")
+  rows = study["rows"]
+  runs = sorted({(r["measured"], r["command"], r["machine"]) for r in rows.values()})
+  lines = [begin, "## Which draws of a look cost a pilot its landings", "",
+           "; ".join(f"{date}, `{command}` on {machine} (CPU only)" for date, command, machine in runs)
+           + f". The {SPLIT} rooms (seed 0; never the test rooms) under drawn looks, the same rooms for every "
+           "model, grouped by each quantity their looks draw: by its values, or by quarters of them over the rooms "
+           "(`none`: the rooms that draw none of it, apart; the obstacles' rows leave out rooms without obstacles). "
+           "Landed on the platform in each group (its rooms); `spread`: its best group less its worst, in points. "
+           "A look's draws are independent of the room and of each other, so a quantity that costs nothing "
+           "spreads only by chance: about 3 points for each group of 250 rooms at 80%, 4 at 125 rooms. "
+           "`tello-fisheye` is trained in the grey room, `tello-fisheye-random` on random looks.", ""]
+  for look, rooms in study["rooms"].items():
+    for row in (r for r in rows.values() if r["look"] == look):
+      landed = [o == "landed_on_platform" for o in row["outcomes"]]
+      table = {name: groups(FACTORS[name][0], rooms["factors"][name], landed) for name in FACTORS}
+      width = max(len(g) for g in table.values())
+      lines += [f"{LOOK_NAMES[look]} looks, {rooms['flights']} rooms, `{row['model']}`: "
+                f"{100 * row['landed_on_platform']:.1f}% landed on the platform.", "",
+                "| quantity | spread | " + " | ".join("group" for _ in range(width)) + " |",
+                "|---|---:|" + "---|" * width]
+      for name, group_list in table.items():
+        cells = [f"{g['group']}: {100 * g['landed_on_platform']:.1f}% ({g['rooms']})" for g in group_list]
+        lines.append(f"| {name} | {spread(group_list):.1f} | " + " | ".join(cells + [""] * (width - len(cells)))
+                     + " |")
+      widest = sorted(table, key=lambda n: -spread(table[n]))[:3]
+      lines += ["", "- Widest spreads: " + "; ".join(f"{n} {spread(table[n]):.1f} points" for n in widest) + ".", ""]
+  lines.append(end)
+  return "\n".join(lines)
+
+
+if __name__ == "__main__":
+  main()

@@ -1,0 +1,85 @@
+"""studies/look_factors_study.py: each room's quantities read from its look, the groups of rooms they
+make, and its section of docs/results.md against its measurement file."""
+
+import pathlib
+import sys
+
+import numpy as np
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "studies"))
+sys.path.insert(0, str(ROOT / "tools"))
+import docs  # noqa: E402
+import look_factors_study as study  # noqa: E402
+import study_common  # noqa: E402
+
+from tello_mj.sim import appearance, scene  # noqa: E402
+from tello_mj.sim.config import RoomConfig  # noqa: E402
+
+
+def _room(family: str, seed: int, n_obstacles: int | None = None) -> scene.SceneParams:
+  return scene.sample_scene(RoomConfig(), np.random.default_rng(seed), n_obstacles=n_obstacles, appearance=family)
+
+
+def test_each_quantity_is_read_from_the_rooms_look():
+  params = _room("random", 3, n_obstacles=2)
+  look, values = params.appearance, study.factors(params)
+  assert set(values) == set(study.FACTORS)
+  assert values["lights"] == len(look.lights) and 1 <= values["lights"] <= appearance.MAX_LIGHTS
+  assert values["blur sigma (px)"] == round(look.effects.blur, 4)
+  assert values["JPEG quality"] == look.effects.jpeg_quality
+  assert values["mount tilt, absolute (deg)"] == round(abs(look.tilt_deg), 4)
+  assert values["walls' texture"] in appearance.RANDOM_GENERATORS
+  assert values["obstacles' texture"] in appearance.RANDOM_GENERATORS
+  walls, tint = look.surface("walls").rgb, np.array(look.surface("obstacles").rgb)
+  by_hand = min(abs(0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2] - (0.299 * walls[0] + 0.587 * walls[1] + 0.114 * walls[2]))
+                for c in (np.clip(tint * (0.55 + o.grey), 0, 1) for o in params.obstacles))
+  assert values["obstacles against walls, grey"] == pytest.approx(by_hand, abs=1e-4)
+  held_out = study.factors(_room("heldout", 3, n_obstacles=0))
+  assert held_out["walls' texture"] in appearance.HELDOUT_GENERATORS
+  assert held_out["obstacles' texture"] is None and held_out["obstacles against walls, grey"] is None
+  assert study.factors(_room("random", 3, n_obstacles=2)) == values  # the same room, the same quantities
+
+
+def test_rooms_are_grouped_by_values_and_by_quarters_with_the_undrawn_apart():
+  landed = [True, False, True, True, False, True, False, True]
+  by_value = study.groups("values", [1, 2, 1, 3, 2, 1, None, 3], landed)
+  assert by_value == [{"group": "1", "rooms": 3, "landed_on_platform": 1.0},
+                      {"group": "2", "rooms": 2, "landed_on_platform": 0.0},
+                      {"group": "3", "rooms": 2, "landed_on_platform": 1.0}]  # (the None room left out)
+  quarters = study.groups("quarters", [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0], landed)
+  assert [g["rooms"] for g in quarters] == [2, 2, 2, 2]
+  assert [g["landed_on_platform"] for g in quarters] == [0.5, 1.0, 0.5, 0.5]
+  assert quarters[0]["group"] == "1-2.75" and quarters[-1]["group"] == "6.25-8"
+  with_none = study.groups("quarters+none", [0.0, 0.0, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0], landed)
+  assert with_none[0] == {"group": "none", "rooms": 2, "landed_on_platform": 0.5}
+  assert sum(g["rooms"] for g in with_none) == 8
+  assert study.spread(by_value) == 100.0 and study.spread(quarters) == 50.0
+
+
+def test_the_section_is_written_from_the_rooms_and_outcomes():
+  rooms = {"flights": 4, "factors": {name: [1, 1, 2, 2] for name in study.FACTORS}}
+  measured = {"version": study.VERSION, "rooms": {"heldout": rooms},
+              "rows": {"m/heldout": {"model": "m", "look": "heldout", "flights": 4, "landed_on_platform": 0.5,
+                                     "outcomes": ["landed_on_platform", "crashed", "did_not_land",
+                                                  "landed_on_platform"],
+                                     "measured": "2026-12-24", "command": "run", "machine": "x86_64"}}}
+  text = study.section(measured)
+  assert "Held-out looks, 4 rooms, `m`: 50.0% landed on the platform." in text
+  assert "| lights | 0.0 | 1: 50.0% (2) | 2: 50.0% (2) |" in text
+  assert text.startswith(docs.markers("look-factors")[0]) and text.endswith(docs.markers("look-factors")[1])
+  with pytest.raises(SystemExit, match="unknown model 'nope'"):
+    study.model_dir("nope")
+
+
+def test_the_look_factors_section_agrees_with_its_measurement_file():
+  measured = study_common.load(study.MEASUREMENTS, study.VERSION, None, "run the study")
+  begin, end = docs.markers("look-factors")
+  text = docs.RESULTS.read_text()
+  assert text[text.index(begin):text.index(end) + len(end)] == study.section(measured)
+  for row in measured["rows"].values():
+    rooms = measured["rooms"][row["look"]]
+    assert len(row["outcomes"]) == row["flights"] == rooms["flights"]
+    assert row["landed_on_platform"] == round(float(np.mean([o == "landed_on_platform" for o in row["outcomes"]])), 4)
+    assert all(len(v) == rooms["flights"] for v in rooms["factors"].values())
