@@ -19,7 +19,6 @@ alone).
 
 import argparse
 import datetime
-import json
 import os
 import pathlib
 import platform

@@ -10,10 +10,10 @@ import pytest
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "studies"))
 sys.path.insert(0, str(ROOT / "tools"))
-import docs  # noqa: E402
 import look_factors_study as study  # noqa: E402
 import study_common  # noqa: E402
 
+import docs  # noqa: E402
 from tello_mj.sim import appearance, scene  # noqa: E402
 from tello_mj.sim.config import RoomConfig  # noqa: E402
 
@@ -33,8 +33,8 @@ def test_each_quantity_is_read_from_the_rooms_look():
   assert values["walls' texture"] in appearance.RANDOM_GENERATORS
   assert values["obstacles' texture"] in appearance.RANDOM_GENERATORS
   walls, tint = look.surface("walls").rgb, np.array(look.surface("obstacles").rgb)
-  by_hand = min(abs(0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2] - (0.299 * walls[0] + 0.587 * walls[1] + 0.114 * walls[2]))
-                for c in (np.clip(tint * (0.55 + o.grey), 0, 1) for o in params.obstacles))
+  grey = lambda c: 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2]  # noqa: E731
+  by_hand = min(abs(grey(np.clip(tint * (0.55 + o.grey), 0, 1)) - grey(walls)) for o in params.obstacles)
   assert values["obstacles against walls, grey"] == pytest.approx(by_hand, abs=1e-4)
   held_out = study.factors(_room("heldout", 3, n_obstacles=0))
   assert held_out["walls' texture"] in appearance.HELDOUT_GENERATORS
