@@ -3,7 +3,8 @@ each quantity the look draws (its lights, camera effects, mount jitter, textures
 
     python studies/look_factors_study.py --look heldout --workers 2
 
-Each model is a shipped one (a folder of tello_mj/models, flown as it is: nothing to train). It
+Each model is a shipped one (a folder of tello_mj/models, flown as it is) or a row of
+studies/appearance_study.py (found in --out, or trained there as that study trains it). It
 flies --flights validation rooms (seed 0, never the test rooms) under --look looks, the same rooms
 for every model. Each room is drawn again from its flight record (brightness_study.room) and every
 quantity of FACTORS is read from its look. A factor's rooms are then grouped: by the values it takes
@@ -11,9 +12,9 @@ quantity of FACTORS is read from its look. A factor's rooms are then grouped: by
 model), with its rooms that draw none apart (no blur, no compression, no obstacle); each group's
 landings on the platform are counted. Since a look's draws are independent of the room's geometry
 and of each other, a quantity that costs nothing lands as often in each of its groups, up to the
-binomial spread of a group's rooms (about 3 points at 250 rooms and 80%). Each room's outcome and
-quantities go to studies/measurements/look_factors.json (in git), so other groupings need no flight
-again; section `look-factors` of docs/results.md is written from it (`--write-only`: from the file
+binomial spread of a group's rooms (about 3 points at 250 rooms and 80%). Each room's outcome,
+quantities and redraws (with its flight index, what draws the room again) go to
+studies/measurements/look_factors.json (in git), so other groupings need no flight again; section `look-factors` of docs/results.md is written from it (`--write-only`: from the file
 alone).
 """
 
@@ -30,7 +31,8 @@ os.environ.setdefault("LP_NUM_THREADS", "0")
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
-import brightness_study  # noqa: E402  (studies/, beside this script)
+import appearance_study  # noqa: E402  (studies/, beside this script)
+import brightness_study  # noqa: E402
 import study_common  # noqa: E402
 
 import docs  # noqa: E402
@@ -92,7 +94,7 @@ def factors(params: scene.SceneParams) -> dict:
   values = {}
   for name, (_, read) in FACTORS.items():
     value = read(params)
-    values[name] = round(float(value), 4) if isinstance(value, (int, float)) else value
+    values[name] = round(value, 4) if isinstance(value, float) else value  # (counts stay ints)
   return values
 
 
@@ -129,30 +131,43 @@ def spread(group_list: list[dict]) -> float:
   return 100 * (max(shares) - min(shares))
 
 
-def model_dir(name: str) -> pathlib.Path:
+def check_models(names: list[str]) -> list[str]:
+  """`names`, each a shipped model or an appearance-study row; SystemExit naming the first that is neither."""
+  shipped = sorted(p.name for p in MODELS_DIR.iterdir() if (p / "model.json").exists())
+  for name in names:
+    if name not in shipped and name not in appearance_study.ORDER:
+      raise SystemExit(f"unknown model {name!r}: one of {', '.join(shipped)} (tello_mj/models) or a row of "
+                       "studies/appearance_study.py")
+  return names
+
+
+def model_dir(args, name: str) -> pathlib.Path:
+  """The folder of model `name` (check_models'): a shipped one, or an appearance-study row's
+  (trained into args.out where no finished run is there)."""
   path = MODELS_DIR / name
-  if not (path / "model.json").exists():
-    known = sorted(p.name for p in MODELS_DIR.iterdir() if (p / "model.json").exists())
-    raise SystemExit(f"unknown model {name!r}: one of {', '.join(known)} (tello_mj/models)")
-  return path
+  return path if (path / "model.json").exists() else appearance_study.trained(args, name)[0]
 
 
 def main() -> None:
   parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-  parser.add_argument("--models", default=",".join(MODELS), help="comma-separated folders of tello_mj/models")
+  parser.add_argument("--models", default=",".join(MODELS),
+                      help="comma-separated folders of tello_mj/models or rows of studies/appearance_study.py")
   parser.add_argument("--look", choices=("random", "heldout"), default="heldout")
   parser.add_argument("--flights", type=int, default=1000, help="validation rooms (default 1000)")
   parser.add_argument("--workers", type=int, default=2)
+  parser.add_argument("--samples", type=int, default=appearance_study.SAMPLES, help="a row's samples")
+  parser.add_argument("--epochs", type=int, default=8, help="as the appearance study (a row it must train)")
+  parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/appearance"))
   parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
   parser.add_argument("--write-only", action="store_true", help="write docs/results.md from the measurement file")
   args = parser.parse_args()
   study = study_common.load(args.measurements, VERSION, {"rooms": {}, "rows": {}}, "measure its rows again")
-  names = [] if args.write_only else [n for n in args.models.split(",") if n]
+  names = [] if args.write_only else check_models([n for n in args.models.split(",") if n])
   command = (f"python studies/look_factors_study.py --models {args.models} --look {args.look} "
              f"--flights {args.flights} --workers {args.workers}")
   config = evaluate.EvalConfig(flights=args.flights, split=SPLIT, appearance=args.look)
   for name in names:
-    records = evaluate.run(config, ModelPolicy(model_dir(name), "fisheye"), workers=args.workers,
+    records = evaluate.run(config, ModelPolicy(model_dir(args, name), "fisheye"), workers=args.workers,
                            progress=lambda done: print(f"\r{name}: {len(done)}/{args.flights} flights", end="",
                                                        file=sys.stderr, flush=True))
     print(file=sys.stderr)
@@ -160,7 +175,7 @@ def main() -> None:
     if rooms is None or rooms["flights"] != args.flights:  # the rooms' quantities: once per look
       study["rows"] = {k: r for k, r in study["rows"].items() if r["look"] != args.look}  # (other rooms' rows)
       drawn = [factors(brightness_study.room(config, r)) for r in records]
-      rooms = study["rooms"][args.look] = {"flights": args.flights,
+      rooms = study["rooms"][args.look] = {"flights": args.flights, "redraws": [r["redraws"] for r in records],
                                            "factors": {f: [d[f] for d in drawn] for f in FACTORS}}
     outcomes = [r["outcome"] for r in records]
     study["rows"][f"{name}/{args.look}"] = {
@@ -182,26 +197,33 @@ def section(study: dict) -> str:
            "; ".join(f"{date}, `{command}` on {machine} (CPU only)" for date, command, machine in runs)
            + f". The {SPLIT} rooms (seed 0; never the test rooms) under drawn looks, the same rooms for every "
            "model, grouped by each quantity their looks draw: by its values, or by quarters of them over the rooms "
-           "(`none`: the rooms that draw none of it, apart; the obstacles' rows leave out rooms without obstacles). "
-           "Landed on the platform in each group (its rooms); `spread`: its best group less its worst, in points. "
-           "A look's draws are independent of the room and of each other, so a quantity that costs nothing "
-           "spreads only by chance: about 3 points for each group of 250 rooms at 80%, 4 at 125 rooms. "
-           "`tello-fisheye` is trained in the grey room, `tello-fisheye-random` on random looks.", ""]
+           "(`none`: the rooms that draw none of it, apart; the obstacles' rows leave out rooms without obstacles; "
+           "grey: of a tint, 0.299 R + 0.587 G + 0.114 B). Landed on the platform in each group; `spread`: a "
+           "model's best group less its worst, in points. A look's draws are independent of the room and of each "
+           "other, so a quantity that costs nothing spreads only by chance: about 3 points for groups of 250 rooms "
+           "at 80%, 4 for groups of 125. `tello-fisheye` is trained in the grey room, `tello-fisheye-random` on "
+           "random looks; other models are rows of the appearance study (section \"Room looks\").", ""]
   for look, rooms in study["rooms"].items():
-    for row in (r for r in rows.values() if r["look"] == look):
+    models = [r for r in rows.values() if r["look"] == look]
+    tables = []
+    for row in models:
       landed = [o == "landed_on_platform" for o in row["outcomes"]]
-      table = {name: groups(FACTORS[name][0], rooms["factors"][name], landed) for name in FACTORS}
-      width = max(len(g) for g in table.values())
-      lines += [f"{LOOK_NAMES[look]} looks, {rooms['flights']} rooms, `{row['model']}`: "
-                f"{100 * row['landed_on_platform']:.1f}% landed on the platform.", "",
-                "| quantity | spread | " + " | ".join("group" for _ in range(width)) + " |",
-                "|---|---:|" + "---|" * width]
-      for name, group_list in table.items():
-        cells = [f"{g['group']}: {100 * g['landed_on_platform']:.1f}% ({g['rooms']})" for g in group_list]
-        lines.append(f"| {name} | {spread(group_list):.1f} | " + " | ".join(cells + [""] * (width - len(cells)))
-                     + " |")
+      tables.append({name: groups(FACTORS[name][0], rooms["factors"][name], landed) for name in FACTORS})
+    lines += [f"{LOOK_NAMES[look]} looks, {rooms['flights']} rooms; landed on the platform: "
+              + ", ".join(f"`{r['model']}` {100 * r['landed_on_platform']:.1f}%" for r in models) + ".", "",
+              "| quantity | group (rooms) | " + " | ".join(f"`{r['model']}`" for r in models) + " |",
+              "|---|---|" + "---:|" * len(models)]
+    for name in FACTORS:
+      lines.append(f"| {name} | spread | " + " | ".join(f"{spread(t[name]):.1f}" for t in tables) + " |")
+      for k, g in enumerate(tables[0][name]):
+        lines.append(f"| | {g['group']} ({g['rooms']}) | "
+                     + " | ".join(f"{100 * t[name][k]['landed_on_platform']:.1f}%" for t in tables) + " |")
+    lines.append("")
+    for row, table in zip(models, tables):
       widest = sorted(table, key=lambda n: -spread(table[n]))[:3]
-      lines += ["", "- Widest spreads: " + "; ".join(f"{n} {spread(table[n]):.1f} points" for n in widest) + ".", ""]
+      lines.append(f"- `{row['model']}`, widest spreads: "
+                   + "; ".join(f"{n} {spread(table[n]):.1f} points" for n in widest) + ".")
+    lines.append("")
   lines.append(end)
   return "\n".join(lines)
 

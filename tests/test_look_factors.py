@@ -65,12 +65,17 @@ def test_the_section_is_written_from_the_rooms_and_outcomes():
                                      "outcomes": ["landed_on_platform", "crashed", "did_not_land",
                                                   "landed_on_platform"],
                                      "measured": "2026-12-24", "command": "run", "machine": "x86_64"}}}
+  measured["rows"]["n/heldout"] = {**measured["rows"]["m/heldout"], "model": "n", "landed_on_platform": 0.25,
+                                   "outcomes": ["crashed", "crashed", "crashed", "landed_on_platform"]}
   text = study.section(measured)
-  assert "Held-out looks, 4 rooms, `m`: 50.0% landed on the platform." in text
-  assert "| lights | 0.0 | 1: 50.0% (2) | 2: 50.0% (2) |" in text
+  assert "Held-out looks, 4 rooms; landed on the platform: `m` 50.0%, `n` 25.0%." in text
+  assert "| quantity | group (rooms) | `m` | `n` |" in text
+  assert "| lights | spread | 0.0 | 50.0 |\n| | 1 (2) | 50.0% | 0.0% |\n| | 2 (2) | 50.0% | 50.0% |" in text
+  assert "- `n`, widest spreads: lights 50.0 points;" in text
   assert text.startswith(docs.markers("look-factors")[0]) and text.endswith(docs.markers("look-factors")[1])
+  assert study.check_models(["tello-fisheye-random", "recurrent-tuned-dagger-random-augment"])
   with pytest.raises(SystemExit, match="unknown model 'nope'"):
-    study.model_dir("nope")
+    study.check_models(["tello-fisheye", "nope"])
 
 
 def test_the_look_factors_section_agrees_with_its_measurement_file():
@@ -83,3 +88,27 @@ def test_the_look_factors_section_agrees_with_its_measurement_file():
     assert len(row["outcomes"]) == row["flights"] == rooms["flights"]
     assert row["landed_on_platform"] == round(float(np.mean([o == "landed_on_platform" for o in row["outcomes"]])), 4)
     assert all(len(v) == rooms["flights"] for v in rooms["factors"].values())
+
+
+def _groups(measured: dict, model: str, look: str, factor: str, outcome: str = "landed_on_platform") -> list[dict]:
+  row = measured["rows"][f"{model}/{look}"]
+  return study.groups(study.FACTORS[factor][0], measured["rooms"][look]["factors"][factor],
+                      [o == outcome for o in row["outcomes"]])
+
+
+def test_the_readme_figures_of_the_look_factors_come_from_its_measurement_file():
+  measured = study_common.load(study.MEASUREMENTS, study.VERSION, None, "run the study")
+  readme = " ".join((ROOT / "README.md").read_text().split())
+  floor, pct = "floor's tint, grey", lambda g: f"{100 * g['landed_on_platform']:.1f}%"
+  held_out, drawn = (_groups(measured, "tello-fisheye-random", look, floor) for look in ("heldout", "random"))
+  never = _groups(measured, "tello-fisheye-random", "heldout", floor, "did_not_land")
+  assert (f"lands {pct(held_out[0])} of the held-out rooms in the darkest quarter of floor tints and "
+          f"{pct(held_out[-1])} in the brightest (random looks: {pct(drawn[0])} and {pct(drawn[-1])}), and it "
+          f"never lands in {pct(never[0])} of those dark rooms ({pct(never[-1])} of the bright ones)") in readme
+  quarters = [_groups(measured, r["model"], r["look"], floor) for r in measured["rows"].values()
+              if r["model"] != "tello-fisheye"]  # (the others are trained on random looks)
+  spreads = [100 * (q[-1]["landed_on_platform"] - q[0]["landed_on_platform"]) for q in quarters]
+  assert f"loses {min(spreads):.1f} to {max(spreads):.1f} points between the two quarters" in readme
+  lights = [study.spread(_groups(measured, m, "heldout", "lights"))
+            for m in ("tello-fisheye-random", "recurrent-tuned-teacher-dagger-twins-random-augment")]
+  assert f"{lights[0]:.1f} points under held-out looks, {lights[1]:.1f} without the filter" in readme
