@@ -14,8 +14,8 @@ landings on the platform are counted. Since a look's draws are independent of th
 and of each other, a quantity that costs nothing lands as often in each of its groups, up to the
 binomial spread of a group's rooms (about 3 points at 250 rooms and 80%). Each room's outcome,
 quantities and redraws (with its flight index, what draws the room again) go to
-studies/measurements/look_factors.json (in git), so other groupings need no flight again; section `look-factors` of docs/results.md is written from it (`--write-only`: from the file
-alone).
+studies/measurements/look_factors.json (in git), so other groupings need no flight again; section
+`look-factors` of docs/results.md is written from it (`--write-only`: from the file alone).
 """
 
 import argparse
