@@ -303,11 +303,10 @@ def section(study: dict) -> str:
                                                                             study["rows"][k]["samples"], seed(k)))}
   first = next(iter(rows.values()))
   flights, val_flights = first["flights"], first["val_flights"]
-  runs = sorted({(r["measured"], r["command"], r["machine"]) for r in rows.values()})
   default = next((k for k in SHIPPED if k in rows), None)  # the default model's row, or the thesis network's
   shipped = rows[default]["validation"]["landed_on_platform"] if default else None
   lines = [begin, "## Room looks: pilots trained in the grey room and on random looks", "",
-           "; ".join(f"{date}, `{command}` on {machine} (CPU only)" for date, command, machine in runs)
+           study_common.measured_by(rows.values())
            + f". The same {flights} test rooms (seed 0) under each look (landed on the platform / crashed); "
            "`heldout` looks are never drawn in training. "
            "`bc-*`: the thesis network by behaviour cloning (target set) on the table's number of oracle samples "

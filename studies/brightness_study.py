@@ -147,9 +147,8 @@ def section(study: dict) -> str:
   """Section `brightness` of docs/results.md from the measurement file."""
   begin, end = docs.markers("brightness")
   rows = study["rows"]
-  runs = sorted({(r["measured"], r["command"], r["machine"]) for r in rows.values()})
   lines = [begin, "## Dim and blurred rooms: landings by how bright and how sharp a look is", "",
-           "; ".join(f"{date}, `{command}` on {machine} (CPU only)" for date, command, machine in runs)
+           study_common.measured_by(rows.values())
            + f". The {SPLIT} rooms (seed 0; never the test rooms) under drawn looks, split into quarters by the "
            "mean grey level of each room's first view (the camera at the start, at takeoff height, with the look's "
            "camera effects; the same frames for every model). Landed on the platform in each quarter (its rooms); "

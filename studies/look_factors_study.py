@@ -192,9 +192,8 @@ def section(study: dict) -> str:
   """Section `look-factors` of docs/results.md from the measurement file."""
   begin, end = docs.markers("look-factors")
   rows = study["rows"]
-  runs = sorted({(r["measured"], r["command"], r["machine"]) for r in rows.values()})
   lines = [begin, "## Which draws of a look cost a pilot its landings", "",
-           "; ".join(f"{date}, `{command}` on {machine} (CPU only)" for date, command, machine in runs)
+           study_common.measured_by(rows.values())
            + f". The {SPLIT} rooms (seed 0; never the test rooms) under drawn looks, the same rooms for every "
            "model, grouped by each quantity their looks draw: by its values, or by quarters of them over the rooms "
            "(`none`: the rooms that draw none of it, apart; the obstacles' rows leave out rooms without obstacles; "

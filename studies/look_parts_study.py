@@ -78,10 +78,9 @@ def section(study: dict, looks: dict) -> str:
   (`looks`: its measurement file), whose full-look and grey-room figures fly the same rooms."""
   begin, end = docs.markers("look-parts")
   rows = {k: r for k, r in study["rows"].items() if k in looks["rows"]}
-  runs = sorted({(r["measured"], r["command"], r["machine"]) for r in rows.values()})
   parts = [p for p in PARTS if any(p in r["without"] for r in rows.values())]
   lines = [begin, "## Which part of a held-out look costs a pilot its landings", "",
-           "; ".join(f"{date}, `{command}` on {machine} (CPU only)" for date, command, machine in runs)
+           study_common.measured_by(rows.values())
            + ". The appearance study's test rooms (seed 0) under held-out looks, less one part at a time "
            "(`tello-mj eval --appearance heldout --without PART`): surfaces (textures and colours), lights, camera "
            "effects (all of them; or one: tone for exposure and gamma, blur, noise, jpeg for its blocks) or the "

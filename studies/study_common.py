@@ -38,6 +38,12 @@ def save(path: pathlib.Path, study: dict, indent: int | None = 1) -> None:
   tmp.replace(path)
 
 
+def measured_by(rows) -> str:
+  """The runs that measured `rows` (each its date, command and machine), in order, as a section cites them."""
+  runs = sorted({(r["measured"], r["command"], r["machine"]) for r in rows})
+  return "; ".join(f"{date}, `{command}` on {machine} (CPU only)" for date, command, machine in runs)
+
+
 def train_once(config, data: pathlib.Path, run: pathlib.Path) -> float:
   """Trains `run` on `data` with train_jax.train.TrainConfig `config` unless it finished (an
   interrupted run resumes); the seconds its epochs took."""
