@@ -63,8 +63,8 @@ def _obstacle_contrast(params: scene.SceneParams) -> float | None:
   """The smallest difference of grey between an obstacle's tint (its shade times the obstacles'
   colour) and the walls' tint; None in a room without obstacles."""
   look = params.appearance
-  walls, tint = _luma(look.surface("walls").rgb), np.asarray(look.surface("obstacles").rgb)
-  return min((abs(_luma(np.clip(tint * (0.55 + o.grey), 0, 1)) - walls) for o in params.obstacles), default=None)
+  walls, tint = _luma(look.surface("walls").rgb), look.surface("obstacles").rgb
+  return min((abs(_luma(appearance.obstacle_rgb(tint, o.grey)) - walls) for o in params.obstacles), default=None)
 
 
 # name -> (how its rooms are grouped, what it reads from a room): "values" groups by the values it
@@ -120,7 +120,7 @@ def groups(kind: str, values: list, landed: list[bool]) -> list[dict]:
   which = np.clip(np.searchsorted(edges, v, side="right") - 1, 0, QUARTERS - 1)
   for q in range(QUARTERS):
     if (which == q).any():
-      out.append({"group": f"{edges[q]:.3g}-{edges[q + 1]:.3g}", "rooms": int((which == q).sum()),
+      out.append({"group": f"{edges[q]:.3g} to {edges[q + 1]:.3g}", "rooms": int((which == q).sum()),
                   "landed_on_platform": round(float(ok[which == q].mean()), 4)})
   return out
 

@@ -51,7 +51,7 @@ def test_rooms_are_grouped_by_values_and_by_quarters_with_the_undrawn_apart():
   quarters = study.groups("quarters", [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0], landed)
   assert [g["rooms"] for g in quarters] == [2, 2, 2, 2]
   assert [g["landed_on_platform"] for g in quarters] == [0.5, 1.0, 0.5, 0.5]
-  assert quarters[0]["group"] == "1-2.75" and quarters[-1]["group"] == "6.25-8"
+  assert quarters[0]["group"] == "1 to 2.75" and quarters[-1]["group"] == "6.25 to 8"
   with_none = study.groups("quarters+none", [0.0, 0.0, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0], landed)
   assert with_none[0] == {"group": "none", "rooms": 2, "landed_on_platform": 0.5}
   assert sum(g["rooms"] for g in with_none) == 8

@@ -114,6 +114,12 @@ def texture(texture_id: int, size: int = TEXTURE_SIZE) -> np.ndarray:
   return np.round(255 * (lo + (hi - lo) * v)).astype(np.uint8)
 
 
+def obstacle_rgb(tint, grey: float) -> np.ndarray:
+  """The RGB of an obstacle of shade `grey` (scene.Obstacle.grey) under the obstacles' `tint`: each
+  keeps its own shade, so neighbouring obstacles stay apart in the image."""
+  return np.clip(np.asarray(tint, float) * (0.55 + grey), 0, 1)
+
+
 def hue_bin(hue_deg: float) -> int:
   return int(hue_deg % 360 // HUE_BIN)
 

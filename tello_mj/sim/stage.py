@@ -91,7 +91,7 @@ class _LookArrays:
       m.geom_matid[used] = mat
     if "obstacles" in drawn:
       for o, gid in zip(params.obstacles, self.surfaces["obstacles"]):  # each keeps its own shade
-        m.geom_rgba[gid] = (*np.clip(np.array(drawn["obstacles"].rgb) * (0.55 + o.grey), 0, 1), 1.0)
+        m.geom_rgba[gid] = (*looks.obstacle_rgb(drawn["obstacles"].rgb, o.grey), 1.0)
     if "platform" in drawn:
       m.mat_rgba[self.marker] = (*drawn["platform"].rgb, 1.0)
     if not look.lights:  # (a look without its lights keeps the grey room's)
