@@ -131,6 +131,35 @@ def spread(group_list: list[dict]) -> float:
   return 100 * (max(shares) - min(shares))
 
 
+PICTURE = "look_factors_floor.png"  # in docs/img
+PICTURED = {("tello-fisheye-random", "heldout"): (180, 120, 40), ("tello-fisheye-random", "random"): (230, 190, 120),
+            ("tello-fisheye", "heldout"): (40, 40, 200), ("tello-fisheye", "random"): (130, 130, 240)}  # BGR
+
+
+def picture(study: dict, img: pathlib.Path = docs.RESULTS.parent / "img") -> pathlib.Path:
+  """docs/img/look_factors_floor.png from the measurement file: landed on the platform by the
+  floor's tint (each quarter at its rooms' median), for the shipped models measured, each look."""
+  from tello_mj.pipeline import files, plots
+  floor, series = "floor's tint, grey", []
+  for (model, look), colour in PICTURED.items():
+    row = study["rows"].get(f"{model}/{look}")
+    if row is None:
+      continue
+    tints = np.array(study["rooms"][look]["factors"][floor], float)
+    edges = np.quantile(tints, np.linspace(0, 1, QUARTERS + 1))
+    which = np.clip(np.searchsorted(edges, tints, side="right") - 1, 0, QUARTERS - 1)  # (as `groups`)
+    landed = groups(FACTORS[floor][0], list(tints), [o == "landed_on_platform" for o in row["outcomes"]])
+    series.append((f"{model}, {LOOK_NAMES[look].lower()}",
+                   [(float(np.median(tints[which == q])), 100 * g["landed_on_platform"]) for q, g in enumerate(landed)],
+                   colour))
+  path = img / PICTURE
+  low = min(y for _, points, _ in series for _, y in points)
+  files.write_png(path, plots.scatter(series, "landed on the platform by the floor's tint (validation rooms)",
+                                      "floor's tint, grey (quarter's median)", "landed %", connect=True, y_max=100,
+                                      y_min=10 * (low // 10), width=900))
+  return path
+
+
 def check_models(names: list[str]) -> list[str]:
   """`names`, each a shipped model or an appearance-study row; SystemExit naming the first that is neither."""
   shipped = sorted(p.name for p in MODELS_DIR.iterdir() if (p / "model.json").exists())
@@ -185,6 +214,7 @@ def main() -> None:
         "machine": f"{platform.machine()}, {os.cpu_count()} cores"}
     study_common.save(args.measurements, study, indent=None)  # (long columns: one line)
     print(name, args.look, study["rows"][f"{name}/{args.look}"]["landed_on_platform"], flush=True)
+  picture(study)
   docs.write_section("look-factors", section(study), docs.RESULTS)
 
 
@@ -201,7 +231,8 @@ def section(study: dict) -> str:
            "model's best group less its worst, in points. A look's draws are independent of the room and of each "
            "other, so a quantity that costs nothing spreads only by chance: about 3 points for groups of 250 rooms "
            "at 80%, 4 for groups of 125. `tello-fisheye` is trained in the grey room, `tello-fisheye-random` on "
-           "random looks; other models are rows of the appearance study (section \"Room looks\").", ""]
+           "random looks; other models are rows of the appearance study (section \"Room looks\").", "",
+           f"![landed on the platform by the floor's tint](img/{PICTURE})", ""]
   for look, rooms in study["rooms"].items():
     models = [r for r in rows.values() if r["look"] == look]
     tables = []

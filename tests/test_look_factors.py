@@ -114,3 +114,23 @@ def test_the_readme_figures_of_the_look_factors_come_from_its_measurement_file()
   assert all([g["group"] for g in by_count] == ["1", "2", "3"] for by_count in lights)
   lights = [100 * (g[-1]["landed_on_platform"] - g[0]["landed_on_platform"]) for g in lights]  # three lights less one
   assert f"{lights[0]:.1f} points under held-out looks, {lights[1]:.1f} without the filter" in readme
+
+
+def test_the_picture_draws_each_shipped_model_and_look_measured(tmp_path):
+  import cv2
+  rooms = {"flights": 8, "factors": {name: [None] * 8 for name in study.FACTORS}}
+  rooms["factors"]["floor's tint, grey"] = [0.3, 0.35, 0.5, 0.55, 0.6, 0.65, 0.8, 0.9]
+  row = {"model": "tello-fisheye-random", "look": "heldout", "flights": 8,
+         "outcomes": ["crashed", "did_not_land", "landed_on_platform", "crashed"] + ["landed_on_platform"] * 4}
+  measured = {"version": study.VERSION, "rooms": {"heldout": rooms}, "rows": {"tello-fisheye-random/heldout": row}}
+  image = cv2.imread(str(study.picture(measured, tmp_path)))
+  assert image.shape == (480, 900, 3)
+  drawn = np.all(image == study.PICTURED[("tello-fisheye-random", "heldout")], axis=-1)
+  assert drawn.sum() > 100  # its line and points
+  for other in ("random",):  # no row, no line
+    assert not np.all(image == study.PICTURED[("tello-fisheye-random", other)], axis=-1).any()
+  shares = [g["landed_on_platform"] for g in study.groups("quarters", rooms["factors"]["floor's tint, grey"],
+                                                           [o == "landed_on_platform" for o in row["outcomes"]])]
+  assert shares == [0.0, 0.5, 1.0, 1.0]
+  cols = np.flatnonzero(drawn[70:].any(axis=0))  # (below the legend)
+  assert 60 + (900 - 80) * 0.3 < cols.min() < 60 + (900 - 80) * 0.35  # from the darkest quarter's median, 0.325
