@@ -239,9 +239,10 @@ def section(study: dict) -> str:
     for row in models:
       landed = [o == "landed_on_platform" for o in row["outcomes"]]
       tables.append({name: groups(FACTORS[name][0], rooms["factors"][name], landed) for name in FACTORS})
-    lines += [f"{LOOK_NAMES[look]} looks, {rooms['flights']} rooms; landed on the platform: "
-              + ", ".join(f"`{r['model']}` {100 * r['landed_on_platform']:.1f}%" for r in models) + ".", "",
-              "| quantity | group (rooms) | " + " | ".join(f"`{r['model']}`" for r in models) + " |",
+    lines += [f"{LOOK_NAMES[look]} looks, {rooms['flights']} rooms; the columns' models and their landings on the "
+              "platform: " + ", ".join(f"{k} `{r['model']}` {100 * r['landed_on_platform']:.1f}%"
+                                       for k, r in enumerate(models, 1)) + ".", "",
+              "| quantity | group (rooms) | " + " | ".join(str(k) for k in range(1, len(models) + 1)) + " |",
               "|---|---|" + "---:|" * len(models)]
     for name in FACTORS:
       lines.append(f"| {name} | spread | " + " | ".join(f"{spread(t[name]):.1f}" for t in tables) + " |")

@@ -68,8 +68,9 @@ def test_the_section_is_written_from_the_rooms_and_outcomes():
   measured["rows"]["n/heldout"] = {**measured["rows"]["m/heldout"], "model": "n", "landed_on_platform": 0.25,
                                    "outcomes": ["crashed", "crashed", "crashed", "landed_on_platform"]}
   text = study.section(measured)
-  assert "Held-out looks, 4 rooms; landed on the platform: `m` 50.0%, `n` 25.0%." in text
-  assert "| quantity | group (rooms) | `m` | `n` |" in text
+  assert ("Held-out looks, 4 rooms; the columns' models and their landings on the platform: 1 `m` 50.0%, "
+          "2 `n` 25.0%.") in text
+  assert "| quantity | group (rooms) | 1 | 2 |" in text
   assert "| lights | spread | 0.0 | 50.0 |\n| | 1 (2) | 50.0% | 0.0% |\n| | 2 (2) | 50.0% | 50.0% |" in text
   assert "- `n`, widest spreads: lights 50.0 points;" in text
   assert text.startswith(docs.markers("look-factors")[0]) and text.endswith(docs.markers("look-factors")[1])
