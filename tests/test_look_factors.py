@@ -110,6 +110,9 @@ def test_the_readme_figures_of_the_look_factors_come_from_its_measurement_file()
               if r["model"] != "tello-fisheye"]  # (the others are trained on random looks)
   spreads = [100 * (q[-1]["landed_on_platform"] - q[0]["landed_on_platform"]) for q in quarters]
   assert f"loses {min(spreads):.1f} to {max(spreads):.1f} points between the two quarters" in readme
+  scratch = _groups(measured, "recurrent-dagger-random-augment", "heldout", floor)
+  assert (f"lands as often in those dark rooms, {pct(scratch[0])}, and less in the bright ones, "
+          f"{pct(scratch[-1])}") in readme
   lights = [_groups(measured, m, "heldout", "lights")
             for m in ("tello-fisheye-random", "recurrent-tuned-teacher-dagger-twins-random-augment")]
   assert all([g["group"] for g in by_count] == ["1", "2", "3"] for by_count in lights)
