@@ -19,11 +19,14 @@ studies/measurements/look_factors.json (in git), so other groupings need no flig
 """
 
 import argparse
+import dataclasses
 import datetime
+import math
 import os
 import pathlib
 import platform
 import sys
+import tempfile
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")
@@ -116,13 +119,19 @@ def groups(kind: str, values: list, landed: list[bool]) -> list[dict]:
     known = [(v, ok) for v, ok in known if v != 0]
   v = np.array([v for v, _ in known], float)
   ok = np.array([ok for _, ok in known], bool)
-  edges = np.quantile(v, np.linspace(0, 1, QUARTERS + 1))
-  which = np.clip(np.searchsorted(edges, v, side="right") - 1, 0, QUARTERS - 1)
+  edges, which = quarters(v)
   for q in range(QUARTERS):
     if (which == q).any():
       out.append({"group": f"{edges[q]:.3g} to {edges[q + 1]:.3g}", "rooms": int((which == q).sum()),
                   "landed_on_platform": round(float(ok[which == q].mean()), 4)})
   return out
+
+
+def quarters(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+  """The QUARTERS + 1 edges of `values`' quarters and each value's quarter (0: the lowest), closed
+  below, the last one closed above too."""
+  edges = np.quantile(values, np.linspace(0, 1, QUARTERS + 1))
+  return edges, np.clip(np.searchsorted(edges, values, side="right") - 1, 0, QUARTERS - 1)
 
 
 def spread(group_list: list[dict]) -> float:
@@ -146,8 +155,7 @@ def picture(study: dict, img: pathlib.Path = docs.RESULTS.parent / "img") -> pat
     if row is None:
       continue
     tints = np.array(study["rooms"][look]["factors"][floor], float)
-    edges = np.quantile(tints, np.linspace(0, 1, QUARTERS + 1))
-    which = np.clip(np.searchsorted(edges, tints, side="right") - 1, 0, QUARTERS - 1)  # (as `groups`)
+    _, which = quarters(tints)
     landed = groups(FACTORS[floor][0], list(tints), [o == "landed_on_platform" for o in row["outcomes"]])
     series.append((f"{model}, {LOOK_NAMES[look].lower()}",
                    [(float(np.median(tints[which == q])), 100 * g["landed_on_platform"]) for q, g in enumerate(landed)],
@@ -158,6 +166,51 @@ def picture(study: dict, img: pathlib.Path = docs.RESULTS.parent / "img") -> pat
                                       "floor's tint, grey (quarter's median)", "landed %", connect=True, y_max=100,
                                       y_min=10 * (low // 10), width=900))
   return path
+
+
+FLOOR = "floor's tint, grey"
+LIGHT_FLOOR = (0.85, 0.85, 0.85)  # the tint `--again` gives a dark floor: about the grey room's floor
+
+
+def facing(params: scene.SceneParams) -> scene.SceneParams:
+  """The room with the drone's start turned to face the platform (forward is (cos yaw, sin yaw))."""
+  start, platform = params.start, params.platform
+  return dataclasses.replace(params, start=scene.Pose2D(start.x, start.y, math.atan2(platform.y - start.y,
+                                                                                      platform.x - start.x)))
+
+
+def light_floor(params: scene.SceneParams) -> scene.SceneParams:
+  """The room with its floor's tint LIGHT_FLOOR and every other draw of its look as it was."""
+  look = params.appearance
+  surfaces = tuple((name, dataclasses.replace(s, rgb=LIGHT_FLOOR) if name == "floor" else s)
+                   for name, s in look.surfaces)
+  return dataclasses.replace(params, appearance=dataclasses.replace(look, surfaces=surfaces))
+
+
+AGAIN = {"as drawn": lambda params: params, "facing the platform": facing, "light floor": light_floor}
+
+
+def lost_rooms(rooms: dict, row: dict) -> list[int]:
+  """The rooms of the darkest quarter of floor tints that `row`'s model never landed in."""
+  _, which = quarters(np.array(rooms["factors"][FLOOR], float))
+  return [k for k, (q, outcome) in enumerate(zip(which, row["outcomes"])) if q == 0 and outcome == "did_not_land"]
+
+
+def fly_again(config: evaluate.EvalConfig, rooms: dict, row: dict, policy, workers: int) -> dict:
+  """`row`'s lost rooms (lost_rooms) flown again by `policy` in each way of AGAIN, each room saved as
+  a scene (its look, start and platform) and flown by `eval --scenes`: the outcome counts of each."""
+  lost, counts = lost_rooms(rooms, row), {}
+  with tempfile.TemporaryDirectory() as tmp:
+    for way, change in AGAIN.items():
+      paths = []
+      for k in lost:
+        paths.append(pathlib.Path(tmp) / f"{len(paths)}.json")
+        scene.save_scene(change(brightness_study.room(config, {"flight": k, "redraws": rooms["redraws"][k]})),
+                         paths[-1])
+      records = evaluate.run(dataclasses.replace(config, flights=len(paths), scenes=tuple(paths)), policy,
+                             workers=workers) if paths else []
+      counts[way] = {o: sum(r["outcome"] == o for r in records) for o in ("landed_on_platform", "did_not_land")}
+  return {"rooms": len(lost), "ways": counts}
 
 
 def check_models(names: list[str]) -> list[str]:
@@ -189,31 +242,46 @@ def main() -> None:
   parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/appearance"))
   parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
   parser.add_argument("--write-only", action="store_true", help="write docs/results.md from the measurement file")
+  parser.add_argument("--again", action="store_true",
+                      help="also fly the darkest-floor rooms each model never landed in again: as drawn, facing the "
+                           "platform, and with a light floor (a row already measured is not flown again)")
   args = parser.parse_args()
   study = study_common.load(args.measurements, VERSION, {"rooms": {}, "rows": {}}, "measure its rows again")
   names = [] if args.write_only else check_models([n for n in args.models.split(",") if n])
   command = (f"python studies/look_factors_study.py --models {args.models} --look {args.look} "
-             f"--flights {args.flights} --workers {args.workers}")
+             f"--flights {args.flights} --workers {args.workers}" + (" --again" if args.again else ""))
   config = evaluate.EvalConfig(flights=args.flights, split=SPLIT, appearance=args.look)
+  machine = {"measured": str(datetime.date.today()), "command": command,
+             "machine": f"{platform.machine()}, {os.cpu_count()} cores"}
   for name in names:
-    records = evaluate.run(config, ModelPolicy(model_dir(args, name), "fisheye"), workers=args.workers,
+    policy, key = ModelPolicy(model_dir(args, name), "fisheye"), f"{name}/{args.look}"
+    if args.again and study["rows"].get(key, {}).get("flights") == args.flights:
+      study.setdefault("again", {})[key] = {**fly_again(config, study["rooms"][args.look], study["rows"][key], policy,
+                                                        args.workers), **machine}
+      study_common.save(args.measurements, study, indent=None)
+      print(name, args.look, "again", study["again"][key]["ways"], flush=True)
+      continue
+    records = evaluate.run(config, policy, workers=args.workers,
                            progress=lambda done: print(f"\r{name}: {len(done)}/{args.flights} flights", end="",
                                                        file=sys.stderr, flush=True))
     print(file=sys.stderr)
     rooms = study["rooms"].get(args.look)
     if rooms is None or rooms["flights"] != args.flights:  # the rooms' quantities: once per look
       study["rows"] = {k: r for k, r in study["rows"].items() if r["look"] != args.look}  # (other rooms' rows)
+      study["again"] = {k: a for k, a in study.get("again", {}).items() if k in study["rows"]}
       drawn = [factors(brightness_study.room(config, r)) for r in records]
       rooms = study["rooms"][args.look] = {"flights": args.flights, "redraws": [r["redraws"] for r in records],
                                            "factors": {f: [d[f] for d in drawn] for f in FACTORS}}
     outcomes = [r["outcome"] for r in records]
-    study["rows"][f"{name}/{args.look}"] = {
-        "model": name, "look": args.look, "flights": args.flights, "outcomes": outcomes,
-        "landed_on_platform": round(float(np.mean([o == "landed_on_platform" for o in outcomes])), 4),
-        "measured": str(datetime.date.today()), "command": command,
-        "machine": f"{platform.machine()}, {os.cpu_count()} cores"}
+    study["rows"][key] = {"model": name, "look": args.look, "flights": args.flights, "outcomes": outcomes,
+                          "landed_on_platform": round(float(np.mean([o == "landed_on_platform" for o in outcomes])), 4),
+                          **machine}
+    study.get("again", {}).pop(key, None)  # (flown for the row this replaces)
+    if args.again:
+      study.setdefault("again", {})[key] = {**fly_again(config, rooms, study["rows"][key], policy, args.workers),
+                                            **machine}
     study_common.save(args.measurements, study, indent=None)  # (long columns: one line)
-    print(name, args.look, study["rows"][f"{name}/{args.look}"]["landed_on_platform"], flush=True)
+    print(name, args.look, study["rows"][key]["landed_on_platform"], flush=True)
   picture(study)
   docs.write_section("look-factors", section(study), docs.RESULTS)
 
@@ -221,9 +289,9 @@ def main() -> None:
 def section(study: dict) -> str:
   """Section `look-factors` of docs/results.md from the measurement file."""
   begin, end = docs.markers("look-factors")
-  rows = study["rows"]
+  rows, again = study["rows"], study.get("again", {})
   lines = [begin, "## Which draws of a look cost a pilot its landings", "",
-           study_common.measured_by(rows.values())
+           study_common.measured_by([*rows.values(), *again.values()])
            + f". The {SPLIT} rooms (seed 0; never the test rooms) under drawn looks, the same rooms for every "
            "model, grouped by each quantity their looks draw: by its values, or by quarters of them over the rooms "
            "(`none`: the rooms that draw none of it, apart; the obstacles' rows leave out rooms without obstacles; "
@@ -255,6 +323,17 @@ def section(study: dict) -> str:
       lines.append(f"- `{row['model']}`, widest spreads: "
                    + "; ".join(f"{n} {spread(table[n]):.1f} points" for n in widest) + ".")
     lines.append("")
+    flown = [(r, again[f"{r['model']}/{look}"]) for r in models if f"{r['model']}/{look}" in again]
+    if flown:
+      lines += [f"The rooms in the darkest quarter of floor tints that a model never landed in, flown again by it "
+                f"(`--again`): as drawn, from the same start turned to face the platform, and with only the floor's "
+                f"tint made light grey ({LIGHT_FLOOR[0]:g}); each room saved as a scene and flown by `eval --scenes`. "
+                "Landed on the platform / never landed, of its rooms:", "",
+                "| model | rooms | " + " | ".join(AGAIN) + " |", "|---|---:|" + "---:|" * len(AGAIN)]
+      for row, a in flown:
+        lines.append(f"| `{row['model']}` | {a['rooms']} | " + " | ".join(
+            f"{a['ways'][w]['landed_on_platform']} / {a['ways'][w]['did_not_land']}" for w in AGAIN) + " |")
+      lines.append("")
   lines.append(end)
   return "\n".join(lines)
 

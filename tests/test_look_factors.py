@@ -14,6 +14,7 @@ import look_factors_study as study  # noqa: E402
 import study_common  # noqa: E402
 
 import docs  # noqa: E402
+from tello_mj.pipeline import evaluate, flight  # noqa: E402
 from tello_mj.sim import appearance, scene  # noqa: E402
 from tello_mj.sim.config import RoomConfig  # noqa: E402
 
@@ -138,3 +139,47 @@ def test_the_picture_draws_each_shipped_model_and_look_measured(tmp_path):
   assert shares == [0.0, 0.5, 1.0, 1.0]
   cols = np.flatnonzero(drawn[70:].any(axis=0))  # (below the legend)
   assert 60 + (900 - 80) * 0.3 < cols.min() < 60 + (900 - 80) * 0.35  # from the darkest quarter's median, 0.325
+
+
+class _Spin(flight.Policy):
+  """Takes off, then turns on the spot: never lands (picklable, the same in every room)."""
+
+  name = "spin"
+
+  def __call__(self, obs: flight.Observation) -> int:
+    return 0 if obs.step == 0 else 3
+
+
+def test_the_lost_dark_floor_rooms_fly_again_as_drawn_facing_the_platform_and_with_a_light_floor():
+  params = _room("heldout", 5, n_obstacles=2)
+  turned = study.facing(params)
+  to_platform = np.array([params.platform.x - params.start.x, params.platform.y - params.start.y])
+  heading = np.array([np.cos(turned.start.yaw), np.sin(turned.start.yaw)])
+  assert heading @ to_platform / np.linalg.norm(to_platform) == pytest.approx(1.0)
+  assert (turned.start.x, turned.start.y, turned.obstacles, turned.appearance) == (
+      params.start.x, params.start.y, params.obstacles, params.appearance)
+  light = study.light_floor(params)
+  assert light.appearance.surface("floor") == appearance.Surface(params.appearance.surface("floor").texture,
+                                                                  study.LIGHT_FLOOR)
+  for name in appearance.SURFACES[1:]:
+    assert light.appearance.surface(name) == params.appearance.surface(name)
+  assert (light.start, light.appearance.effects, light.appearance.lights) == (
+      params.start, params.appearance.effects, params.appearance.lights)
+  rooms = {"factors": {study.FLOOR: [0.1, 0.2, 0.9, 0.8, 0.15, 0.7, 0.6, 0.5]}}
+  row = {"outcomes": ["did_not_land", "crashed", "did_not_land", "did_not_land", "landed_on_platform", "crashed",
+                      "crashed", "crashed"]}
+  assert study.lost_rooms(rooms, row) == [0]  # (the darkest two: 0.1 never landed, 0.15 landed)
+  config = evaluate.EvalConfig(flights=2, split="validation", appearance="heldout", max_commands=3)
+  records = evaluate.run(config, _Spin(), workers=1)
+  rooms = {"redraws": [r["redraws"] for r in records], "factors": {study.FLOOR: [0.3, 0.6]}}
+  again = study.fly_again(config, rooms, {"outcomes": [r["outcome"] for r in records]}, _Spin(), workers=1)
+  assert [r["outcome"] for r in records] == ["did_not_land"] * 2
+  assert again == {"rooms": 1, "ways": {way: {"landed_on_platform": 0, "did_not_land": 1} for way in study.AGAIN}}
+  measured = {"version": study.VERSION, "rooms": {"heldout": {"flights": 2, "factors": {
+      name: [0.3, 0.6] for name in study.FACTORS}}}, "rows": {"m/heldout": {
+          "model": "m", "look": "heldout", "flights": 2, "landed_on_platform": 0.0, "outcomes": ["did_not_land"] * 2,
+          "measured": "2026-12-24", "command": "run", "machine": "x86_64"}},
+      "again": {"m/heldout": {**again, "measured": "2026-12-24", "command": "run --again", "machine": "x86_64"}}}
+  text = study.section(measured)
+  assert "| model | rooms | as drawn | facing the platform | light floor |\n|---|---:|---:|---:|---:|\n" in text
+  assert "| `m` | 1 | 0 / 1 | 0 / 1 | 0 / 1 |" in text and "`run --again`" in text
