@@ -114,6 +114,11 @@ def test_the_readme_figures_of_the_look_factors_come_from_its_measurement_file()
   scratch = _groups(measured, "recurrent-dagger-random-augment", "heldout", floor)
   assert (f"lands as often in those dark rooms, {pct(scratch[0])}, and less in the bright ones, "
           f"{pct(scratch[-1])}") in readme
+  again = measured["again"]["tello-fisheye-random/heldout"]
+  assert (f"Flown again, the {again['rooms']} dark held-out rooms `tello-fisheye-random` never landed in give it "
+          f"{again['ways']['facing the platform']['landed_on_platform']} landings from a start facing the platform and "
+          f"{again['ways']['light floor']['landed_on_platform']} with only the floor made light grey") in readme
+  assert again["rooms"] == round(never[0]["landed_on_platform"] * never[0]["rooms"])  # (its never-landed rooms)
   lights = [_groups(measured, m, "heldout", "lights")
             for m in ("tello-fisheye-random", "recurrent-tuned-teacher-dagger-twins-random-augment")]
   assert all([g["group"] for g in by_count] == ["1", "2", "3"] for by_count in lights)
