@@ -16,6 +16,12 @@ binomial spread of a group's rooms (about 3 points at 250 rooms and 80%). Each r
 quantities and redraws (with its flight index, what draws the room again) go to
 studies/measurements/look_factors.json (in git), so other groupings need no flight again; section
 `look-factors` of docs/results.md is written from it (`--write-only`: from the file alone).
+
+`--again` flies the rooms of the darkest quarter of floor tints that a model never landed in once
+more, each saved as a scene and flown by `eval --scenes`: as drawn, from the same start turned to
+face the platform, and with only the floor's tint made light grey (AGAIN). A pilot that lands
+once it faces the platform had lost its way; one that lands once the floor is light could not see
+its way on the dark one.
 """
 
 import argparse
@@ -51,6 +57,8 @@ MODELS = ("tello-fisheye", "tello-fisheye-random")
 LOOK_NAMES = {"random": "Random", "heldout": "Held-out"}
 LUMA = np.array([0.299, 0.587, 0.114])  # the grey the camera makes of RGB (OpenCV's RGB2GRAY)
 QUARTERS = 4
+FLOOR = "floor's tint, grey"  # the factor the picture and `--again` follow
+LIGHT_FLOOR = (0.85, 0.85, 0.85)  # the tint `--again` gives a dark floor: about the grey room's floor
 
 
 def _luma(rgb) -> float:
@@ -149,14 +157,14 @@ def picture(study: dict, img: pathlib.Path = docs.RESULTS.parent / "img") -> pat
   """docs/img/look_factors_floor.png from the measurement file: landed on the platform by the
   floor's tint (each quarter at its rooms' median), for the shipped models measured, each look."""
   from tello_mj.pipeline import files, plots
-  floor, series = "floor's tint, grey", []
+  series = []
   for (model, look), colour in PICTURED.items():
     row = study["rows"].get(f"{model}/{look}")
     if row is None:
       continue
-    tints = np.array(study["rooms"][look]["factors"][floor], float)
+    tints = np.array(study["rooms"][look]["factors"][FLOOR], float)
     _, which = quarters(tints)
-    landed = groups(FACTORS[floor][0], list(tints), [o == "landed_on_platform" for o in row["outcomes"]])
+    landed = groups(FACTORS[FLOOR][0], list(tints), [o == "landed_on_platform" for o in row["outcomes"]])
     series.append((f"{model}, {LOOK_NAMES[look].lower()}",
                    [(float(np.median(tints[which == q])), 100 * g["landed_on_platform"]) for q, g in enumerate(landed)],
                    colour))
@@ -166,10 +174,6 @@ def picture(study: dict, img: pathlib.Path = docs.RESULTS.parent / "img") -> pat
                                       "floor's tint, grey (quarter's median)", "landed %", connect=True, y_max=100,
                                       y_min=10 * (low // 10), width=900))
   return path
-
-
-FLOOR = "floor's tint, grey"
-LIGHT_FLOOR = (0.85, 0.85, 0.85)  # the tint `--again` gives a dark floor: about the grey room's floor
 
 
 def facing(params: scene.SceneParams) -> scene.SceneParams:
