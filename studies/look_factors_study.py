@@ -114,25 +114,20 @@ def groups(kind: str, values: list, landed: list[bool]) -> list[dict]:
   each with its label, its room count and its share that landed on the platform. Quarters are
   closed below, the last one closed above too (a value on an inner edge counts in the upper one)."""
   known = [(v, ok) for v, ok in zip(values, landed) if v is not None]
-  out = []
+  group = lambda label, hits: {"group": label, "rooms": len(hits),  # noqa: E731
+                               "landed_on_platform": round(float(np.mean(hits)), 4)}
   if kind == "values":
-    for value in sorted({v for v, _ in known}, key=str):
-      hits = [ok for v, ok in known if v == value]
-      out.append({"group": str(value), "rooms": len(hits), "landed_on_platform": round(float(np.mean(hits)), 4)})
-    return out
+    return [group(str(value), [ok for v, ok in known if v == value])
+            for value in sorted({v for v, _ in known}, key=str)]
+  out = []
   if kind == "quarters+none":
     off = [ok for v, ok in known if v == 0]
-    if off:
-      out.append({"group": "none", "rooms": len(off), "landed_on_platform": round(float(np.mean(off)), 4)})
+    out += [group("none", off)] if off else []
     known = [(v, ok) for v, ok in known if v != 0]
-  v = np.array([v for v, _ in known], float)
-  ok = np.array([ok for _, ok in known], bool)
+  v, ok = np.array([v for v, _ in known], float), np.array([ok for _, ok in known], bool)
   edges, which = quarters(v)
-  for q in range(QUARTERS):
-    if (which == q).any():
-      out.append({"group": f"{edges[q]:.3g} to {edges[q + 1]:.3g}", "rooms": int((which == q).sum()),
-                  "landed_on_platform": round(float(ok[which == q].mean()), 4)})
-  return out
+  return out + [group(f"{edges[q]:.3g} to {edges[q + 1]:.3g}", ok[which == q]) for q in range(QUARTERS)
+                if (which == q).any()]
 
 
 def quarters(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -259,33 +254,29 @@ def main() -> None:
              "machine": f"{platform.machine()}, {os.cpu_count()} cores"}
   for name in names:
     policy, key = ModelPolicy(model_dir(args, name), "fisheye"), f"{name}/{args.look}"
-    if args.again and study["rows"].get(key, {}).get("flights") == args.flights:
+    if not (args.again and study["rows"].get(key, {}).get("flights") == args.flights):  # (--again: a row once)
+      records = evaluate.run(config, policy, workers=args.workers,
+                             progress=lambda done: print(f"\r{name}: {len(done)}/{args.flights} flights", end="",
+                                                         file=sys.stderr, flush=True))
+      print(file=sys.stderr)
+      rooms = study["rooms"].get(args.look)
+      if rooms is None or rooms["flights"] != args.flights:  # the rooms' quantities: once per look
+        study["rows"] = {k: r for k, r in study["rows"].items() if r["look"] != args.look}  # (other rooms' rows)
+        study["again"] = {k: a for k, a in study.get("again", {}).items() if k in study["rows"]}
+        drawn = [factors(brightness_study.room(config, r)) for r in records]
+        study["rooms"][args.look] = {"flights": args.flights, "redraws": [r["redraws"] for r in records],
+                                     "factors": {f: [d[f] for d in drawn] for f in FACTORS}}
+      outcomes = [r["outcome"] for r in records]
+      study["rows"][key] = {"model": name, "look": args.look, "flights": args.flights, "outcomes": outcomes,
+                            "landed_on_platform": round(float(np.mean([o == "landed_on_platform" for o in outcomes])),
+                                                        4), **machine}
+      study.get("again", {}).pop(key, None)  # (flown for the row this replaces)
+      print(name, args.look, study["rows"][key]["landed_on_platform"], flush=True)
+    if args.again:
       study.setdefault("again", {})[key] = {**fly_again(config, study["rooms"][args.look], study["rows"][key], policy,
                                                         args.workers), **machine}
-      study_common.save(args.measurements, study, indent=None)
       print(name, args.look, "again", study["again"][key]["ways"], flush=True)
-      continue
-    records = evaluate.run(config, policy, workers=args.workers,
-                           progress=lambda done: print(f"\r{name}: {len(done)}/{args.flights} flights", end="",
-                                                       file=sys.stderr, flush=True))
-    print(file=sys.stderr)
-    rooms = study["rooms"].get(args.look)
-    if rooms is None or rooms["flights"] != args.flights:  # the rooms' quantities: once per look
-      study["rows"] = {k: r for k, r in study["rows"].items() if r["look"] != args.look}  # (other rooms' rows)
-      study["again"] = {k: a for k, a in study.get("again", {}).items() if k in study["rows"]}
-      drawn = [factors(brightness_study.room(config, r)) for r in records]
-      rooms = study["rooms"][args.look] = {"flights": args.flights, "redraws": [r["redraws"] for r in records],
-                                           "factors": {f: [d[f] for d in drawn] for f in FACTORS}}
-    outcomes = [r["outcome"] for r in records]
-    study["rows"][key] = {"model": name, "look": args.look, "flights": args.flights, "outcomes": outcomes,
-                          "landed_on_platform": round(float(np.mean([o == "landed_on_platform" for o in outcomes])), 4),
-                          **machine}
-    study.get("again", {}).pop(key, None)  # (flown for the row this replaces)
-    if args.again:
-      study.setdefault("again", {})[key] = {**fly_again(config, rooms, study["rows"][key], policy, args.workers),
-                                            **machine}
     study_common.save(args.measurements, study, indent=None)  # (long columns: one line)
-    print(name, args.look, study["rows"][key]["landed_on_platform"], flush=True)
   picture(study)
   docs.write_section("look-factors", section(study), docs.RESULTS)
 
