@@ -43,7 +43,9 @@ through local contrast normalisation (`--input-norm local`, train_jax/contrast.p
 low-pass (`--input-norm lowpass`), `recurrent-tuned-teacher-dagger-twins-exposure-random-augment`
 through a fixed auto-exposure (`--input-norm exposure`), and
 `recurrent-tuned-widened-teacher-dagger-twins-exposure-random-augment` the last with the encoder
-widened as `-widened-` (more room for the looks);
+widened as `-widened-` (more room for the looks), and
+`recurrent-tuned-teacher-dagger-twins-exposure-darkfloor-augment` the same unwidened in rooms of
+`--appearance darkfloor` (random looks, half the floors darker than either family paints one);
 `recurrent-tuned-dagger-mixed-augment`: as
 `recurrent-tuned-dagger-random-augment` in rooms half grey, half random
 (`--appearance mixed`); `recurrent-tuned-dagger-random-augment-blur`: as
@@ -101,7 +103,8 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "recurrent-tuned-teacher-dagger-twins-exposure-random-augment",
          "recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur",
          "recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur-looks",
-         "recurrent-tuned-widened-teacher-dagger-twins-exposure-random-augment")
+         "recurrent-tuned-widened-teacher-dagger-twins-exposure-random-augment",
+         "recurrent-tuned-teacher-dagger-twins-exposure-darkfloor-augment")
 BLUR = appearance.MAX_BLUR["random"]  # `*-augment-blur`: the augmentation's largest blur sigma (px)
 RECURRENT_DAGGER = ("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
                     "recurrent-tuned-dagger-", "recurrent-continued-dagger-", "recurrent-tuned-search-dagger-",
@@ -139,7 +142,7 @@ def key(name: str, samples: int, seed: int = 0) -> str:
 
 def trained_on_random_looks(row_key: str) -> bool:
   """A row trained on random looks (or half of them): the candidates to ship beside the default."""
-  return "-random" in row_key or "-mixed" in row_key
+  return "-random" in row_key or "-mixed" in row_key or "-darkfloor" in row_key
 
 
 def folder(row_key: str) -> str:

@@ -3,7 +3,8 @@ and a small camera-mount jitter, drawn from the room's own generator.
 
 Three families: `default` (today's grey room: nothing is drawn), `random` (for training) and
 `heldout` (for testing what training never saw); the mode `mixed` (for training too) draws each
-room's look from `default` or `random`, half each. The two drawn families share no texture
+room's look from `default` or `random`, half each, and `darkfloor` (for training) a `random` look
+whose floor, in half the rooms, is painted darker than either family paints one. The two drawn families share no texture
 generator, no colour and no light layout: textures come from a fixed bank whose ids are split by
 generator (`RANDOM_GENERATORS` / `HELDOUT_GENERATORS`), hues from alternating 30 deg bins, lights
 from the upper (random) or lower (heldout) part of the room. Textures are grey patterns made with
@@ -19,8 +20,11 @@ import numpy as np
 from tello_mj.sim.effects import CameraEffects
 
 FAMILIES = ("default", "random", "heldout")
-MODES = FAMILIES + ("mixed",)  # what rooms may ask for; "mixed": each room default or random, half each
+MODES = FAMILIES + ("mixed", "darkfloor")  # what rooms may ask for; "mixed": each room default or random, half
+# each; "darkfloor": random looks, half the rooms' floors dark
 MIXED_RANDOM = 0.5  # "mixed": the share of rooms drawn from `random`
+DARK_FLOOR = 0.5  # "darkfloor": the share of rooms whose floor is dark
+DARK_FLOOR_VALUE = (0.15, 0.45)  # "darkfloor": a dark floor's HSV value (both families paint 0.45-1.0)
 SURFACES = ("floor", "ceiling", "walls", "obstacles", "platform")  # the platform: a tint of its marker
 RANDOM_GENERATORS = ("noise", "stripes", "checks")
 HELDOUT_GENERATORS = ("grain", "tiles")
@@ -155,8 +159,12 @@ def _effects(rng: np.random.Generator, family: str) -> CameraEffects:
 def draw(mode: str, rng: np.random.Generator, room_size=(3.3, 3.3, 2.5)) -> Appearance:
   """A room's look from its own generator (`mode`: one of MODES); `default` draws nothing (the
   room's other draws and its pixels stay as they were), `mixed` one number, then a `random` look or
-  the default one."""
+  the default one; `darkfloor` a `random` look (the same draws), then one number and, in
+  DARK_FLOOR of the rooms, its floor's value again from DARK_FLOOR_VALUE (hue and saturation kept)."""
   check_mode(mode)
+  if mode == "darkfloor":
+    look = draw("random", rng, room_size)
+    return _dark_floor(look, float(rng.uniform(*DARK_FLOOR_VALUE))) if rng.random() < DARK_FLOOR else look
   family = mode if mode != "mixed" else "random" if rng.random() < MIXED_RANDOM else "default"
   if family == "default":
     return Appearance()
@@ -168,6 +176,14 @@ def draw(mode: str, rng: np.random.Generator, room_size=(3.3, 3.3, 2.5)) -> Appe
   return Appearance(family=family, surfaces=surfaces, lights=lights, effects=_effects(rng, family),
                     tilt_deg=float(rng.uniform(-5.0, 5.0)), fov_deg=float(rng.uniform(-3.0, 3.0)),
                     noise_seed=int(rng.integers(0, 2**31)))
+
+
+def _dark_floor(look: Appearance, value: float) -> Appearance:
+  """`look` with its floor's tint of HSV value `value`, its hue and saturation kept."""
+  hue, saturation, _ = colorsys.rgb_to_hsv(*look.surface("floor").rgb)
+  rgb = tuple(float(c) for c in colorsys.hsv_to_rgb(hue, saturation, value))
+  return dataclasses.replace(look, surfaces=tuple((name, dataclasses.replace(s, rgb=rgb) if name == "floor" else s)
+                                                  for name, s in look.surfaces))
 
 
 def without(look: Appearance, parts) -> Appearance:
