@@ -344,6 +344,8 @@ def section(study: dict) -> str:
                  if any(n.startswith("recurrent-continued-") for n in rows) else "")
               + ("; `-mixed-`: in rooms half grey, half of random looks (`--appearance mixed`)"
                  if any("-mixed-" in n for n in rows) else "")
+              + ("; `-darkfloor-`: in rooms of random looks, half their floors painted darker than either family "
+                 "paints one (`--appearance darkfloor`)" if any("-darkfloor-" in n for n in rows) else "")
               + ("; `-lcn-`: its frames through local contrast normalisation (`--input-norm local`)"
                  if any("-lcn-" in n for n in rows) else "")
               + (f"; `-lowpass-`: its frames through a fixed Gaussian blur of sigma {contrast.LOWPASS_SIGMA} px "
@@ -434,6 +436,8 @@ def section(study: dict) -> str:
            ("recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur-looks",
             "recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur"),
            ("recurrent-tuned-widened-teacher-dagger-twins-exposure-random-augment",
+            "recurrent-tuned-teacher-dagger-twins-exposure-random-augment"),
+           ("recurrent-tuned-teacher-dagger-twins-exposure-darkfloor-augment",
             "recurrent-tuned-teacher-dagger-twins-exposure-random-augment"))
   sizes = sorted({r["samples"] for r in rows.values()})
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples

@@ -69,6 +69,29 @@ def test_mixed_rooms_are_grey_or_random_half_each_and_never_held_out():
   assert len({a.noise_seed for a in drawn}) == len(drawn)  # each random room its own look
 
 
+def test_darkfloor_rooms_are_random_ones_half_with_a_darker_floor():
+  import colorsys
+  pairs = [(appearance.draw("darkfloor", np.random.default_rng(s)), appearance.draw("random", np.random.default_rng(s)))
+           for s in range(400)]
+  dark = [(d, r) for d, r in pairs if d != r]
+  assert 0.4 < len(dark) / len(pairs) < 0.6 and all(d.family == "random" for d, _ in pairs)
+  hsv = lambda rgb: colorsys.rgb_to_hsv(*rgb)  # noqa: E731
+  values = [hsv(d.surface("floor").rgb)[2] for d, _ in dark]
+  assert appearance.DARK_FLOOR_VALUE[0] <= min(values) and max(values) <= appearance.DARK_FLOOR_VALUE[1]
+  assert min(hsv(s.rgb)[2] for f in ("random", "heldout") for a in _draws(f) for _, s in a.surfaces) >= 0.45
+  for d, r in dark:  # only the floor's value changes: its hue and saturation, every other draw as `random`'s
+    assert np.allclose(hsv(d.surface("floor").rgb)[:2], hsv(r.surface("floor").rgb)[:2])
+    assert dataclasses.replace(d, surfaces=r.surfaces) == r
+    assert [n for (n, a), (_, b) in zip(d.surfaces, r.surfaces) if a != b] == ["floor"]
+
+
+def test_every_mode_is_a_choice_of_the_cli_and_named_on_a_model_card():
+  import ship_model
+
+  from tello_mj.cli import common
+  assert common.APPEARANCES == appearance.MODES and set(ship_model.LOOKS) == set(appearance.MODES)
+
+
 def test_an_unknown_family_is_refused():
   with pytest.raises(ValueError, match="appearance must be one of"):
     appearance.draw("sepia", np.random.default_rng(0))

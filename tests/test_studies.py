@@ -435,6 +435,9 @@ def test_appearance_study_rows_name_their_recipe_and_seed():
   looks = appearance_study.recurrent_dagger("recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur-looks")
   assert (looks["look"], looks["augment_blur"], looks["augment_blur_on"]) == ("random", appearance_study.BLUR, "looks")
   assert (looks["twins"], looks["input_norm"]) == (True, "exposure") and blur["augment_blur_on"] == "all"
+  dark = appearance_study.recurrent_dagger("recurrent-tuned-teacher-dagger-twins-exposure-darkfloor-augment")
+  assert (dark["look"], dark["twins"], dark["input_norm"], dark["augment"]) == ("darkfloor", True, "exposure", True)
+  assert appearance_study.trained_on_random_looks("recurrent-tuned-teacher-dagger-twins-exposure-darkfloor-augment")
   assert appearance_study.key("dagger-random", 50_000, 1) == "dagger-random@50000+seed1"
   assert appearance_study.folder("dagger-random@50000+seed1") == "dagger-random-50000-seed1"
   study = appearance_study.load(appearance_study.MEASUREMENTS)
