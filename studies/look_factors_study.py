@@ -97,6 +97,8 @@ FACTORS = {
     "floor's tint, grey": ("quarters", lambda p: _luma(p.appearance.surface("floor").rgb)),
     "marker's tint, grey": ("quarters", lambda p: _luma(p.appearance.surface("platform").rgb)),
     "obstacles against walls, grey": ("quarters", _obstacle_contrast),
+    "floor less walls, grey": ("quarters", lambda p: _luma(p.appearance.surface("floor").rgb)
+                               - _luma(p.appearance.surface("walls").rgb)),  # below 0: a floor darker than its walls
 }
 
 
@@ -107,6 +109,18 @@ def factors(params: scene.SceneParams) -> dict:
     value = read(params)
     values[name] = round(value, 4) if isinstance(value, float) else value  # (counts stay ints)
   return values
+
+
+def with_every_factor(rooms: dict, look: str) -> dict:
+  """The measured rooms of `look` with every FACTORS quantity: those a file written before a
+  quantity was added lacks are read from the rooms drawn again (their redraws), with no flight."""
+  missing = [name for name in FACTORS if name not in rooms["factors"]]
+  if missing:
+    config = evaluate.EvalConfig(flights=rooms["flights"], split=SPLIT, appearance=look)
+    drawn = [factors(brightness_study.room(config, {"flight": k, "redraws": n}))
+             for k, n in enumerate(rooms["redraws"])]
+    rooms["factors"] |= {name: [d[name] for d in drawn] for name in missing}
+  return rooms
 
 
 def groups(kind: str, values: list, landed: list[bool]) -> list[dict]:
@@ -246,6 +260,7 @@ def main() -> None:
                            "platform, and with a light floor (a row already measured is not flown again)")
   args = parser.parse_args()
   study = study_common.load(args.measurements, VERSION, {"rooms": {}, "rows": {}}, "measure its rows again")
+  study["rooms"] = {look: with_every_factor(rooms, look) for look, rooms in study["rooms"].items()}
   names = [] if args.write_only else check_models([n for n in args.models.split(",") if n])
   command = (f"python studies/look_factors_study.py --models {args.models} --look {args.look} "
              f"--flights {args.flights} --workers {args.workers}" + (" --again" if args.again else ""))
@@ -277,6 +292,7 @@ def main() -> None:
                                                         args.workers), **machine}
       print(name, args.look, "again", study["again"][key]["ways"], flush=True)
     study_common.save(args.measurements, study, indent=None)  # (long columns: one line)
+  study_common.save(args.measurements, study, indent=None)  # (with the quantities with_every_factor added)
   picture(study)
   docs.write_section("look-factors", section(study), docs.RESULTS)
 

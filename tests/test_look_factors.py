@@ -37,6 +37,8 @@ def test_each_quantity_is_read_from_the_rooms_look():
   grey = lambda c: 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2]  # noqa: E731
   by_hand = min(abs(grey(np.clip(tint * (0.55 + o.grey), 0, 1)) - grey(walls)) for o in params.obstacles)
   assert values["obstacles against walls, grey"] == pytest.approx(by_hand, abs=1e-4)
+  floor = look.surface("floor").rgb
+  assert values["floor less walls, grey"] == pytest.approx(grey(floor) - grey(walls), abs=1e-4)
   held_out = study.factors(_room("heldout", 3, n_obstacles=0))
   assert held_out["walls' texture"] in appearance.HELDOUT_GENERATORS
   assert held_out["obstacles' texture"] is None and held_out["obstacles against walls, grey"] is None
@@ -188,3 +190,13 @@ def test_the_lost_dark_floor_rooms_fly_again_as_drawn_facing_the_platform_and_wi
   text = study.section(measured)
   assert "| model | rooms | as drawn | facing the platform | light floor |\n|---|---:|---:|---:|---:|\n" in text
   assert "| `m` | 1 | 0 / 1 | 0 / 1 | 0 / 1 |" in text and "`run --again`" in text
+
+
+def test_a_quantity_a_file_lacks_is_read_from_its_rooms_drawn_again():
+  config = evaluate.EvalConfig(flights=3, split=study.SPLIT, appearance="random")
+  drawn = [study.factors(study.brightness_study.room(config, {"flight": k, "redraws": 0})) for k in range(3)]
+  rooms = {"flights": 3, "redraws": [0, 0, 0],
+           "factors": {f: [d[f] for d in drawn] for f in study.FACTORS if f != "floor less walls, grey"}}
+  filled = study.with_every_factor(rooms, "random")
+  assert filled["factors"]["floor less walls, grey"] == [d["floor less walls, grey"] for d in drawn]
+  assert len({v for v in filled["factors"]["floor less walls, grey"]}) == 3  # three rooms, three looks
