@@ -4,11 +4,11 @@ and a small camera-mount jitter, drawn from the room's own generator.
 Three families: `default` (today's grey room: nothing is drawn), `random` (for training) and
 `heldout` (for testing what training never saw); the mode `mixed` (for training too) draws each
 room's look from `default` or `random`, half each, and `darkfloor` (for training) a `random` look
-whose floor, in half the rooms, is painted darker than either family paints one. The two drawn families share no texture
-generator, no colour and no light layout: textures come from a fixed bank whose ids are split by
-generator (`RANDOM_GENERATORS` / `HELDOUT_GENERATORS`), hues from alternating 30 deg bins, lights
-from the upper (random) or lower (heldout) part of the room. Textures are grey patterns made with
-numpy (`texture`); a surface's colour tints its pattern.
+whose floor, in half the rooms, is painted darker than either family paints one. The two drawn
+families share no texture generator, no colour and no light layout: textures come from a fixed
+bank whose ids are split by generator (`RANDOM_GENERATORS` / `HELDOUT_GENERATORS`), hues from
+alternating 30 deg bins, lights from the upper (random) or lower (heldout) part of the room.
+Textures are grey patterns made with numpy (`texture`); a surface's colour tints its pattern.
 """
 
 import colorsys
@@ -20,8 +20,7 @@ import numpy as np
 from tello_mj.sim.effects import CameraEffects
 
 FAMILIES = ("default", "random", "heldout")
-MODES = FAMILIES + ("mixed", "darkfloor")  # what rooms may ask for; "mixed": each room default or random, half
-# each; "darkfloor": random looks, half the rooms' floors dark
+MODES = FAMILIES + ("mixed", "darkfloor")  # what rooms may ask for (two modes for training, above)
 MIXED_RANDOM = 0.5  # "mixed": the share of rooms drawn from `random`
 DARK_FLOOR = 0.5  # "darkfloor": the share of rooms whose floor is dark
 DARK_FLOOR_VALUE = (0.15, 0.45)  # "darkfloor": a dark floor's HSV value (both families paint 0.45-1.0)
