@@ -46,6 +46,8 @@ through a fixed auto-exposure (`--input-norm exposure`), and
 widened as `-widened-` (more room for the looks), and
 `recurrent-tuned-teacher-dagger-twins-exposure-darkfloor-augment` the same unwidened in rooms of
 `--appearance darkfloor` (random looks, half the floors darker than either family paints one);
+`recurrent-tuned-teacher-dagger-twins-equalize-random-augment`: `-dagger-twins-` with each frame's
+histogram equalised (`--input-norm equalize`);
 `recurrent-tuned-dagger-mixed-augment`: as
 `recurrent-tuned-dagger-random-augment` in rooms half grey, half random
 (`--appearance mixed`); `recurrent-tuned-dagger-random-augment-blur`: as
@@ -104,13 +106,14 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur",
          "recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur-looks",
          "recurrent-tuned-widened-teacher-dagger-twins-exposure-random-augment",
-         "recurrent-tuned-teacher-dagger-twins-exposure-darkfloor-augment")
+         "recurrent-tuned-teacher-dagger-twins-exposure-darkfloor-augment",
+         "recurrent-tuned-teacher-dagger-twins-equalize-random-augment")
 BLUR = appearance.MAX_BLUR["random"]  # `*-augment-blur`: the augmentation's largest blur sigma (px)
 RECURRENT_DAGGER = ("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
                     "recurrent-tuned-dagger-", "recurrent-continued-dagger-", "recurrent-tuned-search-dagger-",
                     "recurrent-tuned-teacher-dagger-", "recurrent-tuned-widened-dagger-",
                     "recurrent-tuned-widened-teacher-dagger-")  # recurrent DAgger rows
-INPUT_NORM_TOKENS = {"-lcn-": "local", "-lowpass-": "lowpass", "-exposure-": "exposure"}  # row name -> --input-norm
+INPUT_NORM_TOKENS = {"-lcn-": "local", "-lowpass-": "lowpass", "-exposure-": "exposure", "-equalize-": "equalize"}  # row name -> --input-norm
 TEACHER_BC = "recurrent-tuned-teacher-bc-"  # the teacher's flights alone: DAgger's round 0 with all the samples
 CONSISTENCY = 1.0  # `-consistency-`: the weight of the KL to each flight's grey twin (train --consistency)
 CONTINUED_LR = 1e-4  # `recurrent-continued-*`: Adam's step size (train's default: 1e-3)
@@ -352,6 +355,8 @@ def section(study: dict) -> str:
                  "(`--input-norm lowpass`)" if any("-lowpass-" in n for n in rows) else "")
               + (f"; `-exposure-`: its frames through a fixed auto-exposure to a mean of {contrast.EXPOSURE_MEAN:g} "
                  "grey levels (`--input-norm exposure`)" if any("-exposure-" in n for n in rows) else "")
+              + ("; `-equalize-`: its frames' histograms equalised (`--input-norm equalize`)"
+                 if any("-equalize-" in n for n in rows) else "")
               + ("; `-augment`: with `--augment`" if any(n.endswith("dagger-random-augment") for n in rows) else "")
               + (f"; `-augment-blur`: with `--augment --augment-blur {BLUR}` (blur as the random looks draw it, "
                  "added to theirs)" if any(n.endswith("-augment-blur") for n in rows) else "")
@@ -438,6 +443,8 @@ def section(study: dict) -> str:
            ("recurrent-tuned-widened-teacher-dagger-twins-exposure-random-augment",
             "recurrent-tuned-teacher-dagger-twins-exposure-random-augment"),
            ("recurrent-tuned-teacher-dagger-twins-exposure-darkfloor-augment",
+            "recurrent-tuned-teacher-dagger-twins-exposure-random-augment"),
+           ("recurrent-tuned-teacher-dagger-twins-equalize-random-augment",
             "recurrent-tuned-teacher-dagger-twins-exposure-random-augment"))
   sizes = sorted({r["samples"] for r in rows.values()})
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples

@@ -187,7 +187,8 @@ def _network(card: dict) -> str:
     encoder = "the thesis encoder" + wide.replace(" encoder", "")
     seen = {"none": "", "local": ", its frames through local contrast normalisation",
             "lowpass": ", its frames through a fixed Gaussian low-pass",
-            "exposure": ", its frames through a fixed auto-exposure"}[arch.get("input_norm", "none")]
+            "exposure": ", its frames through a fixed auto-exposure",
+            "equalize": ", its frames' histograms equalised"}[arch.get("input_norm", "none")]
     return f"The recurrent pilot ({encoder} into a GRU of {arch['hidden']} units{seen}; {n})"
   if card.get("kind") == "history":
     return (f"The thesis network{wide} given the last {arch['n_prev']} commands and {arch.get('frames', 1)} "

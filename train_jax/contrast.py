@@ -1,4 +1,5 @@
-"""Fixed filters in front of the recurrent pilot's encoder (`train --input-norm local|lowpass|exposure`).
+"""Fixed filters in front of the recurrent pilot's encoder (`train --input-norm
+local|lowpass|exposure|equalize`).
 
 `local`: local contrast normalisation. Each pixel becomes its difference from a Gaussian-weighted
 mean of its neighbourhood, divided by the same neighbourhood's spread:
@@ -17,6 +18,11 @@ blur of sigma b on top of it leaves sqrt(LOWPASS_SIGMA^2 + b^2), little more tha
 EXPOSURE_MEAN grey levels (clipped to 0..255), as a camera's automatic exposure would: a room lit
 dimly or painted dark reaches the encoder as bright as the grey room; its shapes, edges and the
 differences between its surfaces stay.
+
+`equalize`: histogram equalisation (cv2.equalizeHist). Each frame's grey levels are mapped by its
+own cumulative histogram, so they spread over 0..255 whatever the room's tints: a dark floor's
+levels, which a gain leaves squeezed together under bright walls, are pulled apart. The mapping
+only ever raises a level with the levels below it, so what is darker stays darker.
 
 Each is applied after the training augmentation (which plays the camera) and to every frame a
 policy flies on, never to what a dataset stores.
@@ -69,7 +75,12 @@ def exposure(images: np.ndarray) -> np.ndarray:
   return _frame_by_frame(images, _exposure_frame)
 
 
-FILTERS = {"local": local, "lowpass": lowpass, "exposure": exposure}
+def equalize(images: np.ndarray) -> np.ndarray:
+  """uint8 frames (..., H, W) -> each through its own histogram equalisation, uint8."""
+  return _frame_by_frame(images, cv2.equalizeHist)
+
+
+FILTERS = {"local": local, "lowpass": lowpass, "exposure": exposure, "equalize": equalize}
 NORMS = ("none", *FILTERS)  # "none": the frame as the camera gives it (every model made before the option)
 
 

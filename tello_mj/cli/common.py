@@ -18,7 +18,7 @@ MAX_SEED = 2**63 - 1  # every command: seeds are 0..2**63-1 (they are stored as 
 MAX_SAMPLES = 100_000_000  # ~800 GB of images: far past any study, short of a typo
 MAX_FPS = 240
 APPEARANCES = ("default", "random", "heldout", "mixed", "darkfloor")  # tello_mj.sim.appearance.MODES, without MuJoCo
-INPUT_NORMS = ("none", "local", "lowpass", "exposure")  # train_jax.contrast.NORMS, without JAX or MuJoCo
+INPUT_NORMS = ("none", "local", "lowpass", "exposure", "equalize")  # train_jax.contrast.NORMS, without JAX/MuJoCo
 BLUR_ON = ("all", "looks")  # train_jax.augment.BLUR_ON, likewise
 
 
@@ -237,8 +237,9 @@ def add_network_options(parser, arch_help: str) -> None:
                       help="--arch recurrent: none (default: the frames as the camera gives them), local (each "
                       "pixel against its neighbourhood's mean and spread: it takes out what lights and tints "
                       "change slowly across the image), lowpass (a fixed Gaussian blur: it hides the finest "
-                      "scales, where camera blur, noise and compression act) or exposure (a fixed auto-exposure: "
-                      "each frame scaled to a mean of mid-grey), train_jax/contrast.py, before the encoder")
+                      "scales, where camera blur, noise and compression act), exposure (a fixed auto-exposure: "
+                      "each frame scaled to a mean of mid-grey) or equalize (each frame's histogram equalised: its "
+                      "grey levels spread over 0..255), train_jax/contrast.py, before the encoder")
   parser.add_argument("--consistency", type=non_negative_float, default=0.0, metavar="WEIGHT",
                       help="--arch recurrent on flights with their grey twins (dagger --twins): add WEIGHT times "
                       "the KL divergence from each twin's commands to its flight's, so every look learns to act "

@@ -174,7 +174,7 @@ ORACLES = ("optimal", "searching", "teacher")
 LATER_OPTIONS = ("appearance", "augment", "augment_blur", "augment_blur_on", "prev_commands", "oracle", "filters",
                  "init_flies", "lr", "twins", "consistency", "l2", "input_norm")  # (identity: left out at defaults)
 # train_jax.contrast.NORMS and train_jax.augment.BLUR_ON (this package imports no learning code)
-INPUT_NORMS, BLUR_ON = ("none", "local", "lowpass", "exposure"), ("all", "looks")
+INPUT_NORMS, BLUR_ON = ("none", "local", "lowpass", "exposure", "equalize"), ("all", "looks")
 
 
 @dataclasses.dataclass(frozen=True)
