@@ -77,7 +77,25 @@ def test_auto_exposure_brings_a_dim_room_to_mid_grey_and_keeps_its_shapes():
   np.testing.assert_array_equal(contrast.apply(stack, "exposure")[0], [y, contrast.exposure(dim)])
 
 
-@pytest.mark.parametrize("norm", ["local", "lowpass", "exposure"])
+def test_equalisation_spreads_a_dark_floor_and_keeps_the_order_of_grey_levels():
+  frame = _textured()
+  scene = frame.copy()
+  scene[60:] = (0.3 * frame[60:]).astype(np.uint8)  # a dark floor under bright walls
+  y = contrast.equalize(scene)
+  assert y.dtype == np.uint8 and y.shape == scene.shape and y.min() == 0 and y.max() == 255
+  floor_in, floor_out = scene[60:].astype(float), y[60:].astype(float)
+  assert floor_out.std() > 2 * floor_in.std()  # the floor's levels pulled apart
+  assert floor_out.std() > 2 * contrast.exposure(scene)[60:].astype(float).std()  # more than one gain does
+  order = np.argsort(scene.ravel(), kind="stable")
+  assert (np.diff(y.ravel()[order].astype(int)) >= 0).all()  # darker stays darker (or as dark)
+  np.testing.assert_array_equal(contrast.equalize((scene // 2) + 40), contrast.equalize(scene // 2))  # an offset
+  flat = np.full((120, 160), 90, np.uint8)
+  assert (contrast.equalize(flat) == 90).all()  # one level: nothing to spread
+  stack = np.stack([scene, frame])[None]
+  np.testing.assert_array_equal(contrast.apply(stack, "equalize")[0], [y, contrast.equalize(frame)])
+
+
+@pytest.mark.parametrize("norm", ["local", "lowpass", "exposure", "equalize"])
 def test_a_normalising_pilot_trains_on_normalised_frames_and_flies_on_them(tmp_path, norm):
   from tello_mj.pipeline import dataset
   from train_jax import checkpoint, sequences, train
