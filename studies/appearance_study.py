@@ -113,7 +113,8 @@ RECURRENT_DAGGER = ("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-
                     "recurrent-tuned-dagger-", "recurrent-continued-dagger-", "recurrent-tuned-search-dagger-",
                     "recurrent-tuned-teacher-dagger-", "recurrent-tuned-widened-dagger-",
                     "recurrent-tuned-widened-teacher-dagger-")  # recurrent DAgger rows
-INPUT_NORM_TOKENS = {"-lcn-": "local", "-lowpass-": "lowpass", "-exposure-": "exposure", "-equalize-": "equalize"}  # row name -> --input-norm
+INPUT_NORM_TOKENS = {"-lcn-": "local", "-lowpass-": "lowpass", "-exposure-": "exposure",
+                     "-equalize-": "equalize"}  # row name -> --input-norm
 TEACHER_BC = "recurrent-tuned-teacher-bc-"  # the teacher's flights alone: DAgger's round 0 with all the samples
 CONSISTENCY = 1.0  # `-consistency-`: the weight of the KL to each flight's grey twin (train --consistency)
 CONTINUED_LR = 1e-4  # `recurrent-continued-*`: Adam's step size (train's default: 1e-3)

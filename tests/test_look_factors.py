@@ -1,6 +1,7 @@
 """studies/look_factors_study.py: each room's quantities read from its look, the groups of rooms they
 make, and its section of docs/results.md against its measurement file."""
 
+import json
 import pathlib
 import sys
 
@@ -126,6 +127,15 @@ def test_the_readme_figures_of_the_look_factors_come_from_its_measurement_file()
   assert all([g["group"] for g in by_count] == ["1", "2", "3"] for by_count in lights)
   lights = [100 * (g[-1]["landed_on_platform"] - g[0]["landed_on_platform"]) for g in lights]  # three lights less one
   assert f"{lights[0]:.1f} points under held-out looks, {lights[1]:.1f} without the filter" in readme
+  dark = "recurrent-tuned-teacher-dagger-twins-exposure-darkfloor-augment"
+  rows = json.loads(study.appearance_study.MEASUREMENTS.read_text())["rows"]
+  test, validation = rows[dark]["test"], rows[dark]["validation"]
+  ratio = test["heldout"]["landed_on_platform"] / test["default"]["landed_on_platform"]
+  assert (f"lands {pct(test['heldout'])} under held-out looks, {pct(test['random'])} under random ones and "
+          f"{pct(test['default'])} in the grey room ({ratio:.2f}x; {pct(validation)} of the validation rooms, level "
+          "with") in readme
+  assert pct(validation) == pct(rows["recurrent-tuned-teacher-dagger-twins-exposure-random-augment"]["validation"])
+  assert f"and {pct(_groups(measured, dark, 'heldout', floor)[0])} of the dark held-out rooms" in readme
 
 
 def test_the_picture_draws_each_shipped_model_and_look_measured(tmp_path):
