@@ -136,6 +136,12 @@ def test_the_readme_figures_of_the_look_factors_come_from_its_measurement_file()
           "with") in readme
   assert pct(validation) == pct(rows["recurrent-tuned-teacher-dagger-twins-exposure-random-augment"]["validation"])
   assert f"and {pct(_groups(measured, dark, 'heldout', floor)[0])} of the dark held-out rooms" in readme
+  equalized = "recurrent-tuned-teacher-dagger-twins-equalize-random-augment"
+  test = rows[equalized]["test"]
+  ratio = test["heldout"]["landed_on_platform"] / test["default"]["landed_on_platform"]
+  assert (f"(`--input-norm equalize`): {pct(test['heldout'])} under held-out looks and {pct(test['default'])} in "
+          f"the grey room ({ratio:.2f}x), {pct(_groups(measured, equalized, 'heldout', floor)[0])} of the dark "
+          "held-out rooms") in readme
 
 
 def test_the_picture_draws_each_shipped_model_and_look_measured(tmp_path):
