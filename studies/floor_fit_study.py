@@ -95,13 +95,8 @@ def measure(run: pathlib.Path, model: pathlib.Path) -> list[dict]:
 def main() -> None:
   parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   parser.add_argument("--models", default="", help="comma-separated DAgger rows of studies/appearance_study.py")
-  parser.add_argument("--samples", type=int, default=appearance_study.SAMPLES)
-  parser.add_argument("--epochs", type=int, default=8, help="as the appearance study (a row it must train)")
-  parser.add_argument("--flights", type=int, default=1000, help="as the appearance study (a row it must train)")
-  parser.add_argument("--workers", type=int, default=2)
-  parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/appearance"))
-  parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
-  parser.add_argument("--write-only", action="store_true", help="write docs/results.md from the measurement file")
+  study_common.add_row_options(parser, appearance_study.SAMPLES, MEASUREMENTS,
+                                flights_help="as the appearance study (a row it must train)")
   args = parser.parse_args()
   study = study_common.load(args.measurements, VERSION, {"rows": {}}, "measure its rows again")
   names = [] if args.write_only else appearance_study.rows_named(args.models)

@@ -38,6 +38,20 @@ def save(path: pathlib.Path, study: dict, indent: int | None = 1) -> None:
   tmp.replace(path)
 
 
+def add_row_options(parser, samples: int, measurements: pathlib.Path, flights: int = 1000,
+                    flights_help: str | None = None) -> None:
+  """The options of a study over appearance-study rows (`samples`: that study's budget): --samples,
+  --epochs (for a row it must train), --flights, --workers, --out (the rows' folders),
+  --measurements and --write-only."""
+  parser.add_argument("--samples", type=int, default=samples, help="the rows' samples")
+  parser.add_argument("--epochs", type=int, default=8, help="as the appearance study (a row it must train)")
+  parser.add_argument("--flights", type=int, default=flights, help=flights_help)
+  parser.add_argument("--workers", type=int, default=2)
+  parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/appearance"))
+  parser.add_argument("--measurements", type=pathlib.Path, default=measurements)
+  parser.add_argument("--write-only", action="store_true", help="write docs/results.md from the measurement file")
+
+
 def measured_by(rows) -> str:
   """The runs that measured `rows` (each its date, command and machine), in order, as a section cites them."""
   runs = sorted({(r["measured"], r["command"], r["machine"]) for r in rows})
