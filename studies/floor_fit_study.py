@@ -16,6 +16,7 @@ Measurements: studies/measurements/floor_fit.json; section `floor-fit` of docs/r
 
 import argparse
 import datetime
+import json
 import os
 import pathlib
 import platform
@@ -28,6 +29,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
 import appearance_study  # noqa: E402  (studies/, beside this script)
+import look_factors_study  # noqa: E402
 import study_common  # noqa: E402
 
 import docs  # noqa: E402
@@ -38,8 +40,6 @@ from tello_mj.sim.config import RoomConfig  # noqa: E402
 
 MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "floor_fit.json"
 VERSION = 1  # of the measurement file
-LUMA = np.array([0.299, 0.587, 0.114])  # the grey the camera makes of RGB (OpenCV's RGB2GRAY)
-QUARTERS = 4
 
 
 def floor_grey(config: dict, record) -> float:
@@ -51,18 +51,16 @@ def floor_grey(config: dict, record) -> float:
     params = scene.sample_scene(RoomConfig(**{**config["room"], "size": tuple(config["room"]["size"])}), rng,
                                 appearance=config["appearance"])
   assert len(params.obstacles) == int(record["n_obstacles"]), f"flight {record['index']}: another room"
-  return float(LUMA @ np.asarray(params.appearance.surface("floor").rgb))
+  return look_factors_study.luma(params.appearance.surface("floor").rgb)
 
 
 def fitted(flights: list[tuple]) -> list[dict]:
   """(floor grey, labels, optimal masks, predictions) per flight -> per quarter of floor grey over the
-  flights (closed below, the last closed above too): its range, flights, steps, set accuracy and
-  each command's recall as [hits, steps of that label]."""
-  floors = np.array([f[0] for f in flights])
-  edges = np.quantile(floors, np.linspace(0, 1, QUARTERS + 1))
-  which = np.clip(np.searchsorted(edges, floors, side="right") - 1, 0, QUARTERS - 1)
+  flights (look_factors_study.quarters: closed below, the last closed above too): its range,
+  flights, steps, set accuracy and each command's recall as [hits, steps of that label]."""
+  edges, which = look_factors_study.quarters(np.array([f[0] for f in flights]))
   out = []
-  for q in range(QUARTERS):
+  for q in range(len(edges) - 1):
     chosen = [f for f, w in zip(flights, which) if w == q]
     labels, optimal, predicted = (np.concatenate([np.asarray(f[i]) for f in chosen]) for i in (1, 2, 3))
     out.append({"floor": [round(float(edges[q]), 4), round(float(edges[q + 1]), 4)], "flights": len(chosen),
@@ -74,8 +72,6 @@ def fitted(flights: list[tuple]) -> list[dict]:
 
 def measure(run: pathlib.Path, model: pathlib.Path) -> list[dict]:
   """`fitted` for the model `model` over the drawn-look flights of DAgger run `run`'s dataset."""
-  import json
-
   from train_jax.policy import Policy
   policy, flights = Policy(model, "fisheye"), []
   with h5py.File(run / "data.h5", "r") as data:

@@ -61,7 +61,7 @@ FLOOR = "floor's tint, grey"  # the factor the picture and `--again` follow
 LIGHT_FLOOR = (0.85, 0.85, 0.85)  # the tint `--again` gives a dark floor: about the grey room's floor
 
 
-def _luma(rgb) -> float:
+def luma(rgb) -> float:
   return float(LUMA @ np.asarray(rgb))
 
 
@@ -74,8 +74,8 @@ def _obstacle_contrast(params: scene.SceneParams) -> float | None:
   """The smallest difference of grey between an obstacle's tint (its shade times the obstacles'
   colour) and the walls' tint; None in a room without obstacles."""
   look = params.appearance
-  walls, tint = _luma(look.surface("walls").rgb), look.surface("obstacles").rgb
-  return min((abs(_luma(appearance.obstacle_rgb(tint, o.grey)) - walls) for o in params.obstacles), default=None)
+  walls, tint = luma(look.surface("walls").rgb), look.surface("obstacles").rgb
+  return min((abs(luma(appearance.obstacle_rgb(tint, o.grey)) - walls) for o in params.obstacles), default=None)
 
 
 # name -> (how its rooms are grouped, what it reads from a room): "values" groups by the values it
@@ -94,11 +94,11 @@ FACTORS = {
     "walls' texture": ("values", lambda p: _generator(p.appearance, "walls")),
     "floor's texture": ("values", lambda p: _generator(p.appearance, "floor")),
     "obstacles' texture": ("values", lambda p: _generator(p.appearance, "obstacles") if p.obstacles else None),
-    "floor's tint, grey": ("quarters", lambda p: _luma(p.appearance.surface("floor").rgb)),
-    "marker's tint, grey": ("quarters", lambda p: _luma(p.appearance.surface("platform").rgb)),
+    "floor's tint, grey": ("quarters", lambda p: luma(p.appearance.surface("floor").rgb)),
+    "marker's tint, grey": ("quarters", lambda p: luma(p.appearance.surface("platform").rgb)),
     "obstacles against walls, grey": ("quarters", _obstacle_contrast),
-    "floor less walls, grey": ("quarters", lambda p: _luma(p.appearance.surface("floor").rgb)
-                               - _luma(p.appearance.surface("walls").rgb)),  # below 0: a floor darker than its walls
+    "floor less walls, grey": ("quarters", lambda p: luma(p.appearance.surface("floor").rgb)
+                               - luma(p.appearance.surface("walls").rgb)),  # below 0: a floor darker than its walls
 }
 
 
@@ -260,8 +260,9 @@ def main() -> None:
                            "platform, and with a light floor (a row already measured is not flown again)")
   args = parser.parse_args()
   study = study_common.load(args.measurements, VERSION, {"rooms": {}, "rows": {}}, "measure its rows again")
-  study["rooms"] = {look: with_every_factor(rooms, look) for look, rooms in study["rooms"].items()}
   names = [] if args.write_only else check_models([n for n in args.models.split(",") if n])
+  study["rooms"] = {look: with_every_factor(rooms, look) for look, rooms in study["rooms"].items()}
+  study_common.save(args.measurements, study, indent=None)  # (with the quantities with_every_factor added)
   command = (f"python studies/look_factors_study.py --models {args.models} --look {args.look} "
              f"--flights {args.flights} --workers {args.workers}" + (" --again" if args.again else ""))
   config = evaluate.EvalConfig(flights=args.flights, split=SPLIT, appearance=args.look)
@@ -292,7 +293,6 @@ def main() -> None:
                                                         args.workers), **machine}
       print(name, args.look, "again", study["again"][key]["ways"], flush=True)
     study_common.save(args.measurements, study, indent=None)  # (long columns: one line)
-  study_common.save(args.measurements, study, indent=None)  # (with the quantities with_every_factor added)
   picture(study)
   docs.write_section("look-factors", section(study), docs.RESULTS)
 
