@@ -45,7 +45,9 @@ through a fixed auto-exposure (`--input-norm exposure`), and
 `recurrent-tuned-widened-teacher-dagger-twins-exposure-random-augment` the last with the encoder
 widened as `-widened-` (more room for the looks), and
 `recurrent-tuned-teacher-dagger-twins-exposure-darkfloor-augment` the same unwidened in rooms of
-`--appearance darkfloor` (random looks, half the floors darker than either family paints one);
+`--appearance darkfloor` (random looks, half the floors darker than either family paints one), and
+`recurrent-tuned-teacher-dagger-twins-exposure-varied-augment` in rooms of `--appearance varied`
+(random looks, their textures from a bank five times as wide);
 `recurrent-tuned-teacher-dagger-twins-equalize-random-augment`: `-dagger-twins-` with each frame's
 histogram equalised (`--input-norm equalize`);
 `recurrent-tuned-dagger-mixed-augment`: as
@@ -107,6 +109,7 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur-looks",
          "recurrent-tuned-widened-teacher-dagger-twins-exposure-random-augment",
          "recurrent-tuned-teacher-dagger-twins-exposure-darkfloor-augment",
+         "recurrent-tuned-teacher-dagger-twins-exposure-varied-augment",
          "recurrent-tuned-teacher-dagger-twins-equalize-random-augment")
 BLUR = appearance.MAX_BLUR["random"]  # `*-augment-blur`: the augmentation's largest blur sigma (px)
 RECURRENT_DAGGER = ("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
@@ -146,7 +149,7 @@ def key(name: str, samples: int, seed: int = 0) -> str:
 
 def trained_on_random_looks(row_key: str) -> bool:
   """A row trained on random looks (or half of them): the candidates to ship beside the default."""
-  return "-random" in row_key or "-mixed" in row_key or "-darkfloor" in row_key
+  return any(f"-{mode}" in row_key for mode in ("random", "mixed", "darkfloor", "varied"))
 
 
 def folder(row_key: str) -> str:
@@ -350,6 +353,8 @@ def section(study: dict) -> str:
                  if any("-mixed-" in n for n in rows) else "")
               + ("; `-darkfloor-`: in rooms of random looks, half their floors painted darker than either family "
                  "paints one (`--appearance darkfloor`)" if any("-darkfloor-" in n for n in rows) else "")
+              + ("; `-varied-`: in rooms of random looks, their textures from a bank five times as wide "
+                 "(`--appearance varied`)" if any("-varied-" in n for n in rows) else "")
               + ("; `-lcn-`: its frames through local contrast normalisation (`--input-norm local`)"
                  if any("-lcn-" in n for n in rows) else "")
               + (f"; `-lowpass-`: its frames through a fixed Gaussian blur of sigma {contrast.LOWPASS_SIGMA} px "
@@ -444,6 +449,8 @@ def section(study: dict) -> str:
            ("recurrent-tuned-widened-teacher-dagger-twins-exposure-random-augment",
             "recurrent-tuned-teacher-dagger-twins-exposure-random-augment"),
            ("recurrent-tuned-teacher-dagger-twins-exposure-darkfloor-augment",
+            "recurrent-tuned-teacher-dagger-twins-exposure-random-augment"),
+           ("recurrent-tuned-teacher-dagger-twins-exposure-varied-augment",
             "recurrent-tuned-teacher-dagger-twins-exposure-random-augment"),
            ("recurrent-tuned-teacher-dagger-twins-equalize-random-augment",
             "recurrent-tuned-teacher-dagger-twins-exposure-random-augment"))

@@ -67,7 +67,7 @@ def luma(rgb) -> float:
 
 def _generator(look: appearance.Appearance, surface: str) -> str | None:
   texture = look.surface(surface).texture
-  return appearance.GENERATORS[texture // appearance.PER_GENERATOR] if texture >= 0 else None
+  return appearance.BANK[texture] if texture >= 0 else None
 
 
 def _obstacle_contrast(params: scene.SceneParams) -> float | None:

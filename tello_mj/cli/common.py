@@ -17,7 +17,7 @@ POLICIES = ("model", "oracle", "random")
 MAX_SEED = 2**63 - 1  # every command: seeds are 0..2**63-1 (they are stored as int64)
 MAX_SAMPLES = 100_000_000  # ~800 GB of images: far past any study, short of a typo
 MAX_FPS = 240
-APPEARANCES = ("default", "random", "heldout", "mixed", "darkfloor")  # tello_mj.sim.appearance.MODES, without MuJoCo
+APPEARANCES = ("default", "random", "heldout", "mixed", "darkfloor", "varied")  # tello_mj.sim.appearance.MODES, without MuJoCo
 INPUT_NORMS = ("none", "local", "lowpass", "exposure", "equalize")  # train_jax.contrast.NORMS, without JAX/MuJoCo
 BLUR_ON = ("all", "looks")  # train_jax.augment.BLUR_ON, likewise
 
@@ -26,8 +26,9 @@ def add_appearance(parser, what: str = "the rooms") -> None:
   parser.add_argument("--appearance", choices=APPEARANCES, default="default",
                       help=f"how {what} look: default (the grey room), random (textures, colours, lights and "
                       "camera effects drawn per room, for training), heldout (looks random never draws), "
-                      "mixed (each room default or random, half each) or darkfloor (random, half the rooms' floors "
-                      "painted darker than random or heldout paints one; for training)")
+                      "mixed (each room default or random, half each), darkfloor (random, half the rooms' floors "
+                      "painted darker than random or heldout paints one; for training) or varied (random, its "
+                      "textures from a bank five times as wide; for training)")
 
 
 LOOK_PARTS = ("surfaces", "lights", "effects", "jitter", "tone", "blur", "noise", "jpeg")  # appearance.PARTS

@@ -3,8 +3,10 @@ and a small camera-mount jitter, drawn from the room's own generator.
 
 Three families: `default` (today's grey room: nothing is drawn), `random` (for training) and
 `heldout` (for testing what training never saw); the mode `mixed` (for training too) draws each
-room's look from `default` or `random`, half each, and `darkfloor` (for training) a `random` look
-whose floor, in half the rooms, is painted darker than either family paints one. The two drawn
+room's look from `default` or `random`, half each, `darkfloor` (for training) a `random` look
+whose floor, in half the rooms, is painted darker than either family paints one, and `varied` (for
+training) a `random` look whose textures come from a bank five times as wide (more patterns of the
+random generators and three generators of its own, `EXTRA_GENERATORS`). The two drawn
 families share no texture generator, no colour and no light layout: textures come from a fixed
 bank whose ids are split by generator (`RANDOM_GENERATORS` / `HELDOUT_GENERATORS`), hues from
 alternating 30 deg bins, lights from the upper (random) or lower (heldout) part of the room.
@@ -20,7 +22,7 @@ import numpy as np
 from tello_mj.sim.effects import CameraEffects
 
 FAMILIES = ("default", "random", "heldout")
-MODES = FAMILIES + ("mixed", "darkfloor")  # what rooms may ask for (two modes for training, above)
+MODES = FAMILIES + ("mixed", "darkfloor", "varied")  # what rooms may ask for (three modes for training, above)
 MIXED_RANDOM = 0.5  # "mixed": the share of rooms drawn from `random`
 DARK_FLOOR = 0.5  # "darkfloor": the share of rooms whose floor is dark
 DARK_FLOOR_VALUE = (0.15, 0.45)  # "darkfloor": a dark floor's HSV value (both families paint 0.45-1.0)
@@ -29,6 +31,12 @@ RANDOM_GENERATORS = ("noise", "stripes", "checks")
 HELDOUT_GENERATORS = ("grain", "tiles")
 GENERATORS = RANDOM_GENERATORS + HELDOUT_GENERATORS
 PER_GENERATOR = 6  # bank textures per generator (fixed patterns, seed BANK_SEED)
+EXTRA_GENERATORS = ("dots", "blotches", "plaid")  # "varied" only: the random side's, never held-out
+WIDE_PER_GENERATOR = 16  # "varied": patterns per generator (the first PER_GENERATOR of random's are random's)
+BANK = (tuple(g for g in GENERATORS for _ in range(PER_GENERATOR))  # texture id -> its generator
+        + tuple(g for g in RANDOM_GENERATORS for _ in range(WIDE_PER_GENERATOR - PER_GENERATOR))
+        + tuple(g for g in EXTRA_GENERATORS for _ in range(WIDE_PER_GENERATOR)))
+FAMILY_BANK = len(GENERATORS) * PER_GENERATOR  # ids below it: the families' own (random's and heldout's)
 BANK_SEED = 20261214
 TEXTURE_SIZE = 64  # (px)
 HUE_BIN = 30.0  # deg: random draws hues from even bins, heldout from odd ones
@@ -81,14 +89,15 @@ class Appearance:
     return dict(self.surfaces).get(name, Surface())
 
 
-def bank_ids(generators) -> list[int]:
-  """The bank's texture ids made by `generators` (bank order: GENERATORS x PER_GENERATOR)."""
-  return [GENERATORS.index(g) * PER_GENERATOR + i for g in generators for i in range(PER_GENERATOR)]
+def bank_ids(generators, wide: bool = False) -> list[int]:
+  """The bank's texture ids made by `generators`, generator by generator: the families' own
+  PER_GENERATOR each, or (`wide`, the "varied" mode's) every one of BANK."""
+  return [i for g in generators for i, made_by in enumerate(BANK) if made_by == g and (wide or i < FAMILY_BANK)]
 
 
 def texture(texture_id: int, size: int = TEXTURE_SIZE) -> np.ndarray:
   """(size, size) uint8 grey pattern of bank texture `texture_id`; the same id, the same pixels."""
-  generator = GENERATORS[texture_id // PER_GENERATOR]
+  generator = BANK[texture_id]
   rng = np.random.default_rng([BANK_SEED, texture_id])
   y, x = np.mgrid[0:size, 0:size] / size
   if generator == "noise":  # smooth value noise: coarse random grid, bilinear upsampling
@@ -105,6 +114,26 @@ def texture(texture_id: int, size: int = TEXTURE_SIZE) -> np.ndarray:
   elif generator == "checks":
     n = int(rng.integers(2, 9))
     v = ((np.floor(x * n) + np.floor(y * n)) % 2).astype(float)
+  elif generator == "dots":  # discs on a jittered grid
+    n, radius = int(rng.integers(3, 8)), rng.uniform(0.15, 0.4)
+    cx, cy = np.floor(x * n), np.floor(y * n)
+    centre = rng.uniform(0.3, 0.7, (n, n, 2))
+    v = (np.hypot(x * n - cx - centre[cy.astype(int), cx.astype(int), 0],
+                  y * n - cy - centre[cy.astype(int), cx.astype(int), 1]) < radius).astype(float)
+  elif generator == "blotches":  # two-tone patches: coarse value noise cut at its median
+    n = int(rng.integers(3, 9))
+    coarse = rng.random((n + 1, n + 1))
+    gx, gy = x * n, y * n
+    i, j = gx.astype(int), gy.astype(int)
+    fx, fy = gx - i, gy - j
+    smooth = (coarse[j, i] * (1 - fx) * (1 - fy) + coarse[j, i + 1] * fx * (1 - fy)
+              + coarse[j + 1, i] * (1 - fx) * fy + coarse[j + 1, i + 1] * fx * fy)
+    v = (smooth > np.median(smooth)).astype(float)
+  elif generator == "plaid":  # two sets of soft-edged stripes crossing at a random angle, averaged
+    v = np.zeros_like(x)
+    for _ in range(2):
+      angle, period = rng.uniform(0, math.pi), rng.uniform(0.1, 0.35)
+      v += 0.5 * (np.sin(2 * math.pi * (x * math.cos(angle) + y * math.sin(angle)) / period) > 0)
   elif generator == "grain":  # wood-like: rings of a distorted distance from an off-image centre
     cx, cy, rings = rng.uniform(-1, 2), rng.uniform(-1, 2), rng.uniform(3, 9)
     r = np.hypot(x - cx, (y - cy) * 0.25) + 0.03 * np.sin(2 * math.pi * 3 * y + rng.uniform(0, 6))
@@ -159,15 +188,21 @@ def draw(mode: str, rng: np.random.Generator, room_size=(3.3, 3.3, 2.5)) -> Appe
   """A room's look from its own generator (`mode`: one of MODES); `default` draws nothing (the
   room's other draws and its pixels stay as they were), `mixed` one number, then a `random` look or
   the default one; `darkfloor` a `random` look (the same draws), then one number and, in
-  DARK_FLOOR of the rooms, its floor's value again from DARK_FLOOR_VALUE (hue and saturation kept)."""
+  DARK_FLOOR of the rooms, its floor's value again from DARK_FLOOR_VALUE (hue and saturation kept);
+  `varied` a `random` look whose surfaces' textures are drawn from bank_ids(..., wide=True) of the
+  random generators and EXTRA_GENERATORS."""
   check_mode(mode)
   if mode == "darkfloor":
     look = draw("random", rng, room_size)
     return _dark_floor(look, float(rng.uniform(*DARK_FLOOR_VALUE))) if rng.random() < DARK_FLOOR else look
-  family = mode if mode != "mixed" else "random" if rng.random() < MIXED_RANDOM else "default"
+  if mode == "mixed":
+    family = "random" if rng.random() < MIXED_RANDOM else "default"
+  else:
+    family = "random" if mode == "varied" else mode
   if family == "default":
     return Appearance()
-  ids = bank_ids(RANDOM_GENERATORS if family == "random" else HELDOUT_GENERATORS)
+  ids = (bank_ids(RANDOM_GENERATORS + EXTRA_GENERATORS, wide=True) if mode == "varied"
+         else bank_ids(RANDOM_GENERATORS if family == "random" else HELDOUT_GENERATORS))
   surfaces = tuple((name, Surface(-1 if name == "platform" else int(rng.choice(ids)), _colour(rng, family)))
                    for name in SURFACES)
   n_lights = int(rng.integers(1, MAX_LIGHTS + 1))

@@ -34,7 +34,7 @@ def add_looks_bank(spec: mujoco.MjSpec) -> None:
   tint set when a look is loaded) and MAX_LIGHTS lights (`look_light_k`), inactive: a model with
   them renders the default look exactly as one without."""
   tex = mujoco.mjtTexture.mjTEXTURE_2D
-  for i in range(len(looks.GENERATORS) * looks.PER_GENERATOR):
+  for i in range(len(looks.BANK)):
     grey = looks.texture(i)
     t = spec.add_texture(name=f"look_tex_{i}", type=tex, width=grey.shape[1], height=grey.shape[0], nchannel=3)
     t.data = np.repeat(grey[..., None], 3, axis=2).tobytes()
@@ -60,8 +60,7 @@ class _LookArrays:
     self.geoms = np.concatenate([np.asarray(ids, int) for ids in self.surfaces.values()])
     self.default_matid = model.geom_matid[self.geoms].copy()
     self.materials = {name: model.material(f"look_{name}").id for name in self.surfaces}
-    bank = len(looks.GENERATORS) * looks.PER_GENERATOR
-    self.textures = np.array([model.texture(f"look_tex_{i}").id for i in range(bank)])
+    self.textures = np.array([model.texture(f"look_tex_{i}").id for i in range(len(looks.BANK))])
     self.marker = model.material("marker").id
     self.default_marker_rgba = model.mat_rgba[self.marker].copy()
     self.top = model.light("top").id
