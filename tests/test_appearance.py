@@ -50,12 +50,37 @@ def test_held_out_looks_share_no_texture_colour_or_light_layout_with_random_ones
   assert 0.3 < sum(b == 0 for b in blur["random"]) / len(blur["random"]) < 0.7
 
 
-@pytest.mark.parametrize("texture_id", range(len(appearance.GENERATORS) * appearance.PER_GENERATOR))
+@pytest.mark.parametrize("texture_id", range(len(appearance.BANK)))
 def test_bank_textures_are_fixed_patterns_with_contrast(texture_id):
   t = appearance.texture(texture_id)
   assert t.shape == (appearance.TEXTURE_SIZE,) * 2 and t.dtype == np.uint8
   np.testing.assert_array_equal(t, appearance.texture(texture_id))
   assert t.std() > 5 and t.min() >= 0.4 * 255  # a visible pattern, never black
+
+
+def test_the_families_textures_are_the_ones_before_the_wide_bank():
+  import hashlib
+  made = b"".join(appearance.texture(i).tobytes() for i in range(appearance.FAMILY_BANK))
+  assert appearance.FAMILY_BANK == 30 and len(appearance.BANK) == 30 + 30 + 48
+  assert hashlib.sha256(made).hexdigest() == "68b879298341b7c837583743c74c9e11bfac9df1385f90a08e634f4b2dac01ce"
+  assert appearance.bank_ids(appearance.RANDOM_GENERATORS) == list(range(18))  # random's draws as before
+
+
+def test_varied_rooms_are_random_ones_with_textures_of_the_wide_bank_never_held_out_ones():
+  pairs = [(appearance.draw("varied", np.random.default_rng(s)), appearance.draw("random", np.random.default_rng(s)))
+           for s in range(400)]
+  wide = set(appearance.bank_ids(appearance.RANDOM_GENERATORS + appearance.EXTRA_GENERATORS, wide=True))
+  held_out = set(appearance.bank_ids(appearance.HELDOUT_GENERATORS))
+  assert len(wide) == 6 * appearance.WIDE_PER_GENERATOR and not wide & held_out
+  assert not set(appearance.EXTRA_GENERATORS) & set(appearance.HELDOUT_GENERATORS)
+  textures = [s.texture for v, _ in pairs for name, s in v.surfaces if name != "platform"]
+  assert set(textures) <= wide and len(set(textures)) > 90  # most of the 96 drawn in 1,600 surfaces
+  assert {appearance.BANK[t] for t in textures} == set(appearance.RANDOM_GENERATORS + appearance.EXTRA_GENERATORS)
+  assert sum(t >= appearance.FAMILY_BANK for t in textures) > 0.75 * len(textures)  # 78 of 96 ids are new
+  strip = lambda a: dataclasses.replace(a, surfaces=tuple((n, dataclasses.replace(s, texture=0))  # noqa: E731
+                                                          for n, s in a.surfaces))
+  assert all(v.family == "random" and strip(v) == strip(r) for v, r in pairs)  # every other draw is random's
+  assert appearance.draw("varied", np.random.default_rng(9)) == appearance.draw("varied", np.random.default_rng(9))
 
 
 def test_mixed_rooms_are_grey_or_random_half_each_and_never_held_out():
@@ -86,6 +111,9 @@ def test_darkfloor_rooms_are_random_ones_half_with_a_darker_floor():
 
 
 def test_every_mode_is_a_choice_of_the_cli_and_named_on_a_model_card():
+  import pathlib
+  import sys
+  sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))
   import ship_model
 
   from tello_mj.cli import common
@@ -112,7 +140,7 @@ def test_a_look_renders_the_same_pixels_twice_and_another_seed_other_ones():
     return np.stack([first, rig.camera.render(rig.stage.data)])
 
   rooms = {(f, s): scene.sample_scene(RoomConfig(), np.random.default_rng(s), appearance=f)
-           for f in ("default", "random", "heldout") for s in (5, 6)}
+           for f in ("default", "random", "heldout", "varied") for s in (5, 6)}
   with Rig(RoomConfig(), DroneConfig(), CameraConfig()) as rig:
     shots = {key: frames(params, rig) for key, params in rooms.items()}
     again = frames(rooms[("random", 5)], rig)  # after other rooms: the look and its noise again
@@ -122,6 +150,7 @@ def test_a_look_renders_the_same_pixels_twice_and_another_seed_other_ones():
   for s in (5, 6):  # the same geometry, another look
     assert np.abs(shots[("random", s)].astype(int) - shots[("default", s)]).mean() > 10
     assert np.abs(shots[("heldout", s)].astype(int) - shots[("random", s)]).mean() > 10
+    assert np.abs(shots[("varied", s)].astype(int) - shots[("random", s)]).mean() > 3  # its textures alone
   assert rooms[("random", 5)].appearance != rooms[("random", 6)].appearance
 
 

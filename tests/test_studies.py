@@ -438,6 +438,10 @@ def test_appearance_study_rows_name_their_recipe_and_seed():
   dark = appearance_study.recurrent_dagger("recurrent-tuned-teacher-dagger-twins-exposure-darkfloor-augment")
   assert (dark["look"], dark["twins"], dark["input_norm"], dark["augment"]) == ("darkfloor", True, "exposure", True)
   assert appearance_study.trained_on_random_looks("recurrent-tuned-teacher-dagger-twins-exposure-darkfloor-augment")
+  varied = appearance_study.recurrent_dagger("recurrent-tuned-teacher-dagger-twins-exposure-varied-augment")
+  assert (varied["look"], varied["twins"], varied["input_norm"]) == ("varied", True, "exposure")
+  assert appearance_study.trained_on_random_looks("recurrent-tuned-teacher-dagger-twins-exposure-varied-augment")
+  assert not appearance_study.trained_on_random_looks("recurrent-tuned-dagger-default")
   assert appearance_study.key("dagger-random", 50_000, 1) == "dagger-random@50000+seed1"
   assert appearance_study.folder("dagger-random@50000+seed1") == "dagger-random-50000-seed1"
   study = appearance_study.load(appearance_study.MEASUREMENTS)
