@@ -55,6 +55,7 @@ def test_bank_textures_are_fixed_patterns_with_contrast(texture_id):
   t = appearance.texture(texture_id)
   assert t.shape == (appearance.TEXTURE_SIZE,) * 2 and t.dtype == np.uint8
   np.testing.assert_array_equal(t, appearance.texture(texture_id))
+  assert not t.flags.writeable  # (made once, shared by every stage)
   assert t.std() > 5 and t.min() >= 0.4 * 255  # a visible pattern, never black
 
 

@@ -15,6 +15,7 @@ Textures are grey patterns made with numpy (`texture`); a surface's colour tints
 
 import colorsys
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -95,8 +96,10 @@ def bank_ids(generators, wide: bool = False) -> list[int]:
   return [i for g in generators for i, made_by in enumerate(BANK) if made_by == g and (wide or i < FAMILY_BANK)]
 
 
+@functools.cache
 def texture(texture_id: int, size: int = TEXTURE_SIZE) -> np.ndarray:
-  """(size, size) uint8 grey pattern of bank texture `texture_id`; the same id, the same pixels."""
+  """(size, size) uint8 grey pattern of bank texture `texture_id`; the same id, the same pixels
+  (made once a process, read-only: every stage's bank shares them)."""
   generator = BANK[texture_id]
   rng = np.random.default_rng([BANK_SEED, texture_id])
   y, x = np.mgrid[0:size, 0:size] / size
@@ -143,7 +146,9 @@ def texture(texture_id: int, size: int = TEXTURE_SIZE) -> np.ndarray:
     fx, fy = (x * n) % 1.0, (y * n) % 1.0
     v = np.where((fx < grout) | (fy < grout), 0.0, 1.0)
   lo, hi = rng.uniform(0.45, 0.7), rng.uniform(0.85, 1.0)  # contrast: a pattern, not black and white
-  return np.round(255 * (lo + (hi - lo) * v)).astype(np.uint8)
+  grey = np.round(255 * (lo + (hi - lo) * v)).astype(np.uint8)
+  grey.flags.writeable = False
+  return grey
 
 
 def obstacle_rgb(tint, grey: float) -> np.ndarray:
