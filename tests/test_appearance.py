@@ -65,6 +65,8 @@ def test_the_families_textures_are_the_ones_before_the_wide_bank():
   assert appearance.FAMILY_BANK == 30 and len(appearance.BANK) == 30 + 30 + 48
   assert hashlib.sha256(made).hexdigest() == "68b879298341b7c837583743c74c9e11bfac9df1385f90a08e634f4b2dac01ce"
   assert appearance.bank_ids(appearance.RANDOM_GENERATORS) == list(range(18))  # random's draws as before
+  wide = b"".join(appearance.texture(i).tobytes() for i in range(len(appearance.BANK)))
+  assert hashlib.sha256(wide).hexdigest() == "f5ae83f0727e80a3b67484edb865598a5a4ccf9de55f9202a65662ce4f4a3b42"
 
 
 def test_varied_rooms_are_random_ones_with_textures_of_the_wide_bank_never_held_out_ones():

@@ -17,7 +17,7 @@ POLICIES = ("model", "oracle", "random")
 MAX_SEED = 2**63 - 1  # every command: seeds are 0..2**63-1 (they are stored as int64)
 MAX_SAMPLES = 100_000_000  # ~800 GB of images: far past any study, short of a typo
 MAX_FPS = 240
-APPEARANCES = ("default", "random", "heldout", "mixed", "darkfloor", "varied")  # tello_mj.sim.appearance.MODES, without MuJoCo
+APPEARANCES = ("default", "random", "heldout", "mixed", "darkfloor", "varied")  # appearance.MODES, without MuJoCo
 INPUT_NORMS = ("none", "local", "lowpass", "exposure", "equalize")  # train_jax.contrast.NORMS, without JAX/MuJoCo
 BLUR_ON = ("all", "looks")  # train_jax.augment.BLUR_ON, likewise
 

@@ -96,6 +96,17 @@ def bank_ids(generators, wide: bool = False) -> list[int]:
   return [i for g in generators for i, made_by in enumerate(BANK) if made_by == g and (wide or i < FAMILY_BANK)]
 
 
+def _value_noise(rng: np.random.Generator, n: int, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+  """Smooth noise in [0, 1] at (x, y) in [0, 1): an (n + 1)^2 grid of uniform values, bilinearly
+  interpolated."""
+  coarse = rng.random((n + 1, n + 1))
+  gx, gy = x * n, y * n
+  i, j = gx.astype(int), gy.astype(int)
+  fx, fy = gx - i, gy - j
+  return (coarse[j, i] * (1 - fx) * (1 - fy) + coarse[j, i + 1] * fx * (1 - fy)
+          + coarse[j + 1, i] * (1 - fx) * fy + coarse[j + 1, i + 1] * fx * fy)
+
+
 @functools.cache
 def texture(texture_id: int, size: int = TEXTURE_SIZE) -> np.ndarray:
   """(size, size) uint8 grey pattern of bank texture `texture_id`; the same id, the same pixels
@@ -103,14 +114,8 @@ def texture(texture_id: int, size: int = TEXTURE_SIZE) -> np.ndarray:
   generator = BANK[texture_id]
   rng = np.random.default_rng([BANK_SEED, texture_id])
   y, x = np.mgrid[0:size, 0:size] / size
-  if generator == "noise":  # smooth value noise: coarse random grid, bilinear upsampling
-    n = int(rng.integers(4, 12))
-    coarse = rng.random((n + 1, n + 1))
-    gx, gy = x * n, y * n
-    i, j = gx.astype(int), gy.astype(int)
-    fx, fy = gx - i, gy - j
-    v = (coarse[j, i] * (1 - fx) * (1 - fy) + coarse[j, i + 1] * fx * (1 - fy)
-         + coarse[j + 1, i] * (1 - fx) * fy + coarse[j + 1, i + 1] * fx * fy)
+  if generator == "noise":  # smooth value noise
+    v = _value_noise(rng, int(rng.integers(4, 12)), x, y)
   elif generator == "stripes":
     angle, period = rng.uniform(0, math.pi), rng.uniform(0.08, 0.3)
     v = 0.5 + 0.5 * np.sign(np.sin(2 * math.pi * (x * math.cos(angle) + y * math.sin(angle)) / period))
@@ -123,16 +128,10 @@ def texture(texture_id: int, size: int = TEXTURE_SIZE) -> np.ndarray:
     centre = rng.uniform(0.3, 0.7, (n, n, 2))
     v = (np.hypot(x * n - cx - centre[cy.astype(int), cx.astype(int), 0],
                   y * n - cy - centre[cy.astype(int), cx.astype(int), 1]) < radius).astype(float)
-  elif generator == "blotches":  # two-tone patches: coarse value noise cut at its median
-    n = int(rng.integers(3, 9))
-    coarse = rng.random((n + 1, n + 1))
-    gx, gy = x * n, y * n
-    i, j = gx.astype(int), gy.astype(int)
-    fx, fy = gx - i, gy - j
-    smooth = (coarse[j, i] * (1 - fx) * (1 - fy) + coarse[j, i + 1] * fx * (1 - fy)
-              + coarse[j + 1, i] * (1 - fx) * fy + coarse[j + 1, i + 1] * fx * fy)
+  elif generator == "blotches":  # two-tone patches: value noise cut at its median
+    smooth = _value_noise(rng, int(rng.integers(3, 9)), x, y)
     v = (smooth > np.median(smooth)).astype(float)
-  elif generator == "plaid":  # two sets of soft-edged stripes crossing at a random angle, averaged
+  elif generator == "plaid":  # two sets of stripes crossing at random angles, averaged (three levels)
     v = np.zeros_like(x)
     for _ in range(2):
       angle, period = rng.uniform(0, math.pi), rng.uniform(0.1, 0.35)
