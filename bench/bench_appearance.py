@@ -1,5 +1,5 @@
 """Do room looks cost speed? Frames/s of the drone camera and collection samples/s with the default
-look against `random` and `heldout` looks, and the true fisheye's frames/s against the pinhole
+look against `random`, `heldout` and `varied` looks, and the true fisheye's frames/s against the pinhole
 `fisheye` preset, measured in one run.
 
     python bench/bench_appearance.py
@@ -33,7 +33,7 @@ from tello_mj.sim import scene  # noqa: E402
 from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig  # noqa: E402
 from tello_mj.sim.rig import Rig  # noqa: E402
 
-FAMILIES = ("default", "random", "heldout")
+FAMILIES = ("default", "random", "heldout", "varied")  # the three families and the mode with the widest bank
 
 
 def frames_per_s(rig: Rig, family: str, rooms: int, frames: int) -> tuple[float, float]:
