@@ -67,3 +67,6 @@ def test_the_section_and_the_decisions_figures_come_from_the_measurement_file():
   equalized = measured["rows"]["recurrent-tuned-teacher-dagger-twins-equalize-random-augment"]["quarters"]
   assert (f"as well on the darkest floors as on the lightest ({pct(equalized[0]['set_accuracy'])} against "
           f"{pct(equalized[-1]['set_accuracy'])})") in decisions
+  varied = measured["rows"]["recurrent-tuned-teacher-dagger-twins-exposure-varied-augment"]["quarters"]
+  assert (f"it fits dark floors as well as light ones ({pct(varied[0]['set_accuracy'])} against "
+          f"{pct(varied[-1]['set_accuracy'])}, floor-fit study)") in decisions

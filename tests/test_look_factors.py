@@ -145,6 +145,13 @@ def test_the_readme_figures_of_the_look_factors_come_from_its_measurement_file()
   assert (f"(`--input-norm equalize`): {pct(test['heldout'])} under held-out looks and {pct(test['default'])} in "
           f"the grey room ({ratio:.2f}x), {pct(_groups(measured, equalized, 'heldout', floor)[0])} of the dark "
           "held-out rooms") in readme
+  varied = "recurrent-tuned-teacher-dagger-twins-exposure-varied-augment"
+  test, again = rows[varied]["test"], rows[f"{varied}+seed1"]["test"]
+  ratio = test["heldout"]["landed_on_platform"] / test["default"]["landed_on_platform"]
+  assert (f"(`--appearance varied`): {pct(test['heldout'])} under held-out looks and {pct(test['default'])} in the "
+          f"grey room ({ratio:.2f}x; {pct(rows[varied]['validation'])} of the validation rooms), "
+          f"{pct(again['heldout'])} and {pct(again['default'])} from DAgger seed 1, and "
+          f"{pct(_groups(measured, varied, 'heldout', floor)[0])} of the dark held-out rooms") in readme
 
 
 def test_the_picture_draws_each_shipped_model_and_look_measured(tmp_path):
@@ -219,3 +226,26 @@ def test_a_quantity_a_file_lacks_is_read_from_its_rooms_drawn_again():
   filled = study.with_every_factor(rooms, "random")
   assert filled["factors"]["floor less walls, grey"] == [d["floor less walls, grey"] for d in drawn]
   assert len({v for v in filled["factors"]["floor less walls, grey"]}) == 3  # three rooms, three looks
+
+
+def test_the_varied_rows_figures_in_the_decisions_come_from_the_measurement_files():
+  measured = study_common.load(study.MEASUREMENTS, study.VERSION, None, "run the study")
+  decisions = " ".join((ROOT / "docs" / "decisions.md").read_text().split())
+  pct = lambda g: f"{100 * g['landed_on_platform']:.1f}%"  # noqa: E731
+  varied, shipped = "recurrent-tuned-teacher-dagger-twins-exposure-varied-augment", "tello-fisheye-random"
+  texture = {m: {g["group"]: pct(g) for g in _groups(measured, m, "heldout", "floor's texture")} for m in (varied, shipped)}
+  assert (f"held-out floors of wood grain land {texture[varied]['grain']} against {texture[varied]['tiles']} for "
+          f"tiles (tello-fisheye-random: {texture[shipped]['grain']} / {texture[shipped]['tiles']})") in decisions
+  floor = "floor's tint, grey"
+  dark = [_groups(measured, m, "heldout", floor)[0] for m in (varied, shipped)]
+  assert f"the darkest quarter of floors {pct(dark[0])} ({pct(dark[1])})" in decisions
+  again = measured["again"][f"{varied}/heldout"]
+  ways = {w: c["landed_on_platform"] for w, c in again["ways"].items()}
+  assert ways["as drawn"] == 0 and (f"`--again` on its {again['rooms']} lost dark rooms: none as drawn, "
+                                    f"{ways['facing the platform']} facing the platform, {ways['light floor']} with "
+                                    "a light floor") in decisions
+  walls = [_groups(measured, r["model"], "heldout", "floor less walls, grey") for r in measured["rows"].values()
+           if r["look"] == "heldout" and r["model"] != "tello-fisheye"]
+  darkest, lightest = ([100 * q[k]["landed_on_platform"] for q in walls] for k in (0, -1))
+  assert (f"lands {min(darkest):.1f}-{max(darkest):.1f}% of the held-out validation rooms whose floor is darkest "
+          f"against its walls and {min(lightest):.1f}-{max(lightest):.1f}% of those where it is lightest") in decisions
