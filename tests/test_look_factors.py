@@ -233,7 +233,8 @@ def test_the_varied_rows_figures_in_the_decisions_come_from_the_measurement_file
   decisions = " ".join((ROOT / "docs" / "decisions.md").read_text().split())
   pct = lambda g: f"{100 * g['landed_on_platform']:.1f}%"  # noqa: E731
   varied, shipped = "recurrent-tuned-teacher-dagger-twins-exposure-varied-augment", "tello-fisheye-random"
-  texture = {m: {g["group"]: pct(g) for g in _groups(measured, m, "heldout", "floor's texture")} for m in (varied, shipped)}
+  texture = {m: {g["group"]: pct(g) for g in _groups(measured, m, "heldout", "floor's texture")}
+             for m in (varied, shipped)}
   assert (f"held-out floors of wood grain land {texture[varied]['grain']} against {texture[varied]['tiles']} for "
           f"tiles (tello-fisheye-random: {texture[shipped]['grain']} / {texture[shipped]['tiles']})") in decisions
   floor = "floor's tint, grey"
