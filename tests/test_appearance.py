@@ -3,12 +3,16 @@ held-out family shares no texture generator, colour or light layout with the ran
 
 import dataclasses
 import json
+import pathlib
+import sys
 
 import numpy as np
 import pytest
 
 from tello_mj.sim import appearance
 from tello_mj.sim.appearance import Appearance
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # ship_model, texture_bank
 
 
 def test_the_default_look_draws_nothing_from_the_rooms_generator():
@@ -114,9 +118,6 @@ def test_darkfloor_rooms_are_random_ones_half_with_a_darker_floor():
 
 
 def test_every_mode_is_a_choice_of_the_cli_and_named_on_a_model_card():
-  import pathlib
-  import sys
-  sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))
   import ship_model
 
   from tello_mj.cli import common
@@ -285,9 +286,6 @@ def test_a_model_card_names_the_looks_of_its_training_rooms(tmp_path):
 
 
 def test_the_texture_bank_picture_shows_every_texture_once_under_the_looks_that_draw_it():
-  import pathlib
-  import sys
-  sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))
   import cv2
   import texture_bank
 
