@@ -1,11 +1,15 @@
 """A trained model flown by sampling its softmax instead of taking the most likely command.
 
-    python studies/sampling_study.py --model tello_mj/models/tello-fisheye --temperatures 0,0.15,0.25,0.5,1
+    python studies/sampling_study.py --model tello_mj/models/tello-fisheye-thesis --temperatures 0,0.15,0.25,0.5,1
+    python studies/sampling_study.py --model tello_mj/models/tello-fisheye-random --temperatures 0,0.5,1 \\
+        --flights 500 --split validation --appearance heldout
 
-A memoryless network that turns in place to the command limit is stuck in a loop a deterministic
-policy cannot leave; sampling p_i ~ exp(logit_i / T) can. Temperature 0 is the usual argmax. Draws
-come from rng([seed, flight, step]), so the flights do not depend on the worker count. Writes a
-section `sampling` into docs/results.md.
+A pilot that turns in place to the command limit is stuck in a loop a deterministic policy cannot
+leave; sampling p_i ~ exp(logit_i / T) can. Temperature 0 is the usual argmax. Draws come from
+rng([seed, flight, step]), so the flights do not depend on the worker count; a recurrent model
+starts every flight from h = 0. Each run (model, split, look) is a row of
+studies/measurements/sampling.json (in git, so a later run adds rows); section `sampling` of
+docs/results.md is written from that file (`--write-only`: from the file alone).
 """
 
 import argparse
@@ -21,9 +25,15 @@ os.environ.setdefault("LP_NUM_THREADS", "0")
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
+import study_common  # noqa: E402
+
 import docs  # noqa: E402
+from tello_mj.cli.common import APPEARANCES  # noqa: E402
 from tello_mj.pipeline import evaluate, flight, report  # noqa: E402
 from train_jax.policy import Policy  # noqa: E402
+
+VERSION = 1  # of the measurement file
+MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "sampling.json"
 
 
 class SampledPolicy(flight.Policy):
@@ -33,6 +43,9 @@ class SampledPolicy(flight.Policy):
     self.policy = Policy(directory, camera="fisheye")
     self.temperature, self.seed = temperature, seed
     self.name = f"{directory} at temperature {temperature}"
+
+  def reset(self) -> None:
+    self.policy.reset()  # a recurrent model's next flight starts from h = 0
 
   def __call__(self, obs: flight.Observation) -> int:
     z = self.policy.logits(np.asarray(obs.image)[None], np.asarray(obs.sensors)[None],
@@ -44,34 +57,62 @@ class SampledPolicy(flight.Policy):
     return int(rng.choice(len(p), p=p / p.sum()))
 
 
+def row_key(model: pathlib.Path, split: str, look: str) -> str:
+  return f"{pathlib.Path(model).name} {split} {look}"
+
+
+def section(study: dict) -> str:
+  """Section `sampling` of docs/results.md from the measurement file: a table per row."""
+  begin, end = docs.markers("sampling")
+  lines = [begin, "## Sampling the policy instead of its most likely command", ""]
+  for key, row in study["rows"].items():
+    model = key.split()[0]
+    lines += [f"`{model}`, {row['flights']} {row['split']} flights (seed 0), {row['appearance']} looks: "
+              f"{row['measured']}, `{row['command']}` on {row['machine']}"
+              + (f". {row['note']}" if row.get("note") else "") + ".", "",
+              "| temperature | landed on platform | crashed | landed outside | did not land |",
+              "|---:|---:|---:|---:|---:|"]
+    for t, o in row["temperatures"]:
+      lines.append(f"| {t:g}{' (argmax)' if t == 0 else ''} | {100 * o['landed_on_platform']:.1f}% | "
+                   f"{100 * o['crashed']:.1f}% | {100 * o['landed_outside']:.1f}% | {100 * o['did_not_land']:.1f}% |")
+    lines.append("")
+  return "\n".join(lines[:-1] + [end])
+
+
 def main() -> None:
   parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   parser.add_argument("--model", type=pathlib.Path, default=pathlib.Path("tello_mj/models/tello-fisheye"))
   parser.add_argument("--temperatures", default="0,0.15,0.25,0.5,1")
   parser.add_argument("--flights", type=int, default=1000)
+  parser.add_argument("--split", choices=tuple(flight.ROOM_STREAMS), default="test")
+  parser.add_argument("--appearance", choices=APPEARANCES, default="default")
   parser.add_argument("--workers", type=int, default=2)
+  parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
+  parser.add_argument("--write-only", action="store_true", help="write docs/results.md from the measurement file")
   args = parser.parse_args()
-  temperatures = [float(t) for t in args.temperatures.split(",")]
-  if any(t < 0 for t in temperatures):
-    parser.error("temperatures must be >= 0")
-  rows = []
-  for t in temperatures:
-    records = evaluate.run(evaluate.EvalConfig(flights=args.flights),
-                           SampledPolicy(args.model, t), workers=args.workers)
-    rows.append((t, report.summarize(records, {})["outcomes"]))
-    print(t, rows[-1][1], flush=True)
-  begin, end = docs.markers("sampling")
-  lines = [begin, "## Sampling the policy instead of its most likely command", "",
-           f"{datetime.date.today()}, `python studies/sampling_study.py --model {args.model} --temperatures "
-           f"{args.temperatures} --flights {args.flights}` on {platform.machine()}, {os.cpu_count()} cores; "
-           f"{args.flights} test flights, seed 0.", "",
-           "| temperature | landed on platform | crashed | landed outside | did not land |",
-           "|---:|---:|---:|---:|---:|"]
-  for t, o in rows:
-    lines.append(f"| {t:g}{' (argmax)' if t == 0 else ''} | {100 * o['landed_on_platform']:.1f}% | "
-                 f"{100 * o['crashed']:.1f}% | {100 * o['landed_outside']:.1f}% | {100 * o['did_not_land']:.1f}% |")
-  lines.append(end)
-  docs.write_section("sampling", "\n".join(lines), docs.RESULTS)
+  study = study_common.load(args.measurements, VERSION, {"rows": {}}, "measure its rows again into a new file")
+  if not args.write_only:
+    try:
+      temperatures = [float(t) for t in args.temperatures.split(",")]
+    except ValueError:
+      parser.error(f"temperatures must be comma-separated numbers, got {args.temperatures!r}")
+    if any(t < 0 for t in temperatures):
+      parser.error("temperatures must be >= 0")
+    config = evaluate.EvalConfig(flights=args.flights, split=args.split, appearance=args.appearance)
+    rows = []
+    for t in temperatures:
+      records = evaluate.run(config, SampledPolicy(args.model, t), workers=args.workers)
+      rows.append((t, report.summarize(records, {})["outcomes"]))
+      print(t, rows[-1][1], flush=True)
+    command = (f"python studies/sampling_study.py --model {args.model} --temperatures {args.temperatures} "
+               f"--flights {args.flights}" + ("" if args.split == "test" else f" --split {args.split}")
+               + ("" if args.appearance == "default" else f" --appearance {args.appearance}"))
+    study["rows"][row_key(args.model, args.split, args.appearance)] = {
+        "temperatures": rows, "flights": args.flights, "split": args.split, "appearance": args.appearance,
+        "measured": str(datetime.date.today()), "command": command,
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores"}
+    study_common.save(args.measurements, study)
+  docs.write_section("sampling", section(study), docs.RESULTS)
 
 
 if __name__ == "__main__":

@@ -423,3 +423,15 @@ def test_the_readme_quotes_the_shipped_models_cards():
   assert f"and in {landed} of the {flights} rooms whose optimal path is at most 20 commands long" in readme
   landed, crashed = results_summary.card_outcomes("tello-fisheye-thesis")[:2]
   assert f"{landed} landed and {crashed} crashed on the same test flights" in readme
+
+
+def test_the_sampling_section_is_written_from_its_measurement_file():
+  sys.path.insert(0, str(ROOT / "studies"))
+  import sampling_study
+
+  study = sampling_study.study_common.load(sampling_study.MEASUREMENTS, sampling_study.VERSION, None, "rerun it")
+  thesis = dict(study["rows"]["tello-fisheye-thesis test default"]["temperatures"])
+  assert thesis[0]["landed_on_platform"] == 0.895  # the thesis network's argmax, as its appearance row
+  begin, end = docs.markers("sampling")
+  text = docs.RESULTS.read_text()
+  assert text[text.index(begin):text.index(end) + len(end)] == sampling_study.section(study)
