@@ -48,6 +48,9 @@ widened as `-widened-` (more room for the looks), and
 `--appearance darkfloor` (random looks, half the floors darker than either family paints one), and
 `recurrent-tuned-teacher-dagger-twins-exposure-varied-augment` in rooms of `--appearance varied`
 (random looks, their textures from a bank five times as wide);
+`recurrent-tuned-teacher-dagger-twins-exposure-heldout-augment`: the same in rooms of held-out
+looks, a ceiling and never a candidate (trained on the looks it is tested on: how well this pilot
+can fly held-out rooms at all);
 `recurrent-tuned-teacher-dagger-twins-equalize-random-augment`: `-dagger-twins-` with each frame's
 histogram equalised (`--input-norm equalize`);
 `recurrent-tuned-dagger-mixed-augment`: as
@@ -110,7 +113,8 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "recurrent-tuned-widened-teacher-dagger-twins-exposure-random-augment",
          "recurrent-tuned-teacher-dagger-twins-exposure-darkfloor-augment",
          "recurrent-tuned-teacher-dagger-twins-exposure-varied-augment",
-         "recurrent-tuned-teacher-dagger-twins-equalize-random-augment")
+         "recurrent-tuned-teacher-dagger-twins-equalize-random-augment",
+         "recurrent-tuned-teacher-dagger-twins-exposure-heldout-augment")
 BLUR = appearance.MAX_BLUR["random"]  # `*-augment-blur`: the augmentation's largest blur sigma (px)
 RECURRENT_DAGGER = ("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
                     "recurrent-tuned-dagger-", "recurrent-continued-dagger-", "recurrent-tuned-search-dagger-",
@@ -124,6 +128,7 @@ CONTINUED_LR = 1e-4  # `recurrent-continued-*`: Adam's step size (train's defaul
 WIDE = (16, 32, 32, 32)  # `recurrent-wide-*`: the encoder's filters (the thesis network's: 8, 16, 8, 32)
 WIDENED = (8, 16, 32, 32)  # `-widened-`: the shipped model's encoder, its last two convolutions wider (4x their
 # weights for ~1.9x a training step's time; 16, 32, 32, 32 takes ~4.7x)
+CEILING = "-heldout-"  # a row trained on held-out looks: a ceiling for the others, never a candidate
 TARGET = 0.95  # the issue's held-out / default landings
 VERSION = 1  # of the measurement file
 SAMPLES = 25_000  # the study's sample budget: rows and folders at it carry no size in their names
@@ -355,6 +360,8 @@ def section(study: dict) -> str:
                  "paints one (`--appearance darkfloor`)" if any("-darkfloor-" in n for n in rows) else "")
               + ("; `-varied-`: in rooms of random looks, their textures from a bank five times as wide "
                  "(`--appearance varied`)" if any("-varied-" in n for n in rows) else "")
+              + ("; `-heldout-`: in rooms of held-out looks (`--appearance heldout`), a ceiling: trained on the "
+                 "looks it is tested on, never a candidate to ship" if any(CEILING in n for n in rows) else "")
               + ("; `-lcn-`: its frames through local contrast normalisation (`--input-norm local`)"
                  if any("-lcn-" in n for n in rows) else "")
               + (f"; `-lowpass-`: its frames through a fixed Gaussian blur of sigma {contrast.LOWPASS_SIGMA} px "
@@ -453,6 +460,8 @@ def section(study: dict) -> str:
            ("recurrent-tuned-teacher-dagger-twins-exposure-varied-augment",
             "recurrent-tuned-teacher-dagger-twins-exposure-random-augment"),
            ("recurrent-tuned-teacher-dagger-twins-equalize-random-augment",
+            "recurrent-tuned-teacher-dagger-twins-exposure-random-augment"),
+           ("recurrent-tuned-teacher-dagger-twins-exposure-heldout-augment",
             "recurrent-tuned-teacher-dagger-twins-exposure-random-augment"))
   sizes = sorted({r["samples"] for r in rows.values()})
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples
@@ -492,15 +501,19 @@ def section(study: dict) -> str:
       lines.append(f"- {label(name)} under held-out looks: landed outside the platform "
                    f"{100 * held['landed_outside']:.1f}%, crashed {100 * held['crashed']:.1f}%, "
                    f"did not land {100 * held['did_not_land']:.1f}%.")
+  for name in (k for k in rows if CEILING in k):
+    d = landed[name]
+    lines.append(f"- Ceiling: {label(name)}, trained on held-out looks, lands {100 * d['heldout']:.1f}% under "
+                 f"them and {100 * d['default']:.1f}% in the grey rooms ({d['heldout'] / d['default']:.2f}x).")
   target = {n: r for n, r in landed.items() if model(n) not in (*SHIPPED, "bc-default", "dagger-default")
-            and r["heldout"] >= TARGET * r["default"]}
+            and CEILING not in n and r["heldout"] >= TARGET * r["default"]}
   if target:
     lines.append(f"- At or past the {TARGET:.2f}x target: " + "; ".join(
         f"{label(n)} ({r['heldout'] / r['default']:.2f}x: {100 * r['default']:.1f}% in the grey rooms, "
         f"{100 * r['heldout']:.1f}% under held-out looks)" for n, r in target.items()) + ".")
   if shipped is not None:
     within = [n for n, r in rows.items() if ("random" in n or "mixed" in n or "augment" in n)
-              and r["validation"]["landed_on_platform"] >= shipped - 0.01]
+              and CEILING not in n and r["validation"]["landed_on_platform"] >= shipped - 0.01]
     randomised = [n for n in rows if trained_on_random_looks(n)]
     best = max(randomised, key=lambda n: rows[n]["validation"]["landed_on_platform"], default=None)
     lines.append("- Shipping (validation rooms, default look): models trained for other looks within one point "

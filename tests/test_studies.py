@@ -162,6 +162,14 @@ def test_the_appearance_section_compares_the_augmented_model_and_ships_only_by_v
   rows["bc-default-augment"]["validation"]["landed_on_platform"] = 0.888  # within a point, whatever the test says
   assert "of the shipped model's (`tello-fisheye-thesis`) 89.6%: `bc-default-augment`." in study.section(
       {"version": 1, "rows": rows})
+  ceiling = "recurrent-tuned-teacher-dagger-twins-exposure-heldout-augment"  # trained on held-out looks
+  rows[ceiling] = _looks_row(0.95, 0.85, 0.84, 0.83)
+  text = study.section({"version": 1, "rows": rows})
+  assert (f"- Ceiling: `{ceiling}`, trained on held-out looks, lands 83.0% under them and 85.0% in the grey rooms "
+          "(0.98x).") in text and "`-heldout-`: in rooms of held-out looks" in text
+  assert "At or past the" not in text and "89.6%: `bc-default-augment`." in text  # neither a target nor a candidate
+  del rows[ceiling]
+  assert "`-heldout-`" not in study.section({"version": 1, "rows": rows})
   rows["tello-fisheye"] = _looks_row(0.916, 0.888, 0.487, 0.394)  # the default model, when measured, decides
   text = study.section({"version": 1, "rows": rows})
   assert "of the shipped model's (`tello-fisheye`) 91.6%: none, so the shipped model stays the default." in text
@@ -442,6 +450,10 @@ def test_appearance_study_rows_name_their_recipe_and_seed():
   assert (varied["look"], varied["twins"], varied["input_norm"]) == ("varied", True, "exposure")
   assert appearance_study.trained_on_random_looks("recurrent-tuned-teacher-dagger-twins-exposure-varied-augment")
   assert not appearance_study.trained_on_random_looks("recurrent-tuned-dagger-default")
+  ceiling = "recurrent-tuned-teacher-dagger-twins-exposure-heldout-augment"
+  held = appearance_study.recurrent_dagger(ceiling)
+  assert (held["look"], held["twins"], held["input_norm"]) == ("heldout", True, "exposure")
+  assert not appearance_study.trained_on_random_looks(ceiling)  # never a candidate to ship
   assert appearance_study.key("dagger-random", 50_000, 1) == "dagger-random@50000+seed1"
   assert appearance_study.folder("dagger-random@50000+seed1") == "dagger-random-50000-seed1"
   study = appearance_study.load(appearance_study.MEASUREMENTS)
@@ -465,3 +477,40 @@ def test_appearance_study_rows_name_their_recipe_and_seed():
   seed0 = study["rows"][name]["test"]
   assert (f"- `{name}` (DAgger seed 1) against DAgger seed 0: held-out looks 50.0% vs "
           f"{100 * seed0['heldout']['landed_on_platform']:.1f}%") in text
+
+
+def test_the_sampling_study_forgets_each_flight_and_writes_its_rows():
+  import numpy as np
+  import sampling_study
+
+  from tello_mj.cli.common import SHIPPED_MODEL
+  from tello_mj.pipeline import flight
+
+  policy = sampling_study.SampledPolicy(SHIPPED_MODEL, 0.5)  # the recurrent pilot: a state between commands
+  assert policy.policy.recurrent
+  rng = np.random.default_rng(3)
+  frames = rng.integers(0, 256, (4, *policy.policy.image_shape), dtype=np.uint8)
+  obs = lambda k, step: flight.Observation(frames[step], np.array([0.8, 0.1 * step, step], np.float32),  # noqa: E731
+                                           np.array([2, 2]), k, step, None, None)
+  def fly(k):
+    policy.reset()
+    return [policy(obs(k, step)) for step in range(4)], policy.policy.state.copy()
+  first, state = fly(0)
+  again, state_again = fly(0)
+  assert first == again and np.array_equal(state, state_again)  # the same flight twice: nothing carried over
+  argmax = sampling_study.SampledPolicy(SHIPPED_MODEL, 0.0)
+  argmax.reset()
+  z = argmax.policy.logits(frames[:1], np.array([[0.8, 0.0, 0.0]], np.float32), np.array([[2, 2]]))
+  argmax.reset()
+  assert argmax(obs(0, 0)) == int(np.argmax(z[0]))
+
+  outcome = lambda landed: {"landed_on_platform": landed, "crashed": 0.05, "landed_outside": 0.01,  # noqa: E731
+                            "did_not_land": 0.94 - landed}
+  study = {"version": 1, "rows": {"tello-fisheye-random validation heldout": {
+      "temperatures": [[0, outcome(0.714)], [0.5, outcome(0.724)]], "flights": 500, "split": "validation",
+      "appearance": "heldout", "measured": "2026-12-24", "command": "python studies/sampling_study.py ...",
+      "machine": "x86_64, 2 cores"}}}
+  text = sampling_study.section(study)
+  assert ("`tello-fisheye-random`, 500 validation flights (seed 0), heldout looks: 2026-12-24, "
+          "`python studies/sampling_study.py ...` on x86_64, 2 cores.") in text
+  assert "| 0 (argmax) | 71.4% | 5.0% | 1.0% | 22.6% |" in text and "| 0.5 | 72.4% | 5.0% | 1.0% | 21.6% |" in text
