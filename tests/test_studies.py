@@ -514,3 +514,26 @@ def test_the_sampling_study_forgets_each_flight_and_writes_its_rows():
   assert ("`tello-fisheye-random`, 500 validation flights (seed 0), heldout looks: 2026-12-24, "
           "`python studies/sampling_study.py ...` on x86_64, 2 cores.") in text
   assert "| 0 (argmax) | 71.4% | 5.0% | 1.0% | 22.6% |" in text and "| 0.5 | 72.4% | 5.0% | 1.0% | 21.6% |" in text
+
+
+def test_the_ceiling_rows_figures_in_the_readme_and_decisions_come_from_the_measurement_file():
+  import appearance_study
+
+  rows = appearance_study.load(appearance_study.MEASUREMENTS)["rows"]
+  ceiling = rows["recurrent-tuned-teacher-dagger-twins-exposure-heldout-augment"]
+  random = rows["recurrent-tuned-teacher-dagger-twins-exposure-random-augment"]
+  pct = lambda o: f"{100 * o['landed_on_platform']:.1f}%"  # noqa: E731
+  ratio = lambda r: r["test"]["heldout"]["landed_on_platform"] / r["test"]["default"]["landed_on_platform"]  # noqa: E731
+  test, base = ceiling["test"], random["test"]
+  readme, decisions = (" ".join((ROOT / name).read_text().split()) for name in ("README.md", "docs/decisions.md"))
+  assert (f"the same recipe lands {pct(test['heldout'])} under them and {pct(test['default'])} in the grey room "
+          f"({ratio(ceiling):.2f}x)") in readme
+  gained = 100 * (test["heldout"]["landed_on_platform"] - base["heldout"]["landed_on_platform"])
+  left = 100 * (test["default"]["landed_on_platform"] - test["heldout"]["landed_on_platform"])
+  assert (f"held-out {pct(test['heldout'])} (the recipe on random looks: {pct(base['heldout'])}), random "
+          f"{pct(test['random'])} ({pct(base['random'])}), grey {pct(test['default'])} ({pct(base['default'])}), so "
+          f"{ratio(ceiling):.2f}x against {ratio(random):.2f}x; validation {pct(ceiling['validation'])} "
+          f"({pct(random['validation'])}). Seeing the held-out looks in training buys {gained:.1f} points; the other "
+          f"{left:.1f} between") in decisions
+  assert ratio(ceiling) < appearance_study.TARGET  # what the entry concludes from
+  assert f"samples, {round(ceiling['train_s'] / 60)} min)" in decisions
