@@ -520,12 +520,13 @@ def test_the_ceiling_rows_figures_in_the_readme_and_decisions_come_from_the_meas
   import appearance_study
 
   rows = appearance_study.load(appearance_study.MEASUREMENTS)["rows"]
-  ceiling = rows["recurrent-tuned-teacher-dagger-twins-exposure-heldout-augment"]
+  name = "recurrent-tuned-teacher-dagger-twins-exposure-heldout-augment"
+  ceiling = rows[name]
   random = rows["recurrent-tuned-teacher-dagger-twins-exposure-random-augment"]
   pct = lambda o: f"{100 * o['landed_on_platform']:.1f}%"  # noqa: E731
   ratio = lambda r: r["test"]["heldout"]["landed_on_platform"] / r["test"]["default"]["landed_on_platform"]  # noqa: E731
   test, base = ceiling["test"], random["test"]
-  readme, decisions = (" ".join((ROOT / name).read_text().split()) for name in ("README.md", "docs/decisions.md"))
+  readme, decisions = (" ".join((ROOT / doc).read_text().split()) for doc in ("README.md", "docs/decisions.md"))
   assert (f"the same recipe lands {pct(test['heldout'])} under them and {pct(test['default'])} in the grey room "
           f"({ratio(ceiling):.2f}x)") in readme
   gained = 100 * (test["heldout"]["landed_on_platform"] - base["heldout"]["landed_on_platform"])
@@ -537,3 +538,9 @@ def test_the_ceiling_rows_figures_in_the_readme_and_decisions_come_from_the_meas
           f"{left:.1f} between") in decisions
   assert ratio(ceiling) < appearance_study.TARGET  # what the entry concludes from
   assert f"samples, {round(ceiling['train_s'] / 60)} min)" in decisions
+  parts = json.loads((ROOT / "studies" / "measurements" / "look_parts.json").read_text())["rows"]
+  without = {p: pct(o) for p, o in parts[name]["without"].items()}
+  blur = appearance_study.appearance.MAX_BLUR["heldout"]
+  assert (f"without their blur (up to {blur} px) it lands {without['blur']}, "
+          f"without their low lights {without['lights']}, without every camera effect {without['effects']}, without "
+          f"surfaces {without['surfaces']}") in decisions
