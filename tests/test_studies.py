@@ -528,7 +528,7 @@ def test_the_ceiling_rows_figures_in_the_readme_and_decisions_come_from_the_meas
   test, base = ceiling["test"], random["test"]
   readme, decisions = (" ".join((ROOT / doc).read_text().split()) for doc in ("README.md", "docs/decisions.md"))
   assert (f"the same recipe lands {pct(test['heldout'])} under them and {pct(test['default'])} in the grey room "
-          f"({ratio(ceiling):.2f}x)") in readme
+          f"({ratio(ceiling):.2f}x;") in readme
   gained = 100 * (test["heldout"]["landed_on_platform"] - base["heldout"]["landed_on_platform"])
   left = 100 * (test["default"]["landed_on_platform"] - test["heldout"]["landed_on_platform"])
   assert (f"held-out {pct(test['heldout'])} (the recipe on random looks: {pct(base['heldout'])}), random "
@@ -544,3 +544,12 @@ def test_the_ceiling_rows_figures_in_the_readme_and_decisions_come_from_the_meas
   assert (f"without their blur (up to {blur} px) it lands {without['blur']}, "
           f"without their low lights {without['lights']}, without every camera effect {without['effects']}, without "
           f"surfaces {without['surfaces']}") in decisions
+  twice = rows[f"{name}@50000"]
+  assert (f"at 50,000 samples {pct(twice['test']['heldout'])} and "
+          f"{pct(twice['test']['default'])}, {ratio(twice):.2f}x as the grey room falls)") in readme
+  assert (f"move it little: held-out {pct(twice['test']['heldout'])}, random {pct(twice['test']['random'])}, grey "
+          f"{pct(twice['test']['default'])} ({ratio(twice):.2f}x, but only as the grey room falls; validation "
+          f"{pct(twice['validation'])})") in decisions
+  assert twice["test"]["default"]["landed_on_platform"] < test["default"]["landed_on_platform"]
+  assert abs(twice["test"]["heldout"]["landed_on_platform"] - test["heldout"]["landed_on_platform"]) < 0.01
+  assert f"{round(twice['train_s'] / 60)} min, partly beside another job" in decisions
