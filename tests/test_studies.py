@@ -518,6 +518,8 @@ def test_the_sampling_study_forgets_each_flight_and_writes_its_rows():
 
 def test_the_ceiling_rows_figures_in_the_readme_and_decisions_come_from_the_measurement_file():
   import appearance_study
+  import look_parts_study
+  import study_common
 
   rows = appearance_study.load(appearance_study.MEASUREMENTS)["rows"]
   name = "recurrent-tuned-teacher-dagger-twins-exposure-heldout-augment"
@@ -538,7 +540,7 @@ def test_the_ceiling_rows_figures_in_the_readme_and_decisions_come_from_the_meas
           f"{left:.1f} between") in decisions
   assert ratio(ceiling) < appearance_study.TARGET  # what the entry concludes from
   assert f"samples, {round(ceiling['train_s'] / 60)} min)" in decisions
-  parts = json.loads((ROOT / "studies" / "measurements" / "look_parts.json").read_text())["rows"]
+  parts = study_common.load(look_parts_study.MEASUREMENTS, look_parts_study.VERSION, None, "run the study")["rows"]
   without = {p: pct(o) for p, o in parts[name]["without"].items()}
   blur = appearance_study.appearance.MAX_BLUR["heldout"]
   assert (f"without their blur (up to {blur} px) it lands {without['blur']}, "
