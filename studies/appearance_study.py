@@ -53,6 +53,9 @@ looks, a ceiling and never a candidate (trained on the looks it is tested on: ho
 can fly held-out rooms at all);
 `recurrent-tuned-teacher-dagger-twins-equalize-random-augment`: `-dagger-twins-` with each frame's
 histogram equalised (`--input-norm equalize`);
+`recurrent-fisheyetrue-dagger-random-augment`: `recurrent-dagger-random-augment` through the
+equidistant lens `fisheye-true` in training, validation and test flights (LENSES: at the image's
+centre it spends tan 75 deg / (75 deg in radians) = 2.85x the pinhole `fisheye`'s pixels a degree);
 `recurrent-tuned-dagger-mixed-augment`: as
 `recurrent-tuned-dagger-random-augment` in rooms half grey, half random
 (`--appearance mixed`); `recurrent-tuned-dagger-random-augment-blur`: as
@@ -89,6 +92,7 @@ import docs  # noqa: E402
 from tello_mj.cli.common import SHIPPED_MODEL, THESIS_MODEL  # noqa: E402
 from tello_mj.pipeline import collect, evaluate, report  # noqa: E402
 from tello_mj.sim import appearance  # noqa: E402
+from tello_mj.sim.config import CameraConfig  # noqa: E402
 from train_jax import contrast, train  # noqa: E402
 from train_jax.policy import ModelPolicy  # noqa: E402
 
@@ -114,12 +118,13 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "recurrent-tuned-teacher-dagger-twins-exposure-darkfloor-augment",
          "recurrent-tuned-teacher-dagger-twins-exposure-varied-augment",
          "recurrent-tuned-teacher-dagger-twins-equalize-random-augment",
-         "recurrent-tuned-teacher-dagger-twins-exposure-heldout-augment")
+         "recurrent-tuned-teacher-dagger-twins-exposure-heldout-augment",
+         "recurrent-fisheyetrue-dagger-random-augment")
 BLUR = appearance.MAX_BLUR["random"]  # `*-augment-blur`: the augmentation's largest blur sigma (px)
 RECURRENT_DAGGER = ("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
                     "recurrent-tuned-dagger-", "recurrent-continued-dagger-", "recurrent-tuned-search-dagger-",
                     "recurrent-tuned-teacher-dagger-", "recurrent-tuned-widened-dagger-",
-                    "recurrent-tuned-widened-teacher-dagger-")  # recurrent DAgger rows
+                    "recurrent-tuned-widened-teacher-dagger-", "recurrent-fisheyetrue-dagger-")  # recurrent DAgger rows
 INPUT_NORM_TOKENS = {"-lcn-": "local", "-lowpass-": "lowpass", "-exposure-": "exposure",
                      "-equalize-": "equalize"}  # row name -> --input-norm
 TEACHER_BC = "recurrent-tuned-teacher-bc-"  # the teacher's flights alone: DAgger's round 0 with all the samples
@@ -129,6 +134,8 @@ WIDE = (16, 32, 32, 32)  # `recurrent-wide-*`: the encoder's filters (the thesis
 WIDENED = (8, 16, 32, 32)  # `-widened-`: the shipped model's encoder, its last two convolutions wider (4x their
 # weights for ~1.9x a training step's time; 16, 32, 32, 32 takes ~4.7x)
 CEILING = "-heldout-"  # a row trained on held-out looks: a ceiling for the others, never a candidate
+LENSES = {"-fisheyetrue-": "fisheye-true"}  # row name token -> the camera it trains and flies with (else "fisheye");
+# a row of another lens is never a candidate to ship beside the default, which flies `fisheye`
 TARGET = 0.95  # the issue's held-out / default landings
 VERSION = 1  # of the measurement file
 SAMPLES = 25_000  # the study's sample budget: rows and folders at it carry no size in their names
@@ -136,13 +143,14 @@ MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "appea
 
 
 def outcomes(model: pathlib.Path, look: str, flights: int, split: str, workers: int, out: pathlib.Path,
-             without: tuple = ()) -> dict:
+             without: tuple = (), preset: str = "fisheye") -> dict:
   """The outcome shares of `model` on `flights` flights of `split` under `look` looks (less the
-  parts `without`), kept in `out` so a rerun flies nothing again."""
+  parts `without`) through camera `preset`, kept in `out` so a rerun flies nothing again."""
   path = out / f"eval-{split}-{look}{''.join(f'-without-{p}' for p in without)}.json"
   if not path.exists():
-    config = evaluate.EvalConfig(flights=flights, split=split, appearance=look, without=without)
-    records = evaluate.run(config, ModelPolicy(model, "fisheye"), workers=workers)
+    config = evaluate.EvalConfig(flights=flights, split=split, appearance=look, without=without,
+                                 camera=CameraConfig(preset=preset))
+    records = evaluate.run(config, ModelPolicy(model, preset), workers=workers)
     path.write_text(json.dumps(report.summarize(records, {})["outcomes"]))
   return json.loads(path.read_text())
 
@@ -152,9 +160,16 @@ def key(name: str, samples: int, seed: int = 0) -> str:
   return (name if samples == SAMPLES or name in SHIPPED else f"{name}@{samples}") + (f"+seed{seed}" if seed else "")
 
 
+def lens(row_key: str) -> str:
+  """The camera preset a row trains and flies with."""
+  return next((preset for token, preset in LENSES.items() if token in row_key), "fisheye")
+
+
 def trained_on_random_looks(row_key: str) -> bool:
-  """A row trained on random looks (or half of them): the candidates to ship beside the default."""
-  return any(f"-{mode}" in row_key for mode in ("random", "mixed", "darkfloor", "varied"))
+  """A row trained on random looks (or half of them) through the default's lens: the candidates to
+  ship beside the default."""
+  randomised = any(f"-{mode}" in row_key for mode in ("random", "mixed", "darkfloor", "varied"))
+  return randomised and lens(row_key) == "fisheye"
 
 
 def folder(row_key: str) -> str:
@@ -195,6 +210,7 @@ def daggered(args, name: str, look: str, arch: str = "thesis", augment: bool = F
               | ({"consistency": consistency} if consistency else {})
               | ({} if input_norm == "none" else {"input_norm": input_norm})
               | ({"init": str(init)} if init else {}) | ({"augment_blur": augment_blur} if augment_blur else {})
+              | ({} if lens(name) == "fisheye" else {"camera": CameraConfig(preset=lens(name))})
               | ({} if augment_blur_on == "all" else {"augment_blur_on": augment_blur_on})
               | {"init_flies": init_flies, "lr": lr})  # (the run's identity leaves out their defaults)
   seed = getattr(args, "seed", 0)
@@ -292,8 +308,10 @@ def main() -> None:
     evals = args.out / "evals" / folder(row_key)
     evals.mkdir(parents=True, exist_ok=True)
     study["rows"][row_key] = {
-        "test": {look: outcomes(model, look, args.flights, "test", args.workers, evals) for look in LOOKS},
-        "validation": outcomes(model, "default", args.val_flights, "validation", args.workers, evals),
+        "test": {look: outcomes(model, look, args.flights, "test", args.workers, evals, preset=lens(name))
+                 for look in LOOKS},
+        "validation": outcomes(model, "default", args.val_flights, "validation", args.workers, evals,
+                               preset=lens(name)),
         "train_s": train_s, "samples": samples, "flights": args.flights, "val_flights": args.val_flights,
         "measured": str(datetime.date.today()), "command": command,
         "machine": f"{platform.machine()}, {os.cpu_count()} cores", **({"seed": args.seed} if args.seed else {})}
@@ -362,6 +380,9 @@ def section(study: dict) -> str:
                  "(`--appearance varied`)" if any("-varied-" in n for n in rows) else "")
               + ("; `-heldout-`: in rooms of held-out looks (`--appearance heldout`), a ceiling: trained on the "
                  "looks it is tested on, never a candidate to ship" if any(CEILING in n for n in rows) else "")
+              + ("; `recurrent-fisheyetrue-*`: as `recurrent-dagger-*` through the equidistant lens "
+                 "(`--camera fisheye-true`: trained, validated and tested with it; never a candidate to ship beside "
+                 "the default, which flies `fisheye`)" if any("-fisheyetrue-" in n for n in rows) else "")
               + ("; `-lcn-`: its frames through local contrast normalisation (`--input-norm local`)"
                  if any("-lcn-" in n for n in rows) else "")
               + (f"; `-lowpass-`: its frames through a fixed Gaussian blur of sigma {contrast.LOWPASS_SIGMA} px "
@@ -462,7 +483,8 @@ def section(study: dict) -> str:
            ("recurrent-tuned-teacher-dagger-twins-equalize-random-augment",
             "recurrent-tuned-teacher-dagger-twins-exposure-random-augment"),
            ("recurrent-tuned-teacher-dagger-twins-exposure-heldout-augment",
-            "recurrent-tuned-teacher-dagger-twins-exposure-random-augment"))
+            "recurrent-tuned-teacher-dagger-twins-exposure-random-augment"),
+           ("recurrent-fisheyetrue-dagger-random-augment", "recurrent-dagger-random-augment"))
   sizes = sorted({r["samples"] for r in rows.values()})
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples
     name, base = key(name, size), key(base, size)
@@ -513,7 +535,7 @@ def section(study: dict) -> str:
         f"{100 * r['heldout']:.1f}% under held-out looks)" for n, r in target.items()) + ".")
   if shipped is not None:
     within = [n for n, r in rows.items() if ("random" in n or "mixed" in n or "augment" in n)
-              and CEILING not in n and r["validation"]["landed_on_platform"] >= shipped - 0.01]
+              and CEILING not in n and lens(n) == "fisheye" and r["validation"]["landed_on_platform"] >= shipped - 0.01]
     randomised = [n for n in rows if trained_on_random_looks(n)]
     best = max(randomised, key=lambda n: rows[n]["validation"]["landed_on_platform"], default=None)
     lines.append("- Shipping (validation rooms, default look): models trained for other looks within one point "

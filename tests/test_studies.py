@@ -479,6 +479,37 @@ def test_appearance_study_rows_name_their_recipe_and_seed():
           f"{100 * seed0['heldout']['landed_on_platform']:.1f}%") in text
 
 
+def test_appearance_study_lens_rows_train_and_fly_their_camera(monkeypatch, tmp_path):
+  import copy
+
+  import appearance_study
+
+  name, base = "recurrent-fisheyetrue-dagger-random-augment", "recurrent-dagger-random-augment"
+  assert (appearance_study.lens(name), appearance_study.lens(base)) == ("fisheye-true", "fisheye")
+  assert not appearance_study.trained_on_random_looks(name)  # another camera: never shipped beside the default
+  runs = []
+  monkeypatch.setattr(appearance_study, "dagger_run", lambda run, *a, **settings: runs.append(settings) or (run, 1.0))
+  args = argparse.Namespace(samples=25_000, epochs=1, flights=10, workers=1, out=tmp_path)
+  appearance_study.trained(args, name)
+  appearance_study.trained(args, base)
+  assert runs[0]["camera"].preset == "fisheye-true" and "camera" not in runs[1]
+  assert {k: v for k, v in runs[0].items() if k != "camera"} == runs[1]  # the lens is the only change
+  flown = []
+  monkeypatch.setattr(appearance_study, "ModelPolicy", lambda model, preset: preset)
+  monkeypatch.setattr(appearance_study.evaluate, "run", lambda config, policy, workers: flown.append((config, policy)))
+  monkeypatch.setattr(appearance_study.report, "summarize", lambda records, _: {"outcomes": {"landed_on_platform": 1}})
+  appearance_study.outcomes(tmp_path, "heldout", 3, "test", 1, tmp_path, preset=appearance_study.lens(name))
+  assert flown[0][0].camera.preset == flown[0][1] == "fisheye-true" and flown[0][0].appearance == "heldout"
+  study = appearance_study.load(appearance_study.MEASUREMENTS)
+  study["rows"][name] = copy.deepcopy(study["rows"][base])
+  study["rows"][name]["validation"]["landed_on_platform"] = 0.999  # past every candidate: still not one
+  text = appearance_study.section(study)
+  assert "`recurrent-fisheyetrue-*`: as `recurrent-dagger-*` through the equidistant lens" in text
+  assert f"- `{name}` against `{base}`: held-out looks" in text
+  shipping = next(line for line in text.splitlines() if line.startswith("- Shipping"))
+  assert name not in shipping
+
+
 def test_the_sampling_study_forgets_each_flight_and_writes_its_rows():
   import numpy as np
   import sampling_study
