@@ -435,3 +435,33 @@ def test_the_sampling_section_is_written_from_its_measurement_file():
   begin, end = docs.markers("sampling")
   text = docs.RESULTS.read_text()
   assert text[text.index(begin):text.index(end) + len(end)] == sampling_study.section(study)
+
+
+def test_the_sampling_prose_quotes_its_measurement_file():
+  sys.path.insert(0, str(ROOT / "studies"))
+  import sampling_study
+
+  study = sampling_study.study_common.load(sampling_study.MEASUREMENTS, sampling_study.VERSION, None, "rerun it")
+  thesis = dict(study["rows"]["tello-fisheye-thesis test default"]["temperatures"])
+  row = study["rows"]["tello-fisheye-random validation heldout"]
+  held = dict(row["temperatures"])
+  pct = lambda t, outcome: f"{100 * t[outcome]:.1f}%"  # noqa: E731
+  flat = lambda text: " ".join(text.split())  # noqa: E731  (sentences wrap across lines)
+  results, decisions = flat(docs.RESULTS.read_text()), flat((ROOT / "docs" / "decisions.md").read_text())
+  t0, t25, t5, t1 = thesis[0], thesis[0.25], thesis[0.5], held[1]
+  assert (f"flights that do not land fall from {pct(t0, 'did_not_land')} to {pct(t5, 'did_not_land')} at "
+          f"temperature 0.5") in results
+  assert (f"landings outside ({pct(t0, 'landed_outside')} to {pct(t5, 'landed_outside')}) and crashes "
+          f"({pct(t0, 'crashed')} to {pct(t5, 'crashed')})") in results
+  assert f"than the argmax ({pct(t0, 'landed_on_platform')}; {pct(t25, 'landed_on_platform')} at 0.25)" in results
+  assert (f"never lands at all in {pct(held[0], 'did_not_land')} of {row['flights']} validation flights, sampling "
+          f"trades the same way: {pct(held[0], 'landed_on_platform')} land on the platform at the argmax, "
+          f"{pct(held[0.5], 'landed_on_platform')} at 0.5 (within the noise of {row['flights']} flights, with "
+          f"crashes up from {pct(held[0], 'crashed')} to {pct(held[0.5], 'crashed')}) and "
+          f"{pct(t1, 'landed_on_platform')} at 1") in results
+  assert f"fall from {pct(t0, 'did_not_land')} to {pct(t5, 'did_not_land')} at T = 0.5" in decisions
+  assert (f"({pct(t0, 'landed_on_platform')} -> {pct(t5, 'landed_on_platform')}; T = 0.25: "
+          f"{pct(t25, 'landed_on_platform')})") in decisions
+  assert (f"{row['flights']} validation flights) T = 0.5 lands {pct(held[0.5], 'landed_on_platform')} against "
+          f"{pct(held[0], 'landed_on_platform')} for the argmax, inside the noise, with more crashes "
+          f"({pct(held[0.5], 'crashed')} against {pct(held[0], 'crashed')})") in decisions
