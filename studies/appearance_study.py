@@ -75,6 +75,7 @@ rooms), keyed `model+seedS`.
 
 import argparse
 import datetime
+import fnmatch
 import json
 import os
 import pathlib
@@ -136,6 +137,47 @@ WIDENED = (8, 16, 32, 32)  # `-widened-`: the shipped model's encoder, its last 
 CEILING = "-heldout-"  # a row trained on held-out looks: a ceiling for the others, never a candidate
 LENSES = {"-fisheyetrue-": "fisheye-true"}  # row name token -> the camera it trains and flies with (else "fisheye");
 # a row of another lens is never a candidate to ship beside the default, which flies `fisheye`
+LEGEND = (  # (a row-name pattern, fnmatch's; the legend's words for the recurrent rows that match it), in order
+    ("recurrent-search-*", "`recurrent-search-dagger-*`: by DAgger with the searching oracle, as the shipped model"),
+    ("recurrent-wide-*", f"`recurrent-wide-*`: with a wider image encoder (`--filters {','.join(map(str, WIDE))}`)"),
+    ("recurrent-tuned-*", "`recurrent-tuned-*`: by DAgger whose round 0 trains from the shipped model's weights "
+     "(`dagger --init`)"),
+    ("recurrent-tuned-search-*", "`recurrent-tuned-search-*`: the same with the searching oracle"),
+    ("recurrent-tuned-widened-*", "`recurrent-tuned-widened-*`: the same with "
+     f"`--filters {','.join(map(str, WIDENED))}`, the shipped model's weights widened to them (its new channels start "
+     "silent: the same commands at first)"),
+    ("*-widened-teacher-*", "`-widened-teacher-`: the teacher's recipe below, so widened"),
+    ("recurrent-tuned-teacher-*", "`recurrent-tuned-teacher-*`: the same with the shipped model as the expert, which "
+     "labels each state by its grey twin (`dagger --oracle teacher`)"),
+    (f"{TEACHER_BC}*", "`-teacher-bc-`: the teacher's own flights alone (one round of all the samples)"),
+    ("*-twins-*", "`-twins-`: each written again with the teacher's grey-twin frames (`dagger --twins`: half the "
+     "samples are twins)"),
+    ("*-consistency-*", f"`-consistency-`: trained with `--consistency {CONSISTENCY:g}` (a KL term that ties each "
+     "flight's commands to its twin's)"),
+    ("recurrent-continued-*", "`recurrent-continued-*`: DAgger continued from the shipped model, which flies its "
+     f"round 0 (`dagger --init --init-flies --lr {CONTINUED_LR:g}`)"),
+    ("*-mixed-*", "`-mixed-`: in rooms half grey, half of random looks (`--appearance mixed`)"),
+    ("*-darkfloor-*", "`-darkfloor-`: in rooms of random looks, half their floors painted darker than either family "
+     "paints one (`--appearance darkfloor`)"),
+    ("*-varied-*", "`-varied-`: in rooms of random looks, their textures from a bank five times as wide "
+     "(`--appearance varied`)"),
+    (f"*{CEILING}*", "`-heldout-`: in rooms of held-out looks (`--appearance heldout`), a ceiling: trained on the "
+     "looks it is tested on, never a candidate to ship"),
+    ("*-fisheyetrue-*", "`recurrent-fisheyetrue-*`: as `recurrent-dagger-*` through the equidistant lens "
+     "(`--camera fisheye-true`: trained, validated and tested with it; never a candidate to ship beside the "
+     "default, which flies `fisheye`)"),
+    ("*-lcn-*", "`-lcn-`: its frames through local contrast normalisation (`--input-norm local`)"),
+    ("*-lowpass-*", f"`-lowpass-`: its frames through a fixed Gaussian blur of sigma {contrast.LOWPASS_SIGMA} px "
+     "(`--input-norm lowpass`)"),
+    ("*-exposure-*", f"`-exposure-`: its frames through a fixed auto-exposure to a mean of {contrast.EXPOSURE_MEAN:g} "
+     "grey levels (`--input-norm exposure`)"),
+    ("*-equalize-*", "`-equalize-`: its frames' histograms equalised (`--input-norm equalize`)"),
+    ("*dagger-random-augment", "`-augment`: with `--augment`"),
+    ("*-augment-blur", f"`-augment-blur`: with `--augment --augment-blur {BLUR}` (blur as the random looks draw it, "
+     "added to theirs)"),
+    ("*-augment-blur-looks", "`-augment-blur-looks`: the same blur on the drawn looks' flights alone, their grey "
+     "twins left sharp (`--augment-blur-on looks`)"),
+)
 TARGET = 0.95  # the issue's held-out / default landings
 VERSION = 1  # of the measurement file
 SAMPLES = 25_000  # the study's sample budget: rows and folders at it carry no size in their names
@@ -347,58 +389,8 @@ def section(study: dict) -> str:
                                         " (`bc-default-augment`: of default looks, with `train --augment`)")
            + ("; `recurrent-*`: the recurrent pilot (`--arch recurrent`, hidden size 64) by behaviour cloning on "
               "the same samples (`recurrent-dagger-*`: by DAgger"
-              + ("; `recurrent-search-dagger-*`: by DAgger with the searching oracle, as the shipped model"
-                 if any(n.startswith("recurrent-search-") for n in rows) else "")
-              + (f"; `recurrent-wide-*`: with a wider image encoder (`--filters {','.join(map(str, WIDE))}`)"
-                 if any(n.startswith("recurrent-wide-") for n in rows) else "")
-              + ("; `recurrent-tuned-*`: by DAgger whose round 0 trains from the shipped model's weights "
-                 "(`dagger --init`)" + ("; `recurrent-tuned-search-*`: the same with the searching oracle"
-                                        if any(n.startswith("recurrent-tuned-search-") for n in rows) else "")
-                 + (f"; `recurrent-tuned-widened-*`: the same with `--filters {','.join(map(str, WIDENED))}`, the "
-                    "shipped model's weights widened to them (its new channels start silent: the same commands at "
-                    "first" + ("; `-widened-teacher-`: the teacher's recipe below, so widened"
-                               if any("-widened-teacher-" in n for n in rows) else "") + ")"
-                    if any(n.startswith("recurrent-tuned-widened-") for n in rows) else "")
-                 + ("; `recurrent-tuned-teacher-*`: the same with the shipped model as the expert, which labels "
-                    "each state by its grey twin (`dagger --oracle teacher`)"
-                    if any(n.startswith("recurrent-tuned-teacher-") for n in rows) else "")
-                 + ("; `-teacher-bc-`: the teacher's own flights alone (one round of all the samples)"
-                    + ("; `-twins-`: each written again with the teacher's grey-twin frames (`dagger --twins`: half "
-                       "the samples are twins)" if any("-twins-" in n for n in rows) else "")
-                    + (f"; `-consistency-`: trained with `--consistency {CONSISTENCY:g}` (a KL term that ties each "
-                       "flight's commands to its twin's)" if any("-consistency-" in n for n in rows) else "")
-                    if any(n.startswith(TEACHER_BC) for n in rows) else "")
-                 if any(n.startswith("recurrent-tuned-") for n in rows) else "")
-              + ("; `recurrent-continued-*`: DAgger continued from the shipped model, which flies its round 0 "
-                 f"(`dagger --init --init-flies --lr {CONTINUED_LR:g}`)"
-                 if any(n.startswith("recurrent-continued-") for n in rows) else "")
-              + ("; `-mixed-`: in rooms half grey, half of random looks (`--appearance mixed`)"
-                 if any("-mixed-" in n for n in rows) else "")
-              + ("; `-darkfloor-`: in rooms of random looks, half their floors painted darker than either family "
-                 "paints one (`--appearance darkfloor`)" if any("-darkfloor-" in n for n in rows) else "")
-              + ("; `-varied-`: in rooms of random looks, their textures from a bank five times as wide "
-                 "(`--appearance varied`)" if any("-varied-" in n for n in rows) else "")
-              + ("; `-heldout-`: in rooms of held-out looks (`--appearance heldout`), a ceiling: trained on the "
-                 "looks it is tested on, never a candidate to ship" if any(CEILING in n for n in rows) else "")
-              + ("; `recurrent-fisheyetrue-*`: as `recurrent-dagger-*` through the equidistant lens "
-                 "(`--camera fisheye-true`: trained, validated and tested with it; never a candidate to ship beside "
-                 "the default, which flies `fisheye`)" if any("-fisheyetrue-" in n for n in rows) else "")
-              + ("; `-lcn-`: its frames through local contrast normalisation (`--input-norm local`)"
-                 if any("-lcn-" in n for n in rows) else "")
-              + (f"; `-lowpass-`: its frames through a fixed Gaussian blur of sigma {contrast.LOWPASS_SIGMA} px "
-                 "(`--input-norm lowpass`)" if any("-lowpass-" in n for n in rows) else "")
-              + (f"; `-exposure-`: its frames through a fixed auto-exposure to a mean of {contrast.EXPOSURE_MEAN:g} "
-                 "grey levels (`--input-norm exposure`)" if any("-exposure-" in n for n in rows) else "")
-              + ("; `-equalize-`: its frames' histograms equalised (`--input-norm equalize`)"
-                 if any("-equalize-" in n for n in rows) else "")
-              + ("; `-augment`: with `--augment`" if any(n.endswith("dagger-random-augment") for n in rows) else "")
-              + (f"; `-augment-blur`: with `--augment --augment-blur {BLUR}` (blur as the random looks draw it, "
-                 "added to theirs)" if any(n.endswith("-augment-blur") for n in rows) else "")
-              + ("; `-augment-blur-looks`: the same blur on the drawn looks' flights alone, their grey twins left "
-                 "sharp (`--augment-blur-on looks`)" if any(n.endswith("-augment-blur-looks") for n in rows) else "")
-              + ")"
-              if any(n.startswith("recurrent-") for n in rows)
-              else "")
+              + "".join(f"; {words}" for pattern, words in LEGEND if any(fnmatch.fnmatchcase(n, pattern) for n in rows))
+              + ")" if any(n.startswith("recurrent-") for n in rows) else "")
            + f"; `dagger-*`: DAgger with that many labelled samples in {DAGGER_ROUNDS} rounds"
            + ("" if "tello-fisheye" not in rows else "; `tello-fisheye`: the shipped model (the recurrent pilot "
               f"by DAgger with the searching oracle, {rows['tello-fisheye']['samples']:,} samples, default looks)")

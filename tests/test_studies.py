@@ -473,6 +473,10 @@ def test_appearance_study_rows_name_their_recipe_and_seed():
   assert f"- `{widened}` against `recurrent-tuned-teacher-dagger-twins-exposure-random-augment`:" in text
   del study["rows"][widened]
   assert "`-widened-teacher-`" not in appearance_study.section(study)
+  for bc in [k for k in study["rows"] if k.startswith(appearance_study.TEACHER_BC)]:
+    del study["rows"][bc]
+  text = appearance_study.section(study)  # each legend entry stands on its own rows, not on another's
+  assert "`-teacher-bc-`" not in text and "`-twins-`: each written again with the teacher's grey-twin" in text
   assert f"| {name} (seed 1) | 25,000 |" in text and f"| {name} | 25,000 |" in text
   seed0 = study["rows"][name]["test"]
   assert (f"- `{name}` (DAgger seed 1) against DAgger seed 0: held-out looks 50.0% vs "
