@@ -2,6 +2,7 @@
 
 import argparse
 import json
+import math
 import pathlib
 import sys
 
@@ -590,3 +591,37 @@ def test_the_ceiling_rows_figures_in_the_readme_and_decisions_come_from_the_meas
   assert twice["test"]["default"]["landed_on_platform"] < test["default"]["landed_on_platform"]
   assert abs(twice["test"]["heldout"]["landed_on_platform"] - test["heldout"]["landed_on_platform"]) < 0.01
   assert f"{round(twice['train_s'] / 60)} min, partly beside another job" in decisions
+
+
+def test_the_lens_rows_figures_in_the_readme_and_decisions_come_from_the_measurement_file():
+  import appearance_study
+
+  rows = appearance_study.load(appearance_study.MEASUREMENTS)["rows"]
+  name = "recurrent-fisheyetrue-dagger-random-augment"
+  lens, again, pinhole = rows[name], rows[appearance_study.key(name, appearance_study.SAMPLES, 1)], rows[
+      "recurrent-dagger-random-augment"]
+  pct = lambda o: f"{100 * o['landed_on_platform']:.1f}%"  # noqa: E731
+  ratio = lambda r: r["test"]["heldout"]["landed_on_platform"] / r["test"]["default"]["landed_on_platform"]  # noqa: E731
+  share = lambda o, outcome: f"{100 * o[outcome]:.1f}%"  # noqa: E731
+  test, base, seed1 = lens["test"], pinhole["test"], again["test"]
+  readme, decisions = (" ".join((ROOT / doc).read_text().split()) for doc in ("README.md", "docs/decisions.md"))
+  gain = math.tan(math.radians(75)) / math.radians(75)  # equidistant / pinhole focal length, 150 deg diagonal
+  assert f"{gain:.2f}x the pinhole's pixels a degree at the centre" in readme
+  assert f"= {gain:.2f}x the pinhole `fisheye`'s pixels a degree" in decisions
+  assert (f"lands {pct(test['heldout'])} under held-out looks and {pct(test['default'])} in the grey room "
+          f"({ratio(lens):.2f}x, against {pct(base['heldout'])} and {pct(base['default'])} through the pinhole), "
+          f"but from DAgger seed 1 {pct(seed1['heldout'])} and {pct(seed1['default'])} ({ratio(again):.2f}x;") in readme
+  assert (f"lands {pct(test['heldout'])} under held-out looks, {pct(test['random'])} under random ones and "
+          f"{pct(test['default'])} in the grey room ({ratio(lens):.2f}x), against {pct(base['heldout'])}, "
+          f"{pct(base['random'])} and {pct(base['default'])} ({ratio(pinhole):.2f}x) through the pinhole; validation "
+          f"{pct(lens['validation'])} against {pct(pinhole['validation'])}; {round(lens['train_s'] / 60)} min against "
+          f"{round(pinhole['train_s'] / 60)} (five renders a frame)") in decisions
+  held, held_base = test["heldout"], base["heldout"]
+  assert (f"crashes less ({share(held, 'crashed')} against {share(held_base, 'crashed')} under held-out looks) and "
+          f"runs out of commands more ({share(held, 'did_not_land')} against "
+          f"{share(held_base, 'did_not_land')};") in decisions
+  assert (f"From DAgger seed 1 it lands {pct(seed1['heldout'])}, {pct(seed1['random'])} and {pct(seed1['default'])} "
+          f"({ratio(again):.2f}x; validation {pct(again['validation'])}; {share(seed1['heldout'], 'did_not_land')} of "
+          "the held-out flights never land)") in decisions
+  assert ratio(lens) >= appearance_study.TARGET > ratio(again)  # what the entry concludes from: it does not hold
+  assert not appearance_study.trained_on_random_looks(name) and appearance_study.lens(name) == "fisheye-true"
