@@ -202,6 +202,11 @@ def key(name: str, samples: int, seed: int = 0) -> str:
   return (name if samples == SAMPLES or name in SHIPPED else f"{name}@{samples}") + (f"+seed{seed}" if seed else "")
 
 
+def held_out_ratio(test: dict) -> float:
+  """Held-out over default landings of a row's test outcomes by look: the issue's target quantity."""
+  return test["heldout"]["landed_on_platform"] / max(test["default"]["landed_on_platform"], 1e-9)
+
+
 def lens(row_key: str) -> str:
   """The camera preset a row trains and flies with."""
   return next((preset for token, preset in LENSES.items() if token in row_key), "fisheye")
@@ -348,12 +353,13 @@ def main() -> None:
     samples = study_common.card_samples(model) if name in SHIPPED else args.samples  # a shipped model: its card's
     row_key = key(name, args.samples, args.seed)
     evals = args.out / "evals" / folder(row_key)
+    preset = lens(name)  # the camera it trained with
     evals.mkdir(parents=True, exist_ok=True)
     study["rows"][row_key] = {
-        "test": {look: outcomes(model, look, args.flights, "test", args.workers, evals, preset=lens(name))
+        "test": {look: outcomes(model, look, args.flights, "test", args.workers, evals, preset=preset)
                  for look in LOOKS},
         "validation": outcomes(model, "default", args.val_flights, "validation", args.workers, evals,
-                               preset=lens(name)),
+                               preset=preset),
         "train_s": train_s, "samples": samples, "flights": args.flights, "val_flights": args.val_flights,
         "measured": str(datetime.date.today()), "command": command,
         "machine": f"{platform.machine()}, {os.cpu_count()} cores", **({"seed": args.seed} if args.seed else {})}
@@ -409,11 +415,10 @@ def section(study: dict) -> str:
   for name, row in rows.items():
     test = row["test"]
     cells = [f"{100 * test[look]['landed_on_platform']:.1f}% / {100 * test[look]['crashed']:.1f}%" for look in LOOKS]
-    ratio = test["heldout"]["landed_on_platform"] / max(test["default"]["landed_on_platform"], 1e-9)
     minutes = "-" if row["train_s"] is None else f"{row['train_s'] / 60:.0f}{study_common.shared_mark(row)}"
     lines.append(f"| {shown(name)} | {row['samples']:,} | {row['measured']} | "
                  f"{100 * row['validation']['landed_on_platform']:.1f}% | " + " | ".join(cells)
-                 + f" | {ratio:.2f} | {minutes} |")
+                 + f" | {held_out_ratio(test):.2f} | {minutes} |")
   landed = {n: {look: r["test"][look]["landed_on_platform"] for look in LOOKS} for n, r in rows.items()}
   lines += study_common.shared_note(rows.values())
   lines.append("")

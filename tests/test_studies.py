@@ -552,6 +552,16 @@ def test_the_sampling_study_forgets_each_flight_and_writes_its_rows():
   assert "| 0 (argmax) | 71.4% | 5.0% | 1.0% | 22.6% |" in text and "| 0.5 | 72.4% | 5.0% | 1.0% | 21.6% |" in text
 
 
+def _pct(outcomes: dict, outcome: str = "landed_on_platform") -> str:
+  """An outcome's share as the docs print it."""
+  return f"{100 * outcomes[outcome]:.1f}%"
+
+
+def _prose() -> tuple[str, str]:
+  """README.md and docs/decisions.md, their lines joined (a sentence wraps across them)."""
+  return tuple(" ".join((ROOT / doc).read_text().split()) for doc in ("README.md", "docs/decisions.md"))
+
+
 def test_the_ceiling_rows_figures_in_the_readme_and_decisions_come_from_the_measurement_file():
   import appearance_study
   import look_parts_study
@@ -561,10 +571,9 @@ def test_the_ceiling_rows_figures_in_the_readme_and_decisions_come_from_the_meas
   name = "recurrent-tuned-teacher-dagger-twins-exposure-heldout-augment"
   ceiling = rows[name]
   random = rows["recurrent-tuned-teacher-dagger-twins-exposure-random-augment"]
-  pct = lambda o: f"{100 * o['landed_on_platform']:.1f}%"  # noqa: E731
-  ratio = lambda r: r["test"]["heldout"]["landed_on_platform"] / r["test"]["default"]["landed_on_platform"]  # noqa: E731
+  pct, ratio = _pct, lambda row: appearance_study.held_out_ratio(row["test"])
   test, base = ceiling["test"], random["test"]
-  readme, decisions = (" ".join((ROOT / doc).read_text().split()) for doc in ("README.md", "docs/decisions.md"))
+  readme, decisions = _prose()
   assert (f"the same recipe lands {pct(test['heldout'])} under them and {pct(test['default'])} in the grey room "
           f"({ratio(ceiling):.2f}x;") in readme
   gained = 100 * (test["heldout"]["landed_on_platform"] - base["heldout"]["landed_on_platform"])
@@ -600,11 +609,9 @@ def test_the_lens_rows_figures_in_the_readme_and_decisions_come_from_the_measure
   name = "recurrent-fisheyetrue-dagger-random-augment"
   lens, again, pinhole = rows[name], rows[appearance_study.key(name, appearance_study.SAMPLES, 1)], rows[
       "recurrent-dagger-random-augment"]
-  pct = lambda o: f"{100 * o['landed_on_platform']:.1f}%"  # noqa: E731
-  ratio = lambda r: r["test"]["heldout"]["landed_on_platform"] / r["test"]["default"]["landed_on_platform"]  # noqa: E731
-  share = lambda o, outcome: f"{100 * o[outcome]:.1f}%"  # noqa: E731
+  pct, ratio = _pct, lambda row: appearance_study.held_out_ratio(row["test"])
   test, base, seed1 = lens["test"], pinhole["test"], again["test"]
-  readme, decisions = (" ".join((ROOT / doc).read_text().split()) for doc in ("README.md", "docs/decisions.md"))
+  readme, decisions = _prose()
   gain = math.tan(math.radians(75)) / math.radians(75)  # equidistant / pinhole focal length, 150 deg diagonal
   assert f"{gain:.2f}x the pinhole's pixels a degree at the centre" in readme
   assert f"= {gain:.2f}x the pinhole `fisheye`'s pixels a degree" in decisions
@@ -617,11 +624,11 @@ def test_the_lens_rows_figures_in_the_readme_and_decisions_come_from_the_measure
           f"{pct(lens['validation'])} against {pct(pinhole['validation'])}; {round(lens['train_s'] / 60)} min against "
           f"{round(pinhole['train_s'] / 60)} (five renders a frame)") in decisions
   held, held_base = test["heldout"], base["heldout"]
-  assert (f"crashes less ({share(held, 'crashed')} against {share(held_base, 'crashed')} under held-out looks) and "
-          f"runs out of commands more ({share(held, 'did_not_land')} against "
-          f"{share(held_base, 'did_not_land')};") in decisions
+  assert (f"crashes less ({pct(held, 'crashed')} against {pct(held_base, 'crashed')} under held-out looks) and "
+          f"runs out of commands more ({pct(held, 'did_not_land')} against "
+          f"{pct(held_base, 'did_not_land')};") in decisions
   assert (f"From DAgger seed 1 it lands {pct(seed1['heldout'])}, {pct(seed1['random'])} and {pct(seed1['default'])} "
-          f"({ratio(again):.2f}x; validation {pct(again['validation'])}; {share(seed1['heldout'], 'did_not_land')} of "
+          f"({ratio(again):.2f}x; validation {pct(again['validation'])}; {pct(seed1['heldout'], 'did_not_land')} of "
           "the held-out flights never land)") in decisions
   assert ratio(lens) >= appearance_study.TARGET > ratio(again)  # what the entry concludes from: it does not hold
   assert not appearance_study.trained_on_random_looks(name) and appearance_study.lens(name) == "fisheye-true"
