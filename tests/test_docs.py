@@ -40,7 +40,7 @@ def test_the_memory_section_is_written_from_its_measurement_file(tmp_path):
     raise AssertionError("an old measurement file was read")
 
 
-def test_the_landing_view_section_and_the_readme_agree_with_its_measurement_file():
+def test_the_landing_view_section_and_the_looks_page_agree_with_its_measurement_file():
   sys.path.insert(0, str(ROOT / "studies"))
   import landing_view_study
 
@@ -49,10 +49,10 @@ def test_the_landing_view_section_and_the_readme_agree_with_its_measurement_file
   text = docs.RESULTS.read_text()
   assert text[text.index(begin):text.index(end) + len(end)] == landing_view_study.section(study)
   hidden = {look: f"{100 * study['views'][look]['none']:.1f}%" for look in ("random", "default")}
-  readme = " ".join((ROOT / "README.md").read_text().split())
-  assert f"hides it in {hidden['random']} of the rooms against {hidden['default']} in the grey room" in readme
+  looks = docs.prose("docs/looks.md")
+  assert f"hides it in {hidden['random']} of the rooms against {hidden['default']} in the grey room" in looks
   land = {name: f"{study['per_step'][name]['heldout']['f1']['land']:.2f}" for name in ("recurrent-random", "bc-random")}
-  assert f"under held-out looks {land['recurrent-random']} against {land['bc-random']})" in readme
+  assert f"under held-out looks {land['recurrent-random']} against {land['bc-random']})" in looks
 
 
 def test_the_appearance_section_is_written_from_its_measurement_file():
@@ -69,7 +69,8 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   assert text[text.index(begin):text.index(end) + len(end)] == appearance_study.section(study)
   landed = {name: {look: f"{100 * row['test'][look]['landed_on_platform']:.1f}%" for look in ("default", "heldout")}
             for name, row in study["rows"].items()}
-  readme = " ".join((ROOT / "README.md").read_text().split())
+  readme = docs.prose("README.md")
+  looks = docs.prose("docs/looks.md")
   shipped, thesis = landed["tello-fisheye"], landed["tello-fisheye-thesis"]
   assert (f"({shipped['default']} -> {shipped['heldout']}; the thesis network shipped beside it {thesis['default']} "
           f"-> {thesis['heldout']})") in readme
@@ -79,22 +80,22 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
       "recurrent-search-dagger-random-augment"]
   assert (f"with `--augment` does worse at 25,000 samples: {flown['heldout']} and {flown['default']} "
           f"({share(searching):.2f}x); it runs out of commands in "
-          f"{100 * searching['heldout']['did_not_land']:.1f}% of the held-out rooms") in readme
+          f"{100 * searching['heldout']['did_not_land']:.1f}% of the held-out rooms") in looks
   for name in ("recurrent-dagger-random-augment", "recurrent-dagger-random-augment@50000",
                "recurrent-tuned-dagger-random-augment"):
-    assert f"{landed[name]['heldout']} and {landed[name]['default']} (0.9" in readme
+    assert f"{landed[name]['heldout']} and {landed[name]['default']} (0.9" in looks
   tuned, more = (study["rows"][f"recurrent-tuned-dagger-random-augment{size}"] for size in ("", "@50000"))
   flown = landed["recurrent-tuned-dagger-random-augment@50000"]
   assert (f"on 50,000 it lands no more, {flown['heldout']} and {flown['default']} "
           f"({share(more['test']):.2f}x; validation {100 * more['validation']['landed_on_platform']:.1f}% against "
-          f"{100 * tuned['validation']['landed_on_platform']:.1f}%)") in readme
+          f"{100 * tuned['validation']['landed_on_platform']:.1f}%)") in looks
   searched, flown = (study["rows"]["recurrent-tuned-search-dagger-random-augment"]["test"],
                      landed["recurrent-tuned-search-dagger-random-augment"])
   assert (f"searching oracle as well, it flies the grey room a little better ({flown['default']}) but lands "
           f"{flown['heldout']} under held-out looks ({share(searched):.2f}x), running out of commands in "
-          f"{100 * searched['heldout']['did_not_land']:.1f}% of them") in readme
+          f"{100 * searched['heldout']['did_not_land']:.1f}% of them") in looks
   mixed = landed["recurrent-tuned-dagger-mixed-augment"]
-  assert f"keeps more of the grey room ({mixed['default']}) but lands {mixed['heldout']} under held-out" in readme
+  assert f"keeps more of the grey room ({mixed['default']}) but lands {mixed['heldout']} under held-out" in looks
   blurred, sharp = study["rows"]["recurrent-tuned-dagger-random-augment-blur"]["test"], study["rows"][
       "recurrent-tuned-dagger-random-augment"]["test"]
   ratio = share(blurred)
@@ -104,23 +105,23 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   assert (f"takes it past the 0.95x target once, {flown['heldout']} and {flown['default']} ({ratio:.2f}x), but only by "
           f"landing less everywhere than without the blur (it runs out of commands in "
           f"{100 * blurred['heldout']['did_not_land']:.1f}% of the held-out rooms against "
-          f"{100 * sharp['heldout']['did_not_land']:.1f}%)") in readme
+          f"{100 * sharp['heldout']['did_not_land']:.1f}%)") in looks
   again = study["rows"]["recurrent-tuned-dagger-random-augment-blur+seed1"]["test"]
   ratio = share(again)
   assert ratio < appearance_study.TARGET
   seed1 = landed["recurrent-tuned-dagger-random-augment-blur+seed1"]
   assert (f"from another DAgger seed lands {seed1['heldout']} and {seed1['default']} ({ratio:.2f}x): one run's "
-          "ratio is not its recipe's") in readme
+          "ratio is not its recipe's") in looks
   sharp1 = study["rows"]["recurrent-tuned-dagger-random-augment+seed1"]["test"]
   flown1 = landed["recurrent-tuned-dagger-random-augment+seed1"]
   assert (f"(without the blur, seed 1 lands {flown1['heldout']} and {flown1['default']}, "
-          f"{share(sharp1):.2f}x)") in readme
+          f"{share(sharp1):.2f}x)") in looks
   continued = study["rows"]["recurrent-continued-dagger-random-augment"]["test"]
   flown = landed["recurrent-continued-dagger-random-augment"]
   assert (f"does worse, {flown['heldout']} and {flown['default']} "
           f"({share(continued):.2f}x), "
           f"running out of commands in {100 * continued['heldout']['did_not_land']:.1f}% of the held-out "
-          "rooms") in readme
+          "rooms") in looks
   rows = study["rows"]
   teacher, alone, twins = (rows[f"recurrent-tuned-teacher-{k}"] for k in
                            ("dagger-random-augment", "bc-random-augment", "bc-twins-random-augment@50000"))
@@ -129,9 +130,9 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   assert (f"(random looks, `--augment`, 25,000 samples) lands {pct(teacher, 'heldout')} and {pct(teacher, 'default')} "
           f"({share(teacher['test']):.2f}x; with the optimal-path oracle {pct(oracle, 'heldout')} and "
           f"{pct(oracle, 'default')}) and crashes less ({pct(teacher, 'heldout', 'crashed')} under held-out looks "
-          f"against {pct(oracle, 'heldout', 'crashed')})") in readme
+          f"against {pct(oracle, 'heldout', 'crashed')})") in looks
   assert (f"the teacher's own flights alone (25,000 samples, one round) land {pct(alone, 'heldout')} and "
-          f"{pct(alone, 'default')} ({share(alone['test']):.2f}x)") in readme
+          f"{pct(alone, 'default')} ({share(alone['test']):.2f}x)") in looks
   val = lambda row: row["validation"]["landed_on_platform"]  # noqa: E731
   grey = lambda row: row["test"]["default"]["landed_on_platform"]  # noqa: E731
   held = lambda row: row["test"]["heldout"]["landed_on_platform"]  # noqa: E731
@@ -139,7 +140,7 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   assert (f"({100 * val(twins):.1f}% of the validation rooms against {100 * val(alone):.1f}% without the twins, "
           f"{pct(twins, 'default')} of the test rooms against {pct(alone, 'default')}) for about the same under "
           f"held-out looks ({pct(twins, 'heldout')} against {pct(alone, 'heldout')}; {share(twins['test']):.2f}x), "
-          f"still {100 * (val(rows['tello-fisheye']) - val(twins)):.1f} points short") in readme
+          f"still {100 * (val(rows['tello-fisheye']) - val(twins)):.1f} points short") in looks
   paired = rows["recurrent-tuned-teacher-dagger-twins-random-augment"]
   others = [r for k, r in rows.items() if not k.startswith("tello-fisheye") and r is not paired and "default" not in k
             and r["measured"] <= paired["measured"]]  # ("before it")
@@ -148,32 +149,32 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   assert (f"{100 * val(paired):.1f}% of the validation rooms, {100 * (val(rows['tello-fisheye']) - val(paired)):.1f} "
           f"points short of the shipped model's, and {pct(paired, 'default')} of the test rooms against "
           f"{pct(teacher, 'default')} without the twins, for {pct(paired, 'heldout')} under held-out looks against "
-          f"{pct(teacher, 'heldout')} ({share(paired['test']):.2f}x)") in readme
+          f"{pct(teacher, 'heldout')} ({share(paired['test']):.2f}x)") in looks
   again = rows["recurrent-tuned-teacher-dagger-twins-random-augment+seed1"]
   assert (f"from another DAgger seed, {100 * val(again):.1f}% of the validation rooms, {pct(again, 'heldout')} and "
-          f"{pct(again, 'default')} ({share(again['test']):.2f}x)") in readme
+          f"{pct(again, 'default')} ({share(again['test']):.2f}x)") in looks
   doubled = rows["recurrent-tuned-teacher-dagger-twins-random-augment@50000"]
   assert grey(doubled) - grey(paired) < 0.01 < held(doubled) - held(paired)  # "buys held-out looks, not the grey room"
   assert (f"On 50,000 samples (twice the flights) it lands {pct(doubled, 'heldout')} under held-out looks and "
           f"{pct(doubled, 'default')} in the grey room ({share(doubled['test']):.2f}x), but {100 * val(doubled):.1f}% "
-          "of the validation rooms") in readme
+          "of the validation rooms") in looks
   blurred = rows["recurrent-tuned-teacher-dagger-twins-random-augment-blur"]
   assert grey(blurred) < grey(paired) and held(blurred) > held(paired)  # "the other way"
   assert (f"(`--augment-blur 0.8`, 25,000 samples) trades the other way once more: {pct(blurred, 'heldout')} and "
           f"{pct(blurred, 'default')} ({share(blurred['test']):.2f}x), {100 * val(blurred):.1f}% of the validation "
-          "rooms") in readme
+          "rooms") in looks
   blurred2 = rows["recurrent-tuned-teacher-dagger-twins-random-augment-blur@50000"]
   # "gets back some of the grey room", "no more than without the blur"
   assert grey(blurred2) > grey(blurred) and held(blurred2) <= held(doubled)
   assert (f"on 50,000 samples the blurred recipe gets back some of the grey room, {pct(blurred2, 'default')} "
           f"({100 * val(blurred2):.1f}% of the validation rooms), but lands {pct(blurred2, 'heldout')} under held-out "
-          f"looks ({share(blurred2['test']):.2f}x), no more than without the blur at that budget") in readme
+          f"looks ({share(blurred2['test']):.2f}x), no more than without the blur at that budget") in looks
   normalised = rows["recurrent-tuned-teacher-dagger-twins-lcn-random-augment"]
   assert all(normalised["test"][k]["landed_on_platform"] < paired["test"][k]["landed_on_platform"]
              for k in paired["test"]) and val(normalised) < val(paired)  # "worse on every look"
   assert (f"(`--input-norm local`, 25,000 samples) does worse on every look, {pct(normalised, 'heldout')} under "
           f"held-out looks and {pct(normalised, 'default')} in the grey room ({share(normalised['test']):.2f}x; "
-          f"{100 * val(normalised):.1f}% of the validation rooms)") in readme
+          f"{100 * val(normalised):.1f}% of the validation rooms)") in looks
   low = rows["recurrent-tuned-teacher-dagger-twins-lowpass-random-augment"]
   low_again = rows["recurrent-tuned-teacher-dagger-twins-lowpass-random-augment+seed1"]
   assert abs(held(low) - held(paired)) < 0.01 and grey(low) < grey(paired)  # "as without it"
@@ -183,7 +184,7 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
           f"{pct(low, 'default')} in the grey room ({share(low['test']):.2f}x; {100 * val(low):.1f}% of the "
           f"validation rooms; from another DAgger seed {pct(low_again, 'heldout')} and {pct(low_again, 'default')}, "
           f"against {pct(again, 'heldout')} and {pct(again, 'default')} without the filter), though held-out looks "
-          f"then cost it no more than random ones ({pct(low, 'random')})") in readme
+          f"then cost it no more than random ones ({pct(low, 'random')})") in looks
   assert held(low_again) < held(again) and grey(low_again) < grey(again)
   assert f"Gaussian blur (sigma {contrast.LOWPASS_SIGMA:g} px, which hides the finest scales" in readme
   assert f"gain to a mean of {contrast.EXPOSURE_MEAN:g} grey levels, so a dim room" in readme
@@ -195,13 +196,13 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   dim = study_common.load(brightness_study.MEASUREMENTS, brightness_study.VERSION, None, "run the study")["rows"]
   quarter = lambda row, q: f"{100 * dim[row + '/heldout']['quarters'][q]['landed_on_platform']:.1f}%"  # noqa: E731
   assert (f"under held-out looks it lands {quarter(plain_name, 0)} of the darkest quarter of the validation rooms "
-          f"and {quarter(plain_name, -1)} of the brightest") in readme
+          f"and {quarter(plain_name, -1)} of the brightest") in looks
   assert (f"the twins recipe lands {pct(lit, 'heldout')} under held-out looks, {pct(lit, 'random')} under random "
           f"ones and {pct(lit, 'default')} in the grey room ({share(lit['test']):.2f}x; without it "
           f"{pct(plain, 'heldout')}, {pct(plain, 'random')} and {pct(plain, 'default')}), and {100 * val(lit):.1f}% of "
           f"the validation rooms, the most of any pilot trained on random looks; from another DAgger seed "
           f"{pct(lit_again, 'heldout')}, {pct(lit_again, 'random')} and {pct(lit_again, 'default')} "
-          f"({100 * val(lit_again):.1f}% of the validation rooms)") in readme
+          f"({100 * val(lit_again):.1f}% of the validation rooms)") in looks
   assert val(lit) == max(val(r) for k, r in rows.items() if appearance_study.trained_on_random_looks(k))
   again = rows["recurrent-tuned-teacher-dagger-twins-random-augment+seed1"]
   gain = lambda runs, look, sign=1: " and ".join(  # noqa: E731  (each run's points over its baseline)
@@ -209,13 +210,13 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
       for r, b in runs)
   runs = ((lit, plain), (lit_again, again))  # (with the filter, without), seeds 0 and 1
   assert (f"random looks gain {gain(runs, 'random')} points in the two runs, held-out looks "
-          f"{gain(runs, 'heldout')}.") in readme
+          f"{gain(runs, 'heldout')}.") in looks
   lit_more = rows[lit_name + "@50000"]
   assert val(lit_more) < val(lit)  # "but only"
   assert (f"On 50,000 samples it lands {pct(lit_more, 'heldout')} under held-out looks, {pct(lit_more, 'random')} "
           f"under random ones and {pct(lit_more, 'default')} in the grey room ({share(lit_more['test']):.2f}x), but "
-          f"only {100 * val(lit_more):.1f}% of the validation rooms.") in readme
-  assert f"nothing ({quarter(lit_name, 0)} of the darkest quarter under held-out looks)" in readme
+          f"only {100 * val(lit_more):.1f}% of the validation rooms.") in looks
+  assert f"nothing ({quarter(lit_name, 0)} of the darkest quarter under held-out looks)" in looks
   from tello_mj.sim import appearance
   blurred = lambda row, b, k="landed_on_platform": f"{100 * dim[row + '/heldout']['blur'][b][k]:.1f}%"  # noqa: E731
   assert brightness_study.BLUR_BINS[-1][0] == appearance.MAX_BLUR["random"]  # "blurred by more than 0.8 px"
@@ -223,13 +224,13 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
           f"stop at {appearance.MAX_BLUR['random']:g} px, and of the validation rooms blurred by more than "
           f"{appearance.MAX_BLUR['random']:g} px it lands {blurred(lit_name, -1)} (the twins model "
           f"{blurred(plain_name, -1)}), against {blurred(lit_name, 0)} of the sharp ones; "
-          f"{blurred(lit_name, -1, 'did_not_land')} of those flights never land.") in readme
+          f"{blurred(lit_name, -1, 'did_not_land')} of those flights never land.") in looks
   sharpened = rows[lit_name + "-blur"]
   assert val(sharpened) < val(lit) and grey(sharpened) < grey(lit)  # "it costs the grey room"
   assert (f"(`--augment-blur {appearance_study.BLUR:g}` with the filter, 25,000 samples) buys little of that back: "
           f"{blurred(lit_name + '-blur', -1)} of those rooms, {pct(sharpened, 'heldout')} under held-out looks in all, "
           f"and it costs the grey room, {pct(sharpened, 'default')} ({share(sharpened['test']):.2f}x; "
-          f"{100 * val(sharpened):.1f}% of the validation rooms).") in readme
+          f"{100 * val(sharpened):.1f}% of the validation rooms).") in looks
   looks_only = rows[lit_name + "-blur-looks"]
   assert grey(sharpened) < grey(looks_only) < grey(lit) and val(looks_only) < val(lit)  # "keeps more", "yet"
   import look_parts_study
@@ -241,7 +242,7 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
           f"{pct(looks_only, 'heldout')} under held-out looks in all and {pct(looks_only, 'random')} under random ones "
           f"({share(looks_only['test']):.2f}x; {100 * val(looks_only):.1f}% of the validation rooms); taking the "
           f"held-out looks' blur away still gains it {unblurred(lit_name + '-blur-looks'):.1f} points (the shipped "
-          f"model {unblurred(lit_name):.1f}).") in readme
+          f"model {unblurred(lit_name):.1f}).") in looks
   looks_again = rows[lit_name + "-blur-looks+seed1"]
   runs = ((looks_only, lit), (looks_again, lit_again))  # (blurring the looks, not), seeds 0 and 1
   assert all(held(r) > held(b) and grey(r) < grey(b) for r, b in runs)  # "gain", "loses"
@@ -249,20 +250,20 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
           f"{pct(looks_again, 'default')} ({share(looks_again['test']):.2f}x; {100 * val(looks_again):.1f}% of the "
           f"validation rooms) against the unblurred recipe's {pct(lit_again, 'heldout')}, {pct(lit_again, 'random')} "
           f"and {pct(lit_again, 'default')} from that seed: held-out looks gain {gain(runs, 'heldout')} points in the "
-          f"two runs, the grey room loses {gain(runs, 'default', -1)}.") in readme
+          f"two runs, the grey room loses {gain(runs, 'default', -1)}.") in looks
   wider = rows[lit_name.replace("-tuned-", "-tuned-widened-")]
   assert appearance_study.WIDENED == (8, 16, 32, 32) and val(wider) < val(lit)
   assert pct(wider, 'heldout') == pct(lit, 'heldout')  # "as without"
   assert (f"the recipe lands {pct(wider, 'heldout')} under held-out looks, as without, {pct(wider, 'random')} under "
           f"random ones and {pct(wider, 'default')} in the grey room ({share(wider['test']):.2f}x), and "
-          f"{100 * val(wider):.1f}% of the validation rooms against {100 * val(lit):.1f}%") in readme
+          f"{100 * val(wider):.1f}% of the validation rooms against {100 * val(lit):.1f}%") in looks
   tied = rows["recurrent-tuned-teacher-bc-twins-consistency-random-augment@50000"]
   assert val(tied) < val(twins) and all(tied["test"][k]["landed_on_platform"] < twins["test"][k]["landed_on_platform"]
                                         for k in twins["test"])  # "worse on every count"
   assert tied["test"]["heldout"]["crashed"] > twins["test"]["heldout"]["crashed"]
   assert (f"does worse on every count: {100 * val(tied):.1f}% of the validation rooms, {pct(tied, 'heldout')} and "
           f"{pct(tied, 'default')} ({share(tied['test']):.2f}x), crashing {pct(tied, 'heldout', 'crashed')} under "
-          "held-out looks") in readme
+          "held-out looks") in looks
   augmented, plain = landed["bc-default-augment"], landed["bc-default"]
   assert (f"lands {augmented['heldout']} under held-out looks against {plain['heldout']} without it, and "
           f"{augmented['default']} in the grey room against {plain['default']}") in readme
@@ -284,7 +285,7 @@ def test_the_brightness_section_agrees_with_its_measurement_file():
                - row["flights"] * row["landed_on_platform"]) < 0.01
 
 
-def test_the_look_parts_section_and_the_readme_agree_with_its_measurement_files():
+def test_the_look_parts_section_and_the_looks_page_agree_with_its_measurement_files():
   sys.path.insert(0, str(ROOT / "studies"))
   import appearance_study
   import look_parts_study
@@ -298,25 +299,25 @@ def test_the_look_parts_section_and_the_readme_agree_with_its_measurement_files(
   name = "recurrent-tuned-dagger-random-augment"
   pct = lambda o: f"{100 * o['landed_on_platform']:.1f}%"  # noqa: E731
   test = looks["rows"][name]["test"]
-  readme = " ".join((ROOT / "README.md").read_text().split())
+  page = docs.prose("docs/looks.md")
   without = study["rows"][name]["without"]
   assert (f"lands {pct(without['effects'])} under held-out looks without their camera effects "
           f"({pct(without['blur'])} without their blur alone, which held-out looks draw stronger than random ones) "
-          f"against {pct(test['heldout'])} with them ({pct(test['default'])} in the grey room)") in readme
+          f"against {pct(test['heldout'])} with them ({pct(test['default'])} in the grey room)") in page
   blurred = "recurrent-tuned-dagger-random-augment-blur"
   full = looks["rows"][blurred]["test"]["heldout"]["landed_on_platform"]
   gain = {part: 100 * (study["rows"][blurred]["without"][part]["landed_on_platform"] - full)
           for part in ("blur", "surfaces")}
   assert (f"it still lands {gain['blur']:.1f} points more under held-out looks without their blur and "
-          f"{-gain['surfaces']:.1f} fewer without their textures") in readme
+          f"{-gain['surfaces']:.1f} fewer without their textures") in page
   twins = "recurrent-tuned-teacher-dagger-twins-random-augment"
   without = study["rows"][twins]["without"]
   assert max(without, key=lambda part: without[part]["landed_on_platform"]) == "effects"  # "mostly"
   assert (f"it lands {pct(without['effects'])} of the held-out rooms without them and {pct(without['blur'])} "
-          f"without their blur alone, against {pct(looks['rows'][twins]['test']['heldout'])} with them") in readme
+          f"without their blur alone, against {pct(looks['rows'][twins]['test']['heldout'])} with them") in page
   doubled = study["rows"][f"{twins}@50000"]["without"]["blur"]
   assert (f"on 50,000 samples, {pct(doubled)} without their blur against "
-          f"{pct(looks['rows'][twins + '@50000']['test']['heldout'])}") in readme
+          f"{pct(looks['rows'][twins + '@50000']['test']['heldout'])}") in page
 
 
 def test_the_search_section_and_the_readme_agree_with_its_measurement_file():
@@ -330,7 +331,7 @@ def test_the_search_section_and_the_readme_agree_with_its_measurement_file():
   turns = study["rooms"]["turns"]
   assert len(turns) == 1000 and all(p["outcome"].count("unreachable") == 0 for p in study["pilots"].values())
   hidden = f"{100 * turns.count(None) / len(turns):.1f}%"
-  readme = " ".join((ROOT / "README.md").read_text().split())
+  readme = docs.prose("README.md")
   assert f"in {hidden} of the test rooms no heading from the start shows the platform" in readme
   landed = {}
   for pilot in ("tello-fisheye-thesis", "recurrent-64-dagger@100000"):
@@ -402,7 +403,7 @@ def test_the_randomised_model_ships_beside_the_default_as_its_validation_rooms_c
   assert (f"| {100 * flown['landed_on_platform']:.1f}% | {100 * flown['crashed']:.1f}% | "
           f"{100 * flown['landed_outside']:.1f}% | {100 * flown['did_not_land']:.1f}% |") in text.split(
               "## Closed loop")[1].split("##")[0]
-  readme = " ".join((ROOT / "README.md").read_text().split())
+  readme = docs.prose("README.md")
   landed = {look: f"{100 * rows[row]['test'][look]['landed_on_platform']:.1f}%" for look in ("default", "heldout")}
   assert (f"the teacher's DAgger with twins, its frames through a fixed auto-exposure: {landed['default']} landed "
           f"in the grey room, {landed['heldout']} under held-out looks, on the same test flights") in readme
@@ -412,7 +413,7 @@ def test_the_randomised_model_ships_beside_the_default_as_its_validation_rooms_c
 def test_the_readme_quotes_the_shipped_models_cards():
   """README's "How well it flies": the default model's and the thesis network's closed-loop figures
   and the default model's short rooms, as their cards (written by tools/ship_model.py) give them."""
-  readme = " ".join((ROOT / "README.md").read_text().split())
+  readme = docs.prose("README.md")
   landed, crashed, outside, not_landed = results_summary.card_outcomes("tello-fisheye")
   assert (f"On 1,000 test flights it lands on the platform in {landed} and crashes in {crashed} (the thesis: "
           f"85.2% and 14.1% at 100k samples, 87.8% and 1.6% at 1M); {outside} land outside and {not_landed} do "
@@ -446,8 +447,7 @@ def test_the_sampling_prose_quotes_its_measurement_file():
   row = study["rows"]["tello-fisheye-random validation heldout"]
   held = dict(row["temperatures"])
   pct = lambda t, outcome: f"{100 * t[outcome]:.1f}%"  # noqa: E731
-  flat = lambda text: " ".join(text.split())  # noqa: E731  (sentences wrap across lines)
-  results, decisions = flat(docs.RESULTS.read_text()), flat((ROOT / "docs" / "decisions.md").read_text())
+  results, decisions = docs.prose("docs/results.md"), docs.prose("docs/decisions.md")
   t0, t25, t5, t1 = thesis[0], thesis[0.25], thesis[0.5], held[1]
   assert (f"flights that do not land fall from {pct(t0, 'did_not_land')} to {pct(t5, 'did_not_land')} at "
           f"temperature 0.5") in results

@@ -56,7 +56,7 @@ def test_the_section_and_the_decisions_figures_come_from_the_measurement_file():
   begin, end = docs.markers("floor-fit")
   results = docs.RESULTS.read_text()
   assert results[results.index(begin):results.index(end) + len(end)] == study.section(measured)
-  decisions = " ".join((ROOT / "docs" / "decisions.md").read_text().split())
+  decisions = docs.prose("docs/decisions.md")
   pct = lambda x: f"{100 * x:.1f}%"  # noqa: E731
   recall = lambda q, name: pct(q["recall"][name][0] / q["recall"][name][1])  # noqa: E731
   dark = measured["rows"]["recurrent-tuned-teacher-dagger-twins-exposure-darkfloor-augment"]["quarters"]

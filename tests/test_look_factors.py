@@ -104,54 +104,54 @@ def _groups(measured: dict, model: str, look: str, factor: str, outcome: str = "
                       [o == outcome for o in row["outcomes"]])
 
 
-def test_the_readme_figures_of_the_look_factors_come_from_its_measurement_file():
+def test_the_looks_page_figures_of_the_look_factors_come_from_its_measurement_file():
   measured = study_common.load(study.MEASUREMENTS, study.VERSION, None, "run the study")
-  readme = " ".join((ROOT / "README.md").read_text().split())
+  looks = docs.prose("docs/looks.md")
   floor, pct = "floor's tint, grey", lambda g: f"{100 * g['landed_on_platform']:.1f}%"
   held_out, drawn = (_groups(measured, "tello-fisheye-random", look, floor) for look in ("heldout", "random"))
   never = _groups(measured, "tello-fisheye-random", "heldout", floor, "did_not_land")
   assert (f"lands {pct(held_out[0])} of the held-out rooms in the darkest quarter of floor tints and "
           f"{pct(held_out[-1])} in the brightest (random looks: {pct(drawn[0])} and {pct(drawn[-1])}), and it "
-          f"never lands in {pct(never[0])} of those dark rooms ({pct(never[-1])} of the bright ones)") in readme
+          f"never lands in {pct(never[0])} of those dark rooms ({pct(never[-1])} of the bright ones)") in looks
   quarters = [_groups(measured, r["model"], r["look"], floor) for r in measured["rows"].values()
               if r["model"] != "tello-fisheye"]  # (the others are trained on random looks)
   spreads = [100 * (q[-1]["landed_on_platform"] - q[0]["landed_on_platform"]) for q in quarters]
-  assert f"loses {min(spreads):.1f} to {max(spreads):.1f} points between the two quarters" in readme
+  assert f"loses {min(spreads):.1f} to {max(spreads):.1f} points between the two quarters" in looks
   scratch = _groups(measured, "recurrent-dagger-random-augment", "heldout", floor)
   assert (f"lands as often in those dark rooms, {pct(scratch[0])}, and less in the bright ones, "
-          f"{pct(scratch[-1])}") in readme
+          f"{pct(scratch[-1])}") in looks
   again = measured["again"]["tello-fisheye-random/heldout"]
   assert (f"Flown again, the {again['rooms']} dark held-out rooms `tello-fisheye-random` never landed in give it "
           f"{again['ways']['facing the platform']['landed_on_platform']} landings from a start facing the platform and "
-          f"{again['ways']['light floor']['landed_on_platform']} with only the floor made light grey") in readme
+          f"{again['ways']['light floor']['landed_on_platform']} with only the floor made light grey") in looks
   assert again["rooms"] == round(never[0]["landed_on_platform"] * never[0]["rooms"])  # (its never-landed rooms)
   lights = [_groups(measured, m, "heldout", "lights")
             for m in ("tello-fisheye-random", "recurrent-tuned-teacher-dagger-twins-random-augment")]
   assert all([g["group"] for g in by_count] == ["1", "2", "3"] for by_count in lights)
   lights = [100 * (g[-1]["landed_on_platform"] - g[0]["landed_on_platform"]) for g in lights]  # three lights less one
-  assert f"{lights[0]:.1f} points under held-out looks, {lights[1]:.1f} without the filter" in readme
+  assert f"{lights[0]:.1f} points under held-out looks, {lights[1]:.1f} without the filter" in looks
   dark = "recurrent-tuned-teacher-dagger-twins-exposure-darkfloor-augment"
   rows = json.loads(study.appearance_study.MEASUREMENTS.read_text())["rows"]
   test, validation = rows[dark]["test"], rows[dark]["validation"]
   ratio = test["heldout"]["landed_on_platform"] / test["default"]["landed_on_platform"]
   assert (f"lands {pct(test['heldout'])} under held-out looks, {pct(test['random'])} under random ones and "
           f"{pct(test['default'])} in the grey room ({ratio:.2f}x; {pct(validation)} of the validation rooms, level "
-          "with") in readme
+          "with") in looks
   assert pct(validation) == pct(rows["recurrent-tuned-teacher-dagger-twins-exposure-random-augment"]["validation"])
-  assert f"and {pct(_groups(measured, dark, 'heldout', floor)[0])} of the dark held-out rooms" in readme
+  assert f"and {pct(_groups(measured, dark, 'heldout', floor)[0])} of the dark held-out rooms" in looks
   equalized = "recurrent-tuned-teacher-dagger-twins-equalize-random-augment"
   test = rows[equalized]["test"]
   ratio = test["heldout"]["landed_on_platform"] / test["default"]["landed_on_platform"]
   assert (f"(`--input-norm equalize`): {pct(test['heldout'])} under held-out looks and {pct(test['default'])} in "
           f"the grey room ({ratio:.2f}x), {pct(_groups(measured, equalized, 'heldout', floor)[0])} of the dark "
-          "held-out rooms") in readme
+          "held-out rooms") in looks
   varied = "recurrent-tuned-teacher-dagger-twins-exposure-varied-augment"
   test, again = rows[varied]["test"], rows[f"{varied}+seed1"]["test"]
   ratio = test["heldout"]["landed_on_platform"] / test["default"]["landed_on_platform"]
   assert (f"(`--appearance varied`): {pct(test['heldout'])} under held-out looks and {pct(test['default'])} in the "
           f"grey room ({ratio:.2f}x; {pct(rows[varied]['validation'])} of the validation rooms), "
           f"{pct(again['heldout'])} and {pct(again['default'])} from DAgger seed 1, and "
-          f"{pct(_groups(measured, varied, 'heldout', floor)[0])} of the dark held-out rooms") in readme
+          f"{pct(_groups(measured, varied, 'heldout', floor)[0])} of the dark held-out rooms") in looks
 
 
 def test_the_picture_draws_each_shipped_model_and_look_measured(tmp_path):
@@ -230,7 +230,7 @@ def test_a_quantity_a_file_lacks_is_read_from_its_rooms_drawn_again():
 
 def test_the_varied_rows_figures_in_the_decisions_come_from_the_measurement_files():
   measured = study_common.load(study.MEASUREMENTS, study.VERSION, None, "run the study")
-  decisions = " ".join((ROOT / "docs" / "decisions.md").read_text().split())
+  decisions = docs.prose("docs/decisions.md")
   pct = lambda g: f"{100 * g['landed_on_platform']:.1f}%"  # noqa: E731
   varied, shipped = "recurrent-tuned-teacher-dagger-twins-exposure-varied-augment", "tello-fisheye-random"
   texture = {m: {g["group"]: pct(g) for g in _groups(measured, m, "heldout", "floor's texture")}

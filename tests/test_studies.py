@@ -14,6 +14,7 @@ sys.path.insert(0, str(ROOT / "tools"))
 
 import memory_study  # noqa: E402
 
+import docs  # noqa: E402
 from tello_mj import actions  # noqa: E402
 
 
@@ -557,12 +558,12 @@ def _pct(outcomes: dict, outcome: str = "landed_on_platform") -> str:
   return f"{100 * outcomes[outcome]:.1f}%"
 
 
-def _prose() -> tuple[str, str]:
-  """README.md and docs/decisions.md, their lines joined (a sentence wraps across them)."""
-  return tuple(" ".join((ROOT / doc).read_text().split()) for doc in ("README.md", "docs/decisions.md"))
+def _prose() -> tuple[str, str, str]:
+  """README.md, docs/looks.md and docs/decisions.md, their lines joined (a sentence wraps across them)."""
+  return tuple(docs.prose(page) for page in ("README.md", "docs/looks.md", "docs/decisions.md"))
 
 
-def test_the_ceiling_rows_figures_in_the_readme_and_decisions_come_from_the_measurement_file():
+def test_the_ceiling_rows_figures_in_the_docs_come_from_the_measurement_file():
   import appearance_study
   import look_parts_study
   import study_common
@@ -573,9 +574,9 @@ def test_the_ceiling_rows_figures_in_the_readme_and_decisions_come_from_the_meas
   random = rows["recurrent-tuned-teacher-dagger-twins-exposure-random-augment"]
   pct, ratio = _pct, lambda row: appearance_study.held_out_ratio(row["test"])
   test, base = ceiling["test"], random["test"]
-  readme, decisions = _prose()
+  readme, looks, decisions = _prose()
   assert (f"the same recipe lands {pct(test['heldout'])} under them and {pct(test['default'])} in the grey room "
-          f"({ratio(ceiling):.2f}x;") in readme
+          f"({ratio(ceiling):.2f}x;") in looks
   gained = 100 * (test["heldout"]["landed_on_platform"] - base["heldout"]["landed_on_platform"])
   left = 100 * (test["default"]["landed_on_platform"] - test["heldout"]["landed_on_platform"])
   assert (f"held-out {pct(test['heldout'])} (the recipe on random looks: {pct(base['heldout'])}), random "
@@ -593,7 +594,7 @@ def test_the_ceiling_rows_figures_in_the_readme_and_decisions_come_from_the_meas
           f"surfaces {without['surfaces']}") in decisions
   twice = rows[f"{name}@50000"]
   assert (f"at 50,000 samples {pct(twice['test']['heldout'])} and "
-          f"{pct(twice['test']['default'])}, {ratio(twice):.2f}x as the grey room falls)") in readme
+          f"{pct(twice['test']['default'])}, {ratio(twice):.2f}x as the grey room falls)") in looks
   assert (f"move it little: held-out {pct(twice['test']['heldout'])}, random {pct(twice['test']['random'])}, grey "
           f"{pct(twice['test']['default'])} ({ratio(twice):.2f}x, but only as the grey room falls; validation "
           f"{pct(twice['validation'])})") in decisions
@@ -602,7 +603,7 @@ def test_the_ceiling_rows_figures_in_the_readme_and_decisions_come_from_the_meas
   assert f"{round(twice['train_s'] / 60)} min, partly beside another job" in decisions
 
 
-def test_the_lens_rows_figures_in_the_readme_and_decisions_come_from_the_measurement_file():
+def test_the_lens_rows_figures_in_the_docs_come_from_the_measurement_file():
   import appearance_study
 
   rows = appearance_study.load(appearance_study.MEASUREMENTS)["rows"]
@@ -611,13 +612,13 @@ def test_the_lens_rows_figures_in_the_readme_and_decisions_come_from_the_measure
       "recurrent-dagger-random-augment"]
   pct, ratio = _pct, lambda row: appearance_study.held_out_ratio(row["test"])
   test, base, seed1 = lens["test"], pinhole["test"], again["test"]
-  readme, decisions = _prose()
+  readme, looks, decisions = _prose()
   gain = math.tan(math.radians(75)) / math.radians(75)  # equidistant / pinhole focal length, 150 deg diagonal
-  assert f"{gain:.2f}x the pinhole's pixels a degree at the centre" in readme
+  assert f"{gain:.2f}x the pinhole's pixels a degree at the centre" in looks
   assert f"= {gain:.2f}x the pinhole `fisheye`'s pixels a degree" in decisions
   assert (f"lands {pct(test['heldout'])} under held-out looks and {pct(test['default'])} in the grey room "
           f"({ratio(lens):.2f}x, against {pct(base['heldout'])} and {pct(base['default'])} through the pinhole), "
-          f"but from DAgger seed 1 {pct(seed1['heldout'])} and {pct(seed1['default'])} ({ratio(again):.2f}x;") in readme
+          f"but from DAgger seed 1 {pct(seed1['heldout'])} and {pct(seed1['default'])} ({ratio(again):.2f}x;") in looks
   assert (f"lands {pct(test['heldout'])} under held-out looks, {pct(test['random'])} under random ones and "
           f"{pct(test['default'])} in the grey room ({ratio(lens):.2f}x), against {pct(base['heldout'])}, "
           f"{pct(base['random'])} and {pct(base['default'])} ({ratio(pinhole):.2f}x) through the pinhole; validation "
@@ -632,3 +633,50 @@ def test_the_lens_rows_figures_in_the_readme_and_decisions_come_from_the_measure
           "the held-out flights never land)") in decisions
   assert ratio(lens) >= appearance_study.TARGET > ratio(again)  # what the entry concludes from: it does not hold
   assert not appearance_study.trained_on_random_looks(name) and appearance_study.lens(name) == "fisheye-true"
+
+
+def test_where_the_looks_target_stands_comes_from_the_measurement_file():
+  """The looks page's summary and the README's: the shipped models, the runs past the target (each
+  from a grey room its recipe flies better without the change, neither holding from DAgger seed 1),
+  the best ratio of the rows that fly the grey room well, and the ceiling."""
+  import appearance_study as study
+
+  rows = study.load(study.MEASUREMENTS)["rows"]
+  readme, looks, _ = _prose()
+  ratio = lambda k: study.held_out_ratio(rows[k]["test"])  # noqa: E731
+  pct = lambda k, look: _pct(rows[k]["test"][look])  # noqa: E731
+  grey = lambda k: rows[k]["test"]["default"]["landed_on_platform"]  # noqa: E731
+  val = lambda k: rows[k]["validation"]["landed_on_platform"]  # noqa: E731
+  shipped, random = "tello-fisheye", max(filter(study.trained_on_random_looks, rows), key=val)
+  assert (f"lands {pct(shipped, 'default')} there and {pct(shipped, 'heldout')} under held-out looks "
+          f"({ratio(shipped):.2f}x)") in looks
+  assert (f"(`{random}`), lands {pct(random, 'default')} in the grey room and {pct(random, 'heldout')} under "
+          f"held-out looks ({ratio(random):.2f}x), and {_pct(rows[random]['validation'])} of the validation rooms "
+          f"against the shipped model's {_pct(rows[shipped]['validation'])}: more than a point short") in looks
+  assert val(random) < val(shipped) - 0.01
+  assert (f"`tello-fisheye-random`, lands {pct(random, 'heldout')} under held-out looks and "
+          f"{pct(random, 'default')} in the grey room ({ratio(random):.2f}x)") in readme
+  candidates = [k for k in rows if study.CEILING not in k]
+  without = {"recurrent-tuned-dagger-random-augment-blur": "recurrent-tuned-dagger-random-augment",
+             "recurrent-fisheyetrue-dagger-random-augment": "recurrent-dagger-random-augment"}
+  assert sorted(k for k in candidates if ratio(k) >= study.TARGET) == sorted(without)
+  for past, plain in without.items():
+    again = study.key(past, study.SAMPLES, 1)
+    assert grey(past) < grey(plain) and ratio(again) < study.TARGET
+    assert (f"`{past}` ({pct(past, 'default')} there and {pct(past, 'heldout')} under held-out looks, "
+            f"{ratio(past):.2f}x; {pct(plain, 'default')}" in looks
+            or f"`{past}` ({pct(past, 'default')} and {pct(past, 'heldout')}, {ratio(past):.2f}x; "
+            f"{pct(plain, 'default')}" in looks)
+  seeds = [ratio(study.key(k, study.SAMPLES, 1)) for k in without]
+  assert f"Neither held from another DAgger seed ({seeds[0]:.2f}x and {seeds[1]:.2f}x)" in looks
+  best = max((k for k in candidates if grey(k) >= 0.8), key=ratio)
+  assert best.endswith("+seed1")
+  assert (f"the best reaches {ratio(best):.2f}x (`{best.removesuffix('+seed1')}`, DAgger seed 1)") in looks
+  ceiling = "recurrent-tuned-teacher-dagger-twins-exposure-heldout-augment"
+  twice = f"{ceiling}@50000"
+  assert (f"lands {pct(ceiling, 'heldout')} under them and {pct(ceiling, 'default')} in the grey room "
+          f"({ratio(ceiling):.2f}x), and {pct(twice, 'heldout')} and {pct(twice, 'default')} on twice the samples "
+          f"({ratio(twice):.2f}x)") in looks
+  assert (f"trained on the held-out looks themselves lands {pct(ceiling, 'heldout')} under them and "
+          f"{pct(ceiling, 'default')} in the grey room ({ratio(ceiling):.2f}x)") in readme
+  assert max(ratio(k) for k in rows if study.CEILING in k) < study.TARGET

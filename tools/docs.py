@@ -5,6 +5,13 @@ import pathlib
 
 DOCS = pathlib.Path(__file__).resolve().parent.parent / "docs" / "benchmarks.md"
 RESULTS = DOCS.with_name("results.md")
+ROOT = DOCS.parent.parent
+
+
+def prose(path: str) -> str:
+  """A page of the repository (README.md, docs/looks.md, ...) with its whitespace runs made single
+  spaces, as sentences that wrap across lines read: for checking the figures its prose quotes."""
+  return " ".join((ROOT / path).read_text().split())
 
 
 def markers(name: str) -> tuple[str, str]:
