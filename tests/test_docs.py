@@ -62,7 +62,7 @@ def test_the_appearance_section_is_written_from_its_measurement_file():
   from train_jax import contrast
 
   study = appearance_study.load(appearance_study.MEASUREMENTS)
-  share = lambda test: test["heldout"]["landed_on_platform"] / test["default"]["landed_on_platform"]  # noqa: E731
+  share = appearance_study.held_out_ratio
   assert study["rows"]["tello-fisheye-thesis"]["test"]["heldout"]["landed_on_platform"] == 0.43
   begin, end = docs.markers("appearance")
   text = docs.RESULTS.read_text()

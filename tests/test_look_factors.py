@@ -1,7 +1,6 @@
 """studies/look_factors_study.py: each room's quantities read from its look, the groups of rooms they
 make, and its section of docs/results.md against its measurement file."""
 
-import json
 import pathlib
 import sys
 
@@ -131,9 +130,9 @@ def test_the_looks_page_figures_of_the_look_factors_come_from_its_measurement_fi
   lights = [100 * (g[-1]["landed_on_platform"] - g[0]["landed_on_platform"]) for g in lights]  # three lights less one
   assert f"{lights[0]:.1f} points under held-out looks, {lights[1]:.1f} without the filter" in looks
   dark = "recurrent-tuned-teacher-dagger-twins-exposure-darkfloor-augment"
-  rows = json.loads(study.appearance_study.MEASUREMENTS.read_text())["rows"]
+  rows = study.appearance_study.load(study.appearance_study.MEASUREMENTS)["rows"]
   test, validation = rows[dark]["test"], rows[dark]["validation"]
-  ratio = test["heldout"]["landed_on_platform"] / test["default"]["landed_on_platform"]
+  ratio = study.appearance_study.held_out_ratio(test)
   assert (f"lands {pct(test['heldout'])} under held-out looks, {pct(test['random'])} under random ones and "
           f"{pct(test['default'])} in the grey room ({ratio:.2f}x; {pct(validation)} of the validation rooms, level "
           "with") in looks
