@@ -50,7 +50,8 @@ widened as `-widened-` (more room for the looks), and
 (random looks, their textures from a bank five times as wide);
 `recurrent-tuned-teacher-dagger-twins-exposure-heldout-augment`: the same in rooms of held-out
 looks, a ceiling and never a candidate (trained on the looks it is tested on: how well this pilot
-can fly held-out rooms at all);
+can fly held-out rooms at all), and `recurrent-tuned-widened-teacher-dagger-twins-exposure-heldout-augment`
+the ceiling widened as `-widened-` (whether the encoder's width holds it down);
 `recurrent-tuned-teacher-dagger-twins-equalize-random-augment`: `-dagger-twins-` with each frame's
 histogram equalised (`--input-norm equalize`);
 `recurrent-fisheyetrue-dagger-random-augment`: `recurrent-dagger-random-augment` through the
@@ -120,7 +121,8 @@ ORDER = ("tello-fisheye", study_common.THESIS, "bc-default", "bc-random", "dagge
          "recurrent-tuned-teacher-dagger-twins-exposure-varied-augment",
          "recurrent-tuned-teacher-dagger-twins-equalize-random-augment",
          "recurrent-tuned-teacher-dagger-twins-exposure-heldout-augment",
-         "recurrent-fisheyetrue-dagger-random-augment")
+         "recurrent-fisheyetrue-dagger-random-augment",
+         "recurrent-tuned-widened-teacher-dagger-twins-exposure-heldout-augment")
 BLUR = appearance.MAX_BLUR["random"]  # `*-augment-blur`: the augmentation's largest blur sigma (px)
 RECURRENT_DAGGER = ("recurrent-dagger-", "recurrent-search-dagger-", "recurrent-wide-dagger-",
                     "recurrent-tuned-dagger-", "recurrent-continued-dagger-", "recurrent-tuned-search-dagger-",
@@ -481,6 +483,8 @@ def section(study: dict) -> str:
             "recurrent-tuned-teacher-dagger-twins-exposure-random-augment"),
            ("recurrent-tuned-teacher-dagger-twins-exposure-heldout-augment",
             "recurrent-tuned-teacher-dagger-twins-exposure-random-augment"),
+           ("recurrent-tuned-widened-teacher-dagger-twins-exposure-heldout-augment",
+            "recurrent-tuned-teacher-dagger-twins-exposure-heldout-augment"),
            ("recurrent-fisheyetrue-dagger-random-augment", "recurrent-dagger-random-augment"))
   sizes = sorted({r["samples"] for r in rows.values()})
   for (name, base), size in ((pair, size) for pair in pairs for size in sizes):  # at equal samples

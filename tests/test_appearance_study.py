@@ -216,7 +216,8 @@ def test_appearance_study_rows_name_their_recipe_and_seed():
   widened = "recurrent-tuned-widened-teacher-dagger-twins-exposure-random-augment"
   assert "`-widened-teacher-`: the teacher's recipe below, so widened" in text and f"| {widened} | 25,000 |" in text
   assert f"- `{widened}` against `recurrent-tuned-teacher-dagger-twins-exposure-random-augment`:" in text
-  del study["rows"][widened]
+  for row in [k for k in study["rows"] if "-widened-teacher-" in k]:  # (the random looks' and the ceiling's)
+    del study["rows"][row]
   assert "`-widened-teacher-`" not in appearance_study.section(study)
   for bc in [k for k in study["rows"] if k.startswith(appearance_study.TEACHER_BC)]:
     del study["rows"][bc]
@@ -307,6 +308,18 @@ def test_the_ceiling_rows_figures_in_the_docs_come_from_the_measurement_file():
   assert twice["test"]["default"]["landed_on_platform"] < test["default"]["landed_on_platform"]
   assert abs(twice["test"]["heldout"]["landed_on_platform"] - test["heldout"]["landed_on_platform"]) < 0.01
   assert f"{round(twice['train_s'] / 60)} min, partly beside another job" in decisions
+  wider = rows["recurrent-tuned-widened-teacher-dagger-twins-exposure-heldout-augment"]
+  assert appearance_study.recurrent_dagger("recurrent-tuned-widened-teacher-dagger-twins-exposure-heldout-augment")[
+      "filters"] == appearance_study.WIDENED == (8, 16, 32, 32)
+  gain = 100 * (wider["test"]["heldout"]["landed_on_platform"] - test["heldout"]["landed_on_platform"])
+  assert (f"the ceiling with `--filters 8,16,32,32`, the shipped weights widened; 2026-12-25, "
+          f"{round(wider['train_s'] / 60)} min, partly beside the test suite): held-out "
+          f"{pct(wider['test']['heldout'])}, random {pct(wider['test']['random'])}, grey "
+          f"{pct(wider['test']['default'])} ({ratio(wider):.2f}x); validation "
+          f"{pct(wider['validation'])}. Its {gain:.1f} more points under held-out looks are within a run's noise, and "
+          f"{appearance_study.TARGET}x of its grey room would be "
+          f"{100 * appearance_study.TARGET * wider['test']['default']['landed_on_platform']:.1f}%") in decisions
+  assert wider["shared_machine"] and ratio(wider) < appearance_study.TARGET
 
 
 def test_the_lens_rows_figures_in_the_docs_come_from_the_measurement_file():
@@ -380,9 +393,11 @@ def test_where_the_looks_target_stands_comes_from_the_measurement_file():
   assert (f"the best reaches {ratio(best):.2f}x (`{best.removesuffix('+seed1')}`, DAgger seed 1)") in looks
   ceiling = "recurrent-tuned-teacher-dagger-twins-exposure-heldout-augment"
   twice = f"{ceiling}@50000"
+  wider = "recurrent-tuned-widened-teacher-dagger-twins-exposure-heldout-augment"
   assert (f"lands {pct(ceiling, 'heldout')} under them and {pct(ceiling, 'default')} in the grey room "
-          f"({ratio(ceiling):.2f}x), and {pct(twice, 'heldout')} and {pct(twice, 'default')} on twice the samples "
-          f"({ratio(twice):.2f}x)") in looks
+          f"({ratio(ceiling):.2f}x), {pct(twice, 'heldout')} and {pct(twice, 'default')} on twice the samples "
+          f"({ratio(twice):.2f}x), and {pct(wider, 'heldout')} and {pct(wider, 'default')} with a wider encoder "
+          f"({ratio(wider):.2f}x)") in looks
   assert (f"trained on the held-out looks themselves lands {pct(ceiling, 'heldout')} under them and "
           f"{pct(ceiling, 'default')} in the grey room ({ratio(ceiling):.2f}x)") in readme
   assert max(ratio(k) for k in rows if study.CEILING in k) < study.TARGET
