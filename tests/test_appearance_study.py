@@ -320,6 +320,12 @@ def test_the_ceiling_rows_figures_in_the_docs_come_from_the_measurement_file():
           f"{appearance_study.TARGET}x of its grey room would be "
           f"{100 * appearance_study.TARGET * wider['test']['default']['landed_on_platform']:.1f}%") in decisions
   assert wider["shared_machine"] and ratio(wider) < appearance_study.TARGET
+  seed1 = rows[appearance_study.key(name, appearance_study.SAMPLES, 1)]
+  assert (f"from DAgger seed 1 ({round(seed1['train_s'] / 60)} min, beside the test suite) the ceiling lands "
+          f"{pct(seed1['test']['heldout'])} under held-out looks, {pct(seed1['test']['random'])} under random ones and "
+          f"{pct(seed1['test']['default'])} in the grey room ({ratio(seed1):.2f}x; validation "
+          f"{pct(seed1['validation'])})") in decisions
+  assert seed1["shared_machine"] and seed1["seed"] == 1 and ratio(seed1) < appearance_study.TARGET
 
 
 def test_the_lens_rows_figures_in_the_docs_come_from_the_measurement_file():
@@ -394,10 +400,15 @@ def test_where_the_looks_target_stands_comes_from_the_measurement_file():
   ceiling = "recurrent-tuned-teacher-dagger-twins-exposure-heldout-augment"
   twice = f"{ceiling}@50000"
   wider = "recurrent-tuned-widened-teacher-dagger-twins-exposure-heldout-augment"
+  again = study.key(ceiling, study.SAMPLES, 1)
   assert (f"lands {pct(ceiling, 'heldout')} under them and {pct(ceiling, 'default')} in the grey room "
-          f"({ratio(ceiling):.2f}x), {pct(twice, 'heldout')} and {pct(twice, 'default')} on twice the samples "
+          f"({ratio(ceiling):.2f}x), {pct(again, 'heldout')} and {pct(again, 'default')} from DAgger seed 1 "
+          f"({ratio(again):.2f}x), {pct(twice, 'heldout')} and {pct(twice, 'default')} on twice the samples "
           f"({ratio(twice):.2f}x), and {pct(wider, 'heldout')} and {pct(wider, 'default')} with a wider encoder "
           f"({ratio(wider):.2f}x)") in looks
+  assert (f"From DAgger seed 1 it lands {pct(again, 'heldout')} and {pct(again, 'default')} ({ratio(again):.2f}x), "
+          f"and with a wider encoder (`--filters 8,16,32,32`, the shipped weights widened) {pct(wider, 'heldout')} "
+          f"and {pct(wider, 'default')} ({ratio(wider):.2f}x)") in looks
   assert (f"trained on the held-out looks themselves lands {pct(ceiling, 'heldout')} under them and "
           f"{pct(ceiling, 'default')} in the grey room ({ratio(ceiling):.2f}x)") in readme
   assert max(ratio(k) for k in rows if study.CEILING in k) < study.TARGET
