@@ -281,7 +281,7 @@ def test_the_ceiling_rows_figures_in_the_docs_come_from_the_measurement_file():
   random = rows["recurrent-tuned-teacher-dagger-twins-exposure-random-augment"]
   pct, ratio = _pct, lambda row: appearance_study.held_out_ratio(row["test"])
   test, base = ceiling["test"], random["test"]
-  readme, looks, decisions = _prose()
+  _, looks, decisions = _prose()
   assert (f"the same recipe lands {pct(test['heldout'])} under them and {pct(test['default'])} in the grey room "
           f"({ratio(ceiling):.2f}x;") in looks
   gained = 100 * (test["heldout"]["landed_on_platform"] - base["heldout"]["landed_on_platform"])
@@ -337,7 +337,7 @@ def test_the_lens_rows_figures_in_the_docs_come_from_the_measurement_file():
       "recurrent-dagger-random-augment"]
   pct, ratio = _pct, lambda row: appearance_study.held_out_ratio(row["test"])
   test, base, seed1 = lens["test"], pinhole["test"], again["test"]
-  readme, looks, decisions = _prose()
+  _, looks, decisions = _prose()
   gain = math.tan(math.radians(75)) / math.radians(75)  # equidistant / pinhole focal length, 150 deg diagonal
   assert f"{gain:.2f}x the pinhole's pixels a degree at the centre" in looks
   assert f"= {gain:.2f}x the pinhole `fisheye`'s pixels a degree" in decisions
