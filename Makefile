@@ -7,7 +7,7 @@ DEMO_OUT ?= demo
 # Test processes (pytest-xdist, each test file in one of them); 1: a single process, as plain pytest.
 TEST_WORKERS ?= 2
 
-.PHONY: setup system-deps demo test bench clean
+.PHONY: setup system-deps demo test test-research bench clean
 
 # System GL libraries for MuJoCo's off-screen rendering: installed when missing and we are root.
 system-deps:
@@ -44,21 +44,27 @@ demo: setup
 	@echo "      50 test flights of the shipped model: $(DEMO_OUT)/eval/report.md (+ PNGs);"
 	@echo "      one of them as a video: $(DEMO_OUT)/flight.mp4 (command log $(DEMO_OUT)/flight.log)"
 
+PYTEST = MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q $(if $(filter 1,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile)
+
 test: setup
-	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q $(if $(filter 1,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile)
+	$(PYTEST) tests
+
+# The lab's tests: the studies, their measurement files and the docs sections they generate (research/).
+test-research: setup
+	$(PYTEST) research/tests
 
 bench: setup
-	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_foundation.py --repeats 3
-	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_collect.py
-	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_compression.py
-	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_train.py
-	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_eval.py
-	LP_NUM_THREADS=0 $(BIN)/python bench/bench_recurrent.py
-	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_compile_cache.py
-	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_serve.py
-	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_envs.py
-	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_appearance.py
-	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python bench/bench_cluster.py
+	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m bench.bench_foundation --repeats 3
+	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m bench.bench_collect
+	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m bench.bench_compression
+	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m bench.bench_train
+	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m bench.bench_eval
+	LP_NUM_THREADS=0 $(BIN)/python -m bench.bench_recurrent
+	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m bench.bench_compile_cache
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m bench.bench_serve
+	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m bench.bench_envs
+	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m bench.bench_appearance
+	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m bench.bench_cluster
 
 clean:
 	rm -rf $(VENV) $(DEMO_OUT) .pytest_cache

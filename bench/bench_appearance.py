@@ -2,7 +2,7 @@
 look against `random`, `heldout` and `varied` looks, and the true fisheye's frames/s against the pinhole
 `fisheye` preset, measured in one run.
 
-    python bench/bench_appearance.py
+    python -m bench.bench_appearance
 
 Frames: rooms 0..--rooms-1, each loaded then rendered --frames times after takeoff (160x120 fisheye,
 one process), counted with the loads and takeoffs (as collection meets them) and as the renders
@@ -17,7 +17,6 @@ import os
 import pathlib
 import platform
 import statistics
-import sys
 import tempfile
 import time
 
@@ -25,8 +24,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
-import docs  # noqa: E402
+from research import docs  # noqa: E402
 from tello_mj import actions  # noqa: E402
 from tello_mj.pipeline import collect  # noqa: E402
 from tello_mj.sim import scene  # noqa: E402
@@ -98,7 +96,7 @@ def main() -> None:
   sps2 = {f: statistics.median(v) for f, v in sps2.items()}
   begin, end = docs.markers("appearance")
   lines = [begin, "## Room looks: rendering and collection speed", "",
-           f"{datetime.date.today()}, `python bench/bench_appearance.py --rooms {args.rooms} --frames {args.frames} "
+           f"{datetime.date.today()}, `python -m bench.bench_appearance --rooms {args.rooms} --frames {args.frames} "
            f"--samples {args.samples} --repeats {args.repeats}` on {platform.machine()}, {os.cpu_count()} cores "
            f"(CPU rendering, EGL); medians of {args.repeats} runs in alternating order; \"vs default\": the median of "
            "the repeats' paired ratios.", "",

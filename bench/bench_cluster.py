@@ -1,7 +1,7 @@
 """Does the ray executor cost speed? `collect` samples/s with local workers against Ray actors on
 this machine, an evaluation's flights/s, and how fast one driver writes streamed flights.
 
-    python bench/bench_cluster.py
+    python -m bench.bench_cluster
 
 Collection: --samples samples with optimal sets (the default) into a new file, by --workers local
 processes or --workers Ray actors of a Ray instance started here before the clocks (--workers
@@ -18,15 +18,13 @@ import os
 import pathlib
 import platform
 import statistics
-import sys
 import tempfile
 import time
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
-import docs  # noqa: E402
+from research import docs  # noqa: E402
 from tello_mj.pipeline import cluster, collect, evaluate, parallel  # noqa: E402
 from tello_mj.pipeline.dataset import compression_name  # noqa: E402
 from tello_mj.pipeline.flight import OraclePolicy  # noqa: E402
@@ -87,7 +85,7 @@ def main() -> None:
   fps = {k: statistics.median(v) for k, v in fps.items()}
   begin, end = docs.markers("cluster")
   lines = [begin, "## Measured on this machine: Ray actors against local workers", "",
-           f"{datetime.date.today()}, `python bench/bench_cluster.py --samples {args.samples} --flights "
+           f"{datetime.date.today()}, `python -m bench.bench_cluster --samples {args.samples} --flights "
            f"{args.flights} --workers {args.workers} --repeats {args.repeats}` on {platform.machine()}, "
            f"{os.cpu_count()} cores, Ray {ray.__version__} (a local instance of {args.workers} CPUs); medians "
            f"of {args.repeats} runs in alternating order, start-up of the workers or actors counted."

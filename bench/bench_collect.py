@@ -19,11 +19,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")
 
 import mujoco  # noqa: E402
-
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
 import numpy as np  # noqa: E402
 
-import docs  # noqa: E402
+from research import docs  # noqa: E402
 from tello_mj.oracle import costmap, labeller  # noqa: E402
 from tello_mj.oracle.exact import exact_search  # noqa: E402
 from tello_mj.pipeline import collect  # noqa: E402

@@ -2,7 +2,7 @@
 `tello-mj train --arch recurrent` run with the cache off, into an empty cache (cold) and from the
 cache that run filled (warm), and whether the three write the same model bit for bit.
 
-    python bench/bench_compile_cache.py --samples 2000 --repeats 3
+    python -m bench.bench_compile_cache --samples 2000 --repeats 3
 
 Writes its section into docs/benchmarks.md between `compile-cache` markers. Each repeat runs the
 three in turn (off, cold, warm) on one collected file (collection seed 0), each in a fresh process
@@ -24,8 +24,7 @@ import time
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
-import docs  # noqa: E402
+from research import docs  # noqa: E402
 from tello_mj.pipeline import collect  # noqa: E402
 from train_jax import compiled  # noqa: E402
 
@@ -67,7 +66,7 @@ def main():
     size = sum(f.stat().st_size for f in files)
   median = {m: statistics.median(v) for m, v in seconds.items()}
   lines = [docs.markers("compile-cache")[0], "## Training: compiled code kept on disk", "",
-           f"{datetime.date.today()}, `python bench/bench_compile_cache.py --samples {args.samples} --epochs "
+           f"{datetime.date.today()}, `python -m bench.bench_compile_cache --samples {args.samples} --epochs "
            f"{args.epochs} --repeats {args.repeats}` on "
            f"{platform.machine()}, {os.cpu_count()} cores (CPU). "
            f"`tello-mj train --arch recurrent --epochs {args.epochs}` on {args.samples:,} oracle samples "

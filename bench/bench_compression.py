@@ -2,7 +2,7 @@
 one run. For each filter: bytes a frame, how fast the writer stores flights and a reader loads them,
 whether writing the same flights again gives the same bytes, and end-to-end collection samples/s.
 
-    python bench/bench_compression.py
+    python -m bench.bench_compression
 
 Flights: the first --flights flights of collections of default and of random looks (made once, in
 memory); each filter writes all of them into a new file through `DatasetWriter`, as collection does
@@ -18,7 +18,6 @@ import os
 import pathlib
 import platform
 import statistics
-import sys
 import tempfile
 import time
 
@@ -27,8 +26,7 @@ os.environ.setdefault("LP_NUM_THREADS", "0")
 
 import h5py  # noqa: E402
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
-import docs  # noqa: E402
+from research import docs  # noqa: E402
 from tello_mj.pipeline import collect  # noqa: E402
 from tello_mj.pipeline.dataset import IMAGE_COMPRESSION, DatasetWriter, compression_name  # noqa: E402
 
@@ -111,7 +109,7 @@ def main() -> None:
   lzf, gzip = collected["lzf"], collected["gzip level 1"]
   lines = [
       BEGIN, "## Image compression in the dataset", "",
-      f"{datetime.date.today()}, `python bench/bench_compression.py --flights {args.flights} --samples "
+      f"{datetime.date.today()}, `python -m bench.bench_compression --flights {args.flights} --samples "
       f"{args.samples} --repeats {args.repeats}`, {platform.machine()}, {os.cpu_count()} cores, "
       f"h5py {h5py.__version__} (HDF5 {h5py.version.hdf5_version}). {args.note}".rstrip(), "",
       f"The first {args.flights} flights of a collection of each look (160x120 fisheye frames, one "

@@ -2,7 +2,7 @@
 commands/s with 1 and 2 workers, all flying the same policy (take off, then turn: 100 rendered
 commands a flight).
 
-    python bench/bench_envs.py --flights 20 --repeats 3
+    python -m bench.bench_envs --flights 20 --repeats 3
 
 Writes a section `envs` into docs/benchmarks.md.
 """
@@ -10,21 +10,18 @@ Writes a section `envs` into docs/benchmarks.md.
 import argparse
 import datetime
 import os
-import pathlib
 import platform
 import statistics
-import sys
 import time
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")  # llvmpipe renders in the calling thread (docs/decisions.md)
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
 import gymnasium  # noqa: E402
 import numpy as np  # noqa: E402
 
-import docs  # noqa: E402
 import tello_mj.envs as envs  # noqa: E402
+from research import docs  # noqa: E402
 from tello_mj import actions  # noqa: E402
 from tello_mj.pipeline import evaluate, flight  # noqa: E402
 
@@ -83,7 +80,7 @@ def main() -> None:
           ("evaluator, 1 worker", median(lambda: eval_rate(args.flights, 1))),
           ("evaluator, 2 workers", median(lambda: eval_rate(args.flights, 2)))]
   lines = [BEGIN, "## Gymnasium environment", "",
-           f"{datetime.date.today()}, `python bench/bench_envs.py --flights {args.flights} --repeats "
+           f"{datetime.date.today()}, `python -m bench.bench_envs --flights {args.flights} --repeats "
            f"{args.repeats}` on {platform.machine()}, {os.cpu_count()} cores, Gymnasium {gymnasium.__version__}, "
            f"MUJOCO_GL={os.environ['MUJOCO_GL']}. Take off, then turn: 100 rendered commands a flight. "
            f"Medians of {args.repeats} runs; the start-up of the vector env's and the evaluator's "

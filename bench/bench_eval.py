@@ -2,7 +2,7 @@
 pilot), the thesis network shipped beside it, the optimal-path oracle and the searching oracle
 (tello_mj.pipeline.searching), and time per stage.
 
-    python bench/bench_eval.py --flights 1000 --workers 2 --repeats 3
+    python -m bench.bench_eval --flights 1000 --workers 2 --repeats 3
 
 Writes its section into docs/benchmarks.md between `eval` markers.
 """
@@ -10,17 +10,14 @@ Writes its section into docs/benchmarks.md between `eval` markers.
 import argparse
 import datetime
 import os
-import pathlib
 import platform
 import statistics
-import sys
 import time
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
-import docs  # noqa: E402
+from research import docs  # noqa: E402
 from tello_mj.cli.common import SHIPPED_MODEL, THESIS_MODEL  # noqa: E402
 from tello_mj.pipeline import evaluate, flight  # noqa: E402
 from tello_mj.pipeline.searching import SearchingOracle  # noqa: E402
@@ -58,7 +55,7 @@ def main() -> None:
     rows.append((name, wall, stages, frames, landed))
     print(name, f"{wall:.1f} s", {k: round(v, 1) for k, v in stages.items()}, frames, landed, flush=True)
   lines = [BEGIN, "## Evaluation: closed-loop test flights", "",
-           f"{datetime.date.today()}, `python bench/bench_eval.py --flights {args.flights} --workers "
+           f"{datetime.date.today()}, `python -m bench.bench_eval --flights {args.flights} --workers "
            f"{args.workers} --repeats {args.repeats}` on {platform.machine()}, {os.cpu_count()} cores, "
            f"MUJOCO_GL={os.environ['MUJOCO_GL']}. Median wall time of {args.repeats} runs (each starts "
            "its workers: GL contexts, JAX import and compilation included); stage times are summed "

@@ -8,20 +8,16 @@ import argparse
 import datetime
 import multiprocessing as mp
 import os
-import pathlib
 import platform
 import statistics
-import sys
 import time
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco  # noqa: E402
-
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
 import numpy as np  # noqa: E402
 
-import docs  # noqa: E402
+from research import docs  # noqa: E402
 from tello_mj.sim import camera, scene  # noqa: E402
 from tello_mj.sim.config import CameraConfig, RoomConfig  # noqa: E402
 from tello_mj.sim.drone import Drone  # noqa: E402

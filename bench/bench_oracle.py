@@ -2,7 +2,7 @@
 reference (A* over exact poses, tello_mj.oracle.exact) on random rooms, its unreachable verdicts on
 a sweep of platform placements around a landed drone in an empty room, and its time per search.
 
-    python bench/bench_oracle.py --rooms 1000 --max-nodes 500000
+    python -m bench.bench_oracle --rooms 1000 --max-nodes 500000
 
 Room k is the first draw of test stream k of seed 0 (no redraw), the drone landed at its start, so
 rooms without a path count too. Timing: the first search in a room (its cost-to-go map built), then
@@ -15,16 +15,13 @@ import collections
 import datetime
 import math
 import os
-import pathlib
 import platform
 import statistics
-import sys
 import time
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
-import docs  # noqa: E402
+from research import docs  # noqa: E402
 from tello_mj.oracle import costmap, labeller, planner  # noqa: E402
 from tello_mj.oracle.exact import exact_search  # noqa: E402
 from tello_mj.pipeline import flight  # noqa: E402
@@ -127,7 +124,7 @@ def main() -> None:
     return statistics.quantiles(values, n=100, method="inclusive")[p - 1] if len(values) > 1 else values[0]
 
   lines = [BEGIN, "## Oracle: the labeller against the exact reference, and its speed", "",
-           f"{datetime.date.today()}, `python bench/bench_oracle.py --rooms {args.rooms} --max-nodes "
+           f"{datetime.date.today()}, `python -m bench.bench_oracle --rooms {args.rooms} --max-nodes "
            f"{args.max_nodes}" + (f" --radius {r}" if r != planner.GOAL_RADIUS else "") + f"` on "
            f"{platform.machine()}, {os.cpu_count()} cores. Goal: a landing within {r:.2f} m of the platform "
            f"centre. Room k is the first draw of test stream k (seed 0), the drone landed at its start.", "",

@@ -2,7 +2,7 @@
 flights against the thesis network's step at batch 32 (the same run), and the policy's latency per
 command.
 
-    python bench/bench_recurrent.py
+    python -m bench.bench_recurrent
 
 Writes its section into docs/benchmarks.md between `recurrent` markers. Flights are random images
 whose lengths are drawn like oracle flights' (mean 19.6, sd 7.3 commands, 2-58, as collection seed
@@ -13,10 +13,8 @@ steps only), "plain" the padded batches of shuffled flights it replaced.
 import argparse
 import datetime
 import os
-import pathlib
 import platform
 import statistics
-import sys
 import time
 
 os.environ.setdefault("LP_NUM_THREADS", "0")
@@ -25,8 +23,7 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
-import docs  # noqa: E402
+from research import docs  # noqa: E402
 from train_jax import adam, history, model, recurrent, sequences, train  # noqa: E402
 
 WEIGHTS = jnp.asarray(train.TrainConfig().class_weights)
@@ -138,7 +135,7 @@ def main():
   rec_ms, cnn_ms, hist_ms = latency_ms(args.hidden, 200)
   begin, end = docs.markers("recurrent")
   lines = [begin, "## Recurrent pilot: training and latency", "",
-           f"{datetime.date.today()}, `python bench/bench_recurrent.py --flights {args.flights} --n-flights "
+           f"{datetime.date.today()}, `python -m bench.bench_recurrent --flights {args.flights} --n-flights "
            f"{args.n_flights} --hidden {args.hidden}` on {platform.machine()}, {os.cpu_count()} cores, JAX "
            f"{jax.__version__} (CPU). Random 160x120 flights of oracle-like lengths; real steps per "
            f"second (padding not counted), medians of {args.repeats} passes after one that compiles.", "",

@@ -1,7 +1,7 @@
 """SDK server benchmark: command round trips per second on loopback (simple mode) and the state
 packet rate over 10 s.
 
-    python bench/bench_serve.py --repeats 5
+    python -m bench.bench_serve --repeats 5
 
 Writes its section into docs/benchmarks.md between `serve` markers.
 """
@@ -9,7 +9,6 @@ Writes its section into docs/benchmarks.md between `serve` markers.
 import argparse
 import datetime
 import os
-import pathlib
 import platform
 import socket
 import statistics
@@ -22,8 +21,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
-import docs  # noqa: E402
+from research import docs  # noqa: E402
 from tello_mj.sdk import protocol, server
 from tello_mj.sim import scene  # noqa: E402
 from tello_mj.sim.config import RoomConfig  # noqa: E402
@@ -100,7 +98,7 @@ def main() -> None:
   print(f"round trips/s: {[round(r) for r in rates]}; state {hz:.2f} Hz, largest gap {gap:.0f} ms",
         file=sys.stderr)
   lines = [BEGIN, "## SDK server (`tello-mj serve`)", "",
-           f"{datetime.date.today()}, `python bench/bench_serve.py --commands {args.commands} --repeats "
+           f"{datetime.date.today()}, `python -m bench.bench_serve --commands {args.commands} --repeats "
            f"{args.repeats}` on {platform.machine()}, {os.cpu_count()} cores, loopback, simple "
            "implementation; one client sends a command, waits for its reply, sends the next.", "",
            "| measure | value |", "|---|---:|",

@@ -11,19 +11,16 @@ import os
 import pathlib
 import platform
 import statistics
-import sys
 import time
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")
 
 import jax  # noqa: E402
-
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # docs.py
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-import docs  # noqa: E402
+from research import docs  # noqa: E402
 from tello_mj.pipeline import collect  # noqa: E402
 from tello_mj.pipeline.dataset import Dataset  # noqa: E402
 from train_jax import adam, augment, model, train  # noqa: E402

@@ -83,3 +83,10 @@ def served(session, video_port):
   finally:
     stop.set()
     thread.join(timeout=5)
+
+
+def config_file(path, **fields) -> str:
+  """A --config file (JSON) of config `fields` at `path`; the path as a command-line argument."""
+  import json
+  path.write_text(json.dumps(fields))
+  return str(path)

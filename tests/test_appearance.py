@@ -3,16 +3,12 @@ held-out family shares no texture generator, colour or light layout with the ran
 
 import dataclasses
 import json
-import pathlib
-import sys
 
 import numpy as np
 import pytest
 
 from tello_mj.sim import appearance
 from tello_mj.sim.appearance import Appearance
-
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tools"))  # ship_model, texture_bank
 
 
 def test_the_default_look_draws_nothing_from_the_rooms_generator():
@@ -117,11 +113,6 @@ def test_darkfloor_rooms_are_random_ones_half_with_a_darker_floor():
     assert [n for (n, a), (_, b) in zip(d.surfaces, r.surfaces) if a != b] == ["floor"]
 
 
-def test_every_mode_is_a_choice_of_the_cli_and_named_on_a_model_card():
-  import ship_model
-
-  from tello_mj.cli import common
-  assert common.APPEARANCES == appearance.MODES and set(ship_model.LOOKS) == set(appearance.MODES)
 
 
 def test_an_unknown_family_is_refused():
@@ -178,8 +169,6 @@ def test_a_look_without_a_part_renders_as_with_it_less_that_part_and_without_all
   sharp = appearance.without(blurred, ("blur", "tone"))
   assert sharp.effects == dataclasses.replace(blurred.effects, blur=0.0, exposure=1.0, gamma=1.0)
   assert sharp.surfaces == look.surfaces and appearance.without(blurred, ("effects",)).effects.identity
-  from tello_mj.cli.common import LOOK_PARTS
-  assert LOOK_PARTS == appearance.PARTS  # the command line offers every part
   with pytest.raises(ValueError, match="a look's parts are"):
     appearance.without(look, ("sky",))
   with Rig(room, DroneConfig(), CameraConfig()) as rig:
@@ -254,13 +243,7 @@ def test_collect_eval_and_gen_scene_take_the_appearance_and_a_seed_gives_the_sam
                    "--out", str(tmp_path / "mixed")]) == 0
   records = json.loads((tmp_path / "mixed" / "flights.json").read_text())
   assert [r["appearance"] for r in records] == ["mixed"] * 2  # a report redraws the rooms from it
-  assert cli.main(["eval", "--policy", "oracle", "--flights", "2", "--appearance", "heldout", "--without",
-                   "jitter,effects", "--out", str(tmp_path / "less")]) == 0
-  records = json.loads((tmp_path / "less" / "flights.json").read_text())
-  assert [r["without"] for r in records] == [["jitter", "effects"]] * 2
-  report = json.loads((tmp_path / "less" / "report.json").read_text())
-  assert report["config"]["without"] == ["jitter", "effects"]
-  assert cli.main(["eval", "--flights", "2", "--without", "sky", "--out", str(tmp_path / "bad")]) == 2
+  assert cli.main(["eval", "--flights", "2", "--appearance", "sepia", "--out", str(tmp_path / "bad")]) == 2
   assert not (tmp_path / "bad").exists()
   for family in ("default", "heldout"):
     assert cli.main(["gen-scene", "--seed", "3", "--appearance", family, "--out", str(tmp_path / family)]) == 0
@@ -283,20 +266,3 @@ def test_a_model_card_names_the_looks_of_its_training_rooms(tmp_path):
       pass
     with dataset.Dataset(path) as data:
       assert data.appearance == looks
-
-
-def test_the_texture_bank_picture_shows_every_texture_once_under_the_looks_that_draw_it():
-  import cv2
-  import texture_bank
-
-  table = texture_bank.rows()
-  assert sorted(i for _, ids in table for i in ids) == list(range(len(appearance.BANK)))
-  labels = dict((label.split(" ")[0], label) for label, _ in table)
-  assert labels["tiles"] == "tiles (heldout, 6)" and labels["dots"] == "dots (varied only, 16)"
-  assert labels["noise"] == "noise (random 6, varied 16)"
-  canvas, step = texture_bank.picture(), texture_bank.TILE + texture_bank.GAP
-  row, (_, ids) = 5, table[5]
-  y, x = texture_bank.GAP + row * step, texture_bank.LABEL + 2 * step
-  np.testing.assert_array_equal(canvas[y:y + texture_bank.TILE, x:x + texture_bank.TILE],
-                                cv2.resize(appearance.texture(ids[2]), (texture_bank.TILE,) * 2,
-                                           interpolation=cv2.INTER_AREA))

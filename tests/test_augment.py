@@ -5,6 +5,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import config_file
 from test_train import _fake_data
 
 from tello_mj import cli
@@ -149,9 +150,10 @@ def test_augment_blur_is_part_of_the_run_and_needs_augment(tmp_path, capsys):
                                                                                  augment_blur=0.8)):
     with pytest.raises(ValueError, match="needs augment"):
       make()
-  assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "n"), "--augment-blur", "0.8"]) == 2
-  assert "--augment-blur needs --augment" in capsys.readouterr().err
+  blur = config_file(tmp_path / "blur.json", augment_blur=0.8)
+  assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "n"), "--config", blur]) == 2
+  assert "augment_blur" in capsys.readouterr().err and not (tmp_path / "n" / "checkpoint.npz").exists()
   assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "b"), "--epochs", "1", "--arch",
-                   "recurrent", "--augment", "--augment-blur", "0.8"]) == 0
+                   "recurrent", "--augment", "--config", blur]) == 0
   card = json.loads((tmp_path / "b" / "model.json").read_text())
   assert card["train"]["augment"] is True and card["train"]["augment_blur"] == 0.8

@@ -6,10 +6,10 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import config_file
 from test_consistency import _twins_file, _without_twins
 
 from tello_mj import cli
-from tello_mj.cli import common
 from tello_mj.cli.common import SHIPPED_MODEL
 from tello_mj.pipeline import dagger, dataset
 from train_jax import augment, checkpoint, model, sequences, train
@@ -70,7 +70,6 @@ def test_a_file_without_twins_is_refused_and_training_keeps_the_option_on_its_ca
 
 def test_blur_on_looks_needs_a_blur_the_recurrent_pilot_and_twins_and_a_dagger_round_passes_it_on(monkeypatch,
                                                                                                   tmp_path):
-  assert dagger.BLUR_ON == augment.BLUR_ON == common.BLUR_ON  # (named again where train_jax is not imported)
   with pytest.raises(ValueError, match="augment_blur_on must be one of all, looks"):
     train.TrainConfig(augment_blur_on="twins")
   for settings in ({"arch": "recurrent", "augment": True}, {"augment": True, "augment_blur": 0.8}):
@@ -96,14 +95,15 @@ def test_the_cli_refuses_blur_on_looks_without_its_blur_network_or_twins(tmp_pat
   data = _twins_file(tmp_path / "twins.h5", n_flights=10)
   out = str(tmp_path / "out")
   capsys.readouterr()
-  assert cli.main(["train", "--data", str(data), "--out", out, "--augment", "--augment-blur", "0.8",
-                   "--augment-blur-on", "looks"]) == 2
-  assert cli.main(["train", "--data", str(data), "--out", out, "--arch", "recurrent", "--augment",
-                   "--augment-blur-on", "looks"]) == 2
+  looks = {"augment": True, "augment_blur_on": "looks"}
+  assert cli.main(["train", "--data", str(data), "--out", out, "--config",
+                   config_file(tmp_path / "a.json", **looks, augment_blur=0.8)]) == 2
+  assert cli.main(["train", "--data", str(data), "--out", out, "--arch", "recurrent", "--config",
+                   config_file(tmp_path / "b.json", **looks)]) == 2
   assert cli.main(["dagger", "--rounds", "1", "--samples-per-round", "10", "--out", out, "--arch", "recurrent",
-                   "--augment", "--augment-blur", "0.8", "--augment-blur-on", "looks"]) == 2
+                   "--config", config_file(tmp_path / "c.json", **looks, augment_blur=0.8)]) == 2
   err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error")]
-  assert len(err) == 3 and all("--augment-blur-on looks needs" in line for line in err), err
-  assert "--augment-blur and --arch recurrent" in err[0] and "--augment-blur and --arch recurrent" in err[1]
-  assert "needs --twins" in err[2], err
+  assert len(err) == 3 and all("looks" in line for line in err), err
+  assert "augment_blur and arch 'recurrent'" in err[0] and "augment_blur and arch 'recurrent'" in err[1], err
+  assert "twins" in err[2], err
   assert not (tmp_path / "out").exists()

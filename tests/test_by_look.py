@@ -6,6 +6,7 @@ import json
 import jax
 import numpy as np
 import pytest
+from conftest import config_file
 from test_consistency import _twins_file, _without_twins
 
 from tello_mj import cli
@@ -56,6 +57,6 @@ def test_training_on_twins_records_both_and_the_cli_prints_them(tmp_path, capsys
   assert "set_accuracy_looks" not in json.loads((tmp_path / "alone" / "metrics.json").read_text())
   capsys.readouterr()
   assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "cli"), "--arch", "recurrent",
-                   "--hidden", "8", "--epochs", "1"]) == 0
+                   "--config", config_file(tmp_path / "c.json", hidden=8), "--epochs", "1"]) == 0
   printed = json.loads((tmp_path / "cli" / "metrics.json").read_text())
   assert report.by_look(printed) in capsys.readouterr().out

@@ -69,6 +69,14 @@ def _dagger_state(text: str):
   return make
 
 
+def _data_and_config(text: str):
+  """A dataset and a --config file {d}/c.json (or .toml) holding `text`."""
+  def make(d: pathlib.Path) -> None:
+    _fake_data(d)
+    (d / ("c.toml" if text.startswith("toml:") else "c.json")).write_text(text.removeprefix("toml:"))
+  return make
+
+
 def _nothing(d: pathlib.Path) -> None:
   (d / "dir").mkdir()
 
@@ -90,9 +98,22 @@ CASES = [  # (name, set-up, arguments ({d}: the folder), what the line must say)
     ("cache inf", _fake_data, "train --data {d}/d.h5 --out {d}/run --cache-gb inf", "--cache-gb"),
     ("cache nan", _fake_data, "train --data {d}/d.h5 --out {d}/run --cache-gb nan", "--cache-gb"),
     ("cache negative", _fake_data, "train --data {d}/d.h5 --out {d}/run --cache-gb -1", "--cache-gb"),
-    ("step size zero", _fake_data, "train --data {d}/d.h5 --out {d}/run --lr 0", "--lr: must be above 0"),
-    ("step size not a number", _fake_data, "train --data {d}/d.h5 --out {d}/run --lr fast", "--lr"),
-    ("weight decay negative", _fake_data, "train --data {d}/d.h5 --out {d}/run --l2 -1", "--l2: must be a finite"),
+    ("step size zero", _data_and_config('{"lr": 0}'), "train --data {d}/d.h5 --out {d}/run --config {d}/c.json",
+     "lr must be positive"),
+    ("step size not a number", _data_and_config('{"lr": "fast"}'),
+     "train --data {d}/d.h5 --out {d}/run --config {d}/c.json", "field 'lr' must be float"),
+    ("weight decay negative", _data_and_config("toml:l2 = -1.0"),
+     "train --data {d}/d.h5 --out {d}/run --config {d}/c.toml", "l2 non-negative"),
+    ("unknown config field", _data_and_config('{"hiden": 8}'),
+     "train --data {d}/d.h5 --out {d}/run --config {d}/c.json", "unknown field 'hiden' of TrainConfig"),
+    ("config not JSON", _data_and_config('{"hidden": '), "train --data {d}/d.h5 --out {d}/run --config {d}/c.json",
+     "not valid JSON"),
+    ("config not an object", _data_and_config('[8]'), "train --data {d}/d.h5 --out {d}/run --config {d}/c.json",
+     "expected an object of config fields"),
+    ("config file missing", _nothing, "dagger --out {d}/dg --config {d}/none.json", "--config"),
+    ("dagger config of the wrong type", _data_and_config('{"rounds": "two", "samples_per_round": 10}'),
+     "dagger --out {d}/dg --config {d}/c.json", "field 'rounds' must be int"),
+    ("dagger without rounds", _nothing, "dagger --samples-per-round 10 --out {d}/dg", "--rounds"),
     ("batch larger than the split", _fake_data, "train --data {d}/d.h5 --out {d}/run --batch 1000000000",
      "is larger than the train split"),
     ("local port too large", _nothing,

@@ -7,6 +7,7 @@ import re
 import h5py
 import numpy as np
 import pytest
+from conftest import config_file
 
 from tello_mj import cli
 from tello_mj.cli.common import SHIPPED_MODEL
@@ -90,7 +91,7 @@ def test_train_keeps_the_best_epoch_stops_early_and_resumes(tmp_path, capsys):
 def test_dagger_cli_runs_two_rounds(tmp_path, capsys):
   out = tmp_path / "dagger"
   assert cli.main(["dagger", "--rounds", "2", "--samples-per-round", "120", "--epochs", "1",
-                   "--eval-flights", "2", "--out", str(out)]) == 0
+                   "--config", config_file(tmp_path / "c.json", eval_flights=2), "--out", str(out)]) == 0
   printed = capsys.readouterr().out
   assert "2 rounds, 240 labelled samples" in printed and "round 1:" in printed
   state = json.loads((out / "dagger.json").read_text())

@@ -8,6 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import config_file
 
 from tello_mj import cli
 from tello_mj.cli.common import SHIPPED_MODEL
@@ -154,12 +155,13 @@ def test_the_cli_refuses_consistency_without_its_network_twins_or_an_even_batch(
   data = _twins_file(tmp_path / "twins.h5", n_flights=10)
   out = str(tmp_path / "out")
   capsys.readouterr()
-  assert cli.main(["train", "--data", str(data), "--out", out, "--consistency", "1"]) == 2
+  tied = config_file(tmp_path / "c.json", consistency=1.0)
+  assert cli.main(["train", "--data", str(data), "--out", out, "--config", tied]) == 2
   assert cli.main(["train", "--data", str(data), "--out", out, "--arch", "recurrent", "--batch", "3",
-                   "--consistency", "1"]) == 2
+                   "--config", tied]) == 2
   assert cli.main(["dagger", "--rounds", "1", "--samples-per-round", "10", "--out", out, "--arch", "recurrent",
-                   "--consistency", "1"]) == 2
+                   "--config", tied]) == 2
   err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error")]
-  assert len(err) == 3 and "--consistency needs --arch recurrent" in err[0], err
-  assert "give an even --batch, not 3" in err[1] and "--consistency needs --twins" in err[2], err
+  assert len(err) == 3 and "is for arch 'recurrent'" in err[0], err
+  assert "give an even batch, not 3" in err[1] and "needs twins" in err[2], err
   assert not (tmp_path / "out").exists()

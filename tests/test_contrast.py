@@ -4,6 +4,7 @@ and that training, its model card and the policy all see frames through it."""
 import jax
 import numpy as np
 import pytest
+from conftest import config_file
 
 from train_jax import contrast, recurrent
 
@@ -134,9 +135,7 @@ def test_a_normalising_pilot_trains_on_normalised_frames_and_flies_on_them(tmp_p
 
 def test_dagger_and_the_command_line_pass_the_option_on_and_refuse_it_for_other_networks(tmp_path, capsys):
   from tello_mj import cli
-  from tello_mj.cli import common
   from tello_mj.pipeline import dagger
-  assert dagger.INPUT_NORMS == contrast.NORMS == common.INPUT_NORMS  # (named again where train_jax is not imported)
   config = dagger.DaggerConfig(rounds=1, samples_per_round=10, arch="recurrent", input_norm="local")
   assert config.identity()["input_norm"] == "local"
   assert "input_norm" not in dagger.DaggerConfig(rounds=1, samples_per_round=10).identity()  # older runs resume
@@ -145,5 +144,6 @@ def test_dagger_and_the_command_line_pass_the_option_on_and_refuse_it_for_other_
   (tmp_path / "d.h5").touch()  # (train looks for its data first)
   for command in (["train", "--data", str(tmp_path / "d.h5")], ["dagger", "--rounds", "1", "--samples-per-round", "9"]):
     capsys.readouterr()
-    assert cli.main([*command, "--out", str(tmp_path / "out"), "--input-norm", "local"]) == 2
-    assert "--input-norm needs --arch recurrent" in capsys.readouterr().err and not (tmp_path / "out").exists()
+    assert cli.main([*command, "--out", str(tmp_path / "out"), "--config",
+                     config_file(tmp_path / "c.json", input_norm="local")]) == 2
+    assert "arch 'recurrent'" in capsys.readouterr().err and not (tmp_path / "out").exists()

@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import config_file
 
 from tello_mj import cli
 from tello_mj.oracle.labeller import optimal_set, search
@@ -102,13 +103,13 @@ def test_a_round_stopped_in_its_training_keeps_its_samples_and_goes_on_from_its_
 
 def test_dagger_cli_errors(tmp_path, capsys):
   assert cli.main(["dagger", "--rounds", "0", "--samples-per-round", "10", "--out", str(tmp_path)]) == 2
-  assert cli.main(["dagger", "--rounds", "1", "--samples-per-round", "10", "--beta", "2",
-                   "--out", str(tmp_path)]) == 2
-  assert cli.main(["dagger", "--rounds", "1", "--samples-per-round", "10", "--oracle", "searching",
-                   "--camera", "half", "--out", str(tmp_path)]) == 2
+  assert cli.main(["dagger", "--rounds", "1", "--samples-per-round", "10", "--config",
+                   config_file(tmp_path / "beta.json", beta=2.0), "--out", str(tmp_path / "a")]) == 2
+  assert cli.main(["dagger", "--rounds", "1", "--samples-per-round", "10", "--oracle", "searching", "--config",
+                   config_file(tmp_path / "half.json", camera={"preset": "half"}), "--out", str(tmp_path / "b")]) == 2
   err = capsys.readouterr().err.strip().splitlines()
-  assert len(err) == 3 and "--rounds" in err[0] and "--beta" in err[1]
-  assert "--oracle searching sees with a single pinhole view" in err[2]
+  assert len(err) == 3 and "--rounds" in err[0] and "beta must be in [0, 1]" in err[1], err
+  assert "oracle 'searching' sees with a single pinhole view" in err[2], err
 
 
 def test_the_dagger_cli_offers_the_pipeline_s_oracles():
@@ -116,15 +117,15 @@ def test_the_dagger_cli_offers_the_pipeline_s_oracles():
   from tello_mj.sim import camera
   assert dagger_cli.ORACLES == dagger.ORACLES
   singles = [p for p, views in camera.PRESETS.items() if len(views) == 1]
-  assert set(dagger_cli.SEARCHING_PRESETS) == set(singles)
+  assert set(dagger.SEARCHING_PRESETS) == set(singles)
 
 
 def test_a_full_disk_in_a_round_stops_with_one_line_and_the_rerun_ends_as_uninterrupted(
     straight, tmp_path, monkeypatch, capsys):
   from test_disk_full import _FailingWrites
   out, _ = straight
-  args = ["dagger", "--rounds", "2", "--samples-per-round", "120", "--epochs", "1", "--eval-flights", "3",
-          "--out", str(tmp_path)]
+  args = ["dagger", "--rounds", "2", "--samples-per-round", "120", "--epochs", "1", "--config",
+          config_file(tmp_path.parent / f"{tmp_path.name}.json", eval_flights=3), "--out", str(tmp_path)]
   failing = _FailingWrites(monkeypatch, fail_at=9)  # round 0 writes ~6 flights: this is in round 1
   assert cli.main(args) == 2
   err = [line for line in capsys.readouterr().err.splitlines() if "error" in line]
@@ -215,11 +216,12 @@ def test_a_dagger_run_from_a_trained_model_trains_round_0_from_its_weights(strai
   args = ["dagger", "--rounds", "1", "--samples-per-round", "10", "--out", str(tmp_path / "cli")]
   capsys.readouterr()
   assert cli.main([*args, "--init", str(init), "--arch", "recurrent"]) == 2
-  assert cli.main([*args, "--init", str(init), "--filters", "4,8,4,16"]) == 2
+  assert cli.main([*args, "--init", str(init), "--config",
+                   config_file(tmp_path / "narrow.json", filters=[4, 8, 4, 16])]) == 2
   assert cli.main([*args, "--init", str(tmp_path)]) == 2
   err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error")]
-  assert len(err) == 3 and err[0].endswith("is a model with --arch thesis; give the same --arch"), err
-  assert err[1].endswith("is a model with --filters 8,16,8,32; give the same --filters (or, each, more: the model "
+  assert len(err) == 3 and err[0].endswith("is a model with arch thesis; give the same arch"), err
+  assert err[1].endswith("is a model with filters 8,16,8,32; give the same filters (or, each, more: the model "
                          "widened)"), err
   assert "no trained model there" in err[2] and not (tmp_path / "cli").exists()
   fresh_recurrent = dagger.DaggerConfig(rounds=1, samples_per_round=120, epochs=1, eval_flights=1, arch="recurrent",
@@ -265,12 +267,10 @@ def test_dagger_continued_from_a_model_flies_it_in_round_0(straight, tmp_path, c
     train.TrainConfig(l2=float("nan"))
   args = ["dagger", "--rounds", "1", "--samples-per-round", "10", "--out", str(tmp_path / "cli")]
   capsys.readouterr()
-  assert cli.main([*args, "--init-flies"]) == 2
-  assert capsys.readouterr().err.strip().endswith("--init-flies needs --init (the model that flies round 0)")
-  assert cli.main([*args, "--lr", "0"]) == 2
-  assert "must be above 0" in capsys.readouterr().err and not (tmp_path / "cli").exists()
-  assert cli.main([*args, "--l2", "-0.1"]) == 2
-  assert "--l2" in capsys.readouterr().err and not (tmp_path / "cli").exists()
+  assert cli.main([*args, "--config", config_file(tmp_path / "flies.json", init_flies=True)]) == 2
+  assert capsys.readouterr().err.strip().endswith("init_flies needs init (the model that flies round 0)")
+  assert cli.main([*args, "--config", config_file(tmp_path / "lr.json", lr=0)]) == 2
+  assert "lr must be positive" in capsys.readouterr().err and not (tmp_path / "cli").exists()
 
 
 def test_a_teacher_labels_each_state_with_its_command_for_the_rooms_grey_twin(tmp_path, capsys):
@@ -332,12 +332,13 @@ def test_a_teacher_labels_each_state_with_its_command_for_the_rooms_grey_twin(tm
   assert cli.main([*args, "--oracle", "teacher"]) == 2
   assert cli.main([*args, "--teacher", teacher]) == 2
   assert cli.main([*args, "--oracle", "teacher", "--teacher", str(tmp_path)]) == 2
-  assert cli.main([*args, "--oracle", "teacher", "--teacher", teacher, "--camera", "front"]) == 2
-  assert cli.main([*args, "--twins"]) == 2
+  assert cli.main([*args, "--oracle", "teacher", "--teacher", teacher, "--config",
+                   config_file(tmp_path / "front.json", camera={"preset": "front"})]) == 2
+  assert cli.main([*args, "--config", config_file(tmp_path / "twins.json", twins=True)]) == 2
   err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error")]
-  assert len(err) == 5 and "needs --teacher MODEL" in err[0] and "needs --teacher MODEL" in err[1], err
+  assert len(err) == 5 and "needs teacher" in err[0] and "teacher needs it" in err[1], err
   assert "no trained model there" in err[2] and "trained on the 'fisheye' camera" in err[3], err
-  assert "--twins needs --oracle teacher" in err[4], err
+  assert "twins needs oracle 'teacher'" in err[4], err
   assert not (tmp_path / "cli").exists()
 
 

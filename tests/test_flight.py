@@ -221,7 +221,7 @@ def test_no_module_is_over_400_lines_and_the_action_names_are_defined_once():
   for path in list((ROOT / "tello_mj").rglob("*.py")) + list((ROOT / "train_jax").rglob("*.py")):
     assert len(path.read_text().splitlines()) <= 400, path.relative_to(ROOT)
   literal = ", ".join(f'"{name}"' for name in actions.NAMES)
-  sources = [p for folder in ("tello_mj", "train_jax", "bench", "studies", "tools")
+  sources = [p for folder in ("tello_mj", "train_jax", "bench", "research")
              for p in (ROOT / folder).rglob("*.py")]
   holders = [p.relative_to(ROOT).as_posix() for p in sources if literal in p.read_text()]
   assert holders == ["tello_mj/actions.py"]

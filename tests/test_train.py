@@ -6,6 +6,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import config_file
 
 from tello_mj import cli
 from tello_mj.pipeline import dataset
@@ -274,7 +275,8 @@ def test_train_cli_and_policy(tmp_path, capsys):
 def test_wider_encoders_train_and_fly_and_the_thesis_filters_keep_old_identities(tmp_path):
   data = _fake_data(tmp_path / "d.h5", n_flights=20)
   out = tmp_path / "wide"
-  assert cli.main(["train", "--data", str(data), "--out", str(out), "--epochs", "1", "--filters", "4,8,12,16"]) == 0
+  wider = config_file(tmp_path / "wide.json", filters=[4, 8, 12, 16])
+  assert cli.main(["train", "--data", str(data), "--out", str(out), "--epochs", "1", "--config", wider]) == 0
   card = json.loads((out / "model.json").read_text())
   wide = model.Architecture(filters=(4, 8, 12, 16))
   assert card["architecture"]["filters"] == [4, 8, 12, 16] and card["parameters"] == model.count_params(
@@ -298,7 +300,7 @@ def test_wider_encoders_train_and_fly_and_the_thesis_filters_keep_old_identities
 
 @pytest.mark.parametrize("problem, message", [("missing", "no such file"), ("corrupt", "not an HDF5"),
                                               ("empty_split", "split"), ("batch0", "--batch"),
-                                              ("filters", "four positive counts")])
+                                              ("filters", "filters")])
 def test_train_errors_are_one_line(tmp_path, capsys, problem, message):
   data = tmp_path / "d.h5"
   args = ["train", "--data", str(data), "--out", str(tmp_path / "run")]
@@ -311,7 +313,7 @@ def test_train_errors_are_one_line(tmp_path, capsys, problem, message):
     args += ["--batch", "0"]
   elif problem == "filters":
     _fake_data(data)
-    args += ["--filters", "8,16,x,32"]
+    args += ["--config", config_file(tmp_path / "c.json", filters=[8, 16, "x", 32])]
   assert cli.main(args) == 2
   err = capsys.readouterr().err
   assert err.count("\n") == 1 and "Traceback" not in err and message in err, err

@@ -105,7 +105,7 @@ def test_dagger_init_takes_a_narrower_model_with_more_filters(tmp_path):
   args = argparse.Namespace(init=tmp_path, arch="recurrent", hidden=8, prev_commands=2, filters=(4, 8, 6, 8))
   dagger_cli._check_init(args)  # wider: accepted
   for filters in ((2, 4, 2, 2), (4, 8, 6)):
-    with pytest.raises(CliError, match=r"--filters 2,4,2,4; give the same --filters \(or, each, more"):
+    with pytest.raises(CliError, match=r"filters 2,4,2,4; give the same filters \(or, each, more"):
       dagger_cli._check_init(argparse.Namespace(**{**vars(args), "filters": filters}))
 
 

@@ -17,9 +17,10 @@ import dataclasses
 import cv2
 import numpy as np
 
+from tello_mj.choices import BLUR_ON  # train.TrainConfig.augment_blur_on: what the blur acts on
+
 STREAM = 0xA06  # keeps the augmentation's draws apart from the batches' shuffling
 GREY_TWIN = "grey_twin"  # a packed column of flight batches: the step belongs to a grey twin (`flight_batches`)
-BLUR_ON = ("all", "looks")  # train.TrainConfig.augment_blur_on: what the blur acts on
 
 
 @dataclasses.dataclass(frozen=True)

@@ -31,6 +31,8 @@ policy flies on, never to what a dataset stores.
 import cv2
 import numpy as np
 
+from tello_mj.choices import INPUT_NORMS
+
 SIGMA = 4.0  # px at 160x120: the neighbourhood (not tuned: the value of the first measurement, docs/decisions.md)
 SCALE = 32.0  # grey levels a unit of normalised contrast (+-4 spreads fit in 0..255)
 EPS = 1e-3  # (of [0, 1] grey squared) keeps flat regions from being amplified into noise
@@ -81,7 +83,8 @@ def equalize(images: np.ndarray) -> np.ndarray:
 
 
 FILTERS = {"local": local, "lowpass": lowpass, "exposure": exposure, "equalize": equalize}
-NORMS = ("none", *FILTERS)  # "none": the frame as the camera gives it (every model made before the option)
+NORMS = INPUT_NORMS  # "none": the frame as the camera gives it (every model made before the option), then FILTERS'
+assert NORMS == ("none", *FILTERS)
 
 
 def check(norm: str) -> None:

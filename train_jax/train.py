@@ -14,7 +14,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from tello_mj.pipeline import files
+from tello_mj.choices import ARCHS, TARGETS
+from tello_mj.pipeline import configs, files
 from tello_mj.pipeline.dataset import Dataset, DatasetError, single_label_mask
 from train_jax import adam, augment, compiled, contrast, metrics, model, recurrent
 from train_jax.batches import Batches
@@ -65,6 +66,8 @@ class TrainConfig:
       raise ValueError(f"lr must be positive and l2 non-negative, got lr {self.lr}, l2 {self.l2}")
     if self.consistency < 0 or (self.consistency and self.arch != "recurrent"):
       raise ValueError(f"consistency must be non-negative and is for arch 'recurrent', got {self.consistency}")
+    if self.consistency and self.batch % 2:
+      raise ValueError(f"consistency puts each flight and its twin in one batch: give an even batch, not {self.batch}")
     contrast.check(self.input_norm)
     if self.input_norm != "none" and self.arch != "recurrent":
       raise ValueError(f"input_norm {self.input_norm!r} is for arch 'recurrent' only, not for arch {self.arch!r}")
@@ -72,8 +75,6 @@ class TrainConfig:
     object.__setattr__(self, "filters", tuple(self.filters))  # a list compares unequal to the default
 
 
-TARGETS = ("label", "set")
-ARCHS = ("thesis", "recurrent", "history")
 KIND_SETTINGS = {"thesis": (), "recurrent": ("hidden", "prev_commands"), "history": ("history", "frames")}
 SELECT_BY = {"label": "macro_f1", "set": "set_accuracy"}  # validation score that picks the best epoch
 
@@ -362,7 +363,7 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
     card = {"architecture": arch.to_dict(), "input": {"height": arch.height, "width": arch.width},
             "camera": data.config.get("camera", {}), "appearance": data.appearance, "dataset": {"path": str(data_path),
             "hash": identity["dataset"], "samples": data.n_samples, "flights": len(data.flights)},
-            "train": identity["settings"], "epochs": len(history),
+            "train": identity["settings"], "config": configs.fields_of(config), "epochs": len(history),
             "selected_by": f"val_{SELECT_BY[config.target]}", f"best_val_{SELECT_BY[config.target]}": best_score,
             "test": {k: test[k] for k in ("accuracy", "macro_f1", "set_accuracy")},
             "parameters": model.count_params(best), **({"kind": config.arch} if config.arch != "thesis" else {})}

@@ -6,6 +6,8 @@ import os
 import pathlib
 import sys
 
+from tello_mj.choices import ARCHS  # noqa: F401 (ARCHS: for train, dagger)
+from tello_mj.choices import USER_APPEARANCES as APPEARANCES
 from tello_mj.pipeline import cluster, parallel
 
 # camera.PRESETS + FISHEYES, named without importing MuJoCo
@@ -17,30 +19,13 @@ POLICIES = ("model", "oracle", "random")
 MAX_SEED = 2**63 - 1  # every command: seeds are 0..2**63-1 (they are stored as int64)
 MAX_SAMPLES = 100_000_000  # ~800 GB of images: far past any study, short of a typo
 MAX_FPS = 240
-APPEARANCES = ("default", "random", "heldout", "mixed", "darkfloor", "varied")  # appearance.MODES, without MuJoCo
-INPUT_NORMS = ("none", "local", "lowpass", "exposure", "equalize")  # train_jax.contrast.NORMS, without JAX/MuJoCo
-BLUR_ON = ("all", "looks")  # train_jax.augment.BLUR_ON, likewise
 
 
-def add_appearance(parser, what: str = "the rooms") -> None:
-  parser.add_argument("--appearance", choices=APPEARANCES, default="default",
+def add_appearance(parser, what: str = "the rooms", default: str | None = "default") -> None:
+  parser.add_argument("--appearance", choices=APPEARANCES, default=default,
                       help=f"how {what} look: default (the grey room), random (textures, colours, lights and "
-                      "camera effects drawn per room, for training), heldout (looks random never draws), "
-                      "mixed (each room default or random, half each), darkfloor (random, half the rooms' floors "
-                      "painted darker than random or heldout paints one; for training) or varied (random, its "
-                      "textures from a bank five times as wide; for training)")
-
-
-LOOK_PARTS = ("surfaces", "lights", "effects", "jitter", "tone", "blur", "noise", "jpeg")  # appearance.PARTS
-
-
-def look_parts(text: str) -> tuple:
-  """--without: a comma-separated list of a look's parts, e.g. jitter,effects."""
-  parts = tuple(p for p in text.split(",") if p)
-  unknown = [p for p in parts if p not in LOOK_PARTS]
-  if unknown or not parts:
-    raise argparse.ArgumentTypeError(f"expected some of {','.join(LOOK_PARTS)}, got {text!r}")
-  return parts
+                      "camera effects drawn per room, for training), heldout (looks random never draws) or "
+                      "mixed (each room default or random, half each)")
 
 
 class CliError(Exception):
@@ -103,20 +88,6 @@ def positive_float(text: str) -> float:
   if value == 0:
     raise argparse.ArgumentTypeError("must be above 0, got 0")
   return value
-
-
-def add_lr(parser) -> None:
-  """--lr: Adam's step size (train, dagger)."""
-  parser.add_argument("--lr", type=positive_float, default=1e-3,
-                      help="Adam's step size (default 0.001; smaller, e.g. 0.0001, keeps more of a model that "
-                      "training starts from)")
-
-
-def add_l2(parser) -> None:
-  """--l2: the weight of the kernels' squared sum in the loss (train, dagger)."""
-  parser.add_argument("--l2", type=non_negative_float, default=0.005,
-                      help="weight of the convolution, input and output kernels' squared sum in the loss "
-                      "(default 0.005, the thesis's; smaller lets the network fit more)")
 
 
 def goal_radius(text: str) -> float:
@@ -209,63 +180,18 @@ def load_policy(args: argparse.Namespace):
   return policy, policy.camera, name  # render what the model was trained on
 
 
-def add_network_options(parser, arch_help: str) -> None:
-  """--arch and each network's own settings, as train.TrainConfig takes them (train, dagger)."""
-  parser.add_argument("--arch", choices=("thesis", "recurrent", "history"), default="thesis", help=arch_help)
-  parser.add_argument("--hidden", type=positive_int, default=64,
-                      help="GRU state size for --arch recurrent (default 64)")
-  parser.add_argument("--prev-commands", type=int, choices=(0, 2), default=2,
-                      help="previous commands in the input of --arch recurrent: 2 (default, as the thesis "
-                      "network) or 0 (its memory only)")
-  parser.add_argument("--history", type=positive_int, default=8,
-                      help="previous commands the network sees, for --arch history (default 8; the thesis: 2)")
-  parser.add_argument("--frames", type=positive_int, default=1,
-                      help="stacked images (this one and the ones before), for --arch history (default 1)")
-  parser.add_argument("--augment", action="store_true",
-                      help="draw another exposure, gamma, black and white level and sensor noise for every "
-                      "training image (one for every flight with --arch recurrent; no rendering cost)")
-  parser.add_argument("--augment-blur", type=non_negative_float, default=0.0, metavar="SIGMA",
-                      help="with --augment: also blur every training image (every flight with --arch recurrent) "
-                      "by a Gaussian of sigma drawn in [0, SIGMA] pixels (default 0: no blur; random looks "
-                      "draw up to 0.8 px)")
-  parser.add_argument("--augment-blur-on", choices=BLUR_ON, default="all",
-                      help="with --augment-blur and --arch recurrent: blur all flights (default), or only the "
-                      "drawn looks' flights, their grey twins (dagger --twins) staying sharp as the grey room is")
-  parser.add_argument("--filters", type=filter_counts, default=(8, 16, 8, 32),
-                      help="filters of the image encoder's four convolutions, comma-separated (default 8,16,8,32: "
-                      "the thesis network's); every --arch")
-  parser.add_argument("--input-norm", choices=INPUT_NORMS, default="none",
-                      help="--arch recurrent: none (default: the frames as the camera gives them), local (each "
-                      "pixel against its neighbourhood's mean and spread: it takes out what lights and tints "
-                      "change slowly across the image), lowpass (a fixed Gaussian blur: it hides the finest "
-                      "scales, where camera blur, noise and compression act), exposure (a fixed auto-exposure: "
-                      "each frame scaled to a mean of mid-grey) or equalize (each frame's histogram equalised: its "
-                      "grey levels spread over 0..255), train_jax/contrast.py, before the encoder")
-  parser.add_argument("--consistency", type=non_negative_float, default=0.0, metavar="WEIGHT",
-                      help="--arch recurrent on flights with their grey twins (dagger --twins): add WEIGHT times "
-                      "the KL divergence from each twin's commands to its flight's, so every look learns to act "
-                      "as the grey room does (default 0: none)")
+def add_config(parser, name: str) -> None:
+  """--config: a file of `name`'s fields (train, dagger)."""
+  parser.add_argument("--config", type=pathlib.Path, default=None, metavar="FILE",
+                      help=f"a JSON or TOML file of {name} fields (docs/cli.md lists them), or a run's own record "
+                      "(model.json, dagger.json) to repeat it; the options given here override it")
 
 
-def filter_counts(text: str) -> tuple:
-  """--filters: four positive counts, e.g. 16,32,16,32."""
+def config_fields(args: argparse.Namespace, options: tuple) -> dict:
+  """The fields of --config's file, the `options` given on the command line (not None) over them."""
+  from tello_mj.pipeline import configs
   try:
-    counts = tuple(int(v) for v in text.split(","))
-  except ValueError:
-    counts = ()
-  if len(counts) != 4 or min(counts) <= 0:
-    raise argparse.ArgumentTypeError(f"expected four positive counts such as 8,16,8,32, got {text!r}")
-  return counts
-
-
-def check_network_options(args: argparse.Namespace) -> None:
-  if args.augment_blur and not args.augment:
-    raise CliError("--augment-blur needs --augment")
-  if args.augment_blur_on == "looks" and not (args.augment_blur and args.arch == "recurrent"):
-    raise CliError("--augment-blur-on looks needs --augment-blur and --arch recurrent")
-  if args.consistency and args.arch != "recurrent":
-    raise CliError("--consistency needs --arch recurrent")
-  if args.input_norm != "none" and args.arch != "recurrent":
-    raise CliError("--input-norm needs --arch recurrent")
-  if args.history < 2:
-    raise CliError(f"--history must be at least 2 commands, got {args.history}")
+    fields = configs.read(args.config) if args.config is not None else {}
+  except configs.ConfigError as e:
+    raise CliError(str(e)) from None
+  return fields | {name: getattr(args, name) for name in options if getattr(args, name) is not None}

@@ -4,13 +4,11 @@ import argparse
 import pathlib
 
 from tello_mj.cli.common import (
-  LOOK_PARTS,
   CliError,
   add_appearance,
   add_workers_options,
   executor,
   load_policy,
-  look_parts,
   policy_options,
   positive_int,
   writable_dir,
@@ -35,9 +33,6 @@ def add(commands) -> None:
   ev.add_argument("--out", type=pathlib.Path, default=pathlib.Path("reports/eval"),
                   help="report directory (default reports/eval)")
   add_appearance(ev, "the random rooms (not --scenes files, which carry their own)")
-  ev.add_argument("--without", type=look_parts, default=(), metavar="PARTS",
-                  help="fly each room's look less some of its parts, back to the grey room's: comma-separated, of "
-                  f"{', '.join(LOOK_PARTS)} (effects: all camera effects; tone, blur, noise, jpeg: one of them)")
   ev.set_defaults(run=_eval)
 
 
@@ -72,7 +67,7 @@ def _eval(args: argparse.Namespace) -> None:
   from tello_mj.pipeline import evaluate, files, progress, report
   flights = len(scenes) if scenes else (args.flights or 1000)
   config = evaluate.EvalConfig(flights=flights, seed=args.seed, camera=camera, split=args.split,
-                               scenes=scenes, appearance=args.appearance, without=args.without,
+                               scenes=scenes, appearance=args.appearance,
                                **({"room": room} if room is not None else {}))
   bar = progress.Progress(flights, "eval", unit="flights")
 

@@ -37,6 +37,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from tello_mj.choices import BLUR_ON, INPUT_NORMS, ORACLES, SEARCHING_PRESETS
 from tello_mj.oracle.labeller import optimal_set, search
 from tello_mj.pipeline import evaluate, files, flight, parallel, report
 from tello_mj.pipeline.collect import CollectConfig, Collector, Flight
@@ -116,6 +117,9 @@ class DaggerConfig:
       raise ValueError("twins needs oracle 'teacher' (its grey-twin frames)")
     if self.consistency < 0 or (self.consistency and not (self.twins and self.arch == "recurrent")):
       raise ValueError(f"consistency must be non-negative and needs twins and arch 'recurrent', got {self.consistency}")
+    if self.oracle == "searching" and self.camera.preset not in SEARCHING_PRESETS:
+      raise ValueError(f"oracle 'searching' sees with a single pinhole view: camera preset "
+                       f"{' or '.join(SEARCHING_PRESETS)}, not {self.camera.preset}")
     if self.init_flies and self.init is None:
       raise ValueError("init_flies needs init (the model that flies round 0)")
     if not (self.lr > 0 and self.l2 >= 0):
@@ -170,11 +174,8 @@ ARCH_SETTINGS = {"thesis": (), "recurrent": ("arch", "hidden", "prev_commands"),
 # paths); "searching": tello_mj.pipeline.searching, which knows only what the flight's camera has
 # shown (round 0 flies it, as later rounds' flights with beta 1); "teacher": a trained pilot that sees
 # each state as the grey room (tello_mj.pipeline.teacher; round 0 flies it, as "searching").
-ORACLES = ("optimal", "searching", "teacher")
 LATER_OPTIONS = ("appearance", "augment", "augment_blur", "augment_blur_on", "prev_commands", "oracle", "filters",
                  "init_flies", "lr", "twins", "consistency", "l2", "input_norm")  # (identity: left out at defaults)
-# train_jax.contrast.NORMS and train_jax.augment.BLUR_ON (this package imports no learning code)
-INPUT_NORMS, BLUR_ON = ("none", "local", "lowpass", "exposure", "equalize"), ("all", "looks")
 
 
 @dataclasses.dataclass(frozen=True)
