@@ -66,7 +66,7 @@ grey twins sharp, `--augment-blur-on looks`); `recurrent-continued-dagger-random
 continued from the shipped model (`dagger --init --init-flies --lr CONTINUED_LR`): it flies round 0
 itself, and every round trains from the last weights with a tenth of the usual step size.
 Every figure the table prints goes to research/measurements/appearance.json (in git), so a later
-run adds rows without the models of earlier ones; section `appearance` of docs/results.md is
+run adds rows without the models of earlier ones; section `appearance` of docs/research/results.md is
 written from it (`--write-only`: from the file alone). A row is keyed by its model, and by
 `model@samples` where --samples is not the study's 25,000 (its folders in --out end in `-samples`);
 `--seed S` (DAgger rows only) repeats a row from another DAgger seed (other round-0 rooms, flights,
@@ -360,8 +360,8 @@ def main() -> None:
   parser.add_argument("--seed", type=int, default=0, help="DAgger's seed, for DAgger rows (default 0)")
   parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/appearance"))
   parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
-  parser.add_argument("--write-only", action="store_true", help="write docs/results.md from the measurement file")
-  parser.add_argument("--no-write", action="store_true", help="do not write docs/results.md")
+  parser.add_argument("--write-only", action="store_true", help="write docs/research/results.md from the measurement file")
+  parser.add_argument("--no-write", action="store_true", help="do not write docs/research/results.md")
   args = parser.parse_args()
   study = load(args.measurements)
   names = rows_named(args.models, args.write_only)
@@ -394,7 +394,7 @@ def main() -> None:
 
 
 def section(study: dict) -> str:
-  """Section `appearance` of docs/results.md from the measurement file's rows."""
+  """Section `appearance` of docs/research/results.md from the measurement file's rows."""
   begin, end = docs.markers("appearance")
   model = lambda k: k.split("@")[0].split("+")[0]  # noqa: E731
   seed = lambda k: study["rows"][k].get("seed", 0)  # noqa: E731

@@ -14,7 +14,7 @@ quarter. The same rooms are also grouped by the sigma of their look's lens blur 
 the random looks' range in halves, then what held-out looks add beyond it; appearance.MAX_BLUR:
 random looks blur up to 0.8 px, held-out ones up to 1.2, half the rooms not at all), with each
 bin's landings and its flights that never landed. Every figure goes to
-research/measurements/brightness.json (in git); section `brightness` of docs/results.md is written
+research/measurements/brightness.json (in git); section `brightness` of docs/research/results.md is written
 from it (`--write-only`: from the file alone).
 """
 
@@ -137,7 +137,7 @@ def main() -> None:
 
 
 def section(study: dict) -> str:
-  """Section `brightness` of docs/results.md from the measurement file."""
+  """Section `brightness` of docs/research/results.md from the measurement file."""
   begin, end = docs.markers("brightness")
   rows = study["rows"]
   lines = [begin, "## Dim and blurred rooms: landings by how bright and how sharp a look is", "",

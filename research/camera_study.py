@@ -7,7 +7,7 @@ and the network is the full one (with sensors and the previous commands), as use
 
     python -m research.camera_study --samples 10000 --epochs 10
 
-Writes its section into docs/results.md between `camera` markers; runs go to --out.
+Writes its section into docs/research/results.md between `camera` markers; runs go to --out.
 """
 
 import argparse

@@ -4,7 +4,7 @@
 
 Reads the run's dagger.json (every round's 200-flight evaluation), flies the last round's model
 (or --round R) on --flights test flights, sorts its failures by what the flight did last, and writes
-a section `dagger-curve-<samples>k` into docs/results.md. Nothing in the section is typed by hand.
+a section `dagger-curve-<samples>k` into docs/research/results.md. Nothing in the section is typed by hand.
 """
 
 import argparse

@@ -8,7 +8,7 @@ default-seed test flights.
 - DAgger: `dagger --rounds R`: round 0 collects N/2, each later round N/(2(R-1)), target set; or,
   with --dagger-run, the last round of an existing `tello-mj dagger` run.
 --methods runs some of them; the rows of earlier runs of the study stay (out/N k/study.json).
-Writes its section into docs/results.md between `dagger-<N>` markers; runs go to --out.
+Writes its section into docs/research/results.md between `dagger-<N>` markers; runs go to --out.
 """
 
 import argparse
@@ -138,7 +138,7 @@ def _write(args, rows, seconds) -> None:
 
 def write_summary(root: pathlib.Path) -> None:
   """One table of every study under `root` (out/N k/study.json): landed / crashed by method and
-  sample count, beside the thesis. Section `dagger-summary` of docs/results.md."""
+  sample count, beside the thesis. Section `dagger-summary` of docs/research/results.md."""
   paths = sorted(root.glob("*k/study.json"), key=lambda p: int(p.parent.name[:-1]))
   studies = [json.loads(p.read_text())["rows"] for p in paths]
   begin, end = docs.markers("dagger-summary")

@@ -4,12 +4,13 @@ its markers."""
 import pathlib
 
 DOCS = pathlib.Path(__file__).resolve().parent.parent / "docs" / "benchmarks.md"
-RESULTS = DOCS.with_name("results.md")
+RESULTS = DOCS.parent / "research" / "results.md"
 ROOT = DOCS.parent.parent
+IMG = DOCS.parent / "img"  # the docs' pictures
 
 
 def prose(path: str) -> str:
-  """A page of the repository (README.md, docs/looks.md, ...) with its whitespace runs made single
+  """A page of the repository (README.md, docs/research/looks.md, ...) with its whitespace runs made single
   spaces, as sentences that wrap across lines read: for checking the figures its prose quotes."""
   return " ".join((ROOT / path).read_text().split())
 

@@ -5,7 +5,7 @@
 Trains on the first --samples training samples (file order) once per L2 weight, target `set`, and
 after each epoch reports the set accuracy on those samples and on the first --val validation
 samples, for the weights and for their running average (EMA with decay --ema, zero start and bias
-correction as Adam's moments). Writes a section `fit-probe` into docs/results.md.
+correction as Adam's moments). Writes a section `fit-probe` into docs/research/results.md.
 """
 
 import argparse

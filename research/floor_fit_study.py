@@ -10,7 +10,7 @@ fresh memory, as it flew; each flight's room is drawn again from its seed and re
 obstacle count must match) for its floor's tint. Per quarter of the floors' grey over the flights:
 set accuracy (the command is one the teacher would give) and each command's recall. The row's
 folders come from `--out`, as the appearance study left them (trained there where missing).
-Measurements: research/measurements/floor_fit.json; section `floor-fit` of docs/results.md
+Measurements: research/measurements/floor_fit.json; section `floor-fit` of docs/research/results.md
 (`--write-only`: from the file alone).
 """
 
@@ -114,7 +114,7 @@ def percent(hits_steps) -> str:
 
 
 def section(study: dict) -> str:
-  """Section `floor-fit` of docs/results.md from the measurement file."""
+  """Section `floor-fit` of docs/research/results.md from the measurement file."""
   begin, end = docs.markers("floor-fit")
   rows = study["rows"]
   lines = [begin, "## Per step, by the floor's tint: how a pilot fits its own training flights", "",

@@ -9,7 +9,7 @@ For each radius r: `collect --samples N --goal-radius r` (collection seed 0), `t
 --flights test rooms (seed 0). The choice is the radius with the most validation landings on the
 platform (fewest crashes on a tie); the test flights only report. Rows of earlier runs stay
 (out/study.json); a rerun reuses finished collections and trainings. Writes section `goal-radius`
-of docs/results.md; runs go to --out.
+of docs/research/results.md; runs go to --out.
 """
 
 import argparse
@@ -45,8 +45,8 @@ def main() -> None:
   parser.add_argument("--flights", type=int, default=1000)
   parser.add_argument("--workers", type=int, default=2)
   parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/goal-radius"))
-  parser.add_argument("--no-write", action="store_true", help="do not write docs/results.md")
-  parser.add_argument("--write-only", action="store_true", help="write docs/results.md from out/study.json")
+  parser.add_argument("--no-write", action="store_true", help="do not write docs/research/results.md")
+  parser.add_argument("--write-only", action="store_true", help="write docs/research/results.md from out/study.json")
   args = parser.parse_args()
   args.out.mkdir(parents=True, exist_ok=True)
   study = args.out / "study.json"

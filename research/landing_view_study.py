@@ -17,7 +17,7 @@ accuracy and the F1 of `land`. `recurrent-random`: the recurrent pilot on the ra
 samples; `recurrent-random-wide`: the same with a wider image encoder (`train --filters
 16,32,32,32`), whether the encoder's capacity limits what random looks teach.
 Figures go to research/measurements/landing_view.json (in git); section `landing-view` of
-docs/results.md is written from it. A rerun reuses collections and trainings (--out). `--models`
+docs/research/results.md is written from it. A rerun reuses collections and trainings (--out). `--models`
 measures only the named per-step rows and adds them to the measurement file (the landing views
 and other rows stay as they were measured; a row measured so names its own date and command).
 """
@@ -298,7 +298,7 @@ def main() -> None:
                       "(default: the whole study)")
   parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/landing-view"))
   parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
-  parser.add_argument("--write-only", action="store_true", help="write docs/results.md from the measurement file")
+  parser.add_argument("--write-only", action="store_true", help="write docs/research/results.md from the measurement file")
   args = parser.parse_args()
   unknown = [n for n in args.models.split(",") if n and n not in (THESIS, *MODELS)]
   if unknown:

@@ -15,7 +15,7 @@ and of each other, a quantity that costs nothing lands as often in each of its g
 binomial spread of a group's rooms (about 3 points at 250 rooms and 80%). Each room's outcome,
 quantities and redraws (with its flight index, what draws the room again) go to
 research/measurements/look_factors.json (in git), so other groupings need no flight again; section
-`look-factors` of docs/results.md is written from it (`--write-only`: from the file alone).
+`look-factors` of docs/research/results.md is written from it (`--write-only`: from the file alone).
 
 `--again` flies the rooms of the darkest quarter of floor tints that a model never landed in once
 more, each saved as a scene and flown by `eval --scenes`: as drawn, from the same start turned to
@@ -162,7 +162,7 @@ PICTURED = {("tello-fisheye-random", "heldout"): (180, 120, 40), ("tello-fisheye
             ("tello-fisheye", "heldout"): (40, 40, 200), ("tello-fisheye", "random"): (130, 130, 240)}  # BGR
 
 
-def picture(study: dict, img: pathlib.Path = docs.RESULTS.parent / "img") -> pathlib.Path:
+def picture(study: dict, img: pathlib.Path = docs.IMG) -> pathlib.Path:
   """docs/img/look_factors_floor.png from the measurement file: landed on the platform by the
   floor's tint (each quarter at its rooms' median), for the shipped models measured, each look."""
   from tello_mj.pipeline import files, plots
@@ -254,7 +254,7 @@ def main() -> None:
   parser.add_argument("--epochs", type=int, default=8, help="as the appearance study (a row it must train)")
   parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/appearance"))
   parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
-  parser.add_argument("--write-only", action="store_true", help="write docs/results.md from the measurement file")
+  parser.add_argument("--write-only", action="store_true", help="write docs/research/results.md from the measurement file")
   parser.add_argument("--again", action="store_true",
                       help="also fly the darkest-floor rooms each model never landed in again: as drawn, facing the "
                            "platform, and with a light floor (a row already measured is not flown again)")
@@ -298,7 +298,7 @@ def main() -> None:
 
 
 def section(study: dict) -> str:
-  """Section `look-factors` of docs/results.md from the measurement file."""
+  """Section `look-factors` of docs/research/results.md from the measurement file."""
   begin, end = docs.markers("look-factors")
   rows, again = study["rows"], study.get("again", {})
   lines = [begin, "## Which draws of a look cost a pilot its landings", "",
@@ -311,7 +311,7 @@ def section(study: dict) -> str:
            "other, so a quantity that costs nothing spreads only by chance: about 3 points for groups of 250 rooms "
            "at 80%, 4 for groups of 125. `tello-fisheye` is trained in the grey room, `tello-fisheye-random` on "
            "random looks; other models are rows of the appearance study (section \"Room looks\").", "",
-           f"![landed on the platform by the floor's tint](img/{PICTURE})", ""]
+           f"![landed on the platform by the floor's tint](../img/{PICTURE})", ""]
   for look, rooms in study["rooms"].items():
     models = [r for r in rows.values() if r["look"] == look]
     tables = []

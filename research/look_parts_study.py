@@ -10,7 +10,7 @@ one part at a time (`tello-mj eval --appearance heldout --without PART`), and wi
 effect at a time (tone, blur, noise, jpeg); a look without surfaces, lights, effects and jitter
 renders the grey room's pixels, so the full look's and the grey room's columns are the appearance
 study's own figures for the same rooms. Every figure goes to research/measurements/look_parts.json
-(in git); section `look-parts` of docs/results.md is written from it and the appearance study's
+(in git); section `look-parts` of docs/research/results.md is written from it and the appearance study's
 file (`--write-only`: from the files alone).
 """
 
@@ -67,7 +67,7 @@ def _cell(o: dict | None) -> str:
 
 
 def section(study: dict, looks: dict) -> str:
-  """Section `look-parts` of docs/results.md from this study's rows and the appearance study's
+  """Section `look-parts` of docs/research/results.md from this study's rows and the appearance study's
   (`looks`: its measurement file), whose full-look and grey-room figures fly the same rooms."""
   begin, end = docs.markers("look-parts")
   rows = {k: r for k, r in study["rows"].items() if k in looks["rows"]}

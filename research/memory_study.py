@@ -11,7 +11,7 @@ validation set accuracy) and `eval` on --val-flights validation rooms and --flig
 (seed 0), each flight's record kept (records_validation.json, records_test.json). A rerun reuses
 finished collections, trainings and evaluations. Each row's numbers (every figure the tables print)
 go to the measurement file research/measurements/memory.json, kept in git, so later runs add rows
-to the tables without the models and records of earlier ones; section `memory` of docs/results.md
+to the tables without the models and records of earlier ones; section `memory` of docs/research/results.md
 is written from it. Method `tello-fisheye-thesis` flies tello_mj/models/tello-fisheye-thesis (the
 thesis network by DAgger, the default model until recurrent-64-search-dagger at 25,000 samples took
 its place) as it is, once per run (its row is named by its card's samples; --sizes does not apply).
@@ -166,8 +166,8 @@ def main() -> None:
   parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/memory"),
                       help="datasets, models and flight records")
   parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
-  parser.add_argument("--no-write", action="store_true", help="do not write docs/results.md")
-  parser.add_argument("--write-only", action="store_true", help="write docs/results.md from the measurement file")
+  parser.add_argument("--no-write", action="store_true", help="do not write docs/research/results.md")
+  parser.add_argument("--write-only", action="store_true", help="write docs/research/results.md from the measurement file")
   args = parser.parse_args()
   args.out.mkdir(parents=True, exist_ok=True)
   study = load(args.measurements)
@@ -301,7 +301,7 @@ def order(rows: dict) -> list[str]:
 
 
 def section(study: dict, picture_text: str) -> str:
-  """Section `memory` of docs/results.md from the measurement file alone."""
+  """Section `memory` of docs/research/results.md from the measurement file alone."""
   begin, end = docs.markers("memory")
   rows = study["rows"]
   keys = order(rows)
@@ -382,7 +382,7 @@ def _largest(rows: dict) -> dict[str, str]:
   return largest
 
 
-def pictures(study: dict, img: pathlib.Path = docs.RESULTS.parent / "img") -> str:
+def pictures(study: dict, img: pathlib.Path = docs.IMG) -> str:
   """docs/img/memory_by_samples.png (test landings by labelled samples, per method) and
   docs/img/memory_by_length.png (landed by optimal path length, each method at its largest size)
   from the measurement file; the markdown that shows them and the maps `maps` drew."""
@@ -409,8 +409,8 @@ def pictures(study: dict, img: pathlib.Path = docs.RESULTS.parent / "img") -> st
 
 
 def picture_text(study: dict) -> str:
-  text = ("![landed by labelled samples](img/memory_by_samples.png)\n\n"
-          "![landed by optimal path length](img/memory_by_length.png)")
+  text = ("![landed by labelled samples](../img/memory_by_samples.png)\n\n"
+          "![landed by optimal path length](../img/memory_by_length.png)")
   m = study["maps"]
   if m:
     r = study["rows"][m["row"]]
@@ -420,12 +420,12 @@ def picture_text(study: dict) -> str:
              f"({r['method']}, {r['samples']:,} samples), in the {m['thesis_failed']} test rooms where the thesis "
              f"network trained the same way at the same size ({thesis}) did not land on the platform: it lands in "
              f"{m['landed']} of them. Up to four flights of each outcome, top down:\n\n"
-             "![recurrent flights where the thesis network fails](img/memory_recurrent_maps.png)")
+             "![recurrent flights where the thesis network fails](../img/memory_recurrent_maps.png)")
   return text + ("\n\nWhere these pilots fail, by whether a turn at the start shows the platform: the next section, "
                  "\"Memory: where the platform is out of view\" (`research/search_study.py`).")
 
 
-def maps(study: dict, img: pathlib.Path = docs.RESULTS.parent / "img") -> dict | None:
+def maps(study: dict, img: pathlib.Path = docs.IMG) -> dict | None:
   """docs/img/memory_recurrent_maps.png: the flights of the recurrent row with the most validation
   landings (each method at its largest size) in the test rooms where the thesis network trained
   the same way (thesis-dagger for a DAgger row, thesis otherwise) at the same size did not land on

@@ -1,4 +1,4 @@
-"""Writes the summary at the top of docs/results.md from the tables below it: the shipped model's
+"""Writes the summary at the top of docs/research/results.md from the tables below it: the shipped model's
 closed-loop numbers (section `shipped`, written by research/ship_model.py), those of the thesis network
 shipped beside it (its model card, also written by research/ship_model.py) and the side-by-side table
 of the studies (section `dagger-summary`, written by research/dagger_study.py).
@@ -14,7 +14,7 @@ import sys
 
 from research import docs
 
-MODELS = docs.RESULTS.parent.parent / "tello_mj" / "models"
+MODELS = docs.ROOT / "tello_mj" / "models"
 
 THESIS = (("thesis, behaviour cloning", "100k", "85.2%", "14.1%"),
           ("thesis, behaviour cloning", "500k", "92.9%", "6.1%"),
@@ -24,7 +24,7 @@ THESIS = (("thesis, behaviour cloning", "100k", "85.2%", "14.1%"),
 def section(text: str, name: str) -> str:
   begin, end = docs.markers(name)
   if begin not in text:
-    raise SystemExit(f"docs/results.md has no section {name!r}")
+    raise SystemExit(f"docs/research/results.md has no section {name!r}")
   return text[text.index(begin):text.index(end)]
 
 
@@ -33,7 +33,7 @@ def _row(table: str, label: str) -> list[str]:
     cells = [c.strip() for c in line.strip().strip("|").split("|")]
     if cells[0] == label:
       return cells[1:]
-  raise SystemExit(f"docs/results.md: no table row {label!r}")
+  raise SystemExit(f"docs/research/results.md: no table row {label!r}")
 
 
 def card_outcomes(name: str) -> list[str]:
@@ -72,6 +72,18 @@ def summary(text: str) -> str:
   return "\n".join(lines)
 
 
+README = docs.ROOT / "README.md"
+
+
+def readme_table(text: str) -> str:
+  """Section `results` of README.md: the summary's table of the shipped models beside the thesis."""
+  table = summary(text).split("\n\n")[2]  # (the heading, the legend, the table, ...)
+  begin, end = docs.markers("results")
+  return "\n".join([begin, "Landed on the platform and crashed, on 1,000 test flights (seed 0; the thesis on its own "
+                    "test flights); written by `python -m research.results_summary` from "
+                    "[docs/research/results.md](docs/research/results.md).", "", table, end])
+
+
 def main() -> None:
   parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   parser.add_argument("--check", action="store_true", help="only check that the summary is current")
@@ -80,8 +92,10 @@ def main() -> None:
   new = summary(text)
   if args.check:
     current = section(text, "summary") + docs.markers("summary")[1]
-    sys.exit(0 if current == new else 1)
+    readme = README.read_text()
+    sys.exit(0 if current == new and readme_table(text) in readme else 1)
   docs.write_section("summary", new, docs.RESULTS)
+  docs.write_section("results", readme_table(text), README)
   print(f"wrote the summary of {docs.RESULTS}")
 
 

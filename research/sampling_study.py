@@ -9,7 +9,7 @@ leave; sampling p_i ~ exp(logit_i / T) can. Temperature 0 is the usual argmax. D
 rng([seed, flight, step]), so the flights do not depend on the worker count; a recurrent model
 starts every flight from h = 0. Each run (model, split, look) is a row of
 research/measurements/sampling.json (in git, so a later run adds rows); section `sampling` of
-docs/results.md is written from that file (`--write-only`: from the file alone).
+docs/research/results.md is written from that file (`--write-only`: from the file alone).
 """
 
 import argparse
@@ -61,7 +61,7 @@ def row_key(model: pathlib.Path, split: str, look: str) -> str:
 
 
 def section(study: dict) -> str:
-  """Section `sampling` of docs/results.md from the measurement file: a table per row."""
+  """Section `sampling` of docs/research/results.md from the measurement file: a table per row."""
   begin, end = docs.markers("sampling")
   lines = [begin, "## Sampling the policy instead of its most likely command", ""]
   for key, row in study["rows"].items():
@@ -87,7 +87,7 @@ def main() -> None:
   parser.add_argument("--appearance", choices=APPEARANCES, default="default")
   parser.add_argument("--workers", type=int, default=2)
   parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
-  parser.add_argument("--write-only", action="store_true", help="write docs/results.md from the measurement file")
+  parser.add_argument("--write-only", action="store_true", help="write docs/research/results.md from the measurement file")
   args = parser.parse_args()
   study = study_common.load(args.measurements, VERSION, {"rows": {}}, "measure its rows again into a new file")
   if not args.write_only:

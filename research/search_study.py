@@ -13,7 +13,7 @@ records are on this machine, `tello-fisheye-thesis` (the thesis network shipped 
 model), and `searching-oracle` (tello_mj.pipeline.searching, flown
 here once), each flight replayed pose by pose (its record's trajectory): whether the platform ever
 showed, and its outcome and commands by the room's kind from part 1.
-Figures go to research/measurements/search.json (in git); section `search` of docs/results.md is
+Figures go to research/measurements/search.json (in git); section `search` of docs/research/results.md is
 written from it.
 """
 
@@ -46,7 +46,7 @@ TARGET = 0.97  # landed on the platform, the memory pilot's target
 VERSION = 2  # of the measurement file (2: each pilot's flight lengths)
 MEASUREMENTS = pathlib.Path(__file__).resolve().parent / "measurements" / "search.json"
 MEMORY = MEASUREMENTS.with_name("memory.json")
-MAPS = docs.RESULTS.parent / "img" / "search_hidden_rooms.png"
+MAPS = docs.IMG / "search_hidden_rooms.png"
 SEARCHER = "searching-oracle"  # the pilot key of the oracle that knows only what its camera showed
 THESIS = study_common.THESIS  # the pilot key of the thesis network shipped beside the default (flown here)
 SHIPPED_ROW = "recurrent-64-search-dagger@25000"  # the memory study's row of tello_mj/models/tello-fisheye
@@ -230,7 +230,7 @@ def section(study: dict) -> str:
   if study.get("maps"):
     lines += ["", f"`{study['maps']['pilot']}` in the {study['maps']['rooms']} rooms that hide the platform from the "
               "start, up to four flights of each outcome, top down (the platform green, the flight blue, the frame "
-              "its outcome's colour):", "", f"![flights in rooms that hide the platform](img/{MAPS.name})"]
+              "its outcome's colour):", "", f"![flights in rooms that hide the platform](../img/{MAPS.name})"]
   lines.append(end)
   return "\n".join(lines)
 
@@ -337,7 +337,7 @@ def main() -> None:
   parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/search"))
   parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
   parser.add_argument("--doc", type=pathlib.Path, default=docs.RESULTS, help="the page section `search` goes to")
-  parser.add_argument("--write-only", action="store_true", help="write docs/results.md from the measurement file")
+  parser.add_argument("--write-only", action="store_true", help="write docs/research/results.md from the measurement file")
   args = parser.parse_args()
   if not args.write_only:
     args.out.mkdir(parents=True, exist_ok=True)

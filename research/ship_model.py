@@ -6,7 +6,7 @@
 The card (README.md) quotes model.json, metrics.json, history.json and the evaluation's
 report.json / timing.json (and, with `--looks`, a row of the appearance study's measurements);
 nothing in it is typed by hand. Shipping the default name (tello-fisheye) also writes section
-`shipped` of docs/results.md.
+`shipped` of docs/research/results.md.
 """
 
 import argparse
@@ -58,7 +58,7 @@ def main() -> None:
       f"`{card['camera'].get('preset')}` {card['input']['width']}x{card['input']['height']}, dataset "
       f"hash `{ds['hash'][:16]}`.",
       f"- Looks: trained in rooms of the `{card.get('appearance', 'default')}` appearance "
-      f"({LOOKS[card.get('appearance', 'default')]}; docs/results.md, \"Room looks\", flies the shipped "
+      f"({LOOKS[card.get('appearance', 'default')]}; docs/research/results.md, \"Room looks\", flies the shipped "
       "models under every look).",
       f"- Training: seed {tr['seed']}, batch {tr['batch']}"
       f"{' whole flights' if card.get('kind') == 'recurrent' else ''}, lr {tr['lr']}, class weights "
@@ -94,7 +94,7 @@ def main() -> None:
 
 
 def _results_section(args, card, test, rep) -> str:
-  """docs/results.md: the shipped model beside the thesis."""
+  """docs/research/results.md: the shipped model beside the thesis."""
   begin, end = docs.markers("shipped")
   o, ds = rep["outcomes"], card["dataset"]
   lines = [begin, f"## The shipped model ({args.name}) beside the thesis", "",
@@ -147,7 +147,7 @@ def _looks(name: str) -> list[str]:
                      "research/appearance_study.py")
   row = rows[name]
   lines = ["## Under every look", "",
-           f"The appearance study's row `{name}` (docs/results.md, \"Room looks\"; measured {row['measured']}): "
+           f"The appearance study's row `{name}` (docs/research/results.md, \"Room looks\"; measured {row['measured']}): "
            f"{row['flights']:,} test rooms (seed 0) under each look, the same rooms; `heldout` looks are never "
            f"drawn in training. On the study's {row['val_flights']:,} validation rooms (grey look) it landed "
            f"{100 * row['validation']['landed_on_platform']:.1f}%.", "",
@@ -165,7 +165,7 @@ def _outcome_cells(o: dict) -> str:
 def _failures(records: list[dict]) -> list[str]:
   """The card's "Where it fails": the evaluation's outcomes by the room's optimal path length."""
   lines = ["## Where it fails", "", "The same flights by the room's optimal path length (commands); longer "
-           "paths mostly lead round obstacles that hide the platform (docs/results.md, \"Memory: where the "
+           "paths mostly lead round obstacles that hide the platform (docs/research/results.md, \"Memory: where the "
            "platform is out of view\").", "",
            "| optimal path | flights | landed on platform | crashed | landed outside | did not land |",
            "|---|---:|---:|---:|---:|---:|"]

@@ -1,4 +1,5 @@
-"""The README's Python examples run as a user would paste them, and print what their comments say."""
+"""The Python examples of the README and docs/python-api.md run as a user would paste them, and print
+what their comments say."""
 
 import os
 import pathlib
@@ -6,17 +7,17 @@ import re
 import subprocess
 import sys
 
-README = pathlib.Path(__file__).resolve().parent.parent / "README.md"
+ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 
-def _blocks() -> list[str]:
-  return re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
+def _blocks(page: str = "docs/python-api.md") -> list[str]:
+  return re.findall(r"```python\n(.*?)```", (ROOT / page).read_text(), re.S)
 
 
 def _run(code: str, tmp_path: pathlib.Path) -> str:
   script = tmp_path / "example.py"
   script.write_text(code)
-  env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+  env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}  # (docs/python-api.md asks for it)
   result = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, env=env,
                           cwd=tmp_path, timeout=300)
   assert result.returncode == 0, result.stderr
@@ -43,6 +44,6 @@ def test_the_policy_example_prints_its_outcomes(tmp_path):
 
 
 def test_the_gymnasium_example_lands(tmp_path):
-  block = _blocks()[2]
+  block = _blocks("README.md")[0]
   assert "gymnasium.make" in block
   assert _run(block, tmp_path).strip() == "landed_on_platform 1.0"

@@ -1,5 +1,5 @@
-"""The appearance study: its rows' recipes, its section of docs/results.md, and the figures that the
-README, docs/looks.md and docs/decisions.md quote from its measurement file."""
+"""The appearance study: its rows' recipes, its section of docs/research/results.md, and the figures that the
+README, docs/research/looks.md and docs/decisions.md quote from its measurement file."""
 
 import argparse
 import pathlib

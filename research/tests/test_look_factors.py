@@ -1,5 +1,5 @@
 """research/look_factors_study.py: each room's quantities read from its look, the groups of rooms they
-make, and its section of docs/results.md against its measurement file."""
+make, and its section of docs/research/results.md against its measurement file."""
 
 import pathlib
 

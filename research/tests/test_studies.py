@@ -252,7 +252,7 @@ def test_the_search_section_counts_rooms_and_flights_by_what_the_camera_showed()
   study["maps"] = {"pilot": "a@100", "rooms": 2}
   text = search_study.section(study)
   assert "`a@100` in the 2 rooms that hide the platform from the start" in text
-  assert "![flights in rooms that hide the platform](img/search_hidden_rooms.png)\n<!-- search:end -->" in text
+  assert "![flights in rooms that hide the platform](../img/search_hidden_rooms.png)\n<!-- search:end -->" in text
   assert "| in view at takeoff | 33.3% (n=2) | 11 | 0 | 50.0% (50.0%) |" in text
   assert "| up to 90 deg of turning away | 16.7% (n=1) | 20 | 3 | 100.0% (0.0%) |" in text
   assert "| hidden from the start | 33.3% (n=2) | 35 | 9 | 0.0% (0.0%) |" in text
