@@ -11,7 +11,7 @@ builds it while flying.
 import numpy as np
 
 from tello_mj.pipeline.dataset import Dataset, DatasetError
-from train_jax import model, train
+from train_jax import loss, model
 from train_jax.batches import check_batch
 
 
@@ -70,8 +70,8 @@ class HistoryBatches:
 
 
 def evaluate(params, batches: HistoryBatches, batch: int = 256) -> dict:
-  """train.evaluate's metrics for a history network on one split held in memory."""
-  return train.evaluate_rows(params, (batches.take(np.arange(i, min(i + batch, len(batches))))
+  """loss.evaluate's metrics for a history network on one split held in memory."""
+  return loss.evaluate_rows(params, (batches.take(np.arange(i, min(i + batch, len(batches))))
                                       for i in range(0, len(batches), batch)), batch=batch)
 
 

@@ -11,8 +11,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from tello_mj.pipeline.dagger import ROUND_STRIDE, TWIN_OFFSET
 from tello_mj.pipeline.dataset import Dataset, DatasetError
-from train_jax import adam, augment, contrast, metrics, recurrent, train
+from train_jax import adam, augment, contrast, loss, metrics, recurrent
 
 PAD_TO = 8  # flights are padded to a multiple of this many steps (fewer shapes to compile)
 PACK = 32  # the encoder's inputs: the batch's real steps, padded to a multiple of this many (of
@@ -131,7 +132,7 @@ def pad(flights: list[dict], batch: int) -> dict:
     out["mask"][i, :steps] = 1.0
     out["where"][start:start + steps] = i * t + np.arange(steps)
     start += steps
-  return train.with_targets(out)
+  return loss.with_targets(out)
 
 
 def normalised(batches, norm: str):
@@ -142,14 +143,12 @@ def normalised(batches, norm: str):
 
 def grey_twins(index: np.ndarray) -> np.ndarray:
   """For each flight (its `index` column), whether it is a grey twin of dagger --twins."""
-  from tello_mj.pipeline.dagger import ROUND_STRIDE, TWIN_OFFSET
   return np.asarray(index) % ROUND_STRIDE >= TWIN_OFFSET
 
 
 def twin_rows(index: np.ndarray) -> np.ndarray:
   """For each flight (its `index` column), the position of its grey twin in `index` (-1: none): the
   flight whose index is its own + dagger.TWIN_OFFSET."""
-  from tello_mj.pipeline.dagger import TWIN_OFFSET
   where = {int(k): i for i, k in enumerate(index)}
   return np.array([where.get(int(k) + TWIN_OFFSET, -1) for k in index], np.int64)
 
@@ -174,11 +173,11 @@ def _logits(params, batch: dict) -> jax.Array:
 def loss_fn(params, batch: dict, weights: jax.Array, l2: float, target: str = "label",
             consistency: float = 0.0) -> jax.Array:
   """Mean over the batch's real steps of class-weighted cross-entropy (of the label, or of the
-  optimal set for target "set", as train.loss_fn), plus l2 * sum of squared input and output
+  optimal set for target "set", as loss.loss_fn), plus l2 * sum of squared input and output
   kernels (biases and recurrent kernels excluded), plus consistency * `twin_kl` (batches of
   flights and their twins)."""
   logits = _logits(params, batch)
-  data = train.weighted_nll(jax.nn.log_softmax(logits), batch, weights, target)
+  data = loss.weighted_nll(jax.nn.log_softmax(logits), batch, weights, target)
   if consistency:
     data = data + consistency * twin_kl(logits, batch["mask"])
   kernels = [w for w, _ in params["conv"]] + [params["gru"][f"W_{g}"] for g in recurrent.GATES] + [params["out"][0][0]]
@@ -212,7 +211,7 @@ def evaluate(params, flights: FlightBatches) -> dict:
       kind = np.zeros(len(real), bool)
       kind[:len(rows)] = flights.grey[rows]
       grey.append(np.broadcast_to(kind[:, None], real.shape)[real])
-  out = train.scores(labels, predictions, optimal)
+  out = loss.scores(labels, predictions, optimal)
   grey = np.concatenate(grey) if grey else np.zeros(0, bool)
   if grey.any() and not grey.all():
     optimal, predictions = np.concatenate(optimal), np.concatenate(predictions)

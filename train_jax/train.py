@@ -4,7 +4,6 @@ network learns from samples shuffled across flights; the recurrent one (`arch="r
 batches of whole flights (train_jax.sequences)."""
 
 import dataclasses
-import functools
 import hashlib
 import json
 import pathlib
@@ -16,9 +15,24 @@ import numpy as np
 
 from tello_mj.choices import ARCHS, TARGETS
 from tello_mj.pipeline import configs, files
-from tello_mj.pipeline.dataset import Dataset, DatasetError, single_label_mask
-from train_jax import adam, augment, compiled, contrast, metrics, model, recurrent
+from tello_mj.pipeline.dagger import Learner
+from tello_mj.pipeline.dataset import Dataset, DatasetError
+from tello_mj.pipeline.progress import Progress
+from train_jax import adam, augment, compiled, contrast, history, metrics, model, recurrent, sequences
+from train_jax import checkpoint as ckpt
 from train_jax.batches import Batches
+from train_jax.loss import (  # noqa: F401 (API)
+  evaluate,
+  evaluate_rows,
+  loss_fn,
+  pad_batch,
+  predict,
+  scores,
+  train_step,
+  weighted_nll,
+  with_targets,
+)
+from train_jax.policy import ModelPolicy
 
 
 @dataclasses.dataclass(frozen=True)
@@ -77,99 +91,6 @@ class TrainConfig:
 
 KIND_SETTINGS = {"thesis": (), "recurrent": ("hidden", "prev_commands"), "history": ("history", "frames")}
 SELECT_BY = {"label": "macro_f1", "set": "set_accuracy"}  # validation score that picks the best epoch
-
-
-def loss_fn(params, batch: dict, weights: jax.Array, l2: float, dtype=jnp.float32,
-            target: str = "label", forward=model.apply) -> jax.Array:
-  """Mean over the batch's real rows of class-weighted cross-entropy, plus l2 * sum of squared
-  kernels (biases excluded). `batch["mask"]` marks real rows (padding rows weigh 0).
-
-  target "set": the cross-entropy of the optimal set, -log(sum of the probabilities of every
-  optimal command, `batch["optimal"]` bits), still weighted by the single label's class.
-  `forward` is the network (model.apply_reference in the benchmark's baseline).
-  """
-  logits = forward(params, batch["images"], batch["sensors"], batch["prev_commands"], dtype)
-  data = weighted_nll(jax.nn.log_softmax(logits.astype(jnp.float32)), batch, weights, target)
-  kernels = [w for w, _ in params["conv"]] + [w for w, _ in params["dense"]]
-  return data + l2 * sum(jnp.sum(k * k) for k in kernels)
-
-
-def weighted_nll(logp: jax.Array, batch: dict, weights: jax.Array, target: str) -> jax.Array:
-  """Mean over the real rows (`batch["mask"]`) of the class-weighted negative log-likelihood of the
-  label, or of the optimal set (`batch["optimal"]` bits) for target "set"; log-probabilities on the
-  last axis, any leading shape (samples, or flights x steps)."""
-  if target == "set":
-    bits = (batch["optimal"][..., None] >> jnp.arange(logp.shape[-1])) & 1
-    ce = -jax.nn.logsumexp(jnp.where(bits == 1, logp, -jnp.inf), axis=-1)
-  else:
-    ce = -jnp.take_along_axis(logp, batch["labels"][..., None], axis=-1)[..., 0]
-  w = weights[batch["labels"]] * batch["mask"]
-  return jnp.sum(w * ce) / jnp.maximum(jnp.sum(batch["mask"]), 1.0)
-
-
-@functools.partial(jax.jit, static_argnames=("l2", "lr", "bf16", "target"))
-def train_step(state: adam.AdamState, batch: dict, weights, l2: float, lr: float, bf16: bool,
-               target: str = "label"):
-  dtype = jnp.bfloat16 if bf16 else jnp.float32
-  loss, grads = jax.value_and_grad(loss_fn)(state.params, batch, weights, l2, dtype, target)
-  return adam.update(grads, state, lr=lr), loss
-
-
-@functools.partial(jax.jit, static_argnames=("bf16",))
-def predict(params, images, sensors, prev_commands, bf16: bool = False):
-  dtype = jnp.bfloat16 if bf16 else jnp.float32
-  return jnp.argmax(model.apply(params, images, sensors, prev_commands, dtype), axis=1)
-
-
-def pad_batch(rows: dict, size: int) -> dict:
-  """Pads a batch to `size` rows (zeros) and adds a float mask of the real rows."""
-  n = len(rows["labels"])
-  out = {k: np.concatenate([v, np.zeros((size - n, *v.shape[1:]), v.dtype)]) if n < size else v
-         for k, v in rows.items()}
-  out["mask"] = (np.arange(size) < n).astype(np.float32)
-  return with_targets(out)
-
-
-def with_targets(batch: dict) -> dict:
-  """`batch` with int32 labels and previous commands, and optimal sets where padding (set 0, or no
-  sets at all) gets the label's bit, so its (unused) set loss stays finite."""
-  batch["labels"] = batch["labels"].astype(np.int32)
-  batch["prev_commands"] = batch["prev_commands"].astype(np.int32)
-  single = single_label_mask(batch["labels"]).astype(np.int32)
-  optimal = batch["optimal"].astype(np.int32) if "optimal" in batch else single
-  batch["optimal"] = np.where(optimal == 0, single, optimal)
-  return batch
-
-
-def evaluate(params, data: Dataset, split: str, bf16: bool = False, batch: int = 256) -> dict:
-  """Metrics (metrics.summary) of the model on a split, streamed in file order, plus
-  `set_accuracy`: the share of predictions inside the sample's optimal set."""
-  result = evaluate_rows(params, data.batches(split, batch), bf16, batch)
-  if result is None:
-    raise DatasetError(f"the {split} split of {data.path} is empty; collect more flights")
-  return result
-
-
-def evaluate_rows(params, batches, bf16: bool = False, batch: int = 256) -> dict | None:
-  """`scores` of the model's predictions on `batches` (dicts of at most `batch` rows, each padded
-  to `batch`); None when there are none."""
-  labels, predictions, optimal = [], [], []
-  for rows in batches:
-    padded = pad_batch(rows, batch)
-    p = predict(params, padded["images"], padded["sensors"], padded["prev_commands"], bf16)
-    predictions.append(np.asarray(p)[: len(rows["labels"])])
-    labels.append(rows["labels"].astype(np.int64))
-    optimal.append(rows["optimal"].astype(np.int64))
-  return scores(labels, predictions, optimal) if labels else None
-
-
-def scores(labels: list, predictions: list, optimal: list) -> dict:
-  """metrics.summary of the concatenated labels and predictions, plus `set_accuracy`: the share
-  of predictions inside the sample's optimal set."""
-  predictions = np.concatenate(predictions)
-  out = metrics.summary(metrics.confusion(np.concatenate(labels), predictions))
-  out["set_accuracy"] = metrics.set_accuracy(np.concatenate(optimal), predictions)
-  return out
 
 
 def dataset_hash(data: Dataset) -> str:
@@ -249,7 +170,6 @@ class _Recurrent:
   """What `fit` needs of the recurrent network: batches of whole flights (train_jax.sequences)."""
 
   def __init__(self, config: TrainConfig, data: Dataset):
-    from train_jax import sequences
     self.config, self.sequences = config, sequences
     self.arch = recurrent.RecurrentArchitecture(height=data.image_shape[0], width=data.image_shape[1],
                                                 hidden=config.hidden, n_prev=config.prev_commands,
@@ -281,7 +201,6 @@ class _History(_Thesis):
   and trained as the thesis network."""
 
   def __init__(self, config: TrainConfig, data: Dataset):  # (not _Thesis's: its splits are its own)
-    from train_jax import history
     self.config, self.history = config, history
     self.arch = model.Architecture(height=data.image_shape[0], width=data.image_shape[1],
                                    n_prev=config.history, frames=config.frames, filters=config.filters)
@@ -305,9 +224,6 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
   metrics.json, confusion.png. `init`: parameters to start from (default: Glorot by the seed), of
   this network or of one with fewer filters (checkpoint.starting_point).
   """
-
-  from tello_mj.pipeline.progress import Progress
-  from train_jax import checkpoint as ckpt
   out = pathlib.Path(out)
   out.mkdir(parents=True, exist_ok=True)
   compiled.use_disk_cache()  # the training step's shapes, compiled once for every run (train_jax.compiled)
@@ -381,14 +297,13 @@ def fit_dagger_round(data_path, run_dir, previous_run, config) -> dict:
   weights when there is one (round 0: the config's `init` model's, if any), with every setting the
   DaggerConfig shares with TrainConfig (batches of 8 whole flights for the recurrent network, 32
   samples otherwise). A stopped run's checkpoint in run_dir is resumed, a damaged one dropped."""
-  from train_jax import checkpoint
   resume, resumed_s = pathlib.Path(run_dir) / "checkpoint.npz", 0.0
   if resume.exists():
     try:
-      resumed_s = sum(e["seconds"] for e in checkpoint.load_resume(resume)[1]["history"])
-    except checkpoint.CheckpointError:
+      resumed_s = sum(e["seconds"] for e in ckpt.load_resume(resume)[1]["history"])
+    except ckpt.CheckpointError:
       resume.unlink()  # the round's training starts over
-  init = None if previous_run is None else checkpoint.load_model(previous_run)[0]
+  init = None if previous_run is None else ckpt.load_model(previous_run)[0]
   shared = {f.name: getattr(config, f.name) for f in dataclasses.fields(TrainConfig) if hasattr(config, f.name)}
   train_config = TrainConfig(**shared, batch=8 if config.arch == "recurrent" else 32)
   return {**fit(train_config, data_path, run_dir, resume=resume.exists(), init=init), "resumed_s": resumed_s}
@@ -396,6 +311,4 @@ def fit_dagger_round(data_path, run_dir, previous_run, config) -> dict:
 
 def dagger_learner():
   """train_jax as DAgger's learner: this training, and trained models as flight policies."""
-  from tello_mj.pipeline.dagger import Learner
-  from train_jax.policy import ModelPolicy
   return Learner(fit=fit_dagger_round, load=ModelPolicy)
