@@ -398,4 +398,3 @@ def _read_state(path: pathlib.Path) -> dict:
     raise ValueError(f"{path} is not a DAgger state file (an object with 'config' and 'rounds'); "
                      "use another --out")
   return state
-
