@@ -9,12 +9,6 @@ ROOT = DOCS.parent.parent
 IMG = DOCS.parent / "img"  # the docs' pictures
 
 
-def prose(path: str) -> str:
-  """A page of the repository (README.md, docs/research/looks.md, ...) with its whitespace runs made single
-  spaces, as sentences that wrap across lines read: for checking the figures its prose quotes."""
-  return " ".join((ROOT / path).read_text().split())
-
-
 def markers(name: str) -> tuple[str, str]:
   return f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
 

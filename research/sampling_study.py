@@ -27,8 +27,8 @@ from research import (
   docs,  # noqa: E402
   study_common,  # noqa: E402
 )
-from tello_mj.cli.common import APPEARANCES  # noqa: E402
 from tello_mj.pipeline import evaluate, flight, report  # noqa: E402
+from tello_mj.sim.appearance import MODES  # noqa: E402
 from train_jax.policy import Policy  # noqa: E402
 
 VERSION = 1  # of the measurement file
@@ -84,7 +84,7 @@ def main() -> None:
   parser.add_argument("--temperatures", default="0,0.15,0.25,0.5,1")
   parser.add_argument("--flights", type=int, default=1000)
   parser.add_argument("--split", choices=tuple(flight.ROOM_STREAMS), default="test")
-  parser.add_argument("--appearance", choices=APPEARANCES, default="default")
+  parser.add_argument("--appearance", choices=MODES, default="default")
   parser.add_argument("--workers", type=int, default=2)
   parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
   parser.add_argument("--write-only", action="store_true", help="write docs/research/results.md from the measurement file")

@@ -18,6 +18,10 @@ def _textured(seed: int = 0) -> np.ndarray:
   return np.clip(255 * pattern * ramp * 0.8, 0, 255).astype(np.uint8)
 
 
+def test_the_norms_offered_are_none_and_each_filter():
+  assert contrast.NORMS == ("none", *contrast.FILTERS)
+
+
 def test_local_contrast_takes_out_gain_offset_and_slow_light_and_keeps_the_pattern():
   frame = _textured()
   y = contrast.local(frame)

@@ -84,7 +84,6 @@ def equalize(images: np.ndarray) -> np.ndarray:
 
 FILTERS = {"local": local, "lowpass": lowpass, "exposure": exposure, "equalize": equalize}
 NORMS = INPUT_NORMS  # "none": the frame as the camera gives it (every model made before the option), then FILTERS'
-assert NORMS == ("none", *FILTERS)
 
 
 def check(norm: str) -> None:

@@ -11,8 +11,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from tello_mj.pipeline.dagger import ROUND_STRIDE, TWIN_OFFSET
-from tello_mj.pipeline.dataset import Dataset, DatasetError
+from tello_mj.pipeline.dataset import ROUND_STRIDE, TWIN_OFFSET, Dataset, DatasetError
 from train_jax import adam, augment, contrast, loss, metrics, recurrent
 
 PAD_TO = 8  # flights are padded to a multiple of this many steps (fewer shapes to compile)
@@ -148,7 +147,7 @@ def grey_twins(index: np.ndarray) -> np.ndarray:
 
 def twin_rows(index: np.ndarray) -> np.ndarray:
   """For each flight (its `index` column), the position of its grey twin in `index` (-1: none): the
-  flight whose index is its own + dagger.TWIN_OFFSET."""
+  flight whose index is its own + TWIN_OFFSET."""
   where = {int(k): i for i, k in enumerate(index)}
   return np.array([where.get(int(k) + TWIN_OFFSET, -1) for k in index], np.int64)
 

@@ -15,7 +15,6 @@ import numpy as np
 
 from tello_mj.choices import ARCHS, TARGETS
 from tello_mj.pipeline import configs, files
-from tello_mj.pipeline.dagger import Learner
 from tello_mj.pipeline.dataset import Dataset, DatasetError
 from tello_mj.pipeline.progress import Progress
 from train_jax import adam, augment, compiled, contrast, history, metrics, model, recurrent, sequences
@@ -32,7 +31,6 @@ from train_jax.loss import (  # noqa: F401 (API)
   weighted_nll,
   with_targets,
 )
-from train_jax.policy import ModelPolicy
 
 
 @dataclasses.dataclass(frozen=True)
@@ -311,4 +309,6 @@ def fit_dagger_round(data_path, run_dir, previous_run, config) -> dict:
 
 def dagger_learner():
   """train_jax as DAgger's learner: this training, and trained models as flight policies."""
+  from tello_mj.pipeline.dagger import Learner  # (here, not at the top: they load MuJoCo, which training needs not)
+  from train_jax.policy import ModelPolicy
   return Learner(fit=fit_dagger_round, load=ModelPolicy)

@@ -6,8 +6,7 @@ import os
 import pathlib
 import sys
 
-from tello_mj.choices import ARCHS  # noqa: F401 (ARCHS: for train, dagger)
-from tello_mj.choices import USER_APPEARANCES as APPEARANCES
+from tello_mj.choices import USER_APPEARANCES
 from tello_mj.pipeline import cluster, parallel
 
 # camera.PRESETS + FISHEYES, named without importing MuJoCo
@@ -22,7 +21,7 @@ MAX_FPS = 240
 
 
 def add_appearance(parser, what: str = "the rooms", default: str | None = "default") -> None:
-  parser.add_argument("--appearance", choices=APPEARANCES, default=default,
+  parser.add_argument("--appearance", choices=USER_APPEARANCES, default=default,
                       help=f"how {what} look: default (the grey room), random (textures, colours, lights and "
                       "camera effects drawn per room, for training), heldout (looks random never draws) or "
                       "mixed (each room default or random, half each)")
@@ -195,3 +194,12 @@ def config_fields(args: argparse.Namespace, options: tuple) -> dict:
   except configs.ConfigError as e:
     raise CliError(str(e)) from None
   return fields | {name: getattr(args, name) for name in options if getattr(args, name) is not None}
+
+
+def build_config(cls, fields: dict):
+  """cls from `fields` (configs.build); a field or rule it refuses as one line."""
+  from tello_mj.pipeline import configs
+  try:
+    return configs.build(cls, fields)
+  except configs.ConfigError as e:
+    raise CliError(str(e)) from None

@@ -4,13 +4,13 @@ import argparse
 import json
 import pathlib
 
-from tello_mj.choices import ORACLES
+from tello_mj.choices import ARCHS, ORACLES
 from tello_mj.cli.common import (
-  ARCHS,
   CliError,
   add_appearance,
   add_config,
   add_workers_options,
+  build_config,
   config_fields,
   executor,
   positive_int,
@@ -97,17 +97,14 @@ def _check_teacher(config) -> None:
 
 
 def _dagger(args: argparse.Namespace) -> None:
-  from tello_mj.pipeline import configs, dagger
+  from tello_mj.pipeline import dagger
   fields = config_fields(args, ("rounds", "samples_per_round", "first_round_samples", "seed", "arch", "epochs",
                                 "oracle", "appearance"))
   fields |= {name: str(getattr(args, name)) for name in ("teacher", "init") if getattr(args, name) is not None}
   for option in ("rounds", "samples_per_round"):
     if option not in fields:
       raise CliError(f"the following arguments are required: --{option.replace('_', '-')} (or {option} in --config)")
-  try:
-    config = configs.build(dagger.DaggerConfig, fields)
-  except configs.ConfigError as e:
-    raise CliError(str(e)) from None
+  config = build_config(dagger.DaggerConfig, fields)
   if config.init is not None:
     _check_init(config)
   if config.teacher is not None:

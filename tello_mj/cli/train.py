@@ -3,10 +3,11 @@
 import argparse
 import pathlib
 
+from tello_mj.choices import ARCHS
 from tello_mj.cli.common import (
-  ARCHS,
   CliError,
   add_config,
+  build_config,
   config_fields,
   non_negative_float,
   positive_int,
@@ -52,7 +53,7 @@ def _train(args: argparse.Namespace) -> None:
     fields["cache_bytes"] = round(args.cache_gb * 2**30)
   if "batch" not in fields:
     fields["batch"] = 8 if fields.get("arch") == "recurrent" else 32
-  config = _config(train.TrainConfig, fields)
+  config = build_config(train.TrainConfig, fields)
   recurrent = config.arch == "recurrent"
   with dataset.Dataset(args.data) as data:  # a bad file: one line, exit 2
     n_train = len(data.split_flights("train")) if recurrent else len(data.split_indices("train"))
@@ -77,11 +78,3 @@ def _train(args: argparse.Namespace) -> None:
           f"  F1 {100 * row['f1']:5.1f}%  ({row['support']:,} samples)")
   print(f"model: {args.out / 'model.npz'} (+ model.json, metrics.json, confusion.png, history.json)")
 
-
-def _config(cls, fields: dict):
-  """cls from `fields`; its checks' message as one line."""
-  from tello_mj.pipeline import configs
-  try:
-    return configs.build(cls, fields)
-  except configs.ConfigError as e:
-    raise CliError(str(e)) from None

@@ -61,8 +61,7 @@ def _value(kind, value, name: str):
     if not isinstance(value, dict):
       raise ConfigError(f"field {name!r} must be an object of {kind.__name__} fields, got {value!r}")
     return build(kind, value, f"{name}.")
-  options = typing.get_args(kind) if isinstance(kind, types.UnionType) or typing.get_origin(kind) is typing.Union \
-      else ()
+  options = typing.get_args(kind) if typing.get_origin(kind) in (types.UnionType, typing.Union) else ()
   if options:
     if value is None and type(None) in options:
       return None

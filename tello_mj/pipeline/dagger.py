@@ -41,7 +41,7 @@ from tello_mj.choices import BLUR_ON, INPUT_NORMS, ORACLES, SEARCHING_PRESETS
 from tello_mj.oracle.labeller import optimal_set, search
 from tello_mj.pipeline import evaluate, files, flight, parallel, report
 from tello_mj.pipeline.collect import CollectConfig, Collector, Flight
-from tello_mj.pipeline.dataset import DatasetWriter
+from tello_mj.pipeline.dataset import ROUND_STRIDE, TWIN_OFFSET, DatasetWriter
 from tello_mj.pipeline.searching import SearchingOracle
 from tello_mj.pipeline.teacher import Teacher
 from tello_mj.sim.appearance import check_mode
@@ -49,8 +49,6 @@ from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
 from tello_mj.sim.rig import Rig
 
 RESUME = "free space and rerun the same command to resume at the last finished round"
-ROUND_STRIDE = 10_000_000  # flight index of round r, flight k: r * ROUND_STRIDE + k (int32 in the file)
-TWIN_OFFSET = ROUND_STRIDE // 2  # a flight's grey twin (`twins`): its index + TWIN_OFFSET
 
 
 @dataclasses.dataclass(frozen=True)

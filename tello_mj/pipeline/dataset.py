@@ -27,6 +27,8 @@ FLIGHT_FIELDS = [("index", "<i8"), ("seed", "<i8"), ("redraws", "<i4"), ("n_obst
                  ("obstacle_volume", "<f4"), ("start_distance", "<f4"), ("bfs_length", "<i2"),
                  ("first_sample", "<i8"), ("n_samples", "<i4")]
 FLIGHT_DTYPE = np.dtype(FLIGHT_FIELDS)
+ROUND_STRIDE = 10_000_000  # a DAgger flight's index: round r, flight k at r * ROUND_STRIDE + k
+TWIN_OFFSET = ROUND_STRIDE // 2  # a flight's grey twin (dagger `twins`): its index + TWIN_OFFSET
 TABLE_CHUNK = 1024  # rows per chunk of the small uncompressed columns
 # Images: deflate at level 1. Deterministic (h5py's lzf leaves its hash table uninitialised, so the
 # same pixels could compress to other bytes), smaller than lzf and about as fast (docs/decisions.md).
