@@ -18,7 +18,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "0")
 
 from research import docs  # noqa: E402
-from tello_mj.cli.common import SHIPPED_MODEL, THESIS_MODEL  # noqa: E402
+from tello_mj.models import SHIPPED_MODEL, THESIS_MODEL  # noqa: E402
 from tello_mj.pipeline import evaluate, flight  # noqa: E402
 from tello_mj.pipeline.searching import SearchingOracle  # noqa: E402
 from train_jax.policy import ModelPolicy  # noqa: E402

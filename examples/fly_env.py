@@ -15,7 +15,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import gymnasium  # noqa: E402
 
 import tello_mj.envs as envs  # noqa: E402
-from tello_mj.cli.common import SHIPPED_MODEL  # noqa: E402
+from tello_mj.models import SHIPPED_MODEL  # noqa: E402
 from train_jax.policy import Policy  # noqa: E402
 
 

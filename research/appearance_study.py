@@ -91,7 +91,7 @@ from research import (
   study_common,  # noqa: E402
 )
 from research.memory_study import DAGGER_ROUNDS, dagger_run  # noqa: E402
-from tello_mj.cli.common import SHIPPED_MODEL, THESIS_MODEL  # noqa: E402
+from tello_mj.models import SHIPPED_MODEL, THESIS_MODEL  # noqa: E402
 from tello_mj.pipeline import collect, evaluate, report  # noqa: E402
 from tello_mj.sim import appearance  # noqa: E402
 from tello_mj.sim.config import CameraConfig  # noqa: E402
@@ -360,7 +360,8 @@ def main() -> None:
   parser.add_argument("--seed", type=int, default=0, help="DAgger's seed, for DAgger rows (default 0)")
   parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/appearance"))
   parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
-  parser.add_argument("--write-only", action="store_true", help="write docs/research/results.md from the measurement file")
+  parser.add_argument("--write-only", action="store_true",
+                      help="write docs/research/results.md from the measurement file")
   parser.add_argument("--no-write", action="store_true", help="do not write docs/research/results.md")
   args = parser.parse_args()
   study = load(args.measurements)

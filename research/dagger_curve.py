@@ -93,6 +93,7 @@ def main() -> None:
   (args.run / f"curve_round_{chosen['round']}.json").write_text(
       json.dumps({"summary": summary, "failures": why, "by_length": lengths}, indent=2) + "\n")
   cfg = state["config"]
+  training = cfg.get("train", cfg)  # (a run before 0.1.0: its training fields beside the others)
   name = f"dagger-curve-{round(chosen['samples'] / 1000)}k"
   begin, end = docs.markers(name)
   o, n, empty = summary["outcomes"], args.flights, summary["by_obstacles"][0]
@@ -100,7 +101,7 @@ def main() -> None:
   lines = [begin, f"## DAgger to {chosen['samples']:,} samples: its rounds and failures", "",
            f"{datetime.date.today()}, `tello-mj dagger --rounds {len(rounds)} --first-round-samples "
            f"{cfg['first_round_samples']} --samples-per-round {cfg['samples_per_round']} --epochs "
-           f"{cfg['epochs']} --patience {cfg['patience']} --workers 2 --out {args.run}`, then "
+           f"{training['epochs']} --patience {training['patience']} --workers 2 --out {args.run}`, then "
            f"`python -m research.dagger_curve --run {args.run}{chosen_option} --flights {n}` on "
            f"{platform.machine()}, "
            f"{os.cpu_count()} cores (CPU only).", "",

@@ -75,7 +75,7 @@ def main() -> None:
       # Round 0 gets half the budget: a first model good enough to visit useful states.
       config = dagger.DaggerConfig(rounds=args.rounds, samples_per_round=per_round,
                                    first_round_samples=n - per_round * (args.rounds - 1),
-                                   epochs=args.epochs, patience=args.epochs)
+                                   train=dagger.training(epochs=args.epochs, patience=args.epochs))
       run_dir = out / "dagger"
       state = dagger.run(config, run_dir, train.dagger_learner(), workers=args.workers)
     else:

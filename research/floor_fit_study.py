@@ -16,14 +16,12 @@ Measurements: research/measurements/floor_fit.json; section `floor-fit` of docs/
 
 import argparse
 import datetime
-import json
 import os
 import pathlib
 import platform
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import h5py  # noqa: E402
 import numpy as np  # noqa: E402
 
 from research import (
@@ -33,7 +31,7 @@ from research import (
   study_common,  # noqa: E402
 )
 from tello_mj import actions  # noqa: E402
-from tello_mj.pipeline import dagger, flight  # noqa: E402
+from tello_mj.pipeline import dagger, dataset, flight  # noqa: E402
 from tello_mj.sim import scene  # noqa: E402
 from tello_mj.sim.config import RoomConfig  # noqa: E402
 
@@ -44,7 +42,8 @@ VERSION = 1  # of the measurement file
 def floor_grey(config: dict, record) -> float:
   """The grey of the floor's tint in the room of DAgger flight `record` (a row of the dataset's
   `flights`), drawn again from its seed and redraws; AssertionError if its obstacles differ."""
-  round_index, k = divmod(int(record["index"]), dagger.ROUND_STRIDE)
+  round_index = int(record["round"])
+  k = int(record["index"]) - round_index * dagger.ROUND_STRIDE  # (how dagger numbers a round's flights)
   rng = flight.dagger_rng(config["seed"], round_index, k)
   for _ in range(int(record["redraws"]) + 1):
     params = scene.sample_scene(RoomConfig(**{**config["room"], "size": tuple(config["room"]["size"])}), rng,
@@ -73,17 +72,14 @@ def measure(run: pathlib.Path, model: pathlib.Path) -> list[dict]:
   """`fitted` for the model `model` over the drawn-look flights of DAgger run `run`'s dataset."""
   from train_jax.policy import Policy
   policy, flights = Policy(model, "fisheye"), []
-  with h5py.File(run / "data.h5", "r") as data:
-    config = json.loads(data.attrs["config"])["dagger"]
-    for record in data["flights"][:]:
-      if int(record["index"]) % dagger.ROUND_STRIDE >= dagger.TWIN_OFFSET:
-        continue  # a grey twin
+  with dataset.Dataset(run / "data.h5") as data:
+    config = data.config["dagger"]
+    for record in data.flights[data.flights["twin_of"] < 0]:  # (not the grey twins)
       s, n = int(record["first_sample"]), int(record["n_samples"])
-      images, sensors, prev = (data[k][s:s + n] for k in ("images", "sensors", "prev_commands"))
+      rows = data.read(np.arange(s, s + n))
       policy.reset()
-      predicted = [policy(images[i], sensors[i], prev[i]) for i in range(n)]
-      flights.append((floor_grey(config, record), data["labels"][s:s + n], data["optimal"][s:s + n],
-                      np.array(predicted)))
+      predicted = [policy(rows["images"][i], rows["sensors"][i], rows["prev_commands"][i]) for i in range(n)]
+      flights.append((floor_grey(config, record), rows["labels"], rows["optimal"], np.array(predicted)))
   return fitted(flights)
 
 

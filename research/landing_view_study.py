@@ -41,7 +41,7 @@ from research import (
   study_common,  # noqa: E402
 )
 from tello_mj import actions  # noqa: E402
-from tello_mj.cli.common import THESIS_MODEL  # noqa: E402
+from tello_mj.models import THESIS_MODEL  # noqa: E402
 from tello_mj.pipeline import collect, evaluate, flight  # noqa: E402
 from tello_mj.pipeline.dataset import Dataset  # noqa: E402
 from tello_mj.sim.rig import Rig  # noqa: E402
@@ -298,7 +298,8 @@ def main() -> None:
                       "(default: the whole study)")
   parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/landing-view"))
   parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
-  parser.add_argument("--write-only", action="store_true", help="write docs/research/results.md from the measurement file")
+  parser.add_argument("--write-only", action="store_true",
+                      help="write docs/research/results.md from the measurement file")
   args = parser.parse_args()
   unknown = [n for n in args.models.split(",") if n and n not in (THESIS, *MODELS)]
   if unknown:

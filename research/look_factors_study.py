@@ -254,7 +254,8 @@ def main() -> None:
   parser.add_argument("--epochs", type=int, default=8, help="as the appearance study (a row it must train)")
   parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/appearance"))
   parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
-  parser.add_argument("--write-only", action="store_true", help="write docs/research/results.md from the measurement file")
+  parser.add_argument("--write-only", action="store_true",
+                      help="write docs/research/results.md from the measurement file")
   parser.add_argument("--again", action="store_true",
                       help="also fly the darkest-floor rooms each model never landed in again: as drawn, facing the "
                            "platform, and with a light floor (a row already measured is not flown again)")

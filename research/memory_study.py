@@ -18,6 +18,7 @@ its place) as it is, once per run (its row is named by its card's samples; --siz
 """
 
 import argparse
+import dataclasses
 import datetime
 import json
 import math
@@ -167,7 +168,8 @@ def main() -> None:
                       help="datasets, models and flight records")
   parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
   parser.add_argument("--no-write", action="store_true", help="do not write docs/research/results.md")
-  parser.add_argument("--write-only", action="store_true", help="write docs/research/results.md from the measurement file")
+  parser.add_argument("--write-only", action="store_true",
+                      help="write docs/research/results.md from the measurement file")
   args = parser.parse_args()
   args.out.mkdir(parents=True, exist_ok=True)
   study = load(args.measurements)
@@ -245,14 +247,17 @@ def dagger_run(run_dir: pathlib.Path, samples: int, epochs: int, flights: int, w
                rounds: int = DAGGER_ROUNDS, **settings) -> tuple[pathlib.Path, float]:
   """`dagger` with `samples` labelled samples in `rounds` rounds, half of them round 0's (all of
   them where `rounds` is 1; target set, `epochs` a round, min(100, `flights`) test flights a round
-  for its curve; nothing is chosen by them), with dagger.DaggerConfig `settings`: the last round's
+  for its curve; nothing is chosen by them), with `settings` (fields of dagger.DaggerConfig, or of its
+  `train`): the last round's
   model and the seconds all rounds spent training. research/appearance_study.py runs its DAgger
   models through it too."""
   from tello_mj.pipeline import dagger
   per_round = samples // 2 // (rounds - 1) if rounds > 1 else samples
+  train_fields = {f.name for f in dataclasses.fields(train.TrainConfig)}
+  training = dagger.training(epochs=epochs, patience=epochs, **{k: v for k, v in settings.items() if k in train_fields})
   config = dagger.DaggerConfig(rounds=rounds, samples_per_round=per_round,
-                               first_round_samples=samples - per_round * (rounds - 1), epochs=epochs,
-                               patience=epochs, eval_flights=min(100, flights), **settings)
+                               first_round_samples=samples - per_round * (rounds - 1), eval_flights=min(100, flights),
+                               train=training, **{k: v for k, v in settings.items() if k not in train_fields})
   state = dagger.run(config, run_dir, train.dagger_learner(), workers=workers)
   timing = json.loads((run_dir / "dagger_timing.json").read_text())
   return run_dir / f"round_{state['rounds'][-1]['round']}", sum(r["train_s"] for r in timing)

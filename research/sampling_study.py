@@ -87,7 +87,8 @@ def main() -> None:
   parser.add_argument("--appearance", choices=MODES, default="default")
   parser.add_argument("--workers", type=int, default=2)
   parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
-  parser.add_argument("--write-only", action="store_true", help="write docs/research/results.md from the measurement file")
+  parser.add_argument("--write-only", action="store_true",
+                      help="write docs/research/results.md from the measurement file")
   args = parser.parse_args()
   study = study_common.load(args.measurements, VERSION, {"rows": {}}, "measure its rows again into a new file")
   if not args.write_only:

@@ -34,7 +34,7 @@ from research import (
   study_common,  # noqa: E402
 )
 from tello_mj import actions  # noqa: E402
-from tello_mj.cli.common import THESIS_MODEL  # noqa: E402
+from tello_mj.models import THESIS_MODEL  # noqa: E402
 from tello_mj.pipeline import evaluate, flight, report  # noqa: E402
 from tello_mj.pipeline.searching import SearchingOracle  # noqa: E402
 from tello_mj.sim.rig import Rig  # noqa: E402
@@ -337,7 +337,8 @@ def main() -> None:
   parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/search"))
   parser.add_argument("--measurements", type=pathlib.Path, default=MEASUREMENTS)
   parser.add_argument("--doc", type=pathlib.Path, default=docs.RESULTS, help="the page section `search` goes to")
-  parser.add_argument("--write-only", action="store_true", help="write docs/research/results.md from the measurement file")
+  parser.add_argument("--write-only", action="store_true",
+                      help="write docs/research/results.md from the measurement file")
   args = parser.parse_args()
   if not args.write_only:
     args.out.mkdir(parents=True, exist_ok=True)

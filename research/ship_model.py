@@ -147,7 +147,8 @@ def _looks(name: str) -> list[str]:
                      "research/appearance_study.py")
   row = rows[name]
   lines = ["## Under every look", "",
-           f"The appearance study's row `{name}` (docs/research/results.md, \"Room looks\"; measured {row['measured']}): "
+           f"The appearance study's row `{name}` (docs/research/results.md, \"Room looks\"; "
+           f"measured {row['measured']}): "
            f"{row['flights']:,} test rooms (seed 0) under each look, the same rooms; `heldout` looks are never "
            f"drawn in training. On the study's {row['val_flights']:,} validation rooms (grey look) it landed "
            f"{100 * row['validation']['landed_on_platform']:.1f}%.", "",

@@ -49,7 +49,8 @@ def add_row_options(parser, samples: int, measurements: pathlib.Path, flights: i
   parser.add_argument("--workers", type=int, default=2)
   parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/appearance"))
   parser.add_argument("--measurements", type=pathlib.Path, default=measurements)
-  parser.add_argument("--write-only", action="store_true", help="write docs/research/results.md from the measurement file")
+  parser.add_argument("--write-only", action="store_true",
+                      help="write docs/research/results.md from the measurement file")
 
 
 def measured_by(rows) -> str:

@@ -74,7 +74,7 @@ def test_train_augment_is_part_of_the_run(tmp_path, capsys):
   with dataset.Dataset(data) as d:
     plain = train._run_identity(train.TrainConfig(), d, model.Architecture())["settings"]
     augmented = train._run_identity(train.TrainConfig(augment=True), d, model.Architecture())["settings"]
-  assert "augment" not in plain and augmented["augment"] is True  # plain runs: the identity of before
+  assert plain["augment"] is False and augmented["augment"] is True
   assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "a"), "--epochs", "1", "--augment"]) == 0
   card = json.loads((tmp_path / "a" / "model.json").read_text())
   assert card["train"]["augment"] is True
@@ -85,20 +85,20 @@ def test_train_augment_is_part_of_the_run(tmp_path, capsys):
 
 
 def test_dagger_takes_augment_into_its_rounds_and_run_identity(tmp_path, capsys):
-  from tello_mj.pipeline.dagger import DaggerConfig
+  from tello_mj.pipeline.dagger import DaggerConfig, training
 
-  plain, augmented = DaggerConfig(rounds=2, samples_per_round=10), DaggerConfig(rounds=2, samples_per_round=10,
-                                                                                   augment=True)
-  assert "augment" not in plain.identity() and augmented.identity()["augment"] is True
-  recurrent = DaggerConfig(rounds=2, samples_per_round=10, augment=True, arch="recurrent")
-  assert recurrent.identity()["augment"] is True and recurrent.identity()["arch"] == "recurrent"
+  plain = DaggerConfig(rounds=2, samples_per_round=10)
+  augmented = DaggerConfig(rounds=2, samples_per_round=10, train=training(augment=True))
+  assert plain.identity()["train"]["augment"] is False and augmented.identity()["train"]["augment"] is True
+  recurrent = DaggerConfig(rounds=2, samples_per_round=10, train=training(augment=True, arch="recurrent"))
+  assert recurrent.identity()["train"] == {**augmented.identity()["train"], "arch": "recurrent", "batch": 8}
 
 
 def test_a_dagger_round_trains_with_augment(tmp_path):
-  from tello_mj.pipeline.dagger import DaggerConfig
+  from tello_mj.pipeline.dagger import DaggerConfig, training
 
   data = _fake_data(tmp_path / "d.h5")
-  config = DaggerConfig(rounds=1, samples_per_round=10, epochs=1, augment=True)
+  config = DaggerConfig(rounds=1, samples_per_round=10, train=training(epochs=1, augment=True))
   train.fit_dagger_round(data, tmp_path / "round_0", None, config)
   assert json.loads((tmp_path / "round_0" / "model.json").read_text())["train"]["augment"] is True
 
@@ -137,17 +137,16 @@ def test_blur_smooths_each_frame_on_its_own_and_a_flight_shares_its_sigma():
 
 
 def test_augment_blur_is_part_of_the_run_and_needs_augment(tmp_path, capsys):
-  from tello_mj.pipeline.dagger import DaggerConfig
+  from tello_mj.pipeline.dagger import DaggerConfig, training
 
   data = _fake_data(tmp_path / "d.h5")
   with dataset.Dataset(data) as d:
     plain = train._run_identity(train.TrainConfig(augment=True), d, model.Architecture())["settings"]
     blurred = train._run_identity(train.TrainConfig(augment=True, augment_blur=0.8), d, model.Architecture())
-  assert "augment_blur" not in plain and blurred["settings"]["augment_blur"] == 0.8
-  assert "augment_blur" not in DaggerConfig(rounds=1, samples_per_round=10, augment=True).identity()
-  assert DaggerConfig(rounds=1, samples_per_round=10, augment=True, augment_blur=0.8).identity()["augment_blur"] == 0.8
-  for make in (lambda: train.TrainConfig(augment_blur=0.8), lambda: DaggerConfig(rounds=1, samples_per_round=10,
-                                                                                 augment_blur=0.8)):
+  assert plain["augment_blur"] == 0.0 and blurred["settings"]["augment_blur"] == 0.8
+  blurred = DaggerConfig(rounds=1, samples_per_round=10, train=training(augment=True, augment_blur=0.8))
+  assert blurred.identity()["train"]["augment_blur"] == 0.8
+  for make in (lambda: train.TrainConfig(augment_blur=0.8), lambda: training(augment_blur=0.8)):
     with pytest.raises(ValueError, match="needs augment"):
       make()
   blur = config_file(tmp_path / "blur.json", augment_blur=0.8)

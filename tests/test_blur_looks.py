@@ -10,7 +10,7 @@ from conftest import config_file
 from test_consistency import _twins_file, _without_twins
 
 from tello_mj import cli
-from tello_mj.cli.common import SHIPPED_MODEL
+from tello_mj.models import SHIPPED_MODEL
 from tello_mj.pipeline import dagger, dataset
 from train_jax import augment, checkpoint, model, sequences, train
 
@@ -35,7 +35,7 @@ def test_marked_flight_batches_keep_the_grey_twins_sharp_and_drop_the_mark(tmp_p
   p = dataclasses.replace(augment.Photometric.none(), blur=1.5)  # the blur alone
   with dataset.Dataset(data) as d:
     marked = sequences.FlightBatches.read(d, "train", 4, mark_twins=True)
-    grey = d.flights["index"][d.split_flights("train")] >= dagger.TWIN_OFFSET
+    grey = d.flights["twin_of"][d.split_flights("train")] >= 0
     assert [bool(f[augment.GREY_TWIN].all()) for f in marked.flights] == grey.tolist()
     assert [bool(f[augment.GREY_TWIN].any()) for f in marked.flights] == grey.tolist()  # whole flights
     assert 0 < grey.sum() < len(grey)
@@ -61,8 +61,8 @@ def test_a_file_without_twins_is_refused_and_training_keeps_the_option_on_its_ca
   assert card["augment_blur_on"] == "looks" and card["augment_blur"] == 0.8
   with dataset.Dataset(data) as d:
     arch = model.Architecture()
-    assert "augment_blur_on" not in train._run_identity(dataclasses.replace(config, augment_blur_on="all"), d,
-                                                        arch)["settings"]  # as runs made before the option
+    assert train._run_identity(dataclasses.replace(config, augment_blur_on="all"), d, arch)["settings"][
+        "augment_blur_on"] == "all"
     assert train._run_identity(config, d, arch)["settings"]["augment_blur_on"] == "looks"
   with pytest.raises(dataset.DatasetError, match="holds no grey twin to keep sharp"):
     train.fit(config, _without_twins(data, tmp_path / "alone.h5"), tmp_path / "none")
@@ -75,20 +75,16 @@ def test_blur_on_looks_needs_a_blur_the_recurrent_pilot_and_twins_and_a_dagger_r
   for settings in ({"arch": "recurrent", "augment": True}, {"augment": True, "augment_blur": 0.8}):
     with pytest.raises(ValueError, match="needs augment_blur and arch 'recurrent'"):
       train.TrainConfig(augment_blur_on="looks", **settings)
-  shared = {"rounds": 1, "samples_per_round": 10, "arch": "recurrent", "augment": True, "augment_blur": 0.8,
-            "oracle": "teacher", "teacher": str(SHIPPED_MODEL)}
-  with pytest.raises(ValueError, match="'looks' needs augment_blur, twins and arch 'recurrent'"):
-    dagger.DaggerConfig(**shared, augment_blur_on="looks")
-  config = dagger.DaggerConfig(**shared, twins=True, augment_blur_on="looks")
-  assert config.identity()["augment_blur_on"] == "looks"
-  assert "augment_blur_on" not in dagger.DaggerConfig(**shared, twins=True).identity()
-  with pytest.raises(ValueError, match="augment_blur_on must be one of all, looks"):
-    dagger.DaggerConfig(**shared, twins=True, augment_blur_on="twins")
+  shared = {"rounds": 1, "samples_per_round": 10, "oracle": "teacher", "teacher": str(SHIPPED_MODEL)}
+  looks = dagger.training(arch="recurrent", augment=True, augment_blur=0.8, augment_blur_on="looks")
+  with pytest.raises(ValueError, match="act on grey twins: they need twins"):
+    dagger.DaggerConfig(**shared, train=looks)
+  config = dagger.DaggerConfig(**shared, twins=True, train=looks)
+  assert config.identity()["train"]["augment_blur_on"] == "looks"
   seen = []
   monkeypatch.setattr(train, "fit", lambda c, *args, **kwargs: seen.append(c) or {})
   train.fit_dagger_round(tmp_path / "data.h5", tmp_path / "round_0", None, config)
-  assert seen == [train.TrainConfig(epochs=10, patience=10, target="set", arch="recurrent", batch=8, augment=True,
-                                    augment_blur=0.8, augment_blur_on="looks")]
+  assert seen == [config.train]
 
 
 def test_the_cli_refuses_blur_on_looks_without_its_blur_network_or_twins(tmp_path, capsys):
@@ -101,7 +97,7 @@ def test_the_cli_refuses_blur_on_looks_without_its_blur_network_or_twins(tmp_pat
   assert cli.main(["train", "--data", str(data), "--out", out, "--arch", "recurrent", "--config",
                    config_file(tmp_path / "b.json", **looks)]) == 2
   assert cli.main(["dagger", "--rounds", "1", "--samples-per-round", "10", "--out", out, "--arch", "recurrent",
-                   "--config", config_file(tmp_path / "c.json", **looks, augment_blur=0.8)]) == 2
+                   "--config", config_file(tmp_path / "c.json", train={**looks, "augment_blur": 0.8})]) == 2
   err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error")]
   assert len(err) == 3 and all("looks" in line for line in err), err
   assert "augment_blur and arch 'recurrent'" in err[0] and "augment_blur and arch 'recurrent'" in err[1], err

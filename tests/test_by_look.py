@@ -10,7 +10,7 @@ from conftest import config_file
 from test_consistency import _twins_file, _without_twins
 
 from tello_mj import cli
-from tello_mj.pipeline import dagger, dataset, report
+from tello_mj.pipeline import dataset, report
 from train_jax import recurrent, sequences, train
 
 
@@ -25,8 +25,8 @@ def test_evaluate_scores_drawn_looks_and_grey_twins_apart(tmp_path):
   params = recurrent.init(jax.random.PRNGKey(1), recurrent.RecurrentArchitecture(hidden=8))
   with dataset.Dataset(data) as d:
     flights = sequences.FlightBatches.read(d, "train", 3)  # a short last batch too
-    index = d.flights["index"][d.split_flights("train")]
-  np.testing.assert_array_equal(flights.grey, index >= dagger.TWIN_OFFSET)
+    twin_of = d.flights["twin_of"][d.split_flights("train")]
+  np.testing.assert_array_equal(flights.grey, twin_of >= 0)
   scores = sequences.evaluate(params, flights)
   looks, n_looks = _set_accuracy(params, [f for f, g in zip(flights.flights, flights.grey) if not g])
   grey, n_grey = _set_accuracy(params, [f for f, g in zip(flights.flights, flights.grey) if g])

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from tello_mj import cli
-from tello_mj.cli.common import SHIPPED_MODEL
+from tello_mj.models import SHIPPED_MODEL
 
 
 def _damaged_model(d: pathlib.Path) -> None:

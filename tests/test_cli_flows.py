@@ -10,7 +10,7 @@ import pytest
 from conftest import config_file
 
 from tello_mj import cli
-from tello_mj.cli.common import SHIPPED_MODEL
+from tello_mj.models import SHIPPED_MODEL
 from tello_mj.pipeline import dataset, evaluate
 from train_jax import checkpoint
 from train_jax.policy import ModelPolicy

@@ -129,7 +129,7 @@ def test_without_ray_the_cli_says_how_to_install_it(tmp_path):
 def test_dagger_flights_on_ray_are_the_local_ones():
   """A round's flights: the learner (here the shipped model, with the oracle taking over some
   commands) flown by Ray actors, labelled by the oracle, as local workers fly them."""
-  from tello_mj.cli.common import SHIPPED_MODEL
+  from tello_mj.models import SHIPPED_MODEL
   from tello_mj.pipeline import dagger
   from train_jax.policy import ModelPolicy
   config = dagger.DaggerConfig(rounds=2, samples_per_round=100)

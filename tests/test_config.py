@@ -47,3 +47,19 @@ def test_a_run_made_with_another_runs_model_json_trains_the_same_config(tmp_path
   assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "c"), "--config",
                    str(tmp_path / "a" / "model.json"), "--seed", "3"]) == 0  # an option over the file
   assert json.loads((tmp_path / "c" / "model.json").read_text())["config"] == {**card["config"], "seed": 3}
+
+
+def test_a_dagger_config_holds_its_rounds_training_and_the_command_line_fills_it(tmp_path, monkeypatch):
+  built = configs.build(dagger.DaggerConfig, {"rounds": 1, "samples_per_round": 9, "train": {"arch": "recurrent"}})
+  assert built.train == dagger.training(arch="recurrent") and built.train.epochs == 10  # over DAgger's default
+  assert built.train.batch_size == 8 and dagger.TRAIN.batch_size == 32  # whole flights for the recurrent pilot
+  with pytest.raises(configs.ConfigError, match="unknown field 'train.rounds' of TrainConfig"):
+    configs.build(dagger.DaggerConfig, {"rounds": 1, "samples_per_round": 9, "train": {"rounds": 2}})
+  seen = []
+  monkeypatch.setattr(dagger, "run", lambda config, *args, **kwargs: seen.append(config) or 1 / 0)
+  file = config_file(tmp_path / "d.json", beta=0.25, train={"hidden": 16, "epochs": 4})
+  with pytest.raises(ZeroDivisionError):  # (stopped where it would fly)
+    cli.main(["dagger", "--rounds", "2", "--samples-per-round", "9", "--out", str(tmp_path / "run"), "--config", file,
+              "--arch", "recurrent", "--seed", "5", "--epochs", "3"])
+  assert seen == [dagger.DaggerConfig(rounds=2, samples_per_round=9, beta=0.25, seed=5,
+                                      train=dagger.training(arch="recurrent", hidden=16, epochs=3, seed=5))]

@@ -11,19 +11,20 @@ import pytest
 from conftest import config_file
 
 from tello_mj import cli
-from tello_mj.cli.common import SHIPPED_MODEL
+from tello_mj.models import SHIPPED_MODEL
 from tello_mj.pipeline import dagger, dataset
 from train_jax import checkpoint, sequences, train
 
 
 def _twins_file(path, n_flights=20, seed=0):
-  """`_pairs`'s flights and twins (index + TWIN_OFFSET) at the camera's 160x120, in a file."""
+  """`_pairs`'s flights and their twins (as dagger numbers them) at the camera's 160x120, in a file."""
   flights, _ = _pairs(np.random.default_rng(seed), n_flights, 120, 160)
   with dataset.DatasetWriter(path, {"fake": True, "camera": {"preset": "fisheye"}}, (120, 160)) as w:
     for k, f in enumerate(flights):
-      index = k if k < n_flights else k - n_flights + dagger.TWIN_OFFSET
-      w.append_flight({"index": index, "bfs_length": len(f["labels"])}, f["images"], f["sensors"],
-                      f["prev_commands"], f["labels"])
+      twin_of = k - n_flights if k >= n_flights else -1
+      index = k if twin_of < 0 else twin_of + dagger.TWIN_OFFSET
+      w.append_flight({"index": index, "twin_of": twin_of, "bfs_length": len(f["labels"])}, f["images"],
+                      f["sensors"], f["prev_commands"], f["labels"])
   return path
 
 
@@ -31,7 +32,7 @@ def _without_twins(data, path):
   """`data`'s flights without their grey twins, in a file at `path`."""
   with dataset.Dataset(data) as d, dataset.DatasetWriter(path, d.config, d.image_shape) as w:
     rows = d.read(np.arange(d.n_samples))
-    for f in d.flights[d.flights["index"] < dagger.TWIN_OFFSET]:
+    for f in d.flights[d.flights["twin_of"] < 0]:
       part = slice(int(f["first_sample"]), int(f["first_sample"] + f["n_samples"]))
       w.append_flight({"index": int(f["index"]), "bfs_length": 3}, rows["images"][part], rows["sensors"][part],
                       rows["prev_commands"][part], rows["labels"][part])
@@ -39,8 +40,9 @@ def _without_twins(data, path):
 
 
 def test_twin_rows_pair_each_flight_with_its_grey_twin():
-  index = np.array([3, 7, 3 + dagger.TWIN_OFFSET, 9, 7 + dagger.TWIN_OFFSET])
-  assert sequences.twin_rows(index).tolist() == [2, 4, -1, -1, -1]
+  flights = np.zeros(5, dataset.FLIGHT_DTYPE)
+  flights["index"], flights["twin_of"] = [3, 7, 103, 9, 107], [-1, -1, 3, -1, 7]
+  assert sequences.twin_rows(flights).tolist() == [2, 4, -1, -1, -1]
 
 
 def test_an_epoch_with_twins_puts_each_twin_half_a_batch_below_its_flight_and_keeps_every_flight():
@@ -138,17 +140,15 @@ def test_consistency_needs_the_recurrent_network_and_twins_and_a_dagger_round_pa
     train.TrainConfig(consistency=1.0)
   with pytest.raises(ValueError, match="consistency must be non-negative"):
     train.TrainConfig(arch="recurrent", consistency=-1.0)
-  with pytest.raises(ValueError, match="needs twins and arch 'recurrent'"):
-    dagger.DaggerConfig(rounds=1, samples_per_round=10, arch="recurrent", consistency=1.0)
-  config = dagger.DaggerConfig(rounds=1, samples_per_round=10, arch="recurrent", oracle="teacher",
-                               teacher=str(SHIPPED_MODEL), twins=True, consistency=2.0, augment=True, lr=3e-4)
-  assert config.identity()["consistency"] == 2.0
-  assert "consistency" not in dagger.DaggerConfig(rounds=1, samples_per_round=10).identity()
+  with pytest.raises(ValueError, match="act on grey twins: they need twins"):
+    dagger.DaggerConfig(rounds=1, samples_per_round=10, train=dagger.training(arch="recurrent", consistency=1.0))
+  config = dagger.DaggerConfig(rounds=1, samples_per_round=10, oracle="teacher", teacher=str(SHIPPED_MODEL), twins=True,
+                               train=dagger.training(arch="recurrent", consistency=2.0, augment=True, lr=3e-4))
+  assert config.identity()["train"]["consistency"] == 2.0
   seen = []
   monkeypatch.setattr(train, "fit", lambda c, *args, **kwargs: seen.append(c) or {})
   train.fit_dagger_round(tmp_path / "data.h5", tmp_path / "round_0", None, config)
-  assert seen == [train.TrainConfig(epochs=10, patience=10, target="set", arch="recurrent", batch=8, augment=True,
-                                    lr=3e-4, consistency=2.0)]
+  assert seen == [config.train] and seen[0].batch_size == 8  # as it is: whole flights, 8 a batch
 
 
 def test_the_cli_refuses_consistency_without_its_network_twins_or_an_even_batch(tmp_path, capsys):
@@ -160,8 +160,8 @@ def test_the_cli_refuses_consistency_without_its_network_twins_or_an_even_batch(
   assert cli.main(["train", "--data", str(data), "--out", out, "--arch", "recurrent", "--batch", "3",
                    "--config", tied]) == 2
   assert cli.main(["dagger", "--rounds", "1", "--samples-per-round", "10", "--out", out, "--arch", "recurrent",
-                   "--config", tied]) == 2
+                   "--config", config_file(tmp_path / "d.json", train={"consistency": 1.0})]) == 2
   err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error")]
   assert len(err) == 3 and "is for arch 'recurrent'" in err[0], err
-  assert "give an even batch, not 3" in err[1] and "needs twins" in err[2], err
+  assert "give an even batch, not 3" in err[1] and "need twins" in err[2], err
   assert not (tmp_path / "out").exists()

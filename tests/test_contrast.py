@@ -140,14 +140,16 @@ def test_a_normalising_pilot_trains_on_normalised_frames_and_flies_on_them(tmp_p
 def test_dagger_and_the_command_line_pass_the_option_on_and_refuse_it_for_other_networks(tmp_path, capsys):
   from tello_mj import cli
   from tello_mj.pipeline import dagger
-  config = dagger.DaggerConfig(rounds=1, samples_per_round=10, arch="recurrent", input_norm="local")
-  assert config.identity()["input_norm"] == "local"
-  assert "input_norm" not in dagger.DaggerConfig(rounds=1, samples_per_round=10).identity()  # older runs resume
-  with pytest.raises(ValueError, match="for arch 'thesis'"):
-    dagger.DaggerConfig(rounds=1, samples_per_round=10, input_norm="local")
+  config = dagger.DaggerConfig(rounds=1, samples_per_round=10,
+                               train=dagger.training(arch="recurrent", input_norm="local"))
+  assert config.identity()["train"]["input_norm"] == "local"
+  with pytest.raises(ValueError, match="for arch 'recurrent' only, not for arch 'thesis'"):
+    dagger.training(input_norm="local")
   (tmp_path / "d.h5").touch()  # (train looks for its data first)
-  for command in (["train", "--data", str(tmp_path / "d.h5")], ["dagger", "--rounds", "1", "--samples-per-round", "9"]):
+  dagger_command = ["dagger", "--rounds", "1", "--samples-per-round", "9"]
+  for command, fields in ((["train", "--data", str(tmp_path / "d.h5")], {"input_norm": "local"}),
+                          (dagger_command, {"train": {"input_norm": "local"}})):
     capsys.readouterr()
     assert cli.main([*command, "--out", str(tmp_path / "out"), "--config",
-                     config_file(tmp_path / "c.json", input_norm="local")]) == 2
+                     config_file(tmp_path / "c.json", **fields)]) == 2
     assert "arch 'recurrent'" in capsys.readouterr().err and not (tmp_path / "out").exists()

@@ -14,7 +14,7 @@ from train_jax import train
 from train_jax.policy import ModelPolicy
 
 LEARNER = train.dagger_learner()
-CONFIG = dagger.DaggerConfig(rounds=2, samples_per_round=120, epochs=1, eval_flights=3)
+CONFIG = dagger.DaggerConfig(rounds=2, samples_per_round=120, eval_flights=3, train=dagger.training(epochs=1))
 
 
 @pytest.fixture(scope="module")
@@ -74,10 +74,11 @@ def test_resume_after_a_kill_gives_the_same_dagger_json(straight, tmp_path):
 def test_a_round_stopped_in_its_training_keeps_its_samples_and_goes_on_from_its_checkpoint(tmp_path):
   import dataclasses
 
-  config = dagger.DaggerConfig(rounds=1, samples_per_round=120, epochs=2, eval_flights=3)
+  config = dagger.DaggerConfig(rounds=1, samples_per_round=120, eval_flights=3, train=dagger.training(epochs=2))
 
   def stopped_after_one_epoch(data, run_dir, previous, round_config):
-    train.fit_dagger_round(data, run_dir, previous, dataclasses.replace(round_config, epochs=1))
+    train.fit_dagger_round(data, run_dir, previous,
+                           dataclasses.replace(round_config, train=dataclasses.replace(round_config.train, epochs=1)))
     raise KeyboardInterrupt  # the kill, after epoch 1's checkpoint
 
   quiet = lambda line: None  # noqa: E731
@@ -137,12 +138,12 @@ def test_a_full_disk_in_a_round_stops_with_one_line_and_the_rerun_ends_as_uninte
 
 
 def test_a_recurrent_learner_flies_dagger_with_its_own_state(tmp_path):
-  config = dagger.DaggerConfig(rounds=2, samples_per_round=120, epochs=1, eval_flights=2, arch="recurrent", hidden=8,
-                               filters=(4, 8, 4, 16))
-  assert "arch" not in CONFIG.identity() and config.identity()["hidden"] == 8  # thesis runs resume as before
-  assert "filters" not in CONFIG.identity() and config.identity()["filters"] == (4, 8, 4, 16)
+  config = dagger.DaggerConfig(rounds=2, samples_per_round=120, eval_flights=2,
+                               train=dagger.training(epochs=1, arch="recurrent", hidden=8, filters=(4, 8, 4, 16)))
+  assert CONFIG.identity()["train"]["arch"] == "thesis" and config.identity()["train"]["hidden"] == 8
+  assert config.identity()["train"]["filters"] == [4, 8, 4, 16]
   with pytest.raises(ValueError, match="filters must be"):
-    dagger.DaggerConfig(rounds=1, samples_per_round=10, filters=(8, 16, 8))
+    dagger.DaggerConfig(rounds=1, samples_per_round=10, train=dagger.training(filters=(8, 16, 8)))
   state = dagger.run(config, tmp_path, LEARNER, log=lambda line: None)
   assert [r["samples"] for r in state["rounds"]] == [120, 240]
   card = json.loads((tmp_path / "round_1" / "model.json").read_text())
@@ -159,8 +160,9 @@ def test_a_recurrent_learner_flies_dagger_with_its_own_state(tmp_path):
 
 
 def test_a_searching_oracle_labels_dagger_with_what_the_camera_showed(tmp_path):
-  config = dagger.DaggerConfig(rounds=2, samples_per_round=120, epochs=1, eval_flights=2, oracle="searching")
-  assert "oracle" not in CONFIG.identity() and config.identity()["oracle"] == "searching"
+  config = dagger.DaggerConfig(rounds=2, samples_per_round=120, eval_flights=2, oracle="searching",
+                               train=dagger.training(epochs=1))
+  assert CONFIG.identity()["oracle"] == "optimal" and config.identity()["oracle"] == "searching"
   with pytest.raises(ValueError, match="oracle must be one of"):
     dagger.DaggerConfig(rounds=1, samples_per_round=10, oracle="psychic")
   state = dagger.run(config, tmp_path, LEARNER, log=lambda line: None)
@@ -192,8 +194,9 @@ def test_a_dagger_run_from_a_trained_model_trains_round_0_from_its_weights(strai
     starts.append(previous)
     return LEARNER.fit(data_path, run_dir, previous, config)
 
-  config = dagger.DaggerConfig(rounds=1, samples_per_round=120, epochs=1, eval_flights=2, init=str(init))
-  assert "init" not in CONFIG.identity()  # runs without it resume as before
+  config = dagger.DaggerConfig(rounds=1, samples_per_round=120, eval_flights=2, init=str(init),
+                               train=dagger.training(epochs=1))
+  assert CONFIG.identity()["init"] is None
   assert config.identity()["init"] == hashlib.sha256((init / "model.npz").read_bytes()).hexdigest()
   dagger.run(config, tmp_path / "tuned", dagger.Learner(recorded, LEARNER.load), log=lambda line: None)
   assert [str(p) for p in starts] == [str(init)]
@@ -207,7 +210,8 @@ def test_a_dagger_run_from_a_trained_model_trains_round_0_from_its_weights(strai
   fresh = checkpoint.load_model(out / "round_0")[0]  # the same samples' round 0, from fresh weights
   assert distance(tuned, start) < 0.5 * distance(fresh, start)
   # Another model to start from is another run; a directory without a model says so.
-  other = dagger.DaggerConfig(rounds=1, samples_per_round=120, epochs=1, eval_flights=2, init=str(out / "round_0"))
+  other = dagger.DaggerConfig(rounds=1, samples_per_round=120, eval_flights=2, init=str(out / "round_0"),
+                              train=dagger.training(epochs=1))
   with pytest.raises(ValueError, match="other settings"):
     dagger.run(other, tmp_path / "tuned", LEARNER, log=lambda line: None)
   with pytest.raises(ValueError, match="no trained model there"):
@@ -217,15 +221,15 @@ def test_a_dagger_run_from_a_trained_model_trains_round_0_from_its_weights(strai
   capsys.readouterr()
   assert cli.main([*args, "--init", str(init), "--arch", "recurrent"]) == 2
   assert cli.main([*args, "--init", str(init), "--config",
-                   config_file(tmp_path / "narrow.json", filters=[4, 8, 4, 16])]) == 2
+                   config_file(tmp_path / "narrow.json", train={"filters": [4, 8, 4, 16]})]) == 2
   assert cli.main([*args, "--init", str(tmp_path)]) == 2
   err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error")]
   assert len(err) == 3 and err[0].endswith("is a model with arch thesis; give the same arch"), err
   assert err[1].endswith("is a model with filters 8,16,8,32; give the same filters (or, each, more: the model "
                          "widened)"), err
   assert "no trained model there" in err[2] and not (tmp_path / "cli").exists()
-  fresh_recurrent = dagger.DaggerConfig(rounds=1, samples_per_round=120, epochs=1, eval_flights=1, arch="recurrent",
-                                        init=str(init))
+  fresh_recurrent = dagger.DaggerConfig(rounds=1, samples_per_round=120, eval_flights=1, init=str(init),
+                                        train=dagger.training(epochs=1, arch="recurrent"))
   with pytest.raises(ValueError, match=r"the model to start from is another network: it has \['"):
     dagger.run(fresh_recurrent, tmp_path / "recurrent", LEARNER, log=lambda line: None)
 
@@ -239,13 +243,12 @@ def test_dagger_continued_from_a_model_flies_it_in_round_0(straight, tmp_path, c
     loaded.append(str(run_dir))
     return LEARNER.load(run_dir, preset)
 
-  config = dagger.DaggerConfig(rounds=1, samples_per_round=120, epochs=1, eval_flights=2, init=str(init),
-                               init_flies=True, lr=1e-4, l2=5e-4)
+  config = dagger.DaggerConfig(rounds=1, samples_per_round=120, eval_flights=2, init=str(init), init_flies=True,
+                               train=dagger.training(epochs=1, lr=1e-4, l2=5e-4))
   assert [config.oracle_share(r) for r in range(3)] == [0.5, 0.25, 0.125]
   assert [CONFIG.oracle_share(r) for r in range(3)] == [1.0, 0.5, 0.25]
-  assert not {"init_flies", "lr", "l2"} & set(CONFIG.identity())  # runs without them resume as before
-  assert config.identity()["init_flies"] is True and config.identity()["lr"] == 1e-4
-  assert config.identity()["l2"] == 5e-4
+  assert CONFIG.identity()["init_flies"] is False and config.identity()["init_flies"] is True
+  assert config.identity()["train"]["lr"] == 1e-4 and config.identity()["train"]["l2"] == 5e-4
   state = dagger.run(config, tmp_path / "continued", dagger.Learner(LEARNER.fit, recorded_load),
                      log=lambda line: None)
   assert loaded[0] == str(init) and state["rounds"][0]["beta"] == 0.5  # the model flew round 0
@@ -258,18 +261,18 @@ def test_dagger_continued_from_a_model_flies_it_in_round_0(straight, tmp_path, c
   with pytest.raises(ValueError, match="init_flies needs init"):
     dagger.DaggerConfig(rounds=1, samples_per_round=10, init_flies=True)
   with pytest.raises(ValueError, match="lr must be positive"):
-    dagger.DaggerConfig(rounds=1, samples_per_round=10, lr=0.0)
+    dagger.DaggerConfig(rounds=1, samples_per_round=10, train=dagger.training(lr=0.0))
   with pytest.raises(ValueError, match="lr must be positive"):
     train.TrainConfig(lr=-1e-3)
   with pytest.raises(ValueError, match="l2 non-negative, got lr 0.001, l2 -1.0"):
-    dagger.DaggerConfig(rounds=1, samples_per_round=10, l2=-1.0)
+    dagger.DaggerConfig(rounds=1, samples_per_round=10, train=dagger.training(l2=-1.0))
   with pytest.raises(ValueError, match="l2 non-negative, got lr 0.001, l2 nan"):
     train.TrainConfig(l2=float("nan"))
   args = ["dagger", "--rounds", "1", "--samples-per-round", "10", "--out", str(tmp_path / "cli")]
   capsys.readouterr()
   assert cli.main([*args, "--config", config_file(tmp_path / "flies.json", init_flies=True)]) == 2
   assert capsys.readouterr().err.strip().endswith("init_flies needs init (the model that flies round 0)")
-  assert cli.main([*args, "--config", config_file(tmp_path / "lr.json", lr=0)]) == 2
+  assert cli.main([*args, "--config", config_file(tmp_path / "lr.json", train={"lr": 0})]) == 2
   assert "lr must be positive" in capsys.readouterr().err and not (tmp_path / "cli").exists()
 
 
@@ -278,9 +281,9 @@ def test_a_teacher_labels_each_state_with_its_command_for_the_rooms_grey_twin(tm
 
   from tello_mj.sim.appearance import Appearance
   teacher = "tello_mj/models/tello-fisheye"
-  config = dagger.DaggerConfig(rounds=2, samples_per_round=120, epochs=1, eval_flights=1, appearance="random",
-                               oracle="teacher", teacher=teacher)
-  assert "teacher" not in CONFIG.identity() and config.identity()["teacher"] == dagger.weights_hash(teacher)
+  config = dagger.DaggerConfig(rounds=2, samples_per_round=120, eval_flights=1, appearance="random", oracle="teacher",
+                               teacher=teacher, train=dagger.training(epochs=1))
+  assert CONFIG.identity()["teacher"] is None and config.identity()["teacher"] == dagger.weights_hash(teacher)
   with pytest.raises(ValueError, match="oracle 'teacher' needs teacher"):
     dagger.DaggerConfig(rounds=1, samples_per_round=10, oracle="teacher")
   with pytest.raises(ValueError, match="oracle 'teacher' needs teacher"):
@@ -307,7 +310,7 @@ def test_a_teacher_labels_each_state_with_its_command_for_the_rooms_grey_twin(tm
     assert data.labels()[:len(made)].tolist() == made.labels.tolist()
   # Twins: each flight again with the teacher's grey frames, as its own flight of the file.
   twins = dataclasses.replace(config, rounds=1, twins=True)
-  assert "twins" not in config.identity() and twins.identity()["twins"] is True
+  assert config.identity()["twins"] is False and twins.identity()["twins"] is True
   with dagger.DaggerFlyer(twins, 0, None, pilot) as flyer:
     paired = flyer(0)
   np.testing.assert_array_equal(paired.images, made.images)
@@ -318,7 +321,8 @@ def test_a_teacher_labels_each_state_with_its_command_for_the_rooms_grey_twin(tm
   with dataset.Dataset(tmp_path / "twins" / "data.h5") as data:
     flights, rows = data.flights, data.read(np.arange(data.n_samples))
     assert 120 <= data.n_samples <= 121 and len(flights) % 2 == 0
-    assert (flights["index"][1::2] == flights["index"][::2] + dagger.TWIN_OFFSET).all()
+    assert (flights["index"][1::2] == flights["index"][::2] + dagger.TWIN_OFFSET).all()  # (unique indices)
+    assert (flights["twin_of"][1::2] == flights["index"][::2]).all() and (flights["twin_of"][::2] == -1).all()
     assert (flights["n_samples"][1::2] == flights["n_samples"][::2]).all()
     first, second = (slice(int(f["first_sample"]), int(f["first_sample"] + f["n_samples"])) for f in flights[:2])
     for column in ("labels", "sensors", "prev_commands", "optimal"):

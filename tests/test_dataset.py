@@ -61,7 +61,7 @@ def test_missing_file_is_a_dataset_error(tmp_path):
 def test_optimal_masks_default_to_the_label_and_version_1_files_still_read(tmp_path):
   path = _fake(tmp_path / "f.h5")
   with dataset.Dataset(path) as data:
-    assert data.schema_version == dataset.SCHEMA_VERSION == 2
+    assert data.schema_version == dataset.SCHEMA_VERSION == 3
     rows = data.read(np.arange(data.n_samples))
     np.testing.assert_array_equal(rows["optimal"], 1 << rows["labels"].astype(int))
   # The same file as version 1 wrote it: no `optimal` column.
@@ -78,6 +78,29 @@ def test_optimal_masks_default_to_the_label_and_version_1_files_still_read(tmp_p
     f.attrs["schema_version"] = 7
   with pytest.raises(dataset.DatasetError, match="schema version 7"):
     dataset.Dataset(path)
+
+
+def test_a_flights_round_and_twin_are_columns_and_version_2_files_read_them_from_the_index(tmp_path):
+  path = tmp_path / "d.h5"
+  index = [0, 1, 10_000_000, 15_000_000, 20_000_003, 25_000_003]  # version 2's numbering of DAgger flights
+  with dataset.DatasetWriter(path, {"t": 1}, (4, 5)) as w:
+    for k in index:
+      w.append_flight({"index": k}, np.zeros((2, 4, 5), np.uint8), np.zeros((2, 3), np.float32),
+                      np.full((2, 2), -1, np.int8), np.zeros(2, np.int8))
+  with dataset.Dataset(path) as data:
+    assert data.flights["round"].tolist() == [0] * 6 and data.flights["twin_of"].tolist() == [-1] * 6
+    new = data.flights
+  # As version 2 wrote it: no `round` or `twin_of` in the flights table.
+  old_dtype = np.dtype([(n, new.dtype[n]) for n in new.dtype.names if n not in ("round", "twin_of")])
+  with h5py.File(path, "r+") as f:
+    del f["flights"]
+    f.create_dataset("flights", data=np.array([tuple(r[n] for n in old_dtype.names) for r in new], old_dtype))
+    f.attrs["schema_version"] = 2
+  with dataset.Dataset(path) as old:
+    assert old.schema_version == 2 and old.flights.dtype == dataset.FLIGHT_DTYPE
+    assert old.flights["round"].tolist() == [0, 0, 1, 1, 2, 2]
+    assert old.flights["twin_of"].tolist() == [-1, -1, -1, 10_000_000, -1, 20_000_003]
+    assert old.flights["first_sample"].tolist() == new["first_sample"].tolist()
 
 
 def _write(path, flights, **options):

@@ -120,7 +120,7 @@ def test_the_example_flies_the_shipped_model_as_eval_does(tmp_path):
   env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
   out = subprocess.run([sys.executable, str(root / "examples" / "fly_env.py"), "--rooms", "4"], capture_output=True,
                        text=True, env=env, timeout=300, check=True).stdout.splitlines()
-  from tello_mj.cli.common import SHIPPED_MODEL
+  from tello_mj.models import SHIPPED_MODEL
   from train_jax.policy import ModelPolicy
   records = evaluate.run(evaluate.EvalConfig(flights=4), ModelPolicy(SHIPPED_MODEL))
   expected = {}

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from tello_mj import actions
-from tello_mj.cli.common import THESIS_MODEL
-from tello_mj.pipeline import collect, dagger, evaluate, flight
+from tello_mj.models import THESIS_MODEL
+from tello_mj.pipeline import collect, dagger, dataset, evaluate, flight
 from tello_mj.sim.rig import Rig
 from train_jax.policy import ModelPolicy
 
@@ -60,14 +60,25 @@ RENDERED_WITH = ("4.0.1", "4.1.0", "4.2.0")
 FROM_PIXELS = {"collect/images", "naive/images", "eval/model"} | {k for k in DIGESTS if k.startswith("dagger/")}
 
 
+def _version_2_table(flights: np.ndarray) -> np.ndarray:
+  """A flights table as schema 2 wrote it (without `round` and `twin_of`, which collection leaves
+  at 0 and -1), so that the digests recorded before schema 3 still hold."""
+  assert (flights["round"] == 0).all() and (flights["twin_of"] == -1).all()
+  old = np.zeros(len(flights), np.dtype([f for f in dataset.FLIGHT_FIELDS if f[0] not in ("round", "twin_of")]))
+  for name in old.dtype.names:
+    old[name] = flights[name]
+  return old
+
+
 def test_outputs_are_byte_for_byte_the_recorded_ones(tmp_path):
   got = {}
   for name, config in (("collect", collect.CollectConfig(samples=300, seed=3)),
                        ("naive", collect.CollectConfig(samples=50, method="naive", seed=2))):
     collect.run(config, tmp_path / f"{name}.h5")
     with h5py.File(tmp_path / f"{name}.h5", "r") as f:
-      for key in ("images", "sensors", "prev_commands", "labels", "optimal", "flight", "flights"):
+      for key in ("images", "sensors", "prev_commands", "labels", "optimal", "flight"):
         got[f"{name}/{key}"] = _digest(f[key][:].tobytes())
+      got[f"{name}/flights"] = _digest(_version_2_table(f["flights"][:]).tobytes())
   model = ModelPolicy(THESIS_MODEL, "fisheye")
   got["eval/model"] = _records_digest(evaluate.run(evaluate.EvalConfig(flights=50), model))
   got["eval/oracle"] = _records_digest(evaluate.run(evaluate.EvalConfig(flights=8), flight.OraclePolicy()))
@@ -77,6 +88,7 @@ def test_outputs_are_byte_for_byte_the_recorded_ones(tmp_path):
     made = [flyer(k) for k in range(6)]
   for key in ("images", "sensors", "prev_commands", "labels", "optimal", "poses"):
     got[f"dagger/{key}"] = _digest(np.concatenate([getattr(m, key) for m in made]).tobytes())
+  assert [m.record.pop("round") for m in made] == [1] * 6  # (a column since schema 3; the rest as recorded)
   got["dagger/records"] = _digest(json.dumps([m.record for m in made], sort_keys=True, default=float).encode())
   assert {k: v for k, v in got.items() if k not in FROM_PIXELS} == {
       k: v for k, v in DIGESTS.items() if k not in FROM_PIXELS}
@@ -210,7 +222,7 @@ def test_tello_mj_imports_train_jax_only_in_its_command_line_and_groups_import_o
     own = path.relative_to(ROOT / "tello_mj").parts
     own_group = own[0].removesuffix(".py")  # a folder, or a top-level module (actions, envs)
     for module in _imports(path):
-      if module.split(".")[0] == "train_jax":
+      if module.split(".")[0] == "train_jax" and module != "train_jax.config":  # (the config: no learning library)
         assert own_group == "cli", f"{path.relative_to(ROOT)} imports {module}"
       group = _group(module)
       if own_group in GROUPS and group in GROUPS:

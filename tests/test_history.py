@@ -111,11 +111,11 @@ def test_a_trained_history_model_flies_with_the_context_it_was_trained_on(tmp_pa
 
 
 def test_a_dagger_round_trains_the_history_network_it_is_given(tmp_path):  # (warm starts: test_dagger.py)
-  from tello_mj.pipeline.dagger import DaggerConfig
+  from tello_mj.pipeline.dagger import DaggerConfig, training
   from train_jax import checkpoint, train
   data = _counting_flights(tmp_path / "c.h5", n_flights=12)
-  config = DaggerConfig(rounds=2, samples_per_round=10, epochs=1, arch="history", history=4, frames=2)
-  assert config.identity()["history"] == 4 and "hidden" not in config.identity()
+  config = DaggerConfig(rounds=2, samples_per_round=10, train=training(epochs=1, arch="history", history=4, frames=2))
+  assert config.identity()["train"]["history"] == 4
   train.fit_dagger_round(data, tmp_path / "r0", None, config)
   _, card = checkpoint.load_model(tmp_path / "r0")
   assert card["kind"] == "history" and card["architecture"]["n_prev"] == 4 and card["architecture"]["frames"] == 2

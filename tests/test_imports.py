@@ -1,7 +1,10 @@
-"""train_jax's modules import each other one way: no cycle, counting imports inside functions."""
+"""train_jax's modules import each other one way: no cycle, counting imports inside functions; the
+config that DAgger holds needs none of them."""
 
 import ast
 import pathlib
+import subprocess
+import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -36,3 +39,10 @@ def test_train_jax_has_no_import_cycle():
 
   for module in graph:
     visit(module)
+
+
+def test_dagger_config_loads_no_learning_library():
+  """DaggerConfig holds a TrainConfig: train_jax.config, and with it the DAgger module, import no JAX."""
+  code = "import sys, tello_mj.pipeline.dagger; print(sorted(m for m in ('jax', 'jaxlib') if m in sys.modules))"
+  out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+  assert out.stdout.strip() == "[]"

@@ -158,7 +158,7 @@ def test_parameter_count_of_the_default_architecture():
 def test_the_shipped_default_is_this_pilot_and_the_thesis_network_ships_beside_it():
   import json
 
-  from tello_mj.cli.common import SHIPPED_MODEL, THESIS_MODEL
+  from tello_mj.models import SHIPPED_MODEL, THESIS_MODEL
   from train_jax.policy import ModelPolicy
   shipped, thesis = (json.loads((m / "model.json").read_text()) for m in (SHIPPED_MODEL, THESIS_MODEL))
   assert (shipped["kind"], shipped["parameters"]) == ("recurrent", recurrent.count_params(

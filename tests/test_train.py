@@ -237,13 +237,13 @@ def test_same_seed_same_weights_and_resume_equals_uninterrupted(tmp_path):
   assert [h["val_macro_f1"] for h in history] == [h["val_macro_f1"] for h in straight]
 
 
-def test_checkpoints_from_before_the_set_target_still_resume(tmp_path):
+def test_a_checkpoint_of_another_target_does_not_resume(tmp_path):
   data = _fake_data(tmp_path / "d.h5")
   with dataset.Dataset(data) as d:
     arch = model.Architecture()
     label = train._run_identity(train.TrainConfig(), d, arch)["settings"]
     as_set = train._run_identity(train.TrainConfig(target="set"), d, arch)["settings"]
-  assert "target" not in label and as_set["target"] == "set"  # label runs: the old identity
+  assert label["target"] == "label" and as_set["target"] == "set"
   train.fit(train.TrainConfig(epochs=1, target="set"), data, tmp_path / "s")
   with pytest.raises(checkpoint.CheckpointError, match="other settings"):
     train.fit(train.TrainConfig(epochs=2), data, tmp_path / "s", resume=True)
@@ -288,7 +288,7 @@ def test_wider_encoders_train_and_fly_and_the_thesis_filters_keep_old_identities
     assert Policy(out, camera="fisheye").batch(rows["images"], rows["sensors"], rows["prev_commands"]).shape == (4,)
     for arch in ("thesis", "recurrent"):
       plain = train._run_identity(train.TrainConfig(arch=arch, filters=[8, 16, 8, 32]), d, model.Architecture())
-      assert "filters" not in plain["settings"]  # runs from before the option resume as they were
+      assert plain["settings"]["filters"] == [8, 16, 8, 32]  # (as the checkpoint stores it)
   recurrent = train.TrainConfig(epochs=1, arch="recurrent", hidden=8, batch=4, filters=(4, 4, 4, 8))
   train.fit(recurrent, data, tmp_path / "rec")
   rec = json.loads((tmp_path / "rec" / "model.json").read_text())

@@ -1,7 +1,7 @@
 """Starting a wider encoder from a trained narrower one (checkpoint.widen, dagger --init with more
 --filters): the same commands at first, new channels that learn, and a clear refusal otherwise."""
 
-import argparse
+import dataclasses
 
 import jax
 import jax.numpy as jnp
@@ -10,6 +10,7 @@ import pytest
 
 from tello_mj.cli import dagger as dagger_cli
 from tello_mj.cli.common import CliError
+from tello_mj.pipeline import dagger
 from train_jax import checkpoint, model, recurrent
 
 SMALL = dict(height=32, width=32, kernels=(3, 3, 3, 1))  # (32x32 -> 1x1 features: quick to compile)
@@ -102,11 +103,12 @@ def test_another_network_is_refused_by_name():
 def test_dagger_init_takes_a_narrower_model_with_more_filters(tmp_path):
   checkpoint.save_model(tmp_path, _params(0, NARROW),
                         {"architecture": NARROW.to_dict(), "kind": "recurrent"})
-  args = argparse.Namespace(init=tmp_path, arch="recurrent", hidden=8, prev_commands=2, filters=(4, 8, 6, 8))
-  dagger_cli._check_init(args)  # wider: accepted
-  for filters in ((2, 4, 2, 2), (4, 8, 6)):
+  wider = dagger.training(arch="recurrent", hidden=8, filters=(4, 8, 6, 8))
+  dagger_cli._check_init(dagger.DaggerConfig(rounds=1, samples_per_round=9, init=str(tmp_path), train=wider))
+  for filters in ((2, 4, 2, 2), (4, 8, 1, 8)):
     with pytest.raises(CliError, match=r"filters 2,4,2,4; give the same filters \(or, each, more"):
-      dagger_cli._check_init(argparse.Namespace(**{**vars(args), "filters": filters}))
+      dagger_cli._check_init(dagger.DaggerConfig(rounds=1, samples_per_round=9, init=str(tmp_path),
+                                                 train=dataclasses.replace(wider, filters=filters)))
 
 
 def test_training_from_a_narrower_model_starts_from_its_commands(tmp_path):

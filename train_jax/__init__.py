@@ -1,4 +1,5 @@
 """Pure-JAX learning for tello-mj (no flax, no optax): the thesis CNN (`model`), a hand-written Adam
 (`adam`), the training loop (`train`), metrics, checkpoints, and a trained model as a flight policy
 (`policy`). It reads datasets through `tello_mj.pipeline.dataset`; tello-mj itself reaches this
-package only from its command line."""
+package from its command line, and for `config.TrainConfig` (no learning library), which a
+DAgger config holds."""

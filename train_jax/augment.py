@@ -17,8 +17,6 @@ import dataclasses
 import cv2
 import numpy as np
 
-from tello_mj.choices import BLUR_ON  # train.TrainConfig.augment_blur_on: what the blur acts on
-
 STREAM = 0xA06  # keeps the augmentation's draws apart from the batches' shuffling
 GREY_TWIN = "grey_twin"  # a packed column of flight batches: the step belongs to a grey twin (`flight_batches`)
 
@@ -43,18 +41,6 @@ class Photometric:
   @classmethod
   def none(cls) -> "Photometric":
     return cls(gain=(1.0, 1.0), gamma=(1.0, 1.0), black=(0.0, 0.0), white=(1.0, 1.0), noise=0.0)
-
-
-def check_options(augment: bool, augment_blur: float, blur_on: str, arch: str) -> None:
-  """ValueError unless a training's augmentation options fit together: a blur (non-negative) with
-  augment, `blur_on` one of BLUR_ON, and "looks" (the drawn looks' flights, not their grey twins)
-  with a blur and the recurrent pilot, whose batches are whole flights."""
-  if augment_blur < 0 or (augment_blur and not augment):
-    raise ValueError(f"augment_blur must be non-negative and needs augment, got {augment_blur}")
-  if blur_on not in BLUR_ON:
-    raise ValueError(f"augment_blur_on must be one of {', '.join(BLUR_ON)}, got {blur_on!r}")
-  if blur_on == "looks" and not (augment_blur > 0 and arch == "recurrent"):
-    raise ValueError("augment_blur_on 'looks' needs augment_blur and arch 'recurrent'")
 
 
 def tone_tables(n: int, rng: np.random.Generator, p: Photometric = Photometric()) -> np.ndarray:

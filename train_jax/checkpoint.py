@@ -14,7 +14,7 @@ import numpy as np
 from tello_mj.pipeline import files
 
 MODEL_VERSION = 1
-RESUME_VERSION = 1
+RESUME_VERSION = 2  # 2: the whole TrainConfig in its identity, the best score as best_score
 
 
 # What a damaged .npz or .json raises: a truncated zip, a bad CRC, a missing member, bad JSON.

@@ -36,7 +36,7 @@ from tello_mj.choices import INPUT_NORMS
 SIGMA = 4.0  # px at 160x120: the neighbourhood (not tuned: the value of the first measurement, docs/decisions.md)
 SCALE = 32.0  # grey levels a unit of normalised contrast (+-4 spreads fit in 0..255)
 EPS = 1e-3  # (of [0, 1] grey squared) keeps flat regions from being amplified into noise
-LOWPASS_SIGMA = 1.0  # px at 160x120 (docs/decisions.md, "Low-pass input": 1.0 kept more than 1.5 per step)
+LOWPASS_SIGMA = 1.0  # px at 160x120 (CHANGELOG.md, "Low-pass input": 1.0 kept more than 1.5 per step)
 EXPOSURE_MEAN = 128.0  # grey levels: mid-grey (the grey room's frames: median mean 130, docs/decisions.md)
 
 

@@ -15,14 +15,15 @@ import jax.numpy as jnp
 import numpy as np
 
 from tello_mj.actions import N_ACTIONS
+from train_jax.config import FILTERS, KERNELS, check_filters  # noqa: F401 (API)
 
 
 @dataclasses.dataclass(frozen=True)
 class Architecture:
   height: int = 120
   width: int = 160
-  filters: tuple = (8, 16, 8, 32)
-  kernels: tuple = (3, 3, 5, 7)
+  filters: tuple = FILTERS
+  kernels: tuple = KERNELS
   dense: tuple = (32, 32)
   n_sensors: int = 3
   n_prev: int = 2  # previous commands in the input (the thesis: 2; `--arch history`: more)
@@ -52,13 +53,6 @@ class Architecture:
     if d["frames"] == 1:  # as model.json files written before stacked frames existed
       del d["frames"]
     return d
-
-
-def check_filters(filters, kernels=Architecture.kernels) -> None:
-  """An encoder's filters: one positive count for each of its convolutions (`train --filters`)."""
-  if len(filters) != len(kernels) or not all(isinstance(f, int) and f > 0 for f in filters):
-    raise ValueError(f"filters must be {len(kernels)} positive counts (one for each convolution), "
-                     f"got {tuple(filters)}")
 
 
 def _glorot(key, shape, fan_in, fan_out):

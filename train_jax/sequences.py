@@ -11,7 +11,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from tello_mj.pipeline.dataset import ROUND_STRIDE, TWIN_OFFSET, Dataset, DatasetError
+from tello_mj.pipeline.dataset import Dataset, DatasetError
 from train_jax import adam, augment, contrast, loss, metrics, recurrent
 
 PAD_TO = 8  # flights are padded to a multiple of this many steps (fewer shapes to compile)
@@ -54,13 +54,13 @@ class FlightBatches:
     rows = data.read(data.split_indices(split))  # (with the label's bit as the optimal set of a version 1 file)
     rows["images"] = contrast.apply(rows["images"], norm)
     starts = np.concatenate([[0], np.cumsum(flights["n_samples"])[:-1]])
-    grey = grey_twins(flights["index"])
+    grey = flights["twin_of"] >= 0  # dagger twins: the grey twins
     if mark_twins:
       if not grey.any():
         raise DatasetError(f"the {split} split of {data.path} holds no grey twin to keep sharp; "
                            "collect it with dagger --oracle teacher --twins")
       rows[augment.GREY_TWIN] = np.repeat(grey, flights["n_samples"])
-    pairs = twin_rows(flights["index"]) if twins else None
+    pairs = twin_rows(flights) if twins else None
     if pairs is not None and not (pairs >= 0).any():
       raise DatasetError(f"the {split} split of {data.path} holds no flight with its grey twin; "
                          "collect it with dagger --oracle teacher --twins")
@@ -140,16 +140,11 @@ def normalised(batches, norm: str):
     yield batch if norm == "none" else {**batch, "images": contrast.apply(batch["images"], norm)}
 
 
-def grey_twins(index: np.ndarray) -> np.ndarray:
-  """For each flight (its `index` column), whether it is a grey twin of dagger --twins."""
-  return np.asarray(index) % ROUND_STRIDE >= TWIN_OFFSET
-
-
-def twin_rows(index: np.ndarray) -> np.ndarray:
-  """For each flight (its `index` column), the position of its grey twin in `index` (-1: none): the
-  flight whose index is its own + TWIN_OFFSET."""
-  where = {int(k): i for i, k in enumerate(index)}
-  return np.array([where.get(int(k) + TWIN_OFFSET, -1) for k in index], np.int64)
+def twin_rows(flights: np.ndarray) -> np.ndarray:
+  """For each row of a flights table, the position of its grey twin in it (-1: none): the row whose
+  `twin_of` is its index."""
+  where = {int(of): i for i, of in enumerate(flights["twin_of"]) if of >= 0}
+  return np.array([where.get(int(k), -1) for k in flights["index"]], np.int64)
 
 
 def twin_kl(logits: jax.Array, mask: jax.Array) -> jax.Array:

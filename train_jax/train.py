@@ -13,13 +13,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from tello_mj.choices import ARCHS, TARGETS
 from tello_mj.pipeline import configs, files
 from tello_mj.pipeline.dataset import Dataset, DatasetError
 from tello_mj.pipeline.progress import Progress
-from train_jax import adam, augment, compiled, contrast, history, metrics, model, recurrent, sequences
+from train_jax import adam, augment, compiled, history, metrics, model, recurrent, sequences
 from train_jax import checkpoint as ckpt
 from train_jax.batches import Batches
+from train_jax.config import TrainConfig  # noqa: F401 (API)
 from train_jax.loss import (  # noqa: F401 (API)
   evaluate,
   evaluate_rows,
@@ -32,62 +32,6 @@ from train_jax.loss import (  # noqa: F401 (API)
   with_targets,
 )
 
-
-@dataclasses.dataclass(frozen=True)
-class TrainConfig:
-  epochs: int = 100
-  batch: int = 32
-  patience: int = 10  # epochs without a better validation macro-F1 before stopping
-  seed: int = 0
-  lr: float = 1e-3
-  class_weights: tuple = (8.0, 8.0, 1.0, 1.6, 1.6)  # takeoff, land, forward, cw, ccw
-  l2: float = 0.005
-  cache_bytes: int = 4 << 30  # a training split at most this big is held in memory
-  bf16: bool = False
-  target: str = "label"  # "label": the search's command; "set": any command of its optimal set
-  arch: str = "thesis"  # "thesis": the thesis CNN on one step; "recurrent": train_jax.recurrent on
-  # whole flights; "history": the thesis CNN with more of the flight's past (train_jax.history)
-  hidden: int = 64  # GRU state size (arch "recurrent")
-  prev_commands: int = 2  # previous commands in the recurrent network's input: 2, or 0 (memory only)
-  history: int = 8  # previous commands in the input (arch "history"; the thesis network has 2)
-  frames: int = 1  # stacked frames (arch "history")
-  augment: bool = False  # photometric augmentation of training images (train_jax.augment)
-  augment_blur: float = 0.0  # with augment: the largest lens blur it draws (sigma, pixels; 0: none)
-  augment_blur_on: str = "all"  # or "looks": the grey twins of dagger --twins stay sharp (augment.BLUR_ON)
-  filters: tuple = model.Architecture.filters  # the encoder's four convolutions (every arch)
-  consistency: float = 0.0  # "recurrent": weight of the KL from each flight's grey twin's policy to its
-  # own (sequences.twin_kl; a dataset of dagger --twins); 0: none
-  input_norm: str = "none"  # "recurrent": the fixed filter before its encoder (train_jax.contrast.NORMS)
-
-  def __post_init__(self):
-    for name in ("epochs", "batch", "patience", "hidden", "frames"):
-      if getattr(self, name) <= 0:
-        raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
-    if self.target not in TARGETS:
-      raise ValueError(f"target must be one of {', '.join(TARGETS)}, got {self.target!r}")
-    if self.arch not in ARCHS:
-      raise ValueError(f"arch must be one of {', '.join(ARCHS)}, got {self.arch!r}")
-    if self.arch != "thesis" and self.bf16:
-      raise ValueError("bf16 is for the thesis network only")
-    if self.history < 2:
-      raise ValueError(f"history must be at least 2 commands, got {self.history}")
-    if self.prev_commands not in (0, 2):
-      raise ValueError(f"prev_commands must be 0 or 2, got {self.prev_commands}")
-    augment.check_options(self.augment, self.augment_blur, self.augment_blur_on, self.arch)
-    if not (self.lr > 0 and self.l2 >= 0):
-      raise ValueError(f"lr must be positive and l2 non-negative, got lr {self.lr}, l2 {self.l2}")
-    if self.consistency < 0 or (self.consistency and self.arch != "recurrent"):
-      raise ValueError(f"consistency must be non-negative and is for arch 'recurrent', got {self.consistency}")
-    if self.consistency and self.batch % 2:
-      raise ValueError(f"consistency puts each flight and its twin in one batch: give an even batch, not {self.batch}")
-    contrast.check(self.input_norm)
-    if self.input_norm != "none" and self.arch != "recurrent":
-      raise ValueError(f"input_norm {self.input_norm!r} is for arch 'recurrent' only, not for arch {self.arch!r}")
-    model.check_filters(self.filters)
-    object.__setattr__(self, "filters", tuple(self.filters))  # a list compares unequal to the default
-
-
-KIND_SETTINGS = {"thesis": (), "recurrent": ("hidden", "prev_commands"), "history": ("history", "frames")}
 SELECT_BY = {"label": "macro_f1", "set": "set_accuracy"}  # validation score that picks the best epoch
 
 
@@ -102,30 +46,20 @@ def dataset_hash(data: Dataset) -> str:
 def _run_identity(config: TrainConfig, data: Dataset, arch) -> dict:
   """What a resumed run must share with the interrupted one (all but the epoch budget)."""
   settings = {k: v for k, v in dataclasses.asdict(config).items() if k not in ("epochs", "cache_bytes")}
-  if settings["target"] == "label":  # as checkpoints written before `target` existed
-    del settings["target"]
-  for name in {"hidden", "prev_commands", "history", "frames"} - set(KIND_SETTINGS[config.arch]):  # another kind's
-    del settings[name]
-  if settings.get("prev_commands") == 2:  # as checkpoints written before `prev_commands` existed
-    del settings["prev_commands"]
-  defaults = (("arch", "thesis"), ("augment", False), ("augment_blur", 0.0), ("augment_blur_on", "all"),
-              ("filters", model.Architecture.filters), ("consistency", 0.0), ("input_norm", "none"))
-  for name, default in defaults:  # as checkpoints written before them
-    if settings[name] == default:
-      del settings[name]
+  settings["batch"] = config.batch_size
   identity = {"settings": settings, "dataset": dataset_hash(data), "architecture": arch.to_dict()}
   return json.loads(json.dumps(identity))  # as the checkpoint stores it (lists, not tuples)
 
 
 def run_epoch(state: adam.AdamState, batches, weights, config: TrainConfig, on_step=None):
-  """One pass of `train_step` over `batches` (dicts of rows, padded here to config.batch).
+  """One pass of `train_step` over `batches` (dicts of rows, padded here to config.batch_size).
 
   on_step: called as on_step(step, state, loss, rows in the batch) after each step.
   Returns (state, [loss of each step]).
   """
   losses = []
   for step, rows in enumerate(batches):
-    state, loss = train_step(state, pad_batch(rows, config.batch), weights, config.l2, config.lr,
+    state, loss = train_step(state, pad_batch(rows, config.batch_size), weights, config.l2, config.lr,
                              config.bf16, config.target)
     losses.append(loss)
     if on_step is not None:
@@ -148,7 +82,7 @@ class _Thesis:
   def __init__(self, config: TrainConfig, data: Dataset):
     self.config, self.data = config, data
     self.arch = model.Architecture(height=data.image_shape[0], width=data.image_shape[1], filters=config.filters)
-    self.train = Batches(data, "train", config.batch, config.seed, config.cache_bytes)
+    self.train = Batches(data, "train", config.batch_size, config.seed, config.cache_bytes)
     for split in ("val", "test"):
       if not len(data.split_indices(split)):
         raise DatasetError(f"the {split} split of {data.path} is empty; collect more flights")
@@ -172,9 +106,9 @@ class _Recurrent:
     self.arch = recurrent.RecurrentArchitecture(height=data.image_shape[0], width=data.image_shape[1],
                                                 hidden=config.hidden, n_prev=config.prev_commands,
                                                 filters=config.filters, input_norm=config.input_norm)
-    self.train = sequences.FlightBatches.read(data, "train", config.batch, twins=config.consistency > 0,
+    self.train = sequences.FlightBatches.read(data, "train", config.batch_size, twins=config.consistency > 0,
                                               mark_twins=config.augment and config.augment_blur_on == "looks")
-    self.splits = {split: sequences.FlightBatches.read(data, split, config.batch, norm=config.input_norm)
+    self.splits = {split: sequences.FlightBatches.read(data, split, config.batch_size, norm=config.input_norm)
                    for split in ("val", "test")}
 
   def init(self, key):
@@ -202,7 +136,7 @@ class _History(_Thesis):
     self.config, self.history = config, history
     self.arch = model.Architecture(height=data.image_shape[0], width=data.image_shape[1],
                                    n_prev=config.history, frames=config.frames, filters=config.filters)
-    self.splits = {split: history.HistoryBatches(data, split, config.batch if split == "train" else 1,
+    self.splits = {split: history.HistoryBatches(data, split, config.batch_size if split == "train" else 1,
                                                  self.arch, config.seed) for split in SPLIT_NAMES}
     self.train = self.splits["train"]
 
@@ -238,7 +172,7 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
       state = adam.AdamState(ckpt.unflatten(arrays, "p_"), ckpt.unflatten(arrays, "m_"),
                              ckpt.unflatten(arrays, "v_"), jnp.asarray(meta["step"], jnp.int32))
       best, history = ckpt.unflatten(arrays, "best_"), meta["history"]
-      best_score, bad = meta["best_f1"], meta["bad_epochs"]
+      best_score, bad = meta["best_score"], meta["bad_epochs"]
     else:
       fresh = recipe.init(jax.random.PRNGKey(config.seed))
       state = adam.init(fresh if init is None else ckpt.starting_point(init, fresh))
@@ -271,7 +205,7 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
                       **{f"val_{k}": v for k, v in val.items() if k.startswith("set_accuracy_")}})  # by look
       ckpt.save_resume(out / "checkpoint.npz", ckpt.resume_arrays(state, best),
                        {"identity": identity, "step": int(state.step), "history": history,
-                        "best_f1": best_score, "bad_epochs": bad})  # key kept: older checkpoints
+                        "best_score": best_score, "bad_epochs": bad})
       files.write_json(out / "history.json", history, then=ckpt.RESUME)
     test = recipe.evaluate(best, "test")
     card = {"architecture": arch.to_dict(), "input": {"height": arch.height, "width": arch.width},
@@ -291,10 +225,9 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
 
 
 def fit_dagger_round(data_path, run_dir, previous_run, config) -> dict:
-  """A DAgger round's training (tello_mj.pipeline.dagger.Learner.fit): from the previous round's
-  weights when there is one (round 0: the config's `init` model's, if any), with every setting the
-  DaggerConfig shares with TrainConfig (batches of 8 whole flights for the recurrent network, 32
-  samples otherwise). A stopped run's checkpoint in run_dir is resumed, a damaged one dropped."""
+  """A DAgger round's training (tello_mj.pipeline.dagger.Learner.fit) with the DaggerConfig's own
+  TrainConfig, from the previous round's weights when there is one (round 0: the config's `init`
+  model's, if any). A stopped run's checkpoint in run_dir is resumed, a damaged one dropped."""
   resume, resumed_s = pathlib.Path(run_dir) / "checkpoint.npz", 0.0
   if resume.exists():
     try:
@@ -302,9 +235,7 @@ def fit_dagger_round(data_path, run_dir, previous_run, config) -> dict:
     except ckpt.CheckpointError:
       resume.unlink()  # the round's training starts over
   init = None if previous_run is None else ckpt.load_model(previous_run)[0]
-  shared = {f.name: getattr(config, f.name) for f in dataclasses.fields(TrainConfig) if hasattr(config, f.name)}
-  train_config = TrainConfig(**shared, batch=8 if config.arch == "recurrent" else 32)
-  return {**fit(train_config, data_path, run_dir, resume=resume.exists(), init=init), "resumed_s": resumed_s}
+  return {**fit(config.train, data_path, run_dir, resume=resume.exists(), init=init), "resumed_s": resumed_s}
 
 
 def dagger_learner():

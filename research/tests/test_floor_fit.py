@@ -21,7 +21,8 @@ def test_a_dagger_flights_floor_is_drawn_again_from_its_seed_and_redraws():
   rng = flight.dagger_rng(3, round_index, k)
   for _ in range(redraws + 1):
     params = scene.sample_scene(RoomConfig(), rng, appearance="random")
-  record = {"index": round_index * dagger.ROUND_STRIDE + k, "redraws": redraws, "n_obstacles": len(params.obstacles)}
+  record = {"index": round_index * dagger.ROUND_STRIDE + k, "round": round_index, "redraws": redraws,
+            "n_obstacles": len(params.obstacles)}
   grey = 0.299 * params.appearance.surface("floor").rgb[0] + 0.587 * params.appearance.surface("floor").rgb[1] \
       + 0.114 * params.appearance.surface("floor").rgb[2]
   assert study.floor_grey(config, record) == pytest.approx(grey)

@@ -270,7 +270,7 @@ def test_the_sampling_study_forgets_each_flight_and_writes_its_rows():
   import numpy as np
 
   from research import sampling_study
-  from tello_mj.cli.common import SHIPPED_MODEL
+  from tello_mj.models import SHIPPED_MODEL
   from tello_mj.pipeline import flight
 
   policy = sampling_study.SampledPolicy(SHIPPED_MODEL, 0.5)  # the recurrent pilot: a state between commands

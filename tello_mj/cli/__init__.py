@@ -4,7 +4,8 @@ Errors a user can fix become one line on stderr and exit code 2."""
 import sys
 
 from tello_mj.cli import collect, dagger, evaluate, fly, gen_scene, serve, train
-from tello_mj.cli.common import SHIPPED_MODEL, CliError, Parser  # noqa: F401 (SHIPPED_MODEL: public)
+from tello_mj.cli.common import CliError, Parser
+from tello_mj.models import SHIPPED_MODEL  # noqa: F401 (public)
 from tello_mj.sim import gl
 
 SUBCOMMANDS = (gen_scene, collect, train, evaluate, fly, dagger, serve)

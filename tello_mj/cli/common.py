@@ -7,13 +7,11 @@ import pathlib
 import sys
 
 from tello_mj.choices import USER_APPEARANCES
+from tello_mj.models import SHIPPED_MODEL
 from tello_mj.pipeline import cluster, parallel
 
 # camera.PRESETS + FISHEYES, named without importing MuJoCo
 PRESET_NAMES = ("front", "bottom", "diagonal", "half", "fisheye", "fisheye-true")
-MODELS = pathlib.Path(__file__).resolve().parent.parent / "models"
-SHIPPED_MODEL = MODELS / "tello-fisheye"  # the default pilot (the recurrent one)
-THESIS_MODEL = MODELS / "tello-fisheye-thesis"  # the thesis network, shipped beside it for the reproduction table
 POLICIES = ("model", "oracle", "random")
 MAX_SEED = 2**63 - 1  # every command: seeds are 0..2**63-1 (they are stored as int64)
 MAX_SAMPLES = 100_000_000  # ~800 GB of images: far past any study, short of a typo

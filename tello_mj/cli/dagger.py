@@ -74,11 +74,12 @@ def _trained_card(option: str, directory: pathlib.Path, part: str) -> tuple[dict
 def _check_init(config) -> None:
   """CliError unless `init` holds a model of the network the config asks for (before any flight)."""
   card, arch = _trained_card("--init", pathlib.Path(config.init), "architecture")
+  train = config.train
   theirs = {"arch": card.get("kind", "thesis"), "filters": tuple(arch.get("filters", ()))}
-  ours = {"arch": config.arch, "filters": tuple(config.filters)}
-  if config.arch == "recurrent":
-    theirs["hidden"], ours["hidden"] = arch.get("hidden"), config.hidden
-    theirs["prev_commands"], ours["prev_commands"] = arch.get("n_prev"), config.prev_commands
+  ours = {"arch": train.arch, "filters": tuple(train.filters)}
+  if train.arch == "recurrent":
+    theirs["hidden"], ours["hidden"] = arch.get("hidden"), train.hidden
+    theirs["prev_commands"], ours["prev_commands"] = arch.get("n_prev"), train.prev_commands
   wider = len(ours["filters"]) == len(theirs["filters"]) and all(
       a >= b for a, b in zip(ours["filters"], theirs["filters"]))
   for field, value in theirs.items():
@@ -98,12 +99,16 @@ def _check_teacher(config) -> None:
 
 def _dagger(args: argparse.Namespace) -> None:
   from tello_mj.pipeline import dagger
-  fields = config_fields(args, ("rounds", "samples_per_round", "first_round_samples", "seed", "arch", "epochs",
-                                "oracle", "appearance"))
+  fields = config_fields(args, ("rounds", "samples_per_round", "first_round_samples", "seed", "oracle", "appearance"))
   fields |= {name: str(getattr(args, name)) for name in ("teacher", "init") if getattr(args, name) is not None}
   for option in ("rounds", "samples_per_round"):
     if option not in fields:
       raise CliError(f"the following arguments are required: --{option.replace('_', '-')} (or {option} in --config)")
+  train = {name: getattr(args, name) for name in ("arch", "epochs", "seed") if getattr(args, name) is not None}
+  if train:  # (--seed: the rooms' and the training's)
+    if not isinstance(fields.get("train", {}), dict):
+      raise CliError(f"field 'train' must be an object of TrainConfig fields, got {fields['train']!r}")
+    fields["train"] = fields.get("train", {}) | train
   config = build_config(dagger.DaggerConfig, fields)
   if config.init is not None:
     _check_init(config)

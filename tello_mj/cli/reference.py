@@ -42,7 +42,11 @@ def _fields(cls) -> list[str]:
 def _default(field) -> str:
   if field.default is not dataclasses.MISSING:
     value = field.default
-    return repr(value) if not dataclasses.is_dataclass(value) else f"{type(value).__name__}()"
+    if not dataclasses.is_dataclass(value):
+      return repr(value)
+    changed = [f"{f.name}={getattr(value, f.name)!r}" for f in dataclasses.fields(value)
+               if getattr(value, f.name) != f.default]  # (the fields it sets)
+    return f"{type(value).__name__}({', '.join(changed)})"
   return "(required)"
 
 
@@ -53,9 +57,10 @@ def page() -> str:
   for name, text in help_texts().items():
     lines += [f"## `tello-mj{' ' + name if name else ''}`", "", "```", text, "```", ""]
   lines += ["## Config fields", "",
-            "`train --config` takes TrainConfig's fields (train_jax/train.py, where each is explained), "
-            "`dagger --config` DaggerConfig's (tello_mj/pipeline/dagger.py); nested configs (`camera`, `room`, "
-            "`drone`) are objects of their own fields (tello_mj/sim/config.py).", "",
+            "`train --config` takes TrainConfig's fields (train_jax/config.py, where each is explained), "
+            "`dagger --config` DaggerConfig's (tello_mj/pipeline/dagger.py); nested configs are objects of their own "
+            "fields: a DAgger run's `train` (TrainConfig's fields, over its default shown below), `camera`, `room` "
+            "and `drone` (tello_mj/sim/config.py).", "",
             *_fields(TrainConfig), *_fields(DaggerConfig)]
   return "\n".join(lines).rstrip() + "\n"
 

@@ -51,15 +51,13 @@ def _train(args: argparse.Namespace) -> None:
   fields = config_fields(args, ("arch", "epochs", "batch", "patience", "seed", "augment"))
   if args.cache_gb is not None:
     fields["cache_bytes"] = round(args.cache_gb * 2**30)
-  if "batch" not in fields:
-    fields["batch"] = 8 if fields.get("arch") == "recurrent" else 32
   config = build_config(train.TrainConfig, fields)
   recurrent = config.arch == "recurrent"
   with dataset.Dataset(args.data) as data:  # a bad file: one line, exit 2
     n_train = len(data.split_flights("train")) if recurrent else len(data.split_indices("train"))
   unit = "flights" if recurrent else "samples"
-  if n_train and config.batch > n_train:
-    raise CliError(f"batch {config.batch:,} is larger than the train split ({n_train:,} {unit} of "
+  if n_train and config.batch_size > n_train:
+    raise CliError(f"batch {config.batch_size:,} is larger than the train split ({n_train:,} {unit} of "
                    f"{args.data}); use --batch {n_train:,} or less")
   writable_dir(args.out)
   try:

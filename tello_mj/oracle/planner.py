@@ -48,11 +48,6 @@ def make_problem(drone: Drone, params: SceneParams, radius: float = GOAL_RADIUS)
                  key_offset=round(math.degrees(yaw) / 10))
 
 
-def is_goal(x: float, y: float, problem: Problem) -> bool:
-  gx, gy = problem.goal
-  return (x - gx) ** 2 + (y - gy) ** 2 < problem.radius**2
-
-
 def backtrack(parents: dict, node) -> list[int]:
   """The actions from the start to `node`, by `parents[node] = (parent node, action)` (start: None)."""
   path = []

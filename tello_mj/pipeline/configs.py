@@ -38,34 +38,41 @@ def read(path: pathlib.Path) -> dict:
   return fields
 
 
-def build(cls, fields: dict, where: str = ""):
+def build(cls, fields: dict, where: str = "", base=None):
   """`cls(**fields)`, each field checked against its annotation (nested dataclasses from objects,
-  tuples from lists); ConfigError naming the first field that is unknown or of another type, and
-  the dataclass's own checks as ConfigError too."""
+  over the field's default; tuples from lists), or `base` with `fields` replaced; ConfigError naming
+  the first field that is unknown or of another type, and the dataclass's own checks as ConfigError too."""
   known = {f.name: f for f in dataclasses.fields(cls)}
   unknown = sorted(set(fields) - set(known))
   if unknown:
     raise ConfigError(f"unknown field '{where}{unknown[0]}' of {cls.__name__}; its fields: {', '.join(known)}")
-  values = {name: _value(known[name].type, value, f"{where}{name}") for name, value in fields.items()}
+  values = {name: _value(known[name], value, f"{where}{name}") for name, value in fields.items()}
   try:
-    return cls(**values)
+    return cls(**values) if base is None else dataclasses.replace(base, **values)
   except (TypeError, ValueError) as e:
     raise ConfigError(f"{cls.__name__}: {e}") from None
 
 
-def _value(kind, value, name: str):
-  """`value` as a field of type `kind` wants it."""
+def _value(field: dataclasses.Field, value, name: str):
+  """`value` as `field` wants it."""
+  kind = field.type
   if dataclasses.is_dataclass(kind):
     if isinstance(value, kind):
       return value
     if not isinstance(value, dict):
       raise ConfigError(f"field {name!r} must be an object of {kind.__name__} fields, got {value!r}")
-    return build(kind, value, f"{name}.")
+    base = field.default if isinstance(field.default, kind) else None
+    return build(kind, value, f"{name}.", base)
+  return _typed(kind, value, name)
+
+
+def _typed(kind, value, name: str):
+  """`value` as a field of type `kind` wants it."""
   options = typing.get_args(kind) if typing.get_origin(kind) in (types.UnionType, typing.Union) else ()
   if options:
     if value is None and type(None) in options:
       return None
-    return _value(next(o for o in options if o is not type(None)), value, name)
+    return _typed(next(o for o in options if o is not type(None)), value, name)
   base = typing.get_origin(kind) or kind
   ok = {bool: lambda v: isinstance(v, bool),
         int: lambda v: isinstance(v, int) and not isinstance(v, bool),

@@ -37,18 +37,29 @@ from collections.abc import Callable
 
 import numpy as np
 
-from tello_mj.choices import BLUR_ON, INPUT_NORMS, ORACLES, SEARCHING_PRESETS
+from tello_mj.choices import ORACLES, SEARCHING_PRESETS
 from tello_mj.oracle.labeller import optimal_set, search
-from tello_mj.pipeline import evaluate, files, flight, parallel, report
+from tello_mj.pipeline import configs, evaluate, files, flight, parallel, report
 from tello_mj.pipeline.collect import CollectConfig, Collector, Flight
-from tello_mj.pipeline.dataset import ROUND_STRIDE, TWIN_OFFSET, DatasetWriter
+from tello_mj.pipeline.dataset import DatasetWriter
 from tello_mj.pipeline.searching import SearchingOracle
 from tello_mj.pipeline.teacher import Teacher
 from tello_mj.sim.appearance import check_mode
 from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
 from tello_mj.sim.rig import Rig
+from train_jax.config import TrainConfig
 
 RESUME = "free space and rerun the same command to resume at the last finished round"
+ROUND_STRIDE = 10_000_000  # a flight's index in the file, unique: round r's flight k at r * ROUND_STRIDE + k,
+TWIN_OFFSET = ROUND_STRIDE // 2  # its grey twin's + TWIN_OFFSET (the file's `round` and `twin_of` say which)
+
+
+TRAIN = TrainConfig(epochs=10, target="set")  # a round's training where the config does not say
+
+
+def training(**fields) -> TrainConfig:
+  """A DAgger round's TrainConfig: TRAIN with `fields` replaced."""
+  return dataclasses.replace(TRAIN, **fields)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -56,30 +67,15 @@ class DaggerConfig:
   rounds: int
   samples_per_round: int
   first_round_samples: int | None = None  # round 0's oracle samples (default samples_per_round)
-  seed: int = 0
+  seed: int = 0  # the rooms' seed (the command line's --seed sets train.seed too)
   beta: float = 0.5  # the oracle acts with probability beta ** round
-  target: str = "set"  # training target (train.TrainConfig.target)
-  epochs: int = 10  # per round (early stopping with `patience` inside it)
-  patience: int = 10
-  arch: str = "thesis"  # the learner's network (train.TrainConfig.arch), with its own settings:
-  hidden: int = 64  # "recurrent": GRU state size
-  prev_commands: int = 2  # "recurrent": previous commands in its input (2, or 0: memory only)
-  history: int = 8  # "history": previous commands seen
-  frames: int = 1  # "history": stacked frames
-  augment: bool = False  # photometric augmentation of training images (train.TrainConfig.augment)
-  augment_blur: float = 0.0  # with augment: its largest lens blur (train.TrainConfig.augment_blur)
-  augment_blur_on: str = "all"  # "all" flights, or "looks": with twins, the grey twins stay sharp (BLUR_ON)
-  filters: tuple = (8, 16, 8, 32)  # the learner's encoder convolutions (train.TrainConfig.filters)
+  train: TrainConfig = TRAIN  # every round's training, as `tello-mj train`'s
   appearance: str = "default"  # the rooms' looks (tello_mj.sim.appearance.MODES)
   oracle: str = "optimal"  # the expert: "optimal" (knows the platform), "searching" or "teacher" (ORACLES)
   teacher: str | None = None  # oracle "teacher": the trained model's directory that labels
   twins: bool = False  # oracle "teacher": write each flight again with the teacher's grey-twin frames
-  consistency: float = 0.0  # with twins: weight of the loss tying a flight to its twin (train.TrainConfig)
   init: str | None = None  # a trained model's directory: round 0 trains from its weights (same network)
   init_flies: bool = False  # with init: round 0 flies that model as a later round would (DAgger continued)
-  lr: float = 1e-3  # Adam's step size in every round (train.TrainConfig.lr)
-  l2: float = 0.005  # weight of the kernels' squared sum in the loss in every round (train.TrainConfig.l2)
-  input_norm: str = "none"  # "recurrent": the fixed filter before its encoder (INPUT_NORMS; train.TrainConfig)
   eval_flights: int = 200
   eval_seed: int = 0
   max_commands: int = 100
@@ -88,43 +84,27 @@ class DaggerConfig:
   drone: DroneConfig = DroneConfig()
 
   def __post_init__(self):
-    for name in ("rounds", "samples_per_round", "epochs", "patience", "eval_flights", "max_commands"):
+    for name in ("rounds", "samples_per_round", "eval_flights", "max_commands"):
       if getattr(self, name) <= 0:
         raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
     if not 0.0 <= self.beta <= 1.0:
       raise ValueError(f"beta must be in [0, 1], got {self.beta}")
     if self.first_round_samples is not None and self.first_round_samples <= 0:
       raise ValueError(f"first_round_samples must be positive, got {self.first_round_samples}")
-    if self.arch not in ARCH_SETTINGS:
-      raise ValueError(f"arch must be one of {', '.join(ARCH_SETTINGS)}, got {self.arch!r}")
     if self.oracle not in ORACLES:
       raise ValueError(f"oracle must be one of {', '.join(ORACLES)}, got {self.oracle!r}")
     check_mode(self.appearance)
-    if self.augment_blur < 0 or (self.augment_blur and not self.augment):
-      raise ValueError(f"augment_blur must be non-negative and needs augment, got {self.augment_blur}")
-    if self.augment_blur_on not in BLUR_ON or (self.augment_blur_on == "looks" and not (
-        self.augment_blur and self.twins and self.arch == "recurrent")):
-      raise ValueError(f"augment_blur_on must be one of {', '.join(BLUR_ON)}, and 'looks' needs augment_blur, twins "
-                       f"and arch 'recurrent'; got {self.augment_blur_on!r}")
-    if len(self.filters) != 4 or min(self.filters) <= 0:
-      raise ValueError(f"filters must be 4 positive counts (one for each convolution), got {tuple(self.filters)}")
-    object.__setattr__(self, "filters", tuple(self.filters))  # a list compares unequal to the default
     if (self.oracle == "teacher") != (self.teacher is not None):
       raise ValueError("oracle 'teacher' needs teacher (a trained model's directory), and teacher needs it")
     if self.twins and self.teacher is None:
       raise ValueError("twins needs oracle 'teacher' (its grey-twin frames)")
-    if self.consistency < 0 or (self.consistency and not (self.twins and self.arch == "recurrent")):
-      raise ValueError(f"consistency must be non-negative and needs twins and arch 'recurrent', got {self.consistency}")
+    if (self.train.consistency or self.train.augment_blur_on == "looks") and not self.twins:
+      raise ValueError("train.consistency and train.augment_blur_on 'looks' act on grey twins: they need twins")
     if self.oracle == "searching" and self.camera.preset not in SEARCHING_PRESETS:
       raise ValueError(f"oracle 'searching' sees with a single pinhole view: camera preset "
                        f"{' or '.join(SEARCHING_PRESETS)}, not {self.camera.preset}")
     if self.init_flies and self.init is None:
       raise ValueError("init_flies needs init (the model that flies round 0)")
-    if not (self.lr > 0 and self.l2 >= 0):
-      raise ValueError(f"lr must be positive and l2 non-negative, got lr {self.lr}, l2 {self.l2}")
-    if self.input_norm not in INPUT_NORMS or (self.input_norm != "none" and self.arch != "recurrent"):
-      raise ValueError(f"input_norm must be one of {', '.join(INPUT_NORMS)} (other than none for arch 'recurrent' "
-                       f"only), got {self.input_norm!r} for arch {self.arch!r}")
 
   def model_flies(self, round_index: int) -> bool:
     """Whether a model flies round `round_index` (every round after 0; round 0 where init_flies)."""
@@ -141,17 +121,14 @@ class DaggerConfig:
     return self.samples_per_round
 
   def identity(self) -> dict:
-    """What a resumed run must share with the stopped one: everything but the round budget (and
-    the settings of networks it does not train; a thesis network's run as before `arch` existed)."""
-    unused = {"arch", "hidden", "prev_commands", "history", "frames"} - set(ARCH_SETTINGS[self.arch])
-    unused |= {f.name for f in dataclasses.fields(self)  # at their defaults: as runs made before the options
-               if f.name in LATER_OPTIONS and getattr(self, f.name) == f.default}
-    identity = {k: v for k, v in dataclasses.asdict(self).items()
-                if k not in {"rounds", "init", "teacher"} | unused}
-    if self.init is not None:  # its weights, wherever the directory lies
-      identity["init"] = weights_hash(self.init)
-    if self.teacher is not None:  # (as runs made before the option where there is none)
-      identity["teacher"] = weights_hash(self.teacher)
+    """What a resumed run must share with the stopped one: everything but the round budget and
+    where its models lie (their weights instead) and the training's memory cache."""
+    identity = configs.fields_of(self)
+    del identity["rounds"], identity["train"]["cache_bytes"]
+    identity["train"]["batch"] = self.train.batch_size
+    for name in ("init", "teacher"):
+      if getattr(self, name) is not None:  # its weights, wherever the directory lies
+        identity[name] = weights_hash(getattr(self, name))
     return identity
 
 
@@ -164,16 +141,6 @@ def weights_hash(model_dir) -> str:
   except OSError:
     raise ValueError(f"init {model_dir}: no trained model there (no model.npz); give a directory that "
                      "'tello-mj train' or 'tello-mj dagger' wrote a model into") from None
-
-
-ARCH_SETTINGS = {"thesis": (), "recurrent": ("arch", "hidden", "prev_commands"),
-                 "history": ("arch", "history", "frames")}
-# "optimal": the optimal-path search, which knows where the platform is (round 0 collects its
-# paths); "searching": tello_mj.pipeline.searching, which knows only what the flight's camera has
-# shown (round 0 flies it, as later rounds' flights with beta 1); "teacher": a trained pilot that sees
-# each state as the grey room (tello_mj.pipeline.teacher; round 0 flies it, as "searching").
-LATER_OPTIONS = ("appearance", "augment", "augment_blur", "augment_blur_on", "prev_commands", "oracle", "filters",
-                 "init_flies", "lr", "twins", "consistency", "l2", "input_norm")  # (identity: left out at defaults)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -246,7 +213,7 @@ class DaggerFlyer(Rig):
     c = self.config
     rng = flight.dagger_rng(c.seed, self.round, k)
     params, path, redraws = flight.solvable_scene(rng, self, f"DAgger flight {k}", appearance=c.appearance)
-    record = {"index": self.round * ROUND_STRIDE + k, "seed": c.seed, "redraws": redraws,
+    record = {"index": self.round * ROUND_STRIDE + k, "round": self.round, "seed": c.seed, "redraws": redraws,
               **self.scene_columns(params, path)}
     searcher = (SearchingOracle(c.camera) if c.oracle == "searching" else Teacher(self.teacher, self)
                 if c.oracle == "teacher" else None)  # (None: the pilot asks the optimal-path search)
@@ -255,8 +222,8 @@ class DaggerFlyer(Rig):
     labels, masks = np.array(pilot.labels, np.int8), np.array(pilot.masks, np.uint8)
     twin = None
     if c.twins:
-      twin = Flight({**record, "index": record["index"] + TWIN_OFFSET}, np.array(searcher.frames, np.uint8),
-                    log.sensors, log.prev_commands, labels, masks)
+      twin = Flight({**record, "index": record["index"] + TWIN_OFFSET, "twin_of": record["index"]},
+                    np.array(searcher.frames, np.uint8), log.sensors, log.prev_commands, labels, masks)
     return Flight(record, log.images, log.sensors, log.prev_commands, labels, masks, seconds=log.seconds,
                   poses=log.poses[:len(log)], twin=twin)
 
@@ -311,6 +278,9 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
   timing = []
   if state_path.exists():
     state = _read_state(state_path)
+    if "train" not in state["config"]:
+      raise ValueError(f"{out} holds a DAgger run of tello-mj before 0.1.0 (its training settings not under "
+                       "'train'), which cannot be resumed; use another --out")
     if state["config"] != json.loads(json.dumps(identity)):
       raise ValueError(f"{out} holds a DAgger run with other settings; use the same options "
                        "(--rounds may grow), or another --out")

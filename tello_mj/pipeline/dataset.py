@@ -1,18 +1,22 @@
 """The HDF5 dataset: schema, a durable flight-at-a-time writer, and a streaming reader.
 
-Layout (schema version 2):
+Layout (schema version 3):
   images         (N, H, W) uint8   grey camera frames, chunked and compressed
   sensors        (N, 3)    float32 height (m), distance from takeoff (m), commands since takeoff
   prev_commands  (N, 2)    int8    the two previous commands, most recent first; -1 = none
   labels         (N,)      int8    the optimal next command (0 takeoff .. 4 ccw)
   optimal        (N,)      uint8   every command that starts an optimal path, bit a for command a
   flight         (N,)      int32   index of the flight the sample belongs to
-  flights        (F,)      compound: FLIGHT_FIELDS, one row per flight
+  flights        (F,)      compound: FLIGHT_FIELDS, one row per flight: its `index` (unique in the
+                           file), its room, its samples, its DAgger `round` (0 for collect) and
+                           `twin_of`: the index of the flight whose grey twin it is (-1: none)
   attrs: schema_version, config (JSON of everything that made the file), n_samples, n_flights
 
 `n_samples`/`n_flights` are written after a flight's rows and flushed with them: a reader trusts
 them, not the dataset lengths, so a writer killed mid-flight leaves whole flights only.
-Version 1 files (no `optimal`) are still read, with the mask of the single label.
+Older files are still read: version 2 (a DAgger flight's round and twin only in its index, as
+r * 10,000,000 + k, twins + 5,000,000) with the columns filled from it; version 1 (no `optimal`)
+with the mask of the single label as well.
 """
 
 import json
@@ -21,14 +25,14 @@ import pathlib
 import h5py
 import numpy as np
 
-SCHEMA_VERSION = 2
-READABLE_VERSIONS = (1, 2)
+SCHEMA_VERSION = 3
+READABLE_VERSIONS = (1, 2, 3)
 FLIGHT_FIELDS = [("index", "<i8"), ("seed", "<i8"), ("redraws", "<i4"), ("n_obstacles", "<i2"),
                  ("obstacle_volume", "<f4"), ("start_distance", "<f4"), ("bfs_length", "<i2"),
-                 ("first_sample", "<i8"), ("n_samples", "<i4")]
+                 ("first_sample", "<i8"), ("n_samples", "<i4"), ("round", "<i4"), ("twin_of", "<i8")]
 FLIGHT_DTYPE = np.dtype(FLIGHT_FIELDS)
-ROUND_STRIDE = 10_000_000  # a DAgger flight's index: round r, flight k at r * ROUND_STRIDE + k
-TWIN_OFFSET = ROUND_STRIDE // 2  # a flight's grey twin (dagger `twins`): its index + TWIN_OFFSET
+FLIGHT_DEFAULTS = {"twin_of": -1}  # a record's fields it leaves out: 0, or this
+_V2_STRIDE = 10_000_000  # version 2: round r's flight k had index r * _V2_STRIDE + k, its twin + _V2_STRIDE // 2
 TABLE_CHUNK = 1024  # rows per chunk of the small uncompressed columns
 # Images: deflate at level 1. Deterministic (h5py's lzf leaves its hash table uninitialised, so the
 # same pixels could compress to other bytes), smaller than lzf and about as fast (docs/decisions.md).
@@ -234,7 +238,7 @@ class DatasetWriter:
       ds[start:start + n] = values
     row = np.zeros(1, FLIGHT_DTYPE)
     for key in FLIGHT_DTYPE.names:
-      row[key] = record.get(key, 0)
+      row[key] = record.get(key, FLIGHT_DEFAULTS.get(key, 0))
     row["first_sample"], row["n_samples"] = start, n
     flights = self._file["flights"]
     flights.resize(self.n_flights + 1, axis=0)
@@ -266,6 +270,21 @@ class DatasetWriter:
     self.close()
 
 
+def _flights_table(found: np.ndarray) -> np.ndarray:
+  """A file's flights table in FLIGHT_DTYPE: version 2's `round` and `twin_of` read from its index."""
+  if found.dtype == FLIGHT_DTYPE:
+    return found
+  table = np.zeros(len(found), FLIGHT_DTYPE)
+  for name in found.dtype.names:
+    if name in FLIGHT_DTYPE.names:
+      table[name] = found[name]
+  round_index, k = np.divmod(found["index"], _V2_STRIDE)
+  twin = k >= _V2_STRIDE // 2
+  table["round"] = round_index
+  table["twin_of"] = np.where(twin, found["index"] - _V2_STRIDE // 2, -1)
+  return table
+
+
 class Dataset:
   """Read-only view of a dataset file that streams batches from disk; a context manager.
 
@@ -284,7 +303,7 @@ class Dataset:
     self.n_samples = int(self._file.attrs["n_samples"])
     self.schema_version = int(self._file.attrs["schema_version"])
     self.config = _config(self._file, self.path)
-    self.flights = self._file["flights"][: int(self._file.attrs["n_flights"])]
+    self.flights = _flights_table(self._file["flights"][: int(self._file.attrs["n_flights"])])
     self.image_shape = tuple(self._file["images"].shape[1:])
 
   @property
