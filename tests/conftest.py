@@ -7,6 +7,10 @@ import threading
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("TELLO_MJ_COMPILE_CACHE", "off")  # training's compiled code stays out of ~/.cache
+# Most of the suite's time is XLA compiling each test's shapes: its LLVM optimisation level 1 (the
+# default 3) compiles faster and leaves the results within every test's tolerance, the flight loop's
+# recorded digests included (docs/decisions.md, "The suite runs in two processes").
+os.environ.setdefault("XLA_FLAGS", "--xla_backend_optimization_level=1")
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402

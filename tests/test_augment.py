@@ -69,7 +69,7 @@ def test_a_flights_steps_share_its_tone_in_the_recurrent_pilots_batches():
     augment.apply(batch["images"], np.random.default_rng(0), p, groups=np.zeros(3, int))
 
 
-def test_train_augment_is_part_of_the_run(tmp_path, capsys):
+def test_train_augment_is_part_of_the_run(tmp_path, capsys, monkeypatch):
   data = _fake_data(tmp_path / "d.h5")
   with dataset.Dataset(data) as d:
     plain = train._run_identity(train.TrainConfig(), d, model.Architecture())["settings"]
@@ -78,10 +78,12 @@ def test_train_augment_is_part_of_the_run(tmp_path, capsys):
   assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "a"), "--epochs", "1", "--augment"]) == 0
   card = json.loads((tmp_path / "a" / "model.json").read_text())
   assert card["train"]["augment"] is True
-  assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "r"), "--epochs", "1", "--arch",
-                   "recurrent", "--augment"]) == 0
-  card = json.loads((tmp_path / "r" / "model.json").read_text())
-  assert card["train"]["augment"] is True and card["kind"] == "recurrent"
+  seen = []  # (the recurrent pilot trains with augment in test_blur_looks.py)
+  monkeypatch.setattr(train, "fit", lambda config, *args, **kwargs: seen.append(config) or 1 / 0)
+  with pytest.raises(ZeroDivisionError):  # (stopped where it would train)
+    cli.main(["train", "--data", str(data), "--out", str(tmp_path / "r"), "--epochs", "1", "--arch", "recurrent",
+              "--augment"])
+  assert seen[0].augment is True and seen[0].arch == "recurrent" and seen[0].batch_size == 8
 
 
 def test_dagger_takes_augment_into_its_rounds_and_run_identity(tmp_path, capsys):

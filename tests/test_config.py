@@ -33,7 +33,7 @@ def test_a_config_is_built_from_its_fields_with_their_types_checked(tmp_path):
   assert configs.read(tmp_path / "run.json") == {"hidden": 8}  # a run's record: its config
 
 
-def test_a_run_made_with_another_runs_model_json_trains_the_same_config(tmp_path):
+def test_a_run_made_with_another_runs_model_json_trains_the_same_config(tmp_path, monkeypatch):
   data = _fake_data(tmp_path / "d.h5", n_flights=20)
   first = config_file(tmp_path / "first.json", arch="recurrent", hidden=8, batch=4, epochs=1, lr=3e-4,
                       filters=[4, 4, 4, 8])
@@ -44,9 +44,12 @@ def test_a_run_made_with_another_runs_model_json_trains_the_same_config(tmp_path
                    str(tmp_path / "a" / "model.json")]) == 0
   again = json.loads((tmp_path / "b" / "model.json").read_text())
   assert again["config"] == card["config"] and again["architecture"] == card["architecture"]
-  assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "c"), "--config",
-                   str(tmp_path / "a" / "model.json"), "--seed", "3"]) == 0  # an option over the file
-  assert json.loads((tmp_path / "c" / "model.json").read_text())["config"] == {**card["config"], "seed": 3}
+  seen = []
+  monkeypatch.setattr(train, "fit", lambda config, *args, **kwargs: seen.append(config) or 1 / 0)
+  with pytest.raises(ZeroDivisionError):  # (stopped where it would train)
+    cli.main(["train", "--data", str(data), "--out", str(tmp_path / "c"), "--config",
+              str(tmp_path / "a" / "model.json"), "--seed", "3"])  # an option over the file
+  assert configs.fields_of(seen[0]) == {**card["config"], "seed": 3}
 
 
 def test_a_dagger_config_holds_its_rounds_training_and_the_command_line_fills_it(tmp_path, monkeypatch):

@@ -11,6 +11,7 @@ from train_jax import recurrent
 
 # Small images keep the tests quick; the encoder is the thesis network's (tests/test_model.py).
 ARCH = recurrent.RecurrentArchitecture(height=48, width=64, filters=(4, 4, 4, 4), kernels=(3, 3, 3, 3), hidden=16)
+APPLY = jax.jit(recurrent.apply)  # (one program a shape, as training compiles it)
 
 
 def _sigmoid(v):
@@ -69,9 +70,9 @@ def test_a_padded_batch_equals_each_flight_alone_and_step_by_step():
   step = jax.jit(recurrent.step)
   lengths = [6, 2, 4]
   images, sensors, prev, mask = _flights(np.random.default_rng(2), lengths)
-  batch = np.asarray(recurrent.apply(params, images, sensors, prev, mask))
+  batch = np.asarray(APPLY(params, images, sensors, prev, mask))
   for i, n in enumerate(lengths):
-    alone = np.asarray(recurrent.apply(params, images[i:i + 1, :n], sensors[i:i + 1, :n], prev[i:i + 1, :n],
+    alone = np.asarray(APPLY(params, images[i:i + 1, :n], sensors[i:i + 1, :n], prev[i:i + 1, :n],
                                        mask[i:i + 1, :n]))[0]
     np.testing.assert_allclose(batch[i, :n], alone, atol=1e-5)
     h = recurrent.initial_state(params, 1)
@@ -81,7 +82,7 @@ def test_a_padded_batch_equals_each_flight_alone_and_step_by_step():
   # Padding changes nothing: other values in the masked steps give the same logits on real steps.
   noisy = images.copy()
   noisy[~mask] = 255 - noisy[~mask]
-  again = np.asarray(recurrent.apply(params, noisy, sensors * (1 + ~mask[..., None]), prev, mask))
+  again = np.asarray(APPLY(params, noisy, sensors * (1 + ~mask[..., None]), prev, mask))
   np.testing.assert_array_equal(again[mask], batch[mask])
   assert np.abs(batch[0, 5] - batch[0, 0]).max() > 1e-3  # the logits move along a flight
 
@@ -96,9 +97,9 @@ def test_a_packed_batch_runs_the_encoder_on_real_steps_only_and_gives_the_same_l
   batch = sequences.pad(flights, 4)  # one empty row
   assert batch["mask"].shape == (4, 16) and batch["mask"].sum() == 21
   assert len(batch["images"]) == sequences.PACK  # 21 real steps packed, not 4 x 16
-  packed = np.asarray(recurrent.apply_packed(params, batch["images"], batch["sensors"], batch["prev_commands"],
+  packed = np.asarray(jax.jit(recurrent.apply_packed)(params, batch["images"], batch["sensors"], batch["prev_commands"],
                                              batch["where"], batch["mask"] > 0))
-  padded = np.asarray(recurrent.apply(params, images, sensors, prev, mask))
+  padded = np.asarray(APPLY(params, images, sensors, prev, mask))
   for i, n in enumerate(lengths):
     np.testing.assert_allclose(packed[i, :n], padded[i, :n], atol=1e-5)
 
@@ -132,7 +133,7 @@ def test_gradients_through_the_scan_match_finite_differences():
     return jnp.sum(nll * mask) / mask.sum()
 
   loss = jax.jit(loss)
-  grads = jax.grad(loss)(params)
+  grads = jax.jit(jax.grad(loss))(params)
   p64 = jax.tree_util.tree_map(lambda v: np.asarray(v, np.float64), params)
   for name in ("U_z", "U_n", "W_r"):  # recurrent kernels reach back through the steps
     analytic = np.asarray(grads["gru"][name])
@@ -259,8 +260,8 @@ def test_a_recurrent_network_without_previous_commands_ignores_them_and_flies_as
   params = recurrent.init(jax.random.PRNGKey(0), arch)
   assert params["gru"]["W_z"].shape[0] == ARCH.n_inputs() - 10 == arch.n_inputs()
   images, sensors, prev, mask = _flights(np.random.default_rng(4), [5, 3])
-  a = np.asarray(recurrent.apply(params, images, sensors, prev, mask))
-  b = np.asarray(recurrent.apply(params, images, sensors, (prev + 3) % 5, mask))
+  a = np.asarray(APPLY(params, images, sensors, prev, mask))
+  b = np.asarray(APPLY(params, images, sensors, (prev + 3) % 5, mask))
   np.testing.assert_array_equal(a, b)  # the previous commands do not enter
   full = recurrent.RecurrentArchitecture(hidden=8, n_prev=0)  # the input size a policy flies
   params = recurrent.init(jax.random.PRNGKey(1), full)
@@ -269,6 +270,6 @@ def test_a_recurrent_network_without_previous_commands_ignores_them_and_flies_as
   policy = Policy(tmp_path / "m", "fisheye")
   images, sensors, prev, mask = _flights(np.random.default_rng(5), [1], full)
   got = policy.logits(images[:, 0], sensors[:, 0], prev[:, 0])
-  np.testing.assert_allclose(got, np.asarray(recurrent.apply(params, images, sensors, prev, mask))[:, 0], atol=1e-5)
+  np.testing.assert_allclose(got, np.asarray(APPLY(params, images, sensors, prev, mask))[:, 0], atol=1e-5)
   with pytest.raises(ValueError):
     recurrent.RecurrentArchitecture(n_prev=1)

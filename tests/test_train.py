@@ -17,7 +17,7 @@ from train_jax.policy import Policy
 def test_parameter_count_and_output_shape():
   params = model.init(jax.random.PRNGKey(0))
   assert model.count_params(params) == 34_061
-  logits = model.apply(params, jnp.zeros((4, 120, 160)), jnp.zeros((4, 3)), -jnp.ones((4, 2), jnp.int32))
+  logits = jax.jit(model.apply)(params, jnp.zeros((4, 120, 160)), jnp.zeros((4, 3)), -jnp.ones((4, 2), jnp.int32))
   assert logits.shape == (4, 5)
   probs = jax.nn.softmax(logits)
   np.testing.assert_allclose(probs.sum(axis=1), 1.0, rtol=1e-6)
@@ -50,10 +50,11 @@ def test_fast_convolution_and_pooling_match_automatic_differentiation(batch, lev
     images = jnp.asarray(rng.integers(0, levels, (batch, 120, 160), dtype=np.uint8) * 100)
   sensors = jnp.asarray(rng.random((batch, 3), dtype=np.float32))
   prev = jnp.asarray(rng.integers(-1, 5, (batch, 2)))
-  np.testing.assert_allclose(model.apply(params, images, sensors, prev),
-                             model.apply_reference(params, images, sensors, prev), rtol=1e-4, atol=1e-5)
-  loss = lambda f: lambda p: jnp.sum(jnp.sin(f(p, images, sensors, prev)))  # noqa: E731
-  fast, ref = jax.grad(loss(model.apply))(params), jax.grad(loss(model.apply_reference))(params)
+  args = (images, sensors, prev)  # (each side compiled as one program, as training compiles it)
+  np.testing.assert_allclose(jax.jit(model.apply)(params, *args), jax.jit(model.apply_reference)(params, *args),
+                             rtol=1e-4, atol=1e-5)
+  grad = lambda f: jax.jit(jax.grad(lambda p, *a: jnp.sum(jnp.sin(f(p, *a)))))  # noqa: E731
+  fast, ref = grad(model.apply)(params, *args), grad(model.apply_reference)(params, *args)
   for a, b in zip(jax.tree_util.tree_leaves(fast), jax.tree_util.tree_leaves(ref)):
     np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-5 * float(jnp.abs(b).max()))
 
@@ -334,8 +335,9 @@ def test_bf16_compute_stays_close_to_float32():
   rng = np.random.default_rng(2)
   images = jnp.asarray(rng.integers(0, 256, (4, 120, 160), dtype=np.uint8))
   sensors, prev = jnp.asarray(rng.random((4, 3), dtype=np.float32)), jnp.zeros((4, 2), jnp.int32)
-  full = model.apply(params, images, sensors, prev)
-  half = model.apply(params, images, sensors, prev, jnp.bfloat16)
+  apply = jax.jit(model.apply, static_argnums=4)
+  full = apply(params, images, sensors, prev, jnp.float32)
+  half = apply(params, images, sensors, prev, jnp.bfloat16)
   assert half.dtype == jnp.float32
   np.testing.assert_allclose(np.asarray(half), np.asarray(full), atol=0.1 * float(jnp.abs(full).max()) + 1e-3)
   state = adam.init(params)

@@ -68,7 +68,7 @@ def test_the_new_channels_learn():
     logp = jax.nn.log_softmax(APPLY(params, images, sensors, prev, mask))
     return -jnp.mean(jnp.take_along_axis(logp, labels[..., None], -1))
 
-  grads = jax.grad(loss)(wide)
+  grads = jax.jit(jax.grad(loss))(wide)
   assert float(jnp.abs(grads["conv"][1][0][:, :, 2:, :4]).max()) > 1e-6  # into old channels, from new
   cells = np.prod(NARROW.encoder().feature_shape()[:2])
   assert float(jnp.abs(grads["gru"]["W_z"][:cells * 8].reshape(cells, 8, -1)[:, 4:]).max()) > 1e-6
@@ -81,8 +81,9 @@ def test_a_widened_thesis_network_gives_the_narrow_ones_logits():
   rng = np.random.default_rng(5)
   images = rng.integers(0, 256, (4, 32, 32), dtype=np.uint8)
   sensors, prev = rng.normal(0, 1, (4, 3)).astype(np.float32), rng.integers(-1, 5, (4, 2))
-  np.testing.assert_allclose(np.asarray(model.apply(wide, images, sensors, prev)),
-                             np.asarray(model.apply(narrow, images, sensors, prev)), rtol=1e-5, atol=1e-5)
+  apply = jax.jit(model.apply)
+  np.testing.assert_allclose(np.asarray(apply(wide, images, sensors, prev)),
+                             np.asarray(apply(narrow, images, sensors, prev)), rtol=1e-5, atol=1e-5)
 
 
 def test_another_network_is_refused_by_name():

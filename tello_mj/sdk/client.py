@@ -16,6 +16,7 @@ REAL_TELLO_IP = "192.168.10.1"
 # FFmpeg's default probing buffers ~5 s of a live stream before the first frame; these keep the
 # first frame under a second and every frame current (override with the same variable).
 CAPTURE_OPTIONS = "probesize;65536|analyzeduration;500000|fflags;nobuffer"
+CLOSE_WAIT_S = 0.5  # a running stream's next frame comes within 1/15 s
 
 
 def use_simulator(tello, host: str = "127.0.0.1", port: int = 9889):
@@ -131,8 +132,10 @@ class VideoReader:
       return self.frame, self.count
 
   def close(self) -> None:
+    """Stops the reader. A read blocked on a stream that has stopped is not waited for past
+    CLOSE_WAIT_S: the thread, a daemon, releases the capture (and its port) when the read returns."""
     self._stop.set()
-    self._thread.join(timeout=5)
+    self._thread.join(timeout=CLOSE_WAIT_S)
 
   def __enter__(self) -> "VideoReader":
     return self
