@@ -208,3 +208,14 @@ def test_a_policy_with_memory_is_reset_and_carries_its_state_through_a_flight():
       results.append(_fly(address, port, policy, log)[0])
     assert session.drone.yaw == pytest.approx(np.radians(-2 * actions.TURN_DEG)) and _on_the_floor(session.drone)
   assert results[0] == results[1] == {"commands": 4, "landed": True, "reason": "the policy landed"}
+
+
+def test_a_video_reader_whose_stream_stopped_closes_at_once():
+  import time
+
+  from tello_mj.sdk import client
+  reader = client.VideoReader(free_port(), bind="127.0.0.1")  # nothing ever streams there
+  time.sleep(0.2)
+  start = time.monotonic()
+  reader.close()
+  assert time.monotonic() - start < client.CLOSE_WAIT_S + 0.5
