@@ -40,6 +40,7 @@ def test_a_run_made_with_another_runs_model_json_trains_the_same_config(tmp_path
   assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "a"), "--config", first]) == 0
   card = json.loads((tmp_path / "a" / "model.json").read_text())
   assert card["config"]["hidden"] == 8 and card["config"]["lr"] == 3e-4 and card["kind"] == "recurrent"
+  assert card["architecture"]["filters"] == [4, 4, 4, 8] and card["architecture"]["hidden"] == 8
   assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "b"), "--config",
                    str(tmp_path / "a" / "model.json")]) == 0
   again = json.loads((tmp_path / "b" / "model.json").read_text())

@@ -290,10 +290,7 @@ def test_wider_encoders_train_and_fly_and_the_thesis_filters_keep_old_identities
     for arch in ("thesis", "recurrent"):
       plain = train._run_identity(train.TrainConfig(arch=arch, filters=[8, 16, 8, 32]), d, model.Architecture())
       assert plain["settings"]["filters"] == [8, 16, 8, 32]  # (as the checkpoint stores it)
-  recurrent = train.TrainConfig(epochs=1, arch="recurrent", hidden=8, batch=4, filters=(4, 4, 4, 8))
-  train.fit(recurrent, data, tmp_path / "rec")
-  rec = json.loads((tmp_path / "rec" / "model.json").read_text())
-  assert rec["kind"] == "recurrent" and rec["architecture"]["filters"] == [4, 4, 4, 8]
+  # (the recurrent pilot's own filters: test_config.py trains one with 4,4,4,8)
   for bad in ((8, 16, 8), (8, 0, 8, 32)):
     with pytest.raises(ValueError, match="filters must be"):
       train.TrainConfig(filters=bad)
