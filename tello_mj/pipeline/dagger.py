@@ -41,7 +41,7 @@ from tello_mj.choices import ORACLES, SEARCHING_PRESETS
 from tello_mj.oracle.labeller import optimal_set, search
 from tello_mj.pipeline import configs, evaluate, files, flight, parallel, report
 from tello_mj.pipeline.collect import CollectConfig, Collector, Flight
-from tello_mj.pipeline.dataset import DatasetWriter
+from tello_mj.pipeline.dataset import ROUND_STRIDE, TWIN_OFFSET, DatasetWriter
 from tello_mj.pipeline.searching import SearchingOracle
 from tello_mj.pipeline.teacher import Teacher
 from tello_mj.sim.appearance import check_mode
@@ -50,8 +50,6 @@ from tello_mj.sim.rig import Rig
 from train_jax.config import TrainConfig
 
 RESUME = "free space and rerun the same command to resume at the last finished round"
-ROUND_STRIDE = 10_000_000  # a flight's index in the file, unique: round r's flight k at r * ROUND_STRIDE + k,
-TWIN_OFFSET = ROUND_STRIDE // 2  # its grey twin's + TWIN_OFFSET (the file's `round` and `twin_of` say which)
 
 
 TRAIN = TrainConfig(epochs=10, target="set")  # a round's training where the config does not say

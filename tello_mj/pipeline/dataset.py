@@ -32,7 +32,8 @@ FLIGHT_FIELDS = [("index", "<i8"), ("seed", "<i8"), ("redraws", "<i4"), ("n_obst
                  ("first_sample", "<i8"), ("n_samples", "<i4"), ("round", "<i4"), ("twin_of", "<i8")]
 FLIGHT_DTYPE = np.dtype(FLIGHT_FIELDS)
 FLIGHT_DEFAULTS = {"twin_of": -1}  # a record's fields it leaves out: 0, or this
-_V2_STRIDE = 10_000_000  # version 2: round r's flight k had index r * _V2_STRIDE + k, its twin + _V2_STRIDE // 2
+ROUND_STRIDE = 10_000_000  # DAgger's flight index, unique in its file: round r's flight k at r * ROUND_STRIDE + k,
+TWIN_OFFSET = ROUND_STRIDE // 2  # its grey twin at + TWIN_OFFSET (version 2 files said round and twin only so)
 TABLE_CHUNK = 1024  # rows per chunk of the small uncompressed columns
 # Images: deflate at level 1. Deterministic (h5py's lzf leaves its hash table uninitialised, so the
 # same pixels could compress to other bytes), smaller than lzf and about as fast (docs/decisions.md).
@@ -278,10 +279,9 @@ def _flights_table(found: np.ndarray) -> np.ndarray:
   for name in found.dtype.names:
     if name in FLIGHT_DTYPE.names:
       table[name] = found[name]
-  round_index, k = np.divmod(found["index"], _V2_STRIDE)
-  twin = k >= _V2_STRIDE // 2
+  round_index, k = np.divmod(found["index"], ROUND_STRIDE)
   table["round"] = round_index
-  table["twin_of"] = np.where(twin, found["index"] - _V2_STRIDE // 2, -1)
+  table["twin_of"] = np.where(k >= TWIN_OFFSET, found["index"] - TWIN_OFFSET, -1)
   return table
 
 
