@@ -79,6 +79,11 @@ class TrainConfig:
     check_filters(self.filters)
     object.__setattr__(self, "filters", tuple(self.filters))  # a list compares unequal to the default
 
+  def settings(self) -> dict:
+    """What the trained weights depend on: every field but the memory cache, `batch` resolved."""
+    fields = {k: v for k, v in dataclasses.asdict(self).items() if k != "cache_bytes"}
+    return {**fields, "batch": self.batch_size}
+
   @property
   def batch_size(self) -> int:
     """`batch`, or the arch's default where it is None."""

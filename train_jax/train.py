@@ -3,7 +3,6 @@ macro-F1, a resumable checkpoint after every epoch, and the final model with its
 network learns from samples shuffled across flights; the recurrent one (`arch="recurrent"`) from
 batches of whole flights (train_jax.sequences)."""
 
-import dataclasses
 import hashlib
 import json
 import pathlib
@@ -45,8 +44,7 @@ def dataset_hash(data: Dataset) -> str:
 
 def _run_identity(config: TrainConfig, data: Dataset, arch) -> dict:
   """What a resumed run must share with the interrupted one (all but the epoch budget)."""
-  settings = {k: v for k, v in dataclasses.asdict(config).items() if k not in ("epochs", "cache_bytes")}
-  settings["batch"] = config.batch_size
+  settings = {k: v for k, v in config.settings().items() if k != "epochs"}
   identity = {"settings": settings, "dataset": dataset_hash(data), "architecture": arch.to_dict()}
   return json.loads(json.dumps(identity))  # as the checkpoint stores it (lists, not tuples)
 

@@ -122,8 +122,8 @@ class DaggerConfig:
     """What a resumed run must share with the stopped one: everything but the round budget and
     where its models lie (their weights instead) and the training's memory cache."""
     identity = configs.fields_of(self)
-    del identity["rounds"], identity["train"]["cache_bytes"]
-    identity["train"]["batch"] = self.train.batch_size
+    del identity["rounds"]
+    identity["train"] = json.loads(json.dumps(self.train.settings()))  # (as the file holds it)
     for name in ("init", "teacher"):
       if getattr(self, name) is not None:  # its weights, wherever the directory lies
         identity[name] = weights_hash(getattr(self, name))
