@@ -52,7 +52,7 @@ def _default(field) -> str:
 
 def page() -> str:
   from tello_mj.pipeline.dagger import DaggerConfig
-  from train_jax.train import TrainConfig
+  from train_jax.config import TrainConfig
   lines = [INTRO]
   for name, text in help_texts().items():
     lines += [f"## `tello-mj{' ' + name if name else ''}`", "", "```", text, "```", ""]
