@@ -94,3 +94,20 @@ def config_file(path, **fields) -> str:
   import json
   path.write_text(json.dumps(fields))
   return str(path)
+
+
+class Stopped(Exception):
+  """Raised by `stop_at` in place of the call it stands for."""
+
+
+def stop_at(monkeypatch, owner, name: str) -> list:
+  """Replaces `owner.name` (e.g. train.fit) by a stand-in that records its first argument (the
+  config a command built) and raises Stopped, so a test sees the config without the work."""
+  seen = []
+
+  def stand_in(first, *args, **kwargs):
+    seen.append(first)
+    raise Stopped
+
+  monkeypatch.setattr(owner, name, stand_in)
+  return seen

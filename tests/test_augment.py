@@ -5,7 +5,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import config_file
+from conftest import Stopped, config_file, stop_at
 from test_train import _fake_data
 
 from tello_mj import cli
@@ -78,9 +78,8 @@ def test_train_augment_is_part_of_the_run(tmp_path, capsys, monkeypatch):
   assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "a"), "--epochs", "1", "--augment"]) == 0
   card = json.loads((tmp_path / "a" / "model.json").read_text())
   assert card["train"]["augment"] is True
-  seen = []  # (the recurrent pilot trains with augment in test_blur_looks.py)
-  monkeypatch.setattr(train, "fit", lambda config, *args, **kwargs: seen.append(config) or 1 / 0)
-  with pytest.raises(ZeroDivisionError):  # (stopped where it would train)
+  seen = stop_at(monkeypatch, train, "fit")  # (the recurrent pilot trains with augment in test_blur_looks.py)
+  with pytest.raises(Stopped):
     cli.main(["train", "--data", str(data), "--out", str(tmp_path / "r"), "--epochs", "1", "--arch", "recurrent",
               "--augment"])
   assert seen[0].augment is True and seen[0].arch == "recurrent" and seen[0].batch_size == 8

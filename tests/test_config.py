@@ -4,7 +4,7 @@ own record repeating it."""
 import json
 
 import pytest
-from conftest import config_file
+from conftest import Stopped, config_file, stop_at
 from test_train import _fake_data
 
 from tello_mj import cli
@@ -45,9 +45,8 @@ def test_a_run_made_with_another_runs_model_json_trains_the_same_config(tmp_path
                    str(tmp_path / "a" / "model.json")]) == 0
   again = json.loads((tmp_path / "b" / "model.json").read_text())
   assert again["config"] == card["config"] and again["architecture"] == card["architecture"]
-  seen = []
-  monkeypatch.setattr(train, "fit", lambda config, *args, **kwargs: seen.append(config) or 1 / 0)
-  with pytest.raises(ZeroDivisionError):  # (stopped where it would train)
+  seen = stop_at(monkeypatch, train, "fit")
+  with pytest.raises(Stopped):
     cli.main(["train", "--data", str(data), "--out", str(tmp_path / "c"), "--config",
               str(tmp_path / "a" / "model.json"), "--seed", "3"])  # an option over the file
   assert configs.fields_of(seen[0]) == {**card["config"], "seed": 3}
@@ -59,10 +58,9 @@ def test_a_dagger_config_holds_its_rounds_training_and_the_command_line_fills_it
   assert built.train.batch_size == 8 and dagger.TRAIN.batch_size == 32  # whole flights for the recurrent pilot
   with pytest.raises(configs.ConfigError, match="unknown field 'train.rounds' of TrainConfig"):
     configs.build(dagger.DaggerConfig, {"rounds": 1, "samples_per_round": 9, "train": {"rounds": 2}})
-  seen = []
-  monkeypatch.setattr(dagger, "run", lambda config, *args, **kwargs: seen.append(config) or 1 / 0)
+  seen = stop_at(monkeypatch, dagger, "run")
   file = config_file(tmp_path / "d.json", beta=0.25, train={"hidden": 16, "epochs": 4})
-  with pytest.raises(ZeroDivisionError):  # (stopped where it would fly)
+  with pytest.raises(Stopped):
     cli.main(["dagger", "--rounds", "2", "--samples-per-round", "9", "--out", str(tmp_path / "run"), "--config", file,
               "--arch", "recurrent", "--seed", "5", "--epochs", "3"])
   assert seen == [dagger.DaggerConfig(rounds=2, samples_per_round=9, beta=0.25, seed=5,
