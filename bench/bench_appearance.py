@@ -24,14 +24,14 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 
-from research import docs  # noqa: E402
+from research import docs, looks  # noqa: E402
 from tello_mj import actions  # noqa: E402
 from tello_mj.pipeline import collect  # noqa: E402
 from tello_mj.sim import scene  # noqa: E402
 from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig  # noqa: E402
 from tello_mj.sim.rig import Rig  # noqa: E402
 
-FAMILIES = ("default", "random", "heldout", "varied")  # the three families and the mode with the widest bank
+FAMILIES = ("default", "random", "heldout", looks.VARIED)  # the three families and the look with the widest bank
 
 
 def frames_per_s(rig: Rig, family: str, rooms: int, frames: int) -> tuple[float, float]:
@@ -104,7 +104,7 @@ def main() -> None:
            "frames/s, the renders alone | vs default | collection samples/s (1 worker, single labels) | vs default | "
            "the same, 2 workers | vs default |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
   for f in FAMILIES:
-    lines.append(f"| {f} | {fps[f]:,.0f} | {ratios['fps'][f]:.2f}x | {render_fps[f]:,.0f} | "
+    lines.append(f"| {f.rpartition(':')[2]} | {fps[f]:,.0f} | {ratios['fps'][f]:.2f}x | {render_fps[f]:,.0f} | "
                  f"{ratios['render'][f]:.2f}x | {sps[f]:,.0f} | "
                  f"{ratios['sps'][f]:.2f}x | {sps2[f]:,.0f} | {ratios['sps2'][f]:.2f}x |")
   lines += ["", f"`fisheye-true` (equidistant, five 128x128 cube faces remapped), default look: {true_fps:,.0f} "

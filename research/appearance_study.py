@@ -45,8 +45,8 @@ through a fixed auto-exposure (`--input-norm exposure`), and
 `recurrent-tuned-widened-teacher-dagger-twins-exposure-random-augment` the last with the encoder
 widened as `-widened-` (more room for the looks), and
 `recurrent-tuned-teacher-dagger-twins-exposure-darkfloor-augment` the same unwidened in rooms of
-`--appearance darkfloor` (random looks, half the floors darker than either family paints one), and
-`recurrent-tuned-teacher-dagger-twins-exposure-varied-augment` in rooms of `--appearance varied`
+`research.looks:darkfloor` (random looks, half the floors darker than either family paints one), and
+`recurrent-tuned-teacher-dagger-twins-exposure-varied-augment` in rooms of `research.looks:varied`
 (random looks, their textures from a bank five times as wide);
 `recurrent-tuned-teacher-dagger-twins-exposure-heldout-augment`: the same in rooms of held-out
 looks, a ceiling and never a candidate (trained on the looks it is tested on: how well this pilot
@@ -88,6 +88,7 @@ os.environ.setdefault("LP_NUM_THREADS", "0")
 
 from research import (
   docs,  # noqa: E402
+  looks,  # noqa: E402
   study_common,  # noqa: E402
 )
 from research.memory_study import DAGGER_ROUNDS, dagger_run  # noqa: E402
@@ -106,7 +107,7 @@ CONTINUED_LR = 1e-4  # `recurrent-continued-*`: Adam's step size (train's defaul
 WIDE = (16, 32, 32, 32)  # `recurrent-wide-*`: the encoder's filters (the thesis network's: 8, 16, 8, 32)
 WIDENED = (8, 16, 32, 32)  # `-widened-`: the shipped model's encoder, its last two convolutions wider (4x their
 # weights for ~1.9x a training step's time; 16, 32, 32, 32 takes ~4.7x)
-RANDOMISED = ("random", "mixed", "darkfloor", "varied")  # looks drawn at random (or half of them) for training
+RANDOMISED = ("random", "mixed", looks.DARKFLOOR, looks.VARIED)  # looks drawn at random (or half of them) for training
 
 
 @dataclasses.dataclass(frozen=True)
@@ -171,8 +172,8 @@ ROWS = {  # name: its recipe, in the table's order
         "random", **_EXPOSED, augment_blur=BLUR, augment_blur_on="looks"),
     "recurrent-tuned-widened-teacher-dagger-twins-exposure-random-augment": _recurrent("random", **_EXPOSED,
                                                                                        filters=WIDENED),
-    "recurrent-tuned-teacher-dagger-twins-exposure-darkfloor-augment": _recurrent("darkfloor", **_EXPOSED),
-    "recurrent-tuned-teacher-dagger-twins-exposure-varied-augment": _recurrent("varied", **_EXPOSED),
+    "recurrent-tuned-teacher-dagger-twins-exposure-darkfloor-augment": _recurrent(looks.DARKFLOOR, **_EXPOSED),
+    "recurrent-tuned-teacher-dagger-twins-exposure-varied-augment": _recurrent(looks.VARIED, **_EXPOSED),
     "recurrent-tuned-teacher-dagger-twins-equalize-random-augment": _recurrent("random", **_TWINS,
                                                                                input_norm="equalize"),
     "recurrent-tuned-teacher-dagger-twins-exposure-heldout-augment": _recurrent("heldout", **_EXPOSED),
@@ -205,9 +206,9 @@ LEGEND = (  # (a row-name pattern, fnmatch's; the legend's words for the recurre
      f"round 0 (`dagger --init --init-flies --lr {CONTINUED_LR:g}`)"),
     ("*-mixed-*", "`-mixed-`: in rooms half grey, half of random looks (`--appearance mixed`)"),
     ("*-darkfloor-*", "`-darkfloor-`: in rooms of random looks, half their floors painted darker than either family "
-     "paints one (`--appearance darkfloor`)"),
+     "paints one (research.looks.darkfloor)"),
     ("*-varied-*", "`-varied-`: in rooms of random looks, their textures from a bank five times as wide "
-     "(`--appearance varied`)"),
+     "(research.looks.varied)"),
     (f"*{CEILING}*", "`-heldout-`: in rooms of held-out looks (`--appearance heldout`), a ceiling: trained on the "
      "looks it is tested on, never a candidate to ship"),
     ("*-fisheyetrue-*", "`recurrent-fisheyetrue-*`: as `recurrent-dagger-*` through the equidistant lens "

@@ -14,15 +14,15 @@ import json
 import pathlib
 import shutil
 
-from research import docs
+from research import docs, looks
 from tello_mj.pipeline import report
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 OUTCOMES = ("landed_on_platform", "crashed", "landed_outside", "did_not_land")  # a card's table columns
 LOOKS = {"default": "the grey room", "random": "textures, colours, lights and camera effects drawn per room",
          "heldout": "the held-out family", "mixed": "half the rooms grey, half drawn as `random`",
-         "darkfloor": "drawn as `random`, half the rooms' floors painted darker",
-         "varied": "drawn as `random`, its textures from a bank five times as wide"}
+         looks.DARKFLOOR: "drawn as `random`, half the rooms' floors painted darker",
+         looks.VARIED: "drawn as `random`, its textures from a bank five times as wide"}
 
 
 def main() -> None:

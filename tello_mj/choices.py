@@ -7,5 +7,4 @@ INPUT_NORMS = ("none", "local", "lowpass", "exposure", "equalize")  # TrainConfi
 BLUR_ON = ("all", "looks")  # TrainConfig.augment_blur_on (train_jax.augment)
 ORACLES = ("optimal", "searching", "teacher")  # tello_mj.pipeline.dagger.DaggerConfig.oracle
 SEARCHING_PRESETS = ("fisheye", "front", "diagonal", "bottom")  # the single pinhole views the searching oracle sees
-USER_APPEARANCES = ("default", "random", "heldout", "mixed")  # the looks the command line offers (sim.appearance.MODES
-# adds the studies' own)
+APPEARANCES = ("default", "random", "heldout", "mixed")  # tello_mj.sim.appearance.MODES, the looks offered by name

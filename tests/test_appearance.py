@@ -69,21 +69,37 @@ def test_the_families_textures_are_the_ones_before_the_wide_bank():
   assert hashlib.sha256(wide).hexdigest() == "f5ae83f0727e80a3b67484edb865598a5a4ccf9de55f9202a65662ce4f4a3b42"
 
 
-def test_varied_rooms_are_random_ones_with_textures_of_the_wide_bank_never_held_out_ones():
-  pairs = [(appearance.draw("varied", np.random.default_rng(s)), appearance.draw("random", np.random.default_rng(s)))
-           for s in range(400)]
-  wide = set(appearance.bank_ids(appearance.RANDOM_GENERATORS + appearance.EXTRA_GENERATORS, wide=True))
+def test_textures_of_the_wide_bank_are_drawn_when_a_look_asks_for_them_and_nothing_else_changes():
+  wide = appearance.bank_ids(appearance.RANDOM_GENERATORS + appearance.EXTRA_GENERATORS, wide=True)
   held_out = set(appearance.bank_ids(appearance.HELDOUT_GENERATORS))
-  assert len(wide) == 6 * appearance.WIDE_PER_GENERATOR and not wide & held_out
-  assert not set(appearance.EXTRA_GENERATORS) & set(appearance.HELDOUT_GENERATORS)
+  assert len(wide) == 6 * appearance.WIDE_PER_GENERATOR and not set(wide) & held_out
+  pairs = [(appearance.draw("random", np.random.default_rng(s), texture_ids=wide),
+            appearance.draw("random", np.random.default_rng(s))) for s in range(100)]
   textures = [s.texture for v, _ in pairs for name, s in v.surfaces if name != "platform"]
-  assert set(textures) <= wide and len(set(textures)) > 90  # most of the 96 drawn in 1,600 surfaces
-  assert {appearance.BANK[t] for t in textures} == set(appearance.RANDOM_GENERATORS + appearance.EXTRA_GENERATORS)
-  assert sum(t >= appearance.FAMILY_BANK for t in textures) > 0.75 * len(textures)  # 78 of 96 ids are new
+  assert set(textures) <= set(wide) and sum(t >= appearance.FAMILY_BANK for t in textures) > 0.7 * len(textures)
   strip = lambda a: dataclasses.replace(a, surfaces=tuple((n, dataclasses.replace(s, texture=0))  # noqa: E731
                                                           for n, s in a.surfaces))
-  assert all(v.family == "random" and strip(v) == strip(r) for v, r in pairs)  # every other draw is random's
-  assert appearance.draw("varied", np.random.default_rng(9)) == appearance.draw("varied", np.random.default_rng(9))
+  assert all(strip(v) == strip(r) for v, r in pairs)  # every other draw is the family's
+
+
+def test_a_mode_may_name_a_look_function_that_every_draw_imports(tmp_path, monkeypatch):
+  (tmp_path / "my_looks.py").write_text(
+      "from tello_mj.sim import appearance\n"
+      "def heldout_twice(rng, room_size):\n"
+      "  appearance.draw('heldout', rng, room_size)\n"
+      "  return appearance.draw('heldout', rng, room_size)\n"
+      "NOT_A_FUNCTION = 3\n")
+  monkeypatch.syspath_prepend(str(tmp_path))
+  rng, twice = np.random.default_rng(4), np.random.default_rng(4)
+  appearance.draw("heldout", twice)
+  assert appearance.draw("my_looks:heldout_twice", rng, (3.3, 3.3, 2.5)) == appearance.draw("heldout", twice)
+  from tello_mj.sim import scene
+  from tello_mj.sim.config import RoomConfig
+  room = scene.sample_scene(RoomConfig(), np.random.default_rng(5), appearance="my_looks:heldout_twice")
+  assert room.appearance.family == "heldout"
+  for bad in ("my_looks:nothing", "no_such_module:draw", "my_looks:NOT_A_FUNCTION", ":"):
+    with pytest.raises(ValueError, match="look function"):
+      appearance.check_mode(bad)
 
 
 def test_mixed_rooms_are_grey_or_random_half_each_and_never_held_out():
@@ -95,24 +111,6 @@ def test_mixed_rooms_are_grey_or_random_half_each_and_never_held_out():
   assert looks == _draws("mixed")  # a seed gives the same rooms' looks
   drawn = [a for a in looks if not a.is_default]
   assert len({a.noise_seed for a in drawn}) == len(drawn)  # each random room its own look
-
-
-def test_darkfloor_rooms_are_random_ones_half_with_a_darker_floor():
-  import colorsys
-  pairs = [(appearance.draw("darkfloor", np.random.default_rng(s)), appearance.draw("random", np.random.default_rng(s)))
-           for s in range(400)]
-  dark = [(d, r) for d, r in pairs if d != r]
-  assert 0.4 < len(dark) / len(pairs) < 0.6 and all(d.family == "random" for d, _ in pairs)
-  hsv = lambda rgb: colorsys.rgb_to_hsv(*rgb)  # noqa: E731
-  values = [hsv(d.surface("floor").rgb)[2] for d, _ in dark]
-  assert appearance.DARK_FLOOR_VALUE[0] <= min(values) and max(values) <= appearance.DARK_FLOOR_VALUE[1]
-  assert min(hsv(s.rgb)[2] for f in ("random", "heldout") for a in _draws(f) for _, s in a.surfaces) >= 0.45
-  for d, r in dark:  # only the floor's value changes: its hue and saturation, every other draw as `random`'s
-    assert np.allclose(hsv(d.surface("floor").rgb)[:2], hsv(r.surface("floor").rgb)[:2])
-    assert dataclasses.replace(d, surfaces=r.surfaces) == r
-    assert [n for (n, a), (_, b) in zip(d.surfaces, r.surfaces) if a != b] == ["floor"]
-
-
 
 
 def test_an_unknown_family_is_refused():
@@ -135,7 +133,12 @@ def test_a_look_renders_the_same_pixels_twice_and_another_seed_other_ones():
     return np.stack([first, rig.camera.render(rig.stage.data)])
 
   rooms = {(f, s): scene.sample_scene(RoomConfig(), np.random.default_rng(s), appearance=f)
-           for f in ("default", "random", "heldout", "varied") for s in (5, 6)}
+           for f in ("default", "random", "heldout") for s in (5, 6)}
+  wide = appearance.bank_ids(appearance.EXTRA_GENERATORS, wide=True)
+  for s in (5, 6):  # a random look, and the same with its textures from the wide bank's own generators
+    for key, ids in (("narrow", None), ("wide", wide)):
+      rooms[(key, s)] = dataclasses.replace(rooms[("random", s)], appearance=appearance.draw(
+          "random", np.random.default_rng(s), texture_ids=ids))
   with Rig(RoomConfig(), DroneConfig(), CameraConfig()) as rig:
     shots = {key: frames(params, rig) for key, params in rooms.items()}
     again = frames(rooms[("random", 5)], rig)  # after other rooms: the look and its noise again
@@ -145,7 +148,7 @@ def test_a_look_renders_the_same_pixels_twice_and_another_seed_other_ones():
   for s in (5, 6):  # the same geometry, another look
     assert np.abs(shots[("random", s)].astype(int) - shots[("default", s)]).mean() > 10
     assert np.abs(shots[("heldout", s)].astype(int) - shots[("random", s)]).mean() > 10
-    assert np.abs(shots[("varied", s)].astype(int) - shots[("random", s)]).mean() > 3  # its textures alone
+    assert np.abs(shots[("wide", s)].astype(int) - shots[("narrow", s)]).mean() > 3  # its textures alone
   assert rooms[("random", 5)].appearance != rooms[("random", 6)].appearance
 
 

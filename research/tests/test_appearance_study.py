@@ -163,6 +163,7 @@ def test_appearance_study_rows_name_their_recipe_and_seed():
   import copy
 
   from research import appearance_study
+  from research import looks as study_looks
 
   rows = appearance_study.ROWS
   blur = rows["recurrent-tuned-dagger-random-augment-blur"]
@@ -170,9 +171,9 @@ def test_appearance_study_rows_name_their_recipe_and_seed():
   assert "augment_blur" not in rows["recurrent-tuned-dagger-mixed-augment"].settings
   looks = rows["recurrent-tuned-teacher-dagger-twins-exposure-random-augment-blur-looks"].settings
   assert (looks["augment_blur"], looks["augment_blur_on"], looks["twins"]) == (appearance_study.BLUR, "looks", True)
-  for look in ("darkfloor", "varied"):
+  for look, path in (("darkfloor", study_looks.DARKFLOOR), ("varied", study_looks.VARIED)):
     row = f"recurrent-tuned-teacher-dagger-twins-exposure-{look}-augment"
-    assert rows[row].look == look and appearance_study.trained_on_random_looks(row)
+    assert rows[row].look == path and appearance_study.trained_on_random_looks(row)
   assert not appearance_study.trained_on_random_looks("recurrent-dagger-default")
   ceiling = "recurrent-tuned-teacher-dagger-twins-exposure-heldout-augment"
   assert rows[ceiling].ceiling and not appearance_study.trained_on_random_looks(ceiling + "+seed1")  # never shipped

@@ -6,7 +6,7 @@ import pathlib
 import numpy as np
 import pytest
 
-from research import docs, study_common
+from research import docs, looks, study_common
 from research import look_factors_study as study
 from tello_mj.pipeline import evaluate, flight
 from tello_mj.sim import appearance, scene
@@ -39,7 +39,7 @@ def test_each_quantity_is_read_from_the_rooms_look():
   assert held_out["walls' texture"] in appearance.HELDOUT_GENERATORS
   assert held_out["obstacles' texture"] is None and held_out["obstacles against walls, grey"] is None
   assert study.factors(_room("random", 3, n_obstacles=2)) == values  # the same room, the same quantities
-  varied = [study.factors(_room("varied", seed, n_obstacles=2))["floor's texture"] for seed in range(40)]
+  varied = [study.factors(_room(looks.VARIED, seed, n_obstacles=2))["floor's texture"] for seed in range(40)]
   assert set(varied) - set(appearance.RANDOM_GENERATORS) <= set(appearance.EXTRA_GENERATORS) and set(varied) & set(
       appearance.EXTRA_GENERATORS)  # the wide bank's ids name their generators
 

@@ -3,13 +3,13 @@
 import cv2
 import numpy as np
 
-from research import ship_model, texture_bank
+from research import looks, ship_model, texture_bank
 from tello_mj.sim import appearance
 
 
-def test_every_mode_is_named_on_a_model_card_and_the_cli_offers_the_users():
-  from tello_mj import choices
-  assert set(ship_model.LOOKS) == set(appearance.MODES) and set(choices.USER_APPEARANCES) < set(appearance.MODES)
+def test_every_look_is_named_on_a_model_card():
+  assert set(ship_model.LOOKS) == set(appearance.MODES) | {looks.DARKFLOOR, looks.VARIED}
+  assert appearance.MODES[:3] == appearance.FAMILIES
 
 
 def test_the_texture_bank_picture_shows_every_texture_once_under_the_looks_that_draw_it():

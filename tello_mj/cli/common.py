@@ -6,7 +6,7 @@ import os
 import pathlib
 import sys
 
-from tello_mj.choices import USER_APPEARANCES
+from tello_mj.choices import APPEARANCES
 from tello_mj.models import SHIPPED_MODEL
 from tello_mj.pipeline import cluster, parallel
 
@@ -19,7 +19,7 @@ MAX_FPS = 240
 
 
 def add_appearance(parser, what: str = "the rooms", default: str | None = "default") -> None:
-  parser.add_argument("--appearance", choices=USER_APPEARANCES, default=default,
+  parser.add_argument("--appearance", choices=APPEARANCES, default=default,
                       help=f"how {what} look: default (the grey room), random (textures, colours, lights and "
                       "camera effects drawn per room, for training), heldout (looks random never draws) or "
                       "mixed (each room default or random, half each)")

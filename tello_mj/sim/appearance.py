@@ -3,37 +3,38 @@ and a small camera-mount jitter, drawn from the room's own generator.
 
 Three families: `default` (today's grey room: nothing is drawn), `random` (for training) and
 `heldout` (for testing what training never saw); the mode `mixed` (for training too) draws each
-room's look from `default` or `random`, half each, `darkfloor` (for training) a `random` look
-whose floor, in half the rooms, is painted darker than either family paints one, and `varied` (for
-training) a `random` look whose textures come from a bank five times as wide (more patterns of the
-random generators and three generators of its own, `EXTRA_GENERATORS`). The two drawn
-families share no texture generator, no colour and no light layout: textures come from a fixed
-bank whose ids are split by generator (`RANDOM_GENERATORS` / `HELDOUT_GENERATORS`), hues from
-alternating 30 deg bins, lights from the upper (random) or lower (heldout) part of the room.
-Textures are grey patterns made with numpy (`texture`); a surface's colour tints its pattern.
+room's look from `default` or `random`, half each. A mode may also be the import path of a function
+`module:name` that draws a look, `name(rng, room_size)`; the looks a study drew (research.looks)
+are named so, and every worker imports the function itself. The two drawn families share no texture
+generator, no colour and no light layout: textures come from a fixed bank whose ids are split by
+generator (`RANDOM_GENERATORS` / `HELDOUT_GENERATORS`), hues from alternating 30 deg bins, lights
+from the upper (random) or lower (heldout) part of the room. The bank holds more patterns than the
+families draw (`WIDE_PER_GENERATOR` of the random generators and three generators of its own,
+`EXTRA_GENERATORS`), for looks that pass `texture_ids` to `draw`. Textures are grey patterns made
+with numpy (`texture`); a surface's colour tints its pattern.
 """
 
 import colorsys
 import dataclasses
 import functools
+import importlib
 import math
 
 import numpy as np
 
+from tello_mj.choices import APPEARANCES
 from tello_mj.sim.effects import CameraEffects
 
 FAMILIES = ("default", "random", "heldout")
-MODES = FAMILIES + ("mixed", "darkfloor", "varied")  # what rooms may ask for (three modes for training, above)
+MODES = APPEARANCES  # what rooms may ask for by name: FAMILIES and "mixed" (or a look function's import path, above)
 MIXED_RANDOM = 0.5  # "mixed": the share of rooms drawn from `random`
-DARK_FLOOR = 0.5  # "darkfloor": the share of rooms whose floor is dark
-DARK_FLOOR_VALUE = (0.15, 0.45)  # "darkfloor": a dark floor's HSV value (both families paint 0.45-1.0)
 SURFACES = ("floor", "ceiling", "walls", "obstacles", "platform")  # the platform: a tint of its marker
 RANDOM_GENERATORS = ("noise", "stripes", "checks")
 HELDOUT_GENERATORS = ("grain", "tiles")
 GENERATORS = RANDOM_GENERATORS + HELDOUT_GENERATORS
 PER_GENERATOR = 6  # bank textures per generator (fixed patterns, seed BANK_SEED)
-EXTRA_GENERATORS = ("dots", "blotches", "plaid")  # "varied" only: the random side's, never held-out
-WIDE_PER_GENERATOR = 16  # "varied": patterns per generator (the first PER_GENERATOR of random's are random's)
+EXTRA_GENERATORS = ("dots", "blotches", "plaid")  # the wide bank's only: the random side's, never held-out
+WIDE_PER_GENERATOR = 16  # the wide bank's patterns per generator (the first PER_GENERATOR of random's are random's)
 BANK = (tuple(g for g in GENERATORS for _ in range(PER_GENERATOR))  # texture id -> its generator
         + tuple(g for g in RANDOM_GENERATORS for _ in range(WIDE_PER_GENERATOR - PER_GENERATOR))
         + tuple(g for g in EXTRA_GENERATORS for _ in range(WIDE_PER_GENERATOR)))
@@ -92,7 +93,7 @@ class Appearance:
 
 def bank_ids(generators, wide: bool = False) -> list[int]:
   """The bank's texture ids made by `generators`, generator by generator: the families' own
-  PER_GENERATOR each, or (`wide`, the "varied" mode's) every one of BANK."""
+  PER_GENERATOR each, or (`wide`) every one of BANK."""
   return [i for g in generators for i, made_by in enumerate(BANK) if made_by == g and (wide or i < FAMILY_BANK)]
 
 
@@ -188,25 +189,18 @@ def _effects(rng: np.random.Generator, family: str) -> CameraEffects:
                        if rng.random() < 0.5 else 0)  # half the rooms compressed (its cost: docs/benchmarks.md)
 
 
-def draw(mode: str, rng: np.random.Generator, room_size=(3.3, 3.3, 2.5)) -> Appearance:
-  """A room's look from its own generator (`mode`: one of MODES); `default` draws nothing (the
-  room's other draws and its pixels stay as they were), `mixed` one number, then a `random` look or
-  the default one; `darkfloor` a `random` look (the same draws), then one number and, in
-  DARK_FLOOR of the rooms, its floor's value again from DARK_FLOOR_VALUE (hue and saturation kept);
-  `varied` a `random` look whose surfaces' textures are drawn from bank_ids(..., wide=True) of the
-  random generators and EXTRA_GENERATORS."""
+def draw(mode: str, rng: np.random.Generator, room_size=(3.3, 3.3, 2.5), texture_ids=None) -> Appearance:
+  """A room's look from its own generator (`mode`: one of MODES, or a look function's import path
+  `module:name`, called as `name(rng, room_size)`); `default` draws nothing (the room's other draws
+  and its pixels stay as they were), `mixed` one number, then a `random` look or the default one.
+  `texture_ids`: the bank ids the surfaces' textures are drawn from (default: the family's own)."""
   check_mode(mode)
-  if mode == "darkfloor":
-    look = draw("random", rng, room_size)
-    return _dark_floor(look, float(rng.uniform(*DARK_FLOOR_VALUE))) if rng.random() < DARK_FLOOR else look
-  if mode == "mixed":
-    family = "random" if rng.random() < MIXED_RANDOM else "default"
-  else:
-    family = "random" if mode == "varied" else mode
+  if ":" in mode:
+    return _look_function(mode)(rng, room_size)
+  family = ("random" if rng.random() < MIXED_RANDOM else "default") if mode == "mixed" else mode
   if family == "default":
     return Appearance()
-  ids = (bank_ids(RANDOM_GENERATORS + EXTRA_GENERATORS, wide=True) if mode == "varied"
-         else bank_ids(RANDOM_GENERATORS if family == "random" else HELDOUT_GENERATORS))
+  ids = texture_ids or bank_ids(RANDOM_GENERATORS if family == "random" else HELDOUT_GENERATORS)
   surfaces = tuple((name, Surface(-1 if name == "platform" else int(rng.choice(ids)), _colour(rng, family)))
                    for name in SURFACES)
   n_lights = int(rng.integers(1, MAX_LIGHTS + 1))
@@ -216,12 +210,16 @@ def draw(mode: str, rng: np.random.Generator, room_size=(3.3, 3.3, 2.5)) -> Appe
                     noise_seed=int(rng.integers(0, 2**31)))
 
 
-def _dark_floor(look: Appearance, value: float) -> Appearance:
-  """`look` with its floor's tint of HSV value `value`, its hue and saturation kept."""
-  hue, saturation, _ = colorsys.rgb_to_hsv(*look.surface("floor").rgb)
-  rgb = tuple(float(c) for c in colorsys.hsv_to_rgb(hue, saturation, value))
-  return dataclasses.replace(look, surfaces=tuple((name, dataclasses.replace(s, rgb=rgb) if name == "floor" else s)
-                                                  for name, s in look.surfaces))
+def _look_function(path: str):
+  """The function `module:name` names (ValueError when it does not import or is not callable)."""
+  module, _, name = path.partition(":")
+  try:
+    function = getattr(importlib.import_module(module), name)
+  except (ImportError, AttributeError, ValueError) as error:
+    raise ValueError(f"appearance {path!r} does not name a look function ({error})") from None
+  if not callable(function):
+    raise ValueError(f"appearance {path!r} is not a look function")
+  return function
 
 
 def without(look: Appearance, parts) -> Appearance:
@@ -248,9 +246,11 @@ def check_parts(parts) -> None:
 
 
 def check_mode(mode: str) -> None:
-  """ValueError unless `mode` is one of MODES."""
-  if mode not in MODES:
-    raise ValueError(f"appearance must be one of {', '.join(MODES)}, got {mode!r}")
+  """ValueError unless `mode` is one of MODES or the import path of a look function."""
+  if not isinstance(mode, str) or (mode not in MODES and ":" not in mode):
+    raise ValueError(f"appearance must be one of {', '.join(MODES)} or a look function's module:name, got {mode!r}")
+  if ":" in mode:
+    _look_function(mode)
 
 
 def to_dict(appearance: Appearance) -> dict:
