@@ -16,6 +16,15 @@ def test_polygons_overlap_separating_axis():
   assert geometry.polygons_overlap(a, geometry.footprint((1.5, 1.5), (1, 1), np.pi / 4))
 
 
+def test_many_polygons_against_one_overlap_as_each_alone_touching_ones_included():
+  rng = np.random.default_rng(0)
+  polys = np.array([geometry.footprint(rng.uniform(0, 2, 2), rng.uniform(0.05, 0.5, 2), rng.uniform(0, 6.3))
+                    for _ in range(400)] + [geometry.footprint((1.0 + 2 * 0.25, 1.0), (0.25, 0.25), 0.0)])
+  other = geometry.footprint((1.0, 1.0), (0.25, 0.25), 0.0)  # the last one touches it along an edge
+  alone = [geometry.polygons_overlap(p, other) for p in polys]
+  assert geometry.overlapping(polys, other).tolist() == alone and alone[-1] and 50 < sum(alone) < 350
+
+
 def test_yaw_quat_round_trip():
   for yaw in (-3.0, -0.5, 0.0, 1.0, 3.1):
     assert geometry.quat_yaw(geometry.yaw_quat(yaw)) == pytest.approx(yaw)

@@ -59,9 +59,13 @@ def test_candidates_lie_in_the_room_clear_of_obstacles_and_start():
   half, size = params.room.platform_size / 2, params.room.size
   assert 0 < len(c) < 19 * 19
   assert np.all(c >= half - 1e-9) and np.all(c[:, 0] <= size[0] - half + 1e-9)
-  for x, y in c:
-    square = geometry.footprint((x, y), (half, half), 0.0)
-    assert not any(geometry.polygons_overlap(square, scene._obstacle_footprint(o)) for o in params.obstacles)
+  taken = [scene._obstacle_footprint(o) for o in params.obstacles] + [scene._start_footprint(params.room, params.start)]
+  kept = {(round(x, 9), round(y, 9)) for x, y in c}
+  for x in np.arange(half, size[0] - half + 1e-9, searching.CANDIDATE_STEP):  # every point of the grid: kept if clear
+    for y in np.arange(half, size[1] - half + 1e-9, searching.CANDIDATE_STEP):
+      square = geometry.footprint((x, y), (half, half), 0.0)
+      clear = not any(geometry.polygons_overlap(square, fp) for fp in taken)
+      assert clear == ((round(x, 9), round(y, 9)) in kept)
   empty = dataclasses.replace(params, obstacles=())
   assert len(searching.candidates(empty)) > len(c)
 

@@ -55,10 +55,12 @@ def candidates(params: scene.SceneParams, step: float = CANDIDATE_STEP) -> np.nd
   room, half = params.room, params.room.platform_size / 2
   xs = np.arange(half, room.size[0] - half + 1e-9, step)
   ys = np.arange(half, room.size[1] - half + 1e-9, step)
-  taken = [scene._obstacle_footprint(o) for o in params.obstacles] + [scene._start_footprint(room, params.start)]
-  out = [(x, y) for x in xs for y in ys
-         if not any(geometry.polygons_overlap(geometry.footprint((x, y), (half, half), 0.0), fp) for fp in taken)]
-  return np.array(out, float).reshape(-1, 2)
+  centres = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
+  squares = geometry.footprint((0.0, 0.0), (half, half), 0.0)[None] + centres[:, None]  # (n, 4, 2), footprint's
+  free = np.ones(len(centres), bool)
+  for taken in [scene._obstacle_footprint(o) for o in params.obstacles] + [scene._start_footprint(room, params.start)]:
+    free &= ~geometry.overlapping(squares, taken)
+  return centres[free]
 
 
 def _view(camera: CameraConfig, look) -> tuple[float, float, float]:

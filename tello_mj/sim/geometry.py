@@ -51,6 +51,21 @@ def polygons_overlap(a: np.ndarray, b: np.ndarray) -> bool:
   return True
 
 
+def overlapping(polys: np.ndarray, b: np.ndarray) -> np.ndarray:
+  """(n,) whether each of the convex polygons `polys` (n, k, 2) overlaps the convex polygon `b`
+  (m, 2): polygons_overlap of each, by the same separating axes and the same arithmetic, at once."""
+  overlap = np.ones(len(polys), bool)
+  for own, poly in ((True, polys), (False, b)):
+    edges = np.roll(poly, -1, axis=-2) - poly
+    normals = np.stack([-edges[..., 1], edges[..., 0]], axis=-1)  # (n, k, 2) or (m, 2)
+    for j in range(normals.shape[-2]):
+      axis = normals[:, j] if own else normals[j]
+      pa = polys[..., 0] * axis[..., None, 0] + polys[..., 1] * axis[..., None, 1]  # (n, k)
+      pb = b[:, 0] * axis[..., None, 0] + b[:, 1] * axis[..., None, 1]  # (n, m) or (m,)
+      overlap &= ~((pa.max(-1) < pb.min(-1)) | (pb.max(-1) < pa.min(-1)))
+  return overlap
+
+
 def half_extent_xy(half: tuple[float, float], yaw: float) -> tuple[float, float]:
   """Half-extents (m) of the axis-aligned bounding box of a rotated rectangle."""
   c, s = abs(math.cos(yaw)), abs(math.sin(yaw))
