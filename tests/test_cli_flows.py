@@ -158,8 +158,8 @@ def test_eval_scenes_flies_given_rooms_and_reports_the_unreachable_one(tmp_path,
 
 
 def test_eval_reports_the_rooms_it_redrew(tmp_path):
-  # Test room 5 of seed 1 is drawn again (its first draw has no path to the platform).
-  assert cli.main(["eval", "--policy", "oracle", "--flights", "8", "--seed", "1", "--out", str(tmp_path)]) == 0
+  # Test room 3 of seed 10 is drawn again (a flood fill proves its first draw has no path to the platform).
+  assert cli.main(["eval", "--policy", "oracle", "--flights", "4", "--seed", "10", "--out", str(tmp_path)]) == 0
   flown = json.loads((tmp_path / "flights.json").read_text())
   saved = json.loads((tmp_path / "report.json").read_text())
   assert saved["redrawn_rooms"] == sum(r["redraws"] for r in flown) > 0
