@@ -59,6 +59,22 @@ def test_fast_convolution_and_pooling_match_automatic_differentiation(batch, lev
     np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-5 * float(jnp.abs(b).max()))
 
 
+@pytest.mark.parametrize("shape, k", [((3, 120, 160), 3), ((2, 25, 19), 5)])
+def test_the_image_block_gives_the_plain_blocks_values_bit_for_bit_and_its_gradients(shape, k):
+  """The first block (one input channel) at the pooling corners only: the same floats as pooling
+  the full-resolution activation (a shipped model flies as before), odd sizes included, and the
+  gradients of the plain formulation to float rounding, the image's too."""
+  rng = np.random.default_rng(k)
+  x = jnp.asarray(rng.random((*shape, 1), dtype=np.float32))
+  w = jnp.asarray(rng.normal(0, 0.5, (k, k, 1, 8)), jnp.float32)
+  b = jnp.asarray(rng.normal(0, 0.1, 8), jnp.float32)
+  plain = lambda x, w, b: model.max_pool(jax.nn.relu(model.conv(x, w) + b))  # noqa: E731
+  np.testing.assert_array_equal(jax.jit(model.block)(x, w, b), jax.jit(plain)(x, w, b))
+  loss = lambda f: jax.jit(jax.grad(lambda *a: jnp.sum(jnp.sin(3 * f(*a))), argnums=(0, 1, 2)))  # noqa: E731
+  for got, want in zip(loss(model.block)(x, w, b), loss(plain)(x, w, b)):
+    np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-5 * float(jnp.abs(want).max()))
+
+
 def test_max_pool_gradient_goes_to_the_first_maximum():
   x = jnp.array([[1.0, 3.0, 3.0, 0.0, 9.0],
                  [3.0, 2.0, 1.0, 1.0, 9.0],

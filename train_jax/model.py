@@ -179,6 +179,88 @@ def _max_pool_bwd(shape, corner, g):
 _max_pool.defvjp(_max_pool_fwd, _max_pool_bwd)
 
 
+CORNERS = ((0, 0), (0, 1), (1, 0), (1, 1))  # a 2x2 pooling window's corners, row-major (_quarters' order)
+
+
+def block(x: jax.Array, w: jax.Array, b: jax.Array) -> jax.Array:
+  """One conv block: max_pool(relu(conv(x, w) + b)). A block of one input channel (the first, of a
+  grey image) is `_image_block`: the same values, bit for bit, and its weight gradient one matrix
+  product."""
+  if x.shape[-1] == 1:
+    return _image_block(x, w, b)
+  return max_pool(jax.nn.relu(conv(x, w) + b))
+
+
+def _strided(image: jax.Array, dy: int, dx: int, h2: int, w2: int) -> jax.Array:
+  """(B, h2, w2) pixels image[:, dy + 2i, dx + 2j] of a (B, H, W) image."""
+  return image[:, dy:dy + 2 * h2 - 1:2, dx:dx + 2 * w2 - 1:2]
+
+
+def _corner_values(x, w, b) -> list:
+  """relu(conv(x, w) + b) at each pooling window's CORNERS, (B, h2, w2, C) each: the shifted sums of
+  `_shifted_sum_conv` in its order on the pooled grid, so the full-resolution activation (4x the
+  pooled one) is never stored."""
+  k = w.shape[0]
+  h2, w2 = (x.shape[1] - k + 1) // 2, (x.shape[2] - k + 1) // 2
+  image = x[..., 0]
+  values = []
+  for r, s in CORNERS:
+    out = _strided(image, r, s, h2, w2)[..., None] * w[0, 0, 0]
+    for dy in range(k):
+      for dx in range(k):
+        if dy or dx:
+          out = out + _strided(image, r + dy, s + dx, h2, w2)[..., None] * w[dy, dx, 0]
+    values.append(jax.nn.relu(out + b))
+  return values
+
+
+@jax.custom_vjp
+def _image_block(x: jax.Array, w: jax.Array, b: jax.Array) -> jax.Array:
+  q = _corner_values(x, w, b)
+  return jnp.maximum(jnp.maximum(q[0], q[1]), jnp.maximum(q[2], q[3]))
+
+
+def _views(x: jax.Array, k: int) -> jax.Array:
+  """(B h2 w2, (k + 1)^2) pixels of the strided views every corner and tap of a k x k block reads:
+  column a (k + 1) + e holds x[:, a + 2i, e + 2j]."""
+  h2, w2 = (x.shape[1] - k + 1) // 2, (x.shape[2] - k + 1) // 2
+  return jnp.stack([_strided(x[..., 0], a, e, h2, w2).reshape(-1) for a in range(k + 1) for e in range(k + 1)], -1)
+
+
+def _image_block_fwd(x, w, b):
+  """The conv at the four corners as one matrix product, views (N, (k + 1)^2) x kernels
+  ((k + 1)^2, 4 C): each corner's kernel is w placed at its offset in a (k + 1) x (k + 1) window."""
+  k, c = w.shape[0], w.shape[-1]
+  _, h2, w2 = x.shape[0], (x.shape[1] - k + 1) // 2, (x.shape[2] - k + 1) // 2
+  views = _views(x, k)
+  kernels = jnp.stack([jnp.pad(w[:, :, 0], ((r, 1 - r), (s, 1 - s), (0, 0))) for r, s in CORNERS], axis=2)
+  values = jax.nn.relu((views @ kernels.reshape(-1, 4 * c)).reshape(x.shape[0], h2, w2, 4, c) + b)
+  q = [values[..., i, :] for i in range(4)]
+  best, corner = q[0], jnp.zeros(q[0].shape, jnp.int8)
+  for i in (1, 2, 3):
+    wins = q[i] > best  # strict: a tie stays with the earlier corner (as max_pool)
+    best, corner = jnp.where(wins, q[i], best), jnp.where(wins, jnp.int8(i), corner)
+  return best, (x, w, views, corner, best)
+
+
+def _image_block_bwd(residuals, g):
+  """The gradient reaches each window's winning corner where its value is positive (relu); the
+  weight gradient is the forward's product transposed: views^T x the four corners' gradients."""
+  x, w, views, corner, best = residuals
+  k, c = w.shape[0], w.shape[-1]
+  zero = jnp.zeros((), g.dtype)
+  g = jnp.where(best > 0, g, zero)
+  by_corner = jnp.stack([jnp.where(corner == i, g, zero) for i in range(4)], axis=-2)
+  products = (views.T @ by_corner.reshape(-1, 4 * c)).reshape(k + 1, k + 1, 4, c)
+  dw = sum(products[r:r + k, s:s + k, i] for i, (r, s) in enumerate(CORNERS))
+  full = (x.shape[0], x.shape[1] - k + 1, x.shape[2] - k + 1, c)  # the conv's output, for the input's gradient
+  dx = jax.vjp(lambda x_: _xla_conv(x_, w), x)[1](_max_pool_bwd(full, corner, g)[0])[0]  # (dropped for images)
+  return dx, dw[:, :, None, :].astype(w.dtype), g.sum((0, 1, 2))
+
+
+_image_block.defvjp(_image_block_fwd, _image_block_bwd)
+
+
 def one_hot_prev(prev_commands: jax.Array) -> jax.Array:
   """(B, K) int commands (-1 none) -> (B, 5 K) one-hot, zeros for none (as tello_mj.actions.one_hot)."""
   return jax.nn.one_hot(prev_commands, N_ACTIONS).reshape(prev_commands.shape[0], -1)
@@ -195,7 +277,7 @@ def apply(params: dict, images: jax.Array, sensors: jax.Array, prev_commands: ja
     prev_commands: (B, K) int, the last command first, -1 for none (K = 2 for the thesis network).
     dtype: compute dtype (bfloat16 on accelerators); parameters stay float32.
   """
-  return _network(params, images, sensors, prev_commands, dtype, conv, max_pool)
+  return _network(params, images, sensors, prev_commands, dtype, block)
 
 
 def _reference_pool(x: jax.Array) -> jax.Array:
@@ -209,16 +291,20 @@ def apply_reference(params: dict, images: jax.Array, sensors: jax.Array, prev_co
   """The same network with XLA's convolution, `reduce_window` pooling and automatic differentiation
   throughout: the plain formulation `apply` is tested and benchmarked against. Values and gradients
   agree to float rounding, ties included (`reduce_window`'s gradient also takes the first maximum)."""
-  return _network(params, images, sensors, prev_commands, dtype, _xla_conv, _reference_pool)
+  return _network(params, images, sensors, prev_commands, dtype, _reference_block)
 
 
-def _network(params, images, sensors, prev_commands, dtype, conv_fn, pool_fn):
+def _reference_block(x, w, b):
+  return _reference_pool(jax.nn.relu(_xla_conv(x, w) + b))
+
+
+def _network(params, images, sensors, prev_commands, dtype, block_fn):
   x = images.astype(dtype)
   if images.dtype == jnp.uint8:
     x = x / 255.0
   x = x[..., None] if x.ndim == 3 else jnp.moveaxis(x, 1, -1)  # frames as channels
   for w, b in params["conv"]:
-    x = pool_fn(jax.nn.relu(conv_fn(x, w.astype(dtype)) + b.astype(dtype)))
+    x = block_fn(x, w.astype(dtype), b.astype(dtype))
   x = x.reshape(x.shape[0], -1)
   x = jnp.concatenate([x, sensors.astype(dtype), one_hot_prev(prev_commands).astype(dtype)], axis=1)
   dense = params["dense"]

@@ -85,7 +85,7 @@ def encode(params: dict, images: jax.Array, sensors: jax.Array, prev_commands: j
     x = x / 255.0
   x = x[..., None]
   for w, b in params["conv"]:
-    x = model.max_pool(jax.nn.relu(model.conv(x, w) + b))
+    x = model.block(x, w, b)
   x = x.reshape(x.shape[0], -1)
   n_prev = (params["gru"]["W_z"].shape[0] - x.shape[1] - sensors.shape[1]) // N_ACTIONS
   return jnp.concatenate([x, sensors.astype(jnp.float32), model.one_hot_prev(prev_commands[:, :n_prev])], axis=1)
