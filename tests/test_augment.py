@@ -153,7 +153,7 @@ def test_augment_blur_is_part_of_the_run_and_needs_augment(tmp_path, capsys):
   blur = config_file(tmp_path / "blur.json", augment_blur=0.8)
   assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "n"), "--config", blur]) == 2
   assert "augment_blur" in capsys.readouterr().err and not (tmp_path / "n" / "checkpoint.npz").exists()
-  assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "b"), "--epochs", "1", "--arch",
-                   "recurrent", "--augment", "--config", blur]) == 0
+  assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "b"), "--epochs", "1", "--augment",
+                   "--config", blur]) == 0  # (the recurrent pilot's blurred run: test_blur_looks.py)
   card = json.loads((tmp_path / "b" / "model.json").read_text())
   assert card["train"]["augment"] is True and card["train"]["augment_blur"] == 0.8

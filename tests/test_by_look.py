@@ -46,17 +46,14 @@ def test_evaluate_scores_drawn_looks_and_grey_twins_apart(tmp_path):
 
 def test_training_on_twins_records_both_and_the_cli_prints_them(tmp_path, capsys):
   data = _twins_file(tmp_path / "twins.h5", n_flights=10)
-  config = train.TrainConfig(epochs=1, patience=1, arch="recurrent", hidden=8, batch=4)
-  train.fit(config, data, tmp_path / "run")
+  capsys.readouterr()
+  assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "run"), "--arch", "recurrent",
+                   "--config", config_file(tmp_path / "c.json", hidden=8, batch=4), "--epochs", "1"]) == 0
   (epoch,) = json.loads((tmp_path / "run" / "history.json").read_text())
   test = json.loads((tmp_path / "run" / "metrics.json").read_text())
   for scores in ({k.removeprefix("val_"): v for k, v in epoch.items()}, test):
     assert 0 <= scores["set_accuracy_looks"] <= 1 and 0 <= scores["set_accuracy_grey_twins"] <= 1
+  assert report.by_look(test) in capsys.readouterr().out
   alone = _without_twins(data, tmp_path / "alone.h5")
-  train.fit(config, alone, tmp_path / "alone")
+  train.fit(train.TrainConfig(epochs=1, patience=1, arch="recurrent", hidden=8, batch=4), alone, tmp_path / "alone")
   assert "set_accuracy_looks" not in json.loads((tmp_path / "alone" / "metrics.json").read_text())
-  capsys.readouterr()
-  assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "cli"), "--arch", "recurrent",
-                   "--config", config_file(tmp_path / "c.json", hidden=8), "--epochs", "1"]) == 0
-  printed = json.loads((tmp_path / "cli" / "metrics.json").read_text())
-  assert report.by_look(printed) in capsys.readouterr().out

@@ -41,15 +41,12 @@ def test_a_run_made_with_another_runs_model_json_trains_the_same_config(tmp_path
   card = json.loads((tmp_path / "a" / "model.json").read_text())
   assert card["config"]["hidden"] == 8 and card["config"]["lr"] == 3e-4 and card["kind"] == "recurrent"
   assert card["architecture"]["filters"] == [4, 4, 4, 8] and card["architecture"]["hidden"] == 8
-  assert cli.main(["train", "--data", str(data), "--out", str(tmp_path / "b"), "--config",
-                   str(tmp_path / "a" / "model.json")]) == 0
-  again = json.loads((tmp_path / "b" / "model.json").read_text())
-  assert again["config"] == card["config"] and again["architecture"] == card["architecture"]
-  seen = stop_at(monkeypatch, train, "fit")
-  with pytest.raises(Stopped):
-    cli.main(["train", "--data", str(data), "--out", str(tmp_path / "c"), "--config",
-              str(tmp_path / "a" / "model.json"), "--seed", "3"])  # an option over the file
-  assert configs.fields_of(seen[0]) == {**card["config"], "seed": 3}
+  seen = stop_at(monkeypatch, train, "fit")  # (the card is written from the config fit is given)
+  for extra in ([], ["--seed", "3"]):  # the file's config, then an option over it
+    with pytest.raises(Stopped):
+      cli.main(["train", "--data", str(data), "--out", str(tmp_path / "b"), "--config",
+                str(tmp_path / "a" / "model.json"), *extra])
+  assert [configs.fields_of(c) for c in seen] == [card["config"], {**card["config"], "seed": 3}]
 
 
 def test_a_dagger_config_holds_its_rounds_training_and_the_command_line_fills_it(tmp_path, monkeypatch):

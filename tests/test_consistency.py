@@ -114,14 +114,13 @@ def test_consistency_brings_each_flights_commands_nearer_its_twins():
   flights, twins = _pairs(np.random.default_rng(2))
   batches = sequences.FlightBatches(flights, 4, twins)
   arch = recurrent.RecurrentArchitecture(height=48, width=64, filters=(4, 4, 4, 4), kernels=(3, 3, 3, 3), hidden=8)
-  kl = {}
+  kl, twin_kl = {}, jax.jit(lambda params, b: sequences.twin_kl(sequences._logits(params, b), b["mask"]))
   for weight in (0.0, 10.0):
     state = adam.init(recurrent.init(jax.random.PRNGKey(0), arch))
     for epoch in range(15):
       for batch in batches.epoch(epoch):
         state, _ = sequences.train_step(state, batch, jnp.ones(5), 0.0, 3e-3, "set", weight)
-    kl[weight] = np.mean([float(sequences.twin_kl(sequences._logits(state.params, b), b["mask"]))
-                          for b in batches.epoch(0)])
+    kl[weight] = np.mean([float(twin_kl(state.params, b)) for b in batches.epoch(0)])
   assert kl[10.0] < 0.5 * kl[0.0], kl
 
 
