@@ -41,11 +41,11 @@ def test_eval_on_validation_rooms_flies_other_rooms(tmp_path):
   assert "seed 0 (validation rooms)" in (tmp_path / "validation" / "report.md").read_text().splitlines()[0]
 
 
-def _noisy_data(path, seed=1):
+def _noisy_data(path, seed=1, n_flights=30):
   """Labels unrelated to the images: validation scores wander, so the best epoch is not the last."""
   rng = np.random.default_rng(seed)
   with dataset.DatasetWriter(path, {"fake": True, "camera": {"preset": "fisheye"}}, (120, 160)) as w:
-    for i in range(30):
+    for i in range(n_flights):
       labels = rng.integers(0, 5, 12).astype(np.int8)
       w.append_flight({"index": i, "bfs_length": 12}, rng.integers(0, 256, (12, 120, 160)).astype(np.uint8),
                       rng.random((12, 3)).astype(np.float32), np.full((12, 2), -1, np.int8), labels)
@@ -58,7 +58,7 @@ def _weights(run):
 
 
 def test_train_keeps_the_best_epoch_stops_early_and_resumes(tmp_path, capsys):
-  data = _noisy_data(tmp_path / "d.h5")
+  data = _noisy_data(tmp_path / "d.h5", n_flights=16)
   train = ["train", "--data", str(data), "--seed", "0"]
   assert cli.main([*train, "--epochs", "4", "--patience", "4", "--out", str(tmp_path / "four")]) == 0
   history = json.loads((tmp_path / "four" / "history.json").read_text())

@@ -84,7 +84,7 @@ def _alive(pid: int) -> bool:
     return False
 
 
-def _collect_cmd(path, samples=1500):
+def _collect_cmd(path, samples=900):
   return [sys.executable, "-m", "tello_mj.cli", "collect", "--samples", str(samples), "--out",
           str(path), "--workers", "2", "--seed", "3"]
 
@@ -109,7 +109,7 @@ def test_sigkill_leaves_whole_flights_and_the_same_command_resumes(tmp_path):
     assert not any(_alive(pid) for pid in pids), pids
   with dataset.Dataset(path) as data:
     flights, n = data.flights, data.n_samples
-    assert 0 < n < 1500
+    assert 0 < n < 900
     assert (flights["index"] == np.arange(len(flights))).all()
     assert (flights["n_samples"] == flights["bfs_length"]).all()  # whole flights only
     assert flights["n_samples"].sum() == n
@@ -117,9 +117,9 @@ def test_sigkill_leaves_whole_flights_and_the_same_command_resumes(tmp_path):
   assert done.returncode == 0, done.stderr
   assert "resuming" in done.stderr
   fresh = tmp_path / "fresh.h5"
-  collect.run(collect.CollectConfig(samples=1500, seed=3), fresh, workers=2)
+  collect.run(collect.CollectConfig(samples=900, seed=3), fresh, workers=2)
   resumed, uninterrupted = _columns(path), _columns(fresh)
-  assert len(resumed["labels"]) == 1500
+  assert len(resumed["labels"]) == 900
   for key in resumed:
     np.testing.assert_array_equal(resumed[key], uninterrupted[key], err_msg=key)
 

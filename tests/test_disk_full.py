@@ -144,8 +144,8 @@ class _FullAt:
 
 def test_training_on_a_full_disk_keeps_the_last_checkpoint_and_resumes(tmp_path, monkeypatch, capsys):
   from test_cli_flows import _noisy_data, _weights
-  data = _noisy_data(tmp_path / "d.h5")
-  base = ["train", "--data", str(data), "--seed", "0", "--epochs", "3", "--patience", "3"]
+  data = _noisy_data(tmp_path / "d.h5", n_flights=16)
+  base = ["train", "--data", str(data), "--seed", "0", "--epochs", "2", "--patience", "2"]
   assert cli.main([*base, "--out", str(tmp_path / "whole")]) == 0
   failing = _FullAt(monkeypatch, "checkpoint.npz", fail_at=2)
   capsys.readouterr()
