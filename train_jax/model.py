@@ -229,9 +229,11 @@ def _views(x: jax.Array, k: int) -> jax.Array:
 
 def _image_block_fwd(x, w, b):
   """The conv at the four corners as one matrix product, views (N, (k + 1)^2) x kernels
-  ((k + 1)^2, 4 C): each corner's kernel is w placed at its offset in a (k + 1) x (k + 1) window."""
+  ((k + 1)^2, 4 C): each corner's kernel is w placed at its offset in a (k + 1) x (k + 1) window.
+  (Training's forward pass: its sums run in another order than the shifted sums, so its values
+  equal the flying network's to float rounding.)"""
   k, c = w.shape[0], w.shape[-1]
-  _, h2, w2 = x.shape[0], (x.shape[1] - k + 1) // 2, (x.shape[2] - k + 1) // 2
+  h2, w2 = (x.shape[1] - k + 1) // 2, (x.shape[2] - k + 1) // 2
   views = _views(x, k)
   kernels = jnp.stack([jnp.pad(w[:, :, 0], ((r, 1 - r), (s, 1 - s), (0, 0))) for r, s in CORNERS], axis=2)
   values = jax.nn.relu((views @ kernels.reshape(-1, 4 * c)).reshape(x.shape[0], h2, w2, 4, c) + b)

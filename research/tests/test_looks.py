@@ -18,7 +18,7 @@ def _draws(family: str, n: int = 400) -> list:
 
 
 def test_configs_and_rooms_take_the_looks_by_their_import_paths():
-  for path, function in ((looks.DARKFLOOR, looks.darkfloor), (looks.VARIED, looks.varied)):
+  for path in (looks.DARKFLOOR, looks.VARIED):
     assert CollectConfig(samples=10, appearance=path).appearance == path
     room = scene.sample_scene(RoomConfig(), np.random.default_rng(3), appearance=path)
     geometry = scene.sample_scene(RoomConfig(), np.random.default_rng(3))
@@ -42,8 +42,6 @@ def test_varied_rooms_are_random_ones_with_textures_of_the_wide_bank_never_held_
                                                           for n, s in a.surfaces))
   assert all(v.family == "random" and strip(v) == strip(r) for v, r in pairs)  # every other draw is random's
   assert looks.varied(np.random.default_rng(9), ROOM) == looks.varied(np.random.default_rng(9), ROOM)
-
-
 
 
 def test_darkfloor_rooms_are_random_ones_half_with_a_darker_floor():
