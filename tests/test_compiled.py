@@ -1,9 +1,14 @@
 """Compiled code is dropped before the process runs out of memory maps (train_jax.compiled)."""
 
+import importlib.metadata
+import os
+import subprocess
+import sys
+
 import jax
 import jax.numpy as jnp
 
-from train_jax import compiled
+from train_jax import compiled, xla_flags
 
 
 def test_compiled_code_is_dropped_only_near_the_map_limit(tmp_path):
@@ -79,3 +84,16 @@ def test_a_full_cache_drops_its_oldest_files_down_to_half(tmp_path):
   assert compiled.prune(tmp_path, most=1000) == 0  # at the limit: nothing goes
   assert compiled.prune(tmp_path, most=900) == 6  # down to 450 bytes: the 6 oldest go
   assert sorted(p.name for p in tmp_path.iterdir()) == [f"k{i}-cache" for i in range(6, 10)]
+
+
+def test_training_sets_its_xla_flag_for_the_jaxlib_it_was_measured_on_and_never_over_the_users():
+  assert xla_flags.with_defaults("", "0.10.2") == xla_flags.FLAG
+  assert xla_flags.with_defaults("--xla_backend_optimization_level=1", "0.10.0") == (
+      f"--xla_backend_optimization_level=1 {xla_flags.FLAG}")
+  for flags, version in (("", "0.7.2"), ("", "0.11.0"), ("", None),
+                         ("--xla_cpu_use_fusion_emitters=true", "0.10.2")):  # unknown to it, or the user's
+    assert xla_flags.with_defaults(flags, version) == flags
+  env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+  code = "import os, train_jax, jax; jax.numpy.ones(2).block_until_ready(); print(os.environ.get('XLA_FLAGS'))"
+  done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120, check=True)
+  assert done.stdout.strip() == (xla_flags.with_defaults("", importlib.metadata.version("jaxlib")) or "None")

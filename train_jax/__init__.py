@@ -3,3 +3,7 @@
 (`policy`). It reads datasets through `tello_mj.pipeline.dataset`; tello-mj itself reaches this
 package from its command line, and for `config.TrainConfig` (no learning library), which a
 DAgger config holds."""
+
+from train_jax import xla_flags as _xla_flags
+
+_xla_flags.set_defaults()
