@@ -149,14 +149,11 @@ def test_dagger_flights_on_ray_are_the_local_ones():
 
 
 def test_the_eval_command_on_ray_writes_the_local_report(tmp_path):
-  def run(*extra):
-    out = tmp_path / (extra[-1] if extra else "local")
-    done = subprocess.run([sys.executable, "-m", "tello_mj.cli", "eval", "--policy", "oracle", "--flights", "6",
-                           "--seed", "2", "--workers", "2", "--out", str(out), *extra],
-                          capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
-    return out, done.stdout
-  local, _ = run()
-  remote, said = run("--executor", "ray")
-  assert "(2 workers on Ray)" in said
-  assert (remote / "report.json").read_bytes() == (local / "report.json").read_bytes()
+  from tello_mj import cli
+  command = ["eval", "--policy", "oracle", "--flights", "6", "--seed", "2", "--workers", "2", "--out"]
+  assert cli.main([*command, str(tmp_path / "local")]) == 0
+  done = subprocess.run([sys.executable, "-m", "tello_mj.cli", *command, str(tmp_path / "ray"), "--executor", "ray"],
+                        capture_output=True, text=True, timeout=300)  # (its own Ray: not this module's instance)
+  assert done.returncode == 0, done.stderr
+  assert "(2 workers on Ray)" in done.stdout
+  assert (tmp_path / "ray" / "report.json").read_bytes() == (tmp_path / "local" / "report.json").read_bytes()

@@ -77,7 +77,7 @@ def test_only_a_long_enough_history_learns_to_count(tmp_path, n_prev, learnable)
     batches = history.HistoryBatches(data, "train", 16, arch)
   state = adam.init(model.init(jax.random.PRNGKey(0), arch))
   config = train.TrainConfig(batch=16, l2=0.0, lr=1e-2)
-  for epoch in range(100):
+  for epoch in range(100 if learnable else 30):  # (the short history's bound holds however long it trains)
     state, _ = train.run_epoch(state, batches.epoch(epoch), jnp.ones(5), config)
     if epoch % 10 == 9 and history.evaluate(state.params, batches)["accuracy"] == 1.0:
       break

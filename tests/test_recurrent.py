@@ -196,7 +196,7 @@ def test_twenty_flights_that_need_memory_are_learned(tmp_path):
   for epoch in range(60):
     for batch in flights.epoch(epoch):
       state, _ = sequences.train_step(state, batch, weights, 0.0, 3e-3, "set")
-    if epoch % 10 == 9 and sequences.evaluate(state.params, flights)["set_accuracy"] > 0.95:
+    if epoch % 5 == 4 and sequences.evaluate(state.params, flights)["set_accuracy"] > 0.95:
       break
   # Five of every six steps see a blank image and no previous command: only memory gets them right.
   assert sequences.evaluate(state.params, flights)["set_accuracy"] > 0.95
