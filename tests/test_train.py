@@ -232,7 +232,7 @@ def test_overfits_256_fixed_samples():
 
 
 def test_same_seed_same_weights_and_resume_equals_uninterrupted(tmp_path):
-  data = _fake_data(tmp_path / "d.h5")  # (two runs of one seed, one of them resumed, end weight for weight equal)
+  data = _fake_data(tmp_path / "d.h5", n_flights=16)  # (two runs of one seed, one resumed: weight for weight equal)
   two = train.TrainConfig(epochs=2, seed=3, patience=5)
   train.fit(two, data, tmp_path / "straight")
   train.fit(train.TrainConfig(epochs=1, seed=3, patience=5), data, tmp_path / "resumed")
@@ -248,7 +248,7 @@ def test_same_seed_same_weights_and_resume_equals_uninterrupted(tmp_path):
 
 
 def test_a_checkpoint_of_another_target_does_not_resume(tmp_path):
-  data = _fake_data(tmp_path / "d.h5")
+  data = _fake_data(tmp_path / "d.h5", n_flights=16)
   with dataset.Dataset(data) as d:
     arch = model.Architecture()
     label = train._run_identity(train.TrainConfig(), d, arch)["settings"]
