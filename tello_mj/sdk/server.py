@@ -5,7 +5,7 @@ client on the same host binds 8889 itself) and are answered to their sender. Sta
 the last sender's host on port 8890, ten times a second. After `streamon`, camera frames go to port
 11111: the real drone sends H.264, which OpenCV's wheels cannot encode (they carry no software
 H.264 encoder), so the simulator sends one JPEG per datagram (MJPEG) that OpenCV's FFmpeg capture
-reads (tello_mj.client.VideoReader). One thread does everything: in the velocity implementation a
+reads (tello_mj.sdk.client.VideoReader). One thread does everything: in the velocity implementation a
 move runs in real time and keeps the state packets and video flowing from the step hook.
 """
 
@@ -26,7 +26,7 @@ STATE_HZ = 10.0
 VIDEO_FPS = 15.0
 TICK_S = 0.02  # rc sticks and the clock advance at least this often
 H264_NOTE = ("video: OpenCV here cannot encode H.264 (its wheels carry no software encoder), so the "
-             "simulator streams MJPEG (one JPEG per datagram) to port 11111; tello_mj.client reads it")
+             "simulator streams MJPEG (one JPEG per datagram) to port 11111; tello_mj.sdk.client reads it")
 
 
 def make_session(scene_arg: str, velocity: bool = False, preset: str = "front", size=VIDEO_SIZE):
