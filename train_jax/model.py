@@ -95,17 +95,24 @@ def _xla_conv(x: jax.Array, w: jax.Array) -> jax.Array:
   return jax.lax.conv_general_dilated(x, w, (1, 1), "VALID", dimension_numbers=("NHWC", "HWIO", "NHWC"))
 
 
+def _shifted_sum(tap, w: jax.Array) -> jax.Array:
+  """sum over the k x k taps of tap(dy, dx) * w[dy, dx, 0], row-major from (0, 0): the one order
+  both one-channel convolutions add in, so their values agree bit for bit."""
+  k = w.shape[0]
+  out = tap(0, 0) * w[0, 0, 0]
+  for dy in range(k):
+    for dx in range(k):
+      if dy or dx:
+        out = out + tap(dy, dx) * w[dy, dx, 0]
+  return out
+
+
 def _shifted_sum_conv(x: jax.Array, w: jax.Array) -> jax.Array:
   """A convolution of one input channel as k * k shifted multiply-adds: one fused loop, ~8x faster
   on the CPU than a convolution over a single channel."""
   k = w.shape[0]
   h, wd = x.shape[1] - k + 1, x.shape[2] - k + 1
-  out = x[:, :h, :wd] * w[0, 0, 0]
-  for dy in range(k):
-    for dx in range(k):
-      if dy or dx:
-        out = out + x[:, dy:dy + h, dx:dx + wd] * w[dy, dx, 0]
-  return out
+  return _shifted_sum(lambda dy, dx: x[:, dy:dy + h, dx:dx + wd], w)
 
 
 @jax.custom_vjp
@@ -132,11 +139,28 @@ def _conv_bwd(residuals, g):
 conv.defvjp(_conv_fwd, _conv_bwd)
 
 
+CORNERS = ((0, 0), (0, 1), (1, 0), (1, 1))  # a 2x2 pooling window's corners, row-major (_quarters' order)
+
+
 def _quarters(x: jax.Array) -> tuple:
   """The four corners of every 2x2 window in row-major order (an odd last row/column dropped)."""
   _, h, w, _ = x.shape
   x = x[:, : h // 2 * 2, : w // 2 * 2]
   return x[:, 0::2, 0::2], x[:, 0::2, 1::2], x[:, 1::2, 0::2], x[:, 1::2, 1::2]
+
+
+def _window_max(q) -> jax.Array:
+  """The maximum of the four corners' values q."""
+  return jnp.maximum(jnp.maximum(q[0], q[1]), jnp.maximum(q[2], q[3]))
+
+
+def _first_max(q) -> tuple:
+  """(the maximum of the four corners' values q, int8 index of the first corner that holds it)."""
+  best, corner = q[0], jnp.zeros(q[0].shape, jnp.int8)
+  for i in (1, 2, 3):
+    wins = q[i] > best  # strict: a tie stays with the earlier corner
+    best, corner = jnp.where(wins, q[i], best), jnp.where(wins, jnp.int8(i), corner)
+  return best, corner
 
 
 def max_pool(x: jax.Array) -> jax.Array:
@@ -150,17 +174,11 @@ def max_pool(x: jax.Array) -> jax.Array:
 
 @functools.partial(jax.custom_vjp, nondiff_argnums=(1,))
 def _max_pool(x: jax.Array, shape: tuple) -> jax.Array:
-  q = _quarters(x)
-  return jnp.maximum(jnp.maximum(q[0], q[1]), jnp.maximum(q[2], q[3]))
+  return _window_max(_quarters(x))
 
 
 def _max_pool_fwd(x, shape):
-  q = _quarters(x)
-  best, corner = q[0], jnp.zeros(q[0].shape, jnp.int8)
-  for i in (1, 2, 3):
-    wins = q[i] > best  # strict: a tie stays with the earlier corner
-    best, corner = jnp.where(wins, q[i], best), jnp.where(wins, jnp.int8(i), corner)
-  return best, corner
+  return _first_max(_quarters(x))
 
 
 def _max_pool_bwd(shape, corner, g):
@@ -168,7 +186,7 @@ def _max_pool_bwd(shape, corner, g):
   _, h, w, _ = shape
   zero = jnp.zeros((), g.dtype)
   dx = jnp.zeros(shape, g.dtype)
-  for i, (r, c) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
+  for i, (r, c) in enumerate(CORNERS):
     part = jnp.where(corner == i, g, zero)
     h2, w2 = part.shape[1], part.shape[2]
     dx = dx + jax.lax.pad(part, zero, [(0, 0, 0), (r, h - 2 * h2 + 1 - r, 1),
@@ -177,9 +195,6 @@ def _max_pool_bwd(shape, corner, g):
 
 
 _max_pool.defvjp(_max_pool_fwd, _max_pool_bwd)
-
-
-CORNERS = ((0, 0), (0, 1), (1, 0), (1, 1))  # a 2x2 pooling window's corners, row-major (_quarters' order)
 
 
 def block(x: jax.Array, w: jax.Array, b: jax.Array) -> jax.Array:
@@ -191,6 +206,11 @@ def block(x: jax.Array, w: jax.Array, b: jax.Array) -> jax.Array:
   return max_pool(jax.nn.relu(conv(x, w) + b))
 
 
+def _pooled_size(x: jax.Array, k: int) -> tuple[int, int]:
+  """(h2, w2): the pooled grid of a valid k x k convolution of x (B, H, W, C)."""
+  return (x.shape[1] - k + 1) // 2, (x.shape[2] - k + 1) // 2
+
+
 def _strided(image: jax.Array, dy: int, dx: int, h2: int, w2: int) -> jax.Array:
   """(B, h2, w2) pixels image[:, dy + 2i, dx + 2j] of a (B, H, W) image."""
   return image[:, dy:dy + 2 * h2 - 1:2, dx:dx + 2 * w2 - 1:2]
@@ -200,30 +220,21 @@ def _corner_values(x, w, b) -> list:
   """relu(conv(x, w) + b) at each pooling window's CORNERS, (B, h2, w2, C) each: the shifted sums of
   `_shifted_sum_conv` in its order on the pooled grid, so the full-resolution activation (4x the
   pooled one) is never stored."""
-  k = w.shape[0]
-  h2, w2 = (x.shape[1] - k + 1) // 2, (x.shape[2] - k + 1) // 2
+  h2, w2 = _pooled_size(x, w.shape[0])
   image = x[..., 0]
-  values = []
-  for r, s in CORNERS:
-    out = _strided(image, r, s, h2, w2)[..., None] * w[0, 0, 0]
-    for dy in range(k):
-      for dx in range(k):
-        if dy or dx:
-          out = out + _strided(image, r + dy, s + dx, h2, w2)[..., None] * w[dy, dx, 0]
-    values.append(jax.nn.relu(out + b))
-  return values
+  return [jax.nn.relu(_shifted_sum(lambda dy, dx: _strided(image, r + dy, s + dx, h2, w2)[..., None], w) + b)
+          for r, s in CORNERS]
 
 
 @jax.custom_vjp
 def _image_block(x: jax.Array, w: jax.Array, b: jax.Array) -> jax.Array:
-  q = _corner_values(x, w, b)
-  return jnp.maximum(jnp.maximum(q[0], q[1]), jnp.maximum(q[2], q[3]))
+  return _window_max(_corner_values(x, w, b))
 
 
 def _views(x: jax.Array, k: int) -> jax.Array:
   """(B h2 w2, (k + 1)^2) pixels of the strided views every corner and tap of a k x k block reads:
   column a (k + 1) + e holds x[:, a + 2i, e + 2j]."""
-  h2, w2 = (x.shape[1] - k + 1) // 2, (x.shape[2] - k + 1) // 2
+  h2, w2 = _pooled_size(x, k)
   return jnp.stack([_strided(x[..., 0], a, e, h2, w2).reshape(-1) for a in range(k + 1) for e in range(k + 1)], -1)
 
 
@@ -233,15 +244,11 @@ def _image_block_fwd(x, w, b):
   (Training's forward pass: its sums run in another order than the shifted sums, so its values
   equal the flying network's to float rounding.)"""
   k, c = w.shape[0], w.shape[-1]
-  h2, w2 = (x.shape[1] - k + 1) // 2, (x.shape[2] - k + 1) // 2
+  h2, w2 = _pooled_size(x, k)
   views = _views(x, k)
   kernels = jnp.stack([jnp.pad(w[:, :, 0], ((r, 1 - r), (s, 1 - s), (0, 0))) for r, s in CORNERS], axis=2)
   values = jax.nn.relu((views @ kernels.reshape(-1, 4 * c)).reshape(x.shape[0], h2, w2, 4, c) + b)
-  q = [values[..., i, :] for i in range(4)]
-  best, corner = q[0], jnp.zeros(q[0].shape, jnp.int8)
-  for i in (1, 2, 3):
-    wins = q[i] > best  # strict: a tie stays with the earlier corner (as max_pool)
-    best, corner = jnp.where(wins, q[i], best), jnp.where(wins, jnp.int8(i), corner)
+  best, corner = _first_max([values[..., i, :] for i in range(4)])  # (as max_pool)
   return best, (x, w, views, corner, best)
 
 

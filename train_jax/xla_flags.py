@@ -29,5 +29,6 @@ def set_defaults() -> None:
   except importlib.metadata.PackageNotFoundError:
     version = None
   flags = os.environ.get("XLA_FLAGS", "")
-  if with_defaults(flags, version) != flags:
-    os.environ["XLA_FLAGS"] = with_defaults(flags, version)
+  wanted = with_defaults(flags, version)
+  if wanted != flags:
+    os.environ["XLA_FLAGS"] = wanted
