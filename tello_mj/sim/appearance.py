@@ -194,9 +194,9 @@ def draw(mode: str, rng: np.random.Generator, room_size=(3.3, 3.3, 2.5), texture
   `module:name`, called as `name(rng, room_size)`); `default` draws nothing (the room's other draws
   and its pixels stay as they were), `mixed` one number, then a `random` look or the default one.
   `texture_ids`: the bank ids the surfaces' textures are drawn from (default: the family's own)."""
+  if isinstance(mode, str) and ":" in mode:
+    return _look_function(mode)(rng, room_size)  # (which checks it)
   check_mode(mode)
-  if ":" in mode:
-    return _look_function(mode)(rng, room_size)
   family = ("random" if rng.random() < MIXED_RANDOM else "default") if mode == "mixed" else mode
   if family == "default":
     return Appearance()

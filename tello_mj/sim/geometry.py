@@ -53,7 +53,9 @@ def polygons_overlap(a: np.ndarray, b: np.ndarray) -> bool:
 
 def overlapping(polys: np.ndarray, b: np.ndarray) -> np.ndarray:
   """(n,) whether each of the convex polygons `polys` (n, k, 2) overlaps the convex polygon `b`
-  (m, 2): polygons_overlap of each, by the same separating axes and the same arithmetic, at once."""
+  (m, 2): polygons_overlap of each, by the same separating axes (each polygon's own edges), all n
+  at once (tested to agree, touching polygons included). A single pair stays polygons_overlap's:
+  drawing rooms through this one took 2.6x as long."""
   overlap = np.ones(len(polys), bool)
   for own, poly in ((True, polys), (False, b)):
     edges = np.roll(poly, -1, axis=-2) - poly
