@@ -83,12 +83,16 @@ class HistoryState:
     self.n_prev, self.frames = n_prev, frames
     self.commands = self.images = None
 
-  def step(self, images: np.ndarray, prev_commands: np.ndarray):
+  def step(self, images: np.ndarray, prev_commands: np.ndarray, starts=None):
     """This step's (images (B, [F,] H, W), prev_commands (B, K)) for (B, H, W) images and the
-    observation's (B, 2) previous commands; remembers them for the next step."""
+    observation's (B, 2) previous commands; remembers them for the next step. `starts`: a (B,)
+    bool of the rows whose flight begins now (all of them at the first step)."""
     if self.commands is None or len(self.commands) != len(images):
       self.commands = np.full((len(images), self.n_prev), -1, np.int32)
       self.images = np.repeat(images[:, None], self.frames, axis=1)
+    elif starts is not None and np.any(starts):
+      self.commands[starts] = -1
+      self.images[starts] = images[starts][:, None]
     self.commands = np.concatenate([prev_commands[:, :2], self.commands[:, 1:self.n_prev - 1]], axis=1)
     self.images = np.concatenate([images[:, None], self.images[:, :self.frames - 1]], axis=1)
     return (self.images[:, 0] if self.frames == 1 else self.images), self.commands

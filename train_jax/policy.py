@@ -22,7 +22,11 @@ def _logits(params, images, sensors, prev_commands):
   return model.apply(params, images, sensors, prev_commands)
 
 
-_step = jax.jit(recurrent.step)
+@jax.jit
+def _step(params, state, starts, images, sensors, prev_commands):
+  """recurrent.step from `state`, the rows where `starts` is True from the initial state instead."""
+  state = jnp.where(starts[:, None], recurrent.initial_state(params, state.shape[0]), state)
+  return recurrent.step(params, state, images, sensors, prev_commands)
 
 
 def _expected(arch: dict):
@@ -64,7 +68,8 @@ class Policy:
     self.recurrent = isinstance(expected, recurrent.RecurrentArchitecture)
     init = recurrent.init if self.recurrent else model.init
     shapes = jax.tree_util.tree_map(lambda a: a.shape, self.params)
-    want = jax.tree_util.tree_map(lambda a: a.shape, init(jax.random.PRNGKey(0), expected))
+    want = jax.tree_util.tree_map(lambda a: a.shape,  # (shapes only: traced, nothing drawn or compiled)
+                                  jax.eval_shape(lambda: init(jax.random.PRNGKey(0), expected)))
     if shapes != want:
       raise checkpoint.CheckpointError(f"{directory}: model.npz does not match model.json's architecture")
     trained_on = self.card.get("camera", {}).get("preset")
@@ -81,9 +86,12 @@ class Policy:
     """Forget the flights in progress (a recurrent model's next call starts from h = 0)."""
     self.state = None
 
-  def logits(self, images, sensors, prev_commands) -> np.ndarray:
+  def logits(self, images, sensors, prev_commands, starts=None) -> np.ndarray:
     """(B, 5) float32 logits for (B, H, W) uint8 images, (B, 3) sensors, (B, 2) previous commands.
-    A recurrent or history model takes these as the next step of B flights and keeps their state."""
+    A recurrent or history model takes these as the next step of B flights and keeps their state;
+    `starts`, a (B,) bool, marks the rows whose flight begins with this step (their state starts
+    afresh; all rows where the batch size changed or after `reset`). A row's logits depend on
+    that row only."""
     images = np.asarray(images)
     if images.shape[1:] != self.image_shape:
       raise ValueError(f"images must be {self.image_shape}, got {images.shape[1:]}")
@@ -91,18 +99,20 @@ class Policy:
     if self.history is not None:
       if self.state is None:
         self.state = history.HistoryState(*self.history)
-      images, prev_commands = self.state.step(images, prev_commands)
+      images, prev_commands = self.state.step(images, prev_commands, starts)
     if not self.recurrent:
       return np.asarray(_logits(self.params, images, sensors, prev_commands))
     if self.state is None or self.state.shape[0] != len(images):
-      self.state = recurrent.initial_state(self.params, len(images))
+      self.state, starts = recurrent.initial_state(self.params, len(images)), np.ones(len(images), bool)
+    elif starts is None:
+      starts = np.zeros(len(images), bool)
     images = contrast.apply(images, self.input_norm)
-    logits, self.state = _step(self.params, self.state, images, sensors, prev_commands)
+    logits, self.state = _step(self.params, self.state, np.asarray(starts, bool), images, sensors, prev_commands)
     return np.asarray(logits)
 
-  def batch(self, images, sensors, prev_commands) -> np.ndarray:
+  def batch(self, images, sensors, prev_commands, starts=None) -> np.ndarray:
     """(B,) int commands (the argmax of `logits`)."""
-    return np.argmax(self.logits(images, sensors, prev_commands), axis=1)
+    return np.argmax(self.logits(images, sensors, prev_commands, starts), axis=1)
 
   @property
   def camera(self) -> CameraConfig:
@@ -140,3 +150,35 @@ class ModelPolicy(flight.Policy):
 
   def __call__(self, obs: flight.Observation) -> int:
     return self.model(obs.image, obs.sensors, obs.prev_commands)
+
+  def batched(self, n: int) -> "BatchedModel":
+    """The model flying `n` flights in lockstep (tello_mj.pipeline.lockstep)."""
+    return BatchedModel(self.model, n)
+
+
+class BatchedModel:
+  """A model's commands for `n` flights at once, one state row per slot: `start(slot)` begins a
+  flight in a slot, a call takes n observations (None for an empty slot) and gives n commands
+  (-1 for an empty slot). Each row is the command the model gives that flight flown alone."""
+
+  def __init__(self, model: Policy, n: int):
+    self.model, self.n = model, n
+    model.reset()
+    self._starts = np.ones(n, bool)
+    h, w = model.image_shape
+    self._images = np.zeros((n, h, w), np.uint8)
+    self._sensors = np.zeros((n, 3), np.float32)
+    self._prev = np.full((n, 2), -1, np.int32)
+
+  def start(self, slot: int) -> None:
+    self._starts[slot] = True
+
+  def __call__(self, observations) -> list[int]:
+    if len(observations) != self.n:
+      raise ValueError(f"expected {self.n} observations, got {len(observations)}")
+    for slot, obs in enumerate(observations):
+      if obs is not None:
+        self._images[slot], self._sensors[slot], self._prev[slot] = obs.image, obs.sensors, obs.prev_commands
+    commands = self.model.batch(self._images, self._sensors, self._prev, self._starts)
+    self._starts[:] = False
+    return [-1 if obs is None else int(c) for obs, c in zip(observations, commands)]

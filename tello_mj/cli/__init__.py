@@ -6,6 +6,7 @@ import sys
 from tello_mj.cli import collect, dagger, evaluate, fly, gen_scene, serve, train
 from tello_mj.cli.common import CliError, Parser
 from tello_mj.models import SHIPPED_MODEL  # noqa: F401 (public)
+from tello_mj.pipeline.progress import clear
 from tello_mj.sim import gl
 
 SUBCOMMANDS = (gen_scene, collect, train, evaluate, fly, dagger, serve)
@@ -25,9 +26,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     args.run(args)
   except CliError as e:
-    print(f"error: {e}", file=sys.stderr)
+    print(f"{clear(sys.stderr)}error: {e}", file=sys.stderr)
     return 2
   except (gl.GLUnavailable, ValueError, RuntimeError, OSError) as e:
-    print(f"tello-mj: error: {e}", file=sys.stderr)
+    print(f"{clear(sys.stderr)}tello-mj: error: {e}", file=sys.stderr)
     return 2
   return 0

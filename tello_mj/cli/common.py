@@ -107,6 +107,17 @@ def add_workers_options(parser) -> None:
                       help="the Ray cluster to join (default: RAY_ADDRESS, else a Ray instance started here)")
 
 
+BATCH_FLIGHTS = 8  # flights a worker flies side by side (docs/benchmarks.md, "Flights in lockstep")
+
+
+def add_batch_flights(parser) -> None:
+  """--batch-flights (eval, dagger)."""
+  parser.add_argument("--batch-flights", type=bounded_int(1, 256), default=BATCH_FLIGHTS, metavar="N",
+                      help=f"flights each local worker flies side by side, a model asked once a step for all of "
+                      f"them (default {BATCH_FLIGHTS}; 1: one at a time). The flights are the same for any N; Ray "
+                      "actors fly one at a time")
+
+
 def executor(args):
   """The parallel.Executor the options name. Local workers are capped at the cores (more only share them:
   each holds a GL context, and for a model its JAX runtime); Ray must be installed."""

@@ -6,6 +6,7 @@ import pathlib
 from tello_mj.cli.common import (
   CliError,
   add_appearance,
+  add_batch_flights,
   add_workers_options,
   executor,
   load_policy,
@@ -30,6 +31,7 @@ def add(commands) -> None:
                   help="test rooms (default; the numbers to report) or validation rooms (to choose a "
                   "model or a setting without looking at the test flights)")
   add_workers_options(ev)
+  add_batch_flights(ev)
   ev.add_argument("--out", type=pathlib.Path, default=pathlib.Path("reports/eval"),
                   help="report directory (default reports/eval)")
   add_appearance(ev, "the random rooms (not --scenes files, which carry their own)")
@@ -62,14 +64,17 @@ def _eval(args: argparse.Namespace) -> None:
   gl.choose_backend()  # before anything imports MuJoCo
   runner = executor(args)
   scenes, room = _scenes(args)
+  from tello_mj.pipeline import progress
+  flights = len(scenes) if scenes else (args.flights or 1000)
+  bar = progress.Progress(flights, "eval", unit="flights")
+  bar.note("loading the policy" if args.policy == "model" else "starting")
   policy, camera, name = load_policy(args)
   out = writable_dir(args.out)  # after the checks: a bad input leaves no folder behind
-  from tello_mj.pipeline import evaluate, files, progress, report
-  flights = len(scenes) if scenes else (args.flights or 1000)
+  from tello_mj.pipeline import evaluate, files, report
   config = evaluate.EvalConfig(flights=flights, seed=args.seed, camera=camera, split=args.split,
                                scenes=scenes, appearance=args.appearance,
                                **({"room": room} if room is not None else {}))
-  bar = progress.Progress(flights, "eval", unit="flights")
+  bar.note(f"flying (the first {'flights compile' if args.policy == 'model' else 'rooms are drawn'})")
 
   def show(records):
     n = len(records)
@@ -77,10 +82,12 @@ def _eval(args: argparse.Namespace) -> None:
     bar.update(n, f"landed on platform {100 * share['landed_on_platform']:.1f}%  crashed "
                f"{100 * share['crashed']:.1f}%")
 
-  records = evaluate.run(config, policy, workers=args.workers, progress=show, executor=runner)
+  records = evaluate.run(config, policy, workers=args.workers, progress=show, executor=runner,
+                         batch_flights=args.batch_flights)
   bar.close()
   seconds = {k: sum(r["seconds"][k] for r in records) for k in records[0]["seconds"]}
-  timing = {"wall_s": bar.seconds, "workers": args.workers, "executor": args.executor, "stage_s": seconds}
+  timing = {"wall_s": bar.seconds, "workers": args.workers, "batch_flights": args.batch_flights,
+            "executor": args.executor, "stage_s": seconds}
   files.write_json(out / "timing.json", timing)
   meta = {"policy": name, "seed": args.seed, "camera": camera.preset, "config": config.to_dict()}
   rep = report.write(records, meta, out, config.room, split=args.split)

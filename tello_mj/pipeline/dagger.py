@@ -35,18 +35,13 @@ import shutil
 import time
 from collections.abc import Callable
 
-import numpy as np
-
 from tello_mj.choices import ORACLES, SEARCHING_PRESETS
-from tello_mj.oracle.labeller import optimal_set, search
-from tello_mj.pipeline import configs, evaluate, files, flight, parallel, report
-from tello_mj.pipeline.collect import CollectConfig, Collector, Flight
-from tello_mj.pipeline.dataset import ROUND_STRIDE, TWIN_OFFSET, DatasetWriter
-from tello_mj.pipeline.searching import SearchingOracle
-from tello_mj.pipeline.teacher import Teacher
+from tello_mj.pipeline import configs, evaluate, files, parallel, report
+from tello_mj.pipeline.collect import CollectConfig, Collector
+from tello_mj.pipeline.dagger_flights import DaggerFlyer
+from tello_mj.pipeline.dataset import ROUND_STRIDE, TWIN_OFFSET, DatasetWriter  # noqa: F401 (how a round numbers its flights)
 from tello_mj.sim.appearance import check_mode
 from tello_mj.sim.config import CameraConfig, DroneConfig, RoomConfig
-from tello_mj.sim.rig import Rig
 from train_jax.config import TrainConfig
 
 RESUME = "free space and rerun the same command to resume at the last finished round"
@@ -157,92 +152,24 @@ class Learner:
   load: Callable
 
 
-class _DaggerPilot(flight.Policy):
-  """One DAgger flight's pilot: labels every state with the oracle's command and optimal set, then
-  lets the oracle act with probability `beta` (drawn from the flight's `rng`), the model otherwise.
-  The model sees every state, so a model with memory keeps its own state through the oracle's
-  steps. It gives up (ends the flight) where the platform can no longer be reached. `searcher`: a
-  searching oracle (labels from what the camera has shown) instead of the optimal-path search;
-  it sees every state too. `model` None: the oracle flies alone."""
-
-  def __init__(self, model, beta: float, rng: np.random.Generator, start_path: list, searcher=None):
-    self.model, self.beta, self.rng, self.start_path = model, beta, rng, start_path
-    self.searcher = searcher
-    self.labels, self.masks = [], []
-
-  def reset(self) -> None:
-    self.labels, self.masks = [], []
-    for policy in (self.model, self.searcher):
-      if hasattr(policy, "reset"):
-        policy.reset()
-
-  def __call__(self, obs: flight.Observation) -> int | None:
-    if self.searcher is not None:
-      command, mask = self.searcher.label(obs)
-    else:
-      path = self.start_path if obs.step == 0 else search(obs.drone, obs.scene)[0]
-      command, mask = (path[0], optimal_set(obs.drone, obs.scene, path)) if path else (None, 0)
-    if command is None:  # the model flew somewhere the platform cannot be reached from
-      return None
-    self.labels.append(command)
-    self.masks.append(mask)
-    if self.model is None:
-      return command
-    learner = int(self.model(obs))  # every step: a model with memory carries its state on
-    return command if self.rng.random() < self.beta else learner
-
-
-class DaggerFlyer(Rig):
-  """Makes round `r` flights by index: `policy` (the previous round's model) flies, the oracle
-  sometimes acts, every visited state gets the oracle's label and optimal set. Flight k of round r
-  draws its room from `flight.dagger_rng(seed, r, k)`. `teacher`: the expert's model where the
-  oracle is "teacher"."""
-
-  def __init__(self, config: DaggerConfig, round_index: int, policy, teacher=None):
-    super().__init__(config.room, config.drone, config.camera)
-    self.config, self.round = config, round_index
-    self.beta = config.oracle_share(round_index)
-    self.policy, self.teacher = policy, teacher
-
-  def __call__(self, k: int) -> Flight:
-    return self.flight(k)
-
-  def flight(self, k: int) -> Flight:
-    c = self.config
-    rng = flight.dagger_rng(c.seed, self.round, k)
-    params, path, redraws = flight.solvable_scene(rng, self, f"DAgger flight {k}", appearance=c.appearance)
-    record = {"index": self.round * ROUND_STRIDE + k, "round": self.round, "seed": c.seed, "redraws": redraws,
-              **self.scene_columns(params, path)}
-    searcher = (SearchingOracle(c.camera) if c.oracle == "searching" else Teacher(self.teacher, self)
-                if c.oracle == "teacher" else None)  # (None: the pilot asks the optimal-path search)
-    pilot = _DaggerPilot(self.policy, self.beta, rng, path, searcher)
-    log = flight.fly(self, params, pilot, c.max_commands, flight=k)
-    labels, masks = np.array(pilot.labels, np.int8), np.array(pilot.masks, np.uint8)
-    twin = None
-    if c.twins:
-      twin = Flight({**record, "index": record["index"] + TWIN_OFFSET, "twin_of": record["index"]},
-                    np.array(searcher.frames, np.uint8), log.sensors, log.prev_commands, labels, masks)
-    return Flight(record, log.images, log.sensors, log.prev_commands, labels, masks, seconds=log.seconds,
-                  poses=log.poses[:len(log)], twin=twin)
-
-
 def _round_flights(config: DaggerConfig, round_index: int, policy, teacher, workers: int,
-                   executor: parallel.Executor):
+                   executor: parallel.Executor, batch_flights: int = 1):
   if not config.model_flies(round_index) and config.oracle == "optimal":
     collect_config = CollectConfig(samples=config.round_samples(0), seed=config.seed, camera=config.camera,
                                    room=config.room, drone=config.drone, appearance=config.appearance)
     make = functools.partial(Collector, collect_config)
   else:
-    make = functools.partial(DaggerFlyer, config, round_index, policy, teacher)
+    make = functools.partial(DaggerFlyer, config, round_index, policy, teacher, batch_flights)
   return parallel.ordered(make, 0, workers=workers, name="DAgger worker", executor=executor)
 
 
-def _write_round(config, round_index, policy, teacher, writer, workers, progress, executor) -> int:
+def _write_round(config, round_index, policy, teacher, writer, workers, progress, executor,
+                 batch_flights: int = 1) -> int:
   """Appends the round's flights until it holds its new samples; returns their flight count."""
   target = writer.n_samples + config.round_samples(round_index)
   if progress is not None:
     progress(round_index, writer.n_samples)  # the round starts
-  flights = _round_flights(config, round_index, policy, teacher, workers, executor)
+  flights = _round_flights(config, round_index, policy, teacher, workers, executor, batch_flights)
   n = 0
   try:
     for made in flights:
@@ -262,10 +189,11 @@ def _write_round(config, round_index, policy, teacher, writer, workers, progress
 
 
 def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=None, log=print,
-        executor: parallel.Executor = parallel.LOCAL) -> dict:
+        executor: parallel.Executor = parallel.LOCAL, batch_flights: int = 1) -> dict:
   """Runs (or resumes) the rounds; returns the dagger.json contents.
 
   learner: trains and loads the models (see Learner).
+  batch_flights: flights each worker flies in lockstep with a model that batches (the same flights).
   progress: called as progress(round, samples in the file) when a round starts and after each flight.
   """
   out = pathlib.Path(out)
@@ -300,7 +228,7 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
       shutil.rmtree(run_dir, ignore_errors=True)  # an unfinished round starts over
       model = learner.load(previous, config.camera.preset) if config.model_flies(r) else None
       with DatasetWriter(out / "data.h5", file_config, shape) as writer:
-        new_flights = _write_round(config, r, model, teacher, writer, workers, progress, executor)
+        new_flights = _write_round(config, r, model, teacher, writer, workers, progress, executor, batch_flights)
         collected = {"samples": writer.n_samples, "flights": writer.n_flights, "new_flights": new_flights,
                      "data_s": time.perf_counter() - t0}
       run_dir.mkdir(parents=True, exist_ok=True)
@@ -318,7 +246,7 @@ def run(config: DaggerConfig, out, learner: Learner, workers: int = 1, progress=
                                       camera=config.camera, room=config.room, drone=config.drone,
                                       max_commands=config.max_commands, appearance=config.appearance)
     records = evaluate.run(eval_config, learner.load(run_dir, config.camera.preset), workers=workers,
-                           executor=executor)
+                           executor=executor, batch_flights=batch_flights)
     summary = report.summarize(records, {})
     t3 = time.perf_counter()
     test = result["test"]

@@ -12,8 +12,9 @@ import dataclasses
 import functools
 import math
 import time
+from collections.abc import Iterator
 
-from tello_mj.pipeline import flight, parallel
+from tello_mj.pipeline import flight, lockstep, parallel
 from tello_mj.pipeline.flight import OUTCOMES, OraclePolicy, RandomPolicy  # noqa: F401 (public here)
 from tello_mj.sim import scene
 from tello_mj.sim.appearance import check_mode, check_parts
@@ -68,58 +69,89 @@ def _pose(pose) -> list:
 
 
 class Evaluator(Rig):
-  """Flies evaluation flights by index with one rig (stage, drone, camera) and a policy value."""
+  """Flies evaluation flights by index with one rig (stage, drone, camera) and a policy value;
+  `imap` flies a stream of them `batch_flights` at a time (tello_mj.pipeline.lockstep), on as
+  many rigs, where the policy batches."""
 
-  def __init__(self, config: EvalConfig, policy, on_step=None):
+  def __init__(self, config: EvalConfig, policy, on_step=None, batch_flights: int = 1):
     super().__init__(config.room, config.drone, config.camera, on_step=on_step)
+    if batch_flights < 1:
+      raise ValueError(f"batch_flights must be >= 1, got {batch_flights}")
     self.config = config
     self.policy = policy
+    self.batch_flights = batch_flights
+    self._rigs = [self]  # slot k's rig; the others are made on the first batched flights
 
   def __call__(self, index: int) -> dict:
     return self.flight(index)
 
-  def draw_scene(self, index: int):
-    """Loads evaluation room `index` into the rig, the drone landed at its start: (params,
-    optimal path, redraws). A room from `config.scenes` is never redrawn: where the fast search
-    finds no path the exact one decides, and the path is None when no path exists."""
+  def imap(self, indices) -> Iterator[dict]:
+    """The records of flights `indices`, in their order (the same as `flight` gives one by one)."""
+    n = self.batch_flights if lockstep.batches(self.policy) else 1
+    while len(self._rigs) < n:
+      self._rigs.append(Rig(self.config.room, self.config.drone, self.config.camera, share=self))
+    return lockstep.run(lambda index, seconds, slot: self.steps(index, seconds, self._rigs[slot]),
+                        indices, self.policy, n)
+
+  def draw_scene(self, index: int, rig: Rig | None = None):
+    """Loads evaluation room `index` into the rig (this one when None), the drone landed at its
+    start: (params, optimal path, redraws). A room from `config.scenes` is never redrawn: where
+    the fast search finds no path the exact one decides, and the path is None when no path exists."""
+    rig = self if rig is None else rig
     if self.config.scenes:
       params = scene.load_scene(self.config.scenes[index], without=self.config.without)
-      self.load(params)
-      return params, flight.shortest_path(self.drone, params), 0
+      rig.load(params)
+      return params, flight.shortest_path(rig.drone, params), 0
     rng = flight.evaluation_rng(self.config.seed, index, self.config.split)
-    return flight.solvable_scene(rng, self, f"{self.config.split} flight {index}", self.config.max_redraws,
+    return flight.solvable_scene(rng, rig, f"{self.config.split} flight {index}", self.config.max_redraws,
                                  appearance=self.config.appearance, without=self.config.without)
 
   def flight(self, index: int, on_start=None, on_command=None) -> dict:
-    """Flies evaluation flight `index`; returns its record.
+    """Flies evaluation flight `index` with this rig; returns its record.
 
     on_start: called as on_start(drone, params) once the room is loaded.
     on_command: called as on_command(step, action, accepted, drone) after each command.
     """
+    if hasattr(self.policy, "reset"):
+      self.policy.reset()
+    seconds = {}
+    return flight.drive(self.steps(index, seconds, self, on_start, on_command), self.policy, seconds)
+
+  def steps(self, index: int, seconds: dict, rig: Rig, on_start=None, on_command=None):
+    """Flight `index` on `rig` as a generator of observations (flight.steps) that returns its
+    record; the policy's time goes into `seconds["policy"]` (flight.drive and lockstep.run add it)."""
     t0 = time.perf_counter()
-    params, path, redraws = self.draw_scene(index)
+    params, path, redraws = self.draw_scene(index, rig)
     if on_start is not None:
-      on_start(self.drone, params)
-    scene_s = time.perf_counter() - t0
-    start = self.drone.position.copy()
+      on_start(rig.drone, params)
+    seconds["scene"] = time.perf_counter() - t0
+    start = rig.drone.position.copy()
     p = params.platform
     if path is None:  # a given room the platform cannot be reached in: nothing to fly
       return {**self._room_columns(index, redraws, params, start), "end_distance": None,
               "flight_length": 0, "bfs_length": None, "refused": 0, "outcome": "unreachable",
-              "actions": [], "trajectory": [_pose((*start, self.drone.yaw))],
-              "seconds": {"scene": scene_s, "render": 0.0, "policy": 0.0, "fly": 0.0},
+              "actions": [], "trajectory": [_pose((*start, rig.drone.yaw))],
+              "seconds": {"scene": seconds["scene"], "render": 0.0, "policy": 0.0, "fly": 0.0},
               **self._scene_file(index)}
-    log = flight.fly(self, params, self.policy, self.config.max_commands, flight=index,
-                     observers=() if on_command is None else (on_command,), keep_images=False)
-    end = self.drone.position
+    log = yield from flight.steps(rig, params, self.config.max_commands, flight=index,
+                                  observers=() if on_command is None else (on_command,), keep_images=False,
+                                  seconds=seconds)
+    end = rig.drone.position
     return {
         **self._room_columns(index, redraws, params, start),
         "end_distance": round(math.hypot(end[0] - p.x, end[1] - p.y), 4),
         "flight_length": len(log), "bfs_length": len(path), "refused": int((~log.accepted).sum()),
-        "outcome": flight.outcome(self.drone, params, self.config.platform_radius),
+        "outcome": flight.outcome(rig.drone, params, self.config.platform_radius),
         "actions": [int(a) for a in log.actions], "trajectory": [_pose(q) for q in log.poses],
-        "seconds": {"scene": scene_s, **log.seconds}, **self._scene_file(index),
+        "seconds": {"scene": seconds["scene"], "render": seconds["render"], "policy": seconds["policy"],
+                    "fly": seconds["fly"]}, **self._scene_file(index),
     }
+
+  def close(self) -> None:
+    for rig in self._rigs[1:]:
+      rig.close()
+    del self._rigs[1:]
+    super().close()
 
   def _room_columns(self, index: int, redraws: int, params, start) -> dict:
     p = params.platform
@@ -134,16 +166,19 @@ class Evaluator(Rig):
 
 
 def run(config: EvalConfig, policy, workers: int = 1, progress=None,
-        executor: parallel.Executor = parallel.LOCAL) -> list[dict]:
-  """Flies flights 0..config.flights-1; records in flight order, the same for any `workers`.
+        executor: parallel.Executor = parallel.LOCAL, batch_flights: int = 1) -> list[dict]:
+  """Flies flights 0..config.flights-1; records in flight order, the same for any `workers` and
+  any `batch_flights`.
 
   Args:
     policy: a picklable policy value (flight.Policy); each worker flies its own copy.
+    batch_flights: flights each worker flies in lockstep where the policy batches (lockstep.run).
     progress: called as progress(records so far) after each flight.
     executor: local processes or Ray actors (the same records either way).
   """
   records = []
-  flights = parallel.ordered(functools.partial(Evaluator, config, policy), 0, config.flights,
+  flights = parallel.ordered(functools.partial(Evaluator, config, policy, batch_flights=batch_flights),
+                             0, config.flights,
                              workers=min(workers, config.flights), name="evaluation worker",
                              executor=executor)
   try:

@@ -211,37 +211,31 @@ def command(drone: Drone, action: int) -> tuple[bool, str | None]:
   return accepted, None
 
 
-def fly(rig: Rig, params: scene.SceneParams, policy, max_commands: int, flight: int = 0,
-        observers=(), keep_images: bool = True) -> FlightLog:
-  """Flies the rig's drone in the loaded room `params` from where it is, with `policy`.
-
-  Args:
-    policy: see the module docstring; `reset()` is called first.
-    max_commands: the command limit.
-    flight: the flight's index, passed on in every Observation.
-    observers: each called as observer(step, action, accepted, drone) after every command.
-    keep_images: False leaves FlightLog.images empty (evaluation does not need them).
-  """
+def steps(rig: Rig, params: scene.SceneParams, max_commands: int, flight: int = 0, observers=(),
+          keep_images: bool = True, seconds: dict | None = None):
+  """The loop of `fly` as a generator: yields the Observation before each command, is sent the
+  command (None ends the flight) and returns the FlightLog. Whoever sends the commands adds the
+  time it took them to `seconds["policy"]` (`seconds`: the dict that becomes FlightLog.seconds;
+  a fresh one when None); `fly` and `lockstep` do."""
   drone, camera = rig.drone, rig.camera
-  if hasattr(policy, "reset"):
-    policy.reset()
   h, w = camera.config.height, camera.config.width
   images, sensors, prevs, taken, accepted, poses = [], [], [], [], [], [_pose(drone)]
-  seconds = {"render": 0.0, "policy": 0.0, "fly": 0.0}
+  if seconds is None:
+    seconds = {}
+  for stage in ("render", "policy", "fly"):
+    seconds.setdefault(stage, 0.0)
   prev = actions.first_previous(drone.n_commands)
   ended = "limit"
   for step in range(max_commands):
     t0 = time.perf_counter()
     image = camera.render(drone.data)
     state = drone.sensors()
-    t1 = time.perf_counter()
-    action = policy(Observation(image, state, np.array(prev), flight, step, drone, params))
-    t2 = time.perf_counter()
-    seconds["render"] += t1 - t0
-    seconds["policy"] += t2 - t1
+    seconds["render"] += time.perf_counter() - t0
+    action = yield Observation(image, state, np.array(prev), flight, step, drone, params)
     if action is None:
       ended = "abandoned"
       break
+    t2 = time.perf_counter()
     action = int(action)
     ok, end = command(drone, action)
     seconds["fly"] += time.perf_counter() - t2
@@ -264,3 +258,34 @@ def fly(rig: Rig, params: scene.SceneParams, policy, max_commands: int, flight: 
                    prev_commands=np.array(prevs, np.int8).reshape(-1, actions.N_PREV),
                    actions=np.array(taken, np.int8), accepted=np.array(accepted, bool),
                    poses=np.array(poses, float).reshape(-1, 5), ended=ended, seconds=seconds)
+
+
+def drive(flight_steps, policy, seconds: dict):
+  """Runs a generator of observations (`steps`, or one that wraps it) to its end, `policy`
+  choosing every command, its time added to `seconds["policy"]`: the generator's return value."""
+  try:
+    obs = next(flight_steps)
+    while True:
+      t0 = time.perf_counter()
+      action = policy(obs)
+      seconds["policy"] = seconds.get("policy", 0.0) + time.perf_counter() - t0
+      obs = flight_steps.send(action)
+  except StopIteration as stop:
+    return stop.value
+
+
+def fly(rig: Rig, params: scene.SceneParams, policy, max_commands: int, flight: int = 0,
+        observers=(), keep_images: bool = True) -> FlightLog:
+  """Flies the rig's drone in the loaded room `params` from where it is, with `policy`.
+
+  Args:
+    policy: see the module docstring; `reset()` is called first.
+    max_commands: the command limit.
+    flight: the flight's index, passed on in every Observation.
+    observers: each called as observer(step, action, accepted, drone) after every command.
+    keep_images: False leaves FlightLog.images empty (evaluation does not need them).
+  """
+  if hasattr(policy, "reset"):
+    policy.reset()
+  seconds = {}
+  return drive(steps(rig, params, max_commands, flight, observers, keep_images, seconds), policy, seconds)

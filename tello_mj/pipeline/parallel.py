@@ -62,6 +62,12 @@ def _die_with(parent: int) -> None:
     os._exit(0)
 
 
+def _results(job, indices: Iterator[int]) -> Iterator:
+  """job(i) for each index, in order: through `job.imap(indices)` where the job has one (one that
+  works on several indices at once, tello_mj.pipeline.lockstep)."""
+  return job.imap(indices) if hasattr(job, "imap") else map(job, indices)
+
+
 def _worker(make: Callable, worker: int, workers: int, start: int, stop: int | None, queue,
             parent: int) -> None:
   _die_with(parent)
@@ -69,8 +75,9 @@ def _worker(make: Callable, worker: int, workers: int, start: int, stop: int | N
     if hasattr(os, "sched_setaffinity"):  # one core each (docs/decisions.md: llvmpipe migrations)
       os.sched_setaffinity(0, {worker % os.cpu_count()})
     with make() as job:
-      for index in _indices(_first_index(start, worker, workers), stop, workers):
-        item = (index, job(index))
+      first = _first_index(start, worker, workers)
+      for index, result in zip(_indices(first, stop, workers), _results(job, _indices(first, stop, workers))):
+        item = (index, result)
         while True:  # wait for room in the queue, but not past the parent's death
           try:
             queue.put(item, timeout=1.0)
@@ -90,6 +97,8 @@ def ordered(make: Callable, start: int = 0, stop: int | None = None, workers: in
   Args:
     make: a picklable callable returning a context manager whose `__enter__` gives `job`, a
       callable index -> picklable result that depends on the index only. Each worker makes its own.
+      A job with `imap(indices)` (results in the order of the indices) is given its worker's
+      indices through it; Ray actors call the job index by index.
     workers: processes; 1 runs the jobs in this process (with the local executor).
     name: what the jobs are, for error messages.
     executor: local processes, or Ray actors (each job's result is the same either way).
@@ -103,8 +112,7 @@ def ordered(make: Callable, start: int = 0, stop: int | None = None, workers: in
     return
   if workers == 1:
     with make() as job:
-      for index in _indices(start, stop):
-        yield job(index)
+      yield from _results(job, _indices(start, stop))
     return
   ctx = mp.get_context("spawn")
   queues = [ctx.Queue(maxsize=2) for _ in range(workers)]

@@ -1,8 +1,14 @@
 """A one-line progress bar for long jobs: count, rate, ETA. Redraws in place on a terminal and
-prints a line every 10% elsewhere (CI logs)."""
+prints a line every 10% elsewhere (CI logs). An error message printed after it starts with
+`clear(stream)`, so that on a terminal it replaces the bar's line instead of running on after it."""
 
 import sys
 import time
+
+
+def clear(stream) -> str:
+  """What erases a bar's line on `stream` before other output: on a terminal only."""
+  return "\r\033[K" if getattr(stream, "isatty", lambda: False)() else ""
 
 
 def _clock(seconds: float) -> str:
@@ -36,6 +42,13 @@ class Progress:
     elif self.total and done * 10 >= self._next_tenth * self.total:
       self._next_tenth = done * 10 // self.total + 1
       self.stream.write(line + "\n")
+      self.stream.flush()
+
+  def note(self, text: str) -> None:
+    """Shows, on a terminal, what the job does before its first unit is done (loading, compiling);
+    the next line drawn replaces it (logs get the 10% lines only)."""
+    if self.tty:
+      self.stream.write(f"\r{self.label} {self.start:,}/{self.total:,} {self.unit}  {text}\033[K")
       self.stream.flush()
 
   def close(self) -> None:

@@ -116,9 +116,13 @@ class Camera:
   Args:
     model: a scene model with a camera named `fpv`.
     config: preset and output size.
+    share: another Camera whose GL context and render context this one draws with (it must stay
+      open while this one renders): for a model compiled from the same MJCF, whose textures and
+      meshes are the same, written by a Stage. Switching between GL contexts costs about as much
+      as the frame itself, so rigs flown side by side (tello_mj.pipeline.lockstep) share one.
   """
 
-  def __init__(self, model: mujoco.MjModel, config: CameraConfig = CameraConfig()):
+  def __init__(self, model: mujoco.MjModel, config: CameraConfig = CameraConfig(), share: "Camera | None" = None):
     self.views = check_preset(config.preset)
     self.config = config
     w, h = config.width, config.height
@@ -139,13 +143,20 @@ class Camera:
     self._bands = self._band_views(0.0, 0.0)
     self._plain = self._bands, getattr(self, "_maps", None)  # the preset's own view (`plain`)
     self._effects, self._noise, self._field = CameraEffects(), None, None
-    try:
-      self._gl = mujoco.GLContext(w, h)
-      self._gl.make_current()
-      self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
-    except Exception as e:  # The GL backends raise many types; all mean the same to a user.
-      raise RenderError(f"{GL_HELP} ({type(e).__name__}: {e})") from e
-    mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
+    self._owner = share  # None: this camera owns its contexts
+    if share is not None:
+      if (share.config.width, share.config.height) != (w, h) or (share._model.ntex, share._model.nmesh) != (
+          model.ntex, model.nmesh) or share._gl is None:
+        raise ValueError("a camera can share only an open camera of the same size and model")
+      self._gl, self._context = share._gl, share._context
+    else:
+      try:
+        self._gl = mujoco.GLContext(w, h)
+        self._gl.make_current()
+        self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
+      except Exception as e:  # The GL backends raise many types; all mean the same to a user.
+        raise RenderError(f"{GL_HELP} ({type(e).__name__}: {e})") from e
+      mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
     self._scene = mujoco.MjvScene(model, maxgeom=model.ngeom + 16)
     self._option = mujoco.MjvOption()
     self._option.geomgroup[:] = [1, 1, 0, 0, 0, 0]  # world only: not the drone's own geoms
@@ -194,7 +205,7 @@ class Camera:
   def render_rgb(self, data: mujoco.MjData, effects: bool = True) -> np.ndarray:
     """(H, W, 3) uint8 image of the drone camera; `data` needs current body poses (mj_kinematics).
     `effects`: with the look's camera effects (`set_look`; none by default)."""
-    if self._gl is None:
+    if self._gl is None or (self._owner is not None and self._owner._gl is None):
       raise RenderError("render called after close")
     self._gl.make_current()
     mujoco.mj_camlight(self._model, data)  # lights follow their bodies; kinematics may not have run it
@@ -227,6 +238,8 @@ class Camera:
     return image if self._effects.identity else effect.apply(image, self._effects, self._noise, field)
 
   def close(self) -> None:
+    if self._owner is not None:  # the contexts are the owner's to free
+      self._gl = self._context = None
     if self._gl is not None:
       self._gl.make_current()
       self._context.free()

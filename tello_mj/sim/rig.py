@@ -15,13 +15,15 @@ from tello_mj.sim.stage import Stage
 class Rig:
   """A stage for `room`, a drone (`on_step`: its per-physics-step hook) and its camera.
 
-  A context manager: leaving it frees the camera's GL context.
+  A context manager: leaving it frees the camera's GL context. `share`: a rig of the same room
+  and camera whose GL context this one renders with (Camera's `share`; close this one first).
   """
 
-  def __init__(self, room: RoomConfig, drone: DroneConfig, camera: CameraConfig, on_step=None):
+  def __init__(self, room: RoomConfig, drone: DroneConfig, camera: CameraConfig, on_step=None,
+               share: "Rig | None" = None):
     self.stage = Stage(room)
     self.drone = Drone(self.stage.model, self.stage.data, drone, on_step=on_step)
-    self.camera = Camera(self.stage.model, camera)
+    self.camera = Camera(self.stage.model, camera, share=None if share is None else share.camera)
 
   def load(self, params, landed: bool = True) -> None:
     """Makes the stage the room `params`; `landed`: the drone landed at the room's start."""
