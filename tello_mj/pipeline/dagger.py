@@ -160,7 +160,8 @@ def _round_flights(config: DaggerConfig, round_index: int, policy, teacher, work
     make = functools.partial(Collector, collect_config)
   else:
     make = functools.partial(DaggerFlyer, config, round_index, policy, teacher, batch_flights)
-  return parallel.ordered(make, 0, workers=workers, name="DAgger worker", executor=executor)
+  return parallel.ordered(make, 0, workers=workers, name="DAgger worker", executor=executor,
+                          ahead=2 * batch_flights)  # (a flight in lockstep waits for its slots' earlier ones)
 
 
 def _write_round(config, round_index, policy, teacher, writer, workers, progress, executor,

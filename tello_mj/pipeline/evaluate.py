@@ -64,6 +64,9 @@ class EvalConfig:
     return d
 
 
+AHEAD = 64  # records a worker may have ready (small; a worker held up by a long flight of another idles)
+
+
 def _pose(pose) -> list:
   return [round(float(v), 4) for v in pose[:4]]
 
@@ -180,7 +183,7 @@ def run(config: EvalConfig, policy, workers: int = 1, progress=None,
   flights = parallel.ordered(functools.partial(Evaluator, config, policy, batch_flights=batch_flights),
                              0, config.flights,
                              workers=min(workers, config.flights), name="evaluation worker",
-                             executor=executor)
+                             executor=executor, ahead=AHEAD)
   try:
     for record in flights:
       records.append(record)

@@ -91,7 +91,7 @@ def _worker(make: Callable, worker: int, workers: int, start: int, stop: int | N
 
 
 def ordered(make: Callable, start: int = 0, stop: int | None = None, workers: int = 1,
-            name: str = "worker", executor: Executor = LOCAL) -> Iterator:
+            name: str = "worker", executor: Executor = LOCAL, ahead: int = 2) -> Iterator:
   """Yields job(start), job(start + 1), ... up to `stop` (forever when None), in order.
 
   Args:
@@ -102,6 +102,10 @@ def ordered(make: Callable, start: int = 0, stop: int | None = None, workers: in
     workers: processes; 1 runs the jobs in this process (with the local executor).
     name: what the jobs are, for error messages.
     executor: local processes, or Ray actors (each job's result is the same either way).
+    ahead: results each local worker may have ready before the consumer takes them. The consumer
+      takes them in turn, so a worker whose next job is long holds the others up once they are
+      this far ahead: more evens out jobs of uneven length, at the cost of that many results in
+      memory (and flown in vain where the consumer stops early).
   Close the generator (or leave a `for` loop) to stop the workers.
   """
   if workers < 1:
@@ -115,7 +119,7 @@ def ordered(make: Callable, start: int = 0, stop: int | None = None, workers: in
       yield from _results(job, _indices(start, stop))
     return
   ctx = mp.get_context("spawn")
-  queues = [ctx.Queue(maxsize=2) for _ in range(workers)]
+  queues = [ctx.Queue(maxsize=ahead) for _ in range(workers)]
   procs = [ctx.Process(target=_worker, args=(make, w, workers, start, stop, queues[w], os.getpid()),
                        daemon=True) for w in range(workers)]
   for p in procs:
