@@ -7,7 +7,7 @@ DEMO_OUT ?= demo
 # Test processes (pytest-xdist, each test file in one of them); 1: a single process, as plain pytest.
 TEST_WORKERS ?= 2
 
-.PHONY: setup system-deps demo test test-research bench clean
+.PHONY: setup system-deps demo test test-research bench bench-keras clean
 
 # System GL libraries for MuJoCo's off-screen rendering: installed when missing and we are root.
 system-deps:
@@ -65,6 +65,11 @@ bench: setup
 	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m bench.bench_envs
 	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m bench.bench_appearance
 	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m bench.bench_cluster
+	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m bench.bench_eval --lockstep
+
+# train_jax against Keras (installs tensorflow-cpu into bench/.keras-venv, not into the package's environment).
+bench-keras: setup
+	$(BIN)/python -m bench.bench_keras
 
 clean:
 	rm -rf $(VENV) $(DEMO_OUT) .pytest_cache
