@@ -139,3 +139,25 @@ def test_the_true_fisheye_renders_a_curved_view_of_the_same_room():
   true = shots["fisheye-true"]
   assert true.shape == (120, 160) and true.dtype == np.uint8 and true.std() > 10
   assert np.abs(true.astype(int) - shots["fisheye"]).mean() > 5  # another projection of the same view
+
+
+def test_rigs_that_share_a_gl_context_render_their_own_rooms_as_a_camera_of_their_own_does():
+  rng = np.random.default_rng(4)
+  config = (RoomConfig(), DroneConfig(), CameraConfig(preset="fisheye"))
+  rooms = [scene.sample_scene(RoomConfig(), rng, appearance="random") for _ in range(3)]
+  with Rig(*config) as owner, Rig(*config, share=owner) as a, Rig(*config, share=owner) as b, Rig(*config) as alone:
+    for rig, params in zip((owner, a, b), rooms):
+      rig.load(params)
+    frames = [rig.camera.render(rig.stage.data) for rig in (owner, a, b, a)]  # in turns: no state carried over
+    for params, frame in zip(rooms, frames):
+      alone.load(params)
+      np.testing.assert_array_equal(frame, alone.camera.render(alone.stage.data))
+    alone.load(rooms[1])
+    alone.camera.render(alone.stage.data)  # a's first frame (the look's noise stream moves on)
+    np.testing.assert_array_equal(frames[3], alone.camera.render(alone.stage.data))
+    assert len({f.tobytes() for f in frames[:3]}) == 3
+    with pytest.raises(ValueError, match="same size"):
+      Rig(RoomConfig(), DroneConfig(), CameraConfig(preset="fisheye", width=80, height=60), share=owner)
+    owner.close()
+    with pytest.raises(camera.RenderError, match="after close"):
+      a.camera.render(a.stage.data)

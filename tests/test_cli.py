@@ -75,3 +75,22 @@ def test_no_gl_backend_names_the_packages(tmp_path):
   assert result.returncode == 2
   assert result.stderr.count("\n") == 1 and "libegl1" in result.stderr and "libosmesa6" in result.stderr
   assert not (tmp_path / "scene.xml").exists()
+
+
+def test_a_progress_note_shows_on_a_terminal_only_and_the_next_line_replaces_it():
+  import io
+
+  from tello_mj.pipeline import progress
+
+  class Terminal(io.StringIO):
+    def isatty(self):
+      return True
+
+  term, log = Terminal(), io.StringIO()
+  for stream in (term, log):
+    bar = progress.Progress(10, "eval", unit="flights", stream=stream)
+    bar.note("loading the policy")
+    bar.update(10)
+  assert term.getvalue().startswith("\reval 0/10 flights  loading the policy\033[K\reval 10/10 flights")
+  assert log.getvalue().startswith("eval 10/10 flights") and "loading" not in log.getvalue()
+  assert progress.clear(term) == "\r\033[K" and progress.clear(log) == ""
