@@ -84,7 +84,7 @@ def _median_ms(f, *args, calls: int = 50, repeats: int = 5) -> float:
 
 
 def peaks() -> tuple[float, float]:
-  """(GFLOP/s of a 2048 x 2048 float32 matrix product, GB/s of copying a 256 MB array) here."""
+  """(GFLOP/s of a 2048 x 2048 float32 matrix product, GB/s of adding 1 to a 256 MB array) here."""
   a = jnp.asarray(np.random.default_rng(0).random((2048, 2048), np.float32))
   flops = 2 * 2048 ** 3 / (_median_ms(jax.jit(lambda x: x @ x), a, calls=10) / 1e3) / 1e9
   big = jnp.zeros(64 * 2 ** 20, jnp.float32)
@@ -146,7 +146,8 @@ def main() -> None:
     lines.append(f"| {label} | {med[name]:,.0f} | {', '.join(f'{v:,.0f}' for v in rates[name])} |")
   lines += ["", f"train_jax / Keras: **{med['jax'] / med['keras']:.2f}x**.", "",
             f"Measured peaks here: {flops:,.0f} GFLOP/s (a 2048 x 2048 float32 matrix product), {bandwidth:,.1f} "
-            "GB/s (adding 1 to a 256 MB array). Each block alone, forward and backward at batch 32 (the first "
+            "GB/s (adding 1 to a 256 MB array into a fresh one, as XLA writes its outputs: the first touch of new "
+            "memory is part of it on this machine). Each block alone, forward and backward at batch 32 (the first "
             "block needs no input gradient):", "",
             "| block | shape | GFLOP | activations moved | bound at peak (compute, memory) | train_jax | Keras |",
             "|---|---|---:|---:|---:|---:|---:|"]

@@ -39,8 +39,20 @@ def network() -> keras.Model:
   return keras.Model([image, sensors, previous], out)
 
 
+class _Clock(keras.callbacks.Callback):
+  """The time from the end of batch SKIP to the end of the epoch's last batch."""
+
+  SKIP = 10
+
+  def on_train_batch_end(self, batch, logs=None):
+    if batch == self.SKIP:
+      self.start = time.perf_counter()
+    self.end, self.batches = time.perf_counter(), batch - self.SKIP
+
+
 def fit_rate(steps: int, repeats: int) -> list[float]:
-  """Samples/s of model.fit over `steps` batches of 32, `repeats` times, after one warm-up epoch."""
+  """Samples/s of model.fit at batch 32, `repeats` epochs of `steps` batches after one warm-up
+  epoch, timed from the 10th batch of each to its last (the epoch's set-up left out)."""
   rng = np.random.default_rng(0)
   n = 32 * steps
   x = [rng.random((n, 120, 160, 1), np.float32), rng.random((n, 3), np.float32),
@@ -54,9 +66,9 @@ def fit_rate(steps: int, repeats: int) -> list[float]:
   model.fit(x, y, batch_size=32, epochs=1, class_weight=weights, verbose=0)  # compiles
   rates = []
   for _ in range(repeats):
-    t0 = time.perf_counter()
-    model.fit(x, y, batch_size=32, epochs=1, class_weight=weights, verbose=0)
-    rates.append(n / (time.perf_counter() - t0))
+    clock = _Clock()
+    model.fit(x, y, batch_size=32, epochs=1, class_weight=weights, verbose=0, callbacks=[clock])
+    rates.append(32 * clock.batches / (clock.end - clock.start))
   return rates
 
 

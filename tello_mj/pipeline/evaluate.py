@@ -64,7 +64,7 @@ class EvalConfig:
     return d
 
 
-AHEAD = 64  # records a worker may have ready (small; a worker held up by a long flight of another idles)
+AHEAD = 64  # records a worker may hold for the consumer (small; with 2, one waiting on another's long flight idled)
 
 
 def _pose(pose) -> list:
