@@ -111,7 +111,8 @@ BATCH_FLIGHTS = 8  # flights a worker flies side by side (docs/benchmarks.md, "F
 
 
 def add_batch_flights(parser) -> None:
-  """--batch-flights (eval, dagger)."""
+  """--batch-flights (eval; dagger flies BATCH_FLIGHTS side by side: its oracle's labels, not the
+  model, take its flights' time, so N changes little there, docs/decisions.md)."""
   parser.add_argument("--batch-flights", type=bounded_int(1, 256), default=BATCH_FLIGHTS, metavar="N",
                       help=f"flights each local worker flies side by side, a model asked once a step for all of "
                       f"them (default {BATCH_FLIGHTS}; 1: one at a time). The flights are the same for any N; Ray "

@@ -6,9 +6,9 @@ import pathlib
 
 from tello_mj.choices import ARCHS, ORACLES
 from tello_mj.cli.common import (
+  BATCH_FLIGHTS,
   CliError,
   add_appearance,
-  add_batch_flights,
   add_config,
   add_workers_options,
   build_config,
@@ -53,7 +53,6 @@ def add(commands) -> None:
                   help="a trained model's directory (e.g. tello_mj/models/tello-fisheye): round 0 trains from its "
                   "weights instead of fresh ones (the network fields must be the model's, or its filters wider)")
   add_workers_options(dg)
-  add_batch_flights(dg)
   add_appearance(dg, default=None)
   dg.set_defaults(run=_dagger)
 
@@ -138,7 +137,7 @@ def _dagger(args: argparse.Namespace) -> None:
   try:
     state = dagger.run(config, args.out, train.dagger_learner(), workers=args.workers, progress=show,
                        log=lambda line: print(line, flush=True), executor=runner,
-                       batch_flights=args.batch_flights)
+                       batch_flights=BATCH_FLIGHTS)
   except (DatasetError, CheckpointError) as e:
     raise CliError(str(e)) from None
   finally:
