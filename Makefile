@@ -15,7 +15,7 @@ system-deps:
 	if [ -z "$$missing" ]; then exit 0; fi; \
 	if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
 	  echo "installing $$missing"; \
-	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $$missing; \
+	  apt-get -o DPkg::Lock::Timeout=600 update -qq && DEBIAN_FRONTEND=noninteractive apt-get -o DPkg::Lock::Timeout=600 install -y -qq --no-install-recommends $$missing; \
 	else \
 	  echo "note: missing GL packages: $$missing (run as root, or: sudo apt-get install $$missing)"; \
 	fi
@@ -35,6 +35,7 @@ setup: system-deps $(VENV)/.installed
 demo: setup
 	$(BIN)/tello-mj gen-scene --seed 0 --out $(DEMO_OUT)/scene
 	$(BIN)/tello-mj collect --samples 2000 --workers 2 --out $(DEMO_OUT)/data.h5
+	rm -rf $(DEMO_OUT)/run  # (train refuses to start over a run it did not resume)
 	$(BIN)/tello-mj train --data $(DEMO_OUT)/data.h5 --out $(DEMO_OUT)/run --epochs 3
 	$(BIN)/tello-mj eval --flights 50 --workers 2 --out $(DEMO_OUT)/eval
 	$(BIN)/tello-mj fly --flight 0 --out $(DEMO_OUT)/flight.mp4 > /dev/null

@@ -1,6 +1,7 @@
 """Command-line paths a user takes that other tests reach only through the Python API: the shipped
 model with no --model, train --resume and early stopping, a whole DAgger run, collect's options."""
 
+import csv
 import json
 import re
 
@@ -79,6 +80,10 @@ def test_train_keeps_the_best_epoch_stops_early_and_resumes(tmp_path, capsys):
   # An interrupted run (2 epochs), resumed to 4, ends where the uninterrupted one did.
   assert cli.main([*train, "--epochs", "2", "--patience", "4", "--out", str(tmp_path / "resumed")]) == 0
   capsys.readouterr()
+  before = (tmp_path / "resumed" / "checkpoint.npz").read_bytes()
+  assert cli.main([*train, "--epochs", "4", "--patience", "4", "--out", str(tmp_path / "resumed")]) == 2
+  assert "--resume" in capsys.readouterr().err  # not trained again from scratch over it
+  assert (tmp_path / "resumed" / "checkpoint.npz").read_bytes() == before
   assert cli.main([*train, "--epochs", "4", "--patience", "4", "--out", str(tmp_path / "resumed"),
                    "--resume"]) == 0
   assert "trained 4 epochs" in capsys.readouterr().out
@@ -147,6 +152,8 @@ def test_eval_scenes_flies_given_rooms_and_reports_the_unreachable_one(tmp_path,
   assert flown[0]["bfs_length"] == flown[0]["flight_length"] == 8  # the exact search's path
   assert flown[1]["flight_length"] == 0 and flown[1]["bfs_length"] is None
   assert flown[2]["scene_file"] == str(tmp_path / "drawn" / "scene.json")
+  with open(tmp_path / "r" / "flights.csv", newline="") as table:
+    assert [row["scene_file"] for row in csv.DictReader(table)] == [files[0], files[1], flown[2]["scene_file"]]
   saved = json.loads((tmp_path / "r" / "report.json").read_text())
   assert saved["counts"]["unreachable"] == 1 and saved["redrawn_rooms"] == 0
   assert "1 of the given rooms has no path" in (tmp_path / "r" / "report.md").read_text()

@@ -59,6 +59,10 @@ def _train(args: argparse.Namespace) -> None:
   if n_train and config.batch_size > n_train:
     raise CliError(f"batch {config.batch_size:,} is larger than the train split ({n_train:,} {unit} of "
                    f"{args.data}); use --batch {n_train:,} or less")
+  held = [name for name in ("model.npz", "checkpoint.npz") if (args.out / name).exists()]
+  if held and not args.resume:
+    raise CliError(f"--out {args.out} holds a training run ({' and '.join(held)}); add --resume to go on with it, "
+                   "or give another --out (or delete that one)")
   writable_dir(args.out)
   try:
     result = train.fit(config, args.data, args.out, resume=args.resume)

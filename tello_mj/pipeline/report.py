@@ -22,7 +22,8 @@ COLOURS = {"landed_on_platform": (60, 160, 60), "crashed": (40, 40, 210),
 CSV_FIELDS = ("flight", "seed", "redraws", "n_obstacles", "obstacle_volume", "start_distance",
               "end_distance", "flight_length", "bfs_length", "refused", "outcome")
 OLS_TERMS = ("intercept", "n_obstacles", "obstacle_volume", "start_distance")
-EFFICIENT = 1.2  # a successful flight is efficient when its length is within 20% of the BFS length
+EFFICIENT = 1.2  # a successful flight is efficient when its length is within 20% of the optimal length
+# (`bfs_length` in the records: the oracle's optimal path, found by an A* search, in commands)
 LENGTH_BUCKETS = ((0, 20, "<= 20"), (21, 30, "21-30"), (31, 40, "31-40"), (41, 10_000, "> 40"))  # optimal commands
 
 
@@ -163,8 +164,8 @@ def pictures(records: list[dict], report: dict, room, split: str = "test") -> di
                                      "distance to the platform centre", "start distance (m)",
                                      "end distance (m)"),
       "lengths.png": plots.scatter(by_outcome(lambda r: r["bfs_length"], lambda r: r["flight_length"]),
-                                   "flight length vs optimal (BFS) length", "BFS length (commands)",
-                                   "flight length (commands)", lines=((1.0, "= BFS"), (EFFICIENT, "+20%"))),
+                                   "flight length vs optimal length", "optimal length (commands)",
+                                   "flight length (commands)", lines=((1.0, "= optimal"), (EFFICIENT, "+20%"))),
       "trajectories.png": trajectory_grid(records, room, split=split),
   }
 
@@ -189,9 +190,9 @@ def markdown(report: dict) -> str:
            "(not flown)." if scenes else
            f"{redrawn} random room{'' if redrawn == 1 else 's'} without a path {'was' if redrawn == 1 else 'were'} "
            "drawn again.")
-  lines += ["", f"Successful flights within 20% of the BFS length: "
+  lines += ["", f"Successful flights within 20% of the optimal length: "
             f"{'-' if within is None else f'{100 * within:.1f}%'}. Mean flight length "
-            f"{fmt(report['mean_flight_length'], '.1f')} commands (BFS {fmt(report['mean_bfs_length'], '.1f')}); "
+            f"{fmt(report['mean_flight_length'], '.1f')} commands (optimal {fmt(report['mean_bfs_length'], '.1f')}); "
             f"{report['refused_commands']} commands refused by the SDK. {rooms}", "",
             "![outcomes](outcomes.png)", "", "## By obstacle count", "",
             "| obstacles | flights | landed on platform |", "|---:|---:|---:|"]
@@ -206,7 +207,7 @@ def markdown(report: dict) -> str:
     lines.append(f"| {name} | {row['coef']:.4f} | {fmt(row['std_err'], '.4f')} | {fmt(row['t'], '.2f')} "
                  f"| {fmt(row['p'], '.3g')} |")
   lines += ["", "## Pictures", "", "![start vs end distance](distances.png)", "",
-            "![flight vs BFS length](lengths.png)", "", "![trajectories](trajectories.png)", ""]
+            "![flight vs optimal length](lengths.png)", "", "![trajectories](trajectories.png)", ""]
   return "\n".join(lines)
 
 
@@ -218,7 +219,8 @@ def write(records: list[dict], meta: dict, out, room, split: str = "test") -> di
   report = summarize(records, meta)
   files.write_json(out / "report.json", report)
   table = io.StringIO(newline="")
-  writer = csv.DictWriter(table, CSV_FIELDS, extrasaction="ignore")
+  given = any("scene_file" in r for r in records)  # `eval --scenes`: which room each row flew
+  writer = csv.DictWriter(table, CSV_FIELDS + (("scene_file",) if given else ()), extrasaction="ignore")
   writer.writeheader()
   writer.writerows(records)
   files.write_text(out / "flights.csv", table.getvalue())
