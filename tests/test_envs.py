@@ -130,6 +130,26 @@ def test_the_example_flies_the_shipped_model_as_eval_does(tmp_path):
   assert out[1] == "oracle (its optimal sets), 4 rooms: {'landed_on_platform': 4}"
 
 
+def test_the_example_resets_the_recurrent_model_and_flies_each_room_as_eval_does():
+  import importlib.util
+  root = __import__("pathlib").Path(__file__).resolve().parent.parent
+  spec = importlib.util.spec_from_file_location("fly_env", root / "examples" / "fly_env.py")
+  example = importlib.util.module_from_spec(spec)
+  spec.loader.exec_module(example)
+  from tello_mj.models import SHIPPED_MODEL
+  from train_jax.policy import ModelPolicy, Policy
+  model = Policy(SHIPPED_MODEL)
+  with gymnasium.make("tello_mj/TelloLand-v0") as env:
+    flights = example.fly(env, lambda obs, info: model(obs["image"][..., 0], obs["sensors"], obs["prev_commands"]),
+                          20, start=model.reset)
+    model.reset()
+    forgetful = example.fly(env, lambda obs, info: model(obs["image"][..., 0], obs["sensors"], obs["prev_commands"]),
+                            20)  # its memory carried from room to room
+  records = evaluate.run(evaluate.EvalConfig(flights=20), ModelPolicy(SHIPPED_MODEL))
+  assert flights == [(r["outcome"], r["actions"]) for r in records]
+  assert forgetful != flights and forgetful[0] == flights[0]
+
+
 def test_without_gymnasium_the_module_says_how_to_install_it():
   import subprocess
   import sys

@@ -52,6 +52,9 @@ def _expected(arch: dict):
 class Policy:
   """Loads runs/NAME (model.npz + model.json). Calls are jitted; the first one compiles.
 
+  A recurrent or history model remembers the flight it is called on: call `reset()` before each
+  new flight (`ModelPolicy`, eval and dagger do it), or its memory of the last one carries over.
+
   Args:
     directory: the run directory.
     camera: when given, the camera preset the caller renders with; a model trained on another one
