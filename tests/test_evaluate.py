@@ -246,3 +246,21 @@ def test_scatter_y_axis_starts_at_y_min():
   assert abs(rows_of(image, red).max() - bottom) <= 4 and abs(rows_of(image, red).min() - top) <= 4
   below = rows_of(image, blue)
   assert abs(below.max() - bottom) <= 4 and below.min() > bottom - 8
+
+
+def test_a_caption_is_white_text_inside_its_own_black_outline():
+  import cv2
+
+  from tello_mj.pipeline import video
+  image = np.full((60, 400, 3), 128, np.uint8)
+  video.caption(image, "12: forward ok  height 80 cm", (10, 30))
+  white, black = np.argwhere((image > 200).all(axis=2)), np.argwhere((image < 60).all(axis=2))
+  assert len(white) > 100 and len(black) > len(white)
+  (w, h), base = cv2.getTextSize("12: forward ok  height 80 cm", cv2.FONT_HERSHEY_SIMPLEX, 0.6, 1)
+  for lo, hi in ((black.min(0), black.max(0)), (white.min(0), white.max(0))):
+    assert 10 - 3 <= lo[1] and hi[1] <= 10 + w + 2 and 30 - h - 3 <= lo[0]  # (on OpenCV 5, a thick pass ran past)
+  assert (black.min(0) <= white.min(0)).all() and (black.max(0) >= white.max(0)).all()
+  assert (black.max(0) - white.max(0) <= 2).all() and (white.min(0) - black.min(0) <= 2).all()
+  untouched = np.ones(image.shape[:2], bool)
+  untouched[30 - h - 2:30 + base + 2, 8:12 + w] = False  # the text's box and a pixel of outline
+  assert (image[untouched] == 128).all()

@@ -30,6 +30,20 @@ def view_and_map(params, grey: np.ndarray, drone, trail, height: int = HEIGHT) -
   return np.concatenate([view, top], axis=1)
 
 
+def caption(image: np.ndarray, text: str, origin: tuple[int, int], scale: float = 0.6) -> None:
+  """Writes `text` into the BGR `image` in place, white on a black outline, its baseline starting at
+  `origin`. The outline is the text's own strokes grown by a pixel, so the two line up on every
+  OpenCV (a thicker pass of the same text is wider than the thin one on OpenCV 5)."""
+  (w, h), base = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, scale, 1)
+  x0, y0 = max(origin[0] - 2, 0), max(origin[1] - h - 2, 0)
+  region = image[y0:origin[1] + base + 2, x0:origin[0] + w + 2]
+  mask = np.zeros(region.shape[:2], np.uint8)
+  cv2.putText(mask, text, (origin[0] - x0, origin[1] - y0), cv2.FONT_HERSHEY_SIMPLEX, scale, 255, 1, cv2.LINE_AA)
+  for alpha, level in ((cv2.dilate(mask, np.ones((3, 3), np.uint8)), 0.0), (mask, 255.0)):
+    a = alpha[..., None].astype(np.float32) / 255.0
+    region[:] = np.rint(region * (1.0 - a) + level * a).astype(np.uint8)
+
+
 class _Recorder:
   """Writes a frame every 1/fps s of simulated time; the evaluator calls it after each step."""
 
@@ -53,10 +67,9 @@ class _Recorder:
     self.trail.append(drone.position[:2].copy())
     image = view_and_map(ev.stage.params, ev.camera.render(drone.data), drone, self.trail)
     height, distance, commands = drone.sensors()
-    for i, text in enumerate((self.caption, f"h {100 * height:.0f} cm  tof {100 * distance:.0f} cm  "
+    for i, text in enumerate((self.caption, f"height {100 * height:.0f} cm  from takeoff {100 * distance:.0f} cm  "
                               f"commands {commands:.0f}")):
-      cv2.putText(image, text, (10, 28 + 24 * i), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 3, cv2.LINE_AA)
-      cv2.putText(image, text, (10, 28 + 24 * i), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (255, 255, 255), 1, cv2.LINE_AA)
+      caption(image, text, (10, 28 + 24 * i))
     if self.writer is None:
       self.writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter_fourcc(*"mp4v"), self.fps,
                                     (image.shape[1], image.shape[0]))
