@@ -10,15 +10,12 @@ flight: the shipped model is recurrent, so its memory is reset at the start of e
 
 import argparse
 import collections
-import os
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+import gymnasium
 
-import gymnasium  # noqa: E402
-
-import tello_mj.envs as envs  # noqa: E402
-from tello_mj.models import SHIPPED_MODEL  # noqa: E402
-from train_jax.policy import Policy  # noqa: E402
+import tello_mj.envs as envs
+from tello_mj.models import SHIPPED_MODEL
+from train_jax.policy import Policy
 
 
 def fly(env, policy, rooms: int, start=None) -> list[tuple[str, list[int]]]:

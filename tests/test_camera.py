@@ -1,6 +1,7 @@
 """Camera presets and off-screen rendering. No skips: CI has EGL, and a missing GL must fail."""
 
 import math
+import os
 
 import mujoco
 import numpy as np
@@ -161,3 +162,17 @@ def test_rigs_that_share_a_gl_context_render_their_own_rooms_as_a_camera_of_thei
     owner.close()
     with pytest.raises(camera.RenderError, match="after close"):
       a.camera.render(a.stage.data)
+
+
+def test_with_no_backend_named_and_no_display_the_first_camera_probes_and_says_what_to_set(monkeypatch):
+  from tello_mj.sim import gl
+  tried = []
+  monkeypatch.setattr(gl, "_chosen", None)
+  monkeypatch.setattr(gl, "_works", lambda backend: tried.append(backend) or False)
+  for name in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY"):
+    monkeypatch.delenv(name, raising=False)
+  with pytest.raises(camera.RenderError, match="set MUJOCO_GL") as error:
+    camera.Camera(scene.build_spec(scene.sample_scene(RoomConfig(), np.random.default_rng(0))).compile())
+  assert tried == ["egl", "osmesa"] and "there is no display" in str(error.value)
+  monkeypatch.setattr(gl, "_works", lambda backend: backend == "egl")  # (the one this process already has)
+  assert gl.context_class().__module__ == "mujoco.egl" and os.environ["MUJOCO_GL"] == "egl"

@@ -17,7 +17,7 @@ def _blocks(page: str = "docs/python-api.md") -> list[str]:
 def _run(code: str, tmp_path: pathlib.Path) -> str:
   script = tmp_path / "example.py"
   script.write_text(code)
-  env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}  # (docs/python-api.md asks for it)
+  env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY")}  # as pasted
   result = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, env=env,
                           cwd=tmp_path, timeout=300)
   assert result.returncode == 0, result.stderr

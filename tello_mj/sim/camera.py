@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 
 from tello_mj.sim import effects as effect
+from tello_mj.sim import gl
 from tello_mj.sim.appearance import Appearance
 from tello_mj.sim.config import CameraConfig
 from tello_mj.sim.effects import CameraEffects
@@ -151,9 +152,11 @@ class Camera:
       self._gl, self._context = share._gl, share._context
     else:
       try:
-        self._gl = mujoco.GLContext(w, h)
+        self._gl = gl.context_class()(w, h)
         self._gl.make_current()
         self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
+      except gl.GLUnavailable as e:  # (its message says what was tried)
+        raise RenderError(str(e)) from None
       except Exception as e:  # The GL backends raise many types; all mean the same to a user.
         raise RenderError(f"{GL_HELP} ({type(e).__name__}: {e})") from e
       mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
