@@ -41,7 +41,7 @@ def env_rate(flights: int) -> float:
       obs, _ = env.reset(seed=k)
       done = False
       while not done:
-        action = actions.TAKEOFF if obs["prev_commands"][0] == actions.NO_COMMAND else actions.CW
+        action = actions.TAKEOFF if obs["prev_commands"][0] == 0 else actions.CW
         obs, _, terminated, truncated, _ = env.step(action)
         steps, done = steps + 1, terminated or truncated
     return steps / (time.perf_counter() - t0)
@@ -54,7 +54,7 @@ def vector_rate(flights: int, n: int = 2) -> float:
     obs, _ = vector.reset(seed=list(range(n)))
     steps = 0
     for _ in range(flights * 100 // n):  # autoreset: an ended flight starts the next
-      action = np.where(obs["prev_commands"][:, 0] == actions.NO_COMMAND, actions.TAKEOFF, actions.CW)
+      action = np.where(obs["prev_commands"][:, 0] == 0, actions.TAKEOFF, actions.CW)
       obs, _, _, _, _ = vector.step(action)
       steps += n
     return steps / (time.perf_counter() - t0)

@@ -44,9 +44,9 @@ def main() -> None:
   parser.add_argument("--rooms", type=int, default=10)
   args = parser.parse_args()
   model = Policy(SHIPPED_MODEL)  # (image, sensors, previous commands) -> command
-  with gymnasium.make("tello_mj/TelloLand-v0", oracle=True) as env:
-    shipped = fly(env, lambda obs, info: model(obs["image"][..., 0], obs["sensors"], obs["prev_commands"]),
-                  args.rooms, start=model.reset)
+  with gymnasium.make("tello_mj/TelloLand-v1", oracle=True) as env:
+    shipped = fly(env, lambda obs, info: model(obs["image"][..., 0], obs["sensors"],
+                                               envs.decode_prev(obs["prev_commands"])), args.rooms, start=model.reset)
     oracle = fly(env, lambda obs, info: envs.act_on_optimal_set(info["optimal_set"]), args.rooms)
   print(f"shipped model, {args.rooms} rooms: {counts(shipped)}")
   print(f"oracle (its optimal sets), {args.rooms} rooms: {counts(oracle)}")

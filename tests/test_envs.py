@@ -27,6 +27,25 @@ def test_gymnasiums_checker_passes_and_the_id_needs_no_import(env):
   assert frame.dtype == np.uint8 and frame.shape[0] == 360 and frame.shape[2] == 3 and frame.std() > 10
 
 
+def test_the_spaces_are_of_the_kinds_and_ranges_rl_libraries_take_and_the_gl_context_waits_for_reset():
+  with gymnasium.make(envs.ENV_ID) as made:
+    env = made.unwrapped
+    assert env._rig is None  # (no GL context yet: libraries imported after make start first)
+    assert isinstance(env.action_space, gymnasium.spaces.Discrete) and env.action_space.start == 0
+    for name, space in env.observation_space.spaces.items():
+      if isinstance(space, gymnasium.spaces.Box):
+        assert np.isfinite(space.low).all() and np.isfinite(space.high).all(), name
+      else:
+        assert isinstance(space, gymnasium.spaces.MultiDiscrete) and (space.start == 0).all(), name
+    obs, _ = made.reset(seed=0)
+    assert env._rig is not None and made.observation_space.contains(obs)
+    for a in (actions.TAKEOFF, actions.CW):
+      obs, *_ = made.step(a)
+      assert made.observation_space.contains(obs)
+  with pytest.warns(DeprecationWarning, match="v1"), pytest.raises(gymnasium.error.DeprecatedEnv, match="v1"):
+    gymnasium.make("tello_mj/TelloLand-v0")  # the old spaces' version: Gymnasium names the new one
+
+
 def test_the_same_seed_gives_the_same_first_observation(env):
   a, info = env.reset(seed=4)
   b, _ = env.reset(seed=4)
@@ -34,7 +53,7 @@ def test_the_same_seed_gives_the_same_first_observation(env):
   for key in a:
     np.testing.assert_array_equal(a[key], b[key])
   assert not np.array_equal(a["image"], c["image"])
-  assert a["prev_commands"].tolist() == [-1, -1] and a["sensors"].tolist() == [0, 0, 0]
+  assert a["prev_commands"].tolist() == [0, 0] and a["sensors"].tolist() == [0, 0, 0]  # (0: none)
   assert info["outcome"] == "flying" and info["commands"] == 0 and info["room"] == 4
 
 
@@ -57,8 +76,8 @@ def test_the_oracle_flies_the_environment_as_it_flies_eval(env):
 
     def policy(obs, info, k=k):
       step = info["commands"]
-      return oracle(flight.Observation(obs["image"][..., 0], obs["sensors"], obs["prev_commands"], k, step,
-                                       base.rig.drone, base.params))
+      return oracle(flight.Observation(obs["image"][..., 0], obs["sensors"], envs.decode_prev(obs["prev_commands"]),
+                                       k, step, base.rig.drone, base.params))
 
     taken = []
     reward, steps, terminated, truncated, info = _episode(env, k, lambda o, i: taken.append(policy(o, i)) or taken[-1])
@@ -80,14 +99,15 @@ def test_flying_into_a_wall_is_a_crash_and_turning_forever_is_truncated(env, tmp
   scene.save_scene(wall, tmp_path / "wall.json")
   env.reset(options={"scene": str(tmp_path / "wall.json")})
   obs, reward, terminated, truncated, info = env.step(actions.TAKEOFF)
-  assert obs["prev_commands"].tolist() == [actions.TAKEOFF, -1] and obs["sensors"][0] == pytest.approx(1.0)
+  assert envs.decode_prev(obs["prev_commands"]).tolist() == [actions.TAKEOFF, -1]
+  assert obs["sensors"][0] == pytest.approx(1.0)
   for _ in range(3):
     obs, reward, terminated, truncated, info = env.step(actions.FORWARD)
     if terminated:
       break
   assert (reward, terminated, truncated, info["outcome"]) == (-1.0, True, False, "crashed")
   reward, steps, terminated, truncated, info = _episode(
-      env, 2, lambda obs, info: actions.TAKEOFF if obs["prev_commands"][0] == -1 else actions.CW)
+      env, 2, lambda obs, info: actions.TAKEOFF if obs["prev_commands"][0] == 0 else actions.CW)
   assert (steps, terminated, truncated, info["outcome"], reward) == (100, False, True, "did_not_land", 0.0)
   with pytest.raises(RuntimeError, match="reset"):
     env.step(actions.CW)
@@ -139,12 +159,11 @@ def test_the_example_resets_the_recurrent_model_and_flies_each_room_as_eval_does
   from tello_mj.models import SHIPPED_MODEL
   from train_jax.policy import ModelPolicy, Policy
   model = Policy(SHIPPED_MODEL)
-  with gymnasium.make("tello_mj/TelloLand-v0") as env:
-    flights = example.fly(env, lambda obs, info: model(obs["image"][..., 0], obs["sensors"], obs["prev_commands"]),
-                          20, start=model.reset)
+  act = lambda obs, info: model(obs["image"][..., 0], obs["sensors"], envs.decode_prev(obs["prev_commands"]))  # noqa: E731
+  with gymnasium.make("tello_mj/TelloLand-v1") as env:
+    flights = example.fly(env, act, 20, start=model.reset)
     model.reset()
-    forgetful = example.fly(env, lambda obs, info: model(obs["image"][..., 0], obs["sensors"], obs["prev_commands"]),
-                            20)  # its memory carried from room to room
+    forgetful = example.fly(env, act, 20)  # its memory carried from room to room
   records = evaluate.run(evaluate.EvalConfig(flights=20), ModelPolicy(SHIPPED_MODEL))
   assert flights == [(r["outcome"], r["actions"]) for r in records]
   assert forgetful != flights and forgetful[0] == flights[0]
