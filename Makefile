@@ -7,7 +7,7 @@ DEMO_OUT ?= demo
 # Test processes (pytest-xdist, each test file in one of them); 1: a single process, as plain pytest.
 TEST_WORKERS ?= 2
 
-.PHONY: setup system-deps demo test test-research bench bench-keras clean
+.PHONY: setup system-deps demo test test-research test-rl bench bench-keras clean
 
 # System GL libraries for MuJoCo's off-screen rendering: installed when missing and we are root.
 system-deps:
@@ -67,6 +67,15 @@ bench: setup
 	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m bench.bench_appearance
 	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m bench.bench_cluster
 	LP_NUM_THREADS=0 MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m bench.bench_eval --lockstep
+
+# Stable-Baselines3 on the environment, in an environment of its own (PyTorch is large; TORCH names the
+# wheel to install, e.g. a CPU-only build): its check_env without warnings, then PPO for 1,024 steps.
+RL_VENV ?= .venv-rl
+TORCH ?= torch
+test-rl: setup
+	test -x $(RL_VENV)/bin/python || $(PYTHON) -m venv $(RL_VENV)
+	$(RL_VENV)/bin/python -m pip install -q "$(TORCH)" stable-baselines3 -e '.[gym]'
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(RL_VENV)/bin/python examples/train_ppo.py --steps 1024 --strict
 
 # train_jax against Keras (installs tensorflow-cpu into bench/.keras-venv, not into the package's environment).
 bench-keras: setup
