@@ -153,7 +153,9 @@ def test_eval_scenes_flies_given_rooms_and_reports_the_unreachable_one(tmp_path,
   assert flown[1]["flight_length"] == 0 and flown[1]["bfs_length"] is None
   assert flown[2]["scene_file"] == str(tmp_path / "drawn" / "scene.json")
   with open(tmp_path / "r" / "flights.csv", newline="") as table:
-    assert [row["scene_file"] for row in csv.DictReader(table)] == [files[0], files[1], flown[2]["scene_file"]]
+    rows = list(csv.DictReader(table))
+  assert [row["scene_file"] for row in rows] == [files[0], files[1], flown[2]["scene_file"]]
+  assert [row["optimal_length"] for row in rows] == ["8", "", str(flown[2]["bfs_length"])]
   saved = json.loads((tmp_path / "r" / "report.json").read_text())
   assert saved["counts"]["unreachable"] == 1 and saved["redrawn_rooms"] == 0
   assert "1 of the given rooms has no path" in (tmp_path / "r" / "report.md").read_text()

@@ -20,7 +20,8 @@ COLOURS = {"landed_on_platform": (60, 160, 60), "crashed": (40, 40, 210),
            "landed_outside": (0, 150, 230), "did_not_land": (150, 150, 150),
            "unreachable": (120, 60, 120)}  # BGR
 CSV_FIELDS = ("flight", "seed", "redraws", "n_obstacles", "obstacle_volume", "start_distance",
-              "end_distance", "flight_length", "bfs_length", "refused", "outcome")
+              "end_distance", "flight_length", "optimal_length", "refused", "outcome")  # (optimal_length:
+# the records' `bfs_length`, which flights.json keeps)
 OLS_TERMS = ("intercept", "n_obstacles", "obstacle_volume", "start_distance")
 EFFICIENT = 1.2  # a successful flight is efficient when its length is within 20% of the optimal length
 # (`bfs_length` in the records: the oracle's optimal path, found by an A* search, in commands)
@@ -222,7 +223,7 @@ def write(records: list[dict], meta: dict, out, room, split: str = "test") -> di
   given = any("scene_file" in r for r in records)  # `eval --scenes`: which room each row flew
   writer = csv.DictWriter(table, CSV_FIELDS + (("scene_file",) if given else ()), extrasaction="ignore")
   writer.writeheader()
-  writer.writerows(records)
+  writer.writerows({**r, "optimal_length": r["bfs_length"]} for r in records)
   files.write_text(out / "flights.csv", table.getvalue())
   files.write_json(out / "flights.json", [{k: v for k, v in r.items() if k != "seconds"} for r in records],
                    indent=None)
