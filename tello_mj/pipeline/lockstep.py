@@ -1,8 +1,9 @@
 """Flights flown side by side in one process, the policy asked once a step for all of them.
 
-A learned policy costs about as much for 8 observations as for 2 (a batch fills the vector units
-that one frame leaves idle), so a worker flies `n` flights in lockstep, each on its own rig, and
-calls the policy once per step with every flight's observation. A flight that ends leaves its slot
+A learned policy's call costs more than its arithmetic (dispatch, and a batch of one frame leaves
+cores and vector units idle), so a worker flies `n` flights in lockstep, each on its own rig, and
+calls the policy once per step with every flight's observation (what that gains on a 2-core
+machine: docs/benchmarks.md, "Flights in lockstep"). A flight that ends leaves its slot
 to the next index; a recurrent pilot's state is kept per slot and reset where a flight starts.
 
 A flight is a generator (`flight.steps`, or one that wraps it) that yields an Observation before
@@ -50,7 +51,7 @@ def run(begin: Callable, indices: Iterator[int], policy, n: int) -> Iterator:
     yield from one_at_a_time(begin, indices, policy)
     return
   batch = policy.batched(n)
-  slots = [None] * n  # (generator, observation, seconds) of the flight in each slot
+  slots = [None] * n  # (index, generator, observation, seconds) of the flight in each slot
   order, done = collections.deque(), {}  # indices begun, in order; results of those that ended
   indices = iter(indices)
 
