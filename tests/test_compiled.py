@@ -75,15 +75,19 @@ def test_the_cache_directory_comes_from_the_environment(tmp_path):
   assert compiled.cache_dir({}).parts[-3:] == (".cache", "tello-mj", "jax")
 
 
-def test_a_full_cache_drops_its_oldest_files_down_to_half(tmp_path):
+def test_a_full_cache_drops_its_oldest_entries_down_to_half_and_nothing_else(tmp_path):
   import os
-  for i in range(10):  # 10 files of 100 bytes, file 0 the oldest
-    path = tmp_path / f"k{i}-cache"
-    path.write_bytes(bytes(100))
-    os.utime(path, (1000 + i, 1000 + i))
-  assert compiled.prune(tmp_path, most=1000) == 0  # at the limit: nothing goes
-  assert compiled.prune(tmp_path, most=900) == 6  # down to 450 bytes: the 6 oldest go
-  assert sorted(p.name for p in tmp_path.iterdir()) == [f"k{i}-cache" for i in range(6, 10)]
+  names = [f"jit_step{i}-{i:064x}-cache" for i in range(10)]
+  for i, name in enumerate(names):  # 10 entries of 100 bytes, entry 0 the oldest
+    (tmp_path / name).write_bytes(bytes(100))
+    os.utime(tmp_path / name, (1000 + i, 1000 + i))
+  theirs = ["archive.tar", "notes-cache", f"old-{0:064x}-cache.bak"]  # a user's files in the same folder
+  for name in theirs:
+    (tmp_path / name).write_bytes(bytes(5000))
+    os.utime(tmp_path / name, (10, 10))  # older than every entry
+  assert compiled.prune(tmp_path, most=1000) == 0  # at the limit: nothing goes (their files do not count)
+  assert compiled.prune(tmp_path, most=900) == 6  # down to 450 bytes: the 6 oldest entries go
+  assert sorted(p.name for p in tmp_path.iterdir()) == sorted(theirs + names[6:])
 
 
 def test_training_sets_its_xla_flag_for_the_jaxlib_it_was_measured_on_and_never_over_the_users():

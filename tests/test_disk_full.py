@@ -1,6 +1,7 @@
 """A full disk loses nothing silently: the dataset keeps its last whole flight, the command says so
 in one line (exit 2), and the same command resumes, once there is space, to the uninterrupted file."""
 
+import json
 import os
 import shutil
 import subprocess
@@ -183,3 +184,13 @@ def test_a_write_into_a_missing_folder_says_so_and_does_not_ask_for_space(tmp_pa
   else:
     raise AssertionError("a write into a missing folder passed")
   assert not (tmp_path / "no").exists()
+
+
+def test_a_write_never_goes_through_a_link_at_its_temporary_name(tmp_path):
+  from tello_mj.pipeline import files
+  target = tmp_path / "precious.txt"
+  target.write_text("keep me")
+  (tmp_path / "report.json.tmp").symlink_to(target)  # left there by someone, or a crash and a prank
+  files.write_json(tmp_path / "report.json", {"a": 1})
+  assert target.read_text() == "keep me" and json.loads((tmp_path / "report.json").read_text()) == {"a": 1}
+  assert not (tmp_path / "report.json.tmp").exists() and not (tmp_path / "report.json").is_symlink()

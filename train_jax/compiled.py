@@ -15,6 +15,7 @@ The same code runs, so the numbers are the same bit for bit (docs/decisions.md).
 
 import os
 import pathlib
+import re
 
 import jax
 
@@ -23,7 +24,8 @@ MAPS = "/proc/self/maps"
 SHARE = 0.5  # of the limit: an epoch compiles ~25,000 maps' worth at most (docs/decisions.md)
 CACHE_ENV = "TELLO_MJ_COMPILE_CACHE"  # a directory for compiled code, or "off"
 CACHE_MIN_SECONDS = 1.0  # what compiles faster is not worth a file
-CACHE_MAX_BYTES = 1 << 30  # past this, the oldest files go (down to half of it) when a run starts
+CACHE_MAX_BYTES = 1 << 30  # past this, the oldest entries go (down to half of it) when a run starts
+CACHE_ENTRY = re.compile(r"-[0-9a-f]{64}-(cache|atime)$")  # how JAX names its files: jit_NAME-SHA256-cache
 
 
 def map_count(maps: str = MAPS) -> int:
@@ -78,13 +80,14 @@ def use_disk_cache(directory: pathlib.Path | None = None) -> pathlib.Path | None
 
 
 def prune(directory: pathlib.Path, most: int = CACHE_MAX_BYTES) -> int:
-  """Deletes the oldest files of `directory` (by modification time) where they hold more than
-  `most` bytes, down to half of it; returns how many. (JAX's own size limit needs the filelock
-  package, not one of tello-mj's dependencies.)"""
+  """Deletes the oldest of JAX's cache entries in `directory` (by modification time) where they
+  hold more than `most` bytes, down to half of it; returns how many. Only files named as JAX names
+  its entries (CACHE_ENTRY) are counted or deleted: the directory may be a user's, holding other
+  files. (JAX's own size limit needs the filelock package, not one of tello-mj's dependencies.)"""
   entries = []
   for path in directory.iterdir():
     try:
-      if path.is_file():
+      if CACHE_ENTRY.search(path.name) and path.is_file() and not path.is_symlink():
         stat = path.stat()
         entries.append((stat.st_mtime, stat.st_size, path))
     except OSError:

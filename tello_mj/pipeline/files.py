@@ -1,6 +1,7 @@
-"""Files written whole or not at all: each goes to `NAME.tmp` and replaces `NAME` only once it is
-complete, so a full disk or a kill leaves the previous version (or none), never half a file, and
-no `.tmp` stays behind after an error."""
+"""Files written whole or not at all: each goes to a new `NAME.tmp` (whatever was there, a link
+included, is removed first, never written through) and replaces `NAME` only once it is complete
+and synced to the disk, so a full disk, a kill or a power cut leaves the previous version (or
+none), never half a file, and no `.tmp` stays behind after an error."""
 
 import errno
 import json
@@ -27,8 +28,12 @@ def atomic_write(path, write: Callable, then: str = "free space and rerun") -> N
   path = pathlib.Path(path)
   tmp = path.with_name(path.name + ".tmp")
   try:
-    with open(tmp, "wb") as f:
+    tmp.unlink(missing_ok=True)  # a stale one, or a link: removed itself, never written through
+    with os.fdopen(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o666),
+                   "wb") as f:
       write(f)
+      f.flush()
+      os.fsync(f.fileno())  # on the disk before it replaces the old version
     os.replace(tmp, path)
   except OSError as e:
     tmp.unlink(missing_ok=True)
