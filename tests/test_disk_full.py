@@ -194,3 +194,27 @@ def test_a_write_never_goes_through_a_link_at_its_temporary_name(tmp_path):
   files.write_json(tmp_path / "report.json", {"a": 1})
   assert target.read_text() == "keep me" and json.loads((tmp_path / "report.json").read_text()) == {"a": 1}
   assert not (tmp_path / "report.json.tmp").exists() and not (tmp_path / "report.json").is_symlink()
+
+
+@pytest.mark.parametrize("group", [False, True])
+def test_ctrl_c_stops_collect_in_one_line_and_keeps_what_it_wrote(tmp_path, group):
+  import signal
+  out = tmp_path / "d.h5"
+  env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+  proc = subprocess.Popen([sys.executable, "-m", "tello_mj.cli", "collect", "--samples", "20000", "--workers", "2",
+                           "--out", str(out)], stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+  first = proc.stderr.readline()  # the first 10% line: flights are being written
+  assert first.startswith("collect"), first
+  if group:  # a terminal's Ctrl-C: the whole process group, workers included
+    os.killpg(proc.pid, signal.SIGINT)
+  else:
+    proc.send_signal(signal.SIGINT)
+  try:
+    err = proc.stderr.read()
+    assert proc.wait(timeout=60) == 130, err
+  finally:
+    proc.kill()
+  assert "Traceback" not in err and "Exception ignored" not in err
+  assert err.strip().splitlines()[-1].startswith("tello-mj: interrupted")
+  with dataset.Dataset(out) as data:
+    assert data.n_samples > 0  # the flights it had written

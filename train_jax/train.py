@@ -14,7 +14,7 @@ import numpy as np
 
 from tello_mj.pipeline import configs, files
 from tello_mj.pipeline.dataset import Dataset, DatasetError
-from tello_mj.pipeline.progress import Progress
+from tello_mj.pipeline.progress import Progress, check_interrupt
 from train_jax import adam, augment, compiled, history, metrics, model, recurrent, sequences
 from train_jax import checkpoint as ckpt
 from train_jax.batches import Batches
@@ -185,6 +185,7 @@ def fit(config: TrainConfig, data_path, out, resume: bool = False, stream=None, 
       def show(step, state, loss, n_rows):
         nonlocal seen
         seen += n_rows
+        check_interrupt()  # (a SIGINT the command line recorded: stop between batches)
         if step % 50 == 0 or seen == len(train):
           bar.update(seen, f"loss {float(loss):.4f}")
           compiled.free_if_near_limit()  # a process out of memory maps dies (train_jax.compiled)

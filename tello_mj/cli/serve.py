@@ -41,7 +41,8 @@ def _serve(args: argparse.Namespace) -> None:
   config = server.ServerConfig(host=args.host, port=args.port, state_port=args.state_port,
                                video_port=args.video_port, record=args.record, verbose=args.verbose)
   stop = threading.Event()
-  signal.signal(signal.SIGTERM, lambda *_: stop.set())  # a clean stop: the --record video is closed
+  for sig in (signal.SIGTERM, signal.SIGINT):  # a clean stop: the --record video is closed
+    signal.signal(sig, lambda *_: stop.set())
   with camera, server.Server(session, config, camera) as srv:
     host, port = srv.address
     print(f"simulated Tello on udp {host}:{port} ({described}, "

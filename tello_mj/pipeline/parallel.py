@@ -17,6 +17,8 @@ import sys
 import traceback
 from collections.abc import Callable, Iterator
 
+from tello_mj.pipeline import progress
+
 PR_SET_PDEATHSIG = 1  # prctl(2)
 EXECUTORS = ("local", "ray")
 
@@ -71,6 +73,7 @@ def _results(job, indices: Iterator[int]) -> Iterator:
 def _worker(make: Callable, worker: int, workers: int, start: int, stop: int | None, queue,
             parent: int) -> None:
   _die_with(parent)
+  signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group: the consumer decides
   try:
     if hasattr(os, "sched_setaffinity"):  # one core each (docs/decisions.md: llvmpipe migrations)
       os.sched_setaffinity(0, {worker % os.cpu_count()})
@@ -132,6 +135,7 @@ def ordered(make: Callable, start: int = 0, stop: int | None = None, workers: in
           got, result = queues[w].get(timeout=1.0)
           break
         except queue_lib.Empty:
+          progress.check_interrupt()  # (a SIGINT the command line recorded)
           if not procs[w].is_alive():
             raise RuntimeError(f"{name} {w} died (exit code {procs[w].exitcode})") from None
       if got == -1:

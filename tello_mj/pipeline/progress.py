@@ -5,6 +5,31 @@ prints a line every 10% elsewhere (CI logs). An error message printed after it s
 import sys
 import time
 
+_stop = False  # a SIGINT came (`interrupt`): long loops raise KeyboardInterrupt at their next check
+
+
+def interrupt(signum=None, frame=None) -> None:
+  """The command line's SIGINT handler. It only records the request, which the long loops honour
+  at their next `check_interrupt` (each progress update, training batch and wait for a worker):
+  Python drops a KeyboardInterrupt raised inside a garbage collector's callback (it prints
+  "Exception ignored" and runs on), where a handler that raises at once may land. A second SIGINT
+  raises at once."""
+  global _stop
+  if _stop:
+    raise KeyboardInterrupt
+  _stop = True
+
+
+def check_interrupt() -> None:
+  """Raises KeyboardInterrupt where `interrupt` recorded a SIGINT."""
+  if _stop:
+    raise KeyboardInterrupt
+
+
+def reset_interrupt() -> None:
+  global _stop
+  _stop = False
+
 
 def clear(stream) -> str:
   """What erases a bar's line on `stream` before other output: on a terminal only."""
@@ -29,6 +54,7 @@ class Progress:
     self._next_tenth = 1
 
   def update(self, done: int, extra: str = "") -> None:
+    check_interrupt()
     now = time.monotonic()
     rate = (done - self.start) / max(now - self._t0, 1e-9)
     eta = (self.total - done) / rate if rate > 0 else float("inf")
