@@ -304,3 +304,34 @@ def test_serve_cli_records_what_the_camera_saw_and_stops_cleanly(tmp_path):
       break
     frames.append(frame.mean())
   assert len(frames) >= 10 and frames[0] != frames[-1]  # 15 frames/s, and the view turned
+
+
+def test_the_client_listens_on_the_drones_interface_only_and_takes_replies_from_the_drone_only():
+  from tello_mj.sdk.client import TelloClient, TelloError, local_address
+  assert local_address(("127.0.0.1", 8889)) == "127.0.0.1"
+  with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as drone, \
+       socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as stranger:
+    drone.bind(("127.0.0.1", 0))
+    stranger.bind(("127.0.0.1", 0))
+    with TelloClient(("localhost", drone.getsockname()[1]), timeout=2.0) as client:
+      assert client.sock.getsockname()[0] == "127.0.0.1"  # not every interface
+
+      def answer():
+        _, sender = drone.recvfrom(64)
+        stranger.sendto(b"ok", sender)  # someone else's datagram comes first
+        time.sleep(0.05)
+        drone.sendto(b"error", sender)
+
+      helper = threading.Thread(target=answer)
+      helper.start()
+      assert client.send("takeoff") == "error"  # the drone's reply, not the stranger's "ok"
+      helper.join()
+      with pytest.raises(TelloError, match="no reply"):
+        client.send("battery?", timeout=0.2)  # nothing from the drone: a stranger cannot answer for it
+
+
+def test_the_servers_outgoing_socket_is_bound_where_its_command_socket_is():
+  from tello_mj.sdk import server
+  session, camera, _ = server.make_session("3", False, "front")
+  with camera, server.Server(session, server.ServerConfig(port=0), camera, log=lambda line: None) as srv:
+    assert srv.out.getsockname()[0] == srv.sock.getsockname()[0] == "127.0.0.1"

@@ -44,9 +44,10 @@ class TelloClient:
   """
 
   def __init__(self, address: tuple[str, int], timeout: float = 10.0, local_port: int = 0):
-    self.address, self.timeout = address, timeout
+    self.address, self.timeout = (socket.gethostbyname(address[0]), address[1]), timeout
     self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    self.sock.bind(("", local_port))  # the drone answers to the sender's port (0: any free one)
+    # The drone answers to the sender's port (0: any free one), on the interface that reaches it only.
+    self.sock.bind((local_address(self.address), local_port))
     self.lock = threading.Lock()  # the kill switch may send from another thread
 
   def close(self) -> None:
@@ -63,11 +64,16 @@ class TelloClient:
     with self.lock:
       self._drain()
       self.sock.sendto(command.encode("ascii"), self.address)
-      self.sock.settimeout(self.timeout if timeout is None else timeout)
-      try:
-        reply, _ = self.sock.recvfrom(1024)
-      except socket.timeout:
-        raise TelloError(f"no reply to {command!r} within {self.sock.gettimeout():.0f} s") from None
+      wait = self.timeout if timeout is None else timeout
+      deadline = time.monotonic() + wait
+      while True:  # a datagram from anyone but the drone is not its reply
+        self.sock.settimeout(max(deadline - time.monotonic(), 1e-3))
+        try:
+          reply, sender = self.sock.recvfrom(1024)
+        except socket.timeout:
+          raise TelloError(f"no reply to {command!r} within {wait:.0f} s") from None
+        if sender == self.address:
+          break
     return reply.decode("ascii", "replace").strip()
 
   def command(self, command: str, timeout: float | None = None) -> str:
@@ -87,6 +93,18 @@ class TelloClient:
       pass
     finally:
       self.sock.setblocking(True)
+
+
+def local_address(address: tuple[str, int]) -> str:
+  """This machine's address on the route to `address` (127.0.0.1 for a loopback one): the only one
+  a socket talking to it needs to listen on. "" (every interface) where there is no route. Finding
+  it sends nothing (a UDP socket's connect only asks the routing table)."""
+  with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+    try:
+      probe.connect(address)
+      return probe.getsockname()[0]
+    except OSError:
+      return ""
 
 
 class VideoReader:

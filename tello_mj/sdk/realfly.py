@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 
 from tello_mj import actions
-from tello_mj.sdk.client import TelloClient, TelloError, VideoReader
+from tello_mj.sdk.client import TelloClient, TelloError, VideoReader, local_address
 
 
 @dataclasses.dataclass(frozen=True)
@@ -99,7 +99,7 @@ def fly(policy, image_shape, config: RealFlightConfig, kill: KillSwitch, log=pri
   flying, sent, reason = False, 0, "the command limit"
   if hasattr(policy, "reset"):
     policy.reset()
-  bind = "127.0.0.1" if config.address[0].startswith("127.") else "0.0.0.0"
+  bind = local_address(config.address) or "0.0.0.0"  # the video arrives on the drone's interface only
   with TelloClient(config.address, timeout=config.reply_timeout, local_port=config.local_port) as drone, \
        contextlib.ExitStack() as stack:
     try:

@@ -89,6 +89,7 @@ class Server:
       raise OSError(f"cannot bind {config.host}:{config.port} for commands ({e.strerror or e}); "
                     "is another server or a DJITelloPy client using it? Try --port 9889") from None
     self.out = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    self.out.bind((self.sock.getsockname()[0], 0))  # (unbound, its first send would listen on every interface)
     self.client = None  # (host, port) of the last sender
     self.datagrams = 0
     self.state_packets = 0
