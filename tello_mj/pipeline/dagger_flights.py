@@ -78,7 +78,7 @@ class DaggerFlyer(Rig):
     self.beta = config.oracle_share(round_index)
     self.policy, self.teacher = policy, teacher
     self.batch_flights = batch_flights
-    self._slots = [(self, teacher)]  # each slot's rig and teacher (a teacher keeps a flight's memory)
+    self._teachers = [teacher]  # each slot's (a teacher keeps a flight's memory)
 
   def __call__(self, k: int) -> Flight:
     return self.flight(k)
@@ -86,16 +86,14 @@ class DaggerFlyer(Rig):
   def imap(self, indices):
     """The flights of `indices`, in their order (each as `flight` makes it alone)."""
     n = self.batch_flights if self.policy is not None and lockstep.batches(self.policy) else 1
-    while len(self._slots) < n:
-      self._slots.append((Rig(self.config.room, self.config.drone, self.config.camera, share=self),
-                          None if self.teacher is None else copy.deepcopy(self.teacher)))
-    return lockstep.run(lambda k, seconds, slot: self.steps(k, seconds, *self._slots[slot]), indices, self.policy, n)
+    rigs = self.sharing(n)
+    while len(self._teachers) < n:
+      self._teachers.append(None if self.teacher is None else copy.deepcopy(self.teacher))
+    return lockstep.run(lambda k, seconds, slot: self.steps(k, seconds, rigs[slot], self._teachers[slot]), indices,
+                        self.policy, n)
 
   def flight(self, k: int) -> Flight:
-    if hasattr(self.policy, "reset"):
-      self.policy.reset()
-    seconds = {}
-    return flight.drive(self.steps(k, seconds, self, self.teacher), self.policy, seconds)
+    return flight.fly_alone(lambda seconds: self.steps(k, seconds, self, self.teacher), self.policy)
 
   def steps(self, k: int, seconds: dict, rig: Rig, teacher):
     """Flight k on `rig` as a generator of the observations the learner is asked about, sent its
@@ -116,9 +114,3 @@ class DaggerFlyer(Rig):
                     np.array(searcher.frames, np.uint8), log.sensors, log.prev_commands, labels, masks)
     return Flight(record, log.images, log.sensors, log.prev_commands, labels, masks, seconds=log.seconds,
                   poses=log.poses[:len(log)], twin=twin)
-
-  def close(self) -> None:
-    for rig, _ in self._slots[1:]:
-      rig.close()
-    del self._slots[1:]
-    super().close()

@@ -83,7 +83,6 @@ class Evaluator(Rig):
     self.config = config
     self.policy = policy
     self.batch_flights = batch_flights
-    self._rigs = [self]  # slot k's rig; the others are made on the first batched flights
 
   def __call__(self, index: int) -> dict:
     return self.flight(index)
@@ -91,10 +90,8 @@ class Evaluator(Rig):
   def imap(self, indices) -> Iterator[dict]:
     """The records of flights `indices`, in their order (the same as `flight` gives one by one)."""
     n = self.batch_flights if lockstep.batches(self.policy) else 1
-    while len(self._rigs) < n:
-      self._rigs.append(Rig(self.config.room, self.config.drone, self.config.camera, share=self))
-    return lockstep.run(lambda index, seconds, slot: self.steps(index, seconds, self._rigs[slot]),
-                        indices, self.policy, n)
+    rigs = self.sharing(n)
+    return lockstep.run(lambda index, seconds, slot: self.steps(index, seconds, rigs[slot]), indices, self.policy, n)
 
   def draw_scene(self, index: int, rig: Rig | None = None):
     """Loads evaluation room `index` into the rig (this one when None), the drone landed at its
@@ -115,10 +112,7 @@ class Evaluator(Rig):
     on_start: called as on_start(drone, params) once the room is loaded.
     on_command: called as on_command(step, action, accepted, drone) after each command.
     """
-    if hasattr(self.policy, "reset"):
-      self.policy.reset()
-    seconds = {}
-    return flight.drive(self.steps(index, seconds, self, on_start, on_command), self.policy, seconds)
+    return flight.fly_alone(lambda seconds: self.steps(index, seconds, self, on_start, on_command), self.policy)
 
   def steps(self, index: int, seconds: dict, rig: Rig, on_start=None, on_command=None):
     """Flight `index` on `rig` as a generator of observations (flight.steps) that returns its
@@ -149,12 +143,6 @@ class Evaluator(Rig):
         "seconds": {"scene": seconds["scene"], "render": seconds["render"], "policy": seconds["policy"],
                     "fly": seconds["fly"]}, **self._scene_file(index),
     }
-
-  def close(self) -> None:
-    for rig in self._rigs[1:]:
-      rig.close()
-    del self._rigs[1:]
-    super().close()
 
   def _room_columns(self, index: int, redraws: int, params, start) -> dict:
     p = params.platform

@@ -274,6 +274,16 @@ def drive(flight_steps, policy, seconds: dict):
     return stop.value
 
 
+def fly_alone(make, policy):
+  """One flight flown alone: `policy` reset, then choosing every command of `make(seconds)` (a
+  generator of observations: `steps`, or one that wraps it; `seconds` the dict its times go
+  into); returns the generator's result."""
+  if hasattr(policy, "reset"):
+    policy.reset()
+  seconds = {}
+  return drive(make(seconds), policy, seconds)
+
+
 def fly(rig: Rig, params: scene.SceneParams, policy, max_commands: int, flight: int = 0,
         observers=(), keep_images: bool = True) -> FlightLog:
   """Flies the rig's drone in the loaded room `params` from where it is, with `policy`.
@@ -285,7 +295,4 @@ def fly(rig: Rig, params: scene.SceneParams, policy, max_commands: int, flight: 
     observers: each called as observer(step, action, accepted, drone) after every command.
     keep_images: False leaves FlightLog.images empty (evaluation does not need them).
   """
-  if hasattr(policy, "reset"):
-    policy.reset()
-  seconds = {}
-  return drive(steps(rig, params, max_commands, flight, observers, keep_images, seconds), policy, seconds)
+  return fly_alone(lambda seconds: steps(rig, params, max_commands, flight, observers, keep_images, seconds), policy)

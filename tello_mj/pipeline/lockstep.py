@@ -32,10 +32,7 @@ def batches(policy) -> bool:
 def one_at_a_time(begin: Callable, indices: Iterator[int], policy) -> Iterator:
   """The results of flights `indices` flown one after another on slot 0's rig."""
   for index in indices:
-    if hasattr(policy, "reset"):
-      policy.reset()
-    seconds = {}
-    yield flight.drive(begin(index, seconds, 0), policy, seconds)
+    yield flight.fly_alone(lambda seconds, index=index: begin(index, seconds, 0), policy)
 
 
 def run(begin: Callable, indices: Iterator[int], policy, n: int) -> Iterator:

@@ -21,6 +21,8 @@ class Rig:
 
   def __init__(self, room: RoomConfig, drone: DroneConfig, camera: CameraConfig, on_step=None,
                share: "Rig | None" = None):
+    self._configs = (room, drone, camera)
+    self._sharers = []  # rigs made by `sharing`, closed with this one
     self.stage = Stage(room)
     self.drone = Drone(self.stage.model, self.stage.data, drone, on_step=on_step)
     self.camera = Camera(self.stage.model, camera, share=None if share is None else share.camera)
@@ -58,7 +60,17 @@ class Rig:
       data.geom_xpos[platform] = kept
     return int(np.count_nonzero(seen != hidden))
 
+  def sharing(self, n: int) -> list:
+    """This rig and n - 1 more of its room, drone and camera (without its `on_step`) that render
+    with its GL context, for flights flown side by side; made once, kept, and closed with it."""
+    while len(self._sharers) < n - 1:
+      self._sharers.append(Rig(*self._configs, share=self))
+    return [self, *self._sharers[:n - 1]]
+
   def close(self) -> None:
+    for rig in self._sharers:  # (before the context they render with)
+      rig.close()
+    self._sharers = []
     self.camera.close()
 
   def __enter__(self):
